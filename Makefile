@@ -1,0 +1,32 @@
+# The two commands of the README: `make demo` (set up + main job) and `make test` (set up + tests).
+SHELL := /bin/bash
+VENV ?= .venv
+PY := $(VENV)/bin/python
+export MUJOCO_GL ?= egl
+export PYOPENGL_PLATFORM ?= egl
+export PYTHONHASHSEED ?= 0
+export HF_HUB_OFFLINE := 1
+export TRANSFORMERS_OFFLINE := 1
+export TOKENIZERS_PARALLELISM := false
+
+.PHONY: setup demo test test-slow lint bench-quick clean
+setup:
+	@bash scripts/setup.sh
+
+demo: setup
+	$(VENV)/bin/roboharness demo
+
+test: setup
+	$(PY) -m pytest -m "not slow" $(PYTEST_ARGS)
+
+test-slow: setup
+	$(PY) -m pytest -m slow $(PYTEST_ARGS)
+
+lint: setup
+	$(VENV)/bin/ruff check .
+
+bench-quick: setup
+	for b in $$($(VENV)/bin/roboharness bench --list); do $(VENV)/bin/roboharness bench $$b --quick || exit 1; done
+
+clean:
+	rm -rf bench-results .pytest_cache

@@ -1,0 +1,1 @@
+"""Shared foundations with no heavy imports: the exception tree, paths and name validation."""

@@ -1,0 +1,130 @@
+"""The one exception tree of RoboHarness, with stable codes.
+
+    RoboHarnessError (code "internal", HTTP 500)
+    ├── InvalidInput          "invalid_input"      422  a field failed validation (``field`` names it)
+    ├── NotFound              "not_found"          404  unknown name; lists the choices, suggests the closest
+    │   ├── UnknownSuite / UnknownTask / UnknownSession / UnknownPolicy / UnknownTool / UnknownResource
+    ├── CapacityExceeded      "capacity_exceeded"  429  e.g. too many live sessions
+    ├── InvalidState          "invalid_state"      409  the call is valid but not now (session closed …)
+    ├── OutOfCompetence       "out_of_competence"  409  a policy says before acting that it cannot do this
+    ├── NoAdmissibleTarget    "no_admissible_target" 409  the Memory Bridge found no valid handoff state
+    ├── StoreError            "store_error"        500  the memory database refused an operation
+    │   └── CorruptStore      "store_corrupt"      500  a corrupted or foreign file: refused, never overwritten
+    ├── Cancelled             "cancelled"          499  the caller cancelled a long tool
+    └── SimulationError       "simulation_error"   500  the simulator failed (asset missing, MuJoCo error)
+
+Only the transport adapters (``server/``) map these to MCP ``isError`` results or HTTP envelopes.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+from typing import Any
+
+
+class RoboHarnessError(Exception):
+    code = "internal"
+    http_status = 500
+
+    def __init__(self, message: str, *, field: str | None = None, details: dict[str, Any] | None = None):
+        super().__init__(message)
+        self.message = message
+        self.field = field
+        self.details = dict(details or {})
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"code": self.code, "message": self.message}
+        if self.field is not None:
+            out["field"] = self.field
+        if self.details:
+            out["details"] = self.details
+        return out
+
+
+class InvalidInput(RoboHarnessError):
+    code = "invalid_input"
+    http_status = 422
+
+
+class NotFound(RoboHarnessError):
+    code = "not_found"
+    http_status = 404
+    kind = "name"
+
+    def __init__(self, name: str, choices: Iterable[str] = (), *, field: str | None = None, hint: str = ""):
+        choices = sorted(set(choices))
+        close = difflib.get_close_matches(name, choices, n=3, cutoff=0.5)
+        msg = f"unknown {self.kind} {name!r}"
+        if close:
+            msg += f"; did you mean {' or '.join(repr(c) for c in close)}?"
+        if choices:
+            shown = ", ".join(choices[:25]) + (" …" if len(choices) > 25 else "")
+            msg += f" Available: {shown}"
+        if hint:
+            msg += f" ({hint})"
+        super().__init__(msg, field=field, details={"name": name, "suggestions": close, "choices": choices[:200]})
+        self.suggestions = close
+
+
+class UnknownSuite(NotFound):
+    kind = "suite"
+
+
+class UnknownTask(NotFound):
+    kind = "task"
+
+
+class UnknownSession(NotFound):
+    kind = "session"
+
+
+class UnknownPolicy(NotFound):
+    kind = "policy"
+
+
+class UnknownTool(NotFound):
+    kind = "tool"
+
+
+class UnknownResource(NotFound):
+    kind = "resource"
+
+
+class CapacityExceeded(RoboHarnessError):
+    code = "capacity_exceeded"
+    http_status = 429
+
+
+class InvalidState(RoboHarnessError):
+    code = "invalid_state"
+    http_status = 409
+
+
+class OutOfCompetence(RoboHarnessError):
+    code = "out_of_competence"
+    http_status = 409
+
+
+class NoAdmissibleTarget(RoboHarnessError):
+    code = "no_admissible_target"
+    http_status = 409
+
+
+class StoreError(RoboHarnessError):
+    code = "store_error"
+    http_status = 500
+
+
+class CorruptStore(StoreError):
+    code = "store_corrupt"
+
+
+class Cancelled(RoboHarnessError):
+    code = "cancelled"
+    http_status = 499
+
+
+class SimulationError(RoboHarnessError):
+    code = "simulation_error"
+    http_status = 500

@@ -1,0 +1,1 @@
+"""Linked-node trajectory memory: SQLite store, faiss indices, encoders, retrieval, statistics."""

@@ -1,0 +1,4 @@
+"""Composition root: settings, CLI, the MCP adapter and the HTTP adapter.
+
+The only package that imports mcp / fastapi / uvicorn.
+"""

@@ -1,0 +1,48 @@
+"""The narrow port of a simulator session, as every other package sees it.
+
+`sim.session.LiberoSession` implements it over LIBERO; tests may register small fakes of it.
+Actions are OSC_POSE deltas: 7 floats in [-1, 1] = (dx, dy, dz, dax, day, daz, gripper),
+scaled by the controller to 0.05 m and 0.5 rad per unit; gripper +1 closes, -1 opens.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from sim.types import GoalStatus, Observation, Perturbation, PredicateStatus, TaskSpec
+
+ACTION_DIM = 7
+CONTROL_HZ = 20
+
+
+@runtime_checkable
+class SimSession(Protocol):
+    session_id: str
+    task: TaskSpec
+    seed: int
+    perturbation: Perturbation | None
+
+    @property
+    def instruction(self) -> str:
+        """The instruction as the agent is given it (paraphrased under a language perturbation)."""
+
+    def reset(self, seed: int | None = None, init_state: int | None = None) -> Observation: ...
+
+    def observe(self, cameras: tuple[str, ...] = (), size: int = 128) -> Observation: ...
+
+    def step(self, action: np.ndarray) -> Observation: ...
+
+    def goal_status(self) -> GoalStatus: ...
+
+    def evaluate(self, predicates: list[str]) -> list[PredicateStatus]:
+        """Truth of arbitrary BDDL-style predicates, e.g. '(Open wooden_cabinet_1_top_region)'."""
+
+    def object_names(self) -> list[str]: ...
+
+    def ground_truth(self) -> dict[str, Any]:
+        """Privileged simulator state (true poses, joint values). For the demo expert and tests only:
+        no tool returns it."""
+
+    def close(self) -> None: ...

@@ -1,0 +1,99 @@
+"""Plain data types of the simulation layer (no heavy imports). The narrow port other packages use."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+# Robot state vector layout (d_s = 16): 7 joint positions, end-effector (grip site) position (3),
+# end-effector quaternion (4, x y z w, of the grip site frame), 2 gripper finger positions.
+ROBOT_STATE_DIM = 16
+ROBOT_STATE_LAYOUT = {"joint_pos": (0, 7), "eef_pos": (7, 10), "eef_quat": (10, 14), "gripper": (14, 16)}
+
+PerturbationCategory = Literal[
+    "robot_init", "language", "layout", "background", "lighting", "camera", "sensor_noise"
+]
+PERTURBATION_CATEGORIES: tuple[str, ...] = (
+    "robot_init", "language", "layout", "background", "lighting", "camera", "sensor_noise",
+)
+CAMERAS: tuple[str, ...] = ("agentview", "wrist")
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    category: str
+    severity: float  # 0 = none … 1 = strongest
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"category": self.category, "severity": self.severity}
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """A task of a suite: a BDDL problem plus its natural-language instruction."""
+
+    suite: str
+    name: str
+    instruction: str
+    bddl_path: str
+    index: int = 0
+    # For tasks written as ordered stages: each stage is a list of goal predicate strings.
+    stages: tuple[tuple[str, ...], ...] = ()
+    notes: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "suite": self.suite,
+            "name": self.name,
+            "instruction": self.instruction,
+            "index": self.index,
+            "n_stages": len(self.stages),
+            "notes": self.notes,
+        }
+
+
+@dataclass
+class ObjectPose:
+    name: str
+    position: np.ndarray  # (3,) world frame, metres
+    quaternion: np.ndarray  # (4,) x y z w
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "position": [float(v) for v in self.position],
+                "quaternion": [float(v) for v in self.quaternion]}
+
+
+@dataclass
+class Observation:
+    step: int
+    robot_state: np.ndarray  # (ROBOT_STATE_DIM,)
+    perception: dict[str, ObjectPose]  # estimated object poses (with the session's pose noise)
+    images: dict[str, np.ndarray] = field(default_factory=dict)  # camera -> HxWx3 uint8, only on demand
+    # Articulated-object state as a perception system would report it (joint name -> value).
+    articulation: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class PredicateStatus:
+    predicate: str  # e.g. "(In akita_black_bowl_1 wooden_cabinet_1_top_region)"
+    satisfied: bool
+
+
+@dataclass
+class GoalStatus:
+    success: bool
+    progress: float
+    predicates: list[PredicateStatus]
+    stages_completed: int = 0
+    n_stages: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "success": self.success,
+            "progress": self.progress,
+            "predicates": [{"predicate": p.predicate, "satisfied": p.satisfied} for p in self.predicates],
+            "stages_completed": self.stages_completed,
+            "n_stages": self.n_stages,
+        }
