@@ -72,9 +72,12 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from policies.training import train_main
+    from core.training import TRAINERS, load_trainer
 
-    return train_main(args.name, tiny=args.tiny, seed=args.seed, out=args.out)
+    if args.name == "list":
+        print("\n".join(TRAINERS))
+        return 0
+    return int(load_trainer(args.name)(tiny=args.tiny, seed=args.seed, out=args.out) or 0)
 
 
 def _cmd_serve_policy(args: argparse.Namespace) -> int:
@@ -136,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.set_defaults(func=_cmd_eval)
 
     tr = sub.add_parser("train", help="regenerate a shipped policy weight file with a fixed seed")
-    tr.add_argument("name")
+    tr.add_argument("name", help="what to train (`roboharness train list` lists them)")
     tr.add_argument("--tiny", action="store_true", help="a tiny run that proves the pipeline (CI)")
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--out", default=None)
