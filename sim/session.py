@@ -1,0 +1,374 @@
+"""``LiberoSession``: one LIBERO episode (robosuite 1.4, OSC_POSE) behind the ``sim.port.SimSession`` port.
+
+The env is built without camera observations — LIBERO would otherwise render two cameras on every
+step (~90 ms per frame on this CPU) — and images are drawn only in ``observe(cameras=...)`` by
+``sim.rendering.FastRenderer`` on the env's own model and data.
+
+Determinism: LIBERO's placement samplers draw from NumPy's global generator, so ``reset(seed)``
+seeds it for the duration of the reset and restores the caller's state afterwards; perturbations
+and perception noise use generators derived from the same seed. Same seed → same poses, bit for bit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import uuid
+from typing import Any
+
+import numpy as np
+
+from core.errors import InvalidInput, InvalidState, SimulationError
+from core.paths import validate_name
+from sim import goals, perturbations
+from sim.libero_setup import ensure_libero
+from sim.port import ACTION_DIM
+from sim.rendering import CAMERA_ALIASES, FastRenderer, validate_size
+from sim.suites import init_states as task_init_states
+from sim.types import (
+    ROBOT_STATE_DIM,
+    GoalStatus,
+    ObjectPose,
+    Observation,
+    Perturbation,
+    PredicateStatus,
+    TaskSpec,
+)
+
+SETTLE_STEPS = 10  # no-op steps after a reset: objects placed ~cm above their support drop onto it
+GRIP_SITE = "gripper0_grip_site"  # the controlled point; robot0_eef_quat is the hand body, 90° off
+_SETTLE_ACTION = np.array([0, 0, 0, 0, 0, 0, -1.0])  # hold pose, keep the gripper open
+# Salts that separate the generators derived from one episode seed.
+_SALT_PERTURB, _SALT_PERCEPTION, _SALT_IMAGE = 1, 2, 3
+
+
+def _validate_seed(seed: Any, field: str = "seed") -> int:
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2**32:
+        raise InvalidInput(f"{field} must be an integer in [0, 2**32), got {seed!r}", field=field)
+    return int(seed)
+
+
+def _wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
+    return np.array([q[1], q[2], q[3], q[0]], dtype=float)
+
+
+def _small_rotation_xyzw(q_xyzw: np.ndarray, rot_std: float, rng: np.random.Generator) -> np.ndarray:
+    """Compose a random rotation of Gaussian angle ``rot_std`` with a unit quaternion (x y z w)."""
+    if rot_std <= 0:
+        return q_xyzw
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    half = 0.5 * rng.normal() * rot_std
+    dx, dy, dz = np.sin(half) * axis
+    dw = np.cos(half)
+    x, y, z, w = q_xyzw
+    out = np.array([
+        dw * x + dx * w + dy * z - dz * y,
+        dw * y - dx * z + dy * w + dz * x,
+        dw * z + dx * y - dy * x + dz * w,
+        dw * w - dx * x - dy * y - dz * z,
+    ])
+    return out / np.linalg.norm(out)
+
+
+class LiberoSession:
+    """A live LIBERO episode. Create with ``create_session``; call ``close()`` to free ~2 GB."""
+
+    def __init__(self, task: TaskSpec, env: Any, seed: int, perturbation: Perturbation | None,
+                 session_id: str, init_states: np.ndarray | None) -> None:
+        self.session_id = session_id
+        self.task = task
+        self.seed = seed
+        self.perturbation = perturbation
+        self._wrapper = env
+        self._env = env.env
+        self._init_states = init_states
+        self._model = self._env.sim.model._model
+        self._data = self._env.sim.data._data
+        self._snapshot = perturbations.ModelSnapshot.take(self._model)
+        self._renderer = FastRenderer(self._model)
+        self._stages = [list(s) for s in task.stages]
+        for stage in self._stages:  # fail at creation, not mid-episode, on a bad stage predicate
+            for p in stage:
+                goals.parse_predicate(p)
+        self._grip_site = self._model.site(GRIP_SITE).id
+        robot = self._env.robots[0]
+        self._arm_qpos = list(robot._ref_joint_pos_indexes)
+        self._finger_qpos = list(robot._ref_gripper_joint_pos_indexes)
+        self._bodies = {name: self._model.body(obj.root_body).id
+                        for name, obj in {**self._env.objects_dict, **self._env.fixtures_dict}.items()}
+        self._articulated = self._articulated_joints()
+        self._step = 0
+        self._latched = 0
+        self._closed = False
+        self._init_state: int | None = None
+        self._rng_perception = np.random.default_rng([seed, _SALT_PERCEPTION])
+        self._rng_image = np.random.default_rng([seed, _SALT_IMAGE])
+
+    # ----- the port -------------------------------------------------------------------------------
+
+    @property
+    def instruction(self) -> str:
+        """The instruction as the agent is given it (paraphrased under a language perturbation)."""
+        return perturbations.instruction_for(self.task.instruction, self.perturbation, self.seed)
+
+    @property
+    def step_count(self) -> int:
+        return self._step
+
+    @property
+    def n_init_states(self) -> int:
+        return 0 if self._init_states is None else len(self._init_states)
+
+    def reset(self, seed: int | None = None, init_state: int | None = None) -> Observation:
+        """Place the scene from ``seed`` (or one of LIBERO's fixed initial states), apply the
+        perturbation, let objects settle, and return the first observation (step 0)."""
+        self._check_open()
+        seed = self.seed if seed is None else _validate_seed(seed)
+        init_state = self._validate_init_state(init_state)
+        self.seed = seed
+        self._init_state = init_state
+        saved = np.random.get_state()
+        np.random.seed(seed)
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):  # LIBERO prints sampler warnings
+                self._wrapper.reset()
+                if init_state is not None:
+                    self._wrapper.set_init_state(self._init_states[init_state])
+        except Exception as exc:
+            raise SimulationError(f"reset failed for task {self.task.name}: {exc}") from exc
+        finally:
+            np.random.set_state(saved)
+        rng = np.random.default_rng([seed, _SALT_PERTURB])
+        perturbations.apply_model(self._model, self._snapshot, self.perturbation, rng)
+        perturbations.apply_robot_init(self._env, perturbations.severity_of(self.perturbation, "robot_init"), rng)
+        perturbations.apply_layout(self._env, perturbations.severity_of(self.perturbation, "layout"), rng)
+        for _ in range(SETTLE_STEPS):
+            self._env.step(_SETTLE_ACTION)
+        self._step = 0
+        self._latched = 0
+        self._rng_perception = np.random.default_rng([seed, _SALT_PERCEPTION])
+        self._rng_image = np.random.default_rng([seed, _SALT_IMAGE])
+        return self.observe()
+
+    def step(self, action: np.ndarray) -> Observation:
+        """One 20 Hz control step of an OSC_POSE delta action, clipped to [-1, 1]."""
+        self._check_open()
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != (ACTION_DIM,) or not np.all(np.isfinite(a)):
+            raise InvalidInput(f"action must be {ACTION_DIM} finite floats, got shape {a.shape}", field="action")
+        try:
+            self._env.step(np.clip(a, -1.0, 1.0))
+        except Exception as exc:
+            raise SimulationError(f"step failed: {exc}") from exc
+        self._step += 1
+        if self._stages:
+            self._latched = goals.advance_latch(self._env, self._stages, self._latched)
+        return self.observe()
+
+    def observe(self, cameras: tuple[str, ...] = (), size: int = 128) -> Observation:
+        """Robot state, perception and articulation estimates; images only for the cameras asked."""
+        self._check_open()
+        if isinstance(cameras, str):
+            cameras = (cameras,)
+        images: dict[str, np.ndarray] = {}
+        if cameras:
+            size = validate_size(size)
+            noise = perturbations.severity_of(self.perturbation, "sensor_noise")
+            for cam in cameras:
+                img = self._renderer.render(self._data, cam, size)
+                images[cam] = perturbations.noisy_image(img, noise, self._rng_image)
+        return Observation(step=self._step, robot_state=self.robot_state(), perception=self._perception(),
+                           images=images, articulation=self._articulation())
+
+    def goal_status(self) -> GoalStatus:
+        self._check_open()
+        self._refresh()
+        if self._stages:
+            self._latched = goals.advance_latch(self._env, self._stages, self._latched)
+        return goals.goal_status(self._env, self._stages, self._latched)
+
+    def evaluate(self, predicates: list[str]) -> list[PredicateStatus]:
+        """Truth of arbitrary BDDL-style predicates, e.g. '(Open wooden_cabinet_1_top_region)'."""
+        self._check_open()
+        if isinstance(predicates, str):
+            predicates = [predicates]
+        self._refresh()
+        return goals.evaluate(self._env, predicates)
+
+    def object_names(self) -> list[str]:
+        """Movable objects and fixtures of the task (the names perception reports)."""
+        return list(self._bodies)
+
+    def region_names(self) -> list[str]:
+        """Named regions/sites usable as predicate targets (e.g. wooden_cabinet_1_top_region)."""
+        return list(self._env.object_sites_dict)
+
+    def ground_truth(self) -> dict[str, Any]:
+        """Privileged simulator state for the scripted expert and tests only — no tool returns it.
+
+        Keys: ``object_poses`` (true poses), ``joint_qpos`` (articulated joints by name),
+        ``robot_state``, and handles ``env`` (the robosuite env), ``sim``, ``model``, ``data``.
+        After writing to ``data.qpos`` call ``sim.forward()``.
+        """
+        self._check_open()
+        return {
+            "object_poses": {n: self._true_pose(n) for n in self._bodies},
+            "joint_qpos": {j: float(self._data.qpos[adr]) for j, adr in self._articulated.items()},
+            "robot_state": self.robot_state(),
+            "env": self._env,
+            "sim": self._env.sim,
+            "model": self._model,
+            "data": self._data,
+        }
+
+    def close(self) -> None:
+        """Free the env and the GL contexts. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._renderer.close()
+        finally:
+            with contextlib.suppress(Exception):
+                self._wrapper.close()
+            self._wrapper = self._env = None  # type: ignore[assignment]
+
+    # ----- extras ---------------------------------------------------------------------------------
+
+    def set_perturbation(self, perturbation: Perturbation | None) -> None:
+        """Change the perturbation setting; it takes effect at the next ``reset``."""
+        self.perturbation = perturbations.validate(perturbation)
+
+    def robot_state(self) -> np.ndarray:
+        """16-d: 7 arm joints, grip-site position, grip-site quaternion (x y z w), 2 finger joints."""
+        d = self._data
+        quat = np.zeros(4)
+        import mujoco
+
+        mujoco.mju_mat2Quat(quat, d.site_xmat[self._grip_site])
+        out = np.concatenate([d.qpos[self._arm_qpos], d.site_xpos[self._grip_site], _wxyz_to_xyzw(quat),
+                              d.qpos[self._finger_qpos]]).astype(float)
+        assert out.shape == (ROBOT_STATE_DIM,)
+        return out
+
+    def __enter__(self) -> LiberoSession:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ----- internals ------------------------------------------------------------------------------
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise InvalidState(f"session {self.session_id} is closed")
+
+    def _validate_init_state(self, init_state: Any) -> int | None:
+        if init_state is None:
+            return None
+        if isinstance(init_state, bool) or not isinstance(init_state, (int, np.integer)):
+            raise InvalidInput(f"init_state must be an integer, got {init_state!r}", field="init_state")
+        if self._init_states is None:
+            raise InvalidInput(f"task {self.task.suite}/{self.task.name} has no initial states; reset by seed",
+                               field="init_state")
+        if not 0 <= init_state < len(self._init_states):
+            raise InvalidInput(f"init_state must be in [0, {len(self._init_states)}), got {init_state}",
+                               field="init_state")
+        return int(init_state)
+
+    def _refresh(self) -> None:
+        # Derived quantities (positions, contacts) must match qpos if a caller wrote the state.
+        self._env.sim.forward()
+        self._env._post_process()
+
+    def _articulated_joints(self) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for obj in {**self._env.objects_dict, **self._env.fixtures_dict}.values():
+            for j in getattr(obj, "joints", []):
+                jid = self._model.joint(j).id
+                if self._model.jnt_type[jid] in (2, 3):  # slide, hinge (free joints are poses, not articulation)
+                    out[j] = int(self._model.jnt_qposadr[jid])
+        return out
+
+    def _true_pose(self, name: str) -> ObjectPose:
+        b = self._bodies[name]
+        return ObjectPose(name, self._data.xpos[b].copy(), _wxyz_to_xyzw(self._data.xquat[b]))
+
+    def _perception(self) -> dict[str, ObjectPose]:
+        pos_std, rot_std, _ = perturbations.pose_noise(self.perturbation)
+        out = {}
+        for name in self._bodies:
+            pose = self._true_pose(name)
+            if pos_std > 0:
+                pose.position = pose.position + self._rng_perception.normal(scale=pos_std, size=3)
+                pose.quaternion = _small_rotation_xyzw(pose.quaternion, rot_std, self._rng_perception)
+            out[name] = pose
+        return out
+
+    def _articulation(self) -> dict[str, float]:
+        _, _, joint_std = perturbations.pose_noise(self.perturbation)
+        out = {}
+        for j, adr in self._articulated.items():
+            v = float(self._data.qpos[adr])
+            if joint_std > 0:
+                v += float(self._rng_perception.normal(scale=joint_std))
+            out[j] = v
+        return out
+
+
+def create_session(task: TaskSpec, seed: int = 0, init_state: int | None = None,
+                   perturbation: Perturbation | None = None, session_id: str | None = None) -> LiberoSession:
+    """Build the env for ``task`` and reset it. Bad input raises InvalidInput naming the field; a
+    failure after the env exists closes it, so nothing is left behind."""
+    if not isinstance(task, TaskSpec):
+        raise InvalidInput("task must be a TaskSpec (see sim.suites.get_task)", field="task")
+    seed = _validate_seed(seed)
+    perturbation = perturbations.validate(perturbation)
+    session_id = validate_name(session_id, "session_id") if session_id is not None else uuid.uuid4().hex[:12]
+    states = task_init_states(task)
+    if init_state is not None:
+        if isinstance(init_state, bool) or not isinstance(init_state, (int, np.integer)):
+            raise InvalidInput(f"init_state must be an integer, got {init_state!r}", field="init_state")
+        n = 0 if states is None else len(states)
+        if not 0 <= init_state < n:
+            raise InvalidInput(f"init_state must be in [0, {n}) for task {task.name}, got {init_state}",
+                               field="init_state")
+    ensure_libero()
+    env = _make_env(task)
+    session: LiberoSession | None = None
+    try:
+        session = LiberoSession(task, env, seed, perturbation, session_id, states)
+        session.reset(seed=seed, init_state=init_state)
+    except BaseException:
+        if session is not None:
+            session.close()
+        else:
+            with contextlib.suppress(Exception):
+                env.close()
+        raise
+    return session
+
+
+def _make_env(task: TaskSpec) -> Any:
+    from libero.libero.envs.env_wrapper import ControlEnv
+
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            return ControlEnv(
+                bddl_file_name=task.bddl_path,
+                controller="OSC_POSE",
+                use_camera_obs=False,
+                has_renderer=False,
+                has_offscreen_renderer=False,
+                camera_names=[],
+                hard_reset=False,  # keep one model: our renderer and perturbations hold references to it
+                ignore_done=True,  # the session, not robosuite's horizon, decides when an episode ends
+            )
+    except AssertionError as exc:
+        raise InvalidInput(f"cannot load BDDL file {task.bddl_path!r}: {exc}", field="bddl_path") from exc
+    except Exception as exc:
+        raise SimulationError(f"creating the LIBERO env for {task.suite}/{task.name} failed: {exc}") from exc
+
+
+__all__ = ["CAMERA_ALIASES", "LiberoSession", "create_session"]
