@@ -28,7 +28,9 @@ fi
 
 # 2. The virtual environment. torch first and pinned (CPU build), so no other package pulls a CUDA one.
 [[ -x $VENV/bin/python ]] || "$PY" -m venv "$VENV"
-PIP=("$VENV/bin/python" -m pip install -q --disable-pip-version-check)
+PIP=(pip_quiet "$VENV/bin/python" -m pip install -q --disable-pip-version-check)
+# pip's site config names local mirror folders that may be absent; hide only those warnings.
+pip_quiet() { "$@" 2>&1 | { grep -v 'is ignored: it is neither a file nor a directory' || true; }; return "${PIPESTATUS[0]}"; }
 echo "[setup] installing torch (CPU build)"
 "${PIP[@]}" torch==2.13.0
 echo "[setup] installing pinned requirements (first run: several minutes, ~1 GB incl. LIBERO assets)"

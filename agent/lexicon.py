@@ -1,0 +1,86 @@
+"""Words the scripted agent understands: object nouns, verbs, spatial modifiers.
+
+Object categories are LIBERO's object class names (``akita_black_bowl``, ``flat_stove`` …): the scene
+description names objects ``<category>_<n>``, so a category is what grounding matches against.
+Longer phrases come first so that "wine rack" wins over "wine" and "cream cheese" over "cheese".
+"""
+
+from __future__ import annotations
+
+NOUNS: dict[str, str] = {
+    "akita black bowl": "akita_black_bowl",
+    "black bowl": "akita_black_bowl",
+    "white bowl": "white_bowl",
+    "bowl": "akita_black_bowl",
+    "plate": "plate",
+    "dish": "plate",
+    "flat stove": "flat_stove",
+    "stove top": "flat_stove",
+    "stovetop": "flat_stove",
+    "stove": "flat_stove",
+    "cooktop": "flat_stove",
+    "burner": "flat_stove",
+    "frying pan": "chefmate_8_frypan",
+    "frypan": "chefmate_8_frypan",
+    "skillet": "chefmate_8_frypan",
+    "pan": "chefmate_8_frypan",
+    "butter": "butter",
+    "chocolate pudding": "chocolate_pudding",
+    "pudding": "chocolate_pudding",
+    "ramekin": "glazed_rim_porcelain_ramekin",
+    "cookie box": "cookies",
+    "cookies": "cookies",
+    "cookie": "cookies",
+    "microwave oven": "microwave",
+    "microwave": "microwave",
+    "ketchup": "ketchup",
+    "cream cheese": "cream_cheese",
+    "wine rack": "wine_rack",
+    "rack": "wine_rack",
+    "wine bottle": "wine_bottle",
+    "bottle of wine": "wine_bottle",
+    "wine": "wine_bottle",
+    "alphabet soup": "alphabet_soup",
+    "soup": "alphabet_soup",
+    "tray": "wooden_tray",
+    "popcorn": "popcorn",
+    "wooden cabinet": "wooden_cabinet",
+    "cabinet": "wooden_cabinet",
+    "basket": "basket",
+    "tomato sauce": "tomato_sauce",
+    "bbq sauce": "bbq_sauce",
+    "salad dressing": "salad_dressing",
+    "orange juice": "orange_juice",
+    "milk": "milk",
+    "mug": "porcelain_mug",
+    "moka pot": "moka_pot",
+    "macaroni and cheese": "macaroni_and_cheese",
+    "mayo": "mayo",
+}
+PLURALS: dict[str, str] = {"bowls": "bowl", "plates": "plate", "pans": "pan", "mugs": "mug", "trays": "tray"}
+
+# Fixtures with openable parts addressed by level: "the top drawer" → part "top" of a cabinet.
+DRAWER_LEVELS = ("top", "middle", "bottom")
+
+MODIFIERS = ("left", "right", "middle", "center", "centre", "side", "remaining", "other", "front", "back",
+             "rear", "leftmost", "rightmost", "open", "opened", "closed", "empty", "far", "near", "first",
+             "second", "last")
+QUANTIFIERS = {"both": 2, "all": -1, "two": 2, "three": 3, "all the": -1, "each": -1}
+
+PLACE_VERBS = ("place", "put", "set", "move", "stack", "drop", "transfer", "bring", "relocate", "lay", "position",
+               "return", "load", "insert", "deposit", "store", "carry")
+FETCH_VERBS = ("retrieve", "take", "grab", "get", "fetch", "pick up", "pick", "remove", "collect", "gather")
+OPEN_VERBS = ("open up", "pull open", "open")
+CLOSE_VERBS = ("push shut", "push closed", "shut", "close")
+ON_VERBS = ("turn on", "switch on", "power on", "activate", "ignite", "light", "start", "heat up")
+OFF_VERBS = ("turn off", "switch off", "power off", "deactivate", "extinguish", "stop")
+SWAP_VERBS = ("switch the position of", "switch the positions of", "swap the positions of", "swap the position of",
+              "exchange the positions of", "exchange the position of", "swap", "switch places of", "exchange")
+
+# Gerunds used after "after"/"before" ("after opening the drawer").
+GERUNDS = {"placing": "place", "putting": "put", "opening": "open", "closing": "close", "turning": "turn",
+           "switching": "switch", "moving": "move", "stacking": "stack", "setting": "set", "taking": "take",
+           "retrieving": "retrieve", "collecting": "collect", "shutting": "shut", "activating": "activate"}
+
+IN_PREPS = ("inside of", "inside", "into", "in")
+ON_PREPS = ("on top of", "onto", "on", "atop", "over")
