@@ -83,4 +83,4 @@ GERUNDS = {"placing": "place", "putting": "put", "opening": "open", "closing": "
            "retrieving": "retrieve", "collecting": "collect", "shutting": "shut", "activating": "activate"}
 
 IN_PREPS = ("inside of", "inside", "into", "in")
-ON_PREPS = ("on top of", "onto", "on", "atop", "over")
+ON_PREPS = ("on top of", "onto", "on", "atop", "over", "to")

@@ -286,6 +286,8 @@ def parse(instruction: str) -> list[Step]:
         for o in objs:
             steps.append(Step("place", o, relation=relation, dest=dest, clause=clause))
         last_obj = [dest] if dest.part is not None else objs
+    if not steps and not st.pending:
+        raise ParseError(f"no steps in instruction {instruction!r}")
     if st.pending:
         raise ParseError(f"no destination given for {', '.join(p.text for p in st.pending)}")
     # cataphora from a reordered "after …ing" clause: "turn on the stove after putting the pan on it"

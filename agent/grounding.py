@@ -1,0 +1,262 @@
+"""Ground parsed steps in the perceived scene: noun phrases → object and region names → Subtasks.
+
+The scene is what the scene-description tool returns (perception only): objects with estimated
+positions and relations, and the named regions and parts of fixtures with their state. The agent
+never sees the task's BDDL goal.
+
+Spatial words are from the robot's point of view, which is how the task sentences are written:
+the robot stands at −x looking along +x, so "left" is +y, "right" −y, "front" (near the robot) −x.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from agent.parsing import NounPhrase, Step
+
+# region-name suffix → kind. LIBERO names regions <object>_<n>_<suffix>.
+_REGION_KINDS = (
+    ("_top_region", "drawer"), ("_middle_region", "drawer"), ("_bottom_region", "drawer"),
+    ("_top_side", "surface"), ("_cook_region", "surface"), ("_heating_region", "container"),
+    ("_contain_region", "container"),
+)
+
+
+@dataclass
+class SceneObject:
+    name: str
+    category: str
+    position: np.ndarray
+    on: str | None = None  # object/region it rests on
+    inside: str | None = None  # region it is inside
+
+
+@dataclass
+class Region:
+    name: str
+    owner: str  # the object it belongs to ("" for a table region)
+    kind: str  # drawer | surface | container | table
+    level: str | None = None
+    state: str | None = None  # open / closed for drawers
+    position: np.ndarray | None = None
+
+
+@dataclass
+class Scene:
+    objects: dict[str, SceneObject]
+    regions: dict[str, Region] = field(default_factory=dict)
+    articulated: dict[str, str] = field(default_factory=dict)  # object -> "open"/"closed"/"on"/"off"
+
+
+class GroundingError(ValueError):
+    """A phrase matches nothing in the scene (or too little); the message says which."""
+
+
+def category_of(name: str) -> str:
+    head, _, tail = name.rpartition("_")
+    return head if tail.isdigit() else name
+
+
+def region_kind(name: str) -> tuple[str, str | None]:
+    for suffix, kind in _REGION_KINDS:
+        if name.endswith(suffix):
+            level = suffix.split("_")[1] if kind == "drawer" else None
+            return kind, level
+    return "table", None
+
+
+@dataclass(frozen=True)
+class GroundedStep:
+    skill: str
+    obj: str
+    target: str | None
+    instruction: str
+
+
+class Grounder:
+    """Resolves phrases step by step, remembering what was mentioned ("remaining", "the drawer")."""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self.mentioned: list[str] = []
+        self.last_drawer: str | None = None
+        self.drawer_state = {r.name: r.state for r in scene.regions.values() if r.kind == "drawer"}
+
+    # ----- objects ----------------------------------------------------------------------------
+    def objects(self, np_: NounPhrase) -> list[str]:
+        if np_.part is not None:
+            return [self.part(np_)]
+        cands = [o for o in self.scene.objects.values() if o.category == np_.category]
+        if not cands and np_.category:
+            word = np_.category.split("_")[-1]
+            cands = [o for o in self.scene.objects.values() if word in o.category.split("_")]
+        if not cands:
+            raise GroundingError(f"no {np_.text!r} in the scene (objects: {', '.join(sorted(self.scene.objects))})")
+        for rel, where in np_.constraints:
+            cands = self._filter_by_relation(cands, rel, where)
+            if not cands:
+                raise GroundingError(f"nothing matches {np_.text!r}: no {np_.category} {rel} {where.text!r}")
+        mods = set(np_.modifiers)
+        ys = {o.name: float(o.position[1]) for o in cands}
+        if "remaining" in mods or "other" in mods:
+            chosen = [o.name for o in cands if o.name not in self.mentioned]
+        elif "middle" in mods:
+            chosen = [self._middle(cands)]
+        elif "side" in mods:
+            mid = self._middle(cands) if len(cands) > 1 else None
+            side = [o for o in cands if o.name != mid]
+            chosen = [max(side, key=lambda o: abs(o.position[1] - self._table_center_y()))] if side else []
+        elif mods & {"left", "leftmost"}:
+            chosen = [max(cands, key=lambda o: ys[o.name]).name]
+        elif mods & {"right", "rightmost"}:
+            chosen = [min(cands, key=lambda o: ys[o.name]).name]
+        elif mods & {"front", "near"}:
+            chosen = [min(cands, key=lambda o: o.position[0]).name]
+        elif mods & {"back", "rear", "far"}:
+            chosen = [max(cands, key=lambda o: o.position[0]).name]
+        elif np_.plural or np_.count:
+            chosen = sorted(o.name for o in cands)
+            if np_.count and np_.count > 0:
+                if len(chosen) < np_.count:
+                    raise GroundingError(f"{np_.text!r} needs {np_.count}, the scene has {len(chosen)}")
+                chosen = chosen[: np_.count]
+        else:
+            # a definite singular: prefer one not yet used, nearest the robot if several
+            fresh = [o for o in cands if o.name not in self.mentioned] or cands
+            chosen = [sorted(fresh, key=lambda o: (o.position[0], o.name))[0].name]
+        if not chosen:
+            raise GroundingError(f"nothing left for {np_.text!r}")
+        self.mentioned += [c for c in chosen if c not in self.mentioned]
+        return chosen
+
+    def _middle(self, cands: list[SceneObject]) -> str:
+        if len(cands) >= 3:
+            order = sorted(cands, key=lambda o: o.position[1])
+            return order[len(order) // 2].name
+        return min(cands, key=lambda o: abs(o.position[1] - self._table_center_y())).name
+
+    def _table_center_y(self) -> float:
+        return 0.0
+
+    def _filter_by_relation(self, cands: list[SceneObject], rel: str, where: NounPhrase) -> list[SceneObject]:
+        if where.part is not None:
+            place = {self.part(where)}
+        else:
+            owners = {o.name for o in self.scene.objects.values() if o.category == where.category}
+            place = owners | {r.name for r in self.scene.regions.values() if r.owner in owners}
+        if rel == "on":
+            return [o for o in cands if o.on in place]
+        if rel in ("in", "from"):
+            return [o for o in cands if o.inside in place or o.on in place]
+        return cands
+
+    # ----- parts and destinations -----------------------------------------------------------
+    def part(self, np_: NounPhrase) -> str:
+        drawers = [r for r in self.scene.regions.values() if r.kind == "drawer"
+                   and (np_.category is None or category_of(r.owner) == np_.category)]
+        if np_.part in ("top", "middle", "bottom"):
+            hits = [r for r in drawers if r.level == np_.part]
+        elif np_.state is not None:
+            hits = [r for r in drawers if self.drawer_state.get(r.name) == np_.state]
+            if self.last_drawer and any(r.name == self.last_drawer for r in hits):
+                hits = [r for r in hits if r.name == self.last_drawer]
+        elif self.last_drawer is not None:
+            hits = [r for r in drawers if r.name == self.last_drawer]
+        else:
+            hits = drawers
+        if len(hits) != 1:
+            raise GroundingError(f"{np_.text!r} matches {len(hits)} drawers "
+                                 f"({', '.join(r.name for r in hits) or 'none'})")
+        self.last_drawer = hits[0].name
+        return hits[0].name
+
+    def destination(self, relation: str, np_: NounPhrase, moving: str) -> tuple[str, str]:
+        """(skill, target) for putting something on/in the phrase's object."""
+        if np_.part is not None:
+            return "pick_place_in", self.part(np_)
+        owners = [o for o in self.objects(np_) if o != moving]
+        self.mentioned = [m for m in self.mentioned if m not in owners]  # a destination is not "used up"
+        if not owners:
+            raise GroundingError(f"no destination {np_.text!r}")
+        owner = owners[0]
+        regions = [r for r in self.scene.regions.values() if r.owner == owner]
+        if relation == "in":
+            inner = [r for r in regions if r.kind == "container"]
+            return "pick_place_in", inner[0].name if inner else owner
+        surface = [r for r in regions if r.kind == "surface"]
+        return "pick_place_on", surface[0].name if surface else owner
+
+    def articulated(self, action: str, np_: NounPhrase) -> str:
+        if np_.part is not None and np_.part != "door":
+            return self.part(np_)
+        return self.objects(np_)[0]
+
+
+def ground(steps: list[Step], scene: Scene) -> list[GroundedStep]:
+    """Steps → grounded subtasks in order, with the prerequisite steps the scene demands inserted
+    (a closed drawer is opened before something is put into it)."""
+    g = Grounder(scene)
+    out: list[GroundedStep] = []
+    for step in steps:
+        if step.action in ("open", "close", "turn_on", "turn_off"):
+            target = g.articulated(step.action, step.obj)
+            out.append(GroundedStep(step.action, target, None, _phrase(step.action, target)))
+            if target in g.drawer_state:
+                g.drawer_state[target] = "open" if step.action == "open" else "closed"
+            continue
+        if step.action == "swap":
+            raise GroundingError("swap steps are expanded by the planner (agent.planning), not grounded here")
+        assert step.dest is not None and step.relation is not None
+        for obj in g.objects(step.obj):
+            skill, target = g.destination(step.relation, step.dest, obj)
+            if target in g.drawer_state and g.drawer_state[target] != "open":
+                out.append(GroundedStep("open", target, None, _phrase("open", target)))
+                g.drawer_state[target] = "open"
+            out.append(GroundedStep(skill, obj, target, _phrase(skill, obj, target)))
+    return out
+
+
+def _pretty(name: str) -> str:
+    base = category_of(name) if not any(name.endswith(s) for s, _ in _REGION_KINDS) else name
+    for suffix, kind in _REGION_KINDS:
+        if name.endswith(suffix):
+            owner = category_of(name[: -len(suffix)])
+            word = {"drawer": f"{suffix.split('_')[1]} drawer of the", "surface": "top of the",
+                    "container": "inside of the"}[kind]
+            if suffix == "_cook_region":
+                return "the " + owner.replace("flat_", "").replace("_", " ")
+            return f"the {word} {owner.replace('wooden_', '').replace('_', ' ')}"
+    return "the " + base.replace("akita_black_", "black ").replace("glazed_rim_porcelain_", "").replace(
+        "chefmate_8_frypan", "frying pan").replace("_", " ")
+
+
+def _phrase(skill: str, obj: str, target: str | None = None) -> str:
+    """A LIBERO-style instruction for a subtask (what language-conditioned policies were trained on)."""
+    if skill == "open":
+        return f"open {_pretty(obj)}"
+    if skill == "close":
+        return f"close {_pretty(obj)}"
+    if skill == "turn_on":
+        return f"turn on {_pretty(obj)}"
+    if skill == "turn_off":
+        return f"turn off {_pretty(obj)}"
+    prep = "in" if skill == "pick_place_in" else "on"
+    return f"put {_pretty(obj)} {prep} {_pretty(target or '')}"
+
+
+def scene_from_description(desc: dict[str, Any]) -> Scene:
+    """Build the agent's Scene from the describe_scene tool's structured result."""
+    objects: dict[str, SceneObject] = {}
+    for o in desc.get("objects", []):
+        objects[o["name"]] = SceneObject(
+            name=o["name"], category=o.get("category") or category_of(o["name"]),
+            position=np.asarray(o["position"], dtype=float), on=o.get("on"), inside=o.get("inside"))
+    regions: dict[str, Region] = {}
+    for r in desc.get("regions", []):
+        kind, level = region_kind(r["name"])
+        regions[r["name"]] = Region(r["name"], r.get("owner", ""), r.get("kind", kind), r.get("level", level),
+                                    r.get("state"), np.asarray(r["position"]) if r.get("position") else None)
+    return Scene(objects, regions, {k: v for k, v in desc.get("articulated", {}).items()})
