@@ -129,7 +129,7 @@ DEFAULT_SPECS: tuple[ParamSpec, ...] = (
     _spec("bridge.dt", (0.025, 0.05, 0.1, 0.2, 0.5, 1.0), 0.05, "Δt: seconds between adjacent nodes (score unit)"),
     _spec("bridge.epsilon", (0.02, 0.04, 0.06, 0.08, 0.1, 0.15, 0.2, 0.3, 0.5), 0.15,
           "ε: support radius (L2 in robot-state units) of R_conf around the expanded memory states"),
-    _spec("bridge.lambda_motion", (0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0), 0.1,
+    _spec("bridge.lambda_motion", (0.0, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0), 0.5,
           "λ_motion: weight of motion cost against progress score in target selection"),
     _spec("bridge.n_candidates", (64, 128, 256, 512, 1024, 2048), 512, "candidate states sampled per bridge", "int"),
     _spec("bridge.sample_scale", (0.1, 0.25, 0.5, 0.75, 1.0), 0.5,

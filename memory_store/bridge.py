@@ -1,0 +1,374 @@
+"""The Memory Bridge (paper §3.2.2, App. B.2): from retrieved anchors to an admissible handoff state.
+
+Notation follows the paper. Given the anchors N_t = Retrieve_{M_{k+1}}(g_{t+1}, o_t) from the *next*
+policy's memory bank, each with its linked trajectory:
+
+1. **Spatial distribution construction** — expand anchor i over offsets j ∈ {−l … l} along its
+   trajectory (clipped at the trajectory's ends), giving pairs (s_{i,j}, y_{i,j} = j·Δt);
+   fit f_score on them (pairwise-ranking SVM by default); S_ret = {s_{i,j}};
+   R_conf = {s : min_{s̄ ∈ S_ret} ‖s − s̄‖₂ ≤ ε} (a KD-tree answers the min).
+2. **Spatial state scoring** — f_score(s) is meaningful only inside R_conf; its sign is progress
+   relative to the anchors.
+3. **Target selection** — sample candidates around S_ret (seeded), keep those in
+   R_conf ∩ S_plan with f_score ≥ 0, choose s* = argmax f_score(s) − λ_motion·C_motion(s_t, s), and
+   check the straight path s_t → s* with the feasibility test (falling back to the next best).
+
+Everything here is numpy over plain arrays: the store, the simulator and the server are adapters
+(``memory_store.bridge_exec``, ``tools.bridge_tools``). Failures raise
+:class:`core.errors.NoAdmissibleTarget` naming the constraint that emptied the candidate set.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from core.errors import InvalidInput, NoAdmissibleTarget
+from memory_store.bridge_constraints import (
+    FeasibilityCheck,
+    JointSpaceCost,
+    MotionCost,
+    PandaFeasibility,
+    path_rejection,
+)
+from memory_store.bridge_estimators import ProgressEstimator, make_estimator
+from sim.types import ROBOT_STATE_LAYOUT
+
+_R = slice(*ROBOT_STATE_LAYOUT["eef_quat"])
+_G = slice(*ROBOT_STATE_LAYOUT["gripper"])
+
+
+@dataclass(frozen=True)
+class AnchorWindow:
+    """A retrieved anchor node n_{i,0} and (part of) its linked trajectory, in temporal order.
+
+    ``states[anchor_index]`` is s(n_{i,0}); the window may be longer than ±l (it is clipped).
+    """
+
+    node_id: str
+    trajectory_id: str
+    states: np.ndarray  # (m, d_s)
+    anchor_index: int
+    similarity: float = 0.0  # the retrieval score, kept as evidence
+    policy: str = ""
+
+    def __post_init__(self) -> None:
+        s = np.asarray(self.states, dtype=float)
+        if s.ndim != 2 or len(s) == 0:
+            raise InvalidInput(f"anchor {self.node_id}: states must be a non-empty (m, d) array", field="anchors")
+        if not 0 <= self.anchor_index < len(s):
+            raise InvalidInput(f"anchor {self.node_id}: anchor_index {self.anchor_index} outside 0..{len(s) - 1}",
+                               field="anchors")
+        object.__setattr__(self, "states", s)
+
+
+@dataclass(frozen=True)
+class BridgeConfig:
+    """The bridge's parameters; :meth:`from_params` reads them from the tunable parameter store."""
+
+    l: int = 6  # noqa: E741 -- the paper's name
+    dt: float = 0.05
+    epsilon: float = 0.15
+    lambda_motion: float = 0.5
+    n_candidates: int = 512
+    sample_scale: float = 0.5
+    estimator: str = "rank_svm"
+    svm_c: float = 1.0
+    accept_support: float = 1.0
+    seed: int = 0
+    path_checks: int = 12  # interpolated states checked on the path s_t -> s*
+
+    def __post_init__(self) -> None:
+        for name, ok in (("l", self.l >= 0), ("dt", self.dt > 0), ("epsilon", self.epsilon > 0),
+                         ("lambda_motion", self.lambda_motion >= 0), ("n_candidates", self.n_candidates >= 0),
+                         ("sample_scale", self.sample_scale >= 0)):
+            if not ok:
+                raise InvalidInput(f"bridge parameter {name} out of range: {getattr(self, name)!r}", field=name)
+
+    @staticmethod
+    def from_params(params: Any, **overrides: Any) -> BridgeConfig:
+        """Read K-independent bridge parameters from a ``tools.params.ParamStore``."""
+        values = dict(
+            l=int(params.get("bridge.l")), dt=float(params.get("bridge.dt")),
+            epsilon=float(params.get("bridge.epsilon")), lambda_motion=float(params.get("bridge.lambda_motion")),
+            n_candidates=int(params.get("bridge.n_candidates")), sample_scale=float(params.get("bridge.sample_scale")),
+            estimator=str(params.get("bridge.estimator")), svm_c=float(params.get("bridge.svm_c")),
+            accept_support=float(params.get("bridge.accept_support")),
+        )
+        values.update({k: v for k, v in overrides.items() if v is not None})
+        return BridgeConfig(**values)
+
+
+@dataclass
+class SpatialDistribution:
+    """S_ret with its scores, the fitted f_score and the support region R_conf (radius ε)."""
+
+    states: np.ndarray  # (n, d) S_ret
+    scores: np.ndarray  # (n,) y_{i,j} = j·Δt
+    groups: np.ndarray  # (n,) anchor index i
+    is_anchor: np.ndarray  # (n,) bool, j == 0
+    estimator: ProgressEstimator
+    epsilon: float
+    anchors: list[AnchorWindow]
+    fit_ms: float = 0.0
+    _tree: Any = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        from scipy.spatial import cKDTree
+
+        self._tree = cKDTree(self.states)
+
+    def support_distance(self, states: np.ndarray) -> np.ndarray:
+        """d(s, S_ret) = min ‖s − s̄‖₂ over the expanded memory states."""
+        d, _ = self._tree.query(np.atleast_2d(np.asarray(states, dtype=float)), k=1)
+        return np.asarray(d, dtype=float).reshape(-1)
+
+    def nearest(self, states: np.ndarray) -> np.ndarray:
+        _, i = self._tree.query(np.atleast_2d(np.asarray(states, dtype=float)), k=1)
+        return np.asarray(i).reshape(-1)
+
+    def in_support(self, states: np.ndarray) -> np.ndarray:
+        return self.support_distance(states) <= self.epsilon
+
+    def score(self, states: np.ndarray) -> np.ndarray:
+        """f_score(s): relative progress; only meaningful where :meth:`in_support` holds."""
+        return np.asarray(self.estimator.score(np.atleast_2d(states)), dtype=float)
+
+
+def expand_anchors(anchors: Iterable[AnchorWindow], l: int, dt: float  # noqa: E741
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[AnchorWindow]]:
+    """The state–score pairs (s_{i,j}, j·Δt) for j ∈ {−l … l}, clipped at each trajectory's ends."""
+    states: list[np.ndarray] = []
+    scores: list[np.ndarray] = []
+    groups: list[np.ndarray] = []
+    used: list[AnchorWindow] = []
+    dim = None
+    for i, a in enumerate(anchors):
+        if dim is None:
+            dim = a.states.shape[1]
+        elif a.states.shape[1] != dim:
+            raise InvalidInput(f"anchor {a.node_id} has states of dimension {a.states.shape[1]}, others {dim}",
+                               field="anchors")
+        lo, hi = max(0, a.anchor_index - l), min(len(a.states), a.anchor_index + l + 1)
+        j = np.arange(lo, hi) - a.anchor_index
+        states.append(a.states[lo:hi])
+        scores.append(j * dt)
+        groups.append(np.full(hi - lo, i))
+        used.append(a)
+    if not used:
+        raise NoAdmissibleTarget("no anchor nodes: the next policy's memory bank returned nothing for this "
+                                 "subtask and observation, so there is no in-distribution region to bridge to",
+                                 details={"stage": "anchors"})
+    s, y, g = np.concatenate(states), np.concatenate(scores).astype(float), np.concatenate(groups)
+    return s, y, g, y == 0, used
+
+
+def build_distribution(anchors: Iterable[AnchorWindow] | Callable[[], Iterable[AnchorWindow]],
+                       config: BridgeConfig, estimator: ProgressEstimator | None = None) -> SpatialDistribution:
+    """Stage 1: expand the anchors, fit f_score, index S_ret for the support test."""
+    source = anchors() if callable(anchors) else anchors
+    s, y, g, is_anchor, used = expand_anchors(source, config.l, config.dt)
+    t0 = time.perf_counter()
+    est = estimator or make_estimator(config.estimator, c=config.svm_c, seed=config.seed)
+    est.fit(s, y, g)
+    fit_ms = (time.perf_counter() - t0) * 1e3
+    return SpatialDistribution(s, y, g, is_anchor, est, config.epsilon, used, fit_ms)
+
+
+def sample_candidates(dist: SpatialDistribution, n: int, scale: float, rng: np.random.Generator) -> np.ndarray:
+    """S_ret itself plus ``n`` Gaussian perturbations of random S_ret states.
+
+    Per-component σ = scale·ε/√d, so a perturbation's expected norm is about scale·ε: most samples stay
+    inside R_conf and explore it. Quaternions are renormalized and finger positions kept physical.
+    """
+    d = dist.states.shape[1]
+    base = dist.states[rng.integers(0, len(dist.states), size=n)]
+    noisy = base + rng.normal(size=(n, d)) * (scale * dist.epsilon / np.sqrt(d))
+    if d >= _R.stop:
+        q = noisy[:, _R]
+        noisy[:, _R] = q / np.maximum(np.linalg.norm(q, axis=1, keepdims=True), 1e-9)
+    if d >= _G.stop:
+        noisy[:, _G] = np.clip(noisy[:, _G], 0.0, 0.04)
+    return np.concatenate([dist.states, noisy])
+
+
+@dataclass(frozen=True)
+class AnchorEvidence:
+    node_id: str
+    trajectory_id: str
+    similarity: float
+    policy: str
+    n_expanded: int
+
+
+@dataclass
+class BridgePlan:
+    """The chosen handoff target s* and everything that justifies it."""
+
+    target_state: np.ndarray
+    target_score: float
+    support_distance: float
+    motion_cost: float
+    objective: float
+    current_state: np.ndarray
+    current_score: float
+    current_support_distance: float
+    epsilon: float
+    lambda_motion: float
+    estimator: str
+    anchors: list[AnchorEvidence]
+    n_candidates: int
+    n_admissible: int
+    rejected: dict[str, int]  # first failing constraint per candidate: support, feasibility:<why>, negative_score, path:<why>
+    violations: dict[str, int]  # every candidate counted under every constraint it violates
+    path: np.ndarray  # (m, d) waypoints from s_t to s*
+    build_ms: float
+    fit_ms: float
+
+    def summary(self) -> dict[str, Any]:
+        return {"target_score": self.target_score, "support_distance": self.support_distance,
+                "motion_cost": self.motion_cost, "n_candidates": self.n_candidates,
+                "n_admissible": self.n_admissible, "rejected": dict(self.rejected)}
+
+
+def select_target(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConfig,
+                  feasibility: FeasibilityCheck | None = None, motion_cost: MotionCost | None = None,
+                  candidates: np.ndarray | None = None, t_start: float | None = None) -> BridgePlan:
+    """Stages 2–3: score candidates, apply R_conf ∩ S_plan and f ≥ 0, take the best objective."""
+    t_start = time.perf_counter() if t_start is None else t_start
+    feasibility = feasibility or PandaFeasibility()
+    motion_cost = motion_cost or JointSpaceCost()
+    s_t = np.asarray(s_t, dtype=float).reshape(-1)
+    if s_t.shape[0] != dist.states.shape[1]:
+        raise InvalidInput(f"current state has dimension {s_t.shape[0]}, memory states {dist.states.shape[1]}",
+                           field="state")
+    candidates_are_sampled = candidates is None
+    if candidates is None:
+        rng = np.random.default_rng(config.seed)
+        candidates = sample_candidates(dist, config.n_candidates, config.sample_scale, rng)
+    cands = np.atleast_2d(np.asarray(candidates, dtype=float))
+    support = dist.support_distance(cands)
+    score = dist.score(cands)
+    feas = feasibility(cands)
+    in_support = support <= dist.epsilon
+    feasible = feas == ""
+    nonneg = score >= 0
+
+    violations: Counter[str] = Counter()
+    violations["support"] = int((~in_support).sum())
+    for reason, count in Counter(r for r in feas if r).items():
+        violations[f"feasibility:{reason}"] = count
+    violations["negative_score"] = int((~nonneg).sum())
+    rejected: Counter[str] = Counter()
+    rejected["support"] = int((~in_support).sum())
+    for reason, count in Counter(feas[in_support & ~feasible]).items():
+        rejected[f"feasibility:{reason}"] = count
+    rejected["negative_score"] = int((in_support & feasible & ~nonneg).sum())
+
+    admissible = in_support & feasible & nonneg
+    cost = motion_cost(s_t, cands)
+    if config.estimator == "nearest":
+        # Baseline without a progress model: the feasible *memory state* nearest to s_t (L2).
+        is_memory = np.zeros(len(cands), bool)
+        if candidates_are_sampled:
+            is_memory[: len(dist.states)] = True
+        else:
+            is_memory = dist.support_distance(cands) <= 1e-9
+        admissible = is_memory & feasible
+        objective = -np.linalg.norm(cands - s_t, axis=1)
+    else:
+        objective = score - config.lambda_motion * cost
+
+    order = np.flatnonzero(admissible)
+    order = order[np.argsort(-objective[order], kind="stable")]
+    chosen = -1
+    for idx in order:
+        why = path_rejection(s_t, cands[idx], feasibility, config.path_checks)
+        if not why:
+            chosen = int(idx)
+            break
+        rejected[why] += 1
+    counts = {k: v for k, v in rejected.items() if v}
+    if chosen < 0:
+        raise NoAdmissibleTarget(_no_target_reason(len(cands), counts, order.size),
+                                 details={"n_candidates": len(cands), "rejected": counts,
+                                          "violations": {k: v for k, v in violations.items() if v}})
+    target = cands[chosen]
+    path = np.linspace(s_t, target, config.path_checks + 1)
+    cur_support = float(dist.support_distance(s_t)[0])
+    evidence = [AnchorEvidence(a.node_id, a.trajectory_id, float(a.similarity), a.policy,
+                               int((dist.groups == i).sum())) for i, a in enumerate(dist.anchors)]
+    return BridgePlan(
+        target_state=target, target_score=float(score[chosen]), support_distance=float(support[chosen]),
+        motion_cost=float(cost[chosen]), objective=float(objective[chosen]), current_state=s_t,
+        current_score=float(dist.score(s_t)[0]), current_support_distance=cur_support,
+        epsilon=dist.epsilon, lambda_motion=config.lambda_motion, estimator=config.estimator,
+        anchors=evidence, n_candidates=len(cands), n_admissible=int(admissible.sum()), rejected=counts,
+        violations={k: v for k, v in violations.items() if v}, path=path,
+        build_ms=(time.perf_counter() - t_start) * 1e3, fit_ms=dist.fit_ms,
+    )
+
+
+def _no_target_reason(n: int, rejected: dict[str, int], n_admissible: int) -> str:
+    if n == 0:
+        return "no candidate states were generated (n_candidates = 0 and empty memory window)"
+    if rejected.get("support", 0) == n:
+        return (f"all {n} candidates lie outside the support region R_conf (farther than ε from every "
+                "retrieved memory state); increase bridge.epsilon or retrieve more anchors")
+    parts = ", ".join(f"{k}: {v}" for k, v in sorted(rejected.items(), key=lambda kv: -kv[1]))
+    if n_admissible:
+        return (f"the {n_admissible} admissible targets all failed the path check from the current state ({parts})")
+    main = max(rejected, key=lambda k: rejected[k])
+    hint = {"negative_score": "every supported, reachable candidate scores behind the anchors",
+            }.get(main, f"most candidates fail {main}")
+    return f"no admissible handoff target among {n} candidates — {hint} ({parts})"
+
+
+def build_bridge(anchors: Iterable[AnchorWindow] | Callable[[], Iterable[AnchorWindow]],
+                 s_t: np.ndarray, config: BridgeConfig | None = None, *,
+                 feasibility: FeasibilityCheck | None = None, motion_cost: MotionCost | None = None,
+                 estimator: ProgressEstimator | None = None) -> BridgePlan:
+    """All three stages: anchors + current state -> :class:`BridgePlan` (or NoAdmissibleTarget)."""
+    t0 = time.perf_counter()
+    config = config or BridgeConfig()
+    dist = build_distribution(anchors, config, estimator)
+    return select_target(dist, s_t, config, feasibility, motion_cost, t_start=t0)
+
+
+@dataclass(frozen=True)
+class Compatibility:
+    """How well a robot state fits a policy's in-distribution region (the compatibility check)."""
+
+    support_distance: float
+    epsilon: float
+    threshold: float  # accept_support · ε
+    progress_score: float
+    normalised: float  # exp(−d/ε) ∈ (0, 1]: 1 on a memory state, 0.37 at the support boundary
+    in_support: bool
+    verdict: str  # "in_distribution" | "out_of_distribution"
+    nearest_state: np.ndarray
+    n_memory_states: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"support_distance": self.support_distance, "epsilon": self.epsilon, "threshold": self.threshold,
+                "progress_score": self.progress_score, "normalised": self.normalised,
+                "in_support": self.in_support, "verdict": self.verdict, "n_memory_states": self.n_memory_states}
+
+
+def score_state(dist: SpatialDistribution, s: np.ndarray, accept_support: float = 1.0) -> Compatibility:
+    """Support distance, progress score and a verdict for one robot state against a distribution."""
+    s = np.asarray(s, dtype=float).reshape(1, -1)
+    d = float(dist.support_distance(s)[0])
+    threshold = accept_support * dist.epsilon
+    nearest = dist.states[int(dist.nearest(s)[0])]
+    return Compatibility(
+        support_distance=d, epsilon=dist.epsilon, threshold=threshold, progress_score=float(dist.score(s)[0]),
+        normalised=float(np.exp(-d / dist.epsilon)), in_support=d <= dist.epsilon,
+        verdict="in_distribution" if d <= threshold else "out_of_distribution",
+        nearest_state=nearest, n_memory_states=len(dist.states),
+    )
