@@ -87,6 +87,10 @@ class Grounder:
 
     # ----- objects ----------------------------------------------------------------------------
     def objects(self, np_: NounPhrase) -> list[str]:
+        if np_.name is not None:
+            if np_.name not in self.mentioned:
+                self.mentioned.append(np_.name)
+            return [np_.name]
         if np_.part is not None:
             return [self.part(np_)]
         cands = [o for o in self.scene.objects.values() if o.category == np_.category]
@@ -108,7 +112,7 @@ class Grounder:
         elif "side" in mods:
             mid = self._middle(cands) if len(cands) > 1 else None
             side = [o for o in cands if o.name != mid]
-            chosen = [max(side, key=lambda o: abs(o.position[1] - self._table_center_y()))] if side else []
+            chosen = [max(side, key=lambda o: abs(o.position[1] - self._table_center_y())).name] if side else []
         elif mods & {"left", "leftmost"}:
             chosen = [max(cands, key=lambda o: ys[o.name]).name]
         elif mods & {"right", "rightmost"}:
@@ -177,6 +181,9 @@ class Grounder:
         """(skill, target) for putting something on/in the phrase's object."""
         if np_.part is not None:
             return "pick_place_in", self.part(np_)
+        if np_.name is not None and np_.name in self.scene.regions:
+            kind = self.scene.regions[np_.name].kind
+            return ("pick_place_in" if kind in ("drawer", "container") else "pick_place_on"), np_.name
         owners = [o for o in self.objects(np_) if o != moving]
         self.mentioned = [m for m in self.mentioned if m not in owners]  # a destination is not "used up"
         if not owners:

@@ -32,6 +32,7 @@ class NounPhrase:
     # (relation, phrase): "on"/"in"/"from" constraints from reduced relatives
     constraints: tuple[tuple[str, NounPhrase], ...] = ()
     state: str | None = None  # "open"/"closed" when said ("the open drawer")
+    name: str | None = None  # already grounded to a scene object/region (set by the planner, not the parser)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,162 @@
+"""The agent's only way to the harness: an MCP client session, with every call recorded in a trace.
+
+``connect()`` opens an in-process session (no socket), a stdio session (spawns ``roboharness serve
+--stdio``) or a streamable-HTTP session. ``HarnessClient.call`` returns the tool's structured
+content, or raises :class:`ToolCallError` carrying the server's error envelope (code, message, field).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import sys
+import time
+from collections.abc import AsyncIterator, Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+class ToolCallError(RuntimeError):
+    def __init__(self, tool: str, envelope: dict[str, Any]):
+        self.tool = tool
+        self.code = str(envelope.get("code", "error"))
+        self.field = envelope.get("field")
+        self.envelope = envelope
+        super().__init__(f"{tool}: [{self.code}] {envelope.get('message', envelope)}")
+
+
+@dataclass
+class TraceEntry:
+    index: int
+    tool: str
+    arguments: dict[str, Any]
+    result: dict[str, Any] | None
+    error: dict[str, Any] | None
+    seconds: float
+    note: str = ""  # why the agent made the call (routing reasons etc.)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"index": self.index, "tool": self.tool, "arguments": self.arguments, "result": self.result,
+                "error": self.error, "seconds": round(self.seconds, 4), "note": self.note}
+
+
+@dataclass
+class Trace:
+    seed: int
+    meta: dict[str, Any] = field(default_factory=dict)
+    entries: list[TraceEntry] = field(default_factory=list)
+    decisions: list[dict[str, Any]] = field(default_factory=list)
+
+    def save(self, path: Path) -> Path:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        payload = {"seed": self.seed, "meta": self.meta, "decisions": self.decisions,
+                   "calls": [e.to_dict() for e in self.entries]}
+        path.write_text(json.dumps(payload, indent=1, default=_jsonable))
+        return path
+
+    @staticmethod
+    def load(path: Path) -> dict[str, Any]:
+        return json.loads(Path(path).read_text())
+
+
+def _jsonable(v: Any) -> Any:
+    try:
+        import numpy as np
+
+        if isinstance(v, np.ndarray):
+            return v.tolist()
+        if isinstance(v, np.generic):
+            return v.item()
+    except ImportError:  # pragma: no cover
+        pass
+    return str(v)
+
+
+def _content_text(result: Any) -> str:
+    parts = []
+    for c in getattr(result, "content", []) or []:
+        text = getattr(c, "text", None)
+        if text:
+            parts.append(text)
+    return "\n".join(parts)
+
+
+class HarnessClient:
+    """Wraps an entered ``mcp.Client``; records every call into ``trace``."""
+
+    def __init__(self, client: Any, trace: Trace, on_progress: Callable[[str, float, float | None, str | None], None]
+                 | None = None):
+        self._client = client
+        self.trace = trace
+        self._on_progress = on_progress
+
+    async def call(self, tool: str, arguments: dict[str, Any] | None = None, *, note: str = "",
+                   timeout_s: float | None = 900.0) -> dict[str, Any]:
+        arguments = dict(arguments or {})
+        t0 = time.perf_counter()
+
+        async def progress(done: float, total: float | None, message: str | None) -> None:
+            if self._on_progress is not None:
+                self._on_progress(tool, done, total, message)
+
+        result = await self._client.call_tool(tool, arguments, read_timeout_seconds=timeout_s,
+                                              progress_callback=progress)
+        dt = time.perf_counter() - t0
+        structured = getattr(result, "structured_content", None)
+        if getattr(result, "is_error", False):
+            envelope = structured if isinstance(structured, dict) and structured else None
+            if envelope is None:
+                text = _content_text(result)
+                try:
+                    envelope = json.loads(text)
+                except (json.JSONDecodeError, TypeError):
+                    envelope = {"code": "error", "message": text}
+            envelope = envelope.get("error", envelope) if isinstance(envelope, dict) else {"message": str(envelope)}
+            self.trace.entries.append(TraceEntry(len(self.trace.entries), tool, arguments, None, envelope, dt, note))
+            raise ToolCallError(tool, envelope)
+        if structured is None:
+            text = _content_text(result)
+            try:
+                structured = json.loads(text)
+            except (json.JSONDecodeError, TypeError):
+                structured = {"text": text}
+        self.trace.entries.append(TraceEntry(len(self.trace.entries), tool, arguments, structured, None, dt, note))
+        return structured
+
+    async def read_resource(self, uri: str) -> list[Any]:
+        result = await self._client.read_resource(uri)
+        return list(result.contents)
+
+    async def list_tools(self) -> list[str]:
+        result = await self._client.list_tools()
+        return [t.name for t in result.tools]
+
+
+@contextlib.asynccontextmanager
+async def connect(transport: str = "memory", *, url: str | None = None, env: dict[str, str] | None = None,
+                  server: Any = None) -> AsyncIterator[Any]:
+    """An entered ``mcp.Client``: 'memory' (in-process), 'stdio' (spawned server) or 'http' (url)."""
+    from mcp import Client
+
+    if transport == "memory":
+        if server is None:
+            from server.mcp_app import build_mcp_server
+
+            server = build_mcp_server()
+        target: Any = server
+    elif transport == "stdio":
+        from mcp import StdioServerParameters
+
+        import os
+
+        target = StdioServerParameters(command=sys.executable, args=["-m", "server.cli", "serve", "--stdio"],
+                                       env={**os.environ, **(env or {})})
+    elif transport == "http":
+        if not url:
+            raise ValueError("transport 'http' needs url= (e.g. http://127.0.0.1:8765/mcp)")
+        target = url
+    else:
+        raise ValueError(f"unknown transport {transport!r}: memory, stdio or http")
+    async with Client(target) as client:
+        yield client

@@ -1,0 +1,126 @@
+"""Routing: which policy gets a subtask, from cards, execution statistics and understanding checks.
+
+Pure functions over the evidence the agent gathered through tools, so the rule is testable and its
+reasons are printed into the trace.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass
+class PolicyInfo:
+    name: str
+    type: str
+    skills: tuple[str, ...]
+    objects: tuple[str, ...] = ()  # known object categories, empty = not restricted by the card
+    uses_images: bool = False
+    uses_poses: bool = True
+
+
+@dataclass
+class Evidence:
+    """What the agent knows when routing one subtask (all from tool results)."""
+
+    skill: str
+    obj_category: str
+    stats: dict[str, tuple[int, int]] = field(default_factory=dict)  # policy -> (successes, failures)
+    semantic: dict[str, float] = field(default_factory=dict)  # policy -> similarity in [0, 1]
+    visual: dict[str, float] = field(default_factory=dict)
+    input_quality_ok: bool = True
+    pose_uncertainty_ok: bool = True
+    excluded: dict[str, str] = field(default_factory=dict)  # policy -> why (failed, out of competence)
+    rules: list[dict[str, Any]] = field(default_factory=list)  # harness routing rules (evolution)
+
+
+@dataclass(frozen=True)
+class Choice:
+    policy: str
+    score: float
+    reasons: tuple[str, ...]
+    ranking: tuple[tuple[str, float], ...]
+
+
+def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
+    fm = card.get("front_matter", card)
+    caps = fm.get("capabilities", {}) or {}
+    interface = fm.get("interface", {}) or {}
+    keys = [str(k) for k in (interface.get("observation_keys") or [])]
+    return PolicyInfo(
+        name=fm["name"],
+        type=str(fm.get("type", "")),
+        skills=tuple(caps.get("skills", []) or fm.get("skills", []) or ()),
+        objects=tuple(caps.get("objects", []) or ()),
+        uses_images=any("image" in k or "rgb" in k for k in keys),
+        uses_poses=any("pose" in k or "perception" in k for k in keys) or fm.get("type") == "tamp",
+    )
+
+
+def beta_mean(s: int, f: int) -> float:
+    return (1 + s) / (2 + s + f)
+
+
+def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool = True) -> Choice:
+    """Score every admissible policy; highest wins, ties by name. Raises LookupError when none is left."""
+    ranking: list[tuple[str, float, list[str]]] = []
+    for p in sorted(policies, key=lambda p: p.name):
+        if p.name in ev.excluded:
+            continue
+        reasons: list[str] = []
+        if p.skills and ev.skill not in p.skills:
+            continue
+        score = 1.0
+        reasons.append(f"card lists skill {ev.skill}")
+        if p.objects:
+            if ev.obj_category in p.objects:
+                score += 0.3
+                reasons.append(f"card lists object {ev.obj_category}")
+            else:
+                score -= 0.5
+                reasons.append(f"{ev.obj_category} not among the card's objects")
+        s, f = ev.stats.get(p.name, (0, 0))
+        if s + f:
+            m = beta_mean(s, f)
+            score += 1.5 * (m - 0.5)
+            reasons.append(f"history {s}/{s + f} successes (posterior mean {m:.2f})")
+        if use_understanding:
+            if p.name in ev.semantic:
+                score += 0.5 * ev.semantic[p.name]
+                reasons.append(f"semantic similarity {ev.semantic[p.name]:.2f}")
+            if p.name in ev.visual:
+                score += 0.3 * ev.visual[p.name]
+                reasons.append(f"visual similarity {ev.visual[p.name]:.2f}")
+            if not ev.input_quality_ok and p.uses_images and not p.uses_poses:
+                score -= 0.6
+                reasons.append("image quality low and the policy acts from images")
+            if not ev.pose_uncertainty_ok and p.uses_poses and not p.uses_images:
+                score -= 0.6
+                reasons.append("pose estimates unstable and the policy plans from poses")
+        for rule in ev.rules:
+            if _rule_applies(rule, ev):
+                if rule.get("prefer") == p.name:
+                    score += float(rule.get("weight", 1.0))
+                    reasons.append(f"rule {rule.get('id', '?')}: prefer {p.name}")
+                if rule.get("avoid") == p.name:
+                    score -= float(rule.get("weight", 1.0))
+                    reasons.append(f"rule {rule.get('id', '?')}: avoid {p.name}")
+        ranking.append((p.name, score, reasons))
+    if not ranking:
+        why = "; ".join(f"{k}: {v}" for k, v in ev.excluded.items()) or "no card lists this skill"
+        raise LookupError(f"no policy left for {ev.skill} {ev.obj_category} ({why})")
+    ranking.sort(key=lambda r: (-r[1], r[0]))
+    best = ranking[0]
+    return Choice(best[0], best[1], tuple(best[2]), tuple((n, round(s, 3)) for n, s, _ in ranking))
+
+
+def _rule_applies(rule: dict[str, Any], ev: Evidence) -> bool:
+    when = rule.get("when", {}) or {}
+    if "skill" in when and when["skill"] != ev.skill:
+        return False
+    if "object" in when and when["object"] != ev.obj_category:
+        return False
+    if "input_quality_ok" in when and bool(when["input_quality_ok"]) != ev.input_quality_ok:
+        return False
+    return True

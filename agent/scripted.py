@@ -1,0 +1,227 @@
+"""The deterministic scripted agent: what an LLM planner would do, through the same MCP tools.
+
+One episode: start a session → read the policy cards → parse the instruction → describe the scene →
+ground the steps into subtasks (inserting prerequisites) → for each subtask route to a policy,
+check state compatibility at a handoff and bridge if needed, run the policy, verify, recover
+(retry, reroute) → report. It sees only what tools return; the final goal status is read once,
+after the episode, for the report only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from agent.client import HarnessClient, ToolCallError
+from agent.grounding import GroundingError, category_of, ground, scene_from_description
+from agent.parsing import ParseError, parse
+from agent.planning import expand_swaps
+from agent.routing import Evidence, PolicyInfo, policy_info_from_card, route
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    use_understanding: bool = True
+    use_bridge: bool = True
+    use_evolution: bool = True
+    only_policy: str | None = None  # single-policy ablation: every subtask to this policy
+    retries_per_policy: int = 1
+    max_steps: int = 400
+    failures_before_evolution: int = 2
+
+    @staticmethod
+    def ablation(name: str) -> AgentConfig:
+        if name == "full":
+            return AgentConfig()
+        if name == "no_understanding":
+            return AgentConfig(use_understanding=False)
+        if name == "no_bridge":
+            return AgentConfig(use_bridge=False)
+        if name == "no_evolution":
+            return AgentConfig(use_evolution=False)
+        if name.startswith("only:"):
+            return AgentConfig(only_policy=name.split(":", 1)[1], use_bridge=False)
+        raise ValueError(f"unknown ablation {name!r}: full, no_understanding, no_bridge, no_evolution, only:<policy>")
+
+
+@dataclass
+class SubtaskOutcome:
+    skill: str
+    obj: str
+    target: str | None
+    instruction: str
+    policy: str | None
+    success: bool
+    attempts: list[dict[str, Any]] = field(default_factory=list)
+    bridge: dict[str, Any] | None = None
+    routing: dict[str, Any] | None = None
+
+
+@dataclass
+class EpisodeReport:
+    suite: str
+    task: str
+    seed: int
+    instruction: str
+    subtasks: list[SubtaskOutcome]
+    success: bool | None = None
+    progress: float | None = None
+    error: str | None = None
+    session_id: str | None = None
+    artifacts: dict[str, str] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "suite": self.suite, "task": self.task, "seed": self.seed, "instruction": self.instruction,
+            "success": self.success, "progress": self.progress, "error": self.error,
+            "session_id": self.session_id, "artifacts": self.artifacts,
+            "subtasks": [s.__dict__ for s in self.subtasks],
+        }
+
+
+Log = Callable[[str], None]
+
+
+class ScriptedAgent:
+    def __init__(self, client: HarnessClient, config: AgentConfig = AgentConfig(), log: Log | None = None):
+        self.c = client
+        self.cfg = config
+        self.log = log or (lambda msg: None)
+        self.policies: list[PolicyInfo] = []
+        self.failures: dict[tuple[str, str, str], int] = {}
+
+    # ----- the episode ------------------------------------------------------------------------
+    async def run_episode(self, suite: str, task: str, seed: int, perturbation: dict[str, Any] | None = None,
+                          record_video: bool = False) -> EpisodeReport:
+        args: dict[str, Any] = {"suite": suite, "task": task, "seed": seed}
+        if perturbation:
+            args["perturbation"] = perturbation
+        if record_video:
+            args["record"] = True
+        started = await self.c.call("start_session", args, note="start the episode")
+        sid = started["session_id"]
+        instruction = started.get("instruction") or started.get("task", {}).get("instruction", "")
+        report = EpisodeReport(suite, task, seed, instruction, [], session_id=sid)
+        self.log(f"instruction: {instruction}")
+        try:
+            await self._load_policies()
+            plan = await self._plan(sid, instruction)
+            self.log(f"plan: {len(plan)} subtasks")
+            previous: str | None = None
+            for k, (skill, obj, target, text) in enumerate(plan):
+                self.log(f"[{k + 1}/{len(plan)}] {text}")
+                out = await self._do_subtask(sid, skill, obj, target, text, previous)
+                report.subtasks.append(out)
+                if out.success:
+                    previous = out.policy
+                else:
+                    self.log(f"    failed after {len(out.attempts)} attempts; continuing with the next subtask")
+                    previous = out.policy
+        except (ParseError, GroundingError) as exc:
+            report.error = f"{type(exc).__name__}: {exc}"
+            self.log(f"cannot plan: {exc}")
+        finally:
+            status = await self.c.call("get_goal_status", {"session_id": sid},
+                                       note="evaluation only: read after the episode, not used for decisions")
+            report.success = bool(status.get("success"))
+            report.progress = float(status.get("progress", 0.0))
+        return report
+
+    async def _load_policies(self) -> None:
+        listed = await self.c.call("list_policies", {}, note="read the policy library")
+        self.policies = []
+        for p in listed.get("policies", []):
+            card = await self.c.call("get_policy_card", {"name": p["name"]}, note="read the card")
+            self.policies.append(policy_info_from_card(card))
+        if self.cfg.only_policy:
+            self.policies = [p for p in self.policies if p.name == self.cfg.only_policy]
+            if not self.policies:
+                raise ValueError(f"no policy {self.cfg.only_policy!r} in the library")
+
+    async def _scene(self, sid: str) -> Any:
+        desc = await self.c.call("describe_scene", {"session_id": sid}, note="ground referring expressions")
+        return scene_from_description(desc)
+
+    async def _plan(self, sid: str, instruction: str) -> list[tuple[str, str, str | None, str]]:
+        steps = parse(instruction)
+        scene = await self._scene(sid)
+        steps = expand_swaps(steps, scene)
+        grounded = ground(steps, scene)
+        self.c.trace.decisions.append({"kind": "plan", "instruction": instruction,
+                                       "subtasks": [g.__dict__ for g in grounded]})
+        return [(g.skill, g.obj, g.target, g.instruction) for g in grounded]
+
+    # ----- one subtask ------------------------------------------------------------------------
+    async def _do_subtask(self, sid: str, skill: str, obj: str, target: str | None, text: str,
+                          previous: str | None) -> SubtaskOutcome:
+        out = SubtaskOutcome(skill, obj, target, text, None, False)
+        ev = await self._evidence(sid, skill, obj, text)
+        while True:
+            try:
+                choice = route(self.policies, ev, use_understanding=self.cfg.use_understanding)
+            except LookupError as exc:
+                self.log(f"    no policy left: {exc}")
+                return out
+            out.policy = choice.policy
+            out.routing = {"policy": choice.policy, "reasons": list(choice.reasons), "ranking": list(choice.ranking)}
+            self.c.trace.decisions.append({"kind": "route", "subtask": text, **out.routing})
+            self.log(f"    → {choice.policy} ({'; '.join(choice.reasons[:3])})")
+            if self.cfg.use_bridge and previous is not None and previous != choice.policy:
+                out.bridge = await self._handoff(sid, choice.policy, skill, obj, target, text)
+            for attempt in range(1 + self.cfg.retries_per_policy):
+                result = await self._run(sid, choice.policy, skill, obj, target, text)
+                out.attempts.append({"policy": choice.policy, **{k: result.get(k) for k in
+                                     ("success", "steps", "failure_reason", "clipped_actions")}})
+                if result.get("success"):
+                    out.success = True
+                    return out
+                reason = str(result.get("failure_reason") or "")
+                key = (choice.policy, skill, category_of(obj))
+                self.failures[key] = self.failures.get(key, 0) + 1
+                if "competence" in reason:
+                    break  # the policy says it cannot: retrying is pointless
+                self.log(f"    attempt {attempt + 1} failed ({reason or 'goal not reached'})")
+            ev.excluded[choice.policy] = out.attempts[-1].get("failure_reason") or "failed"
+            previous = choice.policy
+
+    async def _run(self, sid: str, policy: str, skill: str, obj: str, target: str | None, text: str) -> dict[str, Any]:
+        subtask = {"skill": skill, "obj": obj, "target": target, "instruction": text}
+        try:
+            return await self.c.call("run_policy", {"session_id": sid, "policy": policy, "subtask": subtask,
+                                                    "max_steps": self.cfg.max_steps}, note=f"execute with {policy}")
+        except ToolCallError as exc:
+            if exc.code == "out_of_competence":
+                return {"success": False, "failure_reason": f"out_of_competence: {exc.envelope.get('message')}"}
+            raise
+
+    async def _evidence(self, sid: str, skill: str, obj: str, text: str) -> Evidence:
+        ev = Evidence(skill=skill, obj_category=category_of(obj))
+        stats = await self.c.call("policy_statistics", {"skill": skill}, note="execution history for routing")
+        for row in stats.get("rows", []):
+            name = row.get("policy")
+            s, f = int(row.get("successes", 0)), int(row.get("failures", 0))
+            ps, pf = ev.stats.get(name, (0, 0))
+            ev.stats[name] = (ps + s, pf + f)
+        if not self.cfg.use_understanding:
+            return ev
+        sem = await self.c.call("check_semantic_context", {"instruction": text}, note="which policy's language fits")
+        ev.semantic = {r["policy"]: float(r["score"]) for r in sem.get("per_policy", [])}
+        quality = await self.c.call("check_input_quality", {"session_id": sid}, note="is the camera image usable")
+        ev.input_quality_ok = quality.get("verdict", "ok") in ("ok", "good", "pass", True)
+        return ev
+
+    async def _handoff(self, sid: str, policy: str, skill: str, obj: str, target: str | None,
+                       text: str) -> dict[str, Any]:
+        score = await self.c.call("score_state", {"session_id": sid, "policy": policy, "instruction": text},
+                                  note="state–policy compatibility at a handoff")
+        if score.get("compatible"):
+            return {"built": False, "reason": "state already in the next policy's support", "score": score}
+        try:
+            bridge = await self.c.call("build_bridge", {"session_id": sid, "policy": policy, "instruction": text},
+                                       note="Memory Bridge to the next policy's in-distribution region")
+        except ToolCallError as exc:
+            return {"built": False, "reason": str(exc)}
+        executed = await self.c.call("execute_bridge", {"session_id": sid, "bridge_id": bridge["bridge_id"]},
+                                     note="move to the handoff state")
+        return {"built": True, "bridge": bridge, "executed": executed}

@@ -1,0 +1,104 @@
+"""Grounding parsed steps in crafted scenes (as the scene-description tool reports them)."""
+
+import pytest
+
+from agent.grounding import GroundingError, ground, scene_from_description
+from agent.parsing import parse
+from agent.planning import expand_swaps
+
+
+def scene(objects, regions=()):
+    return scene_from_description({
+        "objects": [{"name": n, "position": p, **extra} for n, p, extra in objects],
+        "regions": [{"name": n, "owner": o, **extra} for n, o, extra in regions],
+    })
+
+
+CABINET = [("wooden_cabinet_1_top_region", "wooden_cabinet_1", {"state": "closed"}),
+           ("wooden_cabinet_1_middle_region", "wooden_cabinet_1", {"state": "closed"}),
+           ("wooden_cabinet_1_top_side", "wooden_cabinet_1", {})]
+
+
+def plan(instruction, sc):
+    return [(g.skill, g.obj, g.target) for g in ground(expand_swaps(parse(instruction), sc), sc)]
+
+
+def test_middle_bowl_goes_in_the_drawer_and_the_remaining_ones_on_the_plate():
+    sc = scene([("akita_black_bowl_1", [0.0, 0.25, 0.9], {}), ("akita_black_bowl_2", [0.05, 0.02, 0.9], {}),
+                ("akita_black_bowl_3", [0.0, -0.22, 0.9], {}), ("plate_1", [0.1, 0.1, 0.9], {}),
+                ("wooden_cabinet_1", [-0.1, -0.35, 0.9], {})], CABINET)
+    assert plan("Open the top drawer of the cabinet, place the middle bowl inside it, and place the remaining "
+                "bowls on the plate.", sc) == [
+        ("open", "wooden_cabinet_1_top_region", None),
+        ("pick_place_in", "akita_black_bowl_2", "wooden_cabinet_1_top_region"),
+        ("pick_place_on", "akita_black_bowl_1", "plate_1"),
+        ("pick_place_on", "akita_black_bowl_3", "plate_1"),
+    ]
+
+
+def test_a_closed_drawer_is_opened_before_putting_into_it_and_the_drawer_means_that_one():
+    sc = scene([("akita_black_bowl_1", [0.0, 0.1, 0.9], {}), ("ketchup_1", [0.1, 0.0, 0.9], {}),
+                ("plate_1", [0.0, -0.1, 0.9], {}), ("wooden_cabinet_1", [-0.1, -0.35, 0.9], {})], CABINET)
+    assert plan("Place the bowl in the top drawer, close the drawer, and place the ketchup on the plate.", sc) == [
+        ("open", "wooden_cabinet_1_top_region", None),
+        ("pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region"),
+        ("close", "wooden_cabinet_1_top_region", None),
+        ("pick_place_on", "ketchup_1", "plate_1"),
+    ]
+
+
+def test_objects_are_told_apart_by_what_they_stand_on():
+    sc = scene([("akita_black_bowl_1", [-0.1, -0.3, 1.1], {"on": "wooden_cabinet_1_top_side"}),
+                ("akita_black_bowl_2", [0.1, 0.2, 0.95], {"on": "flat_stove_1_cook_region"}),
+                ("glazed_rim_porcelain_ramekin_1", [0.0, 0.0, 0.9], {}), ("plate_1", [0.1, -0.1, 0.9], {}),
+                ("cookies_1", [0.05, 0.1, 0.9], {}), ("flat_stove_1", [0.1, 0.2, 0.9], {}),
+                ("wooden_cabinet_1", [-0.1, -0.3, 0.9], {})],
+               CABINET + [("flat_stove_1_cook_region", "flat_stove_1", {})])
+    assert plan("Stack the bowl on the cabinet onto the ramekin, place the bowl on the stove onto the plate, and "
+                "place the cookies on the cabinet.", sc) == [
+        ("pick_place_on", "akita_black_bowl_1", "glazed_rim_porcelain_ramekin_1"),
+        ("pick_place_on", "akita_black_bowl_2", "plate_1"),
+        ("pick_place_on", "cookies_1", "wooden_cabinet_1_top_side"),
+    ]
+
+
+def test_the_open_drawer_is_found_by_its_state():
+    regions = [("wooden_cabinet_1_top_region", "wooden_cabinet_1", {"state": "open"}),
+               ("wooden_cabinet_1_middle_region", "wooden_cabinet_1", {"state": "closed"})]
+    sc = scene([("akita_black_bowl_1", [-0.1, -0.3, 0.95], {"inside": "wooden_cabinet_1_top_region"}),
+                ("cookies_1", [0.1, 0.0, 0.9], {}), ("plate_1", [0.0, 0.1, 0.9], {}),
+                ("wooden_cabinet_1", [-0.1, -0.3, 0.9], {})], regions)
+    assert plan("Retrieve the Akita black bowl from the open top drawer of the wooden cabinet and place it on the "
+                "plate, and place the cookies in the open drawer.", sc) == [
+        ("pick_place_on", "akita_black_bowl_1", "plate_1"),
+        ("pick_place_in", "cookies_1", "wooden_cabinet_1_top_region"),
+    ]
+
+
+def test_side_and_center_bowl():
+    sc = scene([("akita_black_bowl_1", [0.0, 0.02, 0.9], {}), ("akita_black_bowl_2", [0.0, 0.28, 0.9], {}),
+                ("plate_1", [0.1, -0.1, 0.9], {}), ("wooden_cabinet_1", [-0.1, -0.35, 0.9], {})], CABINET)
+    assert plan("Place the side bowl on the cabinet, the center bowl on the plate.", sc) == [
+        ("pick_place_on", "akita_black_bowl_2", "wooden_cabinet_1_top_side"),
+        ("pick_place_on", "akita_black_bowl_1", "plate_1"),
+    ]
+
+
+def test_swap_goes_through_a_free_buffer_region_and_other_means_the_unmentioned_bowl():
+    regions = [("main_table_left_region", "", {"position": [0.0, 0.2, 0.9]}),
+               ("main_table_popcorn_region", "", {"position": [0.0, -0.2, 0.9]}),
+               ("main_table_buffer_region", "", {"position": [0.15, 0.0, 0.9]})] + CABINET
+    sc = scene([("akita_black_bowl_1", [0.0, 0.21, 0.9], {}), ("akita_black_bowl_2", [-0.15, 0.0, 0.9], {}),
+                ("popcorn_1", [0.01, -0.19, 0.9], {}), ("wooden_cabinet_1", [-0.1, -0.4, 0.9], {})], regions)
+    # akita_black_bowl_2 stands near no free region: the buffer must be the one nobody occupies
+    got = plan("Switch the position of the left bowl and popcorn, and collect the other bowl on the cabinet.", sc)
+    assert got[:3] == [("pick_place_on", "akita_black_bowl_1", "main_table_buffer_region"),
+                       ("pick_place_on", "popcorn_1", "main_table_left_region"),
+                       ("pick_place_on", "akita_black_bowl_1", "main_table_popcorn_region")]
+    assert got[3] == ("pick_place_on", "akita_black_bowl_2", "wooden_cabinet_1_top_side")
+
+
+def test_missing_object_is_a_clear_grounding_error():
+    sc = scene([("plate_1", [0.0, 0.0, 0.9], {})])
+    with pytest.raises(GroundingError, match="no 'the ketchup'"):
+        plan("Put the ketchup on the plate.", sc)
