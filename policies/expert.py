@@ -1,0 +1,134 @@
+"""The privileged scripted expert: solves LIBERO skills from the simulator's *true* state.
+
+It exists only to generate demonstrations (behaviour cloning) and to measure what the motion
+primitives can do. It reads ``session.ground_truth()`` — true poses and the MuJoCo model — which no
+agent-facing policy may see, so it is deliberately **not** in ``policies.registry`` and no tool can
+load it.
+
+    expert = PrivilegedExpert(session)
+    expert.check(subtask, obs); expert.reset(subtask, obs)
+    while (a := expert.act(obs)) is not None: obs = session.step(a)
+
+Skills: pick_place_on / pick_place_in (bowl, cream cheese, generic small objects, wine bottle),
+open / close (wooden-cabinet drawers, microwave door), turn_on / turn_off (flat stove knob).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from core.errors import OutOfCompetence
+from policies import primitives as P
+from policies.expert_scene import SceneTruth
+from sim.port import SimSession
+from sim.subtasks import Subtask
+from sim.types import Observation
+
+EXPERT_NAME = "privileged_expert"
+
+
+class PrivilegedExpert:
+    """Scripted expert over ground truth. Implements the Policy port but is never registered."""
+
+    name = EXPERT_NAME
+
+    def __init__(self, session: SimSession, *, clearance: P.Clearance | None = None):
+        self.session = session
+        self.clearance = clearance or P.Clearance()
+        self._exec: P.MotionExecutor | None = None
+        self.ctx: P.MotionContext | None = None
+
+    def _truth(self) -> SceneTruth:
+        return SceneTruth(self.session.ground_truth())
+
+    # ----- the port -------------------------------------------------------------------------------
+
+    def check(self, subtask: Subtask, obs: Observation) -> None:
+        truth = self._truth()
+        if subtask.skill in ("pick_place_on", "pick_place_in"):
+            if not truth.has_body(subtask.obj):
+                raise OutOfCompetence(f"no object {subtask.obj!r} in this scene")
+            if subtask.target is None or not (truth.has_body(subtask.target) or truth.has_site(subtask.target)):
+                raise OutOfCompetence(f"no target {subtask.target!r} in this scene")
+        elif subtask.skill in ("open", "close"):
+            if truth.articulation_for(subtask.obj) is None:
+                raise OutOfCompetence(f"no drawer or door joint found for {subtask.obj!r}")
+        elif subtask.skill in ("turn_on", "turn_off"):
+            if truth.knob_for(subtask.obj) is None:
+                raise OutOfCompetence(f"no knob joint found for {subtask.obj!r}")
+
+    def reset(self, subtask: Subtask, obs: Observation) -> None:
+        self.check(subtask, obs)
+        self.ctx = P.MotionContext(obs)
+        plan: Callable[[P.MotionContext], P.Motion] = {
+            "pick_place_on": lambda c: self._pick_place(c, subtask, inside=False),
+            "pick_place_in": lambda c: self._pick_place(c, subtask, inside=True),
+            "open": lambda c: self._articulate(c, subtask, opening=True),
+            "close": lambda c: self._articulate(c, subtask, opening=False),
+            "turn_on": lambda c: self._knob(c, subtask, on=True),
+            "turn_off": lambda c: self._knob(c, subtask, on=False),
+        }[subtask.skill]
+        self._exec = P.MotionExecutor(self.ctx, plan(self.ctx))
+
+    def act(self, obs: Observation) -> np.ndarray | None:
+        if self._exec is None:
+            raise RuntimeError("reset() the expert before act()")
+        return self._exec.act(obs)
+
+    # ----- skills ---------------------------------------------------------------------------------
+
+    def _pick_place(self, ctx: P.MotionContext, st: Subtask, inside: bool) -> P.Motion:
+        """Grasp with an object-specific grasp, carry at the safe height, set it on/in the target."""
+        from policies.expert_grasps import grasp_for
+
+        truth = self._truth()
+        grasp = grasp_for(truth, st.obj)
+        origin = truth.body_pos(st.obj)
+        # How high the object's origin sits above the surface it rests on (kept when placing).
+        rest_height = origin[2] - truth.ray_down(origin + [0, 0, 0.005], exclude_body=st.obj)
+        held = yield from P.approach_and_grasp(ctx, grasp.pose, self.clearance)
+        if not held:
+            return False
+        yield from P.lift_to(ctx, grasp.pose.pos[2] + self.clearance.lift, speed=0.7)
+        truth = self._truth()
+        obj_now = truth.body_pos(st.obj)
+        offset = obj_now - ctx.eef.pos  # object origin relative to the grip site, while held
+        assert st.target is not None
+        target_xy, surface_z = truth.target_surface(st.target, inside=inside, held=st.obj)
+        obj_z = surface_z + rest_height + 0.01
+        hand = ctx.eef.at([target_xy[0] - offset[0], target_xy[1] - offset[1], obj_z - offset[2]])
+        hand = P.Pose(hand.pos, grasp.pose.quat)
+        yield from P.place(ctx, hand, self.clearance)
+        yield from P.lift_to(ctx, max(ctx.eef.pos[2], self.clearance.safe_z - 0.05))
+        return True
+
+    def _articulate(self, ctx: P.MotionContext, st: Subtask, opening: bool) -> P.Motion:
+        truth = self._truth()
+        art = truth.articulation_for(st.obj)
+        assert art is not None
+        if art.kind == "drawer":
+            handle = P.Pose(art.handle_pos, P.horizontal_quat(np.arctan2(-art.open_dir[1], -art.open_dir[0])))
+            if opening:
+                travel = max(0.0, art.open_travel - 0.0)
+                ok = yield from P.pull_handle(ctx, handle, art.open_dir, travel)
+            else:
+                # Push on the drawer front at handle height, from outside, back to its closed place.
+                contact = handle.at(art.handle_pos - art.open_dir * 0.005)
+                closed_travel = art.closed_travel + 0.02
+                ok = yield from P.push_from(ctx, contact, -art.open_dir, closed_travel)
+            yield from P.lift_to(ctx, max(ctx.eef.pos[2], 1.1))
+            return ok
+        raise OutOfCompetence(f"no motion for articulation kind {art.kind!r}")
+
+    def _knob(self, ctx: P.MotionContext, st: Subtask, on: bool) -> P.Motion:
+        truth = self._truth()
+        knob = truth.knob_for(st.obj)
+        assert knob is not None
+        q = knob.qpos
+        # Turn on: counter-clockwise past 0.5 rad; turn off: clockwise down onto the lower stop.
+        angle = (0.95 - q) if on else -(q + 0.35)
+        grasp = P.top_down_pose(knob.grasp_pos, yaw=knob.yaw)
+        ok = yield from P.turn_knob(ctx, grasp, angle)
+        return ok
