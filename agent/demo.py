@@ -1,0 +1,47 @@
+"""`roboharness demo`: one roboharness_lh episode, end to end through MCP, with progress output."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+DEFAULT_SUITE = "roboharness_lh"
+
+
+def run_demo(task: str | None = None, seed: int = 0, out_dir: str = "runs/demo", transport: str = "memory") -> int:
+    from agent.episode import run_episode
+
+    t0 = time.perf_counter()
+
+    def log(msg: str) -> None:
+        print(f"[{time.perf_counter() - t0:7.1f}s] {msg}", flush=True)
+
+    last = {"t": 0.0}
+
+    def progress(tool: str, done: float, total: float | None, message: str | None) -> None:
+        now = time.perf_counter()
+        if now - last["t"] < 2.0 and not (total and done >= total):
+            return  # one line every two seconds is enough on a terminal
+        last["t"] = now
+        frac = f"{done:.0f}/{total:.0f}" if total else f"{done:.0f}"
+        print(f"           {tool}: {frac} {message or ''}", flush=True)
+
+    if task is None:
+        from sim.suites import list_tasks
+
+        task = list_tasks(DEFAULT_SUITE)[0].name
+    out = Path(out_dir) / f"{task}-seed{seed}"
+    log(f"RoboHarness demo: {DEFAULT_SUITE}/{task}, seed {seed}, MCP transport '{transport}'")
+    report = run_episode(DEFAULT_SUITE, task, seed, transport=transport, out_dir=out, record_video=True,
+                         log=log, on_progress=progress)
+    log(f"result: {'SUCCESS' if report.success else 'FAILURE'}, progress {report.progress or 0:.2f}")
+    for name, path in report.artifacts.items():
+        log(f"{name}: {path}")
+    print()
+    print(Path(report.artifacts["report"]).read_text() if "report" in report.artifacts else "")
+    return 0 if report.error is None else 1
+
+
+if __name__ == "__main__":
+    sys.exit(run_demo())
