@@ -1,0 +1,25 @@
+import pytest
+
+from tools.evolution.validation import PairedResult, mcnemar_exact
+
+
+def test_mcnemar_exact_known_values():
+    assert mcnemar_exact(0, 0) == 1.0
+    assert mcnemar_exact(5, 0) == pytest.approx(2 / 32)
+    assert mcnemar_exact(3, 3) == 1.0
+    assert mcnemar_exact(1, 9) == mcnemar_exact(9, 1)
+
+
+def test_keep_only_if_not_worse_on_paired_seeds():
+    better = PairedResult((0, 1, 2, 3), (False, False, True, True), (True, True, True, True))
+    assert better.keep() and better.improved == 2 and better.worsened == 0
+    worse = PairedResult((0, 1, 2), (True, True, False), (False, True, False))
+    assert not worse.keep(allow_ties=True)
+    tie = PairedResult((0, 1), (True, False), (False, True))
+    assert not tie.keep() and tie.keep(allow_ties=True)
+    assert better.to_dict()["test"].startswith("exact McNemar")
+
+
+def test_mismatched_pairs_are_refused():
+    with pytest.raises(ValueError):
+        PairedResult((0, 1), (True,), (True, False))
