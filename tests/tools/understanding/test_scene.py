@@ -1,0 +1,85 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from core.errors import InvalidInput
+from sim.types import ObjectPose
+from tools.understanding.scene import category_of, describe_scene, resolve
+
+
+def _p(name: str, x: float, y: float, z: float = 0.90) -> tuple[str, ObjectPose]:
+    return name, ObjectPose(name, np.array([x, y, z]), np.array([0.0, 0.0, 0.0, 1.0]))
+
+
+def _three_bowls_scene():
+    perception = dict([
+        _p("akita_black_bowl_1", 0.0, 0.20), _p("akita_black_bowl_2", 0.0, 0.0), _p("akita_black_bowl_3", 0.01, -0.20),
+        _p("plate_1", 0.15, 0.10, 0.89), _p("plate_2", 0.15, -0.10, 0.89),
+        _p("cream_cheese_1", 0.151, -0.099, 0.92), _p("wooden_cabinet_1", 0.3, 0.3, 0.95),
+    ])
+    articulation = {"wooden_cabinet_1_top_level": -0.15, "wooden_cabinet_1_middle_level": 0.0,
+                    "wooden_cabinet_1_bottom_level": -0.03, "flat_stove_1_button": 0.7}
+    return describe_scene(perception, articulation, ["main_table_plate_region"])
+
+
+def test_category_and_ordinal_labels_from_robot_view() -> None:
+    assert category_of("akita_black_bowl_12") == "akita_black_bowl"
+    scene = _three_bowls_scene()
+    o = scene.objects
+    assert o["akita_black_bowl_1"].lateral == "left"  # +y is the robot's left
+    assert o["akita_black_bowl_2"].lateral == "middle"
+    assert o["akita_black_bowl_3"].lateral == "right"
+    assert o["plate_1"].lateral == "left" and o["plate_2"].lateral == "right"
+    assert o["akita_black_bowl_1"].depth is None  # all bowls at the same depth (within tolerance)
+    assert ("akita_black_bowl_1", "left_of", "akita_black_bowl_2") in scene.relations
+
+
+def test_on_and_in_relations_from_poses() -> None:
+    scene = _three_bowls_scene()
+    assert scene.objects["cream_cheese_1"].on == "plate_2"
+    assert ("cream_cheese_1", "on", "plate_2") in scene.relations
+    inside = describe_scene(dict([_p("akita_black_bowl_1", 0, 0), _p("butter_1", 0.01, 0.0, 0.93)]))
+    assert inside.objects["butter_1"].inside == "akita_black_bowl_1"
+
+
+def test_articulated_parts_open_closed_on() -> None:
+    scene = _three_bowls_scene()
+    states = {a.joint: a.state for a in scene.articulated}
+    assert states == {"flat_stove_1_button": "on", "wooden_cabinet_1_bottom_level": "partly_open",
+                      "wooden_cabinet_1_middle_level": "closed", "wooden_cabinet_1_top_level": "open"}
+    regions = {r["name"]: r for r in scene.regions}
+    assert regions["wooden_cabinet_1_top_region"]["state"] == "open"
+    assert regions["wooden_cabinet_1_top_region"]["position"] == [0.3, 0.3, 0.95]
+    assert "main_table_plate_region" in regions
+
+
+@pytest.mark.parametrize(("expression", "exclude", "expected", "ambiguous"), [
+    ("the middle bowl", (), ["akita_black_bowl_2"], False),
+    ("the left bowl", (), ["akita_black_bowl_1"], False),
+    ("the right plate", (), ["plate_2"], False),
+    ("the side bowl", ("akita_black_bowl_1",), ["akita_black_bowl_3"], False),
+    ("the side bowls", (), ["akita_black_bowl_1", "akita_black_bowl_3"], False),
+    ("the remaining bowls", ("akita_black_bowl_2",), ["akita_black_bowl_1", "akita_black_bowl_3"], False),
+    ("the already-open drawer", (), ["wooden_cabinet_1_top_region"], False),
+    ("the closed drawer", (), ["wooden_cabinet_1_middle_region"], False),
+    ("the cheese on the plate", (), ["cream_cheese_1"], False),
+    ("the side bowl", (), ["akita_black_bowl_1", "akita_black_bowl_3"], True),
+])
+def test_referring_expressions_resolve(expression, exclude, expected, ambiguous) -> None:
+    r = resolve(_three_bowls_scene(), expression, exclude)
+    assert sorted(r.names) == expected and r.ambiguous is ambiguous
+
+
+def test_depth_middle_when_objects_are_in_a_column() -> None:
+    scene = describe_scene(dict([_p("bowl_1", -0.1, 0.0), _p("bowl_2", 0.0, 0.0), _p("bowl_3", 0.1, 0.01)]))
+    assert resolve(scene, "the middle bowl").names == ["bowl_2"]
+    assert resolve(scene, "the front bowl").names == ["bowl_1"]  # nearest the robot
+    assert resolve(scene, "the back bowl").names == ["bowl_3"]
+
+
+def test_unknown_expression_and_empty_perception_are_errors() -> None:
+    with pytest.raises(InvalidInput, match="no object"):
+        resolve(_three_bowls_scene(), "the purple elephant")
+    with pytest.raises(InvalidInput):
+        describe_scene({})

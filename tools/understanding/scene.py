@@ -1,0 +1,245 @@
+"""Scene description from perception only, and resolution of referring expressions over it.
+
+Inputs are what a perception system gives: estimated object poses (``Observation.perception``),
+articulation estimates (``Observation.articulation``: drawer slides, hinges, knobs) and, where the
+simulator names them, region names. Nothing here reads ground truth or the task's goal.
+
+Spatial words are from the robot's point of view (the robot stands at −x looking along +x):
+"left" is +y, "right" −y, "front" is near the robot (−x), "behind" far from it (+x). Within a
+category (all bowls, all plates) each object gets a lateral and a depth label; "middle" is the
+object between the extremes along the axis of largest spread, "side" objects are at its ends.
+This is what "the middle bowl", "the side bowl", "the remaining bowls" and "the already-open
+drawer" need.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from core.errors import InvalidInput
+from sim.types import ObjectPose
+
+_CONTAINERS = ("basket", "bowl", "caddy", "box", "tray", "drawer", "pot", "mug")
+_RADIUS = {"plate": 0.09, "tray": 0.14, "basket": 0.11, "bowl": 0.07, "caddy": 0.12, "stove": 0.12,
+           "box": 0.08, "pot": 0.08}
+
+
+def category_of(name: str) -> str:
+    """'akita_black_bowl_1' -> 'akita_black_bowl' (an instance name minus its index)."""
+    head, _, tail = name.rpartition("_")
+    return head if tail.isdigit() and head else name
+
+
+def noun_of(category: str) -> str:
+    """'akita_black_bowl' -> 'bowl': the head noun referring expressions use."""
+    return category.rsplit("_", 1)[-1]
+
+
+@dataclass
+class SceneObject:
+    name: str
+    category: str
+    noun: str
+    position: np.ndarray
+    quaternion: np.ndarray
+    lateral: str | None = None  # left | middle | right within its category (None if alone)
+    depth: str | None = None  # front | middle | behind within its category
+    on: str | None = None
+    inside: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "category": self.category, "noun": self.noun,
+                "position": [round(float(v), 4) for v in self.position],
+                "quaternion": [round(float(v), 4) for v in self.quaternion],
+                "lateral": self.lateral, "depth": self.depth, "on": self.on, "inside": self.inside}
+
+
+@dataclass
+class Articulated:
+    joint: str
+    owner: str
+    kind: str  # drawer | door | knob | joint
+    level: str | None
+    value: float
+    state: str  # open | partly_open | closed | on | off | unknown
+    region: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"joint": self.joint, "owner": self.owner, "kind": self.kind, "level": self.level,
+                "value": round(self.value, 4), "state": self.state, "region": self.region}
+
+
+@dataclass
+class SceneDescription:
+    objects: dict[str, SceneObject]
+    articulated: list[Articulated]
+    regions: list[dict[str, Any]]
+    relations: list[tuple[str, str, str]] = field(default_factory=list)  # (subject, relation, object)
+
+    def by_noun(self, noun: str) -> list[SceneObject]:
+        noun = noun.lower().rstrip("s") if noun.lower() not in self._nouns() else noun.lower()
+        return [o for o in self.objects.values() if o.noun == noun or o.category == noun]
+
+    def _nouns(self) -> set[str]:
+        return {o.noun for o in self.objects.values()}
+
+
+def _articulated(joint: str, value: float, open_threshold: float) -> Articulated:
+    j = joint.lower()
+    for level in ("top", "middle", "bottom"):
+        if j.endswith(f"_{level}_level"):
+            owner = joint[: -len(f"_{level}_level")]
+            travel = abs(value)
+            state = "open" if travel >= open_threshold else ("closed" if travel < 0.01 else "partly_open")
+            return Articulated(joint, owner, "drawer", level, value, state, f"{owner}_{level}_region")
+    if "button" in j or "knob" in j:
+        owner = joint.rsplit("_", 1)[0]
+        return Articulated(joint, owner, "knob", None, value, "on" if value >= 0.5 else "off")
+    if "door" in j or "hinge" in j:
+        owner = joint.rsplit("_", 1)[0]
+        return Articulated(joint, owner, "door", None, value, "open" if abs(value) >= 0.3 else "closed")
+    return Articulated(joint, joint.rsplit("_", 1)[0], "joint", None, value, "unknown")
+
+
+def _label(values: np.ndarray, tol: float, names: tuple[str, str, str]) -> list[str | None]:
+    """Ordinal labels along one axis: low / middle / high, or None where the spread is within tol."""
+    n = len(values)
+    if n < 2 or float(values.max() - values.min()) <= tol:
+        return [None] * n
+    order = np.argsort(values, kind="stable")
+    out: list[str | None] = [names[1]] * n
+    lo, hi = values[order[0]], values[order[-1]]
+    for i in range(n):
+        if values[i] - lo <= tol and (n == 2 or values[i] < hi - tol):
+            out[i] = names[0]
+        elif hi - values[i] <= tol:
+            out[i] = names[2]
+    return out
+
+
+def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[str, float] | None = None,
+                   region_names: Iterable[str] = (), *, middle_tolerance: float = 0.03,
+                   open_threshold: float = 0.06) -> SceneDescription:
+    """Objects with poses, per-category ordinal labels, on/in support relations, articulated parts."""
+    if not perception:
+        raise InvalidInput("perception reported no objects: nothing to describe", field="session_id")
+    arts = [_articulated(j, float(v), open_threshold) for j, v in sorted((articulation or {}).items())]
+    fixtures = {a.owner for a in arts}
+    objects = {n: SceneObject(n, category_of(n), noun_of(category_of(n)), np.asarray(p.position, float),
+                              np.asarray(p.quaternion, float)) for n, p in sorted(perception.items())}
+    # Ordinal labels within each category (fixtures such as cabinets and stoves are skipped).
+    groups: dict[str, list[SceneObject]] = {}
+    for o in objects.values():
+        if o.name not in fixtures:
+            groups.setdefault(o.noun, []).append(o)
+    for members in groups.values():
+        pos = np.array([m.position for m in members])
+        for m, lat in zip(members, _label(pos[:, 1], middle_tolerance, ("right", "middle", "left")), strict=True):
+            m.lateral = lat
+        for m, dep in zip(members, _label(pos[:, 0], middle_tolerance, ("front", "middle", "behind")), strict=True):
+            m.depth = dep
+    relations: list[tuple[str, str, str]] = []
+    for a in objects.values():
+        best: tuple[float, SceneObject] | None = None
+        for b in objects.values():
+            if a is b or b.name in fixtures:
+                continue
+            dz = a.position[2] - b.position[2]
+            dxy = float(np.linalg.norm(a.position[:2] - b.position[:2]))
+            if 0.0 < dz < 0.12 and dxy < _RADIUS.get(b.noun, 0.07) and (best is None or dxy < best[0]):
+                best = (dxy, b)
+        if best is not None:
+            b = best[1]
+            if b.noun in _CONTAINERS:
+                a.inside = b.name
+                relations.append((a.name, "in", b.name))
+            else:
+                a.on = b.name
+                relations.append((a.name, "on", b.name))
+    for members in groups.values():
+        for a in members:
+            for b in members:
+                if a is b:
+                    continue
+                if a.position[1] - b.position[1] > middle_tolerance:
+                    relations.append((a.name, "left_of", b.name))
+                if b.position[0] - a.position[0] > middle_tolerance:
+                    relations.append((a.name, "in_front_of", b.name))
+    regions: list[dict[str, Any]] = []
+    art_regions = {a.region: a for a in arts if a.region}
+    for r in sorted(set(region_names) | set(art_regions)):
+        a = art_regions.get(r)
+        owner = a.owner if a else next((f for f in fixtures | set(objects) if r.startswith(f + "_")), "")
+        regions.append({"name": r, "owner": owner, "kind": a.kind if a else None, "level": a.level if a else None,
+                        "state": a.state if a else None,
+                        "position": [round(float(v), 4) for v in objects[owner].position] if owner in objects else None})
+    return SceneDescription(objects, arts, regions, relations)
+
+
+@dataclass(frozen=True)
+class Resolution:
+    expression: str
+    names: list[str]
+    rule: str
+    ambiguous: bool
+
+
+def resolve(scene: SceneDescription, expression: str, exclude: Iterable[str] = ()) -> Resolution:
+    """Resolve a referring expression over the scene: 'the middle bowl', 'the left plate',
+    'the remaining bowls', 'the side bowl', 'the already-open drawer', 'the bowl on the plate'.
+
+    ``exclude`` names objects already handled (what "remaining" and "other" leave out)."""
+    words = expression.lower().replace("-", " ").split()
+    excluded = set(exclude)
+    if "drawer" in words or "drawers" in words:
+        drawers = [a for a in scene.articulated if a.kind == "drawer"]
+        for state in ("open", "closed"):
+            if state in words:
+                drawers = [a for a in drawers if a.state == state]
+        for level in ("top", "middle", "bottom"):
+            if level in words:
+                drawers = [a for a in drawers if a.level == level]
+        names = [a.region or a.joint for a in drawers]
+        return Resolution(expression, names, "drawer by state/level", len(names) != 1)
+    nouns = [w for w in words if scene.by_noun(w)]
+    if not nouns:
+        raise InvalidInput(f"no object in the scene matches {expression!r}; objects: {sorted(scene.objects)}",
+                           field="expression")
+    head = nouns[0]
+    cands = [o for o in scene.by_noun(head) if o.name not in excluded]
+    plural = any(w.endswith("s") and scene.by_noun(w) and w.rstrip("s") == head.rstrip("s") for w in words)
+    if "remaining" in words or "other" in words or "rest" in words:
+        return Resolution(expression, [o.name for o in cands], "category minus handled objects",
+                          not plural and len(cands) != 1)
+    if len(nouns) > 1 and ("on" in words or "in" in words):  # "the bowl on the plate"
+        supports = {o.name for o in scene.by_noun(nouns[1])}
+        cands = [o for o in cands if o.on in supports or o.inside in supports]
+        return Resolution(expression, [o.name for o in cands], "support relation", len(cands) != 1)
+    rule = "category"
+    for word, attr in (("left", "lateral"), ("right", "lateral"), ("front", "depth"), ("behind", "depth"),
+                       ("back", "depth")):
+        if word in words:
+            want = "behind" if word == "back" else word
+            cands = [o for o in cands if getattr(o, attr) == want]
+            rule = f"{attr} = {want}"
+    if "middle" in words or "center" in words or "centre" in words:
+        spread = _spread_axis(scene.by_noun(head))
+        cands = [o for o in cands if getattr(o, spread) == "middle"]
+        rule = f"{spread} = middle"
+    elif "side" in words:
+        spread = _spread_axis(scene.by_noun(head))
+        cands = [o for o in cands if getattr(o, spread) not in ("middle", None)]
+        rule = f"{spread} at an end (side)"
+    names = [o.name for o in cands]
+    return Resolution(expression, names, rule, not plural and len(names) != 1)
+
+
+def _spread_axis(members: list[SceneObject]) -> str:
+    if len(members) < 2:
+        return "lateral"
+    pos = np.array([m.position for m in members])
+    return "lateral" if np.ptp(pos[:, 1]) >= np.ptp(pos[:, 0]) else "depth"
