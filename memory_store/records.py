@@ -7,6 +7,7 @@ writes them in one transaction. Kept free of heavy imports so any package can bu
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -93,3 +94,63 @@ class TrajectoryRecord:
             else:
                 out[key] = str(value)
         return out
+
+
+# ---- recordings on disk: one .npz per trajectory (no pickle), what `roboharness memory seed` reads ----
+
+def save_recording(path: str | Path, record: TrajectoryRecord) -> Path:
+    """Write one rollout as a compressed .npz: arrays for states/times/images, JSON for the rest."""
+    import json
+
+    record.validate()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with_img = [i for i, nd in enumerate(record.nodes) if nd.image is not None]
+    image_index = np.full(len(record.nodes), -1, dtype=np.int32)
+    image_index[with_img] = np.arange(len(with_img), dtype=np.int32)
+    meta = {
+        "format": "roboharness-trajectory/1",
+        "policy": record.policy, "instruction": record.instruction, "skill": record.skill,
+        "success": bool(record.success), "context": record.context, "is_bridge": bool(record.is_bridge),
+        "duration_s": record.duration_s,
+        "node_instructions": [nd.instruction for nd in record.nodes],
+        "node_extra": [nd.extra for nd in record.nodes],
+    }
+    arrays: dict[str, np.ndarray] = {
+        "meta": np.frombuffer(json.dumps(meta, default=_plain).encode(), dtype=np.uint8),
+        "robot_state": np.stack([np.asarray(nd.robot_state, dtype=np.float32) for nd in record.nodes]),
+        "t": np.asarray([nd.t for nd in record.nodes], dtype=np.float64),
+        "image_index": image_index,
+    }
+    if with_img:
+        arrays["images"] = np.stack([record.nodes[i].image for i in with_img])  # type: ignore[misc]
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez_compressed(tmp, **arrays)  # type: ignore[arg-type]
+    tmp.replace(path)
+    return path
+
+
+def load_recording(path: str | Path) -> TrajectoryRecord:
+    import json
+
+    with np.load(Path(path), allow_pickle=False) as data:
+        meta = json.loads(bytes(data["meta"]).decode())
+        if meta.get("format") != "roboharness-trajectory/1":
+            raise InvalidInput(f"{path}: not a roboharness trajectory recording", field="path")
+        states, times, index = data["robot_state"], data["t"], data["image_index"]
+        images = data["images"] if "images" in data.files else None
+        nodes = [NodeRecord(meta["node_instructions"][i], states[i].astype(np.float32),
+                            None if index[i] < 0 or images is None else images[index[i]],
+                            float(times[i]), dict(meta["node_extra"][i])) for i in range(len(states))]
+    record = TrajectoryRecord(meta["policy"], meta["instruction"], meta["skill"], nodes, bool(meta["success"]),
+                              dict(meta["context"]), bool(meta["is_bridge"]), meta["duration_s"])
+    record.validate()
+    return record
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return str(value)

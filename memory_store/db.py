@@ -1,0 +1,453 @@
+"""MemoryStore: the linked-node trajectory memory M over SQLite (the embedded default backend).
+
+A trajectory is written in one transaction together with its nodes (prev/next links set at insert),
+its new unique instructions and its statistics cell; a crash at any point leaves either all of it or
+none. Embeddings are computed before the transaction so the write lock is held only for the insert.
+Each embedding's encoder (name, version) is stored; a store refuses to mix encoder versions unless
+it is opened with ``reembed=True``, which re-embeds every stored instruction and image.
+
+Policy banks M_i are views by policy: ``store.bank("tamp")`` or ``policy=`` on every query.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import threading
+import time
+import uuid
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from core.errors import InvalidInput, NotFound, StoreError
+from memory_store import schema, stats
+from memory_store.encoders import Encoder, identity, normalize_rows
+from memory_store.images import decode_png, encode_png
+from memory_store.index import InstructionIndex, NodeCache
+from memory_store.records import TrajectoryRecord
+
+ImageMode = Literal["blob", "file", "none"]
+
+
+class UnknownNode(NotFound):
+    kind = "node"
+
+
+class UnknownTrajectory(NotFound):
+    kind = "trajectory"
+
+
+@dataclass(frozen=True)
+class Node:
+    id: int
+    trajectory_id: int
+    step_index: int
+    instruction: str
+    t: float
+    robot_state: np.ndarray
+    has_image: bool
+    prev_id: int | None
+    next_id: int | None
+    extra: dict[str, Any]
+    policy: str
+    success: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"id": self.id, "trajectory_id": self.trajectory_id, "step_index": self.step_index,
+                "instruction": self.instruction, "t": self.t,
+                "robot_state": [float(v) for v in self.robot_state], "has_image": self.has_image,
+                "prev_id": self.prev_id, "next_id": self.next_id, "extra": self.extra,
+                "policy": self.policy, "success": self.success}
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    id: int
+    policy: str
+    instruction: str
+    skill: str
+    success: bool
+    context: dict[str, Any]
+    is_bridge: bool
+    duration_s: float | None
+    n_nodes: int
+    created_at: float
+    first_node_id: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class NodeWindow:
+    node: Node
+    neighbours: list[Node]  # the nodes step_index - l … step_index + l of the same trajectory, in order
+
+
+_NODE_SQL = """SELECT n.id, n.trajectory_id, n.step_index, i.text, n.t, n.robot_state,
+                      (n.image_png IS NOT NULL OR n.image_path IS NOT NULL), n.prev_id, n.next_id,
+                      n.extra_json, t.policy, t.success
+               FROM nodes n JOIN instructions i ON i.id = n.instruction_id
+                            JOIN trajectories t ON t.id = n.trajectory_id"""
+
+
+def _node(row: Sequence[Any]) -> Node:
+    return Node(int(row[0]), int(row[1]), int(row[2]), row[3], float(row[4]),
+                np.frombuffer(row[5], dtype=np.float32).copy(), bool(row[6]), row[7], row[8],
+                json.loads(row[9]), row[10], bool(row[11]))
+
+
+class MemoryStore:
+    """The memory bank. Thread-safe within a process; several processes may open the same file."""
+
+    def __init__(self, path: str | Path, text_encoder: Encoder, visual_encoder: Encoder, *,
+                 image_mode: ImageMode = "blob", reembed: bool = False) -> None:
+        self.path = Path(path)
+        self.text_encoder = text_encoder
+        self.visual_encoder = visual_encoder
+        if image_mode not in ("blob", "file", "none"):
+            raise InvalidInput(f"image_mode must be blob, file or none, got {image_mode!r}", field="image_mode")
+        self.image_mode = image_mode
+        self.images_dir = self.path.with_name(self.path.name + ".images")
+        self._lock = threading.RLock()
+        self._conn = schema.connect(self.path)
+        try:
+            self._text_enc_id = self._encoder_id(text_encoder)
+            self._vis_enc_id = self._encoder_id(visual_encoder)
+            self._check_encoders(reembed)
+            self.text_index = InstructionIndex(self.path, text_encoder.dim, identity(text_encoder))
+            self.node_cache = NodeCache(visual_encoder.dim)
+            self.sync_indices()
+        except BaseException:
+            self._conn.close()
+            raise
+
+    # ---- lifecycle -------------------------------------------------------------------------
+    def close(self) -> None:
+        with self._lock:
+            self._conn.close()
+
+    def __enter__(self) -> MemoryStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @contextmanager
+    def _write(self) -> Iterator[sqlite3.Connection]:
+        """One IMMEDIATE transaction: the write lock is taken up front, so no deadlock on upgrade."""
+        with self._lock:
+            self._conn.execute("BEGIN IMMEDIATE")
+            try:
+                yield self._conn
+            except BaseException:
+                self._conn.execute("ROLLBACK")
+                raise
+            self._conn.execute("COMMIT")
+
+    def _meta(self, key: str) -> str | None:
+        row = self._conn.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
+        return None if row is None else row[0]
+
+    def generation(self) -> str:
+        """Changes whenever stored rows change other than by appending (re-embedding)."""
+        return self._meta("generation") or ""
+
+    # ---- encoders --------------------------------------------------------------------------
+    def _encoder_id(self, enc: Encoder) -> int:
+        # Read first and write only when missing: opening must not wait for another writer's lock.
+        sql = "SELECT id, dim FROM encoders WHERE kind = ? AND name = ? AND version = ?"
+        row = self._conn.execute(sql, (enc.kind, enc.name, enc.version)).fetchone()
+        if row is None:
+            with self._write() as c:
+                c.execute("INSERT OR IGNORE INTO encoders(kind, name, version, dim) VALUES (?, ?, ?, ?)",
+                          (enc.kind, enc.name, enc.version, enc.dim))
+                row = c.execute(sql, (enc.kind, enc.name, enc.version)).fetchone()
+        if row[1] != enc.dim:
+            raise StoreError(f"encoder {identity(enc)} is registered with dimension {row[1]}, not {enc.dim}")
+        return int(row[0])
+
+    def _check_encoders(self, reembed: bool) -> None:
+        for kind, enc in (("text", self.text_encoder), ("visual", self.visual_encoder)):
+            stored = self._meta(f"{kind}_encoder")
+            if stored is None:
+                with self._write() as c:
+                    c.execute("INSERT OR IGNORE INTO meta(key, value) VALUES (?, ?)",
+                              (f"{kind}_encoder", identity(enc)))
+                stored = self._meta(f"{kind}_encoder")
+            if stored != identity(enc):
+                if not reembed:
+                    raise StoreError(
+                        f"{self.path} holds {kind} embeddings from {stored}; this store was opened with "
+                        f"{identity(enc)}. Mixing encoder versions is refused: open it with the same "
+                        "encoder, or with reembed=True to re-embed everything stored.",
+                        details={"stored": stored, "requested": identity(enc), "kind": kind},
+                    )
+                self._reembed(kind)
+
+    def _reembed(self, kind: str) -> None:
+        """Re-encode every stored instruction (text) or stored image (visual) with the current encoder."""
+        if kind == "text":
+            rows = self._conn.execute("SELECT id, text FROM instructions").fetchall()
+            vecs = self.text_encoder.encode([r[1] for r in rows]) if rows else np.zeros((0, 1))
+            updates = [(self._text_enc_id, v.astype(np.float32).tobytes(), r[0]) for r, v in zip(rows, vecs, strict=True)]
+            sql = "UPDATE instructions SET encoder_id = ?, embedding = ? WHERE id = ?"
+        else:
+            rows = self._conn.execute("SELECT id, image_png, image_path FROM nodes").fetchall()
+            updates = []
+            for r in rows:
+                img = self._load_image(r[1], r[2])
+                vec = self.visual_encoder.encode([img])[0].tobytes() if img is not None else None
+                updates.append((self._vis_enc_id if vec is not None else None, vec, r[0]))
+            sql = "UPDATE nodes SET visual_encoder_id = ?, visual_embedding = ? WHERE id = ?"
+        enc = self.text_encoder if kind == "text" else self.visual_encoder
+        with self._write() as c:
+            c.executemany(sql, updates)
+            c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES (?, ?)", (f"{kind}_encoder", identity(enc)))
+            c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES ('generation', ?)", (uuid.uuid4().hex,))
+
+    def sync_indices(self) -> None:
+        """Bring the faiss instruction index and the node cache in line with the database."""
+        with self._lock:
+            gen = self.generation()
+            self.text_index.sync(self._conn, gen)
+            self.node_cache.sync(self._conn, gen)
+
+    # ---- writing ---------------------------------------------------------------------------
+    def add_trajectory(self, record: TrajectoryRecord, *, text_embeddings: dict[str, np.ndarray] | None = None,
+                       visual_embeddings: np.ndarray | None = None) -> int:
+        """Validate, embed and insert one rollout atomically; returns the trajectory id.
+
+        ``text_embeddings`` (instruction -> vector) and ``visual_embeddings`` (one row per node, NaN
+        rows for none) may be supplied when computed elsewhere by the store's own encoders."""
+        record.validate()
+        n = len(record.nodes)
+        texts = list(dict.fromkeys(nd.instruction for nd in record.nodes))
+        with self._lock:
+            known = {r[0]: r[1] for r in self._conn.execute(
+                f"SELECT text, id FROM instructions WHERE text IN ({','.join('?' * len(texts))})", texts)}
+        new_texts = [t for t in texts if t not in known]
+        if text_embeddings is not None:
+            missing = [t for t in new_texts if t not in text_embeddings]
+            if missing:
+                raise InvalidInput(f"text_embeddings lacks {missing[:3]}", field="text_embeddings")
+            new_vecs = normalize_rows(np.stack([text_embeddings[t] for t in new_texts])) if new_texts else None
+        else:
+            new_vecs = self.text_encoder.encode(new_texts) if new_texts else None
+        if new_vecs is not None and new_vecs.shape[1] != self.text_encoder.dim:
+            raise InvalidInput(f"text embeddings must have dimension {self.text_encoder.dim}", field="text_embeddings")
+        vis = self._visual_rows(record, visual_embeddings)
+        pngs = [encode_png(nd.image) if nd.image is not None and self.image_mode != "none" else None
+                for nd in record.nodes]
+        ctx = record.context_key()
+        now = time.time()
+        with self._write() as c:
+            for t, v in zip(new_texts, new_vecs if new_vecs is not None else [], strict=True):
+                # Another process may have added it since we looked: keep theirs (same encoder).
+                c.execute("INSERT OR IGNORE INTO instructions(text, encoder_id, embedding) VALUES (?, ?, ?)",
+                          (t, self._text_enc_id, v.tobytes()))
+            ids = {r[0]: r[1] for r in c.execute(
+                f"SELECT text, id FROM instructions WHERE text IN ({','.join('?' * len(texts))})", texts)}
+            cur = c.execute(
+                """INSERT INTO trajectories(policy, instruction, skill, success, scene, objects, perturbation,
+                   context_json, is_bridge, duration_s, n_nodes, created_at) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)""",
+                (record.policy, record.instruction, record.skill, int(record.success), ctx["scene"],
+                 ctx["objects"], ctx["perturbation"], json.dumps(record.context, sort_keys=True, default=str),
+                 int(record.is_bridge), record.duration_s, n, now))
+            traj_id = int(cur.lastrowid)
+            # The write lock is held, so node ids base+1 … base+n are ours: links can be set on insert.
+            base = c.execute("SELECT COALESCE(MAX(id), 0) FROM nodes").fetchone()[0]
+            rows = []
+            for i, nd in enumerate(record.nodes):
+                nid = base + 1 + i
+                png, path = pngs[i], None
+                if png is not None and self.image_mode == "file":
+                    path = self._write_image_file(traj_id, i, png)
+                    png = None
+                rows.append((nid, traj_id, i, ids[nd.instruction], float(nd.t),
+                             np.asarray(nd.robot_state, dtype=np.float32).tobytes(), png, path,
+                             self._vis_enc_id if vis[i] is not None else None, vis[i],
+                             nid - 1 if i > 0 else None, nid + 1 if i < n - 1 else None,
+                             json.dumps(nd.extra, sort_keys=True, default=_json_default)))
+            c.executemany(
+                """INSERT INTO nodes(id, trajectory_id, step_index, instruction_id, t, robot_state, image_png,
+                   image_path, visual_encoder_id, visual_embedding, prev_id, next_id, extra_json)
+                   VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?)""", rows)
+            stats.record(c, {"policy": record.policy, "skill": record.skill, **ctx}, record.success,
+                         record.duration_s)
+        self.sync_indices()
+        return traj_id
+
+    def _visual_rows(self, record: TrajectoryRecord, given: np.ndarray | None) -> list[bytes | None]:
+        n = len(record.nodes)
+        if given is not None:
+            arr = np.asarray(given, dtype=np.float32)
+            if arr.shape != (n, self.visual_encoder.dim):
+                raise InvalidInput(f"visual_embeddings must be ({n}, {self.visual_encoder.dim})",
+                                   field="visual_embeddings")
+            return [None if np.isnan(r).any() else normalize_rows(r).tobytes() for r in arr]
+        with_img = [i for i, nd in enumerate(record.nodes) if nd.image is not None]
+        out: list[bytes | None] = [None] * n
+        if with_img:
+            vecs = self.visual_encoder.encode([record.nodes[i].image for i in with_img])
+            for i, v in zip(with_img, vecs, strict=True):
+                out[i] = v.tobytes()
+        return out
+
+    def _write_image_file(self, traj_id: int, step: int, png: bytes) -> str:
+        folder = self.images_dir / f"{traj_id:08d}"
+        folder.mkdir(parents=True, exist_ok=True)
+        path = folder / f"{step:05d}.png"
+        path.write_bytes(png)
+        return str(path.relative_to(self.images_dir))
+
+    # ---- reading ---------------------------------------------------------------------------
+    def get_node(self, node_id: int, window: int = 0) -> NodeWindow:
+        """A node with its temporal neighbours: steps step_index - window … + window of its trajectory."""
+        if window < 0:
+            raise InvalidInput("window must be >= 0", field="window")
+        with self._lock:
+            row = self._conn.execute(_NODE_SQL + " WHERE n.id = ?", (int(node_id),)).fetchone()
+            if row is None:
+                raise UnknownNode(str(node_id), hint="node ids come from retrieve_memory results")
+            node = _node(row)
+            rows = self._conn.execute(
+                _NODE_SQL + " WHERE n.trajectory_id = ? AND n.step_index BETWEEN ? AND ? ORDER BY n.step_index",
+                (node.trajectory_id, node.step_index - window, node.step_index + window)).fetchall()
+        return NodeWindow(node, [_node(r) for r in rows])
+
+    def get_image(self, node_id: int) -> np.ndarray | None:
+        with self._lock:
+            row = self._conn.execute("SELECT image_png, image_path FROM nodes WHERE id = ?", (int(node_id),)).fetchone()
+        if row is None:
+            raise UnknownNode(str(node_id))
+        return self._load_image(row[0], row[1])
+
+    def get_image_png(self, node_id: int) -> bytes | None:
+        with self._lock:
+            row = self._conn.execute("SELECT image_png, image_path FROM nodes WHERE id = ?", (int(node_id),)).fetchone()
+        if row is None:
+            raise UnknownNode(str(node_id))
+        if row[0] is not None:
+            return bytes(row[0])
+        if row[1] is not None:
+            return (self.images_dir / row[1]).read_bytes()
+        return None
+
+    def _load_image(self, png: bytes | None, path: str | None) -> np.ndarray | None:
+        if png is not None:
+            return decode_png(png)
+        if path is not None:
+            return decode_png((self.images_dir / path).read_bytes())
+        return None
+
+    def get_trajectory(self, trajectory_id: int) -> tuple[Trajectory, list[Node]]:
+        with self._lock:
+            t = self._trajectory_rows(" WHERE t.id = ?", (int(trajectory_id),))
+            if not t:
+                raise UnknownTrajectory(str(trajectory_id))
+            rows = self._conn.execute(_NODE_SQL + " WHERE n.trajectory_id = ? ORDER BY n.step_index",
+                                      (int(trajectory_id),)).fetchall()
+        return t[0], [_node(r) for r in rows]
+
+    def list_trajectories(self, *, policy: str | None = None, skill: str | None = None,
+                          success: bool | None = None, is_bridge: bool | None = None,
+                          limit: int = 100) -> list[Trajectory]:
+        where, args = [], []
+        for col, val in (("policy", policy), ("skill", skill)):
+            if val is not None:
+                where.append(f"t.{col} = ?")
+                args.append(val)
+        for col, flag in (("success", success), ("is_bridge", is_bridge)):
+            if flag is not None:
+                where.append(f"t.{col} = ?")
+                args.append(int(flag))
+        sql = (" WHERE " + " AND ".join(where) if where else "") + " ORDER BY t.id DESC LIMIT ?"
+        with self._lock:
+            return self._trajectory_rows(sql, (*args, int(limit)))
+
+    def _trajectory_rows(self, tail: str, args: Sequence[Any]) -> list[Trajectory]:
+        rows = self._conn.execute(
+            """SELECT t.id, t.policy, t.instruction, t.skill, t.success, t.context_json, t.is_bridge,
+                      t.duration_s, t.n_nodes, t.created_at,
+                      (SELECT MIN(id) FROM nodes WHERE trajectory_id = t.id) FROM trajectories t""" + tail,
+            tuple(args)).fetchall()
+        return [Trajectory(int(r[0]), r[1], r[2], r[3], bool(r[4]), json.loads(r[5]), bool(r[6]), r[7],
+                           int(r[8]), float(r[9]), int(r[10])) for r in rows]
+
+    def counts(self) -> dict[str, int]:
+        with self._lock:
+            c = self._conn
+            return {"trajectories": c.execute("SELECT COUNT(*) FROM trajectories").fetchone()[0],
+                    "nodes": c.execute("SELECT COUNT(*) FROM nodes").fetchone()[0],
+                    "instructions": c.execute("SELECT COUNT(*) FROM instructions").fetchone()[0],
+                    "policies": c.execute("SELECT COUNT(DISTINCT policy) FROM trajectories").fetchone()[0]}
+
+    def policies(self) -> list[str]:
+        with self._lock:
+            return [r[0] for r in self._conn.execute("SELECT DISTINCT policy FROM trajectories ORDER BY policy")]
+
+    def statistics(self, *, policy: str | None = None, skill: str | None = None, scene: str | None = None,
+                   objects: str | None = None, perturbation: str | None = None,
+                   group_by: Sequence[str] = ("policy", "skill")) -> list[stats.PolicyStat]:
+        """Successes, failures, durations and the Beta(1+s, 1+f) posterior per group."""
+        with self._lock:
+            return stats.query(self._conn, {"policy": policy, "skill": skill, "scene": scene,
+                                            "objects": objects, "perturbation": perturbation}, tuple(group_by))
+
+    def integrity(self) -> dict[str, Any]:
+        """Full SQLite integrity and foreign-key check plus the memory's own invariants."""
+        with self._lock:
+            c = self._conn
+            problems: list[str] = [r[0] for r in c.execute("PRAGMA integrity_check") if r[0] != "ok"]
+            problems += [f"foreign key: {tuple(r)}" for r in c.execute("PRAGMA foreign_key_check")]
+            bad_count = c.execute("""SELECT COUNT(*) FROM trajectories t WHERE n_nodes !=
+                                     (SELECT COUNT(*) FROM nodes n WHERE n.trajectory_id = t.id)""").fetchone()[0]
+            if bad_count:
+                problems.append(f"{bad_count} trajectories whose node count disagrees with their nodes")
+            s_tot = c.execute("SELECT COALESCE(SUM(successes + failures), 0) FROM stats").fetchone()[0]
+            t_tot = c.execute("SELECT COUNT(*) FROM trajectories").fetchone()[0]
+            if s_tot != t_tot:
+                problems.append(f"statistics count {s_tot} outcomes but there are {t_tot} trajectories")
+        return {"ok": not problems, "problems": problems, "schema_version": schema.SCHEMA_VERSION,
+                **self.counts()}
+
+    # ---- retrieval (memory_store.retrieval holds the algorithm) ----------------------------
+    def retrieve(self, instruction: str, image: np.ndarray | None = None, **kwargs: Any) -> list[Any]:
+        from memory_store.retrieval import retrieve
+
+        return retrieve(self, instruction, image, **kwargs)
+
+    def bank(self, policy: str) -> PolicyBank:
+        return PolicyBank(self, policy)
+
+
+class PolicyBank:
+    """M_i: the memory restricted to one policy's trajectories."""
+
+    def __init__(self, store: MemoryStore, policy: str) -> None:
+        self.store, self.policy = store, policy
+
+    def retrieve(self, instruction: str, image: np.ndarray | None = None, **kwargs: Any) -> list[Any]:
+        return self.store.retrieve(instruction, image, policy=self.policy, **kwargs)
+
+    def trajectories(self, **kwargs: Any) -> list[Trajectory]:
+        return self.store.list_trajectories(policy=self.policy, **kwargs)
+
+    def statistics(self, **kwargs: Any) -> list[stats.PolicyStat]:
+        return self.store.statistics(policy=self.policy, **kwargs)
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return str(value)
+
+

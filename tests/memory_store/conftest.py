@@ -1,0 +1,38 @@
+"""Shared fixtures: the real MiniLM (loaded once per process) and the shipped visual CNN."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from memory_store.encoders import PrecomputedEncoder, SceneCNNEncoder, shared_text_encoder
+from memory_store.records import NodeRecord, TrajectoryRecord
+
+
+@pytest.fixture(scope="session")
+def text_encoder():
+    return shared_text_encoder()
+
+
+@pytest.fixture(scope="session")
+def visual_encoder():
+    return SceneCNNEncoder()
+
+
+SYN_TEXT = PrecomputedEncoder("text", "synthetic-text", "t1", 32)
+SYN_VIS = PrecomputedEncoder("visual", "synthetic-vis", "v1", 16)
+
+
+def make_record(rng: np.random.Generator, policy: str = "tamp", instruction: str = "put the bowl on the plate",
+                n: int = 12, success: bool = True, image: bool = False, **context: object) -> TrajectoryRecord:
+    nodes = [NodeRecord(instruction, rng.normal(size=16).astype(np.float32),
+                        rng.integers(0, 255, (32, 32, 3), dtype=np.uint8) if image else None, 0.05 * i, {"i": i})
+             for i in range(n)]
+    return TrajectoryRecord(policy, instruction, "pick_place", nodes, success,
+                            dict(context) or {"scene": "kitchen", "objects": ["bowl", "plate"]}, duration_s=0.05 * n)
+
+
+def db_files(path: Path) -> list[Path]:
+    return [Path(f"{path}{s}") for s in ("", "-wal", "-shm", ".text.faiss", ".text.json")]

@@ -1,0 +1,107 @@
+"""Crash safety and concurrency with a real second process: SIGKILL mid-write, readers during writes."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from memory_store.db import MemoryStore
+from tests.memory_store.conftest import SYN_TEXT, SYN_VIS
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _spawn(*args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "tests.memory_store.writer_proc", *args], cwd=ROOT,
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONHASHSEED": "0"})
+
+
+def _read_until(proc: subprocess.Popen, stop: str) -> list[int]:
+    committed = []
+    for line in proc.stdout:  # bounded: the writer prints `stop` after a fixed number of commits
+        line = line.strip()
+        if line.startswith("committed "):
+            committed.append(int(line.split()[1]))
+        if line == stop or (stop.isdigit() and len(committed) >= int(stop)):
+            return committed
+    raise AssertionError(f"writer exited before {stop!r} (rc={proc.wait()})")
+
+
+def _kill(proc: subprocess.Popen) -> None:
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    proc.stdout.close()
+    proc.stdin.close()
+
+
+def _assert_intact(path: Path, committed: list[int]) -> MemoryStore:
+    store = MemoryStore(path, SYN_TEXT, SYN_VIS)
+    report = store.integrity()
+    assert report["ok"], report["problems"]
+    trajs = {t.id: t for t in store.list_trajectories(limit=10_000)}
+    assert set(committed) <= set(trajs)
+    assert max(trajs) <= max(committed) + 1  # at most the one whose commit raced the kill
+    for tid in trajs:
+        t, nodes = store.get_trajectory(tid)
+        assert len(nodes) == t.n_nodes > 0
+        assert [n.step_index for n in nodes] == list(range(t.n_nodes))
+        assert nodes[-1].next_id is None and all(a.next_id == b.id for a, b in zip(nodes, nodes[1:], strict=False))
+    assert report["nodes"] == sum(t.n_nodes for t in trajs.values())
+    return store
+
+
+def test_sigkill_inside_the_transaction_leaves_only_committed_trajectories(tmp_path):
+    path = tmp_path / "m.sqlite"
+    proc = _spawn("pause", str(path), "5")
+    committed = _read_until(proc, "mid")
+    assert committed == [1, 2, 3, 4, 5]
+    _kill(proc)
+    assert Path(f"{path}-wal").exists()  # the kill left the WAL behind, as a crash does
+    store = _assert_intact(path, committed)
+    assert [t.id for t in store.list_trajectories()] == [5, 4, 3, 2, 1]
+    assert sum(s.trials for s in store.statistics()) == 5
+    hits = store.retrieve("", text_embedding=np.ones(SYN_TEXT.dim), k_text=10_000, k_vis=10_000)
+    assert {h.trajectory_id for h in hits} == set(committed)  # the index holds no trace of the partial one
+    store.close()
+
+
+@pytest.mark.parametrize("after", [3, 11])
+def test_sigkill_at_an_arbitrary_point_of_a_write_loop(tmp_path, after):
+    path = tmp_path / "m.sqlite"
+    proc = _spawn("loop", str(path))
+    committed = _read_until(proc, str(after))
+    _kill(proc)
+    _assert_intact(path, committed).close()
+
+
+def test_readers_keep_working_while_a_writer_holds_its_transaction(tmp_path):
+    path = tmp_path / "m.sqlite"
+    proc = _spawn("pause", str(path), "3")
+    try:
+        committed = _read_until(proc, "mid")
+        # The writer now holds the write lock with uncommitted nodes; a new reader opens and reads.
+        with MemoryStore(path, SYN_TEXT, SYN_VIS) as reader:
+            assert reader.counts()["trajectories"] == 3
+            hits = reader.retrieve("", text_embedding=np.ones(SYN_TEXT.dim), k_text=50, k_vis=5)
+            assert len(hits) == 5 and {h.trajectory_id for h in hits} <= set(committed)
+            t, nodes = reader.get_trajectory(committed[0])
+            assert len(nodes) == t.n_nodes
+            proc.stdin.write("go\n")
+            proc.stdin.flush()
+            assert _read_until(proc, "committed-late") == []
+            assert proc.wait(timeout=60) == 0
+            reader.sync_indices()
+            assert reader.counts()["trajectories"] == 4  # the writer's commit is now visible
+    finally:
+        if proc.poll() is None:
+            _kill(proc)
+        else:
+            proc.stdout.close()
+            proc.stdin.close()
