@@ -2,8 +2,10 @@
 
 LIBERO's camera observations cost ~80-90 ms per 128x128 frame because every step renders with a
 4096² shadow map, reflections and the collision geoms drawn under the visual meshes. Here a frame
-is drawn only when asked for, with shadows and reflections off, a small shadow map and geom group 0
-(collision geoms) hidden — about 5-10x faster (FACTS.md, ``roboharness bench sim``).
+is drawn only when asked for, with shadows and reflections off, a small shadow map, no multisampling,
+geom group 0 (collision geoms) hidden, and geoms outside the camera's view frustum culled before
+they reach the (software) GL pipeline — which otherwise transforms all ~240k mesh triangles of a
+LIBERO scene for every frame. Figures: ``roboharness bench sim``.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from core.errors import InvalidInput, SimulationError
 CAMERA_ALIASES: dict[str, str] = {"agentview": "agentview", "wrist": "robot0_eye_in_hand"}
 MIN_SIZE, MAX_SIZE = 16, 1024
 SHADOW_SIZE = 256  # only used if a caller re-enables shadows; the context allocates it once
+_HIDDEN_GROUP = 5  # geoms culled for one frame are moved to this group, which the option hides
 
 
 def validate_size(size: Any) -> int:
@@ -39,7 +42,12 @@ class FastRenderer:
         self._max_contexts = max_contexts
         self._option = mujoco.MjvOption()
         self._option.geomgroup[0] = 0  # collision geoms: invisible to a camera anyway, costly to draw
+        self._option.geomgroup[_HIDDEN_GROUP] = 0
+        self._groups = model.geom_group.copy()
+        self._rbound = model.geom_rbound.copy()
         model.vis.quality.shadowsize = SHADOW_SIZE
+        model.vis.quality.offsamples = 0  # 4x MSAA costs half the frame time on a software renderer
+        self.cull = True
 
     def camera_id(self, camera: str) -> int:
         name = CAMERA_ALIASES.get(camera, camera)
@@ -70,11 +78,35 @@ class FastRenderer:
         self._renderers[size] = r
         return r
 
+    def outside_frustum(self, data: Any, cid: int) -> np.ndarray:
+        """Mask of geoms whose bounding sphere lies wholly outside camera ``cid``'s view (square image).
+
+        With shadows and reflections off, such a geom cannot change a single pixel.
+        """
+        m = self._model
+        half = np.deg2rad(m.cam_fovy[cid]) / 2.0
+        rot = data.cam_xmat[cid].reshape(3, 3)
+        p = (data.geom_xpos - data.cam_xpos[cid]) @ rot  # camera frame: looks along -z
+        depth = -p[:, 2]
+        r = self._rbound
+        c, s = np.cos(half), np.sin(half)
+        behind = depth + r < m.vis.map.znear * m.stat.extent
+        side_x = np.abs(p[:, 0]) * c - depth * s > r
+        side_y = np.abs(p[:, 1]) * c - depth * s > r
+        return (behind | side_x | side_y) & (r > 0)
+
     def render(self, data: Any, camera: str, size: int) -> np.ndarray:
         """An HxWx3 uint8 image, row 0 at the top (not robosuite's upside-down convention)."""
         cid = self.camera_id(camera)
         r = self._renderer(validate_size(size))
-        r.update_scene(data, camera=cid, scene_option=self._option)
+        if self.cull:
+            hidden = self.outside_frustum(data, cid)
+            self._model.geom_group[hidden] = _HIDDEN_GROUP
+        try:
+            r.update_scene(data, camera=cid, scene_option=self._option)
+        finally:
+            if self.cull:
+                self._model.geom_group[:] = self._groups
         return r.render().copy()
 
     def close(self) -> None:

@@ -128,6 +128,10 @@ class LiberoSession:
         init_state = self._validate_init_state(init_state)
         self.seed = seed
         self._init_state = init_state
+        gripper = self._env.robots[0].gripper
+        # robosuite keeps the gripper's integrated command across soft resets (a hard reset would
+        # rebuild it): zero it, or the same seed and actions would not give the same episode.
+        gripper.current_action = np.zeros(gripper.dof)
         saved = np.random.get_state()
         np.random.seed(seed)
         try:
