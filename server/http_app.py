@@ -1,0 +1,235 @@
+"""The HTTP adapter: FastAPI routes generated from the same registry, with MCP mounted at /mcp.
+
+    POST /tools/{name}     body = the tool's input model, response = its result model
+    GET  /tools            every tool with its input/output schemas and annotations
+    GET  /resources?uri=…  a stored resource (frames, cards, prompts, session status)
+    GET  /health           liveness; /openapi.json and /docs come from FastAPI
+    /mcp                   MCP over streamable HTTP (same registry, same sessions)
+
+Errors use the one envelope of server/errors.py with HTTP statuses from core.errors (422 with the
+field path for invalid input). A guard in front of everything enforces DNS-rebinding protection
+(Host/Origin), the bearer token when one is configured, and the request-size limit.
+"""
+
+from __future__ import annotations
+
+import functools
+import hmac
+import inspect
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+import anyio.to_thread
+from fastapi import Body, FastAPI, Query, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse, Response
+from mcp.server.transport_security import TransportSecuritySettings
+from pydantic import BaseModel
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from core.errors import InvalidInput, RoboHarnessError
+from server.errors import envelope
+from server.mcp_app import RoboHarnessMCP
+from server.settings import Settings, is_loopback
+from tools.registry import Tool, ToolRegistry
+
+
+def security_settings(settings: Settings, host: str, port: int | None = None) -> TransportSecuritySettings:
+    """Allowed Host/Origin values: loopback names, plus the bound address and any configured extras."""
+    hosts = ["127.0.0.1:*", "localhost:*", "[::1]:*", "127.0.0.1", "localhost", "[::1]"]
+    origins = ["http://127.0.0.1:*", "http://localhost:*", "http://[::1]:*"]
+    if not is_loopback(host) and host not in ("0.0.0.0", "::"):
+        hosts += [f"{host}:*", host]
+        origins += [f"http://{host}:*", f"https://{host}:*"]
+    hosts += list(settings.allowed_hosts)
+    origins += list(settings.allowed_origins)
+    return TransportSecuritySettings(enable_dns_rebinding_protection=True, allowed_hosts=hosts,
+                                     allowed_origins=origins)
+
+
+def _error(status: int, code: str, message: str, **extra: Any) -> JSONResponse:
+    return JSONResponse({"error": {"code": code, "message": message, **extra}}, status_code=status)
+
+
+class Guard:
+    """ASGI middleware: rebinding protection, bearer token, body-size limit — before any route runs."""
+
+    OPEN_PATHS = ("/health",)
+
+    def __init__(self, app: ASGIApp, settings: Settings, security: TransportSecuritySettings):
+        self.app = app
+        self.token = settings.token.get_secret_value() if settings.token else None
+        self.max_bytes = settings.max_request_bytes
+        self.security = security
+
+    def _host_ok(self, host: str | None) -> bool:
+        if not host:
+            return False
+        for allowed in self.security.allowed_hosts:
+            if host == allowed or (allowed.endswith(":*") and host.startswith(allowed[:-1])):
+                return True
+        return False
+
+    def _origin_ok(self, origin: str | None) -> bool:
+        if not origin:
+            return True
+        for allowed in self.security.allowed_origins:
+            if origin == allowed or (allowed.endswith(":*") and origin.startswith(allowed[:-1])):
+                return True
+        return False
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
+        if not self._host_ok(headers.get("host")):
+            await _error(421, "invalid_host", "Host header not allowed (DNS-rebinding protection)")(scope, receive, send)
+            return
+        if not self._origin_ok(headers.get("origin")):
+            await _error(403, "invalid_origin", "Origin not allowed (DNS-rebinding protection)")(scope, receive, send)
+            return
+        if self.token and scope["path"] not in self.OPEN_PATHS:
+            given = headers.get("authorization", "")
+            if not (given.startswith("Bearer ") and hmac.compare_digest(given[7:].encode(), self.token.encode())):
+                resp = _error(401, "unauthorized", "a valid bearer token is required (Authorization: Bearer …)")
+                resp.headers["WWW-Authenticate"] = "Bearer"
+                await resp(scope, receive, send)
+                return
+        declared = headers.get("content-length")
+        if declared is not None and declared.isdigit() and int(declared) > self.max_bytes:
+            await self._too_large(scope, receive, send)
+            return
+        received = 0
+        too_large = False
+
+        async def limited() -> Message:
+            nonlocal received, too_large
+            message = await receive()
+            if message["type"] == "http.request":
+                received += len(message.get("body", b""))
+                if received > self.max_bytes:
+                    too_large = True
+                    raise _BodyTooLarge()
+            return message
+
+        try:
+            await self.app(scope, limited, send)
+        except _BodyTooLarge:
+            await self._too_large(scope, receive, send)
+
+    async def _too_large(self, scope: Scope, receive: Receive, send: Send) -> None:
+        await _error(413, "request_too_large", f"request body exceeds {self.max_bytes} bytes")(scope, receive, send)
+
+
+class _BodyTooLarge(Exception):
+    pass
+
+
+class ToolInfo(BaseModel):
+    name: str
+    group: str
+    title: str
+    description: str
+    annotations: dict[str, Any]
+    long_running: bool
+    input_schema: dict[str, Any]
+    output_schema: dict[str, Any]
+
+
+def _tool_info(t: Tool) -> ToolInfo:
+    a = t.annotations()
+    return ToolInfo(name=t.name, group=t.group, title=a["title"], description=t.description, annotations=a,
+                    long_running=t.long_running, input_schema=t.input_schema(), output_schema=t.output_schema())
+
+
+def _endpoint(t: Tool, mcp: RoboHarnessMCP) -> Any:
+    optional = all(not f.is_required() for f in t.input_model.model_fields.values())
+
+    async def call(body: Any) -> Any:
+        inp = body if body is not None else t.input_model()
+        try:
+            result = await anyio.to_thread.run_sync(functools.partial(t.handler, inp, mcp.context.child(None, None)))
+        except Exception as exc:  # noqa: BLE001 - mapped to the envelope; unexpected ones are logged there
+            env, status = envelope(exc)
+            return JSONResponse(env, status_code=status)
+        return result
+
+    # FastAPI reads the body model (and so the OpenAPI schema) from the signature.
+    default = Body(default=None) if optional else Body()
+    annotation = (t.input_model | None) if optional else t.input_model
+    call.__signature__ = inspect.Signature([inspect.Parameter("body", inspect.Parameter.POSITIONAL_OR_KEYWORD,
+                                                              default=default, annotation=annotation)])
+    call.__name__ = f"tool_{t.name}"
+    return call
+
+
+def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1") -> ASGIApp:
+    registry: ToolRegistry = mcp.registry
+    security = security_settings(settings, host)
+    mcp_app = mcp.streamable_http_app(streamable_http_path="/mcp", transport_security=security,
+                                      max_request_body_size=settings.max_request_bytes, host=host)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        sessions = mcp.context.service("sessions")
+        sessions.start_reaper()
+        try:
+            async with mcp.session_manager.run():
+                yield
+        finally:
+            sessions.close_all()
+
+    app = FastAPI(title="RoboHarness", version="0.1.0", lifespan=lifespan,
+                  description="The RoboHarness tools as REST routes (the same registry as the MCP server at /mcp). "
+                              "Errors: {\"error\": {code, message, field?, details?}}.")
+
+    @app.exception_handler(RequestValidationError)
+    async def invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
+        errors = [{"field": ".".join(str(p) for p in e["loc"] if p != "body") or "(root)", "message": e["msg"],
+                   "type": e["type"]} for e in exc.errors()]
+        first = errors[0] if errors else {"field": "(root)", "message": "invalid request"}
+        err = InvalidInput(f"invalid argument {first['field']!r}: {first['message']}", field=first["field"],
+                           details={"errors": errors})
+        return JSONResponse({"error": err.to_dict()}, status_code=422)
+
+    @app.exception_handler(RoboHarnessError)
+    async def known(request: Request, exc: RoboHarnessError) -> JSONResponse:
+        env, status = envelope(exc)
+        return JSONResponse(env, status_code=status)
+
+    @app.exception_handler(Exception)
+    async def unknown(request: Request, exc: Exception) -> JSONResponse:
+        env, status = envelope(exc)
+        return JSONResponse(env, status_code=status)
+
+    @app.get("/health", tags=["server"])
+    async def health() -> dict[str, Any]:
+        return {"status": "ok", "tools": len(registry), "sessions": len(mcp.context.service("sessions"))}
+
+    @app.get("/tools", tags=["server"], response_model=list[ToolInfo])
+    async def list_tools() -> list[ToolInfo]:
+        return [_tool_info(t) for t in registry]
+
+    @app.get("/resources", tags=["server"], responses={200: {"content": {"application/octet-stream": {}}}})
+    async def read_resource(uri: str = Query(description="roboharness:// URI")) -> Response:
+        content, mime = await anyio.to_thread.run_sync(mcp.context.service("resources").read, uri)
+        return Response(content=content, media_type=mime)
+
+    for t in registry:
+        app.add_api_route(f"/tools/{t.name}", _endpoint(t, mcp), methods=["POST"], response_model=t.result_model,
+                          tags=[t.group], summary=t.description.splitlines()[0], description=t.description,
+                          name=t.name)
+
+    @app.post("/tools/{name}", tags=["server"], include_in_schema=False)
+    async def unknown_tool(name: str) -> JSONResponse:
+        try:
+            registry.get(name)
+        except RoboHarnessError as exc:
+            env, status = envelope(exc)
+            return JSONResponse(env, status_code=status)
+        return _error(405, "invalid_state", "use the tool's own route")  # unreachable: real tools match first
+
+    app.router.routes.extend(mcp_app.routes)
+    return Guard(app, settings, security)
