@@ -1,0 +1,127 @@
+"""The learned policies' rows of the capability benchmark: success per trained skill, in and out of
+their training distribution, measured in real LIBERO sessions.
+
+    bench_rows(quick=False)            -> list of row dicts (runs the simulator; ~minutes per policy)
+    shipped_rows()                     -> the rows measured for the shipped weights (stored JSON)
+    python -m policies.learned.bench_rows [--quick] [--policy NAME] [--store]
+
+Each row: policy, skill, object, target, scene, condition ("default" or "<category>@<severity>"),
+distribution ("in_distribution" | "unseen_scene" | "unseen_object" | "perturbed_start" |
+"unseen_wording"), episodes, successes, success_rate, mean_steps_success, seeds, failure_reasons.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from core.paths import WEIGHTS_DIR
+from policies.learned.dataset import DemoSpec
+from policies.learned.evaluate import EvalCase, evaluate_cases
+from policies.learned.recipes import GOAL_SCENE, RECIPES
+from sim.subtasks import Subtask
+
+LEARNED_POLICIES = ("bc_articulated", "bc_pickplace")
+ROBOT_INIT_SEVERITY = 0.5
+
+
+def _factory(name: str) -> Callable[[], Any]:
+    from policies.learned.policy import ArticulatedBCPolicy, PickPlaceBCPolicy
+
+    return {"bc_articulated": ArticulatedBCPolicy, "bc_pickplace": PickPlaceBCPolicy}[name]
+
+
+def _retarget(spec: DemoSpec, n: int = 0) -> DemoSpec:
+    return DemoSpec(spec.suite, spec.task, spec.subtask, n, spec.set_joints, spec.max_steps)
+
+
+def out_of_distribution(name: str) -> list[EvalCase]:
+    """Cases outside a recipe's data: other LIBERO-90 scenes, other objects, the perturbed start."""
+    if name == "bc_articulated":
+        return [
+            EvalCase(DemoSpec("libero_90", "KITCHEN_SCENE10_close_the_top_drawer_of_the_cabinet",
+                              Subtask("close", "wooden_cabinet_1_top_region"), 0), label="unseen_scene"),
+            EvalCase(DemoSpec("libero_90", "KITCHEN_SCENE3_turn_on_the_stove",
+                              Subtask("turn_on", "flat_stove_1"), 0), label="unseen_scene"),
+            EvalCase(DemoSpec(*GOAL_SCENE, Subtask("pick_place_in", "cream_cheese_1", "akita_black_bowl_1"), 0),
+                     label="unseen_object"),
+        ]
+    return [
+        EvalCase(DemoSpec(*GOAL_SCENE, Subtask("open", "wooden_cabinet_1_middle_region"), 0), label="unseen_skill"),
+        EvalCase(DemoSpec("libero_90", "KITCHEN_SCENE7_put_the_white_bowl_on_the_plate",
+                          Subtask("pick_place_on", "white_bowl_1", "plate_1"), 0), label="unseen_object"),
+    ]
+
+
+def perturbed_starts(name: str) -> list[EvalCase]:
+    """Every trained spec again, from the robot-initialisation perturbation (joint offsets)."""
+    return [EvalCase(_retarget(s), "robot_init", ROBOT_INIT_SEVERITY, "perturbed_start")
+            for s in RECIPES[name].specs]
+
+
+def cases_for(name: str, quick: bool = False) -> list[EvalCase]:
+    """In-distribution cases (each trained spec, default start), then the out-of-distribution ones."""
+    inside = [EvalCase(_retarget(s), label="in_distribution") for s in RECIPES[name].specs]
+    if quick:
+        return inside[:2]
+    return inside + out_of_distribution(name) + perturbed_starts(name)
+
+
+def bench_rows(quick: bool = False, policies: tuple[str, ...] = LEARNED_POLICIES,
+               n: int | None = None, seed: int = 1000) -> list[dict[str, Any]]:
+    """Measure the learned policies now (quick: 2 cases, 2 episodes each, per policy)."""
+    episodes = n if n is not None else (2 if quick else 10)
+    rows: list[dict[str, Any]] = []
+    for name in policies:
+        rows += evaluate_cases(_factory(name), cases_for(name, quick), n=episodes, seed=seed)
+    return rows
+
+
+def eval_path(name: str) -> Path:
+    return WEIGHTS_DIR / f"{name}.eval.json"
+
+
+def shipped_rows(policies: tuple[str, ...] = LEARNED_POLICIES) -> list[dict[str, Any]]:
+    """The rows measured for the shipped weights (written by ``--store``); [] where none were stored."""
+    rows: list[dict[str, Any]] = []
+    for name in policies:
+        p = eval_path(name)
+        if p.exists():
+            rows += json.loads(p.read_text())["rows"]
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--policy", action="append", choices=LEARNED_POLICIES)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--n", type=int, default=None)
+    ap.add_argument("--seed", type=int, default=1000)
+    ap.add_argument("--only", choices=("in", "ood", "perturbed"), default=None)
+    ap.add_argument("--store", action="store_true", help="write policies/weights/NAME.eval.json")
+    args = ap.parse_args(argv)
+    for name in tuple(args.policy or LEARNED_POLICIES):
+        cases = cases_for(name, args.quick)
+        if args.only:
+            want = {"in": {"in_distribution"}, "ood": {"unseen_scene", "unseen_object", "unseen_skill"},
+                    "perturbed": {"perturbed_start"}}[args.only]
+            cases = [c for c in cases if c.label in want]
+        n = args.n if args.n is not None else (2 if args.quick else 10)
+        rows = evaluate_cases(_factory(name), cases, n=n, seed=args.seed)
+        if args.store:
+            path = eval_path(name)
+            old = json.loads(path.read_text())["rows"] if path.exists() else []
+            keep = [r for r in old if (r["skill"], r["object"], r["scene"], r["condition"]) not in
+                    {(q["skill"], q["object"], q["scene"], q["condition"]) for q in rows}]
+            path.write_text(json.dumps({"policy": name, "seed": args.seed, "rows": keep + rows}, indent=1))
+        for r in rows:
+            print(json.dumps({k: r[k] for k in ("policy", "skill", "object", "scene", "condition",
+                                                "distribution", "successes", "episodes")}))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,111 @@
+"""The learned policies behind the policy port: a trained BCNet plus its input adapter.
+
+``LearnedBCPolicy`` reads the session's Observation (robot state, perceived poses, perceived
+articulation) and the subtask's instruction; it never sees ground truth. It attempts whatever it is
+asked: a skill it has no data for fails because the network does the wrong thing, not because of a
+check. ``check`` refuses only what its input adapter cannot build (the object it must look at is not
+perceived). Its horizon is 1.5x its longest demonstration — a property of its data.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from core.paths import WEIGHTS_DIR
+from policies.learned.features import Grounding, ground, state_features
+from policies.learned.instructions import instruction_of
+from policies.learned.language import embed
+from sim.subtasks import ARTICULATED_SKILLS, Subtask
+from sim.types import Observation
+
+
+class LearnedBCPolicy:
+    """A behaviour-cloned, language-conditioned policy loaded from a weight file."""
+
+    name = "learned_bc"
+
+    def __init__(self, weights: str | Path | None = None, name: str | None = None,
+                 ensemble_decay: float = 0.5) -> None:
+        from policies.learned.model import load_weights
+
+        if name is not None:
+            self.name = name
+        path = Path(weights) if weights is not None else WEIGHTS_DIR / f"{self.name}.pt"
+        self.weights_path = path
+        self.net, self.meta = load_weights(path)
+        self.chunk = int(self.net.cfg.chunk)
+        self.horizon = max(100, int(1.5 * int(self.meta.get("max_demo_steps", 300))))
+        self._decay = ensemble_decay
+        self._g: Grounding | None = None
+        self._lang: Any = None
+        self._t = 0
+        self._pending: list[tuple[int, np.ndarray]] = []  # (step predicted at, chunk) for ensembling
+
+    # ----- the port -------------------------------------------------------------------------------
+
+    def check(self, subtask: Subtask, obs: Observation) -> None:
+        """Raise OutOfCompetence only when the input cannot be built from what is perceived."""
+        ground(subtask, obs, needs_joint=subtask.skill in ARTICULATED_SKILLS)
+
+    def reset(self, subtask: Subtask, obs: Observation) -> None:
+        import torch
+
+        self._g = ground(subtask, obs, needs_joint=subtask.skill in ARTICULATED_SKILLS)
+        self._lang = torch.from_numpy(embed(instruction_of(subtask))).unsqueeze(0)
+        self._t = 0
+        self._pending = []
+
+    def act(self, obs: Observation) -> np.ndarray | None:
+        """One OSC_POSE action; with chunks, the temporally ensembled prediction for this step."""
+        import torch
+
+        if self._g is None:
+            from core.errors import InvalidState
+
+            raise InvalidState(f"{self.name}: act() before reset()")
+        if self._t >= self.horizon:
+            return None
+        x = torch.from_numpy(state_features(obs, self._g)).unsqueeze(0)
+        with torch.no_grad():
+            chunk = self.net(x, self._lang)[0].numpy().astype(np.float64)
+        self._pending.append((self._t, chunk))
+        self._pending = [(t0, c) for t0, c in self._pending if self._t - t0 < self.chunk]
+        # ACT-style temporal ensemble: older predictions of this step weigh exp(-decay * age) more.
+        num = np.zeros(7)
+        den = 0.0
+        for t0, c in self._pending:
+            age = self._t - t0
+            wgt = float(np.exp(-self._decay * (len(self._pending) - 1 - age)))
+            num += wgt * c[age]
+            den += wgt
+        action = num / den
+        action[6] = 1.0 if action[6] > 0.0 else -1.0
+        self._t += 1
+        return np.clip(action, -1.0, 1.0)
+
+    def describe(self) -> dict[str, Any]:
+        """What it was trained on (for cards and reports)."""
+        keys = ("skills", "training_specs", "episodes", "samples", "seed", "loss_last")
+        return {"name": self.name, "weights": str(self.weights_path), "chunk": self.chunk,
+                "horizon": self.horizon, **{k: self.meta.get(k) for k in keys}}
+
+
+class ArticulatedBCPolicy(LearnedBCPolicy):
+    """Language-conditioned clone for drawers, stove knob, microwave door, and bowl -> plate."""
+
+    name = "bc_articulated"
+
+    def __init__(self, weights: str | Path | None = None) -> None:
+        super().__init__(weights)
+
+
+class PickPlaceBCPolicy(LearnedBCPolicy):
+    """Pick-and-place-focused clone with 4-step action chunks (temporal ensembling)."""
+
+    name = "bc_pickplace"
+
+    def __init__(self, weights: str | Path | None = None) -> None:
+        super().__init__(weights)

@@ -1,0 +1,85 @@
+"""What each learned policy is trained on: its demo specs (scenes, skills, counts) and training config.
+
+The two recipes differ on purpose, so the library's policies have overlapping but different
+competence:
+
+* ``bc_articulated`` — contact-rich skills (open/close each drawer of the libero_goal cabinet,
+  turn the stove on/off, open/close the LIBERO-90 kitchen microwave) plus one pick-and-place
+  (bowl -> plate), all from LIBERO's default robot start. Single-step actions.
+* ``bc_pickplace`` — pick-and-place only, over more objects and targets of the libero_goal scene,
+  with 4-step action chunks executed with temporal ensembling.
+
+Everything a recipe lacks (other scenes' fixtures, objects it never grasped, starts far from the
+default robot configuration) is outside its data, and its measured success shows it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from policies.learned.dataset import DemoSpec
+from policies.learned.training import TrainConfig
+from sim.subtasks import Subtask
+
+GOAL_SCENE = ("libero_goal", "put_the_bowl_on_the_plate")
+MICROWAVE_SCENE = ("libero_90", "KITCHEN_SCENE7_open_the_microwave")
+DRAWER_OPEN_RANGE = (-0.16, -0.12)  # WoodenCabinet Open is joint < -0.14; start close demos around it
+STOVE_ON_RANGE = (0.8, 1.6)
+MICROWAVE_OPEN_RANGE = (-1.6, -1.2)
+# The bottom drawer is left out: in the first collection the expert had kept no bottom-drawer demo
+# after minutes of attempts (each failing to its step cap), so the clone has no data for it.
+DRAWER_LEVELS = ("top", "middle")
+
+
+@dataclass(frozen=True)
+class Recipe:
+    specs: tuple[DemoSpec, ...]
+    tiny_specs: tuple[DemoSpec, ...]
+    train: TrainConfig
+    tiny_train: TrainConfig
+    noise_levels: tuple[float, ...] = (0.0, 0.1, 0.2)
+
+
+def _drawer(skill: str, level: str, n: int) -> DemoSpec:
+    joint = f"wooden_cabinet_1_{level}_level"
+    start = ((joint, *DRAWER_OPEN_RANGE),) if skill == "close" else ()
+    return DemoSpec(*GOAL_SCENE, Subtask(skill, f"wooden_cabinet_1_{level}_region"), n, start)
+
+
+def articulated_specs(n: int = 15, per_drawer: int = 6) -> tuple[DemoSpec, ...]:
+    return (
+        *(_drawer("open", lv, per_drawer) for lv in DRAWER_LEVELS),
+        *(_drawer("close", lv, per_drawer) for lv in DRAWER_LEVELS),
+        DemoSpec(*GOAL_SCENE, Subtask("turn_on", "flat_stove_1"), n),
+        DemoSpec(*GOAL_SCENE, Subtask("turn_off", "flat_stove_1"), n,
+                 (("flat_stove_1_button", *STOVE_ON_RANGE),)),
+        DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), n),
+        DemoSpec(*MICROWAVE_SCENE, Subtask("open", "microwave_1"), n),
+        DemoSpec(*MICROWAVE_SCENE, Subtask("close", "microwave_1"), n,
+                 (("microwave_1_microjoint", *MICROWAVE_OPEN_RANGE),)),
+    )
+
+
+def pickplace_specs(n: int = 12) -> tuple[DemoSpec, ...]:
+    return (
+        DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), n),
+        DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "akita_black_bowl_1", "flat_stove_1_cook_region"), n),
+        DemoSpec(*GOAL_SCENE, Subtask("pick_place_in", "cream_cheese_1", "akita_black_bowl_1"), n),
+        DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "cream_cheese_1", "plate_1"), n),
+    )
+
+
+RECIPES: dict[str, Recipe] = {
+    "bc_articulated": Recipe(
+        specs=articulated_specs(),
+        tiny_specs=(DemoSpec(*GOAL_SCENE, Subtask("open", "wooden_cabinet_1_middle_region"), 2),),
+        train=TrainConfig(steps=6000, chunk=1),
+        tiny_train=TrainConfig(steps=60, chunk=1, hidden=64, layers=2),
+    ),
+    "bc_pickplace": Recipe(
+        specs=pickplace_specs(),
+        tiny_specs=(DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), 2),),
+        train=TrainConfig(steps=6000, chunk=4),
+        tiny_train=TrainConfig(steps=60, chunk=4, hidden=64, layers=2),
+    ),
+}
