@@ -1,0 +1,175 @@
+"""Run one policy on one subtask in a session: competence check, reset, safe stepping, outcome.
+
+    rollout = run_policy(session, policy, subtask, max_steps=400, record_images_every=10)
+    rollout.success, rollout.steps, rollout.failure_reason, rollout.trajectory
+
+Success comes only from the simulator's goal predicate (``session.evaluate([subtask.predicate])``),
+checked after every step. Every action passes the safety filter. The rollout is recorded as
+``memory_store.records.TrajectoryRecord`` nodes (instruction, robot state, an image every k steps
+rendered on demand at a small size, time) so the memory store can take it as is.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from core.errors import OutOfCompetence, SimulationError
+from memory_store.records import NodeRecord, TrajectoryRecord
+from policies.port import Policy
+from policies.safety import SafetyFilter
+from sim.port import SimSession
+from sim.subtasks import Subtask
+from sim.types import Observation
+
+FAILURE_REASONS = ("timeout", "out_of_competence", "policy_done_without_success", "cancelled",
+                   "emergency_stop", "policy_error", "simulation_error")
+IMAGE_CAMERA = "agentview"
+IMAGE_SIZE = 64
+
+ProgressFn = Callable[[int, int, str], None]
+
+
+@dataclass
+class Rollout:
+    """The outcome of one policy run. ``failure_reason`` is None on success, else one of FAILURE_REASONS."""
+
+    policy: str
+    subtask: Subtask
+    success: bool
+    steps: int
+    failure_reason: str | None
+    message: str
+    terminal_robot_state: np.ndarray
+    clipped_actions: int
+    safety: dict[str, Any]
+    duration_s: float
+    trajectory: TrajectoryRecord | None = None
+    policy_log: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "policy": self.policy,
+            "subtask": self.subtask.to_dict(),
+            "success": self.success,
+            "steps": self.steps,
+            "failure_reason": self.failure_reason,
+            "message": self.message,
+            "terminal_robot_state": [float(v) for v in self.terminal_robot_state],
+            "clipped_actions": self.clipped_actions,
+            "safety": self.safety,
+            "duration_s": self.duration_s,
+        }
+
+
+def _context(session: SimSession, subtask: Subtask) -> dict[str, Any]:
+    task = getattr(session, "task", None)
+    pert = getattr(session, "perturbation", None)
+    objects = [o for o in (subtask.obj, subtask.target) if o]
+    return {
+        "scene": getattr(task, "name", "unknown"),
+        "suite": getattr(task, "suite", "unknown"),
+        "objects": objects,
+        "perturbation": pert.category if pert is not None else "none",
+        "seed": getattr(session, "seed", None),
+    }
+
+
+def run_policy(
+    session: SimSession,
+    policy: Policy,
+    subtask: Subtask,
+    max_steps: int,
+    *,
+    progress: ProgressFn | None = None,
+    cancelled: Callable[[], bool] | None = None,
+    record_images_every: int = 0,
+    safety: SafetyFilter | None = None,
+    stop_on_success: bool = True,
+    record: bool = True,
+    progress_every: int = 10,
+) -> Rollout:
+    """Run ``policy`` on ``subtask`` for at most ``max_steps`` simulator steps.
+
+    Ends when the goal predicate holds (if ``stop_on_success``), the policy returns None, the budget
+    runs out, ``cancelled()`` turns true, or the emergency stop is set. A policy that says before
+    acting that it cannot do the subtask (``check`` raising OutOfCompetence) costs no step.
+    """
+    if max_steps < 1:
+        raise ValueError("max_steps must be >= 1")
+    safety = safety or SafetyFilter()
+    instruction = subtask.instruction or subtask.predicate
+    name = getattr(policy, "name", type(policy).__name__)
+    t0 = time.monotonic()
+    nodes: list[NodeRecord] = []
+    obs = session.observe()
+
+    def node(o: Observation, step: int, action: np.ndarray | None) -> None:
+        if not record:
+            return
+        image = None
+        if record_images_every and step % record_images_every == 0:
+            image = session.observe(cameras=(IMAGE_CAMERA,), size=IMAGE_SIZE).images.get(IMAGE_CAMERA)
+        extra: dict[str, Any] = {"step": step}
+        if action is not None:
+            extra["action"] = [round(float(v), 5) for v in action]
+        nodes.append(NodeRecord(instruction=instruction, robot_state=np.asarray(o.robot_state, float).copy(),
+                                image=image, t=time.monotonic() - t0, extra=extra))
+
+    def finish(success: bool, steps: int, reason: str | None, message: str) -> Rollout:
+        traj = None
+        if record and nodes:
+            traj = TrajectoryRecord(policy=name, instruction=instruction, skill=subtask.skill, nodes=nodes,
+                                    success=success, context=_context(session, subtask),
+                                    duration_s=time.monotonic() - t0)
+        log = list(getattr(getattr(policy, "ctx", None), "log", []) or [])
+        return Rollout(name, subtask, success, steps, reason, message,
+                       np.asarray(session.observe().robot_state, float).copy(), safety.report.clipped,
+                       safety.report.to_dict(), time.monotonic() - t0, traj, log)
+
+    try:
+        policy.check(subtask, obs)
+    except OutOfCompetence as exc:
+        return Rollout(name, subtask, False, 0, "out_of_competence", exc.message,
+                       np.asarray(obs.robot_state, float).copy(), 0, safety.report.to_dict(),
+                       time.monotonic() - t0, None)
+    try:
+        policy.reset(subtask, obs)
+    except OutOfCompetence as exc:
+        return finish(False, 0, "out_of_competence", exc.message)
+    node(obs, 0, None)
+    steps = 0
+    while steps < max_steps:
+        if cancelled is not None and cancelled():
+            return finish(False, steps, "cancelled", f"cancelled by the caller after {steps} steps")
+        if safety.stopped:
+            return finish(False, steps, "emergency_stop", "the emergency stop is set")
+        try:
+            action = policy.act(obs)
+        except OutOfCompetence as exc:
+            return finish(False, steps, "out_of_competence", exc.message)
+        except Exception as exc:  # a policy's own bug must not take the server down
+            return finish(False, steps, "policy_error", f"{type(exc).__name__}: {exc}")
+        if action is None:
+            ok = session.evaluate([subtask.predicate])[0].satisfied
+            return finish(ok, steps, None if ok else "policy_done_without_success",
+                          "goal predicate holds" if ok else
+                          f"the policy finished after {steps} steps but {subtask.predicate} does not hold")
+        safe = safety.filter(action, obs.robot_state)
+        try:
+            obs = session.step(safe)
+        except SimulationError as exc:
+            return finish(False, steps, "simulation_error", exc.message)
+        steps += 1
+        node(obs, steps, safe)
+        if progress is not None and (steps % progress_every == 0 or steps == max_steps):
+            progress(steps, max_steps, f"{name}: step {steps}/{max_steps}")
+        if stop_on_success and session.evaluate([subtask.predicate])[0].satisfied:
+            return finish(True, steps, None, "goal predicate holds")
+    ok = session.evaluate([subtask.predicate])[0].satisfied
+    return finish(ok, steps, None if ok else "timeout",
+                  "goal predicate holds" if ok else f"step budget of {max_steps} ran out")

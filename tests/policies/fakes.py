@@ -1,0 +1,74 @@
+"""Small real policies for the tests (fakes, not mocks): each acts only on the Observation it gets."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from core.errors import OutOfCompetence
+from policies import primitives as P
+from sim.subtasks import Subtask
+from sim.types import Observation
+
+
+class HoldPolicy:
+    """Keeps the hand where it is, forever (a policy that never finishes)."""
+
+    name = "hold"
+
+    def check(self, subtask: Subtask, obs: Observation) -> None:
+        pass
+
+    def reset(self, subtask: Subtask, obs: Observation) -> None:
+        pass
+
+    def act(self, obs: Observation) -> np.ndarray | None:
+        return np.array([0, 0, 0, 0, 0, 0, -1.0])
+
+
+class PushDownPolicy(HoldPolicy):
+    """Drives the hand straight down at full speed: what the workspace box exists for."""
+
+    name = "push_down"
+
+    def act(self, obs: Observation) -> np.ndarray | None:
+        return np.array([0, 0, -1.0, 0, 0, 0, -1.0])
+
+
+class GiveUpPolicy(HoldPolicy):
+    """Finishes at once without doing anything."""
+
+    name = "give_up"
+
+    def act(self, obs: Observation) -> np.ndarray | None:
+        return None
+
+
+class PickPlaceOnlyPolicy:
+    """Pick-and-place of a bowl from *perceived* poses with the shared primitives; refuses other skills
+    before acting (the shape of a planner's competence check)."""
+
+    name = "perceived_bowl_mover"
+
+    def __init__(self) -> None:
+        self._exec: P.MotionExecutor | None = None
+
+    def check(self, subtask: Subtask, obs: Observation) -> None:
+        if subtask.skill != "pick_place_on":
+            raise OutOfCompetence(f"{self.name} only does pick_place_on, not {subtask.skill}")
+        for name in (subtask.obj, subtask.target):
+            if name not in obs.perception:
+                raise OutOfCompetence(f"{self.name} does not perceive {name!r}")
+
+    def reset(self, subtask: Subtask, obs: Observation) -> None:
+        bowl = obs.perception[subtask.obj].position
+        assert subtask.target is not None
+        target = obs.perception[subtask.target].position
+        ctx = P.MotionContext(obs)
+        # Rim grasp 4.2 cm toward the robot from the bowl's centre, fingers along world x.
+        grasp = P.top_down_pose([bowl[0] - 0.042, bowl[1], bowl[2] + 0.041], yaw=np.pi / 2)
+        place_at = P.top_down_pose([target[0] - 0.042, target[1], target[2] + 0.06], yaw=np.pi / 2)
+        self._exec = P.MotionExecutor(ctx, P.pick_and_place(ctx, grasp, place_at))
+
+    def act(self, obs: Observation) -> np.ndarray | None:
+        assert self._exec is not None
+        return self._exec.act(obs)
