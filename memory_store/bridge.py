@@ -193,7 +193,8 @@ def sample_candidates(dist: SpatialDistribution, n: int, scale: float, rng: np.r
         q = noisy[:, _R]
         noisy[:, _R] = q / np.maximum(np.linalg.norm(q, axis=1, keepdims=True), 1e-9)
     if d >= _G.stop:
-        noisy[:, _G] = np.clip(noisy[:, _G], 0.0, 0.04)
+        g = noisy[:, _G]  # finger joints are signed; keep each within its physical travel
+        noisy[:, _G] = np.sign(base[:, _G]) * np.clip(np.abs(g), 0.0, 0.04)
     return np.concatenate([dist.states, noisy])
 
 

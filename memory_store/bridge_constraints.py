@@ -59,7 +59,8 @@ class PandaFeasibility:
         lo, hi = PANDA_Q_MIN + self.joint_margin, PANDA_Q_MAX - self.joint_margin
         checks = (
             ("joint_limits", np.any((q < lo) | (q > hi), axis=1)),
-            ("gripper_range", np.any((g < -0.002) | (g > GRIPPER_MAX + 0.002), axis=1)),
+            # Finger joints are signed (robosuite: +0.04 / −0.04 when open); their magnitude is the travel.
+            ("gripper_range", np.any(np.abs(g) > GRIPPER_MAX + 0.002, axis=1)),
             ("reach", np.linalg.norm(p - (np.array(self.base) + [0, 0, PANDA_SHOULDER_HEIGHT]), axis=1)
              > PANDA_REACH),
             ("workspace", np.any((p < self.workspace_min) | (p > self.workspace_max), axis=1)),

@@ -8,6 +8,8 @@ from tools.registry import ToolRegistry
 
 TOOL_MODULES: tuple[str, ...] = (
     "tools.session_tools",
+    "tools.bridge_tools",
+    "tools.understanding.tools",
 )
 
 

@@ -1,0 +1,102 @@
+"""Executing a bridge plan in a simulator session, and the handoff trajectory it leaves in memory.
+
+The plan's path is followed as end-effector waypoints with the project's motion primitives (an OSC
+pose servo: ``policies.primitives.move_through``), then the hand is set to the target's gripper
+state. Every action is clipped to the controller's [-1, 1] box before it reaches the simulator.
+The executed states become a :class:`memory_store.records.TrajectoryRecord` flagged ``is_bridge``
+so later handoffs can retrieve it (paper §3.2.2, last paragraph).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from core.errors import Cancelled
+from memory_store.bridge import BridgePlan
+from memory_store.records import NodeRecord, TrajectoryRecord
+from sim.port import CONTROL_HZ
+from sim.types import ROBOT_STATE_LAYOUT
+
+_P = slice(*ROBOT_STATE_LAYOUT["eef_pos"])
+_R = slice(*ROBOT_STATE_LAYOUT["eef_quat"])
+_G = slice(*ROBOT_STATE_LAYOUT["gripper"])
+BRIDGE_POLICY = "memory_bridge"
+
+
+@dataclass
+class BridgeExecution:
+    steps: int
+    reached: bool  # grip site within pos_tol of the target and the hand in the target's open/closed state
+    final_state: np.ndarray
+    position_error: float
+    record: TrajectoryRecord
+    log: list[str]
+
+
+def _waypoints(plan: BridgePlan, n: int) -> list[Any]:
+    from policies.primitives import Pose
+
+    idx = np.unique(np.linspace(0, len(plan.path) - 1, n + 1).round().astype(int))[1:]
+    return [Pose(plan.path[i][_P].copy(), plan.path[i][_R] / np.linalg.norm(plan.path[i][_R])) for i in idx]
+
+
+def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_policy: str = "", to_policy: str = "",
+                 max_steps: int = 300, pos_tol: float = 0.012, n_waypoints: int = 3, record_images: bool = True,
+                 progress: Callable[[float, float | None, str | None], None] | None = None,
+                 cancelled: Callable[[], bool] | None = None) -> BridgeExecution:
+    """Drive ``session`` (sim.port.SimSession) from its current state to ``plan.target_state``."""
+    from policies.primitives import MotionContext, move_through, set_gripper
+
+    t0 = time.perf_counter()
+    obs = session.observe(("agentview",) if record_images else ())
+    ctx = MotionContext(obs)
+    target = plan.target_state
+    close = float(np.mean(np.abs(target[_G]))) < 0.02  # fingers nearly shut in the target state
+    ctx.gripper = 1.0 if float(np.mean(np.abs(obs.robot_state[_G]))) < 0.02 else -1.0
+
+    def motion():  # type: ignore[no-untyped-def]
+        ok = yield from move_through(ctx, _waypoints(plan, n_waypoints), final_tol=pos_tol,
+                                     max_steps_each=max(20, max_steps // (n_waypoints + 1)))
+        if (ctx.gripper > 0) != close:
+            yield from set_gripper(ctx, close=close)
+        return ok
+
+    text = f"bridge to {to_policy}: {instruction}" if to_policy else f"bridge: {instruction}"
+    nodes = [NodeRecord(text, obs.robot_state.copy(), obs.images.get("agentview"), 0.0, {"step": obs.step})]
+    gen = motion()
+    steps = 0
+    try:
+        action = next(gen)
+        while steps < max_steps:
+            if cancelled is not None and cancelled():
+                raise Cancelled(f"bridge execution cancelled after {steps} steps")
+            obs = session.step(np.clip(np.asarray(action, dtype=float), -1.0, 1.0))
+            ctx.obs = obs
+            steps += 1
+            nodes.append(NodeRecord(text, obs.robot_state.copy(), None, steps / CONTROL_HZ,
+                                    {"step": obs.step, "action": [float(a) for a in action]}))
+            if progress is not None:
+                progress(float(steps), float(max_steps), f"bridge step {steps}")
+            action = gen.send(None)
+    except StopIteration:
+        pass
+    if record_images:
+        final = session.observe(("agentview",))
+        nodes[-1] = NodeRecord(text, final.robot_state.copy(), final.images.get("agentview"), nodes[-1].t,
+                               nodes[-1].extra)
+    final_state = nodes[-1].robot_state
+    err = float(np.linalg.norm(final_state[_P] - target[_P]))
+    grip_ok = (float(np.mean(np.abs(final_state[_G]))) < 0.02) == close
+    reached = err <= max(pos_tol * 1.5, 0.015) and grip_ok
+    record = TrajectoryRecord(
+        policy=BRIDGE_POLICY, instruction=text, skill="bridge", nodes=nodes, success=reached,
+        context={"from_policy": from_policy or "unknown", "to_policy": to_policy or "unknown",
+                 "target_score": plan.target_score, "target_support_distance": plan.support_distance,
+                 "estimator": plan.estimator},
+        is_bridge=True, duration_s=time.perf_counter() - t0)
+    return BridgeExecution(steps, reached, final_state, err, record, list(ctx.log))

@@ -1,0 +1,341 @@
+"""The understanding checks as tools. Each returns raw values, a normalised score in [0, 1], a verdict
+with the threshold used (read from the parameter store) and its evidence."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, Field
+
+from core.errors import InvalidInput, UnknownPolicy
+from tools.registry import tool
+from tools.understanding import context as cx
+from tools.understanding import pose as ps
+from tools.understanding import quality as qa
+from tools.understanding import scene as sc
+
+_CAMERAS = ("agentview", "wrist")
+
+
+def _observe(ctx: Any, session_id: str, cameras: tuple[str, ...] = ()) -> Any:
+    with ctx.service("sessions").use(session_id, "understanding check") as live:
+        return live.sim.observe(cameras)
+
+
+def _camera(name: str) -> str:
+    if name not in _CAMERAS:
+        raise InvalidInput(f"camera must be one of {_CAMERAS}, got {name!r}", field="camera")
+    return name
+
+
+# ---- input quality ------------------------------------------------------------------------------
+class InputQualityInput(BaseModel):
+    session_id: str = Field(description="episode session whose current camera image is assessed")
+    camera: str = Field("agentview", description="camera: agentview (scene) or wrist")
+
+
+class InputQualityResult(BaseModel):
+    raw: dict[str, float] = Field(description="mean_grey, under/over_exposed_fraction, laplacian_variance, "
+                                              "contrast_std, entropy_bits, noise_sigma")
+    components: dict[str, float] = Field(description="each metric normalised to [0, 1], 1 = good")
+    weights: dict[str, float] = Field(description="weights of the components in the score")
+    score: float = Field(description="weighted quality score in [0, 1]")
+    threshold: float = Field(description="score below which the image is judged unreliable")
+    verdict: str = Field(description="ok | poor")
+
+
+def quality_config(params: Any) -> qa.QualityConfig:
+    p = "understanding.quality."
+    return qa.QualityConfig(
+        under_level=int(params.get(p + "under_level")), over_level=int(params.get(p + "over_level")),
+        sharpness_ref=float(params.get(p + "sharpness_ref")), noise_ref=float(params.get(p + "noise_ref")),
+        weights=qa.QualityWeights(*(float(params.get(p + "w_" + k))
+                                    for k in ("exposure", "sharpness", "contrast", "entropy", "noise"))))
+
+
+@tool("check_input_quality", "understanding", InputQualityInput, InputQualityResult, read_only=True, idempotent=True)
+def check_input_quality(inp: InputQualityInput, ctx: Any) -> InputQualityResult:
+    """Is the camera image reliable enough to act on? Exposure, sharpness, contrast, entropy and noise.
+
+    A 'poor' verdict means a vision policy is likely to misread the scene (dark, washed out,
+    blurred or noisy frame): prefer a policy that relies on perception poses, or re-observe.
+    """
+    params = ctx.service("params")
+    cfg = quality_config(params)
+    obs = _observe(ctx, inp.session_id, (_camera(inp.camera),))
+    raw, comp, score = qa.assess(obs.images[inp.camera], cfg)
+    thr = float(params.get("understanding.quality_threshold"))
+    return InputQualityResult(raw=raw, components=comp, weights=dict(cfg.weights.__dict__), score=score,
+                              threshold=thr, verdict="ok" if score >= thr else "poor")
+
+
+# ---- pose uncertainty ---------------------------------------------------------------------------
+class PoseUncertaintyInput(BaseModel):
+    session_id: str = Field(description="episode session whose perception is sampled")
+    window: int | None = Field(None, ge=2, le=100, description="perception outputs in the window "
+                                                               "(default: parameter understanding.pose_window)")
+    objects: list[str] = Field(default_factory=list, description="objects to report (default: all perceived)")
+
+
+class ObjectUncertainty(BaseModel):
+    name: str = Field(description="object name")
+    n: int = Field(description="estimates in the window")
+    mean_position: list[float] = Field(description="mean estimated position, m")
+    position_variance: list[float] = Field(description="per-axis variance, m²")
+    position_std: float = Field(description="sqrt(trace of the position covariance), m")
+    rotation_std: float = Field(description="RMS angle of the estimates from their mean orientation, rad")
+    drift: float = Field(description="distance between the means of the window halves, m (motion, not noise)")
+    score: float = Field(description="stability in [0, 1]: 1 still, 0.5 at the threshold")
+    verdict: str = Field(description="stable | uncertain")
+
+
+class PoseUncertaintyResult(BaseModel):
+    objects: list[ObjectUncertainty] = Field(description="per object, least stable first")
+    threshold: float = Field(description="position std (m) above which an estimate is 'uncertain'")
+    window: int = Field(description="perception outputs used")
+    score: float = Field(description="the least stable object's score")
+    verdict: str = Field(description="stable if every object is stable, else uncertain")
+
+
+@tool("check_pose_uncertainty", "understanding", PoseUncertaintyInput, PoseUncertaintyResult, read_only=True)
+def check_pose_uncertainty(inp: PoseUncertaintyInput, ctx: Any) -> PoseUncertaintyResult:
+    """How stable are the estimated object poses? Mean and variance over a sliding window of perception.
+
+    The window is built from repeated perception readings of the current scene (no robot motion).
+    'uncertain' objects have jittering pose estimates: a planner that trusts poses (TAMP) may miss
+    them; prefer a closed-loop visual policy or approach more carefully.
+    """
+    params = ctx.service("params")
+    n = inp.window or int(params.get("understanding.pose_window"))
+    thr = float(params.get("understanding.pose_std_threshold"))
+    with ctx.service("sessions").use(inp.session_id, "pose uncertainty") as live:
+        window = [live.sim.observe().perception for _ in range(n)]
+    stats = ps.pose_statistics(window)
+    if inp.objects:
+        missing = [o for o in inp.objects if o not in stats]
+        if missing:
+            from core.errors import NotFound
+
+            raise NotFound(missing[0], stats, field="objects")
+        stats = {k: stats[k] for k in inp.objects}
+    rows = []
+    for s in stats.values():
+        score = ps.stability_score(s.position_std, thr)
+        rows.append(ObjectUncertainty(name=s.name, n=s.n, mean_position=[float(v) for v in s.mean_position],
+                                      position_variance=[float(v) for v in s.position_variance],
+                                      position_std=s.position_std, rotation_std=s.rotation_std, drift=s.drift,
+                                      score=score, verdict="stable" if s.position_std <= thr else "uncertain"))
+    rows.sort(key=lambda r: r.score)
+    return PoseUncertaintyResult(objects=rows, threshold=thr, window=n, score=rows[0].score,
+                                 verdict="stable" if all(r.verdict == "stable" for r in rows) else "uncertain")
+
+
+# ---- visual context -----------------------------------------------------------------------------
+class VisualContextInput(BaseModel):
+    session_id: str = Field(description="episode session whose current camera image is compared")
+    camera: str = Field("agentview", description="camera: agentview or wrist")
+    policies: list[str] = Field(default_factory=list, description="policies to compare (default: all in memory)")
+    top_k: int = Field(5, ge=1, le=100, description="a policy's similarity is the mean of its top-k node cosines")
+
+
+class PolicyContext(BaseModel):
+    policy: str = Field(description="policy name")
+    score: float = Field(description="similarity (mean of top-k cosines)")
+    best: float = Field(description="highest single cosine")
+    n_reference: int = Field(description="reference items compared (memory nodes or card texts)")
+    verdict: str = Field(description="in_distribution | unfamiliar (visual); match | mismatch (semantic)")
+    evidence: list[dict[str, Any]] = Field(description="nearest memory nodes / best-matching texts with cosines")
+
+
+class ContextResult(BaseModel):
+    per_policy: list[PolicyContext] = Field(description="policies, most similar first")
+    threshold: float = Field(description="similarity at or above which the verdict is positive")
+
+
+def _visual_references(store: Any, policies: list[str]) -> dict[str, tuple[np.ndarray, list[str]]]:
+    store.sync_indices()
+    cache = store.node_cache
+    known = dict(cache.policies)
+    for p in policies:
+        if p not in known:
+            raise UnknownPolicy(p, known, field="policies", hint="no trajectories of it in memory")
+    out = {}
+    for name in policies or sorted(known):
+        mask = (cache.policy == known[name]) & cache.has_vis
+        out[name] = (cache.vis[mask], [str(int(i)) for i in cache.node_id[mask]])
+    return out
+
+
+@tool("check_visual_context", "understanding", VisualContextInput, ContextResult, read_only=True, idempotent=True)
+def check_visual_context(inp: VisualContextInput, ctx: Any) -> ContextResult:
+    """Does the current scene look like what each policy has seen? Camera image vs each policy's memory.
+
+    Embeds the image with the memory's visual encoder and compares it with the embeddings of every
+    node of each policy's training/rollout trajectories. A low score (unfamiliar viewpoint,
+    background or lighting) warns that a vision-based policy is outside its training distribution.
+    """
+    obs = _observe(ctx, inp.session_id, (_camera(inp.camera),))
+    store = ctx.service("memory")
+    q = store.visual_encoder.encode([obs.images[inp.camera]])[0]
+    refs = _visual_references(store, inp.policies)
+    thr = float(ctx.service("params").get("understanding.visual_threshold"))
+    rows = [PolicyContext(policy=s.policy, score=s.similarity, best=s.best, n_reference=s.n_reference,
+                          verdict="in_distribution" if s.similarity >= thr else "unfamiliar",
+                          evidence=[{"node_id": nid, "cosine": c} for nid, c in s.nearest])
+            for s in cx.similarity_by_policy(q, refs, top_k=inp.top_k)]
+    return ContextResult(per_policy=rows, threshold=thr)
+
+
+# ---- semantic context ---------------------------------------------------------------------------
+class SemanticContextInput(BaseModel):
+    instruction: str = Field(min_length=1, description="the task instruction or the subtask to route")
+    subtasks: list[str] = Field(default_factory=list, description="candidate subtasks; each counts by its best match")
+    policies: list[str] = Field(default_factory=list, description="policies to compare (default: every card)")
+
+
+@tool("check_semantic_context", "understanding", SemanticContextInput, ContextResult, read_only=True, idempotent=True)
+def check_semantic_context(inp: SemanticContextInput, ctx: Any) -> ContextResult:
+    """Which policy's language fits this instruction? Text embedding vs each card's summary, skills and training tasks.
+
+    A 'match' says the policy was built or trained for tasks described like this one; paraphrases
+    score close to the original, out-of-competence requests score low for every policy.
+    """
+    from memory_store.encoders import shared_text_encoder
+
+    cards = ctx.service("cards")
+    names = cards.names()
+    for p in inp.policies:
+        if p not in names:
+            raise UnknownPolicy(p, names, field="policies")
+    chosen = inp.policies or names
+    enc = shared_text_encoder()
+    refs = {}
+    for name in chosen:
+        texts = cx.card_texts(cards.get(name))
+        refs[name] = (enc.encode(texts) if texts else np.zeros((0, enc.dim)), texts)
+    q = enc.encode([inp.instruction, *inp.subtasks])
+    thr = float(ctx.service("params").get("understanding.semantic_threshold"))
+    rows = [PolicyContext(policy=s.policy, score=s.similarity, best=s.best, n_reference=s.n_reference,
+                          verdict="match" if s.similarity >= thr else "mismatch",
+                          evidence=[{"text": t, "cosine": c} for t, c in s.nearest])
+            for s in cx.similarity_by_policy(q, refs, top_k=2)]
+    return ContextResult(per_policy=rows, threshold=thr)
+
+
+# ---- state–policy compatibility -----------------------------------------------------------------
+class CompatibilityInput(BaseModel):
+    session_id: str = Field(description="episode session whose current robot state is scored")
+    instruction: str = Field(min_length=1, description="the subtask the candidate policies would run next")
+    policies: list[str] = Field(min_length=1, description="candidate policies to score the state against")
+
+
+class PolicyCompatibility(BaseModel):
+    policy: str = Field(description="policy name")
+    score: float = Field(description="exp(−d/ε) in (0, 1]; 0.37 at the support boundary")
+    support_distance: float = Field(description="distance of the robot state to the policy's nearest memory state")
+    progress_score: float = Field(description="f_score of the state relative to the retrieved anchors")
+    verdict: str = Field(description="in_distribution | out_of_distribution | no_memory")
+    threshold: float = Field(description="accepted support distance (accept_support · ε)")
+    detail: str = Field("", description="why no region could be built, if so")
+
+
+class CompatibilityResult(BaseModel):
+    per_policy: list[PolicyCompatibility] = Field(description="candidates, most compatible first")
+
+
+@tool("check_state_compatibility", "understanding", CompatibilityInput, CompatibilityResult, read_only=True)
+def check_state_compatibility(inp: CompatibilityInput, ctx: Any) -> CompatibilityResult:
+    """Is the robot's current state one each candidate policy is known to start from? (Memory Bridge region.)
+
+    For each policy it builds the Memory Bridge's region from that policy's successful trajectories
+    for the instruction and scores the current joint configuration and end-effector pose against it.
+    out_of_distribution means: bridge first (build_bridge) or pick another policy.
+    """
+    from core.errors import NoAdmissibleTarget
+    from memory_store.bridge import score_state
+    from tools.bridge_tools import distribution_for
+
+    params = ctx.service("params")
+    rows = []
+    for policy in inp.policies:
+        try:
+            dist, s_t, cfg = distribution_for(ctx, inp.session_id, policy, inp.instruction)
+        except NoAdmissibleTarget as exc:
+            rows.append(PolicyCompatibility(policy=policy, score=0.0, support_distance=float("inf"),
+                                            progress_score=0.0, verdict="no_memory",
+                                            threshold=float(params.get("bridge.epsilon")), detail=exc.message))
+            continue
+        c = score_state(dist, s_t, cfg.accept_support)
+        rows.append(PolicyCompatibility(policy=policy, score=c.normalised, support_distance=c.support_distance,
+                                        progress_score=c.progress_score, verdict=c.verdict, threshold=c.threshold))
+    rows.sort(key=lambda r: -r.score)
+    return CompatibilityResult(per_policy=rows)
+
+
+# ---- scene description --------------------------------------------------------------------------
+class DescribeSceneInput(BaseModel):
+    session_id: str = Field(description="episode session to describe (from perception only)")
+
+
+class DescribeSceneResult(BaseModel):
+    objects: list[dict[str, Any]] = Field(description="name, category, noun, position, quaternion, lateral "
+                                                      "(left/middle/right), depth (front/middle/behind), on, inside")
+    regions: list[dict[str, Any]] = Field(description="named regions: name, owner, kind, level, state, position")
+    articulated: dict[str, str] = Field(description="drawer region or fixture -> open/partly_open/closed/on/off")
+    parts: list[dict[str, Any]] = Field(description="articulated joints with raw values and states")
+    relations: list[list[str]] = Field(description="[subject, relation, object]: on, in, left_of, in_front_of")
+    conventions: str = Field(description="how spatial words are meant")
+
+
+@tool("describe_scene", "understanding", DescribeSceneInput, DescribeSceneResult, read_only=True, idempotent=True)
+def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResult:
+    """Objects with estimated poses and their spatial relations, and open/closed parts, from perception only.
+
+    Use it to ground referring expressions: each object has a lateral (left/middle/right) and depth
+    (front/middle/behind) label within its category, so "the middle bowl" is the bowl with lateral
+    = middle; "the remaining bowls" are the bowls not yet handled; "the already-open drawer" is the
+    drawer region whose state is open. Poses carry the session's perception noise.
+    """
+    params = ctx.service("params")
+    with ctx.service("sessions").use(inp.session_id, "describe_scene") as live:
+        obs = live.sim.observe()
+        regions = live.sim.region_names() if hasattr(live.sim, "region_names") else []
+    desc = sc.describe_scene(obs.perception, obs.articulation, regions,
+                             middle_tolerance=float(params.get("understanding.scene.middle_tolerance")),
+                             open_threshold=float(params.get("understanding.scene.open_threshold")))
+    articulated = {(a.region or a.owner): a.state for a in desc.articulated}
+    return DescribeSceneResult(
+        objects=[o.to_dict() for o in desc.objects.values()], regions=desc.regions, articulated=articulated,
+        parts=[a.to_dict() for a in desc.articulated], relations=[list(r) for r in desc.relations],
+        conventions="robot's point of view: left = +y, right = −y, front = near the robot (−x), behind = far (+x)")
+
+
+class ResolveInput(BaseModel):
+    session_id: str = Field(description="episode session whose scene is used")
+    expression: str = Field(min_length=1, description="e.g. 'the middle bowl', 'the already-open drawer'")
+    exclude: list[str] = Field(default_factory=list, description="objects already handled ('remaining' leaves them out)")
+
+
+class ResolveResult(BaseModel):
+    names: list[str] = Field(description="object or region names the expression refers to")
+    ambiguous: bool = Field(description="true if a singular expression matched zero or several things")
+    rule: str = Field(description="how it was resolved")
+
+
+@tool("resolve_reference", "understanding", ResolveInput, ResolveResult, read_only=True, idempotent=True)
+def resolve_reference(inp: ResolveInput, ctx: Any) -> ResolveResult:
+    """Resolve a referring expression ('the middle bowl', 'the remaining bowls', 'the side bowl',
+    'the already-open drawer', 'the bowl on the plate') to object or region names in the current scene."""
+    params = ctx.service("params")
+    with ctx.service("sessions").use(inp.session_id, "resolve_reference") as live:
+        obs = live.sim.observe()
+    desc = sc.describe_scene(obs.perception, obs.articulation,
+                             middle_tolerance=float(params.get("understanding.scene.middle_tolerance")),
+                             open_threshold=float(params.get("understanding.scene.open_threshold")))
+    r = sc.resolve(desc, inp.expression, inp.exclude)
+    return ResolveResult(names=r.names, ambiguous=r.ambiguous, rule=r.rule)
+
+
+TOOLS = [check_input_quality, check_pose_uncertainty, check_visual_context, check_semantic_context,
+         check_state_compatibility, describe_scene_tool, resolve_reference]
