@@ -1,0 +1,56 @@
+; RoboHarness TAMP domain: geometric pick-and-place over a known object set.
+;
+; What it can express is what the TAMP policy can do. It has no action that changes an articulated
+; object (drawer, microwave door, stove knob): `is-open` is a perceived, static fact that place-in
+; and pick-from need but no action achieves, so a goal needing an open container that is closed,
+; or any articulated goal, has no plan.
+(define (domain roboharness-tabletop)
+  (:requirements :strips :typing)
+  (:types
+    entity - object
+    movable location - entity   ; movable: a known graspable object; location: a fixture surface or region
+  )
+  (:predicates
+    (on ?a - movable ?b - entity)       ; a rests on b (another movable or a surface location)
+    (in ?a - movable ?r - location)     ; a is inside a receptacle region
+    (clear ?x - entity)                 ; nothing rests on x
+    (holding ?a - movable)
+    (handempty)
+    (graspable ?a - movable)            ; the object table has a grasp model for a's type
+    (stackable ?b - movable)            ; b can carry another object (plate, bowl)
+    (surface ?l - location)             ; l is a support surface (stove plate, cabinet top, table)
+    (roomy ?l - location)               ; l holds many objects at once (the table): no clear needed
+    (receptacle ?r - location)          ; r is an enclosed region (drawer interior, basket)
+    (is-open ?r - location)             ; r can be reached: perceived, never achieved by an action
+  )
+
+  (:action pick
+    :parameters (?a - movable ?s - entity)
+    :precondition (and (graspable ?a) (clear ?a) (handempty) (on ?a ?s))
+    :effect (and (holding ?a) (clear ?s) (not (on ?a ?s)) (not (handempty))))
+
+  (:action pick-from
+    :parameters (?a - movable ?r - location)
+    :precondition (and (graspable ?a) (clear ?a) (handempty) (in ?a ?r) (is-open ?r))
+    :effect (and (holding ?a) (not (in ?a ?r)) (not (handempty))))
+
+  (:action place-on
+    :parameters (?a - movable ?l - location)
+    :precondition (and (holding ?a) (surface ?l) (clear ?l))
+    :effect (and (on ?a ?l) (handempty) (not (holding ?a)) (not (clear ?l))))
+
+  (:action place-on-roomy
+    :parameters (?a - movable ?l - location)
+    :precondition (and (holding ?a) (roomy ?l))
+    :effect (and (on ?a ?l) (handempty) (not (holding ?a))))
+
+  (:action place-in
+    :parameters (?a - movable ?r - location)
+    :precondition (and (holding ?a) (receptacle ?r) (is-open ?r))
+    :effect (and (in ?a ?r) (handempty) (not (holding ?a))))
+
+  (:action stack
+    :parameters (?a - movable ?b - movable)
+    :precondition (and (holding ?a) (stackable ?b) (clear ?b))
+    :effect (and (on ?a ?b) (handempty) (not (holding ?a)) (not (clear ?b))))
+)

@@ -1,0 +1,132 @@
+"""The TAMP policy's predefined object set, loaded from ``objects.yaml`` beside the domain.
+
+The set is data so that it can be extended (a new object type) or tuned (grasp offsets per type)
+by the evolution engine without code changes; every load is validated, and a bad file names the
+field that is wrong.
+"""
+
+from __future__ import annotations
+
+import re
+from functools import lru_cache
+from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from core.errors import InvalidInput
+
+OBJECTS_FILE = Path(__file__).with_name("objects.yaml")
+_INSTANCE = re.compile(r"^(?P<type>[a-z][a-z0-9_]*?)_(?P<index>\d+)$")
+
+
+class GraspModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    offset: tuple[float, float, float] = Field(
+        description="grip-site target relative to the perceived body origin, world frame, metres")
+    yaw: float = Field(0.0, description="yaw of the top-down grasp (0 = fingers along world y), radians")
+    align_to_object: bool = Field(False, description="add the object's perceived yaw to `yaw` (boxes)")
+    turns: tuple[float, ...] = Field(
+        (0.0,), description="rotations of the grasp about the object's z to try, in order (collision avoidance)")
+    approach_height: float = Field(0.12, gt=0.0, description="pre-grasp height above the grasp point, m")
+    lift_height: float = Field(0.15, gt=0.0, description="lift above the grasp point before transport, m")
+
+
+class PlaceModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    rest_height: float = Field(description="body-origin height above the surface it rests on, m")
+
+
+class ObjectType(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    description: str = Field("", description="what the object is, for people")
+    stackable: bool = Field(False, description="other objects may be placed on it")
+    support_height: float = Field(0.0, description="top of what it carries above its body origin, m")
+    support_radius: float = Field(0.04, gt=0.0, description="xy radius for 'resting on it', m")
+    footprint_radius: float = Field(0.04, gt=0.0, description="xy radius of the object as an obstacle, m")
+    height: float = Field(0.05, gt=0.0, description="top of the object above its body origin, m")
+    grasp: GraspModel
+    place: PlaceModel
+
+
+class Region(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    kind: Literal["surface", "receptacle"] = Field(description="place-on target or place-in target")
+    roomy: bool = Field(False, description="holds many objects at once (no 'clear' needed)")
+    joint: str | None = Field(None, description="articulation joint (suffix after the fixture name) gating access")
+    open_below: float | None = Field(None, description="the region is open when the joint value is below this")
+    slide: tuple[float, float, float] | None = Field(
+        None, description="interior displacement per unit of joint value, fixture frame (drawers)")
+    offset: tuple[float, float, float] = Field(description="region centre in the fixture frame; z = surface, m")
+    half_size: tuple[float, float] = Field(description="region xy half extents, m")
+
+
+class HandModel(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    half_span: float = Field(0.105, gt=0.0, description="half the hand's length along the finger axis, m")
+    half_width: float = Field(0.03, gt=0.0, description="half the hand's thickness across it, m")
+    min_gap: float = Field(0.01, description="clearance from other objects a grasp must keep, m")
+    unknown_radius: float = Field(0.04, gt=0.0, description="obstacle radius of objects outside the set, m")
+    unknown_height: float = Field(0.30, gt=0.0, description="assumed height of objects outside the set, m")
+    reach_x: tuple[float, float] = Field((-0.40, 0.05), description="world-x range of comfortable top-down reach, m")
+    reach_y: float = Field(0.35, gt=0.0, description="|world y| limit of comfortable reach, m")
+    pass_over: float = Field(0.02, description="obstacles whose top is below grasp z + this pass under the hand, m")
+
+
+class FixtureType(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    regions: dict[str, Region] = Field(description="named regions of the fixture")
+
+
+class ObjectTable(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    version: int = Field(ge=1, description="bumped on every change of the set or its parameters")
+    hand: HandModel = Field(default_factory=HandModel, description="footprint of the hand for grasp choice")
+    objects: dict[str, ObjectType] = Field(description="movable object types with a grasp model")
+    fixtures: dict[str, FixtureType] = Field(description="fixture types with place regions")
+
+    def object_type(self, instance: str) -> str | None:
+        """The known movable type of an instance name (``akita_black_bowl_1`` → ``akita_black_bowl``)."""
+        t = instance_type(instance)
+        return t if t in self.objects else None
+
+    def fixture_type(self, instance: str) -> str | None:
+        t = instance_type(instance)
+        if instance in self.fixtures:  # fixtures named without an index (main_table)
+            return instance
+        return t if t in self.fixtures else None
+
+
+def instance_type(instance: str) -> str:
+    """``plate_1`` → ``plate``; names without an index are their own type."""
+    m = _INSTANCE.match(instance)
+    return m.group("type") if m else instance
+
+
+def load_object_table(path: Path | str = OBJECTS_FILE) -> ObjectTable:
+    """Read and validate an object table; InvalidInput names the file and the bad field."""
+    p = Path(path)
+    try:
+        raw = yaml.safe_load(p.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise InvalidInput(f"cannot read TAMP object table {p}: {exc}", field="objects_file") from exc
+    try:
+        return ObjectTable.model_validate(raw)
+    except ValidationError as exc:
+        first = exc.errors(include_url=False)[0]
+        loc = ".".join(str(x) for x in first["loc"]) or "(root)"
+        raise InvalidInput(f"{p}: field {loc!r}: {first['msg']}", field=loc,
+                           details={"file": str(p)}) from None
+
+
+@lru_cache(maxsize=4)
+def default_object_table() -> ObjectTable:
+    return load_object_table(OBJECTS_FILE)

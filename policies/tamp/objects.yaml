@@ -1,0 +1,80 @@
+# The TAMP policy's predefined object set: what it knows how to grasp and where it can place.
+# This file is data on purpose: the evolution engineer extends the set (add a type) and adapts
+# grasp parameters per type without touching code. Lengths in metres, angles in radians.
+# Measured on LIBERO's meshes (libero_goal scene, collision-geom boxes and downward rays).
+# Bump `version` on every change (the card's historical statistics refer to it).
+version: 1
+
+# The hand as an obstacle footprint when choosing among grasp candidates (Panda hand: 21 cm span).
+hand: {half_span: 0.105, half_width: 0.03, min_gap: 0.01, unknown_radius: 0.04, unknown_height: 0.30, pass_over: 0.02,
+       reach_x: [-0.40, 0.03], reach_y: 0.35}
+
+# Movable objects: a type here has a grasp model, so the planner marks instances `graspable`.
+objects:
+  akita_black_bowl:
+    description: black bowl, 10.7 cm wide and 5.2 cm tall (wider than the 8 cm hand); held by its rim
+    stackable: true
+    support_height: 0.007    # inner bottom above the body origin: where a carried object rests
+    support_radius: 0.045
+    footprint_radius: 0.054
+    height: 0.052
+    grasp:
+      offset: [-0.047, 0.0, 0.040]  # rim on the robot side (-x), 1.2 cm below the rim top, world frame
+      yaw: 1.5708                   # fingers separate along world x, straddling the rim wall
+      align_to_object: false        # a bowl is round: the grasp ignores its perceived yaw
+      turns: [0.0, 1.5708, -1.5708, 0.7854, -0.7854]  # rim points to try: robot side, then -y, +y sides
+      approach_height: 0.08
+      lift_height: 0.12
+    place:
+      rest_height: 0.0              # body origin above the surface it rests on
+  plate:
+    description: flat plate, 13.7 cm wide and 1.9 cm tall; a support more than a thing to carry
+    stackable: true
+    support_height: 0.005
+    support_radius: 0.06
+    footprint_radius: 0.069
+    height: 0.016
+    grasp:
+      offset: [-0.063, 0.0, 0.006]
+      yaw: 1.5708
+      align_to_object: false
+      turns: [0.0, 1.5708, -1.5708]
+      approach_height: 0.08
+      lift_height: 0.12
+    place:
+      rest_height: 0.0025
+  cream_cheese:
+    description: cream-cheese box, 8.2 x 4.2 x 1.8 cm; grasped across its 4.2 cm side
+    stackable: false
+    support_height: 0.009
+    support_radius: 0.03
+    footprint_radius: 0.041
+    height: 0.009
+    grasp:
+      offset: [0.0, 0.0, 0.0]
+      yaw: 0.0                      # relative to the object's yaw: fingers along its short (local y) axis
+      align_to_object: true
+      turns: [0.0]
+      approach_height: 0.08
+      lift_height: 0.12
+    place:
+      rest_height: 0.009
+
+# Fixtures: not graspable; their named regions are place targets, addressed as
+# <fixture instance>_<region> (LIBERO's site names), e.g. flat_stove_1_cook_region. `offset` is the
+# region centre in the fixture's frame (its perceived yaw applied); its z is the surface height.
+# A receptacle with a `joint` is reachable only when that joint reads below `open_below`; its
+# interior moves `slide` metres (fixture frame) per unit of joint value.
+fixtures:
+  main_table:
+    regions:
+      table: {kind: surface, roomy: true, offset: [0.0, 0.0, 0.0], half_size: [0.5, 0.6]}
+  flat_stove:
+    regions:
+      cook_region: {kind: surface, offset: [0.150, 0.0, 0.020], half_size: [0.075, 0.075]}
+  wooden_cabinet:
+    regions:
+      top_side: {kind: surface, offset: [0.0035, 0.0157, 0.223], half_size: [0.12, 0.09]}
+      top_region: {kind: receptacle, joint: top_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.165], half_size: [0.10, 0.075]}
+      middle_region: {kind: receptacle, joint: middle_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.095], half_size: [0.10, 0.075]}
+      bottom_region: {kind: receptacle, joint: bottom_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.025], half_size: [0.10, 0.075]}

@@ -1,0 +1,87 @@
+"""``TampPolicy``: plan symbolically from the perceived scene, then execute with motion primitives.
+
+``check`` builds the PDDL problem from the observation's *perception* (never ground truth) and runs
+the planner: an object outside the known set, a goal the domain cannot express (drawers, knobs),
+or a goal with no plan (a closed drawer to put something in) raises OutOfCompetence with the
+reason, before any action. ``reset`` plans the same way and prepares the grounded motion; ``act``
+steps it and returns None when the plan has been executed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from core.errors import OutOfCompetence
+from policies import primitives as P
+from policies.tamp.grounding import PlanGrounder
+from policies.tamp.knowledge import ObjectTable, default_object_table, load_object_table
+from policies.tamp.planner import PlanStep, plan
+from policies.tamp.problem import build_scene, goal_for, problem_pddl
+from sim.subtasks import Subtask
+from sim.types import Observation
+
+
+@dataclass(frozen=True)
+class PlannedSubtask:
+    subtask: Subtask
+    problem: str
+    plan: tuple[PlanStep, ...]
+
+
+class TampPolicy:
+    """Task-and-motion planning over the known object set (policies/tamp/objects.yaml)."""
+
+    name = "tamp"
+
+    def __init__(self, objects_file: Path | str | None = None, table: ObjectTable | None = None,
+                 clearance: P.Clearance | None = None):
+        self.table = table or (load_object_table(objects_file) if objects_file else default_object_table())
+        self.clearance = clearance or P.Clearance()
+        self.planned: PlannedSubtask | None = None
+        self._grounder: PlanGrounder | None = None
+        self._exec: P.MotionExecutor | None = None
+
+    def plan_for(self, subtask: Subtask, obs: Observation) -> PlannedSubtask:
+        """The plan for a subtask in the perceived scene; OutOfCompetence with the reason if none."""
+        self._check_workspace(obs)
+        scene = build_scene(obs.perception, obs.articulation, obs.robot_state, self.table)
+        goal = goal_for(subtask, scene)
+        problem = problem_pddl(scene, goal)
+        return PlannedSubtask(subtask, problem, tuple(plan(problem)))
+
+    def _check_workspace(self, obs: Observation) -> None:
+        if not obs.perception:
+            raise OutOfCompetence("TAMP needs perceived object poses and the observation has none",
+                                  details={"reason": "no_perception"})
+
+    def check(self, subtask: Subtask, obs: Observation) -> None:
+        self.plan_for(subtask, obs)
+
+    def reset(self, subtask: Subtask, obs: Observation) -> None:
+        self.planned = self.plan_for(subtask, obs)
+        self._grounder = PlanGrounder(self.planned.plan, self.table, self.clearance)
+        ctx = P.MotionContext(obs)
+        self._exec = P.MotionExecutor(ctx, self._grounder.motion(ctx))
+
+    def act(self, obs: Observation) -> np.ndarray | None:
+        if self._exec is None:
+            raise RuntimeError("reset() the TAMP policy before act()")
+        return self._exec.act(obs)
+
+    @property
+    def failure_reason(self) -> str | None:
+        """Why execution stopped early (a missed grasp, an object no longer perceived), if it did."""
+        return self._grounder.log.reason if self._grounder and self._grounder.log.failed_step else None
+
+    def report(self) -> dict[str, object]:
+        """The plan and what happened to each step, for the run's record."""
+        return {
+            "plan": [str(s) for s in self.planned.plan] if self.planned else [],
+            "events": list(self._grounder.log.events) if self._grounder else [],
+            "failure_reason": self.failure_reason,
+            "motion_log": list(self._exec.ctx.log) if self._exec else [],
+            "object_table_version": self.table.version,
+        }

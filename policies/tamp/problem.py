@@ -1,0 +1,218 @@
+"""A PDDL problem from the *perceived* scene: symbols from noisy estimated poses, never ground truth.
+
+Names from perception are typed through the object table (``knowledge.py``): a known movable type
+becomes a ``movable`` the planner may grasp; a fixture becomes ``location`` objects for its named
+regions; anything else is an unknown object that the planner cannot touch but that still blocks
+what it rests on. Geometric relations (on / in / clear / holding / is-open) are decided from the
+perceived positions with the per-type radii of the table, so pose noise reaches the plan honestly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from core.errors import OutOfCompetence
+from policies.tamp.knowledge import ObjectTable, Region
+from sim.subtasks import Subtask
+from sim.types import ROBOT_STATE_LAYOUT, ObjectPose
+
+TABLE = "main_table"
+TABLE_REGION = "main_table_table"
+TABLE_TOP_Z = 0.895  # LIBERO tabletop scenes: the table surface height in world z (m)
+_CLOSED_FINGER = 0.03  # finger qpos below this (0.04 = fully open) means the gripper is closing on something
+_HOLD_RADIUS = 0.06  # an object origin this close to the grip site while closed is being held
+_ON_DZ = (0.005, 0.15)  # a rests on b when a is this much above b (metres)
+
+
+@dataclass(frozen=True)
+class RegionRef:
+    """A place target: one named region of a perceived fixture, in world coordinates."""
+
+    name: str
+    fixture: str
+    spec: Region
+    centre: np.ndarray  # (3,) world
+    yaw: float
+
+    def contains_xy(self, p: np.ndarray, margin: float = 0.0) -> bool:
+        d = p[:2] - self.centre[:2]
+        c, s = math.cos(-self.yaw), math.sin(-self.yaw)
+        local = np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])
+        return bool(np.all(np.abs(local) <= np.asarray(self.spec.half_size) + margin))
+
+
+@dataclass
+class SceneModel:
+    """Everything the planner and the executor know about the scene, derived from perception."""
+
+    movables: dict[str, str] = field(default_factory=dict)  # instance -> known type
+    regions: dict[str, RegionRef] = field(default_factory=dict)
+    unknown: list[str] = field(default_factory=list)
+    poses: dict[str, np.ndarray] = field(default_factory=dict)  # perceived positions
+    facts: list[tuple[str, ...]] = field(default_factory=list)
+
+
+def yaw_of(quat_xyzw: np.ndarray) -> float:
+    x, y, z, w = (float(v) for v in quat_xyzw)
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def _regions(perception: dict[str, ObjectPose], articulation: dict[str, float],
+             table: ObjectTable) -> dict[str, RegionRef]:
+    out: dict[str, RegionRef] = {}
+    fixtures: dict[str, tuple[np.ndarray, float]] = {
+        name: (np.asarray(p.position, float), yaw_of(np.asarray(p.quaternion, float)))
+        for name, p in perception.items() if table.fixture_type(name)}
+    # The table is where everything starts; a perception system knows its own workspace.
+    fixtures.setdefault(TABLE, (np.array([0.0, 0.0, TABLE_TOP_Z]), 0.0))
+    for name, (pos, yaw) in fixtures.items():
+        ftype = table.fixture_type(name)
+        assert ftype is not None
+        for rname, spec in table.fixtures[ftype].regions.items():
+            off = np.asarray(spec.offset, float)
+            if spec.slide is not None and spec.joint is not None:  # a drawer interior moves with the drawer
+                off = off + np.asarray(spec.slide, float) * articulation.get(f"{name}_{spec.joint}", 0.0)
+            c, s = math.cos(yaw), math.sin(yaw)
+            centre = pos + np.array([c * off[0] - s * off[1], s * off[0] + c * off[1], off[2]])
+            out[f"{name}_{rname}"] = RegionRef(f"{name}_{rname}", name, spec, centre, yaw)
+    return out
+
+
+def _holding(robot_state: np.ndarray | None, poses: dict[str, np.ndarray]) -> str | None:
+    if robot_state is None:
+        return None
+    g0, g1 = ROBOT_STATE_LAYOUT["gripper"]
+    e0, e1 = ROBOT_STATE_LAYOUT["eef_pos"]
+    fingers = np.abs(np.asarray(robot_state[g0:g1], float))
+    if float(fingers.max()) >= _CLOSED_FINGER or float(fingers.min()) < 0.002:
+        return None  # open, or closed on nothing (fully shut)
+    eef = np.asarray(robot_state[e0:e1], float)
+    best = min(poses, key=lambda n: float(np.linalg.norm(poses[n] - eef)), default=None)
+    if best is not None and float(np.linalg.norm(poses[best] - eef)) < _HOLD_RADIUS:
+        return best
+    return None
+
+
+def build_scene(perception: dict[str, ObjectPose], articulation: dict[str, float],
+                robot_state: np.ndarray | None, table: ObjectTable) -> SceneModel:
+    """Type the perceived names and derive the symbolic state from their estimated poses."""
+    scene = SceneModel()
+    scene.regions = _regions(perception, articulation, table)
+    for name, pose in perception.items():
+        if table.fixture_type(name):
+            continue
+        scene.poses[name] = np.asarray(pose.position, float)
+        otype = table.object_type(name)
+        if otype is None:
+            scene.unknown.append(name)
+        else:
+            scene.movables[name] = otype
+    facts: list[tuple[str, ...]] = []
+    held = _holding(robot_state, {n: scene.poses[n] for n in scene.movables})
+    facts.append(("holding", held) if held else ("handempty",))
+    covered: set[str] = set()
+    for name, p in scene.poses.items():
+        if name == held:
+            continue
+        support = _support_of(name, p, scene, table)
+        if support is None:
+            continue
+        kind, target = support
+        covered.add(target)
+        if name in scene.movables:
+            facts.append((kind, name, target))
+    for name, otype in scene.movables.items():
+        facts.append(("graspable", name))
+        if table.objects[otype].stackable:
+            facts.append(("stackable", name))
+        if name not in covered:
+            facts.append(("clear", name))
+    for rname, ref in scene.regions.items():
+        spec = ref.spec
+        if spec.kind == "surface":
+            facts.append(("surface", rname))
+            facts.append(("roomy", rname) if spec.roomy else ("clear", rname) if rname not in covered else ())
+        else:
+            facts.append(("receptacle", rname))
+            if spec.joint is None:
+                facts.append(("is-open", rname))
+            else:
+                value = articulation.get(f"{ref.fixture}_{spec.joint}")
+                # Unknown articulation state counts as closed: the planner must not assume access.
+                if value is not None and spec.open_below is not None and value < spec.open_below:
+                    facts.append(("is-open", rname))
+    scene.facts = [f for f in facts if f]
+    return scene
+
+
+def _support_of(name: str, p: np.ndarray, scene: SceneModel,
+                table: ObjectTable) -> tuple[str, str] | None:
+    """What ``name`` rests on (('on', x) or ('in', region)), judged from perceived positions."""
+    best: tuple[float, str] | None = None
+    for other, q in scene.poses.items():
+        if other == name:
+            continue
+        otype = scene.movables.get(other)
+        radius = table.objects[otype].support_radius if otype else 0.04
+        dxy = float(np.linalg.norm(p[:2] - q[:2]))
+        dz = float(p[2] - q[2])
+        if dxy < radius and _ON_DZ[0] < dz < _ON_DZ[1] and (best is None or dxy < best[0]):
+            best = (dxy, other)
+    if best is not None:
+        return ("on", best[1])
+    for rname, ref in scene.regions.items():
+        if ref.spec.roomy:
+            continue
+        if ref.spec.kind == "receptacle":
+            if ref.contains_xy(p) and abs(float(p[2] - ref.centre[2])) < 0.06:
+                return ("in", rname)
+        elif ref.contains_xy(p) and -0.03 < float(p[2] - ref.centre[2]) < 0.12:
+            return ("on", rname)
+    return ("on", TABLE_REGION)
+
+
+def goal_for(subtask: Subtask, scene: SceneModel) -> list[tuple[str, ...]]:
+    """The subtask as PDDL goal facts, or OutOfCompetence when the domain cannot even express it."""
+    obj, target = subtask.obj, subtask.target
+    if subtask.skill in ("pick_place_on", "pick_place_in"):
+        if obj in scene.unknown:
+            raise OutOfCompetence(
+                f"TAMP has no grasp model for {obj!r}: its type is not in the known object set "
+                f"({', '.join(sorted(set(scene.movables.values())) or ['none'])} perceived here)",
+                details={"reason": "unknown_object", "object": obj})
+        if obj not in scene.movables:
+            raise OutOfCompetence(f"{obj!r} is not perceived in the scene as a movable object",
+                                  details={"reason": "not_perceived", "object": obj})
+        assert target is not None
+        if subtask.skill == "pick_place_on":
+            if target in scene.movables or (target in scene.regions and scene.regions[target].spec.kind == "surface"):
+                return [("on", obj, target)]
+        elif target in scene.regions and scene.regions[target].spec.kind == "receptacle":
+            return [("in", obj, target)]
+        raise OutOfCompetence(
+            f"target {target!r} is not a known {'surface' if subtask.skill == 'pick_place_on' else 'receptacle'} "
+            f"of the TAMP object set (known here: {', '.join(sorted(list(scene.movables) + list(scene.regions)))})",
+            details={"reason": "unknown_target", "target": target})
+    if subtask.skill == "open" and obj in scene.regions and scene.regions[obj].spec.kind == "receptacle":
+        return [("is-open", obj)]  # expressible, but no action achieves it: the planner will say so
+    raise OutOfCompetence(
+        f"the TAMP domain cannot express {subtask.skill!r} on {obj!r}: it models pick-and-place only, "
+        "with no actions for articulated objects (drawers, doors, knobs)",
+        details={"reason": "inexpressible_goal", "skill": subtask.skill})
+
+
+def _sym(name: str) -> str:
+    return name.lower()
+
+
+def problem_pddl(scene: SceneModel, goal: list[tuple[str, ...]], name: str = "perceived-scene") -> str:
+    """The PDDL problem text for pyperplan."""
+    objs = [f"{_sym(n)} - movable" for n in sorted(scene.movables)]
+    objs += [f"{_sym(n)} - location" for n in sorted(scene.regions)]
+    init = "\n    ".join("(" + " ".join(_sym(t) for t in f) + ")" for f in scene.facts)
+    goals = " ".join("(" + " ".join(_sym(t) for t in g) + ")" for g in goal)
+    return (f"(define (problem {name})\n  (:domain roboharness-tabletop)\n"
+            f"  (:objects\n    {' '.join(objs)})\n  (:init\n    {init})\n  (:goal (and {goals})))\n")

@@ -1,0 +1,181 @@
+"""The TAMP symbolic layer on crafted perceptions: problems from perceived poses, plans from
+pyperplan, and refusals (OutOfCompetence, with the planner's reason) outside its competence."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from core.errors import InvalidInput, OutOfCompetence
+from policies.tamp import TampPolicy
+from policies.tamp.knowledge import default_object_table, load_object_table
+from policies.tamp.planner import plan
+from policies.tamp.problem import build_scene, goal_for, problem_pddl
+from sim.subtasks import Subtask
+from sim.types import ROBOT_STATE_DIM, ObjectPose, Observation
+
+YAW_PI = np.array([0.0, 0.0, 1.0, 0.0])
+IDENT = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def pose(name: str, x: float, y: float, z: float, q: np.ndarray = IDENT) -> ObjectPose:
+    return ObjectPose(name, np.array([x, y, z]), q)
+
+
+def kitchen(**moved: tuple[float, float, float]) -> dict[str, ObjectPose]:
+    """A libero_goal-like scene as perception reports it (positions as measured there)."""
+    at = {
+        "akita_black_bowl_1": (-0.091, -0.002, 0.898),
+        "plate_1": (0.063, -0.008, 0.902),
+        "cream_cheese_1": (-0.063, 0.119, 0.909),
+        "wine_bottle_1": (-0.214, -0.047, 0.899),
+    } | moved
+    scene = {n: pose(n, *p, YAW_PI if n == "cream_cheese_1" else IDENT) for n, p in at.items()}
+    scene["wooden_cabinet_1"] = pose("wooden_cabinet_1", 0.04, -0.234, 0.905, YAW_PI)
+    scene["flat_stove_1"] = pose("flat_stove_1", -0.404, 0.202, 0.905)
+    scene["wine_rack_1"] = pose("wine_rack_1", -0.267, -0.251, 0.92, YAW_PI)
+    return scene
+
+
+CLOSED = {"wooden_cabinet_1_top_level": 0.0, "wooden_cabinet_1_middle_level": 0.0,
+          "wooden_cabinet_1_bottom_level": 0.0, "flat_stove_1_button": 0.0}
+
+
+def observe(perception: dict[str, ObjectPose], articulation: dict[str, float] | None = None) -> Observation:
+    state = np.zeros(ROBOT_STATE_DIM)
+    state[7:10] = [-0.208, 0.0, 1.173]
+    state[14:16] = [0.039, -0.039]  # open hand
+    return Observation(step=0, robot_state=state, perception=perception,
+                       articulation=dict(CLOSED if articulation is None else articulation))
+
+
+def steps(subtask: Subtask, obs: Observation) -> list[str]:
+    return [str(s) for s in TampPolicy().plan_for(subtask, obs).plan]
+
+
+def test_pythonhashseed_is_fixed_for_reproducible_plans() -> None:
+    assert os.environ.get("PYTHONHASHSEED") == "0", "run the tests with PYTHONHASHSEED=0 (plans vary with it)"
+
+
+def test_bowl_on_plate_plans_pick_then_stack() -> None:
+    got = steps(Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), observe(kitchen()))
+    assert got == ["(pick akita_black_bowl_1 main_table_table)", "(stack akita_black_bowl_1 plate_1)"]
+
+
+def test_bowl_on_stove_plans_place_on_the_cook_region() -> None:
+    got = steps(Subtask("pick_place_on", "akita_black_bowl_1", "flat_stove_1_cook_region"), observe(kitchen()))
+    assert got == ["(pick akita_black_bowl_1 main_table_table)",
+                   "(place-on akita_black_bowl_1 flat_stove_1_cook_region)"]
+
+
+def test_a_perceived_object_on_the_target_is_moved_away_first() -> None:
+    # Perception puts the cream cheese on the plate: the plate is not clear, so the plan clears it.
+    scene = kitchen(cream_cheese_1=(0.065, -0.006, 0.925))
+    got = steps(Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), observe(scene))
+    assert got[0] == "(pick cream_cheese_1 plate_1)"
+    assert got[-1] == "(stack akita_black_bowl_1 plate_1)"
+    assert len(got) == 4
+
+
+def test_relations_come_from_the_perceived_poses_not_names() -> None:
+    table = default_object_table()
+    scene = build_scene(kitchen(cream_cheese_1=(-0.09, 0.0, 0.91)), CLOSED, None, table)
+    assert ("on", "cream_cheese_1", "akita_black_bowl_1") in scene.facts
+    assert ("clear", "akita_black_bowl_1") not in scene.facts
+    assert ("handempty",) in scene.facts
+    assert "wine_bottle_1" in scene.unknown
+
+
+def test_cream_cheese_into_the_bowl_is_a_stack() -> None:
+    got = steps(Subtask("pick_place_on", "cream_cheese_1", "akita_black_bowl_1"), observe(kitchen()))
+    assert got == ["(pick cream_cheese_1 main_table_table)", "(stack cream_cheese_1 akita_black_bowl_1)"]
+
+
+def test_place_in_an_open_drawer_is_planned() -> None:
+    art = dict(CLOSED, wooden_cabinet_1_top_level=-0.155)
+    got = steps(Subtask("pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region"), observe(kitchen(), art))
+    assert got == ["(pick akita_black_bowl_1 main_table_table)",
+                   "(place-in akita_black_bowl_1 wooden_cabinet_1_top_region)"]
+
+
+def test_place_in_a_closed_drawer_has_no_plan_and_says_why() -> None:
+    with pytest.raises(OutOfCompetence) as err:
+        TampPolicy().check(Subtask("pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region"),
+                           observe(kitchen()))
+    assert "no plan" in err.value.message
+    assert "is-open wooden_cabinet_1_top_region" in err.value.message
+    assert err.value.details["reason"] == "no_plan"
+
+
+def test_opening_a_drawer_has_no_plan_the_domain_has_no_such_action() -> None:
+    with pytest.raises(OutOfCompetence) as err:
+        TampPolicy().check(Subtask("open", "wooden_cabinet_1_middle_region"), observe(kitchen()))
+    assert "no action of the domain achieves (is-open wooden_cabinet_1_middle_region)" in err.value.message
+
+
+@pytest.mark.parametrize("skill,obj", [("turn_on", "flat_stove_1"), ("turn_off", "flat_stove_1"),
+                                       ("close", "wooden_cabinet_1_top_region")])
+def test_articulated_skills_are_refused_before_acting(skill: str, obj: str) -> None:
+    with pytest.raises(OutOfCompetence) as err:
+        TampPolicy().check(Subtask(skill, obj), observe(kitchen()))
+    assert "no actions for articulated objects" in err.value.message
+
+
+def test_an_object_outside_the_known_set_is_refused() -> None:
+    with pytest.raises(OutOfCompetence) as err:
+        TampPolicy().check(Subtask("pick_place_on", "wine_bottle_1", "wooden_cabinet_1_top_side"), observe(kitchen()))
+    assert "no grasp model for 'wine_bottle_1'" in err.value.message
+    assert err.value.details["reason"] == "unknown_object"
+
+
+def test_a_target_outside_the_known_set_is_refused() -> None:
+    with pytest.raises(OutOfCompetence) as err:
+        TampPolicy().check(Subtask("pick_place_on", "akita_black_bowl_1", "wine_rack_1_top_region"), observe(kitchen()))
+    assert err.value.details["reason"] == "unknown_target"
+
+
+def test_extending_the_object_table_extends_the_competence(tmp_path) -> None:
+    text = default_object_table().model_dump(mode="json")
+    text["objects"]["wine_bottle"] = dict(text["objects"]["cream_cheese"], description="wine bottle")
+    import yaml
+
+    path = tmp_path / "objects.yaml"
+    path.write_text(yaml.safe_dump(text))
+    policy = TampPolicy(objects_file=path)
+    got = [str(s) for s in policy.plan_for(Subtask("pick_place_on", "wine_bottle_1", "wooden_cabinet_1_top_side"),
+                                           observe(kitchen())).plan]
+    assert got[-1] == "(place-on wine_bottle_1 wooden_cabinet_1_top_side)"
+
+
+def test_a_bad_object_table_names_the_field(tmp_path) -> None:
+    path = tmp_path / "objects.yaml"
+    path.write_text("version: 1\nobjects:\n  bowl:\n    grasp: {offset: [0, 0]}\n    place: {rest_height: 0}\nfixtures: {}\n")
+    with pytest.raises(InvalidInput) as err:
+        load_object_table(path)
+    assert err.value.field.startswith("objects.bowl.grasp.offset")
+    assert str(path) in err.value.message
+
+
+def test_planner_output_is_deterministic_across_calls() -> None:
+    obs = observe(kitchen(cream_cheese_1=(0.065, -0.006, 0.925)))
+    st = Subtask("pick_place_on", "akita_black_bowl_1", "plate_1")
+    assert steps(st, obs) == steps(st, obs)
+
+
+def test_a_ten_object_problem_plans_quickly() -> None:
+    # Ten bowls stacked in two towers; goal: the bottom bowl of one tower onto the plate.
+    table = default_object_table()
+    perc = {"plate_1": pose("plate_1", 0.06, 0.0, 0.902)}
+    for i in range(5):
+        perc[f"akita_black_bowl_{i + 1}"] = pose(f"akita_black_bowl_{i + 1}", -0.1, -0.1, 0.898 + 0.03 * i)
+        perc[f"akita_black_bowl_{i + 6}"] = pose(f"akita_black_bowl_{i + 6}", -0.1, 0.15, 0.898 + 0.03 * i)
+    scene = build_scene(perc, {}, None, table)
+    goal = goal_for(Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), scene)
+    import time
+
+    t0 = time.monotonic()
+    result = plan(problem_pddl(scene, goal))
+    assert time.monotonic() - t0 < 5.0
+    assert str(result[-1]) == "(stack akita_black_bowl_1 plate_1)"
