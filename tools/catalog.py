@@ -8,8 +8,10 @@ from tools.registry import ToolRegistry
 
 TOOL_MODULES: tuple[str, ...] = (
     "tools.session_tools",
+    "tools.policy_tools",
     "tools.bridge_tools",
     "tools.understanding.tools",
+    "tools.card_tools",
 )
 
 

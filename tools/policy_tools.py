@@ -1,0 +1,147 @@
+"""Policy tools: run a policy from the library on one subtask in a live session.
+
+Every action passes the safety filter; success is the simulator's own goal predicate for the
+subtask. The rollout is recorded into the memory store when one is configured.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, Field
+
+from core.errors import Cancelled, InvalidInput, RoboHarnessError
+from sim.subtasks import SKILLS, Subtask
+from sim.types import ROBOT_STATE_LAYOUT
+from tools.context import ToolContext
+from tools.registry import tool
+
+DEFAULT_MAX_STEPS = 400
+MAX_STEPS_BOUND = 1500
+SkillName = Literal["pick_place_on", "pick_place_in", "open", "close", "turn_on", "turn_off"]
+assert set(SkillName.__args__) == set(SKILLS)  # type: ignore[attr-defined]
+
+
+class SubtaskInput(BaseModel):
+    skill: SkillName = Field(description="what to do: pick_place_on / pick_place_in (obj onto / into target), "
+                                         "open / close (a drawer region or door), turn_on / turn_off (a stove)")
+    obj: str = Field(min_length=1, max_length=128,
+                     description="the object moved or the articulated part, as named in the scene "
+                                 "(e.g. akita_black_bowl_1, wooden_cabinet_1_top_region, flat_stove_1)")
+    target: str | None = Field(default=None, min_length=1, max_length=128,
+                               description="where it goes, for pick-and-place (e.g. plate_1, "
+                                           "flat_stove_1_cook_region)")
+    instruction: str = Field(default="", max_length=500,
+                             description="the subtask in words; language-conditioned policies read it")
+
+
+class RunPolicyInput(BaseModel):
+    session_id: str = Field(min_length=1, max_length=128, description="id returned by start_session")
+    policy: str = Field(min_length=1, max_length=128, description="policy name from list_policies")
+    subtask: SubtaskInput = Field(description="the subtask the policy should carry out")
+    max_steps: int = Field(default=DEFAULT_MAX_STEPS, ge=1, le=MAX_STEPS_BOUND,
+                           description="step budget (20 steps = 1 s of robot time; a pick-and-place takes "
+                                       "~120-250, a drawer ~110, a stove knob ~100)")
+    record_images_every: int = Field(default=10, ge=0, le=1000,
+                                     description="store a small agent-view frame every k steps in the "
+                                                 "recorded trajectory (0 = none; rendering costs time)")
+
+
+class TerminalRobotState(BaseModel):
+    joint_pos: list[float] = Field(description="7 arm joint positions, rad")
+    eef_pos: list[float] = Field(description="grip-site position x y z, metres, world frame")
+    eef_quat: list[float] = Field(description="grip-site orientation quaternion x y z w")
+    gripper: list[float] = Field(description="2 finger positions, metres (0.04 open … ~0.001 closed)")
+
+
+class RunPolicyResult(BaseModel):
+    session_id: str = Field(description="the session the policy ran in")
+    policy: str = Field(description="the policy that ran")
+    predicate: str = Field(description="the goal predicate that decided success, e.g. (On bowl plate)")
+    success: bool = Field(description="whether the subtask's goal predicate holds at the end")
+    steps: int = Field(ge=0, description="simulator steps the policy took")
+    failure_reason: str | None = Field(
+        description="None on success; else timeout, out_of_competence (the policy refused before acting), "
+                    "policy_done_without_success, cancelled, emergency_stop, policy_error or simulation_error")
+    message: str = Field(description="what happened, in a sentence")
+    terminal_robot_state: TerminalRobotState = Field(description="robot state when the run ended")
+    clipped_actions: int = Field(ge=0, description="actions the safety filter had to change")
+    safety: dict[str, Any] = Field(description="safety filter counts: actions, clipped, by_reason")
+    trajectory_id: int | None = Field(description="id of the recorded rollout in the memory store, if stored")
+    memory_note: str = Field(description="whether and why the rollout was (not) stored in memory")
+    duration_s: float = Field(ge=0, description="wall-clock seconds the run took")
+
+
+def _policy(ctx: ToolContext, name: str) -> Any:
+    try:
+        library = ctx.service("policies")
+    except (KeyError, ImportError, AttributeError):
+        from policies import registry as library  # type: ignore[no-redef]
+    return library.load_policy(name)
+
+
+def _store(ctx: ToolContext, trajectory: Any) -> tuple[int | None, str]:
+    if trajectory is None:
+        return None, "nothing to store: the policy took no step"
+    try:
+        memory = ctx.service("memory")
+    except KeyError:
+        return None, "memory service not configured; the rollout was not stored"
+    except (ImportError, AttributeError) as exc:
+        return None, f"memory service unavailable ({type(exc).__name__}: {exc}); the rollout was not stored"
+    try:
+        tid = memory.add_trajectory(trajectory)
+    except RoboHarnessError as exc:  # the run happened; report it even if the store refused it
+        return None, f"the memory store refused the rollout: {exc.message}"
+    return int(tid), "stored in the memory store"
+
+
+@tool("run_policy", "policies", RunPolicyInput, RunPolicyResult, long_running=True,
+      title="Run a policy on a subtask")
+def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
+    """Run one policy from the library on one subtask in a live session, for at most max_steps steps.
+
+    The policy first says whether it can attempt the subtask at all; if not, the result has
+    failure_reason "out_of_competence" and no step is taken. Otherwise it acts until the subtask's goal
+    predicate holds, it stops by itself, or the budget runs out. Every action passes the safety filter
+    (workspace box, step size, joint limits); clipped actions are counted. Progress is reported while it
+    runs and the call can be cancelled. Success comes from the simulator's goal check, never from the
+    policy. Compare policies with their cards (get_policy_card) before choosing one."""
+    from policies.runner import run_policy as run
+
+    try:
+        subtask = Subtask(inp.subtask.skill, inp.subtask.obj, inp.subtask.target, inp.subtask.instruction)
+    except InvalidInput as exc:
+        raise InvalidInput(exc.message, field=f"subtask.{exc.field}" if exc.field else "subtask") from None
+    policy = _policy(ctx, inp.policy)
+    sessions = ctx.service("sessions")
+
+    def cancelled() -> bool:
+        try:
+            ctx.check_cancelled()
+        except Cancelled:
+            return True
+        return False
+
+    def progress(done: int, total: int, message: str) -> None:
+        ctx.report_progress(float(done), float(total), message)
+
+    with sessions.use(inp.session_id, f"run_policy {inp.policy}") as live:
+        rollout = run(live.sim, policy, subtask, inp.max_steps, progress=progress, cancelled=cancelled,
+                      record_images_every=inp.record_images_every)
+        live.steps += rollout.steps
+    notify = getattr(sessions, "notify", None)
+    if callable(notify):
+        notify(inp.session_id, "stepped")
+    trajectory_id, note = _store(ctx, rollout.trajectory)
+    s = rollout.terminal_robot_state
+    state = {k: [float(x) for x in s[a:b]] for k, (a, b) in ROBOT_STATE_LAYOUT.items()}
+    return RunPolicyResult(
+        session_id=inp.session_id, policy=rollout.policy, predicate=subtask.predicate, success=rollout.success,
+        steps=rollout.steps, failure_reason=rollout.failure_reason, message=rollout.message,
+        terminal_robot_state=TerminalRobotState(**state), clipped_actions=rollout.clipped_actions,
+        safety=rollout.safety, trajectory_id=trajectory_id, memory_note=note,
+        duration_s=round(rollout.duration_s, 3))
+
+
+TOOLS = [run_policy]
