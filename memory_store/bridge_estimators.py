@@ -74,7 +74,7 @@ class RankSVMEstimator:
 
     name = "rank_svm"
 
-    def __init__(self, c: float = 1.0, max_pairs: int = 20000, seed: int = 0):
+    def __init__(self, c: float = 1.0, max_pairs: int = 6000, seed: int = 0):
         self.c = float(c)
         self.max_pairs = max_pairs
         self.seed = seed

@@ -2,7 +2,8 @@
 
 The plan's path is followed as end-effector waypoints with the project's motion primitives (an OSC
 pose servo: ``policies.primitives.move_through``), then the hand is set to the target's gripper
-state. Every action is clipped to the controller's [-1, 1] box before it reaches the simulator.
+state. Every action passes the project's safety filter (``policies.safety.SafetyFilter``: finite,
+step size, workspace box, joint-limit guard, e-stop) before it reaches the simulator.
 The executed states become a :class:`memory_store.records.TrajectoryRecord` flagged ``is_bridge``
 so later handoffs can retrieve it (paper §3.2.2, last paragraph).
 """
@@ -48,9 +49,12 @@ def _waypoints(plan: BridgePlan, n: int) -> list[Any]:
 def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_policy: str = "", to_policy: str = "",
                  max_steps: int = 300, pos_tol: float = 0.012, n_waypoints: int = 3, record_images: bool = True,
                  progress: Callable[[float, float | None, str | None], None] | None = None,
-                 cancelled: Callable[[], bool] | None = None) -> BridgeExecution:
+                 cancelled: Callable[[], bool] | None = None, safety: Any | None = None) -> BridgeExecution:
     """Drive ``session`` (sim.port.SimSession) from its current state to ``plan.target_state``."""
     from policies.primitives import MotionContext, move_through, set_gripper
+    from policies.safety import SafetyFilter
+
+    safety = safety or SafetyFilter()
 
     t0 = time.perf_counter()
     obs = session.observe(("agentview",) if record_images else ())
@@ -75,7 +79,10 @@ def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_polic
         while steps < max_steps:
             if cancelled is not None and cancelled():
                 raise Cancelled(f"bridge execution cancelled after {steps} steps")
-            obs = session.step(np.clip(np.asarray(action, dtype=float), -1.0, 1.0))
+            if safety.stopped:
+                ctx.log.append("emergency stop: bridge halted")
+                break
+            obs = session.step(safety.filter(np.asarray(action, dtype=float), obs.robot_state))
             ctx.obs = obs
             steps += 1
             nodes.append(NodeRecord(text, obs.robot_state.copy(), None, steps / CONTROL_HZ,
