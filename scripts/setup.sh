@@ -22,6 +22,9 @@ if ((${#need[@]})); then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${need[@]}"
 fi
 
+# 1b. The independent Node MCP clients for the `node` tests (pinned, into .node/; never fails the setup).
+bash scripts/setup_node.sh || true
+
 if [[ -f $STAMP && $(cat "$STAMP") == "$want" ]]; then
   exit 0
 fi

@@ -105,10 +105,17 @@ def _links(value: Any) -> Iterable[ResourceRef]:
             yield from _links(v)
 
 
+ERROR_META_KEY = "roboharness/error"
+
+
 def error_result(exc: BaseException) -> CallToolResult:
+    """An isError result: readable text for the agent, the envelope under ``_meta`` for programs.
+
+    No structuredContent: clients validate it against the tool's output schema, which describes success.
+    """
     env, _ = envelope(exc)
-    return CallToolResult(content=[TextContent(type="text", text=error_text(env))], structured_content=env,
-                          is_error=True)
+    return CallToolResult(content=[TextContent(type="text", text=error_text(env))], is_error=True,
+                          _meta={ERROR_META_KEY: env["error"]})
 
 
 class RoboHarnessMCP(MCPServer):

@@ -6,6 +6,12 @@ import anyio
 from mcp import Client
 
 
+def error_of(result) -> dict:
+    """The error envelope of an isError result (under _meta; the text carries the same message)."""
+    assert result.is_error and result.structured_content is None
+    return result.meta["roboharness/error"]
+
+
 async def list_and_call(client: Client) -> str:
     """List tools (schemas, annotations), start a fake session, observe with an image, read the frame."""
     tools = {t.name: t for t in (await client.list_tools()).tools}
@@ -51,12 +57,12 @@ async def bad_inputs_leave_session_intact(client: Client, sid: str) -> None:
     for name, args, field, code in cases:
         r = await client.call_tool(name, args)
         assert r.is_error, (name, args)
-        err = r.structured_content["error"]
+        err = error_of(r)
         assert (err["code"], err.get("field")) == (code, field), err
         assert field in r.content[0].text
     unknown = await client.call_tool("start_sesion", {})
-    assert unknown.is_error and unknown.structured_content["error"]["code"] == "not_found"
-    assert "start_session" in unknown.structured_content["error"]["details"]["suggestions"]
+    assert unknown.is_error and error_of(unknown)["code"] == "not_found"
+    assert "start_session" in error_of(unknown)["details"]["suggestions"]
     status = await client.call_tool("get_goal_status", {"session_id": sid})
     assert not status.is_error and status.structured_content["session_id"] == sid
 

@@ -10,6 +10,7 @@ from mcp import Client
 from mcp.shared.exceptions import MCPError
 
 from tests.server import scenarios
+from tests.server.scenarios import error_of
 from tests.server.helpers import build_test_mcp
 
 
@@ -29,7 +30,7 @@ def test_tools_resources_progress_and_cancel_in_process(server):
             ended = await client.call_tool("end_session", {"session_id": sid})
             assert not ended.is_error
             again = await client.call_tool("end_session", {"session_id": sid})
-            assert again.structured_content["error"]["code"] == "not_found"
+            assert error_of(again)["code"] == "not_found"
 
     anyio.run(main)
 
@@ -42,7 +43,7 @@ def test_capacity_is_a_clear_tool_error(server):
                 r = await client.call_tool("start_session", {"suite": "fake", "task": 0, "seed": seed})
                 ids.append(r.structured_content["session_id"])
             full = await client.call_tool("start_session", {"suite": "fake", "task": 0})
-            err = full.structured_content["error"]
+            err = error_of(full)
             assert full.is_error and err["code"] == "capacity_exceeded"
             assert "2 of 2" in err["message"] and all(i in err["message"] for i in ids)
             for sid in ids:  # the live sessions are untouched
