@@ -141,9 +141,9 @@ async def connect(transport: str = "memory", *, url: str | None = None, env: dic
 
     if transport == "memory":
         if server is None:
-            from server.mcp_app import build_mcp_server
+            from server.main import build_mcp
 
-            server = build_mcp_server()
+            server = build_mcp()
         target: Any = server
     elif transport == "stdio":
         from mcp import StdioServerParameters

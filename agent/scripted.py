@@ -81,6 +81,7 @@ class EpisodeReport:
 
 
 Log = Callable[[str], None]
+RETRYABLE = ("timeout", "policy_done_without_success", "")  # a second try may succeed; others will not
 
 
 class ScriptedAgent:
@@ -90,6 +91,7 @@ class ScriptedAgent:
         self.log = log or (lambda msg: None)
         self.policies: list[PolicyInfo] = []
         self.failures: dict[tuple[str, str, str], int] = {}
+        self.tools: set[str] = set()
 
     # ----- the episode ------------------------------------------------------------------------
     async def run_episode(self, suite: str, task: str, seed: int, perturbation: dict[str, Any] | None = None,
@@ -105,6 +107,7 @@ class ScriptedAgent:
         report = EpisodeReport(suite, task, seed, instruction, [], session_id=sid)
         self.log(f"instruction: {instruction}")
         try:
+            self.tools = set(await self.c.list_tools())
             await self._load_policies()
             plan = await self._plan(sid, instruction)
             self.log(f"plan: {len(plan)} subtasks")
@@ -179,8 +182,8 @@ class ScriptedAgent:
                 reason = str(result.get("failure_reason") or "")
                 key = (choice.policy, skill, category_of(obj))
                 self.failures[key] = self.failures.get(key, 0) + 1
-                if "competence" in reason:
-                    break  # the policy says it cannot: retrying is pointless
+                if reason.split(":")[0] not in RETRYABLE:
+                    break  # it said it cannot (out of competence, unavailable, error): retrying is pointless
                 self.log(f"    attempt {attempt + 1} failed ({reason or 'goal not reached'})")
             ev.excluded[choice.policy] = out.attempts[-1].get("failure_reason") or "failed"
             previous = choice.policy
@@ -191,14 +194,18 @@ class ScriptedAgent:
             return await self.c.call("run_policy", {"session_id": sid, "policy": policy, "subtask": subtask,
                                                     "max_steps": self.cfg.max_steps}, note=f"execute with {policy}")
         except ToolCallError as exc:
-            if exc.code == "out_of_competence":
-                return {"success": False, "failure_reason": f"out_of_competence: {exc.envelope.get('message')}"}
-            raise
+            if exc.code == "invalid_input":
+                raise  # the agent built a bad call: a bug to see, not a robot failure
+            # out of competence, policy unavailable (unknown, remote server down), simulator error …
+            return {"success": False, "failure_reason": f"{exc.code}: {exc.envelope.get('message')}"}
 
     async def _evidence(self, sid: str, skill: str, obj: str, text: str) -> Evidence:
         ev = Evidence(skill=skill, obj_category=category_of(obj))
-        stats = await self.c.call("policy_statistics", {"skill": skill}, note="execution history for routing")
-        for row in stats.get("rows", []):
+        rows = []
+        if "policy_statistics" in self.tools:
+            stats = await self.c.call("policy_statistics", {"skill": skill}, note="execution history for routing")
+            rows = stats.get("rows", [])
+        for row in rows:
             name = row.get("policy")
             s, f = int(row.get("successes", 0)), int(row.get("failures", 0))
             ps, pf = ev.stats.get(name, (0, 0))
