@@ -12,6 +12,7 @@ TOOL_MODULES: tuple[str, ...] = (
     "tools.bridge_tools",
     "tools.understanding.tools",
     "tools.card_tools",
+    "tools.evolution.tools",
 )
 
 

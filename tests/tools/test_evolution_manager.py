@@ -1,0 +1,110 @@
+"""The validate-or-roll-back path of every mechanism, with a small real evaluator standing in for the
+simulator: success of a seed is a deterministic function of the current parameter value."""
+
+import pytest
+
+from core.errors import InvalidInput, InvalidState
+from policies.cards import CardRepository
+from sim.subtasks import Subtask
+from tools.evolution.manager import EvolutionManager, Stores
+from tools.evolution.paired import ValidationSet
+from tools.evolution.rules import RuleStore, parse_rule
+from tools.evolution.tamp_overlay import apply_overlay, open_overlay
+from tools.evolution.validation import PairedResult
+from tools.params import ParamStore
+
+VS = ValidationSet("libero_goal", "put_the_bowl_on_the_plate", "tamp",
+                   Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), (0, 1, 2, 3, 4, 5))
+
+
+def evaluator(params, good_value):
+    """Seeds succeed more often the closer bridge.epsilon is to good_value (a known optimum)."""
+
+    def outcome(seed):
+        dist = abs(float(params.get("bridge.epsilon")) - good_value)
+        return (seed * 0.037) % 0.1 >= dist * 2  # deterministic per seed
+
+    def validate(vs, apply, revert, progress=None, cancelled=None):
+        before = tuple(outcome(s) for s in vs.seeds)
+        apply()
+        after = tuple(outcome(s) for s in vs.seeds)
+        return PairedResult(vs.seeds, before, after), []
+
+    return validate
+
+
+@pytest.fixture
+def stores(tmp_path):
+    import shutil
+
+    from core.paths import POLICY_CARDS_DIR
+
+    cards_dir = tmp_path / "cards"
+    shutil.copytree(POLICY_CARDS_DIR, cards_dir)
+    return Stores(ParamStore(tmp_path / "params.json"), RuleStore(tmp_path / "rules.json"),
+                  open_overlay(tmp_path / "overlay.json"), CardRepository(cards_dir, tmp_path / "card_history"))
+
+
+def test_an_update_that_helps_is_kept_and_one_that_hurts_is_rolled_back(stores, tmp_path):
+    start = stores.params.get("bridge.epsilon")
+    m = EvolutionManager(stores, tmp_path / "log.json", validate=evaluator(stores.params, good_value=0.1))
+    kept = m.tune_parameter("bridge.epsilon", "decrease", "too loose", VS)
+    assert kept["status"] == "kept" and stores.params.get("bridge.epsilon") < start
+    assert kept["validation"]["test"].startswith("exact McNemar")
+    here = stores.params.get("bridge.epsilon")
+    rejected = m.tune_parameter("bridge.epsilon", "increase", "try the other way", VS)
+    assert rejected["status"] == "rejected"
+    assert stores.params.get("bridge.epsilon") == here  # a rejected update leaves everything as it was
+
+
+def test_rollback_restores_the_exact_previous_state_and_is_logged(stores, tmp_path):
+    before = stores.params.snapshot()
+    m = EvolutionManager(stores, tmp_path / "log.json", validate=evaluator(stores.params, good_value=0.1))
+    change = m.tune_parameter("bridge.epsilon", "decrease", "too loose", VS)
+    m.rollback(change["id"], "operator asked")
+    assert stores.params.snapshot() == before
+    assert m.changes()[-1]["status"] == "rolled_back"
+    with pytest.raises(InvalidState):
+        m.rollback(change["id"], "twice")
+
+
+def test_behavioural_updates_need_a_validation_set(stores, tmp_path):
+    m = EvolutionManager(stores, tmp_path / "log.json")
+    with pytest.raises(InvalidInput) as exc:
+        m.tune_parameter("bridge.epsilon", "decrease", "no evidence", None)
+    assert exc.value.field == "validation"
+
+
+def test_domain_extension_adds_a_type_to_the_effective_table_and_rolls_back(stores, tmp_path):
+    m = EvolutionManager(stores, tmp_path / "log.json", validate=evaluator(stores.params, good_value=0.15))
+    spec = {"description": "ketchup", "stackable": False, "support_height": 0.01, "support_radius": 0.03,
+            "grasp": {"offset": [0, 0, 0.02], "yaw": 0.0, "align_to_object": True, "approach_height": 0.08,
+                      "lift_height": 0.12}, "place": {"rest_height": 0.01}}
+    entry = m.extend_domain("ketchup", spec, "unknown to TAMP", VS)
+    assert entry["status"] == "kept"  # ties are kept: the evaluator ignores the overlay
+    assert "ketchup" in apply_overlay({"objects": {}}, stores.overlay.state)["objects"]
+    m.rollback(entry["id"], "undo")
+    assert "ketchup" not in apply_overlay({"objects": {}}, stores.overlay.state)["objects"]
+
+
+def test_metadata_update_versions_the_card_and_rollback_restores_it(stores, tmp_path):
+    m = EvolutionManager(stores, tmp_path / "log.json")
+    v0 = stores.cards.get("tamp")
+    entry = m.update_metadata("tamp", {"pick_place_on": {"attempts": 10, "successes": 9, "success_rate": 0.9,
+                                                        "source": "memory"}},
+                              {"pick_place_on": ["objects=ketchup_1"]}, "after ten rollouts")
+    card = stores.cards.get("tamp")
+    assert card.version == v0.version + 1
+    assert card.historical_statistics.per_skill["pick_place_on"].successes == 9
+    assert any("ketchup" in c for c in card.constraints)
+    m.rollback(entry["id"], "undo")
+    restored = stores.cards.get("tamp")
+    assert restored.historical_statistics == v0.historical_statistics and restored.constraints == v0.constraints
+
+
+def test_rules_are_validated_as_data(stores, tmp_path):
+    m = EvolutionManager(stores, tmp_path / "log.json", validate=evaluator(stores.params, good_value=0.15))
+    rule = parse_rule({"id": "cam_tamp", "description": "d", "when": {"perturbation": "camera"},
+                       "prefer": "tamp"}, ["tamp", "bc_pickplace"])
+    entry = m.add_rule(rule, "camera failures", VS)
+    assert entry["status"] == "kept" and stores.rules.rules()[0]["id"] == "cam_tamp"

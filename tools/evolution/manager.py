@@ -1,0 +1,183 @@
+"""The evolution manager: every update is applied, validated on paired seeds, and kept only if it
+does not reduce success — otherwise rolled back at once. Every change, kept or not, goes into a
+versioned log with its reason, evidence and validation, and any kept change can be rolled back.
+
+Stores touched: the parameter grid (tools.params), the TAMP overlay (tools.evolution.tamp_overlay),
+the routing rules (tools.evolution.rules) and the policy cards (policies.cards).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from core.errors import InvalidInput, InvalidState
+from core.paths import data_home
+from tools.evolution.paired import ValidationSet, paired_validation
+from tools.evolution.versioned import VersionedDoc
+
+Progress = Callable[[float, float | None, str | None], None]
+
+
+@dataclass
+class Stores:
+    params: Any  # tools.params.ParamStore
+    rules: Any  # tools.evolution.rules.RuleStore
+    overlay: VersionedDoc  # TAMP overlay
+    cards: Any  # policies.cards.CardRepository
+
+
+class EvolutionManager:
+    def __init__(self, stores: Stores, log_path: Path | None = None,
+                 validate: Callable[..., tuple[Any, list[dict[str, Any]]]] = paired_validation):
+        self.s = stores
+        self._validate = validate  # the simulator by default; tests may pass a small real evaluator
+        self.log = VersionedDoc(log_path or data_home() / "evolution_log.json", "evolution-log", {"changes": []})
+
+    # ----- bookkeeping --------------------------------------------------------------------
+    def changes(self) -> list[dict[str, Any]]:
+        return list(self.log.state["changes"])
+
+    def _record(self, entry: dict[str, Any]) -> dict[str, Any]:
+        changes = self.changes()
+        entry = {"id": len(changes) + 1, "time": time.time(), **entry}
+        self.log.commit({"changes": changes + [entry]}, f"{entry['mechanism']}: {entry['status']}", {"id": entry["id"]})
+        return entry
+
+    def _set_status(self, change_id: int, status: str, extra: dict[str, Any]) -> dict[str, Any]:
+        changes = self.changes()
+        for c in changes:
+            if c["id"] == change_id:
+                c.update({"status": status, **extra})
+                self.log.commit({"changes": changes}, f"change {change_id}: {status}")
+                return c
+        raise InvalidInput(f"no change {change_id}", field="change_id")
+
+    # ----- the one validate-or-roll-back path -----------------------------------------------
+    def _validated(self, mechanism: str, target: str, reason: str, evidence: dict[str, Any],
+                   store: str, before_version: int, apply: Callable[[], Any], revert: Callable[[], None],
+                   validation: ValidationSet | None, progress: Progress | None,
+                   cancelled: Callable[[], bool] | None, describe: Callable[[], dict[str, Any]]) -> dict[str, Any]:
+        if validation is None:
+            raise InvalidInput("a behavioural update needs a validation set (suite, task, policy, subtask, seeds)",
+                               field="validation")
+        result, details = self._validate(validation, apply, revert, progress=progress, cancelled=cancelled)
+        kept = result.keep(allow_ties=True)
+        if not kept:
+            revert()
+        entry = {"mechanism": mechanism, "target": target, "reason": reason, "evidence": evidence,
+                 "store": store, "store_version_before": before_version,
+                 "status": "kept" if kept else "rejected", "validation": {**result.to_dict(),
+                 "set": validation.to_dict(), "runs": details,
+                 "rule": "kept iff improved pairs >= worsened pairs (success on the paired set not reduced)"},
+                 "change": describe()}
+        return self._record(entry)
+
+    # ----- mechanisms ---------------------------------------------------------------------
+    def tune_parameter(self, name: str, direction: str, reason: str, validation: ValidationSet | None,
+                       progress: Progress | None = None, cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
+        params = self.s.params
+        before_version = params.version
+        old = params.get(name)
+        moved: dict[str, Any] = {}
+
+        def apply() -> None:
+            r = params.move(name, direction, reason)
+            moved.update({"old": r.old, "new": r.new, "at_edge": r.at_edge, "message": r.message})
+
+        def revert() -> None:
+            params.rollback(before_version, f"validation rejected {name} {direction}")
+
+        if direction == "keep":
+            return self._record({"mechanism": "parameter_tuning", "target": name, "reason": reason, "evidence": {},
+                                 "store": "params", "store_version_before": before_version, "status": "kept",
+                                 "validation": None, "change": {"name": name, "value": old, "direction": "keep"}})
+        return self._validated("parameter_tuning", name, reason, {}, "params", before_version, apply, revert,
+                               validation, progress, cancelled,
+                               lambda: {"name": name, "from": old, "to": params.get(name), "move": moved})
+
+    def adapt_grasp(self, obj_type: str, axis: str, direction: str, reason: str, validation: ValidationSet | None,
+                    progress: Progress | None = None, cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
+        """SIMPACT-like: move one grasp parameter of one object type by a grid step, after failed grasps."""
+        if axis not in ("x", "z"):
+            raise InvalidInput("grasp axis must be 'x' or 'z'", field="axis")
+        entry = self.tune_parameter(f"tamp.grasp_{axis}_offset.{obj_type}", direction, reason, validation,
+                                    progress, cancelled)
+        return self._relabel(entry["id"], "policy_adaptation.grasp")
+
+    def _relabel(self, change_id: int, mechanism: str) -> dict[str, Any]:
+        changes = self.changes()
+        for c in changes:
+            if c["id"] == change_id:
+                c["mechanism"] = mechanism
+        self.log.commit({"changes": changes}, f"change {change_id} is {mechanism}")
+        return next(c for c in changes if c["id"] == change_id)
+
+    def extend_domain(self, obj_type: str, spec: dict[str, Any], reason: str, validation: ValidationSet | None,
+                      evidence: dict[str, Any] | None = None, progress: Progress | None = None,
+                      cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
+        from tools.evolution.tamp_overlay import with_object_type
+
+        ov = self.s.overlay
+        before_version = ov.version
+        new_state = with_object_type(ov.state, obj_type, spec)
+        return self._validated(
+            "policy_adaptation.domain", obj_type, reason, evidence or {}, "tamp_overlay", before_version,
+            lambda: ov.commit(new_state, reason, evidence), lambda: ov.rollback(before_version, "validation rejected"),
+            validation, progress, cancelled, lambda: {"object_type": obj_type, "spec": spec})
+
+    def add_rule(self, rule: Any, reason: str, validation: ValidationSet | None,
+                 progress: Progress | None = None, cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
+        rules = self.s.rules
+        before_version = rules.doc.version
+        return self._validated(
+            "harness_refinement", rule.id, reason, {}, "routing_rules", before_version,
+            lambda: rules.add(rule, reason), lambda: rules.doc.rollback(before_version, "validation rejected"),
+            validation, progress, cancelled, lambda: {"rule": rule.model_dump()})
+
+    def update_metadata(self, policy: str, statistics: dict[str, dict[str, Any]], boundaries: dict[str, list[str]],
+                        reason: str) -> dict[str, Any]:
+        """Revise a card's statistics and capability boundaries from recorded outcomes. It changes what
+        the card says, not what the policy does, so it is validated by recomputation from memory (the
+        numbers are the memory's own) rather than by rerunning episodes."""
+        from policies.cards import HistoricalStatistics, SkillStatistics
+
+        card = self.s.cards.get(policy)
+        before_version = card.version
+        per_skill = {k: SkillStatistics(**v) for k, v in statistics.items()}
+        hist = HistoricalStatistics(status="measured" if per_skill else "not_yet_measured", per_skill=per_skill,
+                                    updated_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                                    notes="updated by metadata evolution from the memory store's statistics")
+        constraints = [c for c in card.constraints if not c.startswith("observed:")]
+        constraints += [f"observed: fails on {k} {', '.join(v)}" for k, v in sorted(boundaries.items()) if v]
+        new = self.s.cards.save(card.model_copy(update={"historical_statistics": hist, "constraints": constraints}),
+                                reason)
+        return self._record({"mechanism": "metadata_update", "target": policy, "reason": reason,
+                             "evidence": {"statistics": statistics, "boundaries": boundaries}, "store": "cards",
+                             "store_version_before": before_version, "status": "kept",
+                             "validation": {"test": "recomputed from memory statistics (no behavioural change)"},
+                             "change": {"card_version": new.version}})
+
+    # ----- rollback -------------------------------------------------------------------------
+    def rollback(self, change_id: int, reason: str) -> dict[str, Any]:
+        change = next((c for c in self.changes() if c["id"] == change_id), None)
+        if change is None:
+            raise InvalidInput(f"no change {change_id}; changes: 1…{len(self.changes())}", field="change_id")
+        if change["status"] != "kept":
+            raise InvalidState(f"change {change_id} is {change['status']}: only a kept change can be rolled back")
+        store, version = change["store"], int(change["store_version_before"])
+        later = [c["id"] for c in self.changes() if c["id"] > change_id and c["store"] == store and c["status"] == "kept"]
+        if store == "params":
+            self.s.params.rollback(version, reason)
+        elif store == "tamp_overlay":
+            self.s.overlay.rollback(version, reason)
+        elif store == "routing_rules":
+            self.s.rules.doc.rollback(version, reason)
+        elif store == "cards":
+            self.s.cards.revert(change["target"], version, reason)
+        for cid in later:
+            self._set_status(cid, "rolled_back", {"rolled_back_because": f"change {change_id} was rolled back"})
+        return self._set_status(change_id, "rolled_back", {"rollback_reason": reason, "also_undone": later})

@@ -1,0 +1,38 @@
+"""Evolved TAMP knowledge: object types added to the planner's domain, as a versioned overlay on
+the shipped object table (policies/tamp/objects.yaml stays untouched).
+
+PDDLLM-like symbolic extension adds an object type (so the planner marks its instances graspable)
+with a grasp model learned from successful rollouts of another policy. (SIMPACT-like grasp
+adaptation lives in the parameter store: tamp.grasp_{x,z}_offset.<object type>.)
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+from core.paths import data_home
+from tools.evolution.versioned import VersionedDoc
+
+def overlay_path() -> Path:
+    return data_home() / "tamp_overlay.json"
+
+
+def open_overlay(path: Path | None = None) -> VersionedDoc:
+    return VersionedDoc(path or overlay_path(), "tamp-overlay", {"objects": {}})
+
+
+def apply_overlay(table_dict: dict[str, Any], overlay: dict[str, Any]) -> dict[str, Any]:
+    """The effective object table: the shipped one plus the added types (shipped types win)."""
+    out = copy.deepcopy(table_dict)
+    objects = out.setdefault("objects", {})
+    for name, spec in (overlay.get("objects") or {}).items():
+        objects.setdefault(name, {k: v for k, v in copy.deepcopy(spec).items() if k != "learned_from"})
+    return out
+
+
+def with_object_type(overlay: dict[str, Any], obj_type: str, spec: dict[str, Any]) -> dict[str, Any]:
+    new = copy.deepcopy(overlay)
+    new.setdefault("objects", {})[obj_type] = spec
+    return new

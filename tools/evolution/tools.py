@@ -1,0 +1,261 @@
+"""Evolution tools: report persistent failure, then tune / adapt / refine / update metadata — each
+validated on paired seeds before it is kept — and list or roll back any change."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, Field
+
+from core.errors import InvalidInput
+from sim.subtasks import Subtask
+from sim.types import PERTURBATION_CATEGORIES, Perturbation
+from tools.evolution.manager import EvolutionManager, Stores
+from tools.evolution.paired import ValidationSet
+from tools.registry import tool
+
+SkillName = Literal["pick_place_on", "pick_place_in", "open", "close", "turn_on", "turn_off"]
+MAX_VALIDATION_SEEDS = 20
+
+
+class SubtaskSpec(BaseModel):
+    skill: SkillName = Field(description="the subtask's skill")
+    obj: str = Field(min_length=1, max_length=128, description="object (or articulated part) name")
+    target: str | None = Field(None, max_length=128, description="destination for pick-and-place")
+    instruction: str = Field("", max_length=500, description="language form of the subtask")
+
+
+class ValidationSpec(BaseModel):
+    suite: str = Field(min_length=1, description="suite of the validation task (e.g. libero_goal)")
+    task: str = Field(min_length=1, description="task name in that suite")
+    policy: str = Field(min_length=1, description="the policy run on the subtask (after the update)")
+    subtask: SubtaskSpec = Field(description="the subtask whose goal predicate is the outcome")
+    seeds: list[int] = Field(min_length=2, max_length=MAX_VALIDATION_SEEDS,
+                             description="paired seeds: each is run before and after the update")
+    max_steps: int = Field(400, ge=10, le=1500, description="step budget of each run")
+    perturbation: str | None = Field(None, description="perturbation category in force during validation")
+    severity: float = Field(0.5, ge=0.0, le=1.0, description="perturbation severity")
+    baseline_policy: str | None = Field(None, description="routing rules: the policy the rule replaces (before)")
+
+    def to_set(self) -> ValidationSet:
+        if self.perturbation is not None and self.perturbation not in PERTURBATION_CATEGORIES:
+            raise InvalidInput(f"unknown perturbation {self.perturbation!r}; one of "
+                               f"{', '.join(PERTURBATION_CATEGORIES)}", field="validation.perturbation")
+        if any(s < 0 for s in self.seeds):
+            raise InvalidInput("seeds must be >= 0", field="validation.seeds")
+        st = self.subtask
+        pert = Perturbation(self.perturbation, self.severity) if self.perturbation else None
+        return ValidationSet(self.suite, self.task, self.policy,
+                             Subtask(st.skill, st.obj, st.target, st.instruction), tuple(self.seeds),
+                             self.max_steps, pert, self.baseline_policy)
+
+
+class ChangeResult(BaseModel):
+    change: dict[str, Any] = Field(description="the logged change: id, mechanism, target, status "
+                                                "(kept | rejected | rolled_back), validation with the paired test")
+    kept: bool = Field(description="whether the update is in force now")
+
+
+def _manager(ctx: Any) -> EvolutionManager:
+    from tools.evolution.rules import RuleStore
+    from tools.evolution.tamp_overlay import open_overlay
+
+    return EvolutionManager(Stores(ctx.service("params"), RuleStore(), open_overlay(), ctx.service("cards")))
+
+
+def _result(entry: dict[str, Any]) -> ChangeResult:
+    return ChangeResult(change=entry, kept=entry["status"] == "kept")
+
+
+# ---- trigger ------------------------------------------------------------------------------------
+class FailureInput(BaseModel):
+    policy: str = Field(min_length=1, description="the policy that keeps failing")
+    skill: SkillName = Field(description="the subtask's skill")
+    object_category: str | None = Field(None, description="object category (e.g. akita_black_bowl); null = any")
+    perturbation: str | None = Field(None, description="context: perturbation category; null = any")
+    threshold: int | None = Field(None, ge=1, le=50, description="failures that count as persistent (default 3)")
+
+
+class FailureResult(BaseModel):
+    persistent: bool = Field(description="true: evolution is warranted; false: keep retrying/rerouting")
+    failures_since_success: int = Field(description="failures in this context since its last success")
+    threshold: int = Field(description="N used")
+    history: list[dict[str, Any]] = Field(description="the failed trajectories from memory, newest first")
+    suggestions: list[str] = Field(description="which mechanisms fit this failure")
+
+
+@tool("report_persistent_failure", "evolution", FailureInput, FailureResult, read_only=True, idempotent=True)
+def report_persistent_failure(inp: FailureInput, ctx: Any) -> FailureResult:
+    """Whether a subtask keeps failing in the same context (N failures since its last success), with the
+    failure history from memory. Evolution should be triggered only when this says persistent."""
+    from tools.evolution.trigger import failure_report
+
+    r = failure_report(ctx.service("memory"), inp.policy, inp.skill, inp.object_category, inp.perturbation,
+                       inp.threshold or 3)
+    return FailureResult(persistent=r.persistent, failures_since_success=r.failures_since_success,
+                         threshold=r.threshold, history=r.history, suggestions=r.suggestions)
+
+
+# ---- parameter tuning ---------------------------------------------------------------------------
+class TuneInput(BaseModel):
+    name: str = Field(min_length=1, description="parameter name (see list_parameters), e.g. bridge.epsilon")
+    direction: Literal["increase", "decrease", "keep"] = Field(description="move one bin on the parameter's grid")
+    reason: str = Field(min_length=3, max_length=500, description="why, from the failure evidence")
+    validation: ValidationSpec | None = Field(None, description="paired-seed validation set (required unless keep)")
+
+
+@tool("tune_parameter", "evolution", TuneInput, ChangeResult, long_running=True)
+def tune_parameter(inp: TuneInput, ctx: Any) -> ChangeResult:
+    """Parameter tuning by direction only: the parameter moves one bin up or down its grid; the change is
+    validated on paired seeds and rolled back automatically if success drops."""
+    vs = inp.validation.to_set() if inp.validation else None
+    return _result(_manager(ctx).tune_parameter(inp.name, inp.direction, inp.reason, vs,
+                                                ctx.report_progress, ctx.cancelled))
+
+
+class ParamsInput(BaseModel):
+    prefix: str = Field("", description="only parameters whose name starts with this")
+
+
+class ParamsResult(BaseModel):
+    parameters: list[dict[str, Any]] = Field(description="name, value, grid, description")
+    version: int = Field(description="parameter-store version")
+
+
+@tool("list_parameters", "evolution", ParamsInput, ParamsResult, read_only=True, idempotent=True)
+def list_parameters(inp: ParamsInput, ctx: Any) -> ParamsResult:
+    """The tunable parameters with their current values and grids."""
+    params = ctx.service("params")
+    rows = [{**s.to_dict(), "value": params.get(s.name)} for s in params.specs(inp.prefix) if "<" not in s.name]
+    return ParamsResult(parameters=rows, version=params.version)
+
+
+# ---- policy adaptation --------------------------------------------------------------------------
+class AdaptInput(BaseModel):
+    policy: str = Field(min_length=1, description="the policy to adapt (TAMP supports grasp and add_object_type)")
+    kind: Literal["grasp", "add_object_type", "fine_tune"] = Field(
+        description="grasp: move a per-object grasp offset; add_object_type: extend the symbolic domain with a "
+                    "type learned from other policies' successful rollouts; fine_tune: retrain a learned policy")
+    object_type: str = Field(min_length=1, max_length=64, description="object category, e.g. ketchup")
+    axis: Literal["x", "z"] = Field("z", description="grasp: which offset")
+    direction: Literal["increase", "decrease"] = Field("decrease", description="grasp: which way on the grid")
+    reason: str = Field(min_length=3, max_length=500, description="why, from the failure evidence")
+    validation: ValidationSpec = Field(description="paired-seed validation set")
+
+
+@tool("adapt_policy", "evolution", AdaptInput, ChangeResult, long_running=True)
+def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
+    """Policy adaptation: SIMPACT-like grasp adjustment, or PDDLLM-like extension of the TAMP domain with a
+    new object type learned from successful rollouts of other policies. Validated before it is kept."""
+    from tools.evolution.trigger import learn_grasp_from_memory
+
+    if inp.kind == "fine_tune":
+        raise InvalidInput("fine-tuning a learned policy through a tool is not offered: retrain it with "
+                           "`roboharness train NAME` on the new rollouts and validate with the benchmark", field="kind")
+    if inp.policy != "tamp":
+        raise InvalidInput(f"{inp.kind} adaptation applies to the TAMP planner, not {inp.policy!r}", field="policy")
+    m = _manager(ctx)
+    vs = inp.validation.to_set()
+    if inp.kind == "grasp":
+        return _result(m.adapt_grasp(inp.object_type, inp.axis, inp.direction, inp.reason, vs,
+                                     ctx.report_progress, ctx.cancelled))
+    spec = learn_grasp_from_memory(ctx.service("memory"), inp.object_type, exclude_policy=inp.policy)
+    return _result(m.extend_domain(inp.object_type, spec, inp.reason, vs, {"learned_from": spec["learned_from"]},
+                                   ctx.report_progress, ctx.cancelled))
+
+
+# ---- harness refinement -------------------------------------------------------------------------
+class RuleInput(BaseModel):
+    rule: dict[str, Any] = Field(description="declarative rule: {id, description, when: {skill, object, perturbation, "
+                                             "input_quality_ok}, prefer | avoid: policy, weight}. Data only, never code")
+    reason: str = Field(min_length=3, max_length=500, description="why, from the failure evidence")
+    validation: ValidationSpec = Field(description="paired seeds: the preferred policy (after) vs baseline_policy "
+                                                   "(before) on the rule's subtask")
+
+
+@tool("propose_routing_rule", "evolution", RuleInput, ChangeResult, long_running=True)
+def propose_routing_rule(inp: RuleInput, ctx: Any) -> ChangeResult:
+    """Harness refinement: add a declarative routing rule (e.g. under camera perturbation prefer tamp for
+    pick-and-place). Validated on paired seeds (rule's policy vs the baseline) before it is kept."""
+    from policies.registry import list_policies
+    from tools.evolution.rules import parse_rule
+
+    rule = parse_rule(inp.rule, list_policies())
+    if rule.prefer and inp.validation.policy != rule.prefer:
+        raise InvalidInput("validation.policy must be the policy the rule prefers", field="validation.policy")
+    if not inp.validation.baseline_policy:
+        raise InvalidInput("validation.baseline_policy: the policy routing would pick without the rule",
+                           field="validation.baseline_policy")
+    return _result(_manager(ctx).add_rule(rule, inp.reason, inp.validation.to_set(), ctx.report_progress,
+                                          ctx.cancelled))
+
+
+class RulesResult(BaseModel):
+    rules: list[dict[str, Any]] = Field(description="routing rules in force")
+    version: int = Field(description="rule-store version")
+
+
+@tool("list_routing_rules", "evolution", ParamsInput, RulesResult, read_only=True, idempotent=True)
+def list_routing_rules(inp: ParamsInput, ctx: Any) -> RulesResult:
+    """The routing rules in force (harness refinement results)."""
+    from tools.evolution.rules import RuleStore
+
+    store = RuleStore()
+    return RulesResult(rules=[r for r in store.rules() if r["id"].startswith(inp.prefix)], version=store.doc.version)
+
+
+# ---- metadata update ----------------------------------------------------------------------------
+class MetadataInput(BaseModel):
+    policy: str = Field(min_length=1, description="the policy whose card is revised")
+    reason: str = Field(min_length=3, max_length=500, description="why now")
+    min_trials: int = Field(3, ge=1, le=100, description="contexts with fewer rollouts are not called boundaries")
+
+
+@tool("update_policy_metadata", "evolution", MetadataInput, ChangeResult)
+def update_policy_metadata(inp: MetadataInput, ctx: Any) -> ChangeResult:
+    """Metadata update: revise a card's statistics and capability boundaries (objects, scenes, perturbations
+    where it fails) from the outcomes recorded in memory. Versioned and reversible."""
+    memory = ctx.service("memory")
+    per_skill: dict[str, dict[str, Any]] = {}
+    for st in memory.statistics(policy=inp.policy, group_by=("policy", "skill")):
+        per_skill[st.group["skill"]] = {"attempts": st.trials, "successes": st.successes,
+                                        "success_rate": st.successes / st.trials if st.trials else None,
+                                        "source": "memory store statistics"}
+    boundaries: dict[str, list[str]] = {}
+    for col in ("objects", "scene", "perturbation"):
+        for st in memory.statistics(policy=inp.policy, group_by=("policy", "skill", col)):
+            if st.trials >= inp.min_trials and st.successes / st.trials < 0.3:
+                boundaries.setdefault(st.group["skill"], []).append(f"{col}={st.group[col]}")
+    return _result(_manager(ctx).update_metadata(inp.policy, per_skill, boundaries, inp.reason))
+
+
+# ---- history and rollback -----------------------------------------------------------------------
+class ChangesResult(BaseModel):
+    changes: list[dict[str, Any]] = Field(description="every evolution change, oldest first")
+
+
+class EmptyInput(BaseModel):
+    pass
+
+
+@tool("list_evolution_changes", "evolution", EmptyInput, ChangesResult, read_only=True, idempotent=True)
+def list_evolution_changes(inp: EmptyInput, ctx: Any) -> ChangesResult:
+    """The full evolution history: each proposed update, its validation and whether it was kept."""
+    return ChangesResult(changes=_manager(ctx).changes())
+
+
+class RollbackInput(BaseModel):
+    change_id: int = Field(ge=1, description="id from list_evolution_changes")
+    reason: str = Field(min_length=3, max_length=500, description="why")
+
+
+@tool("rollback_change", "evolution", RollbackInput, ChangeResult, destructive=True)
+def rollback_change(inp: RollbackInput, ctx: Any) -> ChangeResult:
+    """Undo a kept change exactly (its store returns to the version before it; later changes to the
+    same store are undone too and marked so)."""
+    entry = _manager(ctx).rollback(inp.change_id, inp.reason)
+    return ChangeResult(change=entry, kept=False)
+
+
+TOOLS = [report_persistent_failure, tune_parameter, list_parameters, adapt_policy, propose_routing_rule,
+         list_routing_rules, update_policy_metadata, list_evolution_changes, rollback_change]

@@ -1,0 +1,105 @@
+"""Persistent failure: the trigger of evolution (paper §3.3: "only when the system encounters
+persistent execution failures rather than after every rollout").
+
+A failure is persistent when the same subtask (policy × skill × object category) in the same
+context (perturbation) has failed at least N times since it last succeeded. The history handed to
+the agent is those trajectories from memory, newest first, with their failure evidence.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+def category_of(name: str) -> str:
+    head, _, tail = name.rpartition("_")
+    return head if tail.isdigit() and head else name
+
+
+@dataclass(frozen=True)
+class FailureReport:
+    persistent: bool
+    failures_since_success: int
+    threshold: int
+    history: list[dict[str, Any]]
+    suggestions: list[str]
+
+
+def _matches(traj: Any, obj_category: str | None, perturbation: str | None) -> bool:
+    ctx = traj.context or {}
+    if obj_category is not None:
+        objs = [category_of(o) for o in ctx.get("objects", [])[:1]]
+        if obj_category not in objs:
+            return False
+    if perturbation is not None and ctx.get("perturbation", "none") != perturbation:
+        return False
+    return True
+
+
+def failure_report(memory: Any, policy: str, skill: str, obj_category: str | None, perturbation: str | None,
+                   threshold: int, limit: int = 200) -> FailureReport:
+    trajs = [t for t in memory.list_trajectories(policy=policy, skill=skill, is_bridge=False, limit=limit)
+             if _matches(t, obj_category, perturbation)]
+    streak: list[Any] = []
+    for t in trajs:  # newest first
+        if t.success:
+            break
+        streak.append(t)
+    history = []
+    for t in streak[:10]:
+        _, nodes = memory.get_trajectory(t.id)
+        final = nodes[-1].robot_state if nodes else None
+        history.append({"trajectory_id": t.id, "instruction": t.instruction, "context": t.context,
+                        "steps": t.n_nodes, "duration_s": t.duration_s,
+                        "final_gripper_width": float(np.sum(final[14:16])) if final is not None else None,
+                        "final_eef_position": [round(float(v), 4) for v in final[7:10]] if final is not None else None})
+    suggestions = []
+    if len(streak) >= threshold:
+        widths = [h["final_gripper_width"] for h in history if h["final_gripper_width"] is not None]
+        if widths and max(widths) < 0.004:
+            suggestions.append("gripper closed on nothing at the end: the grasp missed — adapt the grasp "
+                               "(adapt_policy kind=grasp) or reroute")
+        suggestions.append("tune a parameter by direction (tune_parameter) if a threshold or offset is involved")
+        suggestions.append("add a routing rule preferring another policy in this context (propose_routing_rule)")
+        suggestions.append("update the card's metadata so routing knows this boundary (update_policy_metadata)")
+    return FailureReport(len(streak) >= threshold, len(streak), threshold, history, suggestions)
+
+
+def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "tamp") -> dict[str, Any]:
+    """A grasp model for an object type from other policies' successful rollouts (PDDLLM-like
+    extension: the new type's action parameters come from observed interactions).
+
+    Needs rollouts whose first node records the object's perceived position (``extra['obj_pos']``)
+    and whose actions show the gripper closing; the grasp offset is the grip-site position at the
+    closing step minus the object's position.
+    """
+    from core.errors import InvalidState
+
+    offsets = []
+    for t in memory.list_trajectories(success=True, is_bridge=False, limit=500):
+        if t.policy == exclude_policy or not t.skill.startswith("pick_place"):
+            continue
+        if category_of((t.context or {}).get("objects", [""])[0]) != obj_type:
+            continue
+        _, nodes = memory.get_trajectory(t.id)
+        obj_pos = next((n.extra.get("obj_pos") for n in nodes if n.extra.get("obj_pos")), None)
+        if obj_pos is None:
+            continue
+        for prev, cur in zip(nodes, nodes[1:], strict=False):
+            a0, a1 = prev.extra.get("action"), cur.extra.get("action")
+            if a0 is not None and a1 is not None and a0[6] <= 0 < a1[6]:
+                offsets.append(np.asarray(cur.robot_state[7:10]) - np.asarray(obj_pos))
+                break
+    if not offsets:
+        raise InvalidState(f"no successful rollout of another policy on {obj_type} with recorded object "
+                           "positions: nothing to learn the grasp from yet")
+    off = np.median(np.stack(offsets), axis=0)
+    return {"description": f"{obj_type}: grasp learned from {len(offsets)} successful rollouts of other policies",
+            "stackable": False, "support_height": 0.01, "support_radius": 0.03,
+            "grasp": {"offset": [round(float(v), 4) for v in off], "yaw": 0.0, "align_to_object": True,
+                      "approach_height": 0.08, "lift_height": 0.12},
+            "place": {"rest_height": max(0.0, round(float(-off[2]) if off[2] < 0 else 0.01, 4))},
+            "learned_from": len(offsets)}
