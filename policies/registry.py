@@ -20,6 +20,8 @@ from policies.port import Policy
 
 # name -> "module:Class". One line per agent-facing policy.
 POLICIES: dict[str, str] = {
+    "tamp": "policies.tamp:TampPolicy",
+    "pi05_libero": "policies.remote:RemotePolicy",
 }
 
 _FORBIDDEN_MODULES = ("policies.expert", "policies.expert_scene", "policies.expert_grasps")

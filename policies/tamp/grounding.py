@@ -219,7 +219,10 @@ class PlanGrounder:
             if pose is None or ttype is None:
                 return None
             p = np.asarray(pose.position, float)
-            return p[:2], float(p[2] + self.table.objects[ttype].support_height)
+            spec = self.table.objects[ttype]
+            # Release above the support's top (a bowl's rim), never inside it: open fingers inside a
+            # bowl press on its wall and lift it with the hand. The object drops onto the support.
+            return p[:2], float(p[2] + max(spec.support_height, spec.height))
         ref = scene.regions.get(target)
         if ref is None:
             return None

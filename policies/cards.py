@@ -1,0 +1,242 @@
+"""Policy cards: Markdown with YAML front matter, the machine-readable capability metadata of a policy.
+
+A card is what the agent reads before it routes a subtask to a policy (paper §3.4): what the policy
+can do (skills, objects, scenes), how to talk to it (interface), what it assumes, what it was trained
+on and how it has done so far. The front matter is validated by :class:`PolicyCard` at load; a bad
+card fails with ``InvalidInput`` naming the file and the field.
+
+Cards evolve (metadata update, §3.3): :meth:`CardRepository.save` bumps ``version``, keeps every
+previous version under ``history/`` with the reason for the change, and :meth:`CardRepository.revert`
+restores any earlier version (itself recorded as a new version, so nothing is ever lost).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import threading
+import time
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from core.errors import InvalidInput, UnknownPolicy
+from core.paths import POLICY_CARDS_DIR, data_home, validate_name
+
+PolicyType = Literal["tamp", "learned", "remote", "scripted"]
+_FRONT = re.compile(r"\A---\s*\n(?P<yaml>.*?)\n---\s*(?:\n(?P<body>.*))?\Z", re.S)
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class Capabilities(_Strict):
+    skills: list[str] = Field(description="subtask skills it attempts (sim.subtasks.SKILLS names)")
+    objects: list[str] = Field(default_factory=list, description="object types it is known to handle")
+    scenes: list[str] = Field(default_factory=list, description="scenes / suites it was built or trained for")
+
+
+class ActionChunking(_Strict):
+    enabled: bool = Field(description="whether the policy returns several actions per inference")
+    chunk_size: int = Field(1, ge=1, description="actions returned per inference")
+    execute_steps: int = Field(1, ge=1, description="actions executed before the next inference")
+
+
+class Interface(_Strict):
+    observation_keys: list[str] = Field(description="observation fields it reads (robot_state, perception, images/agentview, ...)")
+    action_space: str = Field(description="what its actions are, e.g. 'OSC_POSE delta, 7-d'")
+    action_units: str = Field(description="units/scale of the action dimensions")
+    control_hz: float = Field(gt=0, description="control frequency, Hz")
+    action_chunking: ActionChunking = Field(description="action chunking of the policy")
+    image_size: int | None = Field(None, ge=8, description="image side length it expects, pixels")
+
+
+class SkillStatistics(_Strict):
+    attempts: int = Field(ge=0, description="rollouts counted")
+    successes: int = Field(ge=0, description="rollouts that met the goal predicate")
+    success_rate: float | None = Field(None, ge=0, le=1, description="successes / attempts")
+    source: str = Field("", description="where the numbers come from (benchmark command, memory store)")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> SkillStatistics:
+        if self.successes > self.attempts:
+            raise ValueError("successes cannot exceed attempts")
+        return self
+
+
+class HistoricalStatistics(_Strict):
+    status: Literal["not_yet_measured", "measured"] = Field(description="whether any numbers exist yet")
+    per_skill: dict[str, SkillStatistics] = Field(default_factory=dict, description="statistics by skill or condition")
+    updated_at: str | None = Field(None, description="ISO time of the last update")
+    notes: str = Field("", description="caveats of the numbers")
+
+
+class Endpoint(_Strict):
+    url: str = Field(description="ws:// or wss:// URL of an openpi-protocol policy server")
+    api_key_env: str | None = Field(None, description="environment variable holding the API key, if any")
+    prompt_required: bool = Field(True, description="the server expects a language prompt")
+
+    @field_validator("url")
+    @classmethod
+    def _ws(cls, v: str) -> str:
+        if not v.startswith(("ws://", "wss://")):
+            raise ValueError("endpoint url must start with ws:// or wss://")
+        return v
+
+
+class PolicyCard(_Strict):
+    name: str = Field(description="registry name of the policy; also the card's file stem")
+    type: PolicyType = Field(description="kind of policy: tamp | learned | remote | scripted")
+    version: int = Field(ge=1, description="card version, bumped on every change (reversible)")
+    summary: str = Field(min_length=1, description="one or two sentences for the agent")
+    capabilities: Capabilities
+    interface: Interface
+    constraints: list[str] = Field(default_factory=list, description="hard limits: where it must not be used")
+    assumptions: list[str] = Field(default_factory=list, description="what it assumes about the scene or start")
+    training_tasks: list[str] = Field(default_factory=list, description="tasks/data it was trained or built on")
+    historical_statistics: HistoricalStatistics
+    endpoint: Endpoint | None = Field(None, description="where a remote policy is served (type remote only)")
+    adapter: str | None = Field(None, description="'module:Class' of the adapter, for people")
+    body: str = Field("", description="the Markdown body of the card")
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v: str) -> str:
+        validate_name(v, "name")
+        return v
+
+    @model_validator(mode="after")
+    def _remote_needs_endpoint(self) -> PolicyCard:
+        if self.type == "remote" and self.endpoint is None:
+            raise ValueError("a card of type remote needs an endpoint")
+        return self
+
+    def front_matter(self) -> dict[str, Any]:
+        return self.model_dump(mode="json", exclude={"body"}, exclude_none=True)
+
+    def to_markdown(self) -> str:
+        text = yaml.safe_dump(self.front_matter(), sort_keys=False, allow_unicode=True, width=100)
+        return f"---\n{text}---\n{self.body}"
+
+
+def _validation_error(exc: ValidationError, source: str) -> InvalidInput:
+    first = exc.errors(include_url=False)[0]
+    loc = ".".join(str(p) for p in first["loc"]) or "(root)"
+    return InvalidInput(f"policy card {source}: field {loc!r}: {first['msg']}", field=loc,
+                        details={"file": source, "errors": [
+                            {"field": ".".join(str(p) for p in e["loc"]), "message": e["msg"]}
+                            for e in exc.errors(include_url=False)]})
+
+
+def parse_card(text: str, source: str = "<string>") -> PolicyCard:
+    """Front matter + body → a validated card. InvalidInput names ``source`` and the bad field."""
+    m = _FRONT.match(text)
+    if not m:
+        raise InvalidInput(f"policy card {source}: no YAML front matter (the file must start with '---')",
+                           field="front_matter", details={"file": source})
+    try:
+        meta = yaml.safe_load(m.group("yaml"))
+    except yaml.YAMLError as exc:
+        raise InvalidInput(f"policy card {source}: front matter is not valid YAML: {exc}",
+                           field="front_matter", details={"file": source}) from None
+    if not isinstance(meta, dict):
+        raise InvalidInput(f"policy card {source}: front matter must be a mapping", field="front_matter",
+                           details={"file": source})
+    if "body" in meta:
+        raise InvalidInput(f"policy card {source}: 'body' is reserved for the Markdown text", field="body",
+                           details={"file": source})
+    try:
+        return PolicyCard.model_validate({**meta, "body": m.group("body") or ""})
+    except ValidationError as exc:
+        raise _validation_error(exc, source) from None
+
+
+def load_card(path: Path | str) -> PolicyCard:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InvalidInput(f"cannot read policy card {p}: {exc}", field="path", details={"file": str(p)}) from exc
+    card = parse_card(text, str(p))
+    if card.name != p.stem:
+        raise InvalidInput(f"policy card {p}: field 'name' is {card.name!r} but the file is {p.name}",
+                           field="name", details={"file": str(p)})
+    return card
+
+
+class CardRepository:
+    """The cards of a folder, validated, with versioned and reversible updates."""
+
+    def __init__(self, directory: Path = POLICY_CARDS_DIR, history_dir: Path | None = None):
+        self.directory = Path(directory)
+        self.history_dir = Path(history_dir) if history_dir else data_home() / "card_history"
+        self._lock = threading.Lock()
+
+    def _path(self, name: str) -> Path:
+        return self.directory / f"{validate_name(name, 'name')}.md"
+
+    def names(self) -> list[str]:
+        return sorted(p.stem for p in self.directory.glob("*.md") if not p.name.startswith((".", "_")))
+
+    def all(self) -> list[PolicyCard]:
+        """Every card, each validated (the first bad one raises, naming its file)."""
+        return [self.get(n) for n in self.names()]
+
+    def get(self, name: str) -> PolicyCard:
+        path = self._path(name)
+        if not path.is_file():
+            raise UnknownPolicy(name, self.names(), field="name")
+        return load_card(path)
+
+    def save(self, card: PolicyCard, reason: str) -> PolicyCard:
+        """Write a changed card as the next version; the previous one goes to history with ``reason``."""
+        if not reason.strip():
+            raise InvalidInput("a card change needs a reason", field="reason")
+        with self._lock:
+            path = self._path(card.name)
+            current = load_card(path) if path.is_file() else None
+            version = (current.version + 1) if current else card.version
+            new = card.model_copy(update={"version": version})
+            try:  # re-validate the edited card before writing (model_copy does not validate)
+                PolicyCard.model_validate(new.model_dump())
+            except ValidationError as exc:
+                raise _validation_error(exc, str(path)) from None
+            if current is not None:
+                self._archive(current, reason, superseded_by=version)
+            tmp = path.with_suffix(".md.tmp")
+            tmp.write_text(new.to_markdown(), encoding="utf-8")
+            tmp.replace(path)
+            return new
+
+    def _archive(self, card: PolicyCard, reason: str, superseded_by: int) -> None:
+        folder = self.history_dir / card.name
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / f"v{card.version}.md").write_text(card.to_markdown(), encoding="utf-8")
+        with (folder / "log.jsonl").open("a", encoding="utf-8") as log:
+            log.write(json.dumps({"version": card.version, "superseded_by": superseded_by, "reason": reason,
+                                  "at": time.strftime("%Y-%m-%dT%H:%M:%S%z")}) + "\n")
+
+    def history(self, name: str) -> list[dict[str, Any]]:
+        """Archived versions of a card, oldest first, with the reason each was replaced."""
+        log = self.history_dir / validate_name(name, "name") / "log.jsonl"
+        if not log.is_file():
+            return []
+        return [json.loads(line) for line in log.read_text(encoding="utf-8").splitlines() if line.strip()]
+
+    def revert(self, name: str, version: int, reason: str = "") -> PolicyCard:
+        """Restore an archived version's content as a new version (the revert is itself reversible)."""
+        path = self.history_dir / validate_name(name, "name") / f"v{version}.md"
+        if not path.is_file():
+            have = [str(h["version"]) for h in self.history(name)]
+            raise InvalidInput(f"card {name!r} has no archived version {version} (have: {', '.join(have) or 'none'})",
+                               field="version")
+        old = parse_card(path.read_text(encoding="utf-8"), str(path))
+        return self.save(old, reason or f"revert to version {version}")
+
+
+def open_default_cards() -> CardRepository:
+    """Zero-argument factory named in server.services.EXTERNAL_SERVICES (the 'cards' service)."""
+    return CardRepository()
