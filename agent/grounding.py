@@ -4,8 +4,8 @@ The scene is what the scene-description tool returns (perception only): objects 
 positions and relations, and the named regions and parts of fixtures with their state. The agent
 never sees the task's BDDL goal.
 
-Spatial words are from the robot's point of view, which is how the task sentences are written:
-the robot stands at −x looking along +x, so "left" is +y, "right" −y, "front" (near the robot) −x.
+Spatial words follow LIBERO's convention (the agentview image, and the roboharness_lh task files):
+"left" is −y, "right" +y; "front" is near the robot (−x), "behind" far from it (+x).
 """
 
 from __future__ import annotations
@@ -51,6 +51,9 @@ class Scene:
     articulated: dict[str, str] = field(default_factory=dict)  # object -> "open"/"closed"/"on"/"off"
 
 
+STACKABLE = ("akita_black_bowl", "white_bowl", "plate")
+
+
 class GroundingError(ValueError):
     """A phrase matches nothing in the scene (or too little); the message says which."""
 
@@ -63,6 +66,8 @@ def category_of(name: str) -> str:
 def region_kind(name: str) -> tuple[str, str | None]:
     for suffix, kind in _REGION_KINDS:
         if name.endswith(suffix):
+            if kind == "drawer" and "cabinet" not in name:
+                return "surface", None  # e.g. wine_rack_1_top_region: a place on top, not a drawer
             level = suffix.split("_")[1] if kind == "drawer" else None
             return kind, level
     return "table", None
@@ -114,9 +119,9 @@ class Grounder:
             side = [o for o in cands if o.name != mid]
             chosen = [max(side, key=lambda o: abs(o.position[1] - self._table_center_y())).name] if side else []
         elif mods & {"left", "leftmost"}:
-            chosen = [max(cands, key=lambda o: ys[o.name]).name]
-        elif mods & {"right", "rightmost"}:
             chosen = [min(cands, key=lambda o: ys[o.name]).name]
+        elif mods & {"right", "rightmost"}:
+            chosen = [max(cands, key=lambda o: ys[o.name]).name]
         elif mods & {"front", "near"}:
             chosen = [min(cands, key=lambda o: o.position[0]).name]
         elif mods & {"back", "rear", "far"}:
@@ -192,7 +197,10 @@ class Grounder:
         regions = [r for r in self.scene.regions.values() if r.owner == owner]
         if relation == "in":
             inner = [r for r in regions if r.kind == "container"]
-            return "pick_place_in", inner[0].name if inner else owner
+            if inner:
+                return "pick_place_in", inner[0].name
+            # no containment region (a pan, a bowl): "in" is resting on it, LIBERO's On(item, pan)
+            return "pick_place_on", owner
         surface = [r for r in regions if r.kind == "surface"]
         return "pick_place_on", surface[0].name if surface else owner
 
@@ -217,8 +225,14 @@ def ground(steps: list[Step], scene: Scene) -> list[GroundedStep]:
         if step.action == "swap":
             raise GroundingError("swap steps are expanded by the planner (agent.planning), not grounded here")
         assert step.dest is not None and step.relation is not None
-        for obj in g.objects(step.obj):
+        movers = g.objects(step.obj)
+        previous: str | None = None
+        for obj in movers:
             skill, target = g.destination(step.relation, step.dest, obj)
+            if (previous is not None and target in scene.objects and category_of(obj) in STACKABLE
+                    and category_of(previous) == category_of(obj)):
+                target = previous  # two bowls do not both fit flat on one plate: stack the second
+            previous = obj
             if target in g.drawer_state and g.drawer_state[target] != "open":
                 out.append(GroundedStep("open", target, None, _phrase("open", target)))
                 g.drawer_state[target] = "open"

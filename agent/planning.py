@@ -2,9 +2,13 @@
 
 "Switch the position of A and B": A's and B's places are the table regions that contain them (from
 the scene description); A goes to a free region first, then B to A's place, then A to B's place.
+When no table region is free, a later independent step that moves some other object off a table
+region is done first, and the region it frees is the buffer (what a person would do).
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -12,29 +16,33 @@ from agent.grounding import Grounder, GroundingError, Scene
 from agent.parsing import NounPhrase, Step
 
 
-def _region_of(scene: Scene, obj: str) -> str:
+def _table_regions(scene: Scene) -> list:
+    return [r for r in scene.regions.values() if r.kind == "table" and r.position is not None]
+
+
+def _region_of(scene: Scene, obj: str) -> str | None:
     o = scene.objects[obj]
     if o.on in scene.regions and scene.regions[o.on].kind == "table":
         return o.on
-    tables = [r for r in scene.regions.values() if r.kind == "table" and r.position is not None]
+    tables = _table_regions(scene)
     if not tables:
-        raise GroundingError(f"cannot tell where {obj} stands: the scene description lists no table regions")
-    return min(tables, key=lambda r: float(np.linalg.norm(r.position[:2] - o.position[:2]))).name  # type: ignore[index]
+        return None
+    best = min(tables, key=lambda r: float(np.linalg.norm(r.position[:2] - o.position[:2])))
+    return best.name if float(np.linalg.norm(best.position[:2] - o.position[:2])) < 0.12 else None
 
 
-def _free_region(scene: Scene, taken: set[str]) -> str:
-    occupied = {_region_of(scene, o) for o in scene.objects if scene.objects[o].position[2] < 1.2} if any(
-        r.kind == "table" for r in scene.regions.values()) else set()
-    free = sorted(r.name for r in scene.regions.values() if r.kind == "table" and r.name not in occupied | taken)
-    if not free:
-        raise GroundingError("no free table region to use as a buffer for the swap")
-    return free[0]
+def _occupied(scene: Scene) -> set[str]:
+    return {r for o in scene.objects if (r := _region_of(scene, o)) is not None}
 
 
 def expand_swaps(steps: list[Step], scene: Scene) -> list[Step]:
+    steps = list(steps)
     out: list[Step] = []
-    g = Grounder(scene)  # a scratch grounder: the swap's objects are grounded here
-    for step in steps:
+    g = Grounder(scene)  # a scratch grounder: the swap's objects and any step moved ahead are grounded here
+    k = 0
+    while k < len(steps):
+        step = steps[k]
+        k += 1
         if step.action != "swap":
             out.append(step)
             continue
@@ -42,7 +50,27 @@ def expand_swaps(steps: list[Step], scene: Scene) -> list[Step]:
         a = g.objects(step.obj)[0]
         b = g.objects(step.obj2)[0]
         ra, rb = _region_of(scene, a), _region_of(scene, b)
-        buf = _free_region(scene, {ra, rb})
+        if ra is None or rb is None:
+            raise GroundingError(f"cannot tell which table region {a if ra is None else b} stands in: the scene "
+                                 "description lists no table region near it")
+        free = sorted(r.name for r in _table_regions(scene) if r.name not in _occupied(scene) | {ra, rb})
+        if free:
+            buf = free[0]
+        else:
+            buf = None
+            for j in range(k, len(steps)):
+                later = steps[j]
+                if later.action != "place" or later.obj.plural:
+                    continue
+                mover = g.objects(later.obj)[0]
+                vacated = _region_of(scene, mover) if mover not in (a, b) else None
+                if vacated is not None and vacated not in (ra, rb):
+                    out.append(replace(later, obj=NounPhrase(mover, name=mover)))  # do it first
+                    del steps[j]
+                    buf = vacated
+                    break
+            if buf is None:
+                raise GroundingError("no free table region to use as a buffer for the swap")
         na, nb = NounPhrase(a, name=a), NounPhrase(b, name=b)
         out += [
             Step("place", na, "on", NounPhrase(buf, name=buf), clause=step.clause),

@@ -32,7 +32,7 @@ def test_middle_bowl_goes_in_the_drawer_and_the_remaining_ones_on_the_plate():
         ("open", "wooden_cabinet_1_top_region", None),
         ("pick_place_in", "akita_black_bowl_2", "wooden_cabinet_1_top_region"),
         ("pick_place_on", "akita_black_bowl_1", "plate_1"),
-        ("pick_place_on", "akita_black_bowl_3", "plate_1"),
+        ("pick_place_on", "akita_black_bowl_3", "akita_black_bowl_1"),  # stacked: both cannot lie flat
     ]
 
 
@@ -85,17 +85,30 @@ def test_side_and_center_bowl():
 
 
 def test_swap_goes_through_a_free_buffer_region_and_other_means_the_unmentioned_bowl():
-    regions = [("main_table_left_region", "", {"position": [0.0, 0.2, 0.9]}),
-               ("main_table_popcorn_region", "", {"position": [0.0, -0.2, 0.9]}),
-               ("main_table_buffer_region", "", {"position": [0.15, 0.0, 0.9]})] + CABINET
-    sc = scene([("akita_black_bowl_1", [0.0, 0.21, 0.9], {}), ("akita_black_bowl_2", [-0.15, 0.0, 0.9], {}),
-                ("popcorn_1", [0.01, -0.19, 0.9], {}), ("wooden_cabinet_1", [-0.1, -0.4, 0.9], {})], regions)
-    # akita_black_bowl_2 stands near no free region: the buffer must be the one nobody occupies
+    # LIBERO's left is -y
+    regions = [("kitchen_table_left_bowl_init_region", "", {"position": [0.05, -0.17, 0.9]}),
+               ("kitchen_table_popcorn_init_region", "", {"position": [0.01, 0.03, 0.9]}),
+               ("kitchen_table_buffer_region", "", {"position": [0.15, 0.3, 0.9]})] + CABINET
+    sc = scene([("akita_black_bowl_1", [0.05, -0.16, 0.9], {}), ("akita_black_bowl_2", [-0.17, 0.17, 0.9], {}),
+                ("popcorn_1", [0.01, 0.02, 0.9], {}), ("wooden_cabinet_1", [-0.2, -0.4, 0.9], {})], regions)
     got = plan("Switch the position of the left bowl and popcorn, and collect the other bowl on the cabinet.", sc)
-    assert got[:3] == [("pick_place_on", "akita_black_bowl_1", "main_table_buffer_region"),
-                       ("pick_place_on", "popcorn_1", "main_table_left_region"),
-                       ("pick_place_on", "akita_black_bowl_1", "main_table_popcorn_region")]
-    assert got[3] == ("pick_place_on", "akita_black_bowl_2", "wooden_cabinet_1_top_side")
+    assert got == [("pick_place_on", "akita_black_bowl_1", "kitchen_table_buffer_region"),
+                   ("pick_place_on", "popcorn_1", "kitchen_table_left_bowl_init_region"),
+                   ("pick_place_on", "akita_black_bowl_1", "kitchen_table_popcorn_init_region"),
+                   ("pick_place_on", "akita_black_bowl_2", "wooden_cabinet_1_top_side")]
+
+
+def test_swap_without_a_free_region_first_does_a_later_step_that_frees_one():
+    regions = [("kitchen_table_left_bowl_init_region", "", {"position": [0.05, -0.17, 0.9]}),
+               ("kitchen_table_popcorn_init_region", "", {"position": [0.01, 0.03, 0.9]}),
+               ("kitchen_table_other_bowl_init_region", "", {"position": [-0.17, 0.17, 0.9]})] + CABINET
+    sc = scene([("akita_black_bowl_1", [0.05, -0.16, 0.9], {}), ("akita_black_bowl_2", [-0.17, 0.17, 0.9], {}),
+                ("popcorn_1", [0.01, 0.02, 0.9], {}), ("wooden_cabinet_1", [-0.2, -0.4, 0.9], {})], regions)
+    got = plan("Switch the position of the left bowl and popcorn, and collect the other bowl on the cabinet.", sc)
+    assert got == [("pick_place_on", "akita_black_bowl_2", "wooden_cabinet_1_top_side"),
+                   ("pick_place_on", "akita_black_bowl_1", "kitchen_table_other_bowl_init_region"),
+                   ("pick_place_on", "popcorn_1", "kitchen_table_left_bowl_init_region"),
+                   ("pick_place_on", "akita_black_bowl_1", "kitchen_table_popcorn_init_region")]
 
 
 def test_missing_object_is_a_clear_grounding_error():
