@@ -1,0 +1,60 @@
+"""TAMP in a real LIBERO session (libero_goal scene): it plans from perception only, succeeds on a
+known-object pick-and-place (goal predicate from the simulator), and refuses what it cannot do."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from policies.runner import run_policy
+from policies.tamp import TampPolicy
+from policies.tamp.bench_rows import TAMP_CASES, tamp_rows
+from sim.port import SimSession
+from sim.subtasks import Subtask
+
+pytestmark = pytest.mark.sim
+
+
+class NoGroundTruth:
+    """The session as an agent-facing policy may see it: ground truth is off limits."""
+
+    def __init__(self, session: SimSession):
+        self._s = session
+
+    def ground_truth(self) -> dict[str, Any]:
+        raise AssertionError("TAMP must plan from perception, not from the simulator's ground truth")
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._s, name)
+
+
+def test_tamp_puts_the_bowl_on_the_plate(fresh: SimSession) -> None:
+    policy = TampPolicy()
+    subtask = Subtask("pick_place_on", "akita_black_bowl_1", "plate_1", "put the bowl on the plate")
+    rollout = run_policy(NoGroundTruth(fresh), policy, subtask, max_steps=400, record=False)  # type: ignore[arg-type]
+    assert rollout.success, (rollout.failure_reason, rollout.message, policy.report())
+    assert fresh.evaluate(["(On akita_black_bowl_1 plate_1)"])[0].satisfied
+    assert [str(s) for s in policy.planned.plan] == ["(pick akita_black_bowl_1 main_table_table)",
+                                                     "(stack akita_black_bowl_1 plate_1)"]
+
+
+@pytest.mark.parametrize("subtask,reason", [
+    (Subtask("open", "wooden_cabinet_1_middle_region"), "no action of the domain achieves"),
+    (Subtask("turn_on", "flat_stove_1"), "no actions for articulated objects"),
+    (Subtask("pick_place_on", "wine_bottle_1", "wooden_cabinet_1_top_side"), "no grasp model"),
+    (Subtask("pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region"), "is-open"),
+])
+def test_tamp_refuses_outside_its_competence_before_acting(fresh: SimSession, subtask: Subtask, reason: str) -> None:
+    start = fresh.observe().robot_state.copy()
+    rollout = run_policy(fresh, TampPolicy(), subtask, max_steps=50, record=False)
+    assert rollout.failure_reason == "out_of_competence" and rollout.steps == 0
+    assert reason in rollout.message
+    assert (fresh.observe().robot_state == start).all()
+
+
+@pytest.mark.slow
+def test_tamp_known_object_pick_place_rate_over_ten_initial_states(goal_session: SimSession) -> None:
+    cases = tuple(c for c in TAMP_CASES if c.name == "bowl_on_plate" and c.perturbation is None)
+    (row,) = tamp_rows(goal_session, range(10), cases)
+    assert row["success_rate"] >= 0.8, row
