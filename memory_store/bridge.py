@@ -43,6 +43,18 @@ _R = slice(*ROBOT_STATE_LAYOUT["eef_quat"])
 _G = slice(*ROBOT_STATE_LAYOUT["gripper"])
 
 
+def canonical_quaternions(states: np.ndarray, ref: np.ndarray | None) -> np.ndarray:
+    """Flip each end-effector quaternion into the hemisphere of ``ref``: q and −q are the same
+    orientation, and an L2 distance (or a linear model) must not see a sign flip as a large move.
+    Panda top-down grasps sit near w ≈ 0, exactly where raw quaternion signs flip."""
+    s = np.array(np.atleast_2d(states), dtype=float)
+    if ref is None or s.shape[1] < _R.stop:
+        return s
+    flip = s[:, _R] @ ref < 0
+    s[flip, _R] = -s[flip, _R]
+    return s
+
+
 @dataclass(frozen=True)
 class AnchorWindow:
     """A retrieved anchor node n_{i,0} and (part of) its linked trajectory, in temporal order.
@@ -116,6 +128,7 @@ class SpatialDistribution:
     epsilon: float
     anchors: list[AnchorWindow]
     fit_ms: float = 0.0
+    quat_ref: np.ndarray | None = None  # the hemisphere all quaternions are flipped into
     _tree: Any = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -123,13 +136,16 @@ class SpatialDistribution:
 
         self._tree = cKDTree(self.states)
 
+    def canonical(self, states: np.ndarray) -> np.ndarray:
+        return canonical_quaternions(np.asarray(states, dtype=float), self.quat_ref)
+
     def support_distance(self, states: np.ndarray) -> np.ndarray:
         """d(s, S_ret) = min ‖s − s̄‖₂ over the expanded memory states."""
-        d, _ = self._tree.query(np.atleast_2d(np.asarray(states, dtype=float)), k=1)
+        d, _ = self._tree.query(self.canonical(states), k=1)
         return np.asarray(d, dtype=float).reshape(-1)
 
     def nearest(self, states: np.ndarray) -> np.ndarray:
-        _, i = self._tree.query(np.atleast_2d(np.asarray(states, dtype=float)), k=1)
+        _, i = self._tree.query(self.canonical(states), k=1)
         return np.asarray(i).reshape(-1)
 
     def in_support(self, states: np.ndarray) -> np.ndarray:
@@ -137,7 +153,7 @@ class SpatialDistribution:
 
     def score(self, states: np.ndarray) -> np.ndarray:
         """f_score(s): relative progress; only meaningful where :meth:`in_support` holds."""
-        return np.asarray(self.estimator.score(np.atleast_2d(states)), dtype=float)
+        return np.asarray(self.estimator.score(self.canonical(states)), dtype=float)
 
 
 def expand_anchors(anchors: Iterable[AnchorWindow], l: int, dt: float  # noqa: E741
@@ -168,16 +184,26 @@ def expand_anchors(anchors: Iterable[AnchorWindow], l: int, dt: float  # noqa: E
     return s, y, g, y == 0, used
 
 
+def quaternion_reference(states: np.ndarray) -> np.ndarray | None:
+    """The first state's quaternion, the hemisphere the whole distribution is expressed in."""
+    if states.shape[1] < _R.stop:
+        return None
+    q = states[0, _R]
+    return q / max(float(np.linalg.norm(q)), 1e-12)
+
+
 def build_distribution(anchors: Iterable[AnchorWindow] | Callable[[], Iterable[AnchorWindow]],
                        config: BridgeConfig, estimator: ProgressEstimator | None = None) -> SpatialDistribution:
     """Stage 1: expand the anchors, fit f_score, index S_ret for the support test."""
     source = anchors() if callable(anchors) else anchors
     s, y, g, is_anchor, used = expand_anchors(source, config.l, config.dt)
+    ref = quaternion_reference(s)
+    s = canonical_quaternions(s, ref)
     t0 = time.perf_counter()
     est = estimator or make_estimator(config.estimator, c=config.svm_c, seed=config.seed)
     est.fit(s, y, g)
     fit_ms = (time.perf_counter() - t0) * 1e3
-    return SpatialDistribution(s, y, g, is_anchor, est, config.epsilon, used, fit_ms)
+    return SpatialDistribution(s, y, g, is_anchor, est, config.epsilon, used, fit_ms, ref)
 
 
 def sample_candidates(dist: SpatialDistribution, n: int, scale: float, rng: np.random.Generator) -> np.ndarray:
@@ -248,11 +274,12 @@ def select_target(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConf
     if s_t.shape[0] != dist.states.shape[1]:
         raise InvalidInput(f"current state has dimension {s_t.shape[0]}, memory states {dist.states.shape[1]}",
                            field="state")
+    s_t = dist.canonical(s_t)[0]
     candidates_are_sampled = candidates is None
     if candidates is None:
         rng = np.random.default_rng(config.seed)
         candidates = sample_candidates(dist, config.n_candidates, config.sample_scale, rng)
-    cands = np.atleast_2d(np.asarray(candidates, dtype=float))
+    cands = dist.canonical(candidates)
     support = dist.support_distance(cands)
     score = dist.score(cands)
     feas = feasibility(cands)

@@ -121,4 +121,7 @@ def run(quick: bool = False) -> BenchReport:
         "Real-session handoff benchmark (A→B success direct / bridged / default start) NOT run: "
         "handoff_benchmark() documents what it still needs.",
     ]
-    return BenchReport("bridge", figures, rows=timing + quality, notes=notes)
+    rows = timing + quality
+    columns = list(dict.fromkeys(k for r in rows for k in r))
+    rows = [{c: r.get(c, "") for c in columns} for r in rows]  # one table: every row has every column
+    return BenchReport("bridge", figures, rows=rows, notes=notes)

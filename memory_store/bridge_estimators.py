@@ -74,7 +74,7 @@ class RankSVMEstimator:
 
     name = "rank_svm"
 
-    def __init__(self, c: float = 1.0, max_pairs: int = 6000, seed: int = 0):
+    def __init__(self, c: float = 1.0, max_pairs: int = 4000, seed: int = 0):
         self.c = float(c)
         self.max_pairs = max_pairs
         self.seed = seed
@@ -102,7 +102,8 @@ class RankSVMEstimator:
         if not np.any(np.abs(x) > 1e-12):
             self.w = np.zeros(z.shape[1])  # the robot never moved in memory: no progress direction
         else:
-            svm = LinearSVC(C=self.c, fit_intercept=False, dual="auto", max_iter=5000, random_state=self.seed)
+            # Primal solver: many more pairs than state dimensions, and it is the fast one there.
+            svm = LinearSVC(C=self.c, fit_intercept=False, dual=False, max_iter=5000, random_state=self.seed)
             svm.fit(x, y)
             self.w = svm.coef_.ravel().astype(float)
         raw = z @ self.w

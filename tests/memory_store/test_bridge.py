@@ -179,3 +179,13 @@ def test_config_reads_param_store_and_rejects_bad_values(tmp_path) -> None:
         BridgeConfig(epsilon=0.0)
     with pytest.raises(InvalidInput):
         AnchorWindow("x", "y", np.zeros((3, 16)), anchor_index=3)
+
+
+def test_quaternion_sign_flip_is_not_a_distance(anchors) -> None:
+    """q and −q are one orientation: a flipped sign must not push a memory state out of support."""
+    dist = build_distribution(anchors, BridgeConfig())
+    s = anchors[1].states[anchors[1].anchor_index].copy()
+    flipped = s.copy()
+    flipped[10:14] *= -1
+    assert dist.support_distance(flipped)[0] == pytest.approx(dist.support_distance(s)[0], abs=1e-12)
+    assert dist.score(flipped)[0] == pytest.approx(dist.score(s)[0])
