@@ -69,7 +69,8 @@ class RemotePolicy:
 
     def __init__(self, url: str | None = None, *, card: str = "pi05_libero", execute_steps: int | None = None,
                  image_size: int | None = None, api_key: str | None = None, connect_timeout_s: float = 10.0,
-                 recv_timeout_s: float = 60.0, name: str | None = None):
+                 recv_timeout_s: float = 60.0, name: str | None = None,
+                 cameras: tuple[str, ...] | None = None):
         spec = None
         if url is None or execute_steps is None or image_size is None:
             from policies.cards import CardRepository
@@ -89,7 +90,12 @@ class RemotePolicy:
         chunking = spec.interface.action_chunking if spec else None
         self.execute_steps = execute_steps or (chunking.execute_steps if chunking else 5)
         self.image_size = image_size or ((spec.interface.image_size or 224) if spec else 224)
-        self.cameras = CAMERAS  # what a runner must render for this policy (observe(cameras=...))
+        # What a runner must render for this policy (observe(cameras=...)); () for a served local
+        # policy that plans from perception and needs no pixels.
+        self.cameras = CAMERAS if cameras is None else tuple(cameras)
+        unknown = set(self.cameras) - set(CAMERAS)
+        if unknown:
+            raise InvalidInput(f"cameras must be among {CAMERAS}; got {sorted(unknown)}", field="cameras")
         self._api_key = api_key
         self._connect_timeout = connect_timeout_s
         self._recv_timeout = recv_timeout_s
@@ -111,7 +117,8 @@ class RemotePolicy:
         headers = {"Authorization": f"Api-Key {self._api_key}"} if self._api_key else None
         try:
             ws = websockets.sync.client.connect(self.url, compression=None, max_size=None,
-                                                additional_headers=headers, open_timeout=self._connect_timeout)
+                                                additional_headers=headers, open_timeout=self._connect_timeout,
+                                                legacy=True)  # one connection held across calls
             self.server_metadata = msgpack_numpy.unpackb(ws.recv(timeout=self._connect_timeout))
         except (OSError, TimeoutError) as exc:
             raise OutOfCompetence(f"remote policy server at {self.url} is unreachable: {exc}",
@@ -170,14 +177,18 @@ class RemotePolicy:
                 f"{self.name} needs camera images {', '.join(self.cameras)}; the observation has "
                 f"{', '.join(obs.images) or 'none'} (observe with cameras={self.cameras})",
                 details={"reason": "missing_images", "missing": missing})
+        if not self.cameras and not self.speaks_roboharness:
+            raise OutOfCompetence(f"{self.name}: an openpi policy server needs camera images; "
+                                  "this client was built with cameras=()", details={"reason": "missing_images"})
         assert self._subtask is not None
         prompt = self._subtask.instruction or self._subtask.predicate
         out: dict[str, Any] = {
-            "observation/image": openpi_image(obs.images["agentview"], self.image_size),
-            "observation/wrist_image": openpi_image(obs.images["wrist"], self.image_size),
             "observation/state": openpi_state(np.asarray(obs.robot_state, float)),
             "prompt": prompt,
         }
+        for camera, key in (("agentview", "observation/image"), ("wrist", "observation/wrist_image")):
+            if camera in self.cameras:
+                out[key] = openpi_image(obs.images[camera], self.image_size)
         if self.speaks_roboharness:
             out.update({
                 "roboharness/robot_state": np.asarray(obs.robot_state, np.float64),

@@ -283,3 +283,51 @@ def test_endpoint_rebuilds_the_observation() -> None:
     obs = LocalPolicyEndpoint.observation(req)
     assert isinstance(obs.perception["a_1"], ObjectPose) and obs.step == 3
     assert obs.articulation == {"j": 0.5} and obs.images["agentview"].shape == (8, 8, 3)
+
+
+def test_roboharness_serve_policy_command_serves_tamp() -> None:
+    """The CLI entry point in a subprocess: it binds, announces itself, and answers with its card."""
+    import os
+    import selectors
+    import subprocess
+    import sys
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve-policy", "tamp", "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    try:
+        sel = selectors.DefaultSelector()
+        assert proc.stdout is not None
+        sel.register(proc.stdout, selectors.EVENT_READ)
+        assert sel.select(timeout=60), "serve-policy did not start within 60 s"
+        line = proc.stdout.readline()
+        assert f"ws://127.0.0.1:{port}" in line
+        client = RemotePolicy(f"ws://127.0.0.1:{port}", cameras=(), execute_steps=1, image_size=224)
+        meta = client.connect()
+        assert meta["roboharness"]["policy"] == "tamp" and meta["roboharness"]["card"]["type"] == "tamp"
+        client.close()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+
+
+@pytest.mark.sim
+def test_served_tamp_drives_a_libero_session_through_the_runner(fresh) -> None:  # type: ignore[no-untyped-def]
+    """serve-policy's server + RemotePolicy + the real runner + LIBERO: the bowl ends on the plate."""
+    from policies.runner import run_policy
+
+    server = local_policy_server("tamp", port=0).start()
+    client = RemotePolicy(server.url, cameras=(), execute_steps=1, image_size=224, name="tamp_remote")
+    try:
+        subtask = Subtask("pick_place_on", "akita_black_bowl_1", "plate_1", "put the bowl on the plate")
+        rollout = run_policy(fresh, client, subtask, max_steps=400, record=False)
+        assert rollout.success, (rollout.failure_reason, rollout.message)
+        refusal = run_policy(fresh, client, Subtask("turn_on", "flat_stove_1"), max_steps=10, record=False)
+        assert refusal.failure_reason == "out_of_competence" and refusal.steps == 0
+        assert "articulated" in refusal.message
+    finally:
+        client.close()
+        server.shutdown()
