@@ -4,7 +4,7 @@ at 128x128 with our renderer against LIBERO's default camera path, measured in t
 LIBERO's path is ``OffScreenRenderEnv`` with 128x128 camera observations: robosuite renders each
 camera with ``MjSim.render`` on its own offscreen context, with the model's visual settings as
 loaded (4096² shadow map, shadows, reflections, collision geoms drawn). Both renderers draw the same
-scene (libero_goal task 0, seed 0) from the same two cameras.
+scene (libero_goal task 0, seed 0) from the same two cameras, alternating in rounds.
 """
 
 from __future__ import annotations
@@ -59,7 +59,13 @@ def _ours(quick: bool) -> dict[str, float]:
 
 
 def _libero_default(quick: bool) -> dict[str, float]:
+    """LIBERO's env with its default camera observations, and both renderers on that one scene.
+
+    The two renderers alternate in rounds on the same model, data and cameras, so that load from
+    other processes on a shared machine hits both alike; the speed-up is the median round ratio.
+    """
     from sim.libero_setup import ensure_libero
+    from sim.rendering import FastRenderer
     from sim.suites import get_task
 
     ensure_libero()
@@ -70,19 +76,34 @@ def _libero_default(quick: bool) -> dict[str, float]:
     with contextlib.redirect_stdout(io.StringIO()):
         env = OffScreenRenderEnv(bddl_file_name=task.bddl_path, camera_heights=128, camera_widths=128)
     create_s = time.perf_counter() - t0
+    ours = None
     try:
         np.random.seed(0)
         env.reset()
-        sim = env.env.sim
-        cams = iter(LIBERO_CAMERAS * 1000)
-        sim.render(camera_name="agentview", width=128, height=128)  # warm-up, as for ours
-        n_frames = 20 if quick else 100
-        fps = _timed(lambda: sim.render(camera_name=next(cams), width=128, height=128), 2 * n_frames)
+        for _ in range(5):
+            env.step(np.zeros(ACTION_DIM))
         n_steps = 10 if quick else 40
         steps_cam = _timed(lambda: env.step(np.zeros(ACTION_DIM)), n_steps)
+        sim = env.env.sim
+        data = sim.data._data
+        ours = FastRenderer(sim.model._model)  # LIBERO's context already exists: its settings stay as loaded
+        libero_cams = iter(LIBERO_CAMERAS * 100000)
+        our_cams = iter(("agentview", "wrist") * 100000)
+        sim.render(camera_name="agentview", width=128, height=128)  # warm-up: both contexts built
+        ours.render(data, "agentview", 128)
+        rounds, n = (3, 6) if quick else (7, 20)
+        lib_fps, our_fps = [], []
+        for _ in range(rounds):
+            lib_fps.append(_timed(lambda: sim.render(camera_name=next(libero_cams), width=128, height=128), n))
+            our_fps.append(_timed(lambda: ours.render(data, next(our_cams), 128), n))
     finally:
+        if ours is not None:
+            ours.close()
         env.close()
-    return {"create_s": create_s, "fps_128": fps, "steps_per_s_with_cameras": steps_cam}
+    ratios = [o / lf for o, lf in zip(our_fps, lib_fps, strict=True)]
+    return {"create_s": create_s, "fps_128": float(statistics.median(lib_fps)),
+            "fps_128_ours_same_scene": float(statistics.median(our_fps)),
+            "speedup": float(statistics.median(ratios)), "steps_per_s_with_cameras": steps_cam}
 
 
 def run(quick: bool = False) -> BenchReport:
@@ -100,7 +121,7 @@ def run(quick: bool = False) -> BenchReport:
 
     ours = {k: med(ours_runs, k) for k in ours_runs[0]}
     lib = {k: med(libero_runs, k) for k in libero_runs[0]}
-    speedup = ours["fps_128"] / lib["fps_128"]
+    speedup = lib["speedup"]
     figures = {
         "env_create_s": ours["create_s"],
         "env_reset_s": ours["reset_s"],
@@ -108,6 +129,7 @@ def run(quick: bool = False) -> BenchReport:
         "fps_128_ours": ours["fps_128"],
         "fps_256_ours": ours["fps_256"],
         "fps_128_libero_default": lib["fps_128"],
+        "fps_128_ours_interleaved": lib["fps_128_ours_same_scene"],
         "libero_env_create_s": lib["create_s"],
         "libero_steps_per_s_two_cameras": lib["steps_per_s_with_cameras"],
         "render_speedup": speedup,
@@ -117,15 +139,21 @@ def run(quick: bool = False) -> BenchReport:
     rows = [
         {"what": "env creation + first reset (s)", "ours": ours["create_s"], "LIBERO default": lib["create_s"]},
         {"what": "env steps/s", "ours": ours["steps_per_s"], "LIBERO default": lib["steps_per_s_with_cameras"]},
-        {"what": "frames/s 128x128 (agentview+wrist)", "ours": ours["fps_128"], "LIBERO default": lib["fps_128"]},
+        {"what": "frames/s 128x128 (agentview+wrist), session observe()", "ours": ours["fps_128"],
+         "LIBERO default": ""},
+        {"what": "frames/s 128x128, both renderers interleaved on one scene", "ours": lib["fps_128_ours_same_scene"],
+         "LIBERO default": lib["fps_128"]},
         {"what": "frames/s 256x256", "ours": ours["fps_256"], "LIBERO default": ""},
-        {"what": "render speed-up (target >= 5x)", "ours": speedup, "LIBERO default": 1.0},
+        {"what": "render speed-up, median of interleaved rounds (target >= 5x)", "ours": speedup,
+         "LIBERO default": 1.0},
     ]
     notes = [
         f"scene: {BENCH_SUITE} task {BENCH_TASK}; ours steps with cameras off, LIBERO's with its two 128x128 "
         "camera observations on (its default)",
         "ours: mujoco.Renderer, shadows/reflections off, collision geoms (group 0) hidden, rendered on demand",
-        "LIBERO default: robosuite MjSim.render on OffScreenRenderEnv's context, model visual settings as loaded",
+        "LIBERO default: robosuite MjSim.render on OffScreenRenderEnv's context, model visual settings as loaded "
+        "(4096 shadow map, 4x MSAA, shadows, reflections, collision geoms drawn)",
+        "ours additionally: no MSAA, geoms outside the view frustum culled (pixel-identical, tested)",
     ]
     if speedup < 5.0:
         notes.append(f"render speed-up {speedup:.2f}x is BELOW the 5x target")

@@ -3,9 +3,10 @@
 LIBERO's camera observations cost ~80-90 ms per 128x128 frame because every step renders with a
 4096² shadow map, reflections and the collision geoms drawn under the visual meshes. Here a frame
 is drawn only when asked for, with shadows and reflections off, a small shadow map, no multisampling,
-geom group 0 (collision geoms) hidden, and geoms outside the camera's view frustum culled before
-they reach the (software) GL pipeline — which otherwise transforms all ~240k mesh triangles of a
-LIBERO scene for every frame. Figures: ``roboharness bench sim``.
+geom group 0 (collision geoms) hidden, geoms outside the camera's view frustum culled before they
+reach the (software) GL pipeline, and meshes drawn from a render-only copy of the model with fewer
+triangles (``sim.meshlod``): the frame time is dominated by the ~240k mesh triangles of a LIBERO
+scene. ``mesh_cell=0`` keeps full detail. Figures: ``roboharness bench sim``.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from core.errors import InvalidInput, SimulationError
+from sim.meshlod import DEFAULT_CELL, simplified_copy
 
 # Public camera names -> MuJoCo camera names in LIBERO scenes.
 CAMERA_ALIASES: dict[str, str] = {"agentview": "agentview", "wrist": "robot0_eye_in_hand"}
@@ -33,11 +35,15 @@ def validate_size(size: Any) -> int:
 class FastRenderer:
     """Renders the cameras of one MuJoCo model; one GL context per requested image size."""
 
-    def __init__(self, model: Any, max_contexts: int = 2) -> None:
+    def __init__(self, model: Any, max_contexts: int = 2, mesh_cell: float = DEFAULT_CELL) -> None:
+        """``model`` is the physics model; with ``mesh_cell`` > 0 frames are drawn from a render-only
+        copy with simplified meshes (``sim.meshlod``), made on the first render; 0 draws full detail."""
         import mujoco
 
         self._mujoco = mujoco
         self._model = model
+        self.mesh_cell = float(mesh_cell)
+        self._render_model: Any = None
         self._renderers: dict[int, Any] = {}
         self._max_contexts = max_contexts
         self._option = mujoco.MjvOption()
@@ -58,6 +64,21 @@ class FastRenderer:
                                field="cameras")
         return int(cid)
 
+    @property
+    def render_model(self) -> Any:
+        """The model frames are drawn from (built on first use)."""
+        if self._render_model is None:
+            self._render_model = simplified_copy(self._model, self.mesh_cell) if self.mesh_cell > 0 else self._model
+        return self._render_model
+
+    def models(self) -> list[Any]:
+        """Models whose appearance a perturbation must edit: physics (cameras and lights are placed by
+        its kinematics) and, once it exists, the render copy (colours, light intensities)."""
+        out = [self._model]
+        if self._render_model is not None and self._render_model is not self._model:
+            out.append(self._render_model)
+        return out
+
     def _renderer(self, size: int) -> Any:
         r = self._renderers.get(size)
         if r is not None:
@@ -65,10 +86,11 @@ class FastRenderer:
         if len(self._renderers) >= self._max_contexts:  # bound GL memory: drop the oldest context
             oldest = next(iter(self._renderers))
             self._renderers.pop(oldest).close()
-        g = self._model.vis.global_
+        model = self.render_model
+        g = model.vis.global_
         g.offwidth, g.offheight = max(g.offwidth, size), max(g.offheight, size)
         try:
-            r = self._mujoco.Renderer(self._model, height=size, width=size)
+            r = self._mujoco.Renderer(model, height=size, width=size)
         except Exception as exc:  # no EGL/OSMesa, or a context failure
             raise SimulationError(f"cannot create an offscreen renderer (MUJOCO_GL="
                                   f"{os.environ.get('MUJOCO_GL')}): {exc}") from exc
@@ -99,15 +121,24 @@ class FastRenderer:
         """An HxWx3 uint8 image, row 0 at the top (not robosuite's upside-down convention)."""
         cid = self.camera_id(camera)
         r = self._renderer(validate_size(size))
+        model = self.render_model
         if self.cull:
             hidden = self.outside_frustum(data, cid)
-            self._model.geom_group[hidden] = _HIDDEN_GROUP
+            model.geom_group[hidden] = _HIDDEN_GROUP
         try:
-            r.update_scene(data, camera=cid, scene_option=self._option)
+            # The render model is structurally identical to the physics model, so it can draw its data.
+            self._mujoco.mjv_updateScene(model, data, self._option, None, self._camera(cid),
+                                         self._mujoco.mjtCatBit.mjCAT_ALL, r.scene)
         finally:
             if self.cull:
-                self._model.geom_group[:] = self._groups
+                model.geom_group[:] = self._groups
         return r.render().copy()
+
+    def _camera(self, cid: int) -> Any:
+        cam = self._mujoco.MjvCamera()
+        cam.type = self._mujoco.mjtCamera.mjCAMERA_FIXED
+        cam.fixedcamid = cid
+        return cam
 
     def close(self) -> None:
         for r in self._renderers.values():

@@ -143,8 +143,11 @@ class LiberoSession:
             raise SimulationError(f"reset failed for task {self.task.name}: {exc}") from exc
         finally:
             np.random.set_state(saved)
-        rng = np.random.default_rng([seed, _SALT_PERTURB])
-        perturbations.apply_model(self._model, self._snapshot, self.perturbation, rng)
+        for model in self._renderer.models():  # same draws for the physics and the render copy
+            rng = np.random.default_rng([seed, _SALT_PERTURB])
+            perturbations.apply_model(model, self._snapshot, self.perturbation, rng)
+        self._env.sim.forward()  # camera and light poses follow the edited model
+        rng = np.random.default_rng([seed, _SALT_PERTURB, 1])
         perturbations.apply_robot_init(self._env, perturbations.severity_of(self.perturbation, "robot_init"), rng)
         perturbations.apply_layout(self._env, perturbations.severity_of(self.perturbation, "layout"), rng)
         for _ in range(SETTLE_STEPS):

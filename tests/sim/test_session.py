@@ -152,6 +152,22 @@ def test_frustum_culling_does_not_change_a_pixel(fresh: LiberoSession):
     assert renderer.outside_frustum(data, renderer.camera_id("wrist")).sum() > 0
 
 
+def test_simplified_meshes_render_close_to_full_detail(fresh: LiberoSession):
+    from sim.rendering import FastRenderer
+
+    data = fresh.ground_truth()["data"]
+    lod = fresh._renderer
+    full = FastRenderer(fresh.ground_truth()["model"], mesh_cell=0)
+    try:
+        for cam in ("agentview", "wrist"):
+            a = full.render(data, cam, 128).astype(int)
+            b = lod.render(data, cam, 128).astype(int)
+            assert np.abs(a - b).mean() < 2.0, cam  # of 255 levels
+    finally:
+        full.close()
+    assert lod.render_model.mesh_facenum.sum() < 0.75 * full.render_model.mesh_facenum.sum()
+
+
 def test_opening_the_drawer_turns_open_true_and_completes_the_goal(fresh: LiberoSession):
     before = fresh.goal_status()
     assert before.success is False and before.progress == 0.0
