@@ -117,3 +117,11 @@ def test_similarity_by_policy_ranks_closest_reference_first() -> None:
     assert out[0].nearest[0][0].startswith("n") and len(out[0].nearest) == 3
     with pytest.raises(InvalidInput):
         similarity_by_policy(q, {})
+
+
+def test_auroc_of_separated_tied_and_reversed_scores() -> None:
+    from tools.understanding.bench import auroc
+
+    assert auroc([0.0, 0.1], [0.5, 0.6]) == 1.0
+    assert auroc([0.5, 0.5], [0.5, 0.5]) == 0.5
+    assert auroc([0.9], [0.1, 0.2]) == 0.0
