@@ -17,6 +17,9 @@ from pathlib import Path
 from typing import Any
 
 
+ERROR_META_KEY = "roboharness/error"  # where the server puts its error envelope (code, message, field)
+
+
 class ToolCallError(RuntimeError):
     def __init__(self, tool: str, envelope: dict[str, Any]):
         self.tool = tool
@@ -105,7 +108,10 @@ class HarnessClient:
         dt = time.perf_counter() - t0
         structured = getattr(result, "structured_content", None)
         if getattr(result, "is_error", False):
-            envelope = structured if isinstance(structured, dict) and structured else None
+            meta = getattr(result, "meta", None) or {}
+            envelope = meta.get(ERROR_META_KEY) if isinstance(meta, dict) else None
+            if envelope is None and isinstance(structured, dict) and structured:
+                envelope = structured
             if envelope is None:
                 text = _content_text(result)
                 try:

@@ -116,11 +116,10 @@ class ScriptedAgent:
                 self.log(f"[{k + 1}/{len(plan)}] {text}")
                 out = await self._do_subtask(sid, skill, obj, target, text, previous)
                 report.subtasks.append(out)
-                if out.success:
-                    previous = out.policy
-                else:
+                movers = [a["policy"] for a in out.attempts if a.get("steps")]
+                previous = movers[-1] if movers else previous
+                if not out.success:
                     self.log(f"    failed after {len(out.attempts)} attempts; continuing with the next subtask")
-                    previous = out.policy
         except (ParseError, GroundingError) as exc:
             report.error = f"{type(exc).__name__}: {exc}"
             self.log(f"cannot plan: {exc}")
@@ -186,7 +185,8 @@ class ScriptedAgent:
                     break  # it said it cannot (out of competence, unavailable, error): retrying is pointless
                 self.log(f"    attempt {attempt + 1} failed ({reason or 'goal not reached'})")
             ev.excluded[choice.policy] = out.attempts[-1].get("failure_reason") or "failed"
-            previous = choice.policy
+            if any(a.get("steps") for a in out.attempts if a["policy"] == choice.policy):
+                previous = choice.policy  # it moved the robot: the next policy takes over from its state
 
     async def _run(self, sid: str, policy: str, skill: str, obj: str, target: str | None, text: str) -> dict[str, Any]:
         subtask = {"skill": skill, "obj": obj, "target": target, "instruction": text}
@@ -212,16 +212,32 @@ class ScriptedAgent:
             ev.stats[name] = (ps + s, pf + f)
         if not self.cfg.use_understanding:
             return ev
-        sem = await self.c.call("check_semantic_context", {"instruction": text}, note="which policy's language fits")
-        ev.semantic = {r["policy"]: float(r["score"]) for r in sem.get("per_policy", [])}
-        quality = await self.c.call("check_input_quality", {"session_id": sid}, note="is the camera image usable")
-        ev.input_quality_ok = quality.get("verdict", "ok") in ("ok", "good", "pass", True)
+        sem = await self._optional("check_semantic_context", {"instruction": text}, "which policy's language fits")
+        if sem:
+            ev.semantic = {r["policy"]: float(r["score"]) for r in sem.get("per_policy", [])}
+        quality = await self._optional("check_input_quality", {"session_id": sid}, "is the camera image usable")
+        if quality:
+            ev.input_quality_ok = quality.get("verdict", "ok") in ("ok", "good", "pass", "usable", True)
         return ev
+
+    async def _optional(self, tool: str, args: dict[str, Any], note: str) -> dict[str, Any] | None:
+        """Evidence that helps but is not required: a failing check is logged and routing goes on."""
+        if tool not in self.tools:
+            return None
+        try:
+            return await self.c.call(tool, args, note=note)
+        except ToolCallError as exc:
+            if exc.code == "invalid_input":
+                raise
+            self.log(f"    ({tool} unavailable: {exc})")
+            return None
 
     async def _handoff(self, sid: str, policy: str, skill: str, obj: str, target: str | None,
                        text: str) -> dict[str, Any]:
-        score = await self.c.call("score_state", {"session_id": sid, "policy": policy, "instruction": text},
-                                  note="state–policy compatibility at a handoff")
+        score = await self._optional("score_state", {"session_id": sid, "policy": policy, "instruction": text},
+                                     "state–policy compatibility at a handoff")
+        if score is None:
+            return {"built": False, "reason": "compatibility check unavailable"}
         if score.get("compatible"):
             return {"built": False, "reason": "state already in the next policy's support", "score": score}
         try:

@@ -1,0 +1,41 @@
+"""A scripted-agent episode end to end: MCP client session → tools → policy → MuJoCo → memory.
+
+Success comes from the simulator's goal predicates (LIBERO's BDDL checks), read once at the end.
+"""
+
+import json
+
+import pytest
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.fixture(scope="module")
+def episode(tmp_path_factory):
+    from agent.episode import run_episode
+
+    out = tmp_path_factory.mktemp("episode")
+    lines = []
+    report = run_episode("libero_goal", "put_the_bowl_on_the_plate", 0, out_dir=out, log=lines.append)
+    return report, out, lines
+
+
+def test_the_agent_solves_a_libero_pick_and_place_through_mcp(episode):
+    report, _, _ = episode
+    assert report.error is None
+    assert report.success is True and report.progress == 1.0
+    assert [s.skill for s in report.subtasks] == ["pick_place_on"]
+    assert report.subtasks[0].obj.startswith("akita_black_bowl") and report.subtasks[0].target.startswith("plate")
+
+
+def test_the_trace_records_every_call_and_the_routing_reasons(episode):
+    report, out, _ = episode
+    trace = json.loads((out / "trace.json").read_text())
+    tools = [c["tool"] for c in trace["calls"]]
+    assert tools[0] == "start_session" and "describe_scene" in tools and "run_policy" in tools
+    assert tools[-1] == "end_session"
+    # the goal status is read only after the last policy ran: it never informs a decision
+    assert tools.index("get_goal_status") > max(i for i, t in enumerate(tools) if t == "run_policy")
+    routes = [d for d in trace["decisions"] if d["kind"] == "route"]
+    assert routes and routes[-1]["policy"] == report.subtasks[0].policy and routes[-1]["reasons"]
+    assert (out / "report.md").read_text().startswith("# Episode libero_goal/put_the_bowl_on_the_plate")
