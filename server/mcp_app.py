@@ -128,6 +128,8 @@ class RoboHarnessMCP(MCPServer):
         self.context = context
         self._tools = [mcp_tool(t) for t in registry]
         self._schemas = {t.name: t.input_schema() for t in registry}
+        # Only results whose schema can hold a ResourceRef are walked for resource links.
+        self._has_links = {t.name: "ResourceRef" in t.output_schema().get("$defs", {}) for t in registry}
         self._subscribers: dict[str, weakref.WeakSet[Any]] = {}
         self._levels: weakref.WeakKeyDictionary[Any, int] = weakref.WeakKeyDictionary()
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -185,7 +187,7 @@ class RoboHarnessMCP(MCPServer):
             return error_result(exc)
         data = result.model_dump(mode="json")
         content: list[Any] = [TextContent(type="text", text=json.dumps(data, separators=(",", ":")))]
-        for ref in _links(result):
+        for ref in (_links(result) if self._has_links.get(name) else ()):
             content.append(ResourceLink(type="resource_link", uri=ref.uri, name=ref.name, mime_type=ref.mime_type,
                                         description=ref.description or None, size=ref.size_bytes))
         await self._log(context, "info", {"tool": name, "ms": round(1000 * (time.perf_counter() - started), 2)})

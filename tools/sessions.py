@@ -113,18 +113,25 @@ class SessionManager:
         self._listeners: list[Callable[[str, str], None]] = []
         self._reaper: threading.Thread | None = None
         self._stop = threading.Event()
+        self._suites: list[str] | None = None
+        self._tasks: dict[str, tuple[TaskSpec, ...]] = {}
 
     # -- suites and tasks -------------------------------------------------------------------------
     def register_backend(self, suite: str, backend: SessionBackend) -> None:
         if suite in self._backends:
             raise ValueError(f"suite {suite!r} already has a backend")
         self._backends[suite] = backend
+        self._suites = None
 
     def _backend(self, suite: str) -> SessionBackend:
         return self._backends.get(suite, self._libero)
 
     def list_suites(self) -> list[str]:
-        return sorted(set(self._libero.list_suites()) | set(self._backends))
+        # Suites are files on disk that do not change while a server runs; listing them stats many
+        # BDDL files, so the answer is cached (light tools stay light).
+        if self._suites is None:
+            self._suites = sorted(set(self._libero.list_suites()) | set(self._backends))
+        return list(self._suites)
 
     def _check_suite(self, suite: str) -> None:
         if suite not in self._backends:
@@ -133,8 +140,10 @@ class SessionManager:
                 raise UnknownSuite(suite, suites, field="suite")
 
     def list_tasks(self, suite: str) -> list[TaskSpec]:
-        self._check_suite(suite)
-        return self._backend(suite).list_tasks(suite)
+        if suite not in self._tasks:
+            self._check_suite(suite)
+            self._tasks[suite] = tuple(self._backend(suite).list_tasks(suite))
+        return list(self._tasks[suite])
 
     def get_task(self, suite: str, task: str | int) -> TaskSpec:
         self._check_suite(suite)

@@ -10,8 +10,8 @@ from mcp import Client
 from mcp.shared.exceptions import MCPError
 
 from tests.server import scenarios
-from tests.server.scenarios import error_of
 from tests.server.helpers import build_test_mcp
+from tests.server.scenarios import error_of
 
 
 @pytest.fixture
