@@ -44,7 +44,7 @@ def services(tmp_path_factory: pytest.TempPathFactory):
     bad[:, 3] = 0.5
     store.add_trajectory(TrajectoryRecord("broken", INSTR, "pick_place",
                                           [NodeRecord(INSTR, s, None, 0.05 * i) for i, s in enumerate(bad)], True))
-    sessions = SessionManager(max_sessions=2)
+    sessions = SessionManager(max_sessions=4)
     sessions.register_backend(SUITE, FakeBackend())
     params = ParamStore(root / "params.json")
     ctx = ToolContext({"memory": lambda: store, "sessions": lambda: sessions, "params": lambda: params})
@@ -131,3 +131,26 @@ def test_bridge_errors_are_specific(services) -> None:
 
     with pytest.raises(NotFound, match="bridge"):
         execute_bridge_tool.handler(ExecuteBridgeInput(session_id=sid, bridge_id="br-missing"), ctx)
+
+
+def test_visual_context_and_state_compatibility_tools(services) -> None:
+    from tools.understanding import tools as ut
+
+    ctx, sessions, store = services
+    sid = _session(sessions)
+    live = sessions.get(sid)
+    frames = [live.sim.observe(("agentview",)) for _ in range(3)]
+    store.add_trajectory(TrajectoryRecord("camera_policy", INSTR, "pick_place",
+                                          [NodeRecord(INSTR, f.robot_state, f.images["agentview"], 0.05 * i)
+                                           for i, f in enumerate(frames)], True))
+    vis = ut.check_visual_context.handler(ut.VisualContextInput(session_id=sid), ctx)
+    by = {p.policy: p for p in vis.per_policy}
+    assert vis.per_policy[0].policy == "camera_policy" and by["camera_policy"].score > 0.99
+    assert by["camera_policy"].verdict == "in_distribution" and by["camera_policy"].evidence
+    assert by["vla"].n_reference == 0 and by["vla"].verdict == "unfamiliar"
+    with pytest.raises(UnknownPolicy):
+        ut.check_visual_context.handler(ut.VisualContextInput(session_id=sid, policies=["ghost"]), ctx)
+    comp = ut.check_state_compatibility.handler(
+        ut.CompatibilityInput(session_id=sid, instruction=INSTR, policies=["vla", "broken"]), ctx)
+    assert {p.policy for p in comp.per_policy} == {"vla", "broken"}
+    assert all(p.support_distance >= 0 and p.threshold > 0 for p in comp.per_policy)
