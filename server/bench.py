@@ -27,7 +27,7 @@ from mcp import Client, StdioServerParameters
 from core.bench import BenchReport
 
 ROOT = Path(__file__).resolve().parent.parent
-LIGHT = ("list_tasks", {"suite": "libero_goal", "limit": 1})
+LIGHT: tuple[str, dict[str, Any]] = ("list_tasks", {"suite": "libero_goal", "limit": 1})
 CARD = "get_policy_card"
 
 
@@ -54,7 +54,7 @@ async def _one(client: Client, name: str, args: dict[str, Any]) -> float:
     r = await client.call_tool(name, args)
     dt = 1000 * (time.perf_counter() - t0)
     if r.is_error:
-        raise RuntimeError(f"{name} failed: {r.content[0].text}")
+        raise RuntimeError(f"{name} failed: {getattr(r.content[0], 'text', r.content)}")
     return dt
 
 
@@ -211,7 +211,7 @@ def run(quick: bool = False) -> BenchReport:
     figures: dict[str, Any] = {}
     home = tempfile.mkdtemp(prefix="rh-bench-")
     os.environ.setdefault("ROBOHARNESS_HOME", home)
-    ours_calls = [LIGHT, (CARD, {"name": "tamp"})]
+    ours_calls: list[tuple[str, dict[str, Any]]] = [LIGHT, (CARD, {"name": "tamp"})]
 
     def record(transport: str, ours: dict[str, list[float]], b: list[float]) -> None:
         rows.append({"transport": transport, "tool": "bare trivial", "p50_ms": statistics.median(b),

@@ -159,8 +159,8 @@ def _endpoint(t: Tool, mcp: RoboHarnessMCP) -> Any:
     # FastAPI reads the body model (and so the OpenAPI schema) from the signature.
     default = Body(default=None) if optional else Body()
     annotation = (t.input_model | None) if optional else t.input_model
-    call.__signature__ = inspect.Signature([inspect.Parameter("body", inspect.Parameter.POSITIONAL_OR_KEYWORD,
-                                                              default=default, annotation=annotation)])
+    param = inspect.Parameter("body", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default, annotation=annotation)
+    call.__signature__ = inspect.Signature([param])  # type: ignore[attr-defined]
     call.__name__ = f"tool_{t.name}"
     return call
 

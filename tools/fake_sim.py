@@ -169,10 +169,10 @@ class FakeSession:
             raise InvalidInput(f"unknown object {a!r} in {predicate!r}; objects: {self.object_names()}",
                                field="predicates")
         if name == "on" and b == "plate_1":
-            return (not self._held and np.linalg.norm(self._cube[:2] - self._plate[:2]) < 0.03
-                    and self._cube[2] > _TABLE_Z + 0.025)
+            return bool(not self._held and np.linalg.norm(self._cube[:2] - self._plate[:2]) < 0.03
+                        and self._cube[2] > _TABLE_Z + 0.025)
         if name == "lifted" and b is None:
-            return self._cube[2] > _TABLE_Z + 0.1
+            return bool(self._cube[2] > _TABLE_Z + 0.1)
         raise InvalidInput(f"unsupported predicate {predicate!r} in the fake scene", field="predicates")
 
     def evaluate(self, predicates: list[str]) -> list[PredicateStatus]:
