@@ -81,8 +81,9 @@ class PrivilegedExpert:
 
     def _pick_place(self, ctx: P.MotionContext, st: Subtask, inside: bool) -> P.Motion:
         """Grasp with an object-specific grasp, carry at the safe height, set it on/in the target."""
-        from policies.expert_grasps import grasp_for
+        from policies.expert_grasps import escape_shift, grasp_for
 
+        yield from P.ensure_upright(ctx)
         truth = self._truth()
         grasp = grasp_for(truth, st.obj)
         origin = truth.body_pos(st.obj)
@@ -91,6 +92,11 @@ class PrivilegedExpert:
         held = yield from P.approach_and_grasp(ctx, grasp.pose, self.clearance)
         if not held:
             return False
+        slide = escape_shift(self._truth(), st.obj, grasp.pose, grasp.yaw)
+        if np.any(slide):
+            ctx.log.append(f"sliding {np.round(slide, 3).tolist()} before lifting: the lift column is blocked")
+            yield from P.move_to(ctx, ctx.eef.at(ctx.eef.pos + [slide[0], slide[1], 0.008]), pos_tol=0.01,
+                                 rot_tol=0.15, max_steps=60, speed=0.5)
         yield from P.lift_to(ctx, grasp.pose.pos[2] + self.clearance.lift, speed=0.7)
         truth = self._truth()
         obj_now = truth.body_pos(st.obj)
@@ -123,6 +129,7 @@ class PrivilegedExpert:
         raise OutOfCompetence(f"no motion for articulation kind {art.kind!r}")
 
     def _knob(self, ctx: P.MotionContext, st: Subtask, on: bool) -> P.Motion:
+        yield from P.ensure_upright(ctx)
         truth = self._truth()
         knob = truth.knob_for(st.obj)
         assert knob is not None

@@ -22,6 +22,7 @@ RIM_KEYWORDS = ("bowl", "plate", "ramekin")
 class Grasp:
     pose: P.Pose
     kind: str  # "rim", "top", "tall"
+    yaw: float = 0.0
 
 
 def _wrap_half_pi(a: float) -> float:
@@ -39,17 +40,30 @@ def grasp_for(truth: SceneTruth, obj: str) -> Grasp:
     ext = hi - lo
     origin = truth.body_pos(obj)
     if any(k in obj for k in RIM_KEYWORDS) and min(ext[0], ext[1]) > HAND_SPAN:
-        # Rim on the robot side (-x): the wall's normal is x, so fingers separate along world x.
-        rim_x = lo[0] + 0.006
+        # Fingers straddle the rim wall, so they separate along the radius at the grasp point. Rim
+        # points all round are candidates; the robot side (-x) is preferred unless the hand would
+        # hit something there (an open drawer above the bowl, a neighbouring object).
         z = hi[2] - 0.012
-        return Grasp(P.top_down_pose([rim_x, origin[1], z], yaw=np.pi / 2), "rim")
+        radius = 0.5 * min(ext[0], ext[1]) - 0.006
+        obstacles = _obstacles(truth, obj, lo[2])
+        best: tuple[float, list[float], float] | None = None
+        for k in range(16):
+            phi = np.pi + k * np.pi / 8  # start at the robot side
+            pos = [origin[0] + radius * np.cos(phi), origin[1] + radius * np.sin(phi), z]
+            yaw = _wrap_half_pi(phi - np.pi / 2)
+            score = _hand_overlap(np.array(pos), yaw, obstacles) + 1e-7 * (1 + np.cos(phi))
+            if best is None or score < best[0] - 1e-9:
+                best = (score, pos, yaw)
+        assert best is not None
+        _, pos, yaw = best
+        return Grasp(P.top_down_pose(pos, yaw=yaw), "rim", yaw)
     yaw = _thin_axis_yaw(truth, obj)
     height = ext[2]
     if height > 0.12:
         z = hi[2] - 0.04
-        return Grasp(P.top_down_pose([centre[0], centre[1], z], yaw=yaw), "tall")
+        return Grasp(P.top_down_pose([centre[0], centre[1], z], yaw=yaw), "tall", yaw)
     z = hi[2] - min(0.025, height * 0.5)
-    return Grasp(P.top_down_pose([centre[0], centre[1], z], yaw=yaw), "top")
+    return Grasp(P.top_down_pose([centre[0], centre[1], z], yaw=yaw), "top", yaw)
 
 
 def _thin_axis_yaw(truth: SceneTruth, obj: str) -> float:
@@ -69,3 +83,71 @@ def _thin_axis_yaw(truth: SceneTruth, obj: str) -> float:
     ax = R[:, i]
     angle = float(np.arctan2(ax[1], ax[0]))  # the direction the fingers must separate along
     return _wrap_half_pi(angle - np.pi / 2)
+
+
+def _obstacles(truth: SceneTruth, obj: str, floor_z: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """World AABBs of collision geoms other than the object, the robot and the supporting surface."""
+    own = set(truth.collision_geoms(obj))
+    out = []
+    for g in range(truth.model.ngeom):
+        if g in own or truth.model.geom_contype[g] == 0 or truth.model.geom_group[g] != 0:
+            continue
+        body = truth.model.body(int(truth.model.geom_bodyid[g])).name
+        if body.startswith(("robot0_", "gripper0_", "mount0_")) or int(truth.model.geom_bodyid[g]) == 0:
+            continue
+        lo, hi = truth.geom_aabb(g)
+        if hi[2] < floor_z + 0.01 or np.any(hi - lo > 1.0):  # the table top and other floors
+            continue
+        out.append((lo, hi))
+    return out
+
+
+def _box_overlap(a_lo: np.ndarray, a_hi: np.ndarray, b_lo: np.ndarray, b_hi: np.ndarray) -> float:
+    d = np.minimum(a_hi, b_hi) - np.maximum(a_lo, b_lo)
+    return float(np.prod(d)) if np.all(d > 0) else 0.0
+
+
+def _hand_overlap(grasp: np.ndarray, yaw: float, obstacles: list[tuple[np.ndarray, np.ndarray]]) -> float:
+    """Volume (m^3) by which a top-down Panda hand at ``grasp`` would overlap obstacles (1 cm margin).
+
+    The hand is two boxes, measured on robosuite's Panda hand: open fingers (8 cm along the finger
+    axis, up to 2 cm above the grasp point) and the palm and wrist above them, 21 cm along it.
+    """
+    f = np.array([-np.sin(yaw), np.cos(yaw)])  # finger axis in world xy (site x)
+    boxes = []
+    for along, across, z0, z1 in ((0.05, 0.015, -0.01, 0.02), (0.105, 0.04, 0.02, 0.20)):
+        half = np.abs(f) * along + np.abs(f[::-1]) * across
+        lo = np.array([grasp[0] - half[0], grasp[1] - half[1], grasp[2] + z0]) - 0.01
+        hi = np.array([grasp[0] + half[0], grasp[1] + half[1], grasp[2] + z1]) + 0.01
+        boxes.append((lo, hi))
+    return sum(_box_overlap(lo, hi, o_lo, o_hi) for lo, hi in boxes for o_lo, o_hi in obstacles)
+
+
+def escape_shift(truth: SceneTruth, obj: str, grasp: P.Pose, yaw: float) -> np.ndarray:
+    """A short horizontal slide (xy, m) after grasping that frees the hand's vertical lift column.
+
+    Zero when lifting straight up is clear. Otherwise the smallest of 3-12 cm in eight directions
+    whose column is clear (e.g. a bowl lying partly under an open drawer is dragged out first).
+    """
+    lo, _ = truth.object_box(obj)
+    obstacles = _obstacles(truth, obj, lo[2])
+
+    def column(xy: np.ndarray) -> float:
+        total = 0.0
+        for dz in (0.0, 0.06, 0.12):
+            total += _hand_overlap(np.array([xy[0], xy[1], grasp.pos[2] + dz]), yaw, obstacles)
+        return total
+
+    here = np.asarray(grasp.pos[:2], float)
+    if column(here) <= 1e-9:
+        return np.zeros(2)
+    best = (column(here), np.zeros(2))
+    for dist in (0.03, 0.06, 0.09, 0.12):
+        for k in range(8):
+            d = dist * np.array([np.cos(k * np.pi / 4), np.sin(k * np.pi / 4)])
+            c = column(here + d)
+            if c <= 1e-9:
+                return d
+            if c < best[0] - 1e-9:
+                best = (c, d)
+    return best[1]

@@ -347,6 +347,33 @@ def turn_knob(ctx: MotionContext, knob: Pose, angle: float, *, approach: float =
     return ok
 
 
+HOME = Pose(np.array([-0.20, 0.0, 1.17]), top_down_quat())  # about LIBERO's initial grip-site pose
+
+
+def tilt_from_vertical(pose: Pose) -> float:
+    """Angle (rad) between the gripper's pointing axis (site z) and straight down."""
+    z = pose.rotation.as_matrix()[:, 2]
+    return float(np.arccos(np.clip(-z[2], -1.0, 1.0)))
+
+
+def go_home(ctx: MotionContext, home: Pose = HOME, *, backoff: Sequence[float] | None = None) -> Motion:
+    """Return to a neutral top-down pose: back off (default: straight up 5 cm), then servo home.
+
+    Used between skills: after a horizontal handle grasp the arm's posture makes large wrist turns
+    near objects stall, while from home every skill starts as it does from LIBERO's initial state.
+    """
+    off = np.array([0.0, 0.0, 0.05]) if backoff is None else np.asarray(backoff, float)
+    yield from move_to(ctx, ctx.eef.at(ctx.eef.pos + off), pos_tol=0.02, rot_tol=3.2, max_steps=30)
+    return (yield from move_to(ctx, home, pos_tol=0.03, rot_tol=0.15, max_steps=150))
+
+
+def ensure_upright(ctx: MotionContext, max_tilt: float = 0.3, home: Pose = HOME) -> Motion:
+    """Go home first when the hand is tilted away from top-down by more than ``max_tilt`` rad."""
+    if tilt_from_vertical(ctx.eef) > max_tilt:
+        return (yield from go_home(ctx, home))
+    return True
+
+
 class MotionExecutor:
     """Steps a motion generator one action per ``act(obs)``; returns None once it has finished."""
 
