@@ -80,7 +80,10 @@ def tamp_rows(session: Any, seeds: range, cases: tuple[TampCase, ...] = TAMP_CAS
 
     rows = []
     for case in cases:
-        ok, refused, steps, reasons, messages = 0, 0, [], {}, []
+        ok, refused = 0, 0
+        steps: list[int] = []
+        reasons: dict[str, int] = {}
+        messages: list[str] = []
         t0 = time.monotonic()
         session.set_perturbation(case.perturbation)
         for seed in seeds:
