@@ -122,7 +122,8 @@ class MemoryStore:
             self._check_encoders(reembed)
             self.text_index = InstructionIndex(self.path, text_encoder.dim, identity(text_encoder))
             self.node_cache = NodeCache(visual_encoder.dim)
-            self.sync_indices()
+            self._data_version: int | None = None
+            self.sync_indices(force=True)
         except BaseException:
             self._conn.close()
             raise
@@ -211,9 +212,16 @@ class MemoryStore:
             c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES (?, ?)", (f"{kind}_encoder", identity(enc)))
             c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES ('generation', ?)", (uuid.uuid4().hex,))
 
-    def sync_indices(self) -> None:
-        """Bring the faiss instruction index and the node cache in line with the database."""
+    def sync_indices(self, force: bool = False) -> None:
+        """Bring the faiss instruction index and the node cache in line with the database.
+
+        ``PRAGMA data_version`` changes only when *another* connection commits, so an unchanged
+        value (and no write of our own since) means there is nothing to catch up on."""
         with self._lock:
+            version = self._conn.execute("PRAGMA data_version").fetchone()[0]
+            if not force and version == self._data_version:
+                return
+            self._data_version = version
             gen = self.generation()
             self.text_index.sync(self._conn, gen)
             self.node_cache.sync(self._conn, gen)
@@ -280,7 +288,7 @@ class MemoryStore:
                    VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?)""", rows)
             stats.record(c, {"policy": record.policy, "skill": record.skill, **ctx}, record.success,
                          record.duration_s)
-        self.sync_indices()
+        self.sync_indices(force=True)
         return traj_id
 
     def _visual_rows(self, record: TrajectoryRecord, given: np.ndarray | None) -> list[bytes | None]:
@@ -290,7 +298,9 @@ class MemoryStore:
             if arr.shape != (n, self.visual_encoder.dim):
                 raise InvalidInput(f"visual_embeddings must be ({n}, {self.visual_encoder.dim})",
                                    field="visual_embeddings")
-            return [None if np.isnan(r).any() else normalize_rows(r).tobytes() for r in arr]
+            missing = np.isnan(arr).any(axis=1)
+            unit = normalize_rows(np.nan_to_num(arr))
+            return [None if missing[i] else unit[i].tobytes() for i in range(n)]
         with_img = [i for i, nd in enumerate(record.nodes) if nd.image is not None]
         out: list[bytes | None] = [None] * n
         if with_img:
@@ -345,6 +355,14 @@ class MemoryStore:
         if path is not None:
             return decode_png((self.images_dir / path).read_bytes())
         return None
+
+    def get_trajectory_info(self, trajectory_id: int) -> Trajectory:
+        """The trajectory's record without its nodes."""
+        with self._lock:
+            t = self._trajectory_rows(" WHERE t.id = ?", (int(trajectory_id),))
+        if not t:
+            raise UnknownTrajectory(str(trajectory_id))
+        return t[0]
 
     def get_trajectory(self, trajectory_id: int) -> tuple[Trajectory, list[Node]]:
         with self._lock:
@@ -410,6 +428,12 @@ class MemoryStore:
                                      (SELECT COUNT(*) FROM nodes n WHERE n.trajectory_id = t.id)""").fetchone()[0]
             if bad_count:
                 problems.append(f"{bad_count} trajectories whose node count disagrees with their nodes")
+            bad_links = c.execute("""SELECT COUNT(*) FROM nodes a LEFT JOIN nodes b ON b.id = a.next_id
+                                     WHERE a.next_id IS NOT NULL AND (b.id IS NULL OR b.prev_id != a.id
+                                     OR b.trajectory_id != a.trajectory_id OR b.step_index != a.step_index + 1)
+                                  """).fetchone()[0]
+            if bad_links:
+                problems.append(f"{bad_links} broken prev/next links")
             s_tot = c.execute("SELECT COALESCE(SUM(successes + failures), 0) FROM stats").fetchone()[0]
             t_tot = c.execute("SELECT COUNT(*) FROM trajectories").fetchone()[0]
             if s_tot != t_tot:

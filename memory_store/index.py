@@ -27,9 +27,18 @@ import numpy as np
 HNSW_THRESHOLD = 50_000
 
 
+_faiss_ready = False
+
+
 def _faiss() -> Any:
+    global _faiss_ready
     import faiss
 
+    if not _faiss_ready:
+        # One query searches a few thousand rows: OpenMP fan-out costs far more than it saves
+        # (38 ms vs 0.05 ms per query measured on a busy 2-core machine).
+        faiss.omp_set_num_threads(1)
+        _faiss_ready = True
     return faiss
 
 
@@ -129,33 +138,70 @@ class InstructionIndex:
         return 0 if self._index is None else int(self._index.ntotal)
 
 
+class _Column:
+    """A growable numpy column (amortised doubling), so appending one trajectory is O(its nodes)."""
+
+    def __init__(self, dtype: Any, width: int = 0) -> None:
+        self.width = width
+        self.buf = np.zeros((1024, width) if width else 1024, dtype=dtype)
+        self.size = 0
+
+    def extend(self, values: np.ndarray) -> None:
+        need = self.size + len(values)
+        if need > len(self.buf):
+            cap = max(need, 2 * len(self.buf))
+            grown = np.zeros((cap, self.width) if self.width else cap, dtype=self.buf.dtype)
+            grown[: self.size] = self.buf[: self.size]
+            self.buf = grown
+        self.buf[self.size:need] = values
+        self.size = need
+
+    @property
+    def view(self) -> np.ndarray:
+        return self.buf[: self.size]
+
+
 class NodeCache:
     """Per-node arrays for the visual stage, grouped by instruction id."""
 
     def __init__(self, visual_dim: int) -> None:
         self.visual_dim = visual_dim
+        self._lock = threading.Lock()
+        self._reset("")
+
+    def _reset(self, generation: str) -> None:
+        self.generation = generation
         self.hwm = 0
-        self.generation = ""
-        self.node_id = np.zeros(0, dtype=np.int64)
-        self.instr = np.zeros(0, dtype=np.int64)
-        self.policy = np.zeros(0, dtype=np.int32)
-        self.success = np.zeros(0, dtype=bool)
-        self.vis = np.zeros((0, visual_dim), dtype=np.float32)
-        self.has_vis = np.zeros(0, dtype=bool)
+        self._node_id = _Column(np.int64)
+        self._traj = _Column(np.int64)
+        self._instr = _Column(np.int64)
+        self._policy = _Column(np.int32)
+        self._success = _Column(bool)
+        self._bridge = _Column(bool)
+        self._vis = _Column(np.float32, self.visual_dim)
+        self._has_vis = _Column(bool)
         self.policies: dict[str, int] = {}
         self.groups: dict[int, np.ndarray] = {}  # instruction id -> row indices
-        self._lock = threading.Lock()
+
+    node_id = property(lambda self: self._node_id.view)
+    trajectory_id = property(lambda self: self._traj.view)
+    instr = property(lambda self: self._instr.view)
+    policy = property(lambda self: self._policy.view)
+    success = property(lambda self: self._success.view)
+    is_bridge = property(lambda self: self._bridge.view)
+    vis = property(lambda self: self._vis.view)
+    has_vis = property(lambda self: self._has_vis.view)
 
     def sync(self, conn: sqlite3.Connection, generation: str) -> None:
         with self._lock:
             if generation != self.generation:
-                self.__init__(self.visual_dim)  # type: ignore[misc]
-                self.generation = generation
+                self._reset(generation)
             db_max = conn.execute("SELECT COALESCE(MAX(id), 0) FROM nodes").fetchone()[0]
             if db_max <= self.hwm:
                 return
             rows = conn.execute(
-                """SELECT n.id, n.instruction_id, t.policy, t.success, n.visual_embedding
+                """SELECT n.id, n.trajectory_id, n.instruction_id, t.policy, t.success, n.visual_embedding,
+                          t.is_bridge
                    FROM nodes n JOIN trajectories t ON t.id = n.trajectory_id
                    WHERE n.id > ? ORDER BY n.id""", (self.hwm,)).fetchall()
             if rows:
@@ -164,48 +210,52 @@ class NodeCache:
     def _append(self, rows: list[tuple[Any, ...]]) -> None:
         n = len(rows)
         ids = np.fromiter((r[0] for r in rows), dtype=np.int64, count=n)
-        instr = np.fromiter((r[1] for r in rows), dtype=np.int64, count=n)
-        pol = np.fromiter((self.policies.setdefault(r[2], len(self.policies)) for r in rows), dtype=np.int32, count=n)
-        succ = np.fromiter((bool(r[3]) for r in rows), dtype=bool, count=n)
+        instr = np.fromiter((r[2] for r in rows), dtype=np.int64, count=n)
         vis = np.zeros((n, self.visual_dim), dtype=np.float32)
         has = np.zeros(n, dtype=bool)
         for i, r in enumerate(rows):
-            if r[4] is not None:
-                vis[i] = np.frombuffer(r[4], dtype=np.float32)
+            if r[5] is not None:
+                vis[i] = np.frombuffer(r[5], dtype=np.float32)
                 has[i] = True
-        start = len(self.node_id)
-        self.node_id = np.concatenate([self.node_id, ids])
-        self.instr = np.concatenate([self.instr, instr])
-        self.policy = np.concatenate([self.policy, pol])
-        self.success = np.concatenate([self.success, succ])
-        self.vis = np.concatenate([self.vis, vis]) if start else vis
-        self.has_vis = np.concatenate([self.has_vis, has])
+        start = self._node_id.size
+        self._node_id.extend(ids)
+        self._traj.extend(np.fromiter((r[1] for r in rows), dtype=np.int64, count=n))
+        self._instr.extend(instr)
+        self._policy.extend(np.fromiter((self.policies.setdefault(r[3], len(self.policies)) for r in rows),
+                                        dtype=np.int32, count=n))
+        self._success.extend(np.fromiter((bool(r[4]) for r in rows), dtype=bool, count=n))
+        self._bridge.extend(np.fromiter((bool(r[6]) for r in rows), dtype=bool, count=n))
+        self._vis.extend(vis)
+        self._has_vis.extend(has)
         order = np.argsort(instr, kind="stable")
         uniq, first = np.unique(instr[order], return_index=True)
-        bounds = list(first) + [n]
-        for j, iid in enumerate(uniq):
+        bounds = [*first.tolist(), n]
+        for j, iid in enumerate(uniq.tolist()):
             new_rows = order[bounds[j]:bounds[j + 1]] + start
-            old = self.groups.get(int(iid))
-            self.groups[int(iid)] = new_rows if old is None else np.concatenate([old, new_rows])
+            old = self.groups.get(iid)
+            self.groups[iid] = new_rows if old is None else np.concatenate([old, new_rows])
         self.hwm = int(ids.max())
 
     def candidates(self, instruction_ids: np.ndarray, policy: str | None, success_only: bool,
-                   k_text: int) -> tuple[np.ndarray, np.ndarray]:
+                   k_text: int, include_bridges: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Rows of the nodes of the best instructions (in the given order) until at least k_text
         pass the filters; returns (rows, index into instruction_ids giving each row's rank)."""
         with self._lock:
             code = self.policies.get(policy) if policy is not None else None
             if policy is not None and code is None:
                 return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+            pol, succ, bridge = self.policy, self.success, self.is_bridge
             chosen, ranks, total = [], [], 0
-            for rank, iid in enumerate(instruction_ids):
-                rows = self.groups.get(int(iid))
+            for rank, iid in enumerate(instruction_ids.tolist()):
+                rows = self.groups.get(iid)
                 if rows is None:
                     continue
                 if code is not None:
-                    rows = rows[self.policy[rows] == code]
+                    rows = rows[pol[rows] == code]
                 if success_only:
-                    rows = rows[self.success[rows]]
+                    rows = rows[succ[rows]]
+                if not include_bridges:
+                    rows = rows[~bridge[rows]]
                 if len(rows) == 0:
                     continue
                 chosen.append(rows)
@@ -218,5 +268,6 @@ class NodeCache:
         return np.concatenate(chosen), np.concatenate(ranks)
 
     def nbytes(self) -> int:
-        return int(sum(a.nbytes for a in (self.node_id, self.instr, self.policy, self.success, self.vis,
-                                          self.has_vis)) + sum(g.nbytes for g in self.groups.values()))
+        cols = (self._node_id, self._traj, self._instr, self._policy, self._success, self._bridge, self._vis,
+                self._has_vis)
+        return int(sum(c.buf.nbytes for c in cols) + sum(g.nbytes for g in self.groups.values()))

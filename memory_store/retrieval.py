@@ -42,8 +42,13 @@ class RetrievedNode:
 def retrieve(store: MemoryStore, instruction: str, image: np.ndarray | None = None, *, k_text: int = 256,
              k_vis: int = 10, policy: str | None = None, success_only: bool = False,
              text_embedding: np.ndarray | None = None, visual_embedding: np.ndarray | None = None,
+             include_bridges: bool = True, min_text_score: float | None = None,
              sync: bool = True) -> list[RetrievedNode]:
-    """Top-K_vis nodes among the top-K_text by instruction similarity; see the module docstring."""
+    """Top-K_vis nodes among the top-K_text by instruction similarity; see the module docstring.
+
+    ``policy`` restricts to that policy's bank M_i, ``success_only`` to successful trajectories,
+    ``include_bridges=False`` leaves out Memory Bridge handoff trajectories, ``min_text_score``
+    drops instructions less similar than that to the query (off by default, as in the paper)."""
     if k_text < 1 or k_vis < 1:
         raise InvalidInput("k_text and k_vis must be >= 1", field="k_text")
     if sync:
@@ -55,13 +60,21 @@ def retrieve(store: MemoryStore, instruction: str, image: np.ndarray | None = No
         q_vis = normalize_rows(np.asarray(visual_embedding).reshape(1, -1))[0]
     elif image is not None:
         q_vis = store.visual_encoder.encode([image])[0]
-    rows, ranks, scores, iids = _text_stage(store, q_text, k_text, policy, success_only)
+    if q_text.shape != (store.text_encoder.dim,):
+        raise InvalidInput(f"text embedding must have {store.text_encoder.dim} values", field="text_embedding")
+    if q_vis is not None and q_vis.shape != (store.visual_encoder.dim,):
+        raise InvalidInput(f"visual embedding must have {store.visual_encoder.dim} values", field="visual_embedding")
+    rows, ranks, scores, iids = _text_stage(store, q_text, k_text, policy, success_only, include_bridges)
+    if min_text_score is not None and len(rows):
+        keep = scores[ranks] >= min_text_score
+        rows, ranks = rows[keep], ranks[keep]
     if len(rows) == 0:
         return []
     cache = store.node_cache
     text_scores = scores[ranks]
     if q_vis is not None:
-        vis = np.where(cache.has_vis[rows], cache.vis[rows] @ q_vis, -np.inf)
+        # einsum, not BLAS: for a few hundred rows, waking BLAS threads costs more than the product.
+        vis = np.where(cache.has_vis[rows], np.einsum("ij,j->i", cache.vis[rows], q_vis), -np.inf)
         order = np.lexsort((-text_scores, -vis))  # visual first, text breaks ties
     else:
         vis = None
@@ -71,22 +84,22 @@ def retrieve(store: MemoryStore, instruction: str, image: np.ndarray | None = No
     texts = _instruction_texts(store, [int(iids[r]) for r in ranks[top]])
     policy_names = {v: k for k, v in cache.policies.items()}
     out = []
-    for rank, (j, r) in enumerate(zip(top, node_rows, strict=True)):
+    node_id, traj_id, pol, succ = cache.node_id, cache.trajectory_id, cache.policy, cache.success
+    for rank, (j, r) in enumerate(zip(top.tolist(), node_rows.tolist(), strict=True)):
         v = None if vis is None or not np.isfinite(vis[j]) else float(vis[j])
-        out.append(RetrievedNode(int(cache.node_id[r]), -1, texts[int(iids[ranks[j]])],
-                                 policy_names[int(cache.policy[r])], bool(cache.success[r]),
-                                 float(text_scores[j]), v, rank))
-    return _with_trajectories(store, out)
+        out.append(RetrievedNode(int(node_id[r]), int(traj_id[r]), texts[int(iids[ranks[j]])],
+                                 policy_names[int(pol[r])], bool(succ[r]), float(text_scores[j]), v, rank))
+    return out
 
 
 def _text_stage(store: MemoryStore, q_text: np.ndarray, k_text: int, policy: str | None,
-                success_only: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                success_only: bool, include_bridges: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Widen the instruction search until K_text filtered nodes are found or instructions run out."""
     n_instr = len(store.text_index)
     k = min(max(16, k_text // 64), n_instr)
     while True:
         scores, iids = store.text_index.search(q_text, k)
-        rows, ranks = store.node_cache.candidates(iids, policy, success_only, k_text)
+        rows, ranks = store.node_cache.candidates(iids, policy, success_only, k_text, include_bridges)
         if len(rows) >= k_text or k >= n_instr:
             return rows, ranks, scores, iids
         k = min(k * 4, n_instr)
@@ -98,16 +111,6 @@ def _instruction_texts(store: MemoryStore, ids: list[int]) -> dict[int, str]:
         rows = store._conn.execute(f"SELECT id, text FROM instructions WHERE id IN ({','.join('?' * len(uniq))})",
                                    uniq).fetchall()
     return {int(r[0]): r[1] for r in rows}
-
-
-def _with_trajectories(store: MemoryStore, nodes: list[RetrievedNode]) -> list[RetrievedNode]:
-    ids = [n.node_id for n in nodes]
-    with store._lock:
-        rows = store._conn.execute(f"SELECT id, trajectory_id FROM nodes WHERE id IN ({','.join('?' * len(ids))})",
-                                   ids).fetchall()
-    traj = {int(r[0]): int(r[1]) for r in rows}
-    return [RetrievedNode(n.node_id, traj[n.node_id], n.instruction, n.policy, n.success, n.text_score,
-                          n.visual_score, n.rank) for n in nodes]
 
 
 def exact_retrieve(text_emb: np.ndarray, node_instr: np.ndarray, vis: np.ndarray, q_text: np.ndarray,

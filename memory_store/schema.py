@@ -52,8 +52,9 @@ CREATE TABLE nodes(
     image_png BLOB, image_path TEXT,
     visual_encoder_id INTEGER REFERENCES encoders(id),
     visual_embedding BLOB,
-    prev_id INTEGER REFERENCES nodes(id) DEFERRABLE INITIALLY DEFERRED,
-    next_id INTEGER REFERENCES nodes(id) DEFERRABLE INITIALLY DEFERRED,
+    -- Links are plain columns, not foreign keys: a self-referencing FK needs an index per link
+    -- column or every insert scans the table. MemoryStore.integrity() verifies them.
+    prev_id INTEGER, next_id INTEGER,
     extra_json TEXT NOT NULL,
     UNIQUE (trajectory_id, step_index));
 CREATE INDEX nodes_instruction ON nodes(instruction_id);

@@ -86,6 +86,34 @@ def _render_scene(suite: str, index: int, plan: RenderPlan,
     return np.stack(frames), np.asarray(segment_ids), np.stack(arm).astype(np.float32)
 
 
+def _frames(scenes: tuple[tuple[str, int, str], ...], plan: RenderPlan, rng: np.random.Generator, seed: int,
+            t0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rendered frames, cached under $ROBOHARNESS_HOME/cache keyed by what determines them (rendering
+    is most of the cost on a CPU: about 80 ms per frame plus 3-18 s per scene)."""
+    from core.paths import data_home
+
+    key = hashlib.sha256(repr((scenes, plan, seed, "v1")).encode()).hexdigest()[:16]
+    cache = data_home() / "cache" / f"visual_frames_{key}.npz"
+    if cache.exists():
+        with np.load(cache, allow_pickle=False) as d:
+            print(f"using cached frames {cache}", flush=True)
+            return d["images"], d["labels"], d["segments"], d["arm"]
+    xs, ys, segs, arms = [], [], [], []
+    for label, (suite, index, _name) in enumerate(scenes):
+        frames, seg, arm = _render_scene(suite, index, plan, rng)
+        xs.append(frames)
+        arms.append(arm)
+        ys.append(np.full(len(frames), label))
+        segs.append(seg)
+        print(f"rendered {len(frames)} frames of {suite}[{index}] ({time.time() - t0:.0f} s)", flush=True)
+    out = np.concatenate(xs), np.concatenate(ys), np.concatenate(segs), np.concatenate(arms)
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    tmp = cache.with_name(cache.name + ".tmp.npz")
+    np.savez(tmp, images=out[0], labels=out[1], segments=out[2], arm=out[3])
+    tmp.replace(cache)
+    return out
+
+
 def _augment(x: Any, gen: Any) -> Any:
     """Photometric and small geometric jitter; a vertical flip so either image convention embeds alike."""
     import torch
@@ -113,18 +141,8 @@ def train(tiny: bool = False, seed: int = 0, out: str | None = None) -> int:
     rng = np.random.default_rng(seed)
     scenes = TINY_SCENES if tiny else FULL_SCENES
     plan = RenderPlan(segments=2, steps=6, epochs=2) if tiny else RenderPlan(segments=4, steps=40, epochs=40)
-    xs, ys, segs, arms = [], [], [], []
-    for label, (suite, index, _name) in enumerate(scenes):
-        frames, seg, arm = _render_scene(suite, index, plan, rng)
-        xs.append(frames)
-        arms.append(arm)
-        ys.append(np.full(len(frames), label))
-        segs.append(seg)
-        print(f"rendered {len(frames)} frames of {suite}[{index}] ({time.time() - t0:.0f} s)", flush=True)
-    images = np.concatenate(xs)
-    labels = torch.from_numpy(np.concatenate(ys)).long()
-    seg_ids = np.concatenate(segs)
-    arm_all = np.concatenate(arms)
+    images, label_arr, seg_ids, arm_all = _frames(scenes, plan, rng, seed, t0)
+    labels = torch.from_numpy(label_arr).long()
     arm_std = (arm_all - arm_all.mean(0)) / (arm_all.std(0) + 1e-6)
     targets = torch.from_numpy(arm_std.astype(np.float32))
     # Hold out the last segment of each scene (a varied-condition one): unseen states and lighting.
@@ -151,7 +169,7 @@ def train(tiny: bool = False, seed: int = 0, out: str | None = None) -> int:
             loss.backward()
             opt.step()
             total += float(loss.detach()) * len(idx)
-        if epoch % 10 == 9 or epoch == plan.epochs - 1:
+        if epoch % 5 == 4 or epoch == plan.epochs - 1:
             print(f"epoch {epoch + 1}/{plan.epochs} loss {total / len(x_tr):.3f}", flush=True)
     net.eval()
     with torch.no_grad():

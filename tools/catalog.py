@@ -13,6 +13,8 @@ TOOL_MODULES: tuple[str, ...] = (
     "tools.understanding.tools",
     "tools.card_tools",
     "tools.evolution.tools",
+    "tools.memory_tools",
+    "tools.safety_tools",
 )
 
 

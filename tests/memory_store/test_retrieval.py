@@ -123,3 +123,20 @@ def test_real_minilm_finds_the_paraphrased_subtask_and_the_visually_closest_step
         assert {h.instruction for h in hits} == {"put the black bowl on the plate"}
         _, nodes = store.get_trajectory(hits[0].trajectory_id)
         assert hits[0].node_id == nodes[6].id
+
+
+def test_bridge_trajectories_can_be_left_out_and_weak_matches_dropped(tmp_path):
+    rng = np.random.default_rng(5)
+    with MemoryStore(tmp_path / "m.sqlite", SYN_TEXT, SYN_VIS) as store:
+        a, b = normalize_rows(rng.normal(size=(2, SYN_TEXT.dim)))
+        plain = make_record(rng, instruction="reach the bowl", n=4)
+        bridge = make_record(rng, instruction="reach the bowl", n=4)
+        bridge.is_bridge = True
+        other = make_record(rng, instruction="something unrelated", n=4)
+        for rec, emb in ((plain, a), (bridge, a), (other, b)):
+            store.add_trajectory(rec, text_embeddings={rec.instruction: emb},
+                                 visual_embeddings=rng.normal(size=(4, SYN_VIS.dim)))
+        hits = store.retrieve("", text_embedding=a, k_text=100, k_vis=100, include_bridges=False)
+        assert {h.trajectory_id for h in hits} == {1, 3}
+        hits = store.retrieve("", text_embedding=a, k_text=100, k_vis=100, min_text_score=0.9)
+        assert {h.trajectory_id for h in hits} == {1, 2}

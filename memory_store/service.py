@@ -1,0 +1,15 @@
+"""The composition root's factory for the 'memory' service (named in server/services.py)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from memory_store.db import MemoryStore
+
+
+def open_default_memory() -> MemoryStore:
+    """The memory bank at $ROBOHARNESS_MEMORY_DB or $ROBOHARNESS_HOME/memory.sqlite."""
+    from memory_store import open_default_store
+
+    return open_default_store()
