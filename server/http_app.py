@@ -16,6 +16,7 @@ from __future__ import annotations
 import functools
 import hmac
 import inspect
+import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
@@ -147,22 +148,42 @@ def _tool_info(t: Tool) -> ToolInfo:
 def _endpoint(t: Tool, mcp: RoboHarnessMCP) -> Any:
     optional = all(not f.is_required() for f in t.input_model.model_fields.values())
 
-    async def call(body: Any) -> Any:
+    async def call(request: Request, body: Any) -> Any:
         inp = body if body is not None else t.input_model()
+        cancel = threading.Event()
+        run = functools.partial(t.handler, inp, mcp.context.child(None, cancel.is_set))
         try:
-            result = await anyio.to_thread.run_sync(functools.partial(t.handler, inp, mcp.context.child(None, None)))
+            if not t.long_running:
+                return await anyio.to_thread.run_sync(run)
+            # A long tool stops when its HTTP client goes away (it checks cancel at each step).
+            async with anyio.create_task_group() as tg:
+                tg.start_soon(_watch_disconnect, request, cancel)
+                try:
+                    return await anyio.to_thread.run_sync(run)
+                finally:
+                    cancel.set()
+                    tg.cancel_scope.cancel()
         except Exception as exc:  # noqa: BLE001 - mapped to the envelope; unexpected ones are logged there
             env, status = envelope(exc)
             return JSONResponse(env, status_code=status)
-        return result
 
     # FastAPI reads the body model (and so the OpenAPI schema) from the signature.
     default = Body(default=None) if optional else Body()
     annotation = (t.input_model | None) if optional else t.input_model
-    param = inspect.Parameter("body", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default, annotation=annotation)
-    call.__signature__ = inspect.Signature([param])  # type: ignore[attr-defined]
+    params = [inspect.Parameter("request", inspect.Parameter.POSITIONAL_OR_KEYWORD, annotation=Request),
+              inspect.Parameter("body", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default,
+                                annotation=annotation)]
+    call.__signature__ = inspect.Signature(params)  # type: ignore[attr-defined]
     call.__name__ = f"tool_{t.name}"
     return call
+
+
+async def _watch_disconnect(request: Request, cancel: threading.Event, every_s: float = 0.2) -> None:
+    while not cancel.is_set():
+        if await request.is_disconnected():
+            cancel.set()
+            return
+        await anyio.sleep(every_s)
 
 
 def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1") -> ASGIApp:

@@ -125,3 +125,13 @@ def test_non_loopback_bind_requires_a_token(tmp_path):
     proc = subprocess.run([roboharness_exe(), "serve", "--http", "--host", "0.0.0.0", "--port", "1"],
                           env=child_env(tmp_path), cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "ROBOHARNESS_TOKEN" in proc.stderr
+
+
+def test_a_long_rest_call_stops_when_its_client_goes_away(http, base_url):
+    sid = http.post("/tools/start_session", json={"suite": "fake", "task": 0}).json()["session_id"]
+    with pytest.raises(httpx.ReadTimeout):
+        httpx.post(f"{base_url}/tools/hold_position", json={"session_id": sid, "steps": 5000}, timeout=0.5)
+    # The handler notices the disconnect, stops, and releases the session (bounded wait on its lock).
+    status = http.post("/tools/get_goal_status", json={"session_id": sid})
+    assert status.status_code == 200 and 0 < status.json()["step"] < 5000
+    http.post("/tools/end_session", json={"session_id": sid})
