@@ -91,11 +91,19 @@ def _libero_default(quick: bool) -> dict[str, float]:
         our_cams = iter(("agentview", "wrist") * 100000)
         sim.render(camera_name="agentview", width=128, height=128)  # warm-up: both contexts built
         ours.render(data, "agentview", 128)
-        rounds, n = (3, 6) if quick else (7, 20)
+        gl = sim._render_context_offscreen.gl_ctx
+        rounds, n = (3, 16) if quick else (7, 30)
         lib_fps, our_fps = [], []
         for _ in range(rounds):
+            gl.make_current()  # robosuite's render() assumes its own context is current
             lib_fps.append(_timed(lambda: sim.render(camera_name=next(libero_cams), width=128, height=128), n))
-            our_fps.append(_timed(lambda: ours.render(data, next(our_cams), 128), n))
+            our_fps.append(_timed(lambda: ours.render(data, next(our_cams), 128), n))  # makes its own current
+        # The two renderers must draw the same picture (robosuite's rows are bottom-up).
+        gl.make_current()
+        theirs = sim.render(camera_name="agentview", width=128, height=128)[::-1].astype(int)
+        mine = ours.render(data, "agentview", 128).astype(int)
+        image_diff = float(np.abs(theirs - mine).mean())
+        libero_std = float(theirs.std())
     finally:
         if ours is not None:
             ours.close()
@@ -103,7 +111,8 @@ def _libero_default(quick: bool) -> dict[str, float]:
     ratios = [o / lf for o, lf in zip(our_fps, lib_fps, strict=True)]
     return {"create_s": create_s, "fps_128": float(statistics.median(lib_fps)),
             "fps_128_ours_same_scene": float(statistics.median(our_fps)),
-            "speedup": float(statistics.median(ratios)), "steps_per_s_with_cameras": steps_cam}
+            "speedup": float(statistics.median(ratios)), "steps_per_s_with_cameras": steps_cam,
+            "image_diff": image_diff, "libero_image_std": libero_std}
 
 
 def run(quick: bool = False) -> BenchReport:
@@ -134,6 +143,8 @@ def run(quick: bool = False) -> BenchReport:
         "libero_steps_per_s_two_cameras": lib["steps_per_s_with_cameras"],
         "render_speedup": speedup,
         "render_speedup_target": 5.0,
+        "agentview_mean_abs_diff_vs_libero": lib["image_diff"],
+        "libero_frame_std": lib["libero_image_std"],
         "repeats": repeats,
     }
     rows = [
@@ -144,6 +155,8 @@ def run(quick: bool = False) -> BenchReport:
         {"what": "frames/s 128x128, both renderers interleaved on one scene", "ours": lib["fps_128_ours_same_scene"],
          "LIBERO default": lib["fps_128"]},
         {"what": "frames/s 256x256", "ours": ours["fps_256"], "LIBERO default": ""},
+        {"what": "agentview mean |pixel diff| ours vs LIBERO (of 255)", "ours": lib["image_diff"],
+         "LIBERO default": 0.0},
         {"what": "render speed-up, median of interleaved rounds (target >= 5x)", "ours": speedup,
          "LIBERO default": 1.0},
     ]
@@ -153,7 +166,8 @@ def run(quick: bool = False) -> BenchReport:
         "ours: mujoco.Renderer, shadows/reflections off, collision geoms (group 0) hidden, rendered on demand",
         "LIBERO default: robosuite MjSim.render on OffScreenRenderEnv's context, model visual settings as loaded "
         "(4096 shadow map, 4x MSAA, shadows, reflections, collision geoms drawn)",
-        "ours additionally: no MSAA, geoms outside the view frustum culled (pixel-identical, tested)",
+        "ours additionally: no MSAA, geoms outside the view frustum culled (pixel-identical, tested), meshes "
+        "drawn from a render-only copy with fewer triangles (sim.meshlod; mean |diff| < 2 of 255, tested)",
     ]
     if speedup < 5.0:
         notes.append(f"render speed-up {speedup:.2f}x is BELOW the 5x target")

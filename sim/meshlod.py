@@ -3,11 +3,12 @@
 A LIBERO scene holds ~240k visual triangles (an 11 cm bowl alone has 42k), and on Mesa's CPU
 renderer the frame time grows with the triangle count. A 128x128 agent-view pixel covers about
 1 cm of the table, so triangles much smaller than that cannot be seen. ``simplified_copy`` makes a
-copy of the model for rendering only, with each untextured mesh reduced by vertex clustering: vertices in one
-grid cell of ``cell`` metres collapse onto one of them, and faces that become degenerate or
-duplicate are dropped. Only face lists shrink — the vertices, normals and texture coordinates are
-the original ones — so the copy stays structurally identical to the physics model and can render
-the physics model's ``MjData`` directly. Physics never sees the copy.
+copy of the model for rendering only, with each mesh reduced by clustering its face corners: corners
+whose vertex falls in one grid cell (``cell`` metres) — and, on textured meshes, whose texture
+coordinate falls in one UV cell, so that texture seams never merge — collapse onto one of them;
+faces that become degenerate or duplicate are dropped. Only face lists shrink (the vertex, normal
+and texture-coordinate arrays are the original ones), so the copy stays structurally identical to
+the physics model and draws the physics model's ``MjData`` directly. Physics never sees the copy.
 """
 
 from __future__ import annotations
@@ -18,69 +19,85 @@ from typing import Any
 
 import numpy as np
 
-DEFAULT_CELL = 0.005  # m: half an agent-view pixel at 128x128
-# (mesh hash, cell) -> (indices of the faces kept, their remapped vertices): meshes repeat across sessions
-_CACHE: dict[tuple[str, float], tuple[np.ndarray, np.ndarray]] = {}
+DEFAULT_CELL = 0.005  # m, untextured meshes (the arm, its mount): half an agent-view pixel at 128x128
+TEXTURED_CELL = 0.003  # m, textured task objects, which the wrist camera sees up close
+UV_CELL = 0.02  # texture-coordinate cell on textured meshes
+MIN_FACES = 64  # smaller meshes are left alone
+# (mesh hash, cells) -> (kept face indices, new corner vertices, new corner texcoords); meshes repeat
+# across sessions of one process
+_CACHE: dict[tuple[str, float, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
-def cluster_faces(vertices: np.ndarray, faces: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
-    """Vertex clustering. Returns (indices of the kept faces, their remapped vertex indices)."""
-    if len(faces) == 0 or cell <= 0:
-        return np.arange(len(faces)), faces
-    grid = np.floor((vertices - vertices.min(axis=0)) / cell).astype(np.int64)
-    span = grid.max(axis=0) + 1
-    key = grid[:, 0] + span[0] * (grid[:, 1] + span[1] * grid[:, 2])
-    _, cluster = np.unique(key, return_inverse=True)
+def cluster_corners(vertices: np.ndarray, faces: np.ndarray, cell: float, uv: np.ndarray | None = None,
+                    face_uv: np.ndarray | None = None, uv_cell: float = UV_CELL
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Cluster face corners on a grid. Returns (indices of the kept faces, their (k, 3) vertex
+    indices, their (k, 3) texcoord indices or None). Each corner takes the vertex and texture
+    coordinate of its cluster's first corner, so position and texture stay consistent."""
+    corner_v = faces.reshape(-1)
+    keys = [np.floor((vertices[corner_v] - vertices.min(axis=0)) / cell).astype(np.int64)]
+    corner_t = None
+    if uv is not None and face_uv is not None:
+        corner_t = face_uv.reshape(-1)
+        keys.append(np.floor(uv[corner_t] / uv_cell).astype(np.int64))
+    _, cluster = np.unique(np.concatenate(keys, axis=1), axis=0, return_inverse=True)
     cluster = cluster.reshape(-1)
     order = np.argsort(cluster, kind="stable")
     first = np.r_[True, cluster[order][1:] != cluster[order][:-1]]
     rep = np.empty(cluster.max() + 1, dtype=np.int64)
-    rep[cluster[order][first]] = order[first]  # each cluster is represented by its first vertex
-    remapped = rep[cluster[faces]]
-    ok = ((remapped[:, 0] != remapped[:, 1]) & (remapped[:, 1] != remapped[:, 2])
-          & (remapped[:, 0] != remapped[:, 2]))
+    rep[cluster[order][first]] = order[first]
+    fc = cluster.reshape(-1, 3)
+    ok = (fc[:, 0] != fc[:, 1]) & (fc[:, 1] != fc[:, 2]) & (fc[:, 0] != fc[:, 2])
     candidates = np.flatnonzero(ok)
-    _, unique = np.unique(np.sort(remapped[candidates], axis=1), axis=0, return_index=True)
+    _, unique = np.unique(np.sort(fc[candidates], axis=1), axis=0, return_index=True)
     keep = candidates[np.sort(unique)]
-    return keep, remapped[keep]
+    rep_corner = rep[fc[keep]]
+    return keep, corner_v[rep_corner], (None if corner_t is None else corner_t[rep_corner])
 
 
 def textured_meshes(model: Any) -> set[int]:
-    """Meshes drawn with a texture: moving their vertices would smear the texture, so they keep
-    full detail (they are the task objects a policy looks at; the arm and its mount are untextured)."""
+    """Meshes drawn with a texture (and having texture coordinates)."""
     out = set()
     for g in range(model.ngeom):
-        mat = model.geom_matid[g]
-        if model.geom_dataid[g] >= 0 and model.geom_type[g] == 7 and mat >= 0 and (model.mat_texid[mat] >= 0).any():
-            out.add(int(model.geom_dataid[g]))
+        mesh, mat = model.geom_dataid[g], model.geom_matid[g]
+        if (model.geom_type[g] == 7 and mesh >= 0 and mat >= 0 and (model.mat_texid[mat] >= 0).any()
+                and model.mesh_texcoordnum[mesh] > 0):
+            out.add(int(mesh))
     return out
 
 
-def simplify_in_place(model: Any, cell: float = DEFAULT_CELL, include_textured: bool = False) -> tuple[int, int]:
-    """Shrink the face lists of the untextured meshes in ``model`` (a render-only copy!).
-    Returns (faces before, after)."""
+def simplify_in_place(model: Any, cell: float = DEFAULT_CELL, textured_cell: float = TEXTURED_CELL
+                      ) -> tuple[int, int]:
+    """Shrink the face lists of ``model``'s meshes (a render-only copy!). Returns (faces before, after)."""
     before = int(model.mesh_facenum.sum())
-    skip = textured_meshes(model) if not include_textured else set()
+    textured = textured_meshes(model)
     for m in range(model.nmesh):
-        if m in skip:
-            continue
         adr, num = int(model.mesh_faceadr[m]), int(model.mesh_facenum[m])
-        vadr, vnum = int(model.mesh_vertadr[m]), int(model.mesh_vertnum[m])
-        if num < 64:
+        if num < MIN_FACES:
             continue
+        vadr, vnum = int(model.mesh_vertadr[m]), int(model.mesh_vertnum[m])
         faces = np.asarray(model.mesh_face[adr:adr + num], dtype=np.int64)
         verts = np.asarray(model.mesh_vert[vadr:vadr + vnum], dtype=np.float64)
-        digest = hashlib.sha1(faces.tobytes() + verts.tobytes()).hexdigest()
-        cached = _CACHE.get((digest, cell))
+        face_uv = uv = None
+        c = cell
+        if m in textured:
+            tadr, tnum = int(model.mesh_texcoordadr[m]), int(model.mesh_texcoordnum[m])
+            uv = np.asarray(model.mesh_texcoord[tadr:tadr + tnum], dtype=np.float64)
+            face_uv = np.asarray(model.mesh_facetexcoord[adr:adr + num], dtype=np.int64)
+            c = textured_cell
+        digest = hashlib.sha1(faces.tobytes() + verts.tobytes() + (b"" if uv is None else uv.tobytes())).hexdigest()
+        cached = _CACHE.get((digest, c, UV_CELL if uv is not None else 0.0))
         if cached is None:
-            cached = _CACHE[(digest, cell)] = cluster_faces(verts, faces, cell)
-        keep, remapped = cached
+            keep, new_v, new_t = cluster_corners(verts, faces, c, uv, face_uv)
+            cached = (keep, new_v, new_t if new_t is not None else np.zeros((0, 3), dtype=np.int64))
+            _CACHE[(digest, c, UV_CELL if uv is not None else 0.0)] = cached
+        keep, new_v, new_t = cached
         k = len(keep)
-        # Kept faces keep their original per-corner normals and texture coordinates (measured: closer
-        # to the full-detail image than taking the new vertex's own normal).
+        # Kept faces keep their own corner normals (measured: closer to full detail than the
+        # representative's normal); texture coordinates follow the representative corner.
         normals = model.mesh_facenormal[adr:adr + num][keep].copy()
-        texcoords = model.mesh_facetexcoord[adr:adr + num][keep].copy()
-        model.mesh_face[adr:adr + k] = remapped
+        texcoords = new_t if m in textured else model.mesh_facetexcoord[adr:adr + num][keep].copy()
+        model.mesh_face[adr:adr + k] = new_v
         model.mesh_facenormal[adr:adr + k] = normals
         model.mesh_facetexcoord[adr:adr + k] = texcoords
         model.mesh_facenum[m] = k

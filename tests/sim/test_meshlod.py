@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.meshlod import cluster_faces
+from sim.meshlod import cluster_corners
 
 
 def _grid_mesh(n: int, size: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
@@ -21,14 +21,14 @@ def _grid_mesh(n: int, size: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
 
 def test_fine_cells_keep_every_face():
     verts, faces = _grid_mesh(11)  # 1 cm spacing
-    keep, remapped = cluster_faces(verts, faces, cell=0.001)
-    assert len(keep) == len(faces)
+    keep, remapped, uv = cluster_corners(verts, faces, cell=0.001)
+    assert len(keep) == len(faces) and uv is None
     np.testing.assert_array_equal(remapped, faces)
 
 
 def test_coarse_cells_drop_faces_and_use_only_existing_vertices():
     verts, faces = _grid_mesh(41)  # 2.5 mm spacing, 3200 faces
-    keep, remapped = cluster_faces(verts, faces, cell=0.01)
+    keep, remapped, _ = cluster_corners(verts, faces, cell=0.01)
     assert 50 < len(keep) < len(faces) / 4
     assert remapped.min() >= 0 and remapped.max() < len(verts)
     # no degenerate and no duplicate triangles survive
@@ -38,3 +38,14 @@ def test_coarse_cells_drop_faces_and_use_only_existing_vertices():
     # the simplified square still spans the whole square
     used = verts[np.unique(remapped)]
     assert used[:, 0].min() == 0.0 and used[:, 0].max() > 0.09
+
+
+def test_corners_merge_only_within_one_texture_cell():
+    verts, faces = _grid_mesh(21)  # 5 mm spacing
+    # a seam at x = 0.05: texture u jumps from 0.1 to 0.9 there
+    uv = np.stack([np.where(verts[:, 0] < 0.05, verts[:, 0], 0.9 + (verts[:, 0] - 0.05)), verts[:, 1]], axis=1)
+    keep, remapped, tex = cluster_corners(verts, faces, cell=0.02, uv=uv, face_uv=faces, uv_cell=0.25)
+    assert tex is not None and 0 < len(keep) < len(faces)
+    # a corner's new texture coordinate lies in the same UV cell as its original one: no seam is crossed
+    np.testing.assert_array_equal(np.floor(uv[tex] / 0.25), np.floor(uv[faces[keep]] / 0.25))
+    np.testing.assert_array_equal(remapped.shape, tex.shape)
