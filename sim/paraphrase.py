@@ -50,7 +50,8 @@ def _apply_synonyms(text: str, rng: random.Random, prob: float) -> str:
         pattern = re.compile(rf"\b{re.escape(phrase)}\b")
         if pattern.search(out) and rng.random() < prob:
             # Upper-case marker keeps a replaced phrase from being replaced again by a shorter rule.
-            out = pattern.sub(lambda _m, p=phrase: "\x00" + rng.choice(SYNONYMS[p]).upper() + "\x01", out)
+            choice = rng.choice(SYNONYMS[phrase])
+            out = pattern.sub("\x00" + choice.upper() + "\x01", out)
     return re.sub("\x00(.*?)\x01", lambda m: m.group(1).lower(), out)
 
 

@@ -133,7 +133,7 @@ def apply_model(model: Any, snapshot: ModelSnapshot, perturbation: Perturbation 
         cid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "agentview")
         if cid >= 0:
             shift = rng.uniform(-1.0, 1.0, size=3)
-            shift *= CAMERA_SHIFT * s / max(np.linalg.norm(shift), 1e-9)
+            shift *= CAMERA_SHIFT * s / max(float(np.linalg.norm(shift)), 1e-9)
             model.cam_pos[cid] = snapshot.cam_pos[cid] + shift
             rot = _random_rotation(rng, CAMERA_ROTATE * s) @ _quat_wxyz_to_mat(snapshot.cam_quat[cid])
             model.cam_quat[cid] = _mat_to_quat_wxyz(rot)

@@ -72,10 +72,10 @@ class EpisodeRecorder:
         p.parent.mkdir(parents=True, exist_ok=True)
         if p.suffix.lower() == ".mp4":
             # 16-pixel multiples keep libx264 from resizing; macro_block_size=1 keeps 128x128 as is.
-            imageio.mimwrite(p, self.frames, fps=self.fps, codec="libx264", macro_block_size=1,
+            imageio.mimwrite(p, list[Any](self.frames), fps=self.fps, codec="libx264", macro_block_size=1,
                              output_params=["-pix_fmt", "yuv420p"])
         else:
-            imageio.mimwrite(p, self.frames, duration=1000.0 / self.fps, loop=0)
+            imageio.mimwrite(p, list[Any](self.frames), duration=1000.0 / self.fps, loop=0)
         return p
 
     def save(self, directory: str | Path, video: str | None = "mp4") -> dict[str, str]:

@@ -137,7 +137,7 @@ class LiberoSession:
         try:
             with contextlib.redirect_stdout(io.StringIO()):  # LIBERO prints sampler warnings
                 self._wrapper.reset()
-                if init_state is not None:
+                if init_state is not None and self._init_states is not None:
                     self._wrapper.set_init_state(self._init_states[init_state])
         except Exception as exc:
             raise SimulationError(f"reset failed for task {self.task.name}: {exc}") from exc

@@ -11,7 +11,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +43,7 @@ def list_suites() -> list[str]:
     return suites
 
 
-@lru_cache(maxsize=None)
+@cache
 def _libero_benchmark(suite: str) -> Any:
     ensure_libero()
     with contextlib.redirect_stdout(io.StringIO()):  # LIBERO prints its task order on construction
@@ -52,7 +52,7 @@ def _libero_benchmark(suite: str) -> Any:
         return benchmark.get_benchmark_dict()[suite]()
 
 
-@lru_cache(maxsize=None)
+@cache
 def _libero_tasks(suite: str) -> tuple[TaskSpec, ...]:
     ensure_libero()
     from libero.libero import get_libero_path

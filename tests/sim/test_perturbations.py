@@ -87,7 +87,7 @@ def test_sensor_noise_corrupts_images_and_pose_estimates(session, baseline):
     truth = session.ground_truth()["object_poses"]
     errors = [np.linalg.norm(obs.perception[n].position - truth[n].position) for n in obs.perception]
     assert 0.005 < float(np.mean(errors)) < 0.1
-    for n, p in obs.perception.items():
+    for p in obs.perception.values():
         assert np.linalg.norm(p.quaternion) == pytest.approx(1.0)
     assert any(abs(obs.articulation[j] - session.ground_truth()["joint_qpos"][j]) > 0 for j in obs.articulation)
     for cam in CAMS:

@@ -26,6 +26,9 @@ def session():
     s = create_session(get_task(*TASK), seed=0)
     yield s
     s.close()
+    s.close()  # idempotent
+    with pytest.raises(InvalidState):  # a closed session refuses calls instead of crashing in MuJoCo
+        s.observe()
 
 
 @pytest.fixture

@@ -1,0 +1,56 @@
+"""Episode recording without a simulator: states to .npz, frames to MP4 and GIF, bad frames refused."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from core.errors import InvalidInput, InvalidState
+from sim.recording import EpisodeRecorder, load_states, read_video
+from sim.types import ROBOT_STATE_DIM, Observation
+
+
+def _obs(step: int, with_image: bool, size: int = 32) -> Observation:
+    rng = np.random.default_rng(step)
+    images = {"agentview": rng.integers(0, 255, size=(size, size, 3), dtype=np.uint8)} if with_image else {}
+    return Observation(step=step, robot_state=np.full(ROBOT_STATE_DIM, float(step)), perception={}, images=images)
+
+
+@pytest.mark.parametrize("video", ["mp4", "gif"])
+def test_states_and_frames_round_trip(tmp_path, video):
+    rec = EpisodeRecorder(fps=10)
+    for k in range(6):
+        rec.record(_obs(k, with_image=k % 2 == 0), action=np.full(7, 0.1 * k))
+    paths = rec.save(tmp_path, video=video)
+    data = load_states(paths["states"])
+    assert data["states"].shape == (6, ROBOT_STATE_DIM)
+    np.testing.assert_array_equal(data["states"][:, 0], np.arange(6))
+    np.testing.assert_array_equal(data["frame_steps"], [0, 2, 4])
+    np.testing.assert_allclose(data["actions"][3], 0.3)
+    frames = read_video(paths["video"])
+    assert len(frames) == 3 and frames[0].shape[:2] == (32, 32)
+    meta = json.loads((tmp_path / "episode.json").read_text())
+    assert meta["n_steps"] == 6 and meta["n_frames"] == 3
+
+
+def test_no_frames_means_no_video_and_states_still_saved(tmp_path):
+    rec = EpisodeRecorder()
+    rec.record(_obs(0, with_image=False))
+    paths = rec.save(tmp_path)
+    assert "video" not in paths and (tmp_path / "states.npz").exists()
+    with pytest.raises(InvalidState):
+        rec.save_video(tmp_path / "x.mp4")
+
+
+def test_bad_frames_and_paths_are_refused(tmp_path):
+    rec = EpisodeRecorder()
+    with pytest.raises(InvalidInput):
+        rec.add_frame(np.zeros((8, 8), dtype=np.uint8), 0)
+    rec.add_frame(np.zeros((8, 8, 3), dtype=np.uint8), 0)
+    with pytest.raises(InvalidInput):
+        rec.add_frame(np.zeros((16, 16, 3), dtype=np.uint8), 1)
+    with pytest.raises(InvalidInput) as exc:
+        rec.save_video(tmp_path / "episode.avi")
+    assert exc.value.field == "path"
