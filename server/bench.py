@@ -44,6 +44,30 @@ def bare_server() -> Any:
     return bare
 
 
+def adapter_server() -> Any:
+    """The bare server's trivial tool, but registered in a ToolRegistry and served by RoboHarnessMCP:
+    isolates what the adapter adds from what a real tool's payload and schema cost."""
+    from pydantic import BaseModel, Field
+
+    from server.mcp_app import RoboHarnessMCP
+    from server.services import build_context
+    from server.settings import Settings
+    from tools.registry import ToolRegistry, tool
+
+    class TrivialInput(BaseModel):
+        n: int = Field(default=0, description="a number")
+
+    class TrivialResult(BaseModel):
+        result: int = Field(description="the same number")
+
+    @tool("trivial", "session", TrivialInput, TrivialResult, read_only=True)
+    def trivial(inp: TrivialInput, ctx: Any) -> TrivialResult:
+        """Return n."""
+        return TrivialResult(result=inp.n)
+
+    return RoboHarnessMCP(ToolRegistry([trivial]), build_context(Settings()))
+
+
 def _pct(values: list[float], q: float) -> float:
     s = sorted(values)
     return s[min(len(s) - 1, int(round(q * (len(s) - 1))))]
@@ -228,6 +252,15 @@ def run(quick: bool = False) -> BenchReport:
             figures[f"{transport}.{tool_name}.paired_ratio"] = paired
         figures[f"{transport}.bare.p50_ms"] = statistics.median(b)
 
+    def adapter(transport: str, adapter_c: Callable[[], Any], bare_c: Callable[[], Any]) -> None:
+        out, base = _measure(adapter_c, bare_c, [("trivial", {"n": 1})], n, warmup)
+        t = out["trivial"]
+        ratio = statistics.median(t) / statistics.median(base)
+        figures[f"{transport}.adapter_trivial.ratio"] = ratio
+        rows.append({"transport": transport, "tool": "trivial via RoboHarness adapter", "p50_ms": statistics.median(t),
+                     "p95_ms": _pct(t, 0.95), "ratio_p50": ratio,
+                     "paired_ratio_p50": statistics.median([x / y for x, y in zip(t, base, strict=True)])})
+
     def cpu(transport: str, ours_c: Callable[[], Any], bare_c: Callable[[], Any], pid_o: int | None,
             pid_b: int | None) -> None:
         # In-process the server is this process: count its CPU once (server pid = own pid adds nothing new).
@@ -248,6 +281,7 @@ def run(quick: bool = False) -> BenchReport:
         record("in-process", *_measure(lambda: Client(ours_server), lambda: Client(bare_server()), ours_calls, n,
                                        warmup))
         cpu("in-process", lambda: Client(ours_server), lambda: Client(bare_server()), os.getpid(), os.getpid())
+        adapter("in-process", lambda: Client(adapter_server()), lambda: Client(bare_server()))
     finally:
         ours_server.context.service("sessions").close_all()
 
@@ -258,6 +292,9 @@ def run(quick: bool = False) -> BenchReport:
                                         env=env, cwd=str(ROOT))
     record("stdio", *_measure(lambda: Client(ours_params), lambda: Client(bare_params), ours_calls, n, warmup))
     cpu("stdio", lambda: Client(ours_params), lambda: Client(bare_params), None, None)
+    adapter_params = StdioServerParameters(command=sys.executable, args=["-m", "server.bench", "--adapter", "stdio"],
+                                           env=env, cwd=str(ROOT))
+    adapter("stdio", lambda: Client(adapter_params), lambda: Client(bare_params))
 
     # streamable HTTP (each server in its own process)
     p1, p2 = _free_port(), _free_port()
@@ -266,6 +303,10 @@ def run(quick: bool = False) -> BenchReport:
         record("http", *_measure(lambda: Client(url), lambda: Client(bare_url), ours_calls, n, warmup))
         cpu("http", lambda: Client(url), lambda: Client(bare_url), pid1, pid2)
         conc = _concurrent(url, 8, per_client)
+    p3 = _free_port()
+    with _process([sys.executable, "-m", "server.bench", "--adapter", "http", str(p3)], env, p3) as (a_url, _), \
+            _process([sys.executable, "-m", "server.bench", "--bare", "http", str(p2)], env, p2) as (bare_url, _):
+        adapter("http", lambda: Client(a_url), lambda: Client(bare_url))
     figures["http.concurrent"] = conc
     rows.append({"transport": "http, 8 clients", "tool": LIGHT[0], "p50_ms": conc["p50_ms"], "p95_ms": conc["p95_ms"],
                  "ratio_p50": "", "paired_ratio_p50": ""})
@@ -280,9 +321,12 @@ def run(quick: bool = False) -> BenchReport:
                           "concurrent_zero_errors": conc["errors"] == 0}
     load = os.getloadavg()[0]
     figures["load_average_1min"] = load
+    figures["worst_adapter_ratio"] = max(v for k, v in figures.items() if k.endswith(".adapter_trivial.ratio"))
     notes = [f"{n} sequential calls after {warmup} warm-up calls per row, interleaved with the bare server's "
              f"(ratio_p50 = p50 ours / p50 bare; paired_ratio_p50 = median of call-by-call ratios); light tool = "
              f"{LIGHT[0]}{LIGHT[1]}",
+             "'trivial via RoboHarness adapter' = the bare server's tool served through the registry, "
+             "RoboHarnessMCP and (HTTP) the FastAPI app with its guard: what the server layer itself adds",
              f"machine load average at the end: {load:.1f} on {os.cpu_count()} cores (figures are noisy above ~1)",
              f"8 concurrent HTTP clients x {per_client} calls: {conc['errors']} errors, "
              f"{conc['throughput_calls_s']:.0f} calls/s",
@@ -290,14 +334,26 @@ def run(quick: bool = False) -> BenchReport:
     return BenchReport("server", figures, rows, notes)
 
 
-def _serve_bare(argv: list[str]) -> None:
-    bare = bare_server()
+def _serve(kind: str, argv: list[str]) -> None:
+    if kind == "--bare":
+        server = bare_server()
+        if argv[0] == "stdio":
+            server.run("stdio")
+        else:
+            server.run("streamable-http", host="127.0.0.1", port=int(argv[1]))
+        return
+    mcp = adapter_server()
     if argv[0] == "stdio":
-        bare.run("stdio")
-    else:
-        bare.run("streamable-http", host="127.0.0.1", port=int(argv[1]))
+        mcp.run("stdio")
+        return
+    import uvicorn
+
+    from server.http_app import create_app
+    from server.settings import Settings
+
+    uvicorn.run(create_app(mcp, Settings()), host="127.0.0.1", port=int(argv[1]), log_level="warning")
 
 
 if __name__ == "__main__":
-    if len(sys.argv) >= 3 and sys.argv[1] == "--bare":
-        _serve_bare(sys.argv[2:])
+    if len(sys.argv) >= 3 and sys.argv[1] in ("--bare", "--adapter"):
+        _serve(sys.argv[1], sys.argv[2:])
