@@ -43,15 +43,16 @@ def _ours(quick: bool) -> dict[str, float]:
     create_s = time.perf_counter() - t0
     try:
         rng = np.random.default_rng(0)
-        n_steps = 100 if quick else 400
+        n_steps = 60 if quick else 400
         actions = iter(rng.uniform(-0.3, 0.3, size=(n_steps, ACTION_DIM)))
         steps = _timed(lambda: session.step(next(actions)), n_steps)
         t0 = time.perf_counter()
         session.reset(seed=1)
         reset_s = time.perf_counter() - t0
         session.observe(("agentview", "wrist"), 128)  # first frame builds the GL context
-        n_frames = 20 if quick else 100
+        n_frames = 10 if quick else 100
         fps = 2 * _timed(lambda: session.observe(("agentview", "wrist"), 128), n_frames)
+        session.observe(("agentview", "wrist"), 256)  # its own GL context
         fps_256 = 2 * _timed(lambda: session.observe(("agentview", "wrist"), 256), max(5, n_frames // 4))
     finally:
         session.close()
@@ -82,7 +83,7 @@ def _libero_default(quick: bool) -> dict[str, float]:
         env.reset()
         for _ in range(5):
             env.step(np.zeros(ACTION_DIM))
-        n_steps = 10 if quick else 40
+        n_steps = 5 if quick else 40
         steps_cam = _timed(lambda: env.step(np.zeros(ACTION_DIM)), n_steps)
         sim = env.env.sim
         data = sim.data._data
@@ -92,7 +93,7 @@ def _libero_default(quick: bool) -> dict[str, float]:
         sim.render(camera_name="agentview", width=128, height=128)  # warm-up: both contexts built
         ours.render(data, "agentview", 128)
         gl = sim._render_context_offscreen.gl_ctx
-        rounds, n = (3, 16) if quick else (7, 30)
+        rounds, n = (3, 8) if quick else (7, 30)
         lib_fps, our_fps = [], []
         for _ in range(rounds):
             gl.make_current()  # robosuite's render() assumes its own context is current
