@@ -11,7 +11,7 @@
    gain over the anchors, how often it is ≥ 0 (forward progress), its distance to the *whole*
    demonstration set, motion cost, and the rank correlation of f_score with true phase on held-out
    trajectories.
-3. The handoff benchmark in real LIBERO sessions is :func:`handoff_benchmark`; see its docstring.
+3. The handoff benchmark in real LIBERO sessions (full run only): :func:`handoff_benchmark`.
 """
 
 from __future__ import annotations
@@ -87,21 +87,13 @@ def _quality(quick: bool) -> list[dict[str, Any]]:
     return out
 
 
-def handoff_benchmark(pairs: list[tuple[str, str]] | None = None, seeds: int = 20) -> BenchReport:
-    """The issue's handoff benchmark in real LIBERO sessions: for each ordered pair (policy A → B) a
-    ``roboharness_lh`` class needs, B's subtask success from A's terminal state directly, after the
-    bridge, from B's default start, and after a nearest-neighbour bridge, ≥ 20 seeds, 95% intervals.
+def handoff_benchmark(seeds: int = 20, memory_seeds: int = 6) -> BenchReport:
+    """The issue's handoff benchmark in real LIBERO sessions (memory_store.bridge_handoff): for each
+    ordered pair A → B, B's success from A's terminal state directly, after the bridge, after a
+    nearest-neighbour bridge, and from B's default start, with Wilson 95% intervals."""
+    from memory_store.bridge_handoff import handoff_report
 
-    Not implemented yet: it needs (1) a memory bank seeded with B's successful rollouts per subtask
-    (the memory seeding command), (2) a runner that executes A then B in one session with the
-    bridge in between (policies.runner + this module's execute_plan), and (3) the list of pairs the
-    roboharness_lh classes use. Raises until those are wired so no figure is ever made up.
-    """
-    from core.errors import InvalidState
-
-    raise InvalidState("the real-session handoff benchmark is not wired yet: it needs a seeded memory of the "
-                       "next policies' successful rollouts and an A→bridge→B episode runner; see "
-                       "memory_store.bridge_bench.handoff_benchmark")
+    return handoff_report(seeds=seeds, memory_seeds=memory_seeds)
 
 
 def run(quick: bool = False) -> BenchReport:
@@ -118,10 +110,15 @@ def run(quick: bool = False) -> BenchReport:
     notes = [
         "Synthetic banks (memory_store.bridge_synthetic): Panda-like approach trajectories with known phase; "
         "timing excludes motion execution, as the paper's target does.",
-        "Real-session handoff benchmark (A→B success direct / bridged / default start) NOT run: "
-        "handoff_benchmark() documents what it still needs.",
+        "Real-session handoff benchmark (A→B success direct / bridged / nearest / default start) runs only "
+        "in the full benchmark (not --quick): memory_store.bridge_handoff.",
     ]
     rows = timing + quality
+    if not quick:  # the real-session handoff benchmark: tens of minutes of LIBERO
+        handoff = handoff_benchmark()
+        rows += [{"part": "handoff", **r} for r in handoff.rows]
+        notes = notes[:1] + handoff.notes
+        figures |= {f"handoff.{k}": v for k, v in handoff.figures.items()}
     columns = list(dict.fromkeys(k for r in rows for k in r))
     rows = [{c: r.get(c, "") for c in columns} for r in rows]  # one table: every row has every column
     return BenchReport("bridge", figures, rows=rows, notes=notes)
