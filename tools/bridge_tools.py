@@ -189,7 +189,7 @@ def execute_bridge_tool(inp: ExecuteBridgeInput, ctx: Any) -> ExecuteBridgeResul
         raise InvalidInput(f"bridge {inp.bridge_id} was built for session {entry.session_id}, not {inp.session_id}",
                            field="bridge_id")
     with ctx.service("sessions").use(inp.session_id, "execute_bridge") as live:
-        current = np.asarray(live.sim.observe().robot_state, float)
+        current = entry.dist.canonical(live.sim.observe().robot_state)[0]  # same quaternion hemisphere as the plan
         if float(np.linalg.norm(current - entry.plan.current_state)) > 0.05:
             raise InvalidState("the robot moved since this bridge was built; build a new bridge", field="bridge_id")
         done = execute_plan(live.sim, entry.plan, instruction=entry.instruction, from_policy=entry.from_policy,
