@@ -179,13 +179,14 @@ class RoboHarnessMCP(MCPServer):
         try:
             result = await anyio.to_thread.run_sync(functools.partial(t.handler, inp, child),
                                                     abandon_on_cancel=True)
+            data = t.result_model.model_validate(result).model_dump(mode="json")
         except anyio.get_cancelled_exc_class():
             cancel.set()  # the worker stops at its next check_cancelled(); the session lock is released then
             raise
         except Exception as exc:  # noqa: BLE001 - mapped to an envelope; unexpected ones are logged there
-            await self._log(context, "warning", {"tool": name, "error": envelope(exc)[0]["error"]["code"]})
-            return error_result(exc)
-        data = result.model_dump(mode="json")
+            failed = error_result(exc)
+            await self._log(context, "warning", {"tool": name, "error": (failed.meta or {})[ERROR_META_KEY]["code"]})
+            return failed
         content: list[Any] = [TextContent(type="text", text=json.dumps(data, separators=(",", ":")))]
         for ref in (_links(result) if self._has_links.get(name) else ()):
             content.append(ResourceLink(type="resource_link", uri=ref.uri, name=ref.name, mime_type=ref.mime_type,
