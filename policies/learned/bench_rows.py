@@ -38,45 +38,87 @@ def _retarget(spec: DemoSpec, n: int = 0) -> DemoSpec:
     return DemoSpec(spec.suite, spec.task, spec.subtask, n, spec.set_joints, spec.max_steps)
 
 
-def out_of_distribution(name: str) -> list[EvalCase]:
-    """Cases outside a recipe's data: other LIBERO-90 scenes, other objects, the perturbed start."""
+def trained_specs(name: str) -> tuple[DemoSpec, ...]:
+    """The recipe's specs that the shipped weight file actually has demonstrations of."""
+    from policies.learned.model import load_weights
+
+    path = WEIGHTS_DIR / f"{name}.pt"
+    if not path.exists():
+        return RECIPES[name].specs
+    _, meta = load_weights(path)
+    have = set(meta.get("training_specs", []))
+    return tuple(s for s in RECIPES[name].specs if s.key in have)
+
+
+def _per_skill_episodes(specs: tuple[DemoSpec, ...], per_skill: int) -> dict[str, int]:
+    """Episodes per spec so that each *skill* gets at least ``per_skill`` (drawer levels share it)."""
+    count: dict[str, int] = {}
+    for s in specs:
+        count[s.subtask.skill + (":drawer" if "cabinet" in s.subtask.obj else "")] = \
+            count.get(s.subtask.skill + (":drawer" if "cabinet" in s.subtask.obj else ""), 0) + 1
+    return {s.key: -(-per_skill // count[s.subtask.skill + (":drawer" if "cabinet" in s.subtask.obj else "")])
+            for s in specs}
+
+
+def in_distribution(name: str, per_skill: int = 10) -> list[EvalCase]:
+    """Each trained spec (one the shipped weights have demos of) from the default start, on held-out
+    initial layouts of its scene."""
+    specs = trained_specs(name)
+    n = _per_skill_episodes(specs, per_skill)
+    return [EvalCase(_retarget(s), label="in_distribution", n=n[s.key]) for s in specs]
+
+
+def out_of_distribution(name: str, n: int = 5) -> list[EvalCase]:
+    """Cases outside a recipe's data: other scenes and parts, other objects, other skills."""
     if name == "bc_articulated":
         return [
             EvalCase(DemoSpec("libero_90", "KITCHEN_SCENE10_close_the_top_drawer_of_the_cabinet",
-                              Subtask("close", "wooden_cabinet_1_top_region"), 0), label="unseen_scene"),
+                              Subtask("close", "wooden_cabinet_1_top_region"), 0), label="unseen_scene", n=n),
             EvalCase(DemoSpec("libero_90", "KITCHEN_SCENE3_turn_on_the_stove",
-                              Subtask("turn_on", "flat_stove_1"), 0), label="unseen_scene"),
-            EvalCase(DemoSpec(*GOAL_SCENE, Subtask("pick_place_in", "cream_cheese_1", "akita_black_bowl_1"), 0),
-                     label="unseen_object"),
+                              Subtask("turn_on", "flat_stove_1"), 0), label="unseen_scene", n=n),
+            EvalCase(DemoSpec(*GOAL_SCENE, Subtask("open", "wooden_cabinet_1_bottom_region"), 0),
+                     label="unseen_part", n=n),
+            EvalCase(DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "cream_cheese_1", "akita_black_bowl_1"), 0),
+                     label="unseen_object", n=n),
         ]
     return [
-        EvalCase(DemoSpec(*GOAL_SCENE, Subtask("open", "wooden_cabinet_1_middle_region"), 0), label="unseen_skill"),
+        EvalCase(DemoSpec(*GOAL_SCENE, Subtask("open", "wooden_cabinet_1_middle_region"), 0),
+                 label="unseen_skill", n=n),
         EvalCase(DemoSpec("libero_90", "KITCHEN_SCENE7_put_the_white_bowl_on_the_plate",
-                          Subtask("pick_place_on", "white_bowl_1", "plate_1"), 0), label="unseen_object"),
+                          Subtask("pick_place_on", "white_bowl_1", "plate_1"), 0), label="unseen_object", n=n),
     ]
 
 
-def perturbed_starts(name: str) -> list[EvalCase]:
-    """Every trained spec again, from the robot-initialisation perturbation (joint offsets)."""
-    return [EvalCase(_retarget(s), "robot_init", ROBOT_INIT_SEVERITY, "perturbed_start")
-            for s in RECIPES[name].specs]
+def perturbed_starts(name: str, n: int = 5) -> list[EvalCase]:
+    """One trained spec per skill again, from the robot-initialisation perturbation (joint offsets)."""
+    seen: set[str] = set()
+    out = []
+    for s in trained_specs(name):
+        if s.subtask.skill in seen:
+            continue
+        seen.add(s.subtask.skill)
+        out.append(EvalCase(_retarget(s), "robot_init", ROBOT_INIT_SEVERITY, "perturbed_start", n=n))
+    return out
 
 
 def cases_for(name: str, quick: bool = False) -> list[EvalCase]:
-    """In-distribution cases (each trained spec, default start), then the out-of-distribution ones."""
-    inside = [EvalCase(_retarget(s), label="in_distribution") for s in RECIPES[name].specs]
+    """In-distribution cases, then out-of-distribution ones and perturbed starts (quick: 2 cases)."""
     if quick:
-        return inside[:2]
-    return inside + out_of_distribution(name) + perturbed_starts(name)
+        return [EvalCase(c.spec, c.condition, c.severity, c.label, n=2) for c in in_distribution(name)[:2]]
+    return in_distribution(name) + out_of_distribution(name) + perturbed_starts(name)
 
 
 def bench_rows(quick: bool = False, policies: tuple[str, ...] = LEARNED_POLICIES,
                n: int | None = None, seed: int = 1000) -> list[dict[str, Any]]:
-    """Measure the learned policies now (quick: 2 cases, 2 episodes each, per policy)."""
-    episodes = n if n is not None else (2 if quick else 10)
+    """Measure the learned policies now (quick: 2 cases, 2 episodes each, per policy); ``n``
+    overrides every case's episode count."""
+    episodes = n if n is not None else 10
     rows: list[dict[str, Any]] = []
     for name in policies:
-        rows += evaluate_cases(_factory(name), cases_for(name, quick), n=episodes, seed=seed)
+        cases = cases_for(name, quick)
+        if n is not None:
+            cases = [EvalCase(c.spec, c.condition, c.severity, c.label, n=n) for c in cases]
+        rows += evaluate_cases(_factory(name), cases, n=episodes, seed=seed)
     return rows
 
 
@@ -102,15 +144,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=1000)
     ap.add_argument("--only", choices=("in", "ood", "perturbed"), default=None)
     ap.add_argument("--store", action="store_true", help="write policies/weights/NAME.eval.json")
+    ap.add_argument("--max-steps", type=int, default=None, help="step budget (default: the policy's horizon)")
     args = ap.parse_args(argv)
     for name in tuple(args.policy or LEARNED_POLICIES):
         cases = cases_for(name, args.quick)
         if args.only:
-            want = {"in": {"in_distribution"}, "ood": {"unseen_scene", "unseen_object", "unseen_skill"},
+            want = {"in": {"in_distribution"},
+                    "ood": {"unseen_scene", "unseen_object", "unseen_skill", "unseen_part"},
                     "perturbed": {"perturbed_start"}}[args.only]
             cases = [c for c in cases if c.label in want]
-        n = args.n if args.n is not None else (2 if args.quick else 10)
-        rows = evaluate_cases(_factory(name), cases, n=n, seed=args.seed)
+        if args.n is not None:
+            cases = [EvalCase(c.spec, c.condition, c.severity, c.label, n=args.n) for c in cases]
+        rows = evaluate_cases(_factory(name), cases, n=10, seed=args.seed, max_steps=args.max_steps)
         if args.store:
             path = eval_path(name)
             old = json.loads(path.read_text())["rows"] if path.exists() else []

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from core.errors import OutOfCompetence
 from policies.learned.features import STATE_DIM, Grounding, ground, state_features
 from policies.learned.instructions import instructions_for
 from sim.subtasks import ARTICULATED_SKILLS, Subtask
@@ -156,7 +157,8 @@ def collect(specs: Sequence[DemoSpec], *, seed: int, noise_levels: Sequence[floa
 
     Each spec draws from its own generator (seed, spec key), so its demos do not depend on which
     other specs were collected with it — a per-spec cache stays valid. Attempts that fail are
-    discarded and counted; a spec gives up after 2·n + 2 attempts, so a skill the expert cannot do
+    discarded and counted; a spec gives up after 2·n + 2 attempts (or when its first 4 all fail, or the
+    expert refuses it), so a skill the expert cannot do
     shows up as missing data (the log and the weight file's metadata say so) instead of a hang.
     """
     from sim.suites import get_task
@@ -203,9 +205,12 @@ def _collect_spec(session: Any, expert: Any, spec: DemoSpec, seed: int, n_init: 
     actions: list[np.ndarray] = []
     episode: list[np.ndarray] = []
     instructions: list[str] = []
-    st = {"kept": 0, "attempts": 0, "steps": 0}
+    st: dict[str, Any] = {"kept": 0, "attempts": 0, "steps": 0}
     for attempt in _attempts(spec.n):
         if st["kept"] >= spec.n:
+            break
+        if attempt >= 4 and st["kept"] == 0:  # four failures in a row from the start: the expert can't
+            st["gave_up"] = "the expert failed the first 4 attempts"
             break
         st["attempts"] += 1
         ep_seed = int(rng.integers(2**31))
@@ -214,8 +219,12 @@ def _collect_spec(session: Any, expert: Any, spec: DemoSpec, seed: int, n_init: 
         obs = session.observe()
         g = ground(spec.subtask, obs, needs_joint=needs_joint)
         noise = float(noise_levels[attempt % len(noise_levels)])
-        ep = rollout_expert(session, expert, spec.subtask, obs, g, noise=noise, rng=rng,
-                            max_steps=spec.max_steps)
+        try:
+            ep = rollout_expert(session, expert, spec.subtask, obs, g, noise=noise, rng=rng,
+                                max_steps=spec.max_steps)
+        except OutOfCompetence as exc:  # the expert has no motion for it: no data, said so, not a crash
+            st["refused"] = exc.message
+            break
         st["steps"] += ep.steps
         if not ep.success or not ep.states:
             continue

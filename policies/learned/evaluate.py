@@ -32,6 +32,7 @@ class EvalCase:
     condition: str = "default"  # "default" or a perturbation category
     severity: float = 0.0
     label: str = ""  # e.g. "in_distribution", "unseen_scene", "perturbed_start"
+    n: int | None = None  # episodes for this case (None: the caller's n)
 
 
 def rollout(session: Any, policy: Any, spec: DemoSpec, *, seed: int, init_state: int | None,
@@ -50,7 +51,7 @@ def rollout(session: Any, policy: Any, spec: DemoSpec, *, seed: int, init_state:
 
 
 def evaluate_cases(policy_factory: Callable[[], Any], cases: Sequence[EvalCase], *, n: int = 10,
-                   seed: int = 1000, log: Callable[[str], None] = print,
+                   seed: int = 1000, log: Callable[[str], None] = print, max_steps: int | None = None,
                    session_factory: Callable[..., Any] | None = None) -> list[dict[str, Any]]:
     """Run ``n`` episodes per case, one session per (scene, condition), and return one row per case."""
     from sim.suites import get_task
@@ -71,9 +72,11 @@ def evaluate_cases(policy_factory: Callable[[], Any], cases: Sequence[EvalCase],
             for case in group:
                 t0 = time.monotonic()
                 results = []
-                for i in range(n):
+                n_case = case.n if case.n is not None else n
+                for i in range(n_case):
                     init = (n_init - 1 - (i % n_init)) if n_init else None
-                    results.append(rollout(session, policy, case.spec, seed=seed + i, init_state=init))
+                    results.append(rollout(session, policy, case.spec, seed=seed + i, init_state=init,
+                                           max_steps=max_steps))
                 succ = sum(r["success"] for r in results)
                 steps = [r["steps"] for r in results if r["success"]]
                 row = {
@@ -84,17 +87,18 @@ def evaluate_cases(policy_factory: Callable[[], Any], cases: Sequence[EvalCase],
                     "scene": f"{suite}/{task_name}",
                     "condition": condition if condition == "default" else f"{condition}@{severity:g}",
                     "distribution": case.label,
-                    "episodes": n,
+                    "episodes": n_case,
                     "successes": succ,
-                    "success_rate": succ / n,
+                    "success_rate": succ / n_case,
                     "mean_steps_success": float(np.mean(steps)) if steps else None,
-                    "seeds": [seed + i for i in range(n)],
+                    "seeds": [seed + i for i in range(n_case)],
                     "failure_reasons": sorted({r["reason"] for r in results if r["reason"]}),
                     "clipped_actions": int(sum(r["clipped"] for r in results)),
+                    "step_budget": max_steps or getattr(policy, "horizon", 400),
                 }
                 rows.append(row)
                 log(f"[eval] {policy.name} {case.spec.key} [{row['condition']}, {case.label}]: "
-                    f"{succ}/{n} ({time.monotonic() - t0:.0f}s)")
+                    f"{succ}/{n_case} ({time.monotonic() - t0:.0f}s)")
         finally:
             session.close()
     return rows

@@ -54,17 +54,19 @@ def articulated_specs(n: int = 15, per_drawer: int = 6) -> tuple[DemoSpec, ...]:
         DemoSpec(*GOAL_SCENE, Subtask("turn_off", "flat_stove_1"), n,
                  (("flat_stove_1_button", *STOVE_ON_RANGE),)),
         DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), n),
-        DemoSpec(*MICROWAVE_SCENE, Subtask("open", "microwave_1"), n),
-        DemoSpec(*MICROWAVE_SCENE, Subtask("close", "microwave_1"), n,
+        DemoSpec(*MICROWAVE_SCENE, Subtask("open", "microwave_1"), 10),
+        DemoSpec(*MICROWAVE_SCENE, Subtask("close", "microwave_1"), 10,
                  (("microwave_1_microjoint", *MICROWAVE_OPEN_RANGE),)),
     )
 
 
-def pickplace_specs(n: int = 12) -> tuple[DemoSpec, ...]:
+def pickplace_specs(n: int = 10) -> tuple[DemoSpec, ...]:
+    # Cream cheese -> bowl is LIBERO's own "put the cream cheese in the bowl" goal, which is written
+    # with On: LIBERO's In predicate raises for a bowl target (its object class has no in_box).
     return (
         DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), n),
         DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "akita_black_bowl_1", "flat_stove_1_cook_region"), n),
-        DemoSpec(*GOAL_SCENE, Subtask("pick_place_in", "cream_cheese_1", "akita_black_bowl_1"), n),
+        DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "cream_cheese_1", "akita_black_bowl_1"), n),
         DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "cream_cheese_1", "plate_1"), n),
     )
 
@@ -72,14 +74,14 @@ def pickplace_specs(n: int = 12) -> tuple[DemoSpec, ...]:
 RECIPES: dict[str, Recipe] = {
     "bc_articulated": Recipe(
         specs=articulated_specs(),
-        tiny_specs=(DemoSpec(*GOAL_SCENE, Subtask("open", "wooden_cabinet_1_middle_region"), 2),),
-        train=TrainConfig(steps=6000, chunk=1),
+        tiny_specs=(DemoSpec(*GOAL_SCENE, Subtask("open", "wooden_cabinet_1_middle_region"), 1),),
+        train=TrainConfig(steps=3000, chunk=1),
         tiny_train=TrainConfig(steps=60, chunk=1, hidden=64, layers=2),
     ),
     "bc_pickplace": Recipe(
         specs=pickplace_specs(),
-        tiny_specs=(DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), 2),),
-        train=TrainConfig(steps=6000, chunk=4),
+        tiny_specs=(DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), 1),),
+        train=TrainConfig(steps=3000, chunk=4),
         tiny_train=TrainConfig(steps=60, chunk=4, hidden=64, layers=2),
     ),
 }

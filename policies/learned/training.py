@@ -92,7 +92,7 @@ def train(demos: Demos, cfg: TrainConfig, seed: int, log: Callable[[str], None] 
         loss.backward()
         opt.step()
         sched.step()
-        running += float(loss)
+        running += loss.item()
         if (step + 1) % 100 == 0 or step + 1 == cfg.steps:
             k = (step % 100) + 1
             curve.append(running / k)
