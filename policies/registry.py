@@ -22,6 +22,8 @@ from policies.port import Policy
 POLICIES: dict[str, str] = {
     "tamp": "policies.tamp:TampPolicy",
     "pi05_libero": "policies.remote:RemotePolicy",
+    "bc_articulated": "policies.learned.policy:ArticulatedBCPolicy",
+    "bc_pickplace": "policies.learned.policy:PickPlaceBCPolicy",
 }
 
 _FORBIDDEN_MODULES = ("policies.expert", "policies.expert_scene", "policies.expert_grasps")
