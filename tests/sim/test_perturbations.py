@@ -18,7 +18,8 @@ CAMS = ("agentview", "wrist")
 
 @pytest.fixture(scope="module")
 def session():
-    s = create_session(get_task("libero_goal", "put_the_bowl_on_the_plate"), seed=0)
+    # one bowl starts in the top drawer, another on the cabinet: placed relative to fixtures
+    s = create_session(get_task("libero_spatial", 4), seed=0)
     yield s
     s.close()
 
@@ -40,6 +41,15 @@ def _positions(obs, names=None):
 
 def _movable(s: LiberoSession):
     return sorted(s.ground_truth()["env"].objects_dict)
+
+
+def test_same_seed_gives_the_same_poses_after_other_seeds_also_on_fixtures(session):
+    first = _observe(session, None, seed=5)
+    _observe(session, None, seed=6)
+    again = _observe(session, None, seed=5)
+    np.testing.assert_array_equal(_positions(first), _positions(again))
+    drawer_bowl = session.evaluate(["(In akita_black_bowl_1 wooden_cabinet_1_top_region)"])[0]
+    assert drawer_bowl.satisfied
 
 
 def test_robot_init_perturbs_the_initial_joints(session, baseline):
