@@ -77,11 +77,15 @@ _CLASSES: tuple[_LHClass, ...] = (
     _LHClass(
         "lh04_microwave_bowls",
         "Place both bowls on the microwave and close the microwave.",
-        (("(On akita_black_bowl_1 microwave_1_top_side)", "(On akita_black_bowl_2 microwave_1_top_side)"),
+        (("(On akita_black_bowl_1 microwave_1)", "(On white_bowl_1 akita_black_bowl_1)"),
          ("(Close microwave_1)",)),
-        "The microwave starts open (door sampled in LIBERO's open range). Both bowls must rest "
-        "side by side on its top (On top_side also requires contact with the microwave, so a "
-        "stack does not count).",
+        "The bowls are one akita_black_bowl (10.7 cm) and one white_bowl (8.1 cm). 'Both on the "
+        "microwave' is checked as the black bowl centred on top of the microwave (On "
+        "akita_black_bowl_1 microwave_1: within 3 cm of its centre, touching it) with the white "
+        "bowl nested in it, the only stable stack of the two. LIBERO's microwave top_side site "
+        "floats 1.2 cm above the real top, so On(bowl, microwave_1_top_side) never holds for a "
+        "resting bowl, and two bowls side by side cannot both be within 3 cm of the centre. The "
+        "microwave starts open.",
     ),
     _LHClass(
         "lh05_drawer_ketchup",

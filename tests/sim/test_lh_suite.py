@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -333,6 +332,21 @@ def _site_xy_and_half(inner: Any, site: str) -> tuple[np.ndarray, np.ndarray]:
     return inner.sim.data.site_xpos[sid].copy(), half
 
 
+def _lay_along_site_normal(inner: Any, name: str, site: str) -> None:
+    """Put an object's origin at a site with its long (z) axis along the site's normal."""
+    from robosuite.utils.transform_utils import convert_quat, mat2quat
+
+    sid = inner.sim.model._model.site(site).id
+    frame = inner.sim.data.site_xmat[sid].reshape(3, 3)
+    z, x = frame[:, 2], frame[:, 0]
+    rotation = np.stack([x, np.cross(z, x), z], axis=1)
+    joint = inner.get_object(name).joints[-1]
+    pose = np.concatenate([inner.sim.data.site_xpos[sid], convert_quat(mat2quat(rotation), to="wxyz")])
+    inner.sim.data.set_joint_qpos(joint, pose)
+    inner.sim.data.set_joint_qvel(joint, np.zeros(6))
+    inner.sim.forward()
+
+
 def _stage_the_goal(env: Any, task: TaskSpec) -> None:
     """Make the goal true by privileged edits, in the sentence's order, letting physics settle."""
     from sim.goals import parse_predicate
@@ -348,8 +362,12 @@ def _stage_the_goal(env: Any, task: TaskSpec) -> None:
             parent = inner.get_object(getattr(state, "parent_name", None) or target)
             key = {"open": "default_open_ranges", "close": "default_close_ranges",
                    "turnon": "default_turnon_ranges", "turnoff": "default_turnoff_ranges"}[name]
-            value = float(np.mean(parent.object_properties["articulation"][key]))
-            inside = [r for r, s in riders if s == target and _holds(env, f"(In {r} {target})")]
+            bounds = parent.object_properties["articulation"][key]
+            # a drawer pushed fully home (the range's closed end) stays shut; some values between
+            # bounce back a few mm through the drawer-frame contacts
+            value = float(max(bounds) if name == "close" else np.mean(bounds))
+            inside = [r for r, s in riders if s == target and target in inner.object_sites_dict
+                      and _holds(env, f"(In {r} {target})")]
             before = inner.sim.data.get_site_xpos(target).copy() if target in inner.object_sites_dict else None
             state.set_joint(value)
             inner.sim.forward()
@@ -365,8 +383,7 @@ def _stage_the_goal(env: Any, task: TaskSpec) -> None:
         if support in inner.object_sites_dict:
             centre, half = _site_xy_and_half(inner, support)
             if name == "in" and support.startswith("wooden_cabinet"):
-                lid = inner.get_object(inner.object_states_dict[support].parent_name)
-                if not lid.is_open(inner.object_states_dict[support].get_joint_state()[0]):
+                if not inner.object_states_dict[support].is_open():  # open the drawer to fill it
                     inner.object_states_dict[support].set_joint(-0.15)
                     inner.sim.forward()
                     centre, half = _site_xy_and_half(inner, support)
@@ -377,19 +394,21 @@ def _stage_the_goal(env: Any, task: TaskSpec) -> None:
         offsets = [0.0]  # several riders on one table region (the plate area) stack
         if support == "chefmate_8_frypan_1":  # two items side by side within 3 cm of the centre
             axis, offsets = 1, [-0.022, 0.022]
-        elif support.endswith("top_side") and sum(1 for s in goal if s[2:] == [support]) > 1:
-            offsets = [-0.06, 0.06]
-        elif support.endswith("contain_region"):
-            offsets = [-0.09, -0.03, 0.03, 0.09]
         xy = centre[:2].copy()
         if sum(1 for s in goal if len(s) == 3 and s[2] == support) > 1:
             xy[axis] += offsets[index % len(offsets)]
+        if support.endswith("contain_region"):  # four items in the tray: a 2 x 2 grid
+            xy += np.array([(-0.065, -0.035), (0.065, -0.035), (-0.065, 0.035), (0.065, 0.035)][index % 4])
+        if support == "wine_rack_1_top_region":  # a bottle lies along the slot's normal
+            _lay_along_site_normal(inner, rider, support)
+            _settle(env, 25)
+            continue
         lo, _ = _aabb(inner, rider)
         origin_above_bottom = inner.sim.data.body_xpos[inner.obj_body_id[rider]][2] - lo[2]
         if name == "in" and support.startswith("wooden_cabinet"):
             z = centre[2] - half[2] + 0.005 + origin_above_bottom
         else:
-            z = _support_top(inner, xy, exclude=rider) + 0.005 + origin_above_bottom
+            z = _support_top(inner, xy, exclude=rider) + 0.02 + origin_above_bottom
         carried = [r for r, s in riders if s == rider and _holds(env, f"(On {r} {rider})")]
         start = inner.sim.data.body_xpos[inner.obj_body_id[rider]].copy()
         _teleport(inner, rider, np.array([xy[0], xy[1], z]))
