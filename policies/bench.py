@@ -11,7 +11,10 @@ The TAMP / learned-policy matrix (policy x skill x start x perturbation) extends
 
 from __future__ import annotations
 
+import json
+import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,8 +57,10 @@ EXPERT_CASES: tuple[SkillCase, ...] = (
 )
 
 
-def expert_rows(session, seeds: range, cases: tuple[SkillCase, ...] = EXPERT_CASES) -> list[dict]:
-    """One row per case: successes over ``seeds`` (LIBERO initial-state indices) of the expert."""
+def expert_rows(session, seeds: range, cases: tuple[SkillCase, ...] = EXPERT_CASES,
+                log: Callable[[dict], None] | None = None) -> list[dict]:
+    """One row per case: successes over ``seeds`` (LIBERO initial-state indices) of the expert.
+    ``log`` gets each row as soon as its case is done (long sweeps on a shared machine)."""
     from policies.expert import PrivilegedExpert
     from policies.runner import run_policy
 
@@ -85,6 +90,8 @@ def expert_rows(session, seeds: range, cases: tuple[SkillCase, ...] = EXPERT_CAS
                      "median_steps": float(np.median(steps)) if steps else None,
                      "failures": ", ".join(f"{k}:{v}" for k, v in sorted(reasons.items())) or "-",
                      "wall_s": round(time.monotonic() - t0, 1)})
+        if log is not None:
+            log(rows[-1])
     return rows
 
 
@@ -98,7 +105,7 @@ def run(quick: bool = False) -> BenchReport:
     seeds = range(3 if quick else 10)
     session = create_session(get_task(*SCENE_TASK), seed=0, init_state=0)
     try:
-        rows = expert_rows(session, seeds)
+        rows = expert_rows(session, seeds, log=lambda row: print(json.dumps(row), file=sys.stderr, flush=True))
     finally:
         session.close()
     single = [r for r in rows if not r["case"].startswith(("bowl_in_open", "wine"))]

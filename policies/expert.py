@@ -9,8 +9,10 @@ load it.
     expert.check(subtask, obs); expert.reset(subtask, obs)
     while (a := expert.act(obs)) is not None: obs = session.step(a)
 
-Skills: pick_place_on / pick_place_in (bowl, cream cheese, generic small objects, wine bottle),
-open / close (wooden-cabinet drawers, microwave door), turn_on / turn_off (flat stove knob).
+Skills: pick_place_on / pick_place_in (rim grasps for bowls and plates, top-down grasps across
+the thinnest side for small objects, high grasps for tall ones), open / close (slide-joint drawers,
+e.g. LIBERO's wooden cabinet), turn_on / turn_off (the flat stove's knob). Hinged doors (the
+microwave) are not scripted: ``check`` says so (OutOfCompetence) before any step.
 """
 
 from __future__ import annotations
@@ -53,8 +55,13 @@ class PrivilegedExpert:
             if subtask.target is None or not (truth.has_body(subtask.target) or truth.has_site(subtask.target)):
                 raise OutOfCompetence(f"no target {subtask.target!r} in this scene")
         elif subtask.skill in ("open", "close"):
-            if truth.articulation_for(subtask.obj) is None:
+            art = truth.articulation_for(subtask.obj)
+            if art is None:
                 raise OutOfCompetence(f"no drawer or door joint found for {subtask.obj!r}")
+            if art.kind != "drawer":
+                # Tried on libero_90 KITCHEN_SCENE7 (microwave): the handle slips or the door does not
+                # follow the hand's arc; not solved yet, so the expert says so instead of flailing.
+                raise OutOfCompetence(f"the scripted expert does not swing hinged doors ({art.joint})")
         elif subtask.skill in ("turn_on", "turn_off"):
             if truth.knob_for(subtask.obj) is None:
                 raise OutOfCompetence(f"no knob joint found for {subtask.obj!r}")

@@ -90,7 +90,7 @@ def _obstacles(truth: SceneTruth, obj: str, floor_z: float) -> list[tuple[np.nda
     own = set(truth.collision_geoms(obj))
     out = []
     for g in range(truth.model.ngeom):
-        if g in own or truth.model.geom_contype[g] == 0 or truth.model.geom_group[g] != 0:
+        if g in own or not truth.collides(g) or truth.model.geom_group[g] != 0:
             continue
         body = truth.model.body(int(truth.model.geom_bodyid[g])).name
         if body.startswith(("robot0_", "gripper0_", "mount0_")) or int(truth.model.geom_bodyid[g]) == 0:

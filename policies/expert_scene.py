@@ -103,7 +103,12 @@ class SceneTruth:
         bodies = self._subtree(i)
         return [g for g in range(self.model.ngeom)
                 if int(self.model.geom_bodyid[g]) in bodies and self.model.geom_group[g] == COLLISION_GROUP
-                and self.model.geom_contype[g] != 0]
+                and self.collides(g)]
+
+    def collides(self, g: int) -> bool:
+        """A geom takes part in contacts if either of its bit masks is set (LIBERO's microwave has
+        contype 0, conaffinity 1)."""
+        return bool(self.model.geom_contype[g] or self.model.geom_conaffinity[g])
 
     def geom_aabb(self, g: int) -> tuple[np.ndarray, np.ndarray]:
         """World axis-aligned box of a box/cylinder/capsule/sphere geom (half extents rotated)."""
@@ -196,7 +201,7 @@ class SceneTruth:
         body = int(self.model.jnt_bodyid[jid])
         open_dir = -axis if kind == "drawer" else np.zeros(3)  # LIBERO drawers open toward negative qpos
         geoms = [g for g in range(self.model.ngeom) if int(self.model.geom_bodyid[g]) == body
-                 and self.model.geom_group[g] == COLLISION_GROUP and self.model.geom_contype[g] != 0]
+                 and self.model.geom_group[g] == COLLISION_GROUP and self.collides(g)]
         if not geoms:
             return None
         if kind == "drawer":
@@ -219,7 +224,7 @@ class SceneTruth:
         qpos = float(self.data.qpos[self.model.jnt_qposadr[j.id]])
         body = int(self.model.jnt_bodyid[j.id])
         geoms = [g for g in range(self.model.ngeom) if int(self.model.geom_bodyid[g]) == body
-                 and self.model.geom_group[g] == COLLISION_GROUP and self.model.geom_contype[g] != 0]
+                 and self.model.geom_group[g] == COLLISION_GROUP and self.collides(g)]
         anchor = np.array(self.data.xanchor[j.id], float)
         top = max(self.geom_aabb(g)[1][2] for g in geoms) if geoms else anchor[2] + 0.03
         grasp = np.array([anchor[0], anchor[1], top - 0.012])
