@@ -50,7 +50,7 @@ def _build(path: Path, n_nodes: int, rng: np.random.Generator, nodes_per_instruc
     store = MemoryStore(path, text_enc, vis_enc, image_mode="none")
     zero_state = np.zeros(16, dtype=np.float32)
     node_instr, vis_parts = [], []
-    t0, inserted = time.perf_counter(), 0
+    insert_s, inserted = 0.0, 0
     while inserted < n_nodes:
         i = int(rng.integers(n_instr))
         n = int(min(rng.integers(50, 151), n_nodes - inserted))
@@ -60,13 +60,14 @@ def _build(path: Path, n_nodes: int, rng: np.random.Generator, nodes_per_instruc
         nodes = [NodeRecord(name, zero_state + k, None, 0.05 * k) for k in range(n)]
         rec = TrajectoryRecord(POLICIES[int(rng.integers(4))], name, "synthetic", nodes, bool(rng.random() < 0.7),
                                {"scene": f"scene{instr_scene[i]}"}, duration_s=0.05 * n)
+        t0 = time.perf_counter()
         store.add_trajectory(rec, text_embeddings={name: instr_emb[i]}, visual_embeddings=vis)
+        insert_s += time.perf_counter() - t0
         node_instr.append(np.full(n, i))
         vis_parts.append(vis)
         inserted += n
-    seconds = time.perf_counter() - t0
     return {"store": store, "instr_emb": instr_emb, "node_instr": np.concatenate(node_instr),
-            "vis": np.concatenate(vis_parts), "insert_s": seconds, "n_instr": n_instr}
+            "vis": np.concatenate(vis_parts), "insert_s": insert_s, "n_instr": n_instr}
 
 
 def _measure(n_nodes: int, n_queries: int, rng: np.random.Generator, workdir: Path) -> dict[str, Any]:
@@ -126,10 +127,10 @@ def run(quick: bool = False) -> BenchReport:
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
     big = rows[-1]
-    figures = {f"n{r['nodes']}": r for r in rows}
+    figures: dict[str, Any] = {f"n{r['nodes']}": r for r in rows}
     figures["max_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     notes = [
-        f"targets at 1e6 nodes: p50 <= 5 ms, recall@10 >= 0.95, <= 4 GB"
+        "targets at 1e6 nodes: p50 <= 5 ms, recall@10 >= 0.95, <= 4 GB"
         + ("" if quick else f"; measured p50 {big['p50_ms']:.2f} ms, recall@10 {big['recall_at_10']:.3f}, "
            f"cache {big['node_cache_mb']:.0f} MB + DB {big['db_mb']:.0f} MB on disk"),
         "latency excludes encoding the query (MiniLM ~3-12 ms per new sentence, cached per string)",

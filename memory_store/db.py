@@ -155,6 +155,15 @@ class MemoryStore:
         row = self._conn.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
         return None if row is None else row[0]
 
+    def get_meta(self, key: str) -> str | None:
+        """A free key/value note kept in the database (e.g. which seed plans were run)."""
+        with self._lock:
+            return self._meta(f"user:{key}")
+
+    def set_meta(self, key: str, value: str) -> None:
+        with self._write() as c:
+            c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES (?, ?)", (f"user:{key}", str(value)))
+
     def generation(self) -> str:
         """Changes whenever stored rows change other than by appending (re-embedding)."""
         return self._meta("generation") or ""
@@ -193,6 +202,7 @@ class MemoryStore:
 
     def _reembed(self, kind: str) -> None:
         """Re-encode every stored instruction (text) or stored image (visual) with the current encoder."""
+        updates: list[tuple[int | None, bytes | None, int]] = []
         if kind == "text":
             rows = self._conn.execute("SELECT id, text FROM instructions").fetchall()
             vecs = self.text_encoder.encode([r[1] for r in rows]) if rows else np.zeros((0, 1))
@@ -200,7 +210,6 @@ class MemoryStore:
             sql = "UPDATE instructions SET encoder_id = ?, embedding = ? WHERE id = ?"
         else:
             rows = self._conn.execute("SELECT id, image_png, image_path FROM nodes").fetchall()
-            updates = []
             for r in rows:
                 img = self._load_image(r[1], r[2])
                 vec = self.visual_encoder.encode([img])[0].tobytes() if img is not None else None
@@ -267,7 +276,7 @@ class MemoryStore:
                 (record.policy, record.instruction, record.skill, int(record.success), ctx["scene"],
                  ctx["objects"], ctx["perturbation"], json.dumps(record.context, sort_keys=True, default=str),
                  int(record.is_bridge), record.duration_s, n, now))
-            traj_id = int(cur.lastrowid)
+            traj_id = int(cur.lastrowid or 0)
             # The write lock is held, so node ids base+1 … base+n are ours: links can be set on insert.
             base = c.execute("SELECT COALESCE(MAX(id), 0) FROM nodes").fetchone()[0]
             rows = []
@@ -376,7 +385,8 @@ class MemoryStore:
     def list_trajectories(self, *, policy: str | None = None, skill: str | None = None,
                           success: bool | None = None, is_bridge: bool | None = None,
                           limit: int = 100) -> list[Trajectory]:
-        where, args = [], []
+        where: list[str] = []
+        args: list[Any] = []
         for col, val in (("policy", policy), ("skill", skill)):
             if val is not None:
                 where.append(f"t.{col} = ?")

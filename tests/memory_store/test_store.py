@@ -96,14 +96,14 @@ def test_mixing_encoder_versions_is_refused_unless_reembedding(tmp_path, text_en
     with pytest.raises(StoreError, match="Mixing encoder versions is refused"):
         MemoryStore(path, text_encoder, other)
 
-    class Halved:
+    class Negated:
         """A different visual encoder version that really encodes (the CNN, negated)."""
         kind, name, version, dim = "visual", "negated-cnn", "1", visual_encoder.dim
 
         def encode(self, items):
             return -visual_encoder.encode(items)
 
-    with MemoryStore(path, text_encoder, Halved(), reembed=True) as s:
+    with MemoryStore(path, text_encoder, Negated(), reembed=True) as s:
         _, nodes = s.get_trajectory(1)
         img = s.get_image(nodes[0].id)
         [hit] = s.retrieve("put the bowl on the plate", img, k_vis=1)

@@ -1,0 +1,111 @@
+"""Seeding the memory: real rollouts in LIBERO, so a fresh install has a useful memory bank.
+
+Two sources, both deterministic for a given seed:
+- recordings on disk (``$ROBOHARNESS_HOME/recordings/*.npz``, written by
+  :func:`memory_store.records.save_recording`), imported as they are;
+- rollouts run now: for each (task, subtask) of :data:`SEED_PLAN`, the privileged scripted expert
+  (demonstrations, what the learned policies are trained on) and every registered local policy that
+  accepts the subtask, from several LIBERO initial states, recorded through ``policies.runner`` with
+  an image every few steps. Success is LIBERO's own goal predicate; failures are stored too (they
+  are what the statistics and the Memory Bridge need to know).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from core.paths import data_home
+from memory_store.records import TrajectoryRecord, load_recording
+
+
+@dataclass(frozen=True)
+class SeedItem:
+    suite: str
+    task: str
+    skill: str
+    obj: str
+    target: str | None
+    instruction: str
+    max_steps: int
+
+
+SEED_PLAN: tuple[SeedItem, ...] = (
+    SeedItem("libero_goal", "put_the_bowl_on_the_plate", "pick_place_on", "akita_black_bowl_1", "plate_1",
+             "put the bowl on the plate", 300),
+    SeedItem("libero_goal", "open_the_middle_drawer_of_the_cabinet", "open", "wooden_cabinet_1_middle_region", None,
+             "open the middle drawer of the cabinet", 300),
+    SeedItem("libero_goal", "turn_on_the_stove", "turn_on", "flat_stove_1", None, "turn on the stove", 400),
+)
+SEED_POLICIES: tuple[str, ...] = ("tamp",)
+
+
+def recordings_dir() -> Path:
+    return data_home() / "recordings"
+
+
+def import_recordings(store: Any, folder: Path | None = None) -> int:
+    """Add every recording in ``folder`` not imported before (sorted by name: reproducible order).
+    Each file's sha256 is noted in the database, so importing twice adds nothing."""
+    n = 0
+    for path in sorted((folder or recordings_dir()).glob("*.npz")):
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        if store.get_meta(f"recording:{digest}") is not None:
+            continue
+        store.add_trajectory(load_recording(path))
+        store.set_meta(f"recording:{digest}", path.name)
+        n += 1
+    return n
+
+
+def plan_key(plan: Iterable[SeedItem], init_states: Iterable[int], policies: Iterable[str], seed: int) -> str:
+    return hashlib.sha256(repr((tuple(plan), tuple(init_states), tuple(policies), seed)).encode()).hexdigest()[:16]
+
+
+def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_states: Iterable[int] = (0, 1, 2),
+                      policies: Iterable[str] = SEED_POLICIES, include_expert: bool = True, seed: int = 0,
+                      image_every: int = 10, log: Callable[[str], None] = print) -> dict[str, int]:
+    """Run and record the seed rollouts; returns counts (stored, successes, skipped policies)."""
+    from policies.expert import PrivilegedExpert
+    from policies.registry import list_policies, load_policy
+    from policies.runner import run_policy
+    from sim.session import create_session
+    from sim.subtasks import Subtask
+    from sim.suites import get_task
+
+    available = set(list_policies())
+    wanted = [p for p in policies if p in available]
+    counts = {"stored": 0, "successes": 0, "out_of_competence": 0}
+    init_states = tuple(init_states)
+    for item in plan:
+        task = get_task(item.suite, item.task)
+        subtask = Subtask(item.skill, item.obj, item.target, item.instruction)
+        t0 = time.monotonic()
+        session = create_session(task, seed=seed, init_state=init_states[0])
+        try:
+            for k, init in enumerate(init_states):
+                names = (["privileged_expert"] if include_expert else []) + wanted
+                for name in names:
+                    session.reset(seed=seed + k, init_state=init)
+                    policy = PrivilegedExpert(session) if name == "privileged_expert" else load_policy(name)
+                    rollout = run_policy(session, policy, subtask, item.max_steps, record_images_every=image_every)
+                    if rollout.failure_reason == "out_of_competence" or rollout.trajectory is None:
+                        counts["out_of_competence"] += 1
+                        log(f"  {name:18s} {item.task} init {init}: not attempted ({rollout.message})")
+                        continue
+                    record: TrajectoryRecord = rollout.trajectory
+                    record.context.setdefault("source", "demonstration" if name == "privileged_expert" else "rollout")
+                    record.context["init_state"] = init
+                    store.add_trajectory(record)
+                    counts["stored"] += 1
+                    counts["successes"] += int(rollout.success)
+                    log(f"  {name:18s} {item.task} init {init}: {'success' if rollout.success else 'failure (' + str(rollout.failure_reason) + ': ' + rollout.message + ')'} "
+                        f"in {rollout.steps} steps ({len(record.nodes)} nodes)")
+        finally:
+            session.close()
+        log(f"{item.task}: {time.monotonic() - t0:.0f} s")
+    return counts
