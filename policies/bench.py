@@ -16,6 +16,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -57,8 +58,8 @@ EXPERT_CASES: tuple[SkillCase, ...] = (
 )
 
 
-def expert_rows(session, seeds: range, cases: tuple[SkillCase, ...] = EXPERT_CASES,
-                log: Callable[[dict], None] | None = None) -> list[dict]:
+def expert_rows(session: Any, seeds: range, cases: tuple[SkillCase, ...] = EXPERT_CASES,
+                log: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
     """One row per case: successes over ``seeds`` (LIBERO initial-state indices) of the expert.
     ``log`` gets each row as soon as its case is done (long sweeps on a shared machine)."""
     from policies.expert import PrivilegedExpert
@@ -66,7 +67,8 @@ def expert_rows(session, seeds: range, cases: tuple[SkillCase, ...] = EXPERT_CAS
 
     rows = []
     for case in cases:
-        ok, steps, reasons = 0, [], {}
+        ok, steps = 0, []
+        reasons: dict[str, int] = {}
         t0 = time.monotonic()
         for seed in seeds:
             session.reset(seed=seed, init_state=seed)

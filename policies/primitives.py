@@ -273,7 +273,7 @@ def pick_and_place(ctx: MotionContext, grasp: Pose, place_at: Pose,
     return True
 
 
-def pull_handle(ctx: MotionContext, handle: Pose, direction: Sequence[float], distance: float,
+def pull_handle(ctx: MotionContext, handle: Pose, direction: Sequence[float] | np.ndarray, distance: float,
                 *, standoff: float = 0.08, release: bool = True, speed: float = 0.6) -> Motion:
     """Grasp a handle bar with a horizontal grasp and pull it ``distance`` m along ``direction``.
 
@@ -296,7 +296,7 @@ def pull_handle(ctx: MotionContext, handle: Pose, direction: Sequence[float], di
     return ok
 
 
-def push_from(ctx: MotionContext, contact: Pose, direction: Sequence[float], distance: float,
+def push_from(ctx: MotionContext, contact: Pose, direction: Sequence[float] | np.ndarray, distance: float,
               *, standoff: float = 0.06, speed: float = 0.6, closed: bool = True) -> Motion:
     """Push a surface: come in ``standoff`` before ``contact`` (against ``direction``), push through.
 
@@ -314,7 +314,7 @@ def push_from(ctx: MotionContext, contact: Pose, direction: Sequence[float], dis
     return ok
 
 
-def rotate_grasped(ctx: MotionContext, axis_point: Sequence[float], angle: float, *,
+def rotate_grasped(ctx: MotionContext, axis_point: Sequence[float] | np.ndarray, angle: float, *,
                    step: float = 0.12, axis: str = "z") -> Motion:
     """Rotate the hand (holding a knob) by ``angle`` rad about a world axis through ``axis_point``.
 

@@ -69,7 +69,7 @@ def test_successful_rollout_is_recorded_for_memory_with_sparse_images(fresh):
     with_images = [n.extra["step"] for n in traj.nodes if n.image is not None]
     assert with_images == list(range(0, r.steps + 1, 25))
     assert traj.nodes[0].image.shape == (64, 64, 3) and traj.nodes[0].image.dtype == np.uint8
-    assert all(b.t >= a.t for a, b in zip(traj.nodes, traj.nodes[1:]))
+    assert all(b.t >= a.t for a, b in zip(traj.nodes, traj.nodes[1:], strict=False))
     assert traj.context["scene"] == "put_the_bowl_on_the_plate" and traj.context["perturbation"] == "none"
     assert seen and seen[0] == (10, 300) and all(t == 300 for _, t in seen)
 
