@@ -78,11 +78,48 @@ TEMPLATES = (
 )
 
 
+def inline_refs(schema: dict[str, Any]) -> dict[str, Any]:
+    """The schema with local ``#/$defs/...`` references replaced by their definitions.
+
+    Why: many agent clients handle ``$ref`` poorly or not at all, and validating a result against a
+    flat schema is cheaper for every client on every call. A recursive model keeps its reference.
+    """
+    defs = schema.get("$defs", {})
+
+    def walk(node: Any, seen: tuple[str, ...]) -> Any:
+        if isinstance(node, dict):
+            ref = node.get("$ref")
+            if isinstance(ref, str) and ref.startswith("#/$defs/"):
+                name = ref[len("#/$defs/"):]
+                if name in defs and name not in seen:
+                    merged = {**walk(defs[name], (*seen, name)), **{k: walk(v, seen) for k, v in node.items()
+                                                                    if k != "$ref"}}
+                    return merged
+                return node
+            return {k: walk(v, seen) for k, v in node.items() if k != "$defs"}
+        if isinstance(node, list):
+            return [walk(v, seen) for v in node]
+        return node
+
+    out = walk(schema, ())
+    if _has_ref(out):  # a recursive model: keep the definitions its references point to
+        out["$defs"] = defs
+    return out
+
+
+def _has_ref(node: Any) -> bool:
+    if isinstance(node, dict):
+        return "$ref" in node or any(_has_ref(v) for v in node.values())
+    if isinstance(node, list):
+        return any(_has_ref(v) for v in node)
+    return False
+
+
 def mcp_tool(t: Tool) -> MCPTool:
     a = t.annotations()
     return MCPTool(
-        name=t.name, title=a["title"], description=t.description, input_schema=t.input_schema(),
-        output_schema=t.output_schema(),
+        name=t.name, title=a["title"], description=t.description, input_schema=inline_refs(t.input_schema()),
+        output_schema=inline_refs(t.output_schema()),
         annotations=ToolAnnotations(title=a["title"], read_only_hint=a["readOnlyHint"],
                                     destructive_hint=a["destructiveHint"], idempotent_hint=a["idempotentHint"],
                                     open_world_hint=a["openWorldHint"]),
@@ -127,7 +164,7 @@ class RoboHarnessMCP(MCPServer):
         self.registry = registry
         self.context = context
         self._tools = [mcp_tool(t) for t in registry]
-        self._schemas = {t.name: t.input_schema() for t in registry}
+        self._schemas = {t.name: dict(m.input_schema) for t, m in zip(registry, self._tools, strict=True)}
         # Only results whose schema can hold a ResourceRef are walked for resource links.
         self._has_links = {t.name: "ResourceRef" in t.output_schema().get("$defs", {}) for t in registry}
         self._subscribers: dict[str, weakref.WeakSet[Any]] = {}

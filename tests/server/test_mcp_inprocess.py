@@ -105,3 +105,16 @@ def test_subscribers_hear_about_session_status_changes(server):
                 assert getattr(event, "uri", None) == uri
 
     anyio.run(main)
+
+
+def test_listed_schemas_are_self_contained():
+    from server.mcp_app import inline_refs
+
+    schema = {"type": "object", "properties": {"p": {"$ref": "#/$defs/P", "description": "outer"}},
+              "$defs": {"P": {"type": "object", "properties": {"x": {"type": "integer"}}}}}
+    flat = inline_refs(schema)
+    assert flat == {"type": "object", "properties": {"p": {"type": "object", "description": "outer",
+                                                           "properties": {"x": {"type": "integer"}}}}}
+    recursive = {"$ref": "#/$defs/N", "$defs": {"N": {"type": "object", "properties": {"next": {"$ref": "#/$defs/N"}}}}}
+    kept = inline_refs(recursive)
+    assert kept["properties"]["next"] == {"$ref": "#/$defs/N"} and "N" in kept["$defs"]
