@@ -100,6 +100,10 @@ class StartSessionInput(BaseModel):
     init_state: int | None = Field(default=None, ge=0, le=10_000,
                                    description="index of a fixed initial state of the task (None = seeded)")
     perturbation: PerturbationInput | None = Field(default=None, description="optional perturbation of the scene")
+    record: bool = Field(default=False, description="film the episode: every step is recorded and a frame "
+                                                    "rendered every record_every steps; end_session returns the video")
+    record_every: int = Field(default=2, ge=1, le=100, description="steps between recorded frames")
+    record_size: int = Field(default=128, ge=32, le=512, description="recorded frame size in pixels (square)")
 
 
 class StartSessionResult(BaseModel):
@@ -120,8 +124,9 @@ def start_session(inp: StartSessionInput, ctx: ToolContext) -> StartSessionResul
     session_id. A LIBERO scene takes several seconds to build. The server holds a limited number of
     live sessions: end sessions you no longer need with end_session."""
     pert = Perturbation(inp.perturbation.category, inp.perturbation.severity) if inp.perturbation else None
+    record = {"every": inp.record_every, "size": inp.record_size} if inp.record else None
     live = _sessions(ctx).create(inp.suite, inp.task, seed=inp.seed, init_state=inp.init_state, perturbation=pert,
-                                 instruction=inp.instruction)
+                                 instruction=inp.instruction, record=record)
     return StartSessionResult(session_id=live.session_id, suite=live.task.suite, task=live.task.name,
                               instruction=live.instruction, seed=live.seed, init_state=live.init_state,
                               perturbation=inp.perturbation, objects=list(live.sim.object_names()),
@@ -262,13 +267,33 @@ class EndSessionResult(BaseModel):
     session_id: str = Field(description="the session ended")
     steps: int = Field(ge=0, description="control steps taken through tools during the session")
     frames_stored: int = Field(ge=0, description="frames stored as resources (they stay readable)")
+    video_uri: str | None = Field(default=None, description="MP4 of the episode, if it was started with record")
+    states_uri: str | None = Field(default=None, description="per-step robot states (npz), if recorded")
 
 
 @tool("end_session", "session", SessionInput, EndSessionResult, destructive=True, idempotent=False)
 def end_session(inp: SessionInput, ctx: ToolContext) -> EndSessionResult:
-    """End an episode session and free its simulator. Its id becomes invalid; stored frames stay readable."""
-    live: LiveSession = _sessions(ctx).close(inp.session_id)
-    return EndSessionResult(session_id=live.session_id, steps=live.steps, frames_stored=live.frames)
+    """End an episode session and free its simulator. Its id becomes invalid; stored frames stay readable.
+    A recorded session's video and robot-state trajectory become resources (video_uri, states_uri)."""
+    import tempfile
+    from pathlib import Path
+
+    sessions = _sessions(ctx)
+    video_uri = states_uri = None
+    with sessions.use(inp.session_id, "end_session") as live:
+        save = getattr(live.sim, "save", None)
+        if callable(save) and getattr(live.sim, "recorder", None) is not None and live.sim.recorder.frames:
+            resources = ctx.service("resources")
+            with tempfile.TemporaryDirectory() as tmp:
+                files = save(Path(tmp))
+                video_uri = resources.put_file(f"sessions/{inp.session_id}/video.mp4", Path(files["video"]),
+                                               "video/mp4", "the episode, as filmed").uri
+                states_uri = resources.put_file(f"sessions/{inp.session_id}/trajectories/states.npz",
+                                                Path(files["states"]), "application/octet-stream",
+                                                "per-step robot states and actions").uri
+    live = sessions.close(inp.session_id)
+    return EndSessionResult(session_id=live.session_id, steps=live.steps, frames_stored=live.frames,
+                            video_uri=video_uri, states_uri=states_uri)
 
 
 def session_status(mgr: SessionManager, session_id: str) -> dict[str, Any]:

@@ -160,7 +160,7 @@ class SessionManager:
 
     def create(self, suite: str, task: str | int, *, seed: int = 0, init_state: int | None = None,
                perturbation: Perturbation | None = None, instruction: str | None = None,
-               session_id: str | None = None) -> LiveSession:
+               session_id: str | None = None, record: dict[str, int] | None = None) -> LiveSession:
         if perturbation is not None and perturbation.category not in PERTURBATION_CATEGORIES:
             raise InvalidInput(f"unknown perturbation category {perturbation.category!r}; one of "
                                f"{PERTURBATION_CATEGORIES}", field="perturbation.category")
@@ -184,6 +184,14 @@ class SessionManager:
             self._reserved += 1
         try:
             sim = self._backend(suite).create(spec, seed, init_state, perturbation, sid)
+            if record:
+                from sim.recorded import RecordedSession
+
+                try:
+                    sim = RecordedSession(sim, every=record.get("every", 2), size=record.get("size", 128))
+                except BaseException:
+                    sim.close()
+                    raise
         finally:
             with self._lock:
                 self._reserved -= 1
