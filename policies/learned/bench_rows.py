@@ -136,6 +136,15 @@ def shipped_rows(policies: tuple[str, ...] = LEARNED_POLICIES) -> list[dict[str,
     return rows
 
 
+def store_row(name: str, row: dict[str, Any], seed: int) -> None:
+    """Add (or replace) one measured row in policies/weights/NAME.eval.json."""
+    path = eval_path(name)
+    key = (row["skill"], row["object"], row.get("target"), row["scene"], row["condition"])
+    old = json.loads(path.read_text())["rows"] if path.exists() else []
+    keep = [r for r in old if (r["skill"], r["object"], r.get("target"), r["scene"], r["condition"]) != key]
+    path.write_text(json.dumps({"policy": name, "seed": seed, "rows": keep + [row]}, indent=1))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--policy", action="append", choices=LEARNED_POLICIES)
@@ -155,13 +164,8 @@ def main(argv: list[str] | None = None) -> int:
             cases = [c for c in cases if c.label in want]
         if args.n is not None:
             cases = [EvalCase(c.spec, c.condition, c.severity, c.label, n=args.n) for c in cases]
-        rows = evaluate_cases(_factory(name), cases, n=10, seed=args.seed, max_steps=args.max_steps)
-        if args.store:
-            path = eval_path(name)
-            old = json.loads(path.read_text())["rows"] if path.exists() else []
-            keep = [r for r in old if (r["skill"], r["object"], r["scene"], r["condition"]) not in
-                    {(q["skill"], q["object"], q["scene"], q["condition"]) for q in rows}]
-            path.write_text(json.dumps({"policy": name, "seed": args.seed, "rows": keep + rows}, indent=1))
+        rows = evaluate_cases(_factory(name), cases, n=10, seed=args.seed, max_steps=args.max_steps,
+                              on_row=(lambda r, name=name: store_row(name, r, args.seed)) if args.store else None)
         for r in rows:
             print(json.dumps({k: r[k] for k in ("policy", "skill", "object", "scene", "condition",
                                                 "distribution", "successes", "episodes")}))

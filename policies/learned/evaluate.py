@@ -52,6 +52,7 @@ def rollout(session: Any, policy: Any, spec: DemoSpec, *, seed: int, init_state:
 
 def evaluate_cases(policy_factory: Callable[[], Any], cases: Sequence[EvalCase], *, n: int = 10,
                    seed: int = 1000, log: Callable[[str], None] = print, max_steps: int | None = None,
+                   on_row: Callable[[dict[str, Any]], None] | None = None,
                    session_factory: Callable[..., Any] | None = None) -> list[dict[str, Any]]:
     """Run ``n`` episodes per case, one session per (scene, condition), and return one row per case."""
     from sim.suites import get_task
@@ -92,11 +93,14 @@ def evaluate_cases(policy_factory: Callable[[], Any], cases: Sequence[EvalCase],
                     "success_rate": succ / n_case,
                     "mean_steps_success": float(np.mean(steps)) if steps else None,
                     "seeds": [seed + i for i in range(n_case)],
+                    "episode_success": [bool(r["success"]) for r in results],
                     "failure_reasons": sorted({r["reason"] for r in results if r["reason"]}),
                     "clipped_actions": int(sum(r["clipped"] for r in results)),
                     "step_budget": max_steps or getattr(policy, "horizon", 400),
                 }
                 rows.append(row)
+                if on_row is not None:  # e.g. store it now: a long measurement keeps what it has done
+                    on_row(row)
                 log(f"[eval] {policy.name} {case.spec.key} [{row['condition']}, {case.label}]: "
                     f"{succ}/{n_case} ({time.monotonic() - t0:.0f}s)")
         finally:

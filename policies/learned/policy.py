@@ -29,8 +29,13 @@ class LearnedBCPolicy:
 
     def __init__(self, weights: str | Path | None = None, name: str | None = None,
                  ensemble_decay: float = 0.5) -> None:
+        import torch
+
         from policies.learned.model import load_weights
 
+        # One intra-op thread: a 200k-parameter MLP gains nothing from more, and on a loaded machine
+        # torch's spinning worker threads made one forward pass ~30x slower (175 ms vs 5 ms, measured).
+        torch.set_num_threads(1)
         if name is not None:
             self.name = name
         path = Path(weights) if weights is not None else WEIGHTS_DIR / f"{self.name}.pt"
