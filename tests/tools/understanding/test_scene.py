@@ -14,9 +14,9 @@ def _p(name: str, x: float, y: float, z: float = 0.90) -> tuple[str, ObjectPose]
 
 def _three_bowls_scene():
     perception = dict([
-        _p("akita_black_bowl_1", 0.0, 0.20), _p("akita_black_bowl_2", 0.0, 0.0), _p("akita_black_bowl_3", 0.01, -0.20),
-        _p("plate_1", 0.15, 0.10, 0.89), _p("plate_2", 0.15, -0.10, 0.89),
-        _p("cream_cheese_1", 0.151, -0.099, 0.92), _p("wooden_cabinet_1", 0.3, 0.3, 0.95),
+        _p("akita_black_bowl_1", 0.0, -0.20), _p("akita_black_bowl_2", 0.0, 0.0), _p("akita_black_bowl_3", 0.01, 0.20),
+        _p("plate_1", 0.15, -0.10, 0.89), _p("plate_2", 0.15, 0.10, 0.89),
+        _p("cream_cheese_1", 0.151, 0.099, 0.92), _p("wooden_cabinet_1", 0.3, 0.3, 0.95),
     ])
     articulation = {"wooden_cabinet_1_top_level": -0.15, "wooden_cabinet_1_middle_level": 0.0,
                     "wooden_cabinet_1_bottom_level": -0.03, "flat_stove_1_button": 0.7}
@@ -27,7 +27,7 @@ def test_category_and_ordinal_labels_from_robot_view() -> None:
     assert category_of("akita_black_bowl_12") == "akita_black_bowl"
     scene = _three_bowls_scene()
     o = scene.objects
-    assert o["akita_black_bowl_1"].lateral == "left"  # +y is the robot's left
+    assert o["akita_black_bowl_1"].lateral == "left"  # -y is left in LIBERO's convention
     assert o["akita_black_bowl_2"].lateral == "middle"
     assert o["akita_black_bowl_3"].lateral == "right"
     assert o["plate_1"].lateral == "left" and o["plate_2"].lateral == "right"
