@@ -46,8 +46,11 @@ START_FACTS: dict[str, tuple[str, ...]] = {
 }
 FAST_CLASSES = ("lh06_open_drawer_retrieve", "lh09_side_center_bowls", "lh10_swap_bowl_popcorn")
 HOLD = np.array([0, 0, 0, 0, 0, 0, -1.0])  # OSC delta 0: the arm holds its pose, gripper open
-# Panda reach from LIBERO's base at (-0.66, 0, 0.912): keep every object where policies can act.
-REACH_X, REACH_Y = (-0.30, 0.20), 0.33
+# Panda reach from LIBERO's base at (-0.66, 0, 0.912), measured by driving the grip site (gripper
+# vertical) 2 cm above objects: beyond about 0.755 m horizontally joint 4 hits its limit (arm
+# straight). Every object region stays inside that, and not so close that the arm must fold.
+BASE_XY = np.array([-0.66, 0.0])
+REACH_MAX, REACH_MIN = 0.755, 0.30
 
 
 # ----------------------------------------------------------------------------------------------
@@ -112,8 +115,9 @@ def test_every_movable_object_is_sampled_from_a_region_with_extent() -> None:
                 for x0, y0, x1, y1 in regions[where]["ranges"]:
                     if name in objects:
                         assert min(x1 - x0, y1 - y0) >= 0.04 - 1e-9, (t.name, name)
-                        assert REACH_X[0] <= x0 and x1 <= REACH_X[1], (t.name, name)
-                        assert max(abs(y0), abs(y1)) <= REACH_Y, (t.name, name)
+                        corners = np.array([(x, y) for x in (x0, x1) for y in (y0, y1)]) - BASE_XY
+                        reach = np.linalg.norm(corners, axis=1)
+                        assert REACH_MIN <= reach.min() and reach.max() <= REACH_MAX, (t.name, name, reach)
             else:
                 assert name in objects, (t.name, name)
         assert objects | fixtures - {"kitchen_table"} == placed, t.name
@@ -227,7 +231,7 @@ def _check_referring_expressions(name: str, env: Any) -> None:
         assert ys[0] + 0.12 < ys[1] < ys[2] - 0.12, ys
     elif name == "lh09_side_center_bowls":
         side, center = _xy(env, "akita_black_bowl_1"), _xy(env, "akita_black_bowl_2")
-        assert np.linalg.norm(center - [-0.04, 0.0]) < 0.05
+        assert np.linalg.norm(center - [-0.09, 0.0]) < 0.05
         assert abs(side[1]) > abs(center[1]) + 0.15
     elif name == "lh10_swap_bowl_popcorn":
         assert _xy(env, "akita_black_bowl_1")[1] + 0.2 < _xy(env, "akita_black_bowl_2")[1]
