@@ -43,22 +43,39 @@ def grasp_pose(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray, t
     return P.top_down_pose(np.asarray(position, float) + off, _wrap_half_pi(yaw))
 
 
-Obstacle = tuple[np.ndarray, float, float]  # perceived centre, xy radius, top z
+@dataclass(frozen=True)
+class Obstacle:
+    """Something the hand must not sweep into: a disc (``half_size`` None) or a yawed box in xy,
+    reaching up to ``top`` (world z)."""
+
+    centre: np.ndarray
+    radius: float
+    top: float
+    half_size: tuple[float, float] | None = None
+    yaw: float = 0.0
+
+    def distance(self, p: np.ndarray) -> float:
+        d = np.asarray(p, float)[:2] - np.asarray(self.centre, float)[:2]
+        if self.half_size is None:
+            return float(np.linalg.norm(d)) - self.radius
+        c, s = np.cos(-self.yaw), np.sin(-self.yaw)
+        local = np.abs(np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])) - np.asarray(self.half_size)
+        outside = float(np.linalg.norm(np.maximum(local, 0.0)))
+        return outside if outside > 0 else float(np.max(local))
 
 
 def hand_clearance(grasp: P.Pose, obstacles: Sequence[Obstacle], hand: HandModel) -> float:
-    """Smallest xy gap between the hand's footprint (a segment along the finger axis) and the
-    obstacles that reach up to the hand (lower ones pass under it)."""
+    """Smallest xy gap between the hand's footprint (a segment along the finger axis, sampled) and
+    the obstacles that reach up to the hand (lower ones pass under it)."""
     axis = grasp.rotation.apply([1.0, 0.0, 0.0])[:2]  # fingers separate along the site x axis
     axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
     c = np.asarray(grasp.pos, float)[:2]
+    points = [c + t * axis for t in np.linspace(-hand.half_span, hand.half_span, 15)]
     gap = np.inf
-    for centre, radius, top in obstacles:
-        if top < float(grasp.pos[2]) + hand.pass_over:
+    for ob in obstacles:
+        if ob.top < float(grasp.pos[2]) + hand.pass_over:
             continue
-        d = np.asarray(centre, float)[:2] - c
-        t = float(np.clip(d @ axis, -hand.half_span, hand.half_span))
-        gap = min(gap, float(np.linalg.norm(d - t * axis)) - radius - hand.half_width)
+        gap = min(gap, min(ob.distance(q) for q in points) - hand.half_width)
     return float(gap)
 
 
@@ -150,6 +167,15 @@ class PlanGrounder:
         self.log.events.append(f"grasp {obj} at {np.round(grasp.pos, 3).tolist()} (hand clearance {gap:.3f} m)")
         clearance = P.Clearance(approach=spec.grasp.approach_height, lift=spec.grasp.lift_height,
                                 safe_z=self.clearance.safe_z, release=self.clearance.release)
+        if ctx.eef.pos[2] < clearance.safe_z - 0.03:
+            # Leave wherever the hand is (perhaps in front of a drawer another policy just opened)
+            # straight up first: a sideways move at that height is what pushes fixtures around.
+            yield from P.lift_to(ctx, clearance.safe_z)
+        # Cross to above the grasp at the safe height and turn the wrist there: the hand's 21 cm
+        # span sweeping low is what knocks objects and pushes open drawers shut. Then descend.
+        high = max(clearance.safe_z, float(ctx.eef.pos[2]))
+        yield from P.move_to(ctx, P.Pose(np.array([grasp.pos[0], grasp.pos[1], high]), grasp.quat),
+                             pos_tol=0.015, rot_tol=0.1, max_steps=160)
         held = yield from P.approach_and_grasp(ctx, grasp, clearance)
         if not held:
             self.log.reason = f"grasp of {obj} closed on nothing (perceived at {np.round(pose.position, 3).tolist()})"
@@ -175,7 +201,7 @@ class PlanGrounder:
 
     def _obstacles(self, ctx: P.MotionContext, obj: str) -> list[Obstacle]:
         """Every other perceived object as a disc with a top (known types: their size; unknown: the
-        hand model's conservative default, tall)."""
+        hand model's conservative default, tall), and every open drawer as a box."""
         out = []
         for name, pose in ctx.obs.perception.items():
             if name == obj or self.table.fixture_type(name):
@@ -184,9 +210,16 @@ class PlanGrounder:
             p = np.asarray(pose.position, float)
             if otype:
                 spec = self.table.objects[otype]
-                out.append((p, spec.footprint_radius, float(p[2]) + spec.height))
+                out.append(Obstacle(p, spec.footprint_radius, float(p[2]) + spec.height))
             else:
-                out.append((p, self.table.hand.unknown_radius, float(p[2]) + self.table.hand.unknown_height))
+                out.append(Obstacle(p, self.table.hand.unknown_radius, float(p[2]) + self.table.hand.unknown_height))
+        # An open drawer sticks out of its cabinet into the workspace: its box is an obstacle.
+        scene = self._scene(ctx)
+        for ref in scene.regions.values():
+            if ref.spec.joint is not None and ("is-open", ref.name) in scene.facts:
+                margin = self.table.hand.drawer_margin
+                out.append(Obstacle(ref.centre, 0.0, float(ref.centre[2]) + self.table.hand.drawer_wall,
+                                    (ref.spec.half_size[0] + margin, ref.spec.half_size[1] + margin), ref.yaw))
         return out
 
     def _place(self, ctx: P.MotionContext, step: PlanStep) -> P.Motion:

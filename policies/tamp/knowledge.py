@@ -76,6 +76,8 @@ class HandModel(BaseModel):
     unknown_height: float = Field(0.30, gt=0.0, description="assumed height of objects outside the set, m")
     reach_x: tuple[float, float] = Field((-0.40, 0.05), description="world-x range of comfortable top-down reach, m")
     reach_y: float = Field(0.35, gt=0.0, description="|world y| limit of comfortable reach, m")
+    drawer_margin: float = Field(0.02, ge=0.0, description="an open drawer's walls beyond its interior, m")
+    drawer_wall: float = Field(0.06, gt=0.0, description="an open drawer's wall top above its interior floor, m")
     pass_over: float = Field(0.02, description="obstacles whose top is below grasp z + this pass under the hand, m")
 
 
