@@ -21,8 +21,8 @@ def run_demo(task: str | None = None, seed: int = 0, out_dir: str = "runs/demo",
 
     def progress(tool: str, done: float, total: float | None, message: str | None) -> None:
         now = time.perf_counter()
-        if now - last["t"] < 2.0 and not (total and done >= total):
-            return  # one line every two seconds is enough on a terminal
+        if now - last["t"] < 5.0 and not (total and done >= total):
+            return  # one line every five seconds is enough on a terminal
         last["t"] = now
         frac = f"{done:.0f}/{total:.0f}" if total else f"{done:.0f}"
         print(f"           {tool}: {frac} {message or ''}", flush=True)

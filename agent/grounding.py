@@ -58,6 +58,11 @@ class GroundingError(ValueError):
     """A phrase matches nothing in the scene (or too little); the message says which."""
 
 
+def _is_a(category: str, wanted: str | None) -> bool:
+    """'akita_black_bowl' is a 'bowl' (a generic head noun) and an 'akita_black_bowl'."""
+    return wanted is not None and (category == wanted or category.endswith("_" + wanted))
+
+
 def category_of(name: str) -> str:
     head, _, tail = name.rpartition("_")
     return head if tail.isdigit() else name
@@ -98,7 +103,7 @@ class Grounder:
             return [np_.name]
         if np_.part is not None:
             return [self.part(np_)]
-        cands = [o for o in self.scene.objects.values() if o.category == np_.category]
+        cands = [o for o in self.scene.objects.values() if _is_a(o.category, np_.category)]
         if not cands and np_.category:
             word = np_.category.split("_")[-1]
             cands = [o for o in self.scene.objects.values() if word in o.category.split("_")]
@@ -154,7 +159,7 @@ class Grounder:
         if where.part is not None:
             place = {self.part(where)}
         else:
-            owners = {o.name for o in self.scene.objects.values() if o.category == where.category}
+            owners = {o.name for o in self.scene.objects.values() if _is_a(o.category, where.category)}
             place = owners | {r.name for r in self.scene.regions.values() if r.owner in owners}
         if rel == "on":
             return [o for o in cands if o.on in place]
@@ -230,7 +235,7 @@ def ground(steps: list[Step], scene: Scene) -> list[GroundedStep]:
         for obj in movers:
             skill, target = g.destination(step.relation, step.dest, obj)
             if (previous is not None and target in scene.objects and category_of(obj) in STACKABLE
-                    and category_of(previous) == category_of(obj)):
+                    and category_of(previous) in STACKABLE):
                 target = previous  # two bowls do not both fit flat on one plate: stack the second
             previous = obj
             if target in g.drawer_state and g.drawer_state[target] != "open":
@@ -278,6 +283,6 @@ def scene_from_description(desc: dict[str, Any]) -> Scene:
     regions: dict[str, Region] = {}
     for r in desc.get("regions", []):
         kind, level = region_kind(r["name"])
-        regions[r["name"]] = Region(r["name"], r.get("owner", ""), r.get("kind", kind), r.get("level", level),
+        regions[r["name"]] = Region(r["name"], r.get("owner") or "", r.get("kind") or kind, r.get("level") or level,
                                     r.get("state"), np.asarray(r["position"]) if r.get("position") else None)
     return Scene(objects, regions, {k: v for k, v in desc.get("articulated", {}).items()})

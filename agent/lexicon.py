@@ -11,7 +11,7 @@ NOUNS: dict[str, str] = {
     "akita black bowl": "akita_black_bowl",
     "black bowl": "akita_black_bowl",
     "white bowl": "white_bowl",
-    "bowl": "akita_black_bowl",
+    "bowl": "bowl",  # any bowl: grounding matches every category whose head noun is bowl
     "plate": "plate",
     "dish": "plate",
     "flat stove": "flat_stove",

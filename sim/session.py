@@ -230,6 +230,18 @@ class LiberoSession:
         """Named regions/sites usable as predicate targets (e.g. wooden_cabinet_1_top_region)."""
         return list(self._env.object_sites_dict)
 
+    def region_positions(self) -> dict[str, np.ndarray]:
+        """Where each named region is (its site centre, world frame): the scene's map of named places,
+        as a semantic map would give it — table zones, drawer interiors, fixture tops."""
+        self._check_open()
+        out = {}
+        for name in self._env.object_sites_dict:
+            try:
+                out[name] = self._data.site_xpos[self._model.site(name).id].copy()
+            except KeyError:  # a region LIBERO names but MuJoCo compiled away
+                continue
+        return out
+
     def ground_truth(self) -> dict[str, Any]:
         """Privileged simulator state for the scripted expert and tests only — no tool returns it.
 

@@ -121,9 +121,39 @@ def _label(values: np.ndarray, tol: float, names: tuple[str, str, str]) -> list[
     return out
 
 
+# Named places an object can rest on or in, by region-name suffix: (kind, xy radius, z range above/below the site).
+_SURFACES = (("_top_side", 0.11, (-0.01, 0.12)), ("_cook_region", 0.09, (-0.03, 0.12)))
+_INTERIORS = (("_heating_region", 0.12, (-0.08, 0.10)), ("_contain_region", 0.10, (-0.05, 0.10)))
+
+
+def _region_relations(objects: dict[str, SceneObject], fixtures: set[str], places: Mapping[str, Any],
+                      relations: list[tuple[str, str, str]]) -> None:
+    """Support by named regions (a fixture's top, a burner, a drawer, a tray) from region positions:
+    a bowl on top of the cabinet is 'on wooden_cabinet_1_top_side', a bowl in the open drawer
+    'inside wooden_cabinet_1_top_region'. Object-on-object relations found before are kept."""
+    for o in objects.values():
+        if o.name in fixtures:
+            continue
+        for name, where in places.items():
+            p = np.asarray(where, float)
+            dxy = float(np.linalg.norm(o.position[:2] - p[:2]))
+            dz = float(o.position[2] - p[2])
+            drawer = any(name.endswith(f"_{lvl}_region") for lvl in ("top", "middle", "bottom")) and "cabinet" in name
+            if o.inside is None and (drawer and dxy < 0.09 and -0.06 < dz < 0.06
+                                     or any(name.endswith(sfx) and dxy < r and lo < dz < hi
+                                            for sfx, r, (lo, hi) in _INTERIORS)):
+                o.inside = name
+                relations.append((o.name, "in", name))
+            elif o.on is None and o.inside is None and any(name.endswith(sfx) and dxy < r and lo < dz < hi
+                                                           for sfx, r, (lo, hi) in _SURFACES):
+                o.on = name
+                relations.append((o.name, "on", name))
+
+
 def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[str, float] | None = None,
                    region_names: Iterable[str] = (), *, middle_tolerance: float = 0.03,
-                   open_threshold: float = 0.06) -> SceneDescription:
+                   open_threshold: float = 0.06,
+                   region_positions: Mapping[str, Any] | None = None) -> SceneDescription:
     """Objects with poses, per-category ordinal labels, on/in support relations, articulated parts."""
     if not perception:
         raise InvalidInput("perception reported no objects: nothing to describe", field="session_id")
@@ -169,14 +199,19 @@ def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[s
                     relations.append((a.name, "left_of", b.name))
                 if b.position[0] - a.position[0] > middle_tolerance:
                     relations.append((a.name, "in_front_of", b.name))
+    if region_positions:
+        _region_relations(objects, fixtures, region_positions, relations)
     regions: list[dict[str, Any]] = []
     art_regions = {a.region: a for a in arts if a.region}
     for r in sorted(set(region_names) | set(art_regions)):
         a = art_regions.get(r)
         owner = a.owner if a else next((f for f in fixtures | set(objects) if r.startswith(f + "_")), "")
+        if region_positions and r in region_positions:
+            position = [round(float(v), 4) for v in region_positions[r]]
+        else:
+            position = [round(float(v), 4) for v in objects[owner].position] if owner in objects else None
         regions.append({"name": r, "owner": owner, "kind": a.kind if a else None, "level": a.level if a else None,
-                        "state": a.state if a else None,
-                        "position": [round(float(v), 4) for v in objects[owner].position] if owner in objects else None})
+                        "state": a.state if a else None, "position": position})
     return SceneDescription(objects, arts, regions, relations)
 
 

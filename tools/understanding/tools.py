@@ -301,7 +301,8 @@ def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResul
     with ctx.service("sessions").use(inp.session_id, "describe_scene") as live:
         obs = live.sim.observe()
         regions = live.sim.region_names() if hasattr(live.sim, "region_names") else []
-    desc = sc.describe_scene(obs.perception, obs.articulation, regions,
+        places = live.sim.region_positions() if hasattr(live.sim, "region_positions") else None
+    desc = sc.describe_scene(obs.perception, obs.articulation, regions, region_positions=places,
                              middle_tolerance=float(params.get("understanding.scene.middle_tolerance")),
                              open_threshold=float(params.get("understanding.scene.open_threshold")))
     articulated = {(a.region or a.owner): a.state for a in desc.articulated}
