@@ -170,16 +170,31 @@ def load_card(path: Path | str) -> PolicyCard:
 class CardRepository:
     """The cards of a folder, validated, with versioned and reversible updates."""
 
-    def __init__(self, directory: Path = POLICY_CARDS_DIR, history_dir: Path | None = None):
+    def __init__(self, directory: Path = POLICY_CARDS_DIR, history_dir: Path | None = None,
+                 evolved_dir: Path | None = None):
         self.directory = Path(directory)
         self.history_dir = Path(history_dir) if history_dir else data_home() / "card_history"
+        # Where changed cards are written. The shipped cards (a git-tracked folder) stay as released;
+        # a card that evolution revised is read from here instead. None = write in place.
+        self.evolved_dir = Path(evolved_dir) if evolved_dir else None
         self._lock = threading.Lock()
 
     def _path(self, name: str) -> Path:
-        return self.directory / f"{validate_name(name, 'name')}.md"
+        stem = f"{validate_name(name, 'name')}.md"
+        if self.evolved_dir is not None and (self.evolved_dir / stem).is_file():
+            return self.evolved_dir / stem
+        return self.directory / stem
+
+    def _write_path(self, name: str) -> Path:
+        stem = f"{validate_name(name, 'name')}.md"
+        if self.evolved_dir is None:
+            return self.directory / stem
+        self.evolved_dir.mkdir(parents=True, exist_ok=True)
+        return self.evolved_dir / stem
 
     def names(self) -> list[str]:
-        return sorted(p.stem for p in self.directory.glob("*.md") if not p.name.startswith((".", "_")))
+        folders = [self.directory] + ([self.evolved_dir] if self.evolved_dir and self.evolved_dir.is_dir() else [])
+        return sorted({p.stem for d in folders for p in d.glob("*.md") if not p.name.startswith((".", "_"))})
 
     def all(self) -> list[PolicyCard]:
         """Every card, each validated (the first bad one raises, naming its file)."""
@@ -206,6 +221,7 @@ class CardRepository:
                 raise _validation_error(exc, str(path)) from None
             if current is not None:
                 self._archive(current, reason, superseded_by=version)
+            path = self._write_path(card.name)
             tmp = path.with_suffix(".md.tmp")
             tmp.write_text(new.to_markdown(), encoding="utf-8")
             tmp.replace(path)
@@ -238,5 +254,6 @@ class CardRepository:
 
 
 def open_default_cards() -> CardRepository:
-    """Zero-argument factory named in server.services.EXTERNAL_SERVICES (the 'cards' service)."""
-    return CardRepository()
+    """Zero-argument factory named in server.services.EXTERNAL_SERVICES (the 'cards' service).
+    Revised cards go to $ROBOHARNESS_HOME/cards, never into the shipped policy_cards/ folder."""
+    return CardRepository(evolved_dir=data_home() / "cards")
