@@ -131,7 +131,10 @@ class MemoryStore:
     # ---- lifecycle -------------------------------------------------------------------------
     def close(self) -> None:
         with self._lock:
-            self._conn.close()
+            try:
+                self.text_index.flush()
+            finally:
+                self._conn.close()
 
     def __enter__(self) -> MemoryStore:
         return self

@@ -5,7 +5,8 @@
   ``<db>.text.faiss`` plus a JSON sidecar holding a high-water mark (largest id indexed), the row
   count and the encoder identity. Instructions are append-only, so on open the index is verified
   against the database and caught up (ids above the mark) or rebuilt (anything inconsistent). It is
-  saved only after the database commits, so after a crash it can lag the database, never lead it.
+  saved only after the database commits (at most every few seconds, and on close), so after a crash
+  it can lag the database, never lead it.
 - :class:`NodeCache`: the visual stage's arrays (node id, instruction id, policy, success, visual
   embedding) grouped by instruction, loaded from the database and extended by node-id high-water
   mark before each search, so writes from other processes are seen.
@@ -19,12 +20,14 @@ import json
 import os
 import sqlite3
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 HNSW_THRESHOLD = 50_000
+SAVE_EVERY_S = 5.0
 
 
 _faiss_ready = False
@@ -53,6 +56,8 @@ class InstructionIndex:
         self.generation = ""
         self._index: Any = None
         self.rebuilt = False  # whether the last sync rebuilt from scratch (for tests and the CLI)
+        self._dirty = False
+        self._saved_at = 0.0
         self._lock = threading.Lock()
 
     def _new(self, n_expected: int) -> Any:
@@ -82,6 +87,15 @@ class InstructionIndex:
                 rows = conn.execute("SELECT id, embedding FROM instructions WHERE id > ? ORDER BY id",
                                     (self.hwm,)).fetchall()
                 self._add(rows)
+                self._dirty = True
+            # Saving is throttled (the file is rewritten whole): a lagging file is caught up on open.
+            if self._dirty and (self.rebuilt or time.monotonic() - self._saved_at > SAVE_EVERY_S):
+                self._save()
+
+    def flush(self) -> None:
+        """Write the index files now if they lag the in-memory index (MemoryStore.close calls it)."""
+        with self._lock:
+            if self._dirty and self._index is not None:
                 self._save()
 
     def _add(self, rows: list[tuple[int, bytes]]) -> None:
@@ -123,6 +137,8 @@ class InstructionIndex:
         tmp_meta = self.sidecar.with_name(self.sidecar.name + f".tmp{os.getpid()}")
         tmp_meta.write_text(json.dumps(meta))
         os.replace(tmp_meta, self.sidecar)
+        self._dirty = False
+        self._saved_at = time.monotonic()
 
     def search(self, query: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """(scores, instruction ids) of the k nearest instructions, best first; ids -1 are padding."""

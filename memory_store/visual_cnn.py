@@ -35,7 +35,9 @@ def build_network(n_classes: int = 0) -> Any:
             return nn.functional.normalize(self.project(self.features(x)), dim=1)
 
         def forward(self, x: torch.Tensor) -> torch.Tensor:
-            z = self.embed(x)
+            return self.classify(self.embed(x))
+
+        def classify(self, z: torch.Tensor) -> torch.Tensor:
             # Cosine classifier: logits are scaled similarities to class prototypes, so the embedding
             # space itself clusters by scene (what retrieval compares), not only the head's output.
             assert self.head is not None

@@ -92,7 +92,7 @@ def _frames(scenes: tuple[tuple[str, int, str], ...], plan: RenderPlan, rng: np.
     is most of the cost on a CPU: about 80 ms per frame plus 3-18 s per scene)."""
     from core.paths import data_home
 
-    key = hashlib.sha256(repr((scenes, plan, seed, "v1")).encode()).hexdigest()[:16]
+    key = hashlib.sha256(repr((scenes, plan.segments, plan.steps, seed, "v1")).encode()).hexdigest()[:16]
     cache = data_home() / "cache" / f"visual_frames_{key}.npz"
     if cache.exists():
         with np.load(cache, allow_pickle=False) as d:
@@ -140,7 +140,7 @@ def train(tiny: bool = False, seed: int = 0, out: str | None = None) -> int:
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     scenes = TINY_SCENES if tiny else FULL_SCENES
-    plan = RenderPlan(segments=2, steps=6, epochs=2) if tiny else RenderPlan(segments=4, steps=40, epochs=40)
+    plan = RenderPlan(segments=2, steps=6, epochs=2) if tiny else RenderPlan(segments=4, steps=40, epochs=15)
     images, label_arr, seg_ids, arm_all = _frames(scenes, plan, rng, seed, t0)
     labels = torch.from_numpy(label_arr).long()
     arm_std = (arm_all - arm_all.mean(0)) / (arm_all.std(0) + 1e-6)
@@ -162,15 +162,14 @@ def train(tiny: bool = False, seed: int = 0, out: str | None = None) -> int:
         total = 0.0
         for i in range(0, len(order), batch):
             idx = order[i:i + batch]
-            xb = _augment(x_tr[idx].clone(), gen)
-            loss = torch.nn.functional.cross_entropy(net(xb), y_tr[idx]) + \
-                torch.nn.functional.mse_loss(regress(net.embed(xb)), a_tr[idx])
+            z = net.embed(_augment(x_tr[idx].clone(), gen))
+            loss = torch.nn.functional.cross_entropy(net.classify(z), y_tr[idx]) + \
+                torch.nn.functional.mse_loss(regress(z), a_tr[idx])
             opt.zero_grad()
             loss.backward()
             opt.step()
             total += float(loss.detach()) * len(idx)
-        if epoch % 5 == 4 or epoch == plan.epochs - 1:
-            print(f"epoch {epoch + 1}/{plan.epochs} loss {total / len(x_tr):.3f}", flush=True)
+        print(f"epoch {epoch + 1}/{plan.epochs} loss {total / len(x_tr):.3f} ({time.time() - t0:.0f} s)", flush=True)
     net.eval()
     with torch.no_grad():
         val_acc = float((net(x_va).argmax(1) == y_va).float().mean()) if len(x_va) else float("nan")

@@ -65,10 +65,13 @@ def test_index_persists_and_catches_up_after_a_crash_between_commit_and_save(tmp
     rng = np.random.default_rng(2)
     path = tmp_path / "m.sqlite"
     store, text_emb, _, _ = _synthetic_store(path, rng, n_instr=4)
+    store.close()
     sidecar = json.loads((tmp_path / "m.sqlite.text.json").read_text())
     assert sidecar["hwm"] == 4 and sidecar["count"] == 4
     saved_index = (tmp_path / "m.sqlite.text.faiss").read_bytes()
     saved_sidecar = (tmp_path / "m.sqlite.text.json").read_text()
+    store = MemoryStore(path, SYN_TEXT, SYN_VIS)
+    assert not store.text_index.rebuilt
     rec = make_record(rng, instruction="a brand new instruction", n=3)
     new_vec = normalize_rows(rng.normal(size=SYN_TEXT.dim))
     store.add_trajectory(rec, text_embeddings={rec.instruction: new_vec}, visual_embeddings=rng.normal(size=(3, 16)))

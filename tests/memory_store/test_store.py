@@ -145,3 +145,9 @@ def test_trajectory_record_requires_nodes():
     rec = TrajectoryRecord("tamp", "g", "pick", [], True)
     with pytest.raises(InvalidInput, match="at least one node"):
         rec.validate()
+
+
+def test_empty_store_retrieves_nothing_and_has_no_statistics(store):
+    assert store.retrieve("put the bowl on the plate") == []
+    assert store.statistics() == []
+    assert store.integrity()["ok"]
