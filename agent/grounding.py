@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from agent import lexicon as lx
 from agent.parsing import NounPhrase, Step
 
 # region-name suffix → kind. LIBERO names regions <object>_<n>_<suffix>.
@@ -207,7 +208,9 @@ class Grounder:
             # no containment region (a pan, a bowl): "in" is resting on it, LIBERO's On(item, pan)
             return "pick_place_on", owner
         surface = [r for r in regions if r.kind == "surface"]
-        return "pick_place_on", surface[0].name if surface else owner
+        if surface and category_of(owner) in lx.SURFACE_REGION_FIXTURES:
+            return "pick_place_on", surface[0].name
+        return "pick_place_on", owner
 
     def articulated(self, action: str, np_: NounPhrase) -> str:
         if np_.part is not None and np_.part != "door":

@@ -84,3 +84,8 @@ GERUNDS = {"placing": "place", "putting": "put", "opening": "open", "closing": "
 
 IN_PREPS = ("inside of", "inside", "into", "in")
 ON_PREPS = ("on top of", "onto", "on", "atop", "over", "to")
+
+# Fixtures whose named top region is where things are put "on" them. Others are addressed by the
+# object itself: LIBERO's microwave top_side site floats 1.2 cm above its real top, so an
+# On(bowl, microwave_1_top_side) check can never hold for a bowl resting there.
+SURFACE_REGION_FIXTURES = ("wooden_cabinet", "flat_stove", "wine_rack", "white_cabinet", "wooden_shelf")

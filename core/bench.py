@@ -19,6 +19,7 @@ BENCHMARKS: dict[str, str] = {
     "understanding": "tools.understanding.bench:run",
     "bridge": "memory_store.bridge_bench:run",
     "evolution": "tools.evolution.bench:run",
+    "grounding": "agent.bench_grounding:run",
     "tamp": "policies.tamp.bench_rows:run",
 }
 
