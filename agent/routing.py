@@ -18,6 +18,7 @@ class PolicyInfo:
     objects: tuple[str, ...] = ()  # known object categories, empty = not restricted by the card
     uses_images: bool = False
     uses_poses: bool = True
+    observed_failures: tuple[str, ...] = ()  # "skill objects=name" boundaries written by metadata evolution
 
 
 @dataclass
@@ -48,8 +49,14 @@ def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
     caps = fm.get("capabilities", {}) or {}
     interface = fm.get("interface", {}) or {}
     keys = [str(k) for k in (interface.get("observation_keys") or [])]
+    observed = []
+    for c in fm.get("constraints", []) or []:
+        if isinstance(c, str) and c.startswith("observed: fails on "):
+            skill, _, where = c[len("observed: fails on "):].partition(" ")
+            observed += [f"{skill} {w.strip()}" for w in where.split(",") if w.strip()]
     return PolicyInfo(
         name=fm["name"],
+        observed_failures=tuple(observed),
         type=str(fm.get("type", "")),
         skills=tuple(caps.get("skills", []) or fm.get("skills", []) or ()),
         objects=tuple(caps.get("objects", []) or ()),
@@ -80,6 +87,12 @@ def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool =
             else:
                 score -= 0.5
                 reasons.append(f"{ev.obj_category} not among the card's objects")
+        for boundary in p.observed_failures:
+            skill, _, where = boundary.partition(" ")
+            col, _, value = where.partition("=")
+            if skill == ev.skill and col == "objects" and value.rsplit("_", 1)[0] == ev.obj_category:
+                score -= 0.8
+                reasons.append(f"card: observed to fail on {value}")
         s, f = ev.stats.get(p.name, (0, 0))
         if s + f:
             m = beta_mean(s, f)

@@ -92,6 +92,9 @@ class ScriptedAgent:
         self.policies: list[PolicyInfo] = []
         self.failures: dict[tuple[str, str, str], int] = {}
         self.tools: set[str] = set()
+        self.rules: list[dict[str, Any]] = []
+        self.perturbation: str | None = None
+        self.evolution: list[dict[str, Any]] = []
 
     # ----- the episode ------------------------------------------------------------------------
     async def run_episode(self, suite: str, task: str, seed: int, perturbation: dict[str, Any] | None = None,
@@ -108,7 +111,10 @@ class ScriptedAgent:
         self.log(f"instruction: {instruction}")
         try:
             self.tools = set(await self.c.list_tools())
+            self.perturbation = (perturbation or {}).get("category")
             await self._load_policies()
+            if "list_routing_rules" in self.tools:
+                self.rules = (await self.c.call("list_routing_rules", {}, note="harness rules in force"))["rules"]
             plan = await self._plan(sid, instruction)
             self.log(f"plan: {len(plan)} subtasks")
             previous: str | None = None
@@ -181,12 +187,39 @@ class ScriptedAgent:
                 reason = str(result.get("failure_reason") or "")
                 key = (choice.policy, skill, category_of(obj))
                 self.failures[key] = self.failures.get(key, 0) + 1
+                if self.cfg.use_evolution and result.get("steps"):
+                    await self._maybe_evolve(choice.policy, skill, category_of(obj))
                 if reason.split(":")[0] not in RETRYABLE:
                     break  # it said it cannot (out of competence, unavailable, error): retrying is pointless
                 self.log(f"    attempt {attempt + 1} failed ({reason or 'goal not reached'})")
             ev.excluded[choice.policy] = out.attempts[-1].get("failure_reason") or "failed"
             if any(a.get("steps") for a in out.attempts if a["policy"] == choice.policy):
                 previous = choice.policy  # it moved the robot: the next policy takes over from its state
+
+    async def _maybe_evolve(self, policy: str, skill: str, obj_category: str) -> None:
+        """Evolution only on persistent failure (paper §3.3): ask memory whether this subtask keeps failing in
+        this context; if so, revise the policy's card from the recorded outcomes (metadata update), so that
+        routing — in this episode and later ones — knows the boundary. The behavioural updates (tune_parameter,
+        adapt_policy, propose_routing_rule) each cost paired-seed validation runs; this scripted agent does not
+        make them on its own."""
+        if "report_persistent_failure" not in self.tools:
+            return
+        args: dict[str, Any] = {"policy": policy, "skill": skill, "object_category": obj_category}
+        if self.perturbation:
+            args["perturbation"] = self.perturbation
+        report = await self._optional("report_persistent_failure", args, "is this failure persistent?")
+        if not report or not report.get("persistent"):
+            return
+        change = await self._optional("update_policy_metadata",
+                                      {"policy": policy, "reason": f"persistent failure: {skill} on {obj_category} "
+                                                                   f"({report['failures_since_success']} in a row)"},
+                                      "metadata update from the failure history")
+        if change:
+            self.evolution.append(change["change"])
+            self.c.trace.decisions.append({"kind": "evolve", "policy": policy, "skill": skill,
+                                           "object": obj_category, "change_id": change["change"]["id"]})
+            card = await self.c.call("get_policy_card", {"name": policy}, note="re-read the revised card")
+            self.policies = [policy_info_from_card(card) if p.name == policy else p for p in self.policies]
 
     async def _run(self, sid: str, policy: str, skill: str, obj: str, target: str | None, text: str) -> dict[str, Any]:
         subtask = {"skill": skill, "obj": obj, "target": target, "instruction": text}
@@ -200,7 +233,7 @@ class ScriptedAgent:
             return {"success": False, "failure_reason": f"{exc.code}: {exc.envelope.get('message')}"}
 
     async def _evidence(self, sid: str, skill: str, obj: str, text: str) -> Evidence:
-        ev = Evidence(skill=skill, obj_category=category_of(obj))
+        ev = Evidence(skill=skill, obj_category=category_of(obj), rules=self.rules)
         rows = []
         if "policy_statistics" in self.tools:
             stats = await self.c.call("policy_statistics", {"skill": skill}, note="execution history for routing")

@@ -1,0 +1,44 @@
+"""Routing from cards, statistics, understanding checks, evolved metadata and routing rules."""
+
+import pytest
+
+from agent.routing import Evidence, PolicyInfo, policy_info_from_card, route
+
+TAMP = PolicyInfo("tamp", "tamp", ("pick_place_on", "pick_place_in"), ("akita_black_bowl", "plate"), False, True)
+BC = PolicyInfo("bc_pickplace", "learned", ("pick_place_on",), (), True, False)
+ART = PolicyInfo("bc_articulated", "learned", ("open", "close", "turn_on"), (), False, True)
+
+
+def test_only_policies_whose_card_lists_the_skill_are_candidates():
+    assert route([TAMP, BC, ART], Evidence("open", "wooden_cabinet")).policy == "bc_articulated"
+    with pytest.raises(LookupError):
+        route([TAMP, BC], Evidence("turn_off", "flat_stove"))
+
+
+def test_history_moves_the_choice():
+    ev = Evidence("pick_place_on", "ketchup", stats={"tamp": (0, 6), "bc_pickplace": (5, 1)})
+    choice = route([TAMP, BC], ev)
+    assert choice.policy == "bc_pickplace" and any("history" in r for r in choice.reasons)
+
+
+def test_bad_images_penalise_an_image_policy_and_unstable_poses_a_pose_planner():
+    ev = Evidence("pick_place_on", "akita_black_bowl", input_quality_ok=False)
+    assert route([TAMP, BC], ev).policy == "tamp"
+    ev = Evidence("pick_place_on", "ketchup", pose_uncertainty_ok=False)
+    assert route([TAMP, BC], ev).policy == "bc_pickplace"
+
+
+def test_excluded_policies_are_skipped_and_the_reason_is_reported():
+    ev = Evidence("pick_place_on", "akita_black_bowl", excluded={"tamp": "timeout"})
+    assert route([TAMP, BC], ev).policy == "bc_pickplace"
+
+
+def test_a_routing_rule_and_an_evolved_card_boundary_change_the_choice():
+    rule = {"id": "camera_bc", "when": {"skill": "pick_place_on"}, "prefer": "bc_pickplace", "weight": 2.0}
+    assert route([TAMP, BC], Evidence("pick_place_on", "akita_black_bowl", rules=[rule])).policy == "bc_pickplace"
+    card = {"front_matter": {"name": "tamp", "type": "tamp", "capabilities": {"skills": ["pick_place_on"]},
+                             "constraints": ["observed: fails on pick_place_on objects=akita_black_bowl_1"]}}
+    evolved = policy_info_from_card(card)
+    assert evolved.observed_failures == ("pick_place_on objects=akita_black_bowl_1",)
+    choice = route([evolved, BC], Evidence("pick_place_on", "akita_black_bowl"))
+    assert choice.policy == "bc_pickplace"
