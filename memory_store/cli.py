@@ -28,20 +28,24 @@ def memory_main(args: argparse.Namespace) -> int:
 
 
 def _seed(args: argparse.Namespace) -> int:
-    from memory_store.seed import SEED_PLAN, SEED_POLICIES, import_recordings, plan_key, run_seed_rollouts
+    from memory_store.seed import (
+        SEED_PLAN,
+        available_seed_policies,
+        import_recordings,
+        run_seed_rollouts,
+    )
 
     with _open(args) as store:
         imported = import_recordings(store)
         print(f"imported {imported} new recording(s)")
         plan = SEED_PLAN[:1] if args.quick else SEED_PLAN
         inits = (0,) if args.quick else (0, 1, 2)
-        key = plan_key(plan, inits, SEED_POLICIES, 0)
-        if store.get_meta(f"seed:{key}") is not None:
-            print(f"seed plan {key} already run on {store.path}; nothing to do")
-        else:
-            counts = run_seed_rollouts(store, plan=plan, init_states=inits, policies=SEED_POLICIES)
-            store.set_meta(f"seed:{key}", str(counts))
-            print(f"stored {counts['stored']} rollouts ({counts['successes']} successful)")
+        policies = available_seed_policies()
+        print(f"seed plan: {len(plan)} subtask(s) x {len(inits)} initial state(s), privileged expert + "
+              f"{', '.join(policies) or 'no registered local policy'}")
+        counts = run_seed_rollouts(store, plan=plan, init_states=inits, policies=policies)
+        print(f"stored {counts['stored']} new rollouts ({counts['successes']} successful); "
+              f"{counts['already_done']} already in memory, {counts['out_of_competence']} refused by the policy")
         print(store.counts())
     return 0
 

@@ -41,7 +41,16 @@ SEED_PLAN: tuple[SeedItem, ...] = (
              "open the middle drawer of the cabinet", 300),
     SeedItem("libero_goal", "turn_on_the_stove", "turn_on", "flat_stove_1", None, "turn on the stove", 400),
 )
-SEED_POLICIES: tuple[str, ...] = ("tamp",)
+# Local policies tried on every seed subtask (those not registered are skipped; remote ones such as
+# pi05_libero need a running policy server and are left out).
+SEED_POLICIES: tuple[str, ...] = ("tamp", "bc_pickplace", "bc_articulated")
+
+
+def available_seed_policies() -> tuple[str, ...]:
+    from policies.registry import list_policies
+
+    registered = set(list_policies())
+    return tuple(p for p in SEED_POLICIES if p in registered)
 
 
 def recordings_dir() -> Path:
@@ -62,14 +71,11 @@ def import_recordings(store: Any, folder: Path | None = None) -> int:
     return n
 
 
-def plan_key(plan: Iterable[SeedItem], init_states: Iterable[int], policies: Iterable[str], seed: int) -> str:
-    return hashlib.sha256(repr((tuple(plan), tuple(init_states), tuple(policies), seed)).encode()).hexdigest()[:16]
-
-
 def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_states: Iterable[int] = (0, 1, 2),
                       policies: Iterable[str] = SEED_POLICIES, include_expert: bool = True, seed: int = 0,
                       image_every: int = 10, log: Callable[[str], None] = print) -> dict[str, int]:
-    """Run and record the seed rollouts; returns counts (stored, successes, skipped policies)."""
+    """Run and record the seed rollouts; returns counts. Each (subtask, initial state, policy, seed) done
+    is noted in the database, so a rerun only adds what is missing (e.g. a newly registered policy)."""
     from policies.expert import PrivilegedExpert
     from policies.registry import list_policies, load_policy
     from policies.runner import run_policy
@@ -79,7 +85,7 @@ def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_
 
     available = set(list_policies())
     wanted = [p for p in policies if p in available]
-    counts = {"stored": 0, "successes": 0, "out_of_competence": 0}
+    counts = {"stored": 0, "successes": 0, "out_of_competence": 0, "already_done": 0}
     init_states = tuple(init_states)
     for item in plan:
         task = get_task(item.suite, item.task)
@@ -90,17 +96,23 @@ def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_
             for k, init in enumerate(init_states):
                 names = (["privileged_expert"] if include_expert else []) + wanted
                 for name in names:
+                    done_key = f"seed-rollout:{item.suite}/{item.task}:{init}:{name}:{seed}"
+                    if store.get_meta(done_key) is not None:
+                        counts["already_done"] += 1
+                        continue
                     session.reset(seed=seed + k, init_state=init)
                     policy = PrivilegedExpert(session) if name == "privileged_expert" else load_policy(name)
                     rollout = run_policy(session, policy, subtask, item.max_steps, record_images_every=image_every)
                     if rollout.failure_reason == "out_of_competence" or rollout.trajectory is None:
+                        store.set_meta(done_key, "out_of_competence")
                         counts["out_of_competence"] += 1
                         log(f"  {name:18s} {item.task} init {init}: not attempted ({rollout.message})")
                         continue
                     record: TrajectoryRecord = rollout.trajectory
                     record.context.setdefault("source", "demonstration" if name == "privileged_expert" else "rollout")
                     record.context["init_state"] = init
-                    store.add_trajectory(record)
+                    tid = store.add_trajectory(record)
+                    store.set_meta(done_key, str(tid))
                     counts["stored"] += 1
                     counts["successes"] += int(rollout.success)
                     log(f"  {name:18s} {item.task} init {init}: {'success' if rollout.success else 'failure (' + str(rollout.failure_reason) + ': ' + rollout.message + ')'} "

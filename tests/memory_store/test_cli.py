@@ -57,11 +57,11 @@ def test_quick_seed_records_real_libero_rollouts_once(tmp_path, capsys, monkeypa
 
     with MemoryStore(db, shared_text_encoder(), SceneCNNEncoder()) as store:
         trajs = store.list_trajectories()
-        assert {t.policy for t in trajs} == {"privileged_expert", "tamp"}
+        assert {t.policy for t in trajs} >= {"privileged_expert", "tamp"}
         successful = {t.policy for t in trajs if t.success}
         assert successful, "no seed rollout succeeded"
         # The query observation: the first frame of another policy's rollout of the same subtask.
-        policy = sorted(successful)[0]
+        policy = "tamp" if "tamp" in successful else sorted(successful)[0]
         other = [t for t in trajs if t.policy != policy][0]
         _, other_nodes = store.get_trajectory(other.id)
         frame = store.get_image(other_nodes[0].id)
@@ -72,4 +72,5 @@ def test_quick_seed_records_real_libero_rollouts_once(tmp_path, capsys, monkeypa
         first = store.get_node(hits[0].node_id).node
         assert first.step_index <= 20, first.step_index
     assert main(["memory", "seed", "--quick", "--db", str(db)]) == 0
-    assert "already run" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "stored 0 new rollouts" in out and "already in memory" in out
