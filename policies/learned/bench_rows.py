@@ -164,8 +164,11 @@ def main(argv: list[str] | None = None) -> int:
             cases = [c for c in cases if c.label in want]
         if args.n is not None:
             cases = [EvalCase(c.spec, c.condition, c.severity, c.label, n=args.n) for c in cases]
+        def keep(row: dict[str, Any], name: str = name) -> None:
+            store_row(name, row, args.seed)
+
         rows = evaluate_cases(_factory(name), cases, n=10, seed=args.seed, max_steps=args.max_steps,
-                              on_row=(lambda r, name=name: store_row(name, r, args.seed)) if args.store else None)
+                              on_row=keep if args.store else None)
         for r in rows:
             print(json.dumps({k: r[k] for k in ("policy", "skill", "object", "scene", "condition",
                                                 "distribution", "successes", "episodes")}))

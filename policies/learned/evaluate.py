@@ -44,7 +44,7 @@ def rollout(session: Any, policy: Any, spec: DemoSpec, *, seed: int, init_state:
     rng = np.random.default_rng(seed)
     session.reset(seed=seed, init_state=init_state)
     set_joints(session, spec.set_joints, rng)
-    budget = max_steps or getattr(policy, "horizon", 400)
+    budget: int = max_steps if max_steps else int(getattr(policy, "horizon", 400))
     r = run_policy(session, policy, spec.subtask, budget, record=False)
     return {"success": bool(r.success), "steps": r.steps, "reason": r.failure_reason or "",
             "clipped": r.clipped_actions}
@@ -58,7 +58,9 @@ def evaluate_cases(policy_factory: Callable[[], Any], cases: Sequence[EvalCase],
     from sim.suites import get_task
 
     if session_factory is None:
-        from sim.session import create_session as session_factory
+        from sim.session import create_session
+
+        session_factory = create_session
     policy = policy_factory()
     rows: list[dict[str, Any]] = []
     groups: dict[tuple[str, str, str, float], list[EvalCase]] = {}

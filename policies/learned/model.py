@@ -39,6 +39,9 @@ class NetConfig:
 class BCNet(nn.Module):
     """state (B, S) + language (B, L) -> actions (B, chunk, 7) in [-1, 1]."""
 
+    state_mean: torch.Tensor
+    state_std: torch.Tensor
+
     def __init__(self, cfg: NetConfig):
         super().__init__()
         self.cfg = cfg

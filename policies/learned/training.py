@@ -53,7 +53,7 @@ def chunk_labels(demos: Demos, chunk: int) -> np.ndarray:
 
 def train(demos: Demos, cfg: TrainConfig, seed: int, log: Callable[[str], None] = print
           ) -> tuple[Any, list[float]]:
-    """Fit a BCNet to the demos; returns the net and the loss curve (one value per 100 steps)."""
+    """Fit a BCNet to the demos; returns the net and the loss curve (mean loss per interval)."""
     import torch
 
     from policies.learned.model import BCNet, NetConfig
@@ -80,6 +80,7 @@ def train(demos: Demos, cfg: TrainConfig, seed: int, log: Callable[[str], None] 
     running = 0.0
     n = len(states)
     t0 = time.monotonic()
+    every = max(1, min(100, cfg.steps // 20))  # about 20 points on the curve, one per 100 steps at most
     net.train()
     for step in range(cfg.steps):
         idx = torch.from_numpy(rng.integers(0, n, size=min(cfg.batch, n)))
@@ -93,8 +94,8 @@ def train(demos: Demos, cfg: TrainConfig, seed: int, log: Callable[[str], None] 
         opt.step()
         sched.step()
         running += loss.item()
-        if (step + 1) % 100 == 0 or step + 1 == cfg.steps:
-            k = (step % 100) + 1
+        if (step + 1) % every == 0 or step + 1 == cfg.steps:
+            k = (step % every) + 1
             curve.append(running / k)
             running = 0.0
             if (step + 1) % 1000 == 0:
@@ -135,8 +136,10 @@ def gather_demos(specs: tuple[DemoSpec, ...], seed: int, noise_levels: tuple[flo
         else:
             todo.append(spec)
     if todo:
-        fresh = collect(todo, seed=seed, noise_levels=noise_levels,
-                        on_spec=lambda spec, d: d.save(demo_cache_path(spec, seed, noise_levels)))
+        def save(spec: DemoSpec, d: Demos) -> None:
+            d.save(demo_cache_path(spec, seed, noise_levels))
+
+        fresh = collect(todo, seed=seed, noise_levels=noise_levels, on_spec=save)
         parts.update(fresh)
     return Demos.concat([parts[s.key] for s in specs])
 
