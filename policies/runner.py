@@ -92,12 +92,18 @@ def run_policy(
     stop_on_success: bool = True,
     record: bool = True,
     progress_every: int = 10,
+    finish_steps: int = 0,
 ) -> Rollout:
     """Run ``policy`` on ``subtask`` for at most ``max_steps`` simulator steps.
 
     Ends when the goal predicate holds (if ``stop_on_success``), the policy returns None, the budget
     runs out, ``cancelled()`` turns true, or the emergency stop is set. A policy that says before
     acting that it cannot do the subtask (``check`` raising OutOfCompetence) costs no step.
+
+    ``finish_steps`` > 0 lets a policy that reached the goal mid-motion (e.g. still holding the bowl
+    it has set on the plate, or the drawer handle it pulled) finish its release and retreat for up
+    to that many more steps, so the next policy does not start with the hand closed on something;
+    success is then re-checked at the end, so a release that undoes the goal is reported as failure.
     """
     if max_steps < 1:
         raise ValueError("max_steps must be >= 1")
@@ -130,6 +136,32 @@ def run_policy(
         return Rollout(name, subtask, success, steps, reason, message,
                        np.asarray(session.observe().robot_state, float).copy(), safety.report.clipped,
                        safety.report.to_dict(), time.monotonic() - t0, traj, log)
+
+    def _finish_motion(steps: int) -> Rollout:
+        nonlocal obs
+        reached_at = steps
+        for _ in range(finish_steps):
+            if safety.stopped or (cancelled is not None and cancelled()):
+                break
+            try:
+                action = policy.act(obs)
+            except Exception:  # the goal was reached; a failing wrap-up must not hide that
+                break
+            if action is None:
+                break
+            safe = safety.filter(action, obs.robot_state)
+            try:
+                obs = session.step(safe)
+            except SimulationError:
+                break
+            steps += 1
+            node(obs, steps, safe)
+        ok = session.evaluate([subtask.predicate])[0].satisfied
+        if ok:
+            return finish(True, steps, None, f"goal predicate holds (reached at step {reached_at}, then "
+                                             f"{steps - reached_at} steps to release and retreat)")
+        return finish(False, steps, "policy_done_without_success",
+                      f"the goal held at step {reached_at} but no longer after the policy's release")
 
     try:
         policy.check(subtask, obs)
@@ -169,7 +201,9 @@ def run_policy(
         if progress is not None and (steps % progress_every == 0 or steps == max_steps):
             progress(steps, max_steps, f"{name}: step {steps}/{max_steps}")
         if stop_on_success and session.evaluate([subtask.predicate])[0].satisfied:
-            return finish(True, steps, None, "goal predicate holds")
+            if finish_steps <= 0:
+                return finish(True, steps, None, "goal predicate holds")
+            return _finish_motion(steps)
     ok = session.evaluate([subtask.predicate])[0].satisfied
     return finish(ok, steps, None if ok else "timeout",
                   "goal predicate holds" if ok else f"step budget of {max_steps} ran out")

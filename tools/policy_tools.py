@@ -42,6 +42,10 @@ class RunPolicyInput(BaseModel):
     max_steps: int = Field(default=DEFAULT_MAX_STEPS, ge=1, le=MAX_STEPS_BOUND,
                            description="step budget (20 steps = 1 s of robot time; a pick-and-place takes "
                                        "~120-250, a drawer ~110, a stove knob ~100)")
+    finish_steps: int = Field(default=60, ge=0, le=200,
+                              description="once the goal holds, let the policy release and retreat for up to "
+                                          "this many more steps (so the hand is not left closed on the object "
+                                          "or handle); success is re-checked after them")
     record_images_every: int = Field(default=10, ge=0, le=1000,
                                      description="store a small agent-view frame every k steps in the "
                                                  "recorded trajectory (0 = none; rendering costs time)")
@@ -128,7 +132,7 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
 
     with sessions.use(inp.session_id, f"run_policy {inp.policy}") as live:
         rollout = run(live.sim, policy, subtask, inp.max_steps, progress=progress, cancelled=cancelled,
-                      record_images_every=inp.record_images_every)
+                      record_images_every=inp.record_images_every, finish_steps=inp.finish_steps)
         live.steps += rollout.steps
     notify = getattr(sessions, "notify", None)
     if callable(notify):

@@ -77,3 +77,12 @@ def test_successful_rollout_is_recorded_for_memory_with_sparse_images(fresh):
 def test_perception_driven_policy_built_on_the_primitives_succeeds(fresh):
     r = run_policy(fresh, PickPlaceOnlyPolicy(), BOWL_ON_PLATE, max_steps=400, record=False)
     assert r.success, r.message
+
+
+def test_finish_steps_let_the_policy_release_after_the_goal_holds(fresh):
+    from policies.primitives import finger_opening
+
+    r = run_policy(fresh, PrivilegedExpert(fresh), BOWL_ON_PLATE, max_steps=400, record=False, finish_steps=80)
+    assert r.success and "reached at step" in r.message
+    assert finger_opening(r.terminal_robot_state) > 0.06  # the hand let go of the bowl
+    assert fresh.evaluate([BOWL_ON_PLATE.predicate])[0].satisfied
