@@ -163,6 +163,14 @@ def run_policy(
         return finish(False, steps, "policy_done_without_success",
                       f"the goal held at step {reached_at} but no longer after the policy's release")
 
+    cameras = tuple(getattr(policy, "cameras", ()) or ())
+    image_size = int(getattr(policy, "image_size", 128) or 128)
+
+    def seen(o: Observation) -> Observation:
+        """Render what this policy reads: image policies get their cameras each step, others none."""
+        return session.observe(cameras=cameras, size=image_size) if cameras else o
+
+    obs = seen(obs)
     try:
         policy.check(subtask, obs)
     except OutOfCompetence as exc:
@@ -198,6 +206,7 @@ def run_policy(
             return finish(False, steps, "simulation_error", exc.message)
         steps += 1
         node(obs, steps, safe)
+        obs = seen(obs)
         if progress is not None and (steps % progress_every == 0 or steps == max_steps):
             progress(steps, max_steps, f"{name}: step {steps}/{max_steps}")
         if stop_on_success and session.evaluate([subtask.predicate])[0].satisfied:
