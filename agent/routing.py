@@ -28,6 +28,7 @@ class Evidence:
     skill: str
     obj_category: str
     stats: dict[str, tuple[int, int]] = field(default_factory=dict)  # policy -> (successes, failures)
+    scene_stats: dict[str, tuple[int, int]] = field(default_factory=dict)  # the same, in this scene only
     semantic: dict[str, float] = field(default_factory=dict)  # policy -> similarity in [0, 1]
     visual: dict[str, float] = field(default_factory=dict)
     input_quality_ok: bool = True
@@ -98,6 +99,11 @@ def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool =
             m = beta_mean(s, f)
             score += 1.5 * (m - 0.5)
             reasons.append(f"history {s}/{s + f} successes (posterior mean {m:.2f})")
+        s, f = ev.scene_stats.get(p.name, (0, 0))
+        if s + f:
+            m = beta_mean(s, f)
+            score += 2.0 * (m - 0.5)
+            reasons.append(f"in this scene {s}/{s + f} successes")
         if use_understanding:
             if p.name in ev.semantic:
                 score += 0.5 * ev.semantic[p.name]

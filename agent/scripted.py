@@ -94,6 +94,7 @@ class ScriptedAgent:
         self.tools: set[str] = set()
         self.rules: list[dict[str, Any]] = []
         self.perturbation: str | None = None
+        self.task: str = ""
         self.evolution: list[dict[str, Any]] = []
 
     # ----- the episode ------------------------------------------------------------------------
@@ -112,6 +113,7 @@ class ScriptedAgent:
         try:
             self.tools = set(await self.c.list_tools())
             self.perturbation = (perturbation or {}).get("category")
+            self.task = task
             await self._load_policies()
             if "list_routing_rules" in self.tools:
                 self.rules = (await self.c.call("list_routing_rules", {}, note="harness rules in force"))["rules"]
@@ -234,15 +236,16 @@ class ScriptedAgent:
 
     async def _evidence(self, sid: str, skill: str, obj: str, text: str) -> Evidence:
         ev = Evidence(skill=skill, obj_category=category_of(obj), rules=self.rules)
-        rows = []
         if "policy_statistics" in self.tools:
-            stats = await self.c.call("policy_statistics", {"skill": skill}, note="execution history for routing")
-            rows = stats.get("rows", [])
-        for row in rows:
-            name = row.get("policy")
-            s, f = int(row.get("successes", 0)), int(row.get("failures", 0))
-            ps, pf = ev.stats.get(name, (0, 0))
-            ev.stats[name] = (ps + s, pf + f)
+            overall = await self.c.call("policy_statistics", {"skill": skill},
+                                        note="execution history for routing")
+            for row in overall.get("rows", []):
+                ev.stats[row["group"]["policy"]] = (int(row["successes"]), int(row["failures"]))
+            here = await self.c.call("policy_statistics", {"skill": skill, "scene": self.task,
+                                                           "group_by": ["policy", "skill", "scene"]},
+                                     note="history in this very scene")
+            for row in here.get("rows", []):
+                ev.scene_stats[row["group"]["policy"]] = (int(row["successes"]), int(row["failures"]))
         if not self.cfg.use_understanding:
             return ev
         sem = await self._optional("check_semantic_context", {"instruction": text}, "which policy's language fits")
