@@ -13,7 +13,9 @@ export TOKENIZERS_PARALLELISM := false
 setup:
 	@bash scripts/setup.sh
 
+# First run: seed the memory bank with real rollouts (a few minutes; later runs skip what is stored).
 demo: setup
+	$(VENV)/bin/roboharness memory seed
 	$(VENV)/bin/roboharness demo
 
 test: setup
