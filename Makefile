@@ -9,7 +9,7 @@ export HF_HUB_OFFLINE := 1
 export TRANSFORMERS_OFFLINE := 1
 export TOKENIZERS_PARALLELISM := false
 
-.PHONY: setup demo test test-slow lint bench-quick clean
+.PHONY: setup demo test test-slow lint bench-quick clean lock
 setup:
 	@bash scripts/setup.sh
 
@@ -32,3 +32,7 @@ bench-quick: setup
 
 clean:
 	rm -rf bench-results .pytest_cache
+
+lock:
+	{ head -2 requirements/lock.txt; $(PY) -m pip freeze | grep -v -E '^(-e|roboharness|libero==)|file://'; } > requirements/lock.tmp
+	mv requirements/lock.tmp requirements/lock.txt
