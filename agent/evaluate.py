@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -17,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from core.bench import markdown_table
+from core.stats import mean_ci, wilson
 
 PERTURBATION_BASE_SUITE = "libero_goal"
 PERTURBATION_SEVERITY = 0.6
@@ -71,27 +71,6 @@ def run_job(job: Job) -> dict[str, Any]:
     rec.update({"key": job.key, "ablation": job.ablation, "suite": job.suite, "task": job.task, "seed": job.seed,
                 "perturbation": job.perturbation[0] if job.perturbation else None})
     return rec
-
-
-def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    if n == 0:
-        return (0.0, 0.0)
-    p = successes / n
-    denom = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
-
-
-def mean_ci(values: list[float], z: float = 1.96) -> tuple[float, float, float]:
-    if not values:
-        return (0.0, 0.0, 0.0)
-    m = sum(values) / len(values)
-    if len(values) < 2:
-        return (m, m, m)
-    sd = math.sqrt(sum((v - m) ** 2 for v in values) / (len(values) - 1))
-    h = z * sd / math.sqrt(len(values))
-    return (m, max(0.0, m - h), min(1.0, m + h))
 
 
 def summarize(results: list[dict[str, Any]]) -> dict[str, Any]:

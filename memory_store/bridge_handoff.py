@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from core.bench import BenchReport
+from core.stats import wilson
 from sim.subtasks import Subtask
 
 
@@ -67,16 +68,6 @@ def default_loader(name: str, session: Any) -> Any:
     from policies.registry import load_policy
 
     return load_policy(name)
-
-
-def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    if n == 0:
-        return (0.0, 1.0)
-    p = successes / n
-    d = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / d
-    h = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return (float(max(0.0, c - h)), float(min(1.0, c + h)))
 
 
 def _go_home(session: Any, home: np.ndarray, max_steps: int = 200) -> None:

@@ -2,7 +2,8 @@
 
 import json
 
-from agent.evaluate import mean_ci, summarize, wilson, write_outputs
+from agent.evaluate import summarize, write_outputs
+from core.stats import mean_ci, wilson
 
 
 def test_wilson_interval_brackets_the_rate_and_shrinks_with_n():
@@ -10,7 +11,7 @@ def test_wilson_interval_brackets_the_rate_and_shrinks_with_n():
     assert lo < 0.9 < hi
     lo2, hi2 = wilson(90, 100)
     assert hi2 - lo2 < hi - lo
-    assert wilson(0, 0) == (0.0, 0.0)
+    assert wilson(0, 0) == (0.0, 1.0)
 
 
 def test_mean_ci_of_constant_values_is_a_point():
