@@ -140,9 +140,11 @@ def store_row(name: str, row: dict[str, Any], seed: int) -> None:
     """Add (or replace) one measured row in policies/weights/NAME.eval.json."""
     path = eval_path(name)
     key = (row["skill"], row["object"], row.get("target"), row["scene"], row["condition"])
-    old = json.loads(path.read_text())["rows"] if path.exists() else []
-    keep = [r for r in old if (r["skill"], r["object"], r.get("target"), r["scene"], r["condition"]) != key]
-    path.write_text(json.dumps({"policy": name, "seed": seed, "rows": keep + [row]}, indent=1))
+    doc = json.loads(path.read_text()) if path.exists() else {}
+    keep = [r for r in doc.get("rows", [])
+            if (r["skill"], r["object"], r.get("target"), r["scene"], r["condition"]) != key]
+    doc.update({"policy": name, "seed": seed, "rows": keep + [row]})  # other keys (notes) are kept
+    path.write_text(json.dumps(doc, indent=1))
 
 
 def main(argv: list[str] | None = None) -> int:
