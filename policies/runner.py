@@ -121,6 +121,9 @@ def run_policy(
         if record_images_every and step % record_images_every == 0:
             image = session.observe(cameras=(IMAGE_CAMERA,), size=IMAGE_SIZE).images.get(IMAGE_CAMERA)
         extra: dict[str, Any] = {"step": step}
+        if step == 0 and subtask.obj in o.perception:
+            # where the moved object was perceived at the start: what grasp learning from this rollout needs
+            extra["obj_pos"] = [round(float(v), 5) for v in o.perception[subtask.obj].position]
         if action is not None:
             extra["action"] = [round(float(v), 5) for v in action]
         nodes.append(NodeRecord(instruction=instruction, robot_state=np.asarray(o.robot_state, float).copy(),
