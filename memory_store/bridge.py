@@ -104,7 +104,7 @@ class BridgeConfig:
 
     @staticmethod
     def from_params(params: Any, **overrides: Any) -> BridgeConfig:
-        """Read K-independent bridge parameters from a ``tools.params.ParamStore``."""
+        """Read K-independent bridge parameters from a ``core.params.ParamStore``."""
         values = dict(
             l=int(params.get("bridge.l")), dt=float(params.get("bridge.dt")),
             epsilon=float(params.get("bridge.epsilon")), lambda_motion=float(params.get("bridge.lambda_motion")),

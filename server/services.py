@@ -21,7 +21,7 @@ from tools.sessions import SessionManager
 EXTERNAL_SERVICES: dict[str, str] = {
     "memory": "memory_store.service:open_default_memory",
     "cards": "policies.cards:open_default_cards",
-    "params": "tools.params:open_default_params",
+    "params": "core.params:open_default_params",
     "policies": "policies.registry:open_default_policies",
 }
 

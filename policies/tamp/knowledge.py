@@ -7,10 +7,11 @@ field that is wrong.
 
 from __future__ import annotations
 
+import copy
 import re
 from functools import lru_cache
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -132,3 +133,44 @@ def load_object_table(path: Path | str = OBJECTS_FILE) -> ObjectTable:
 @lru_cache(maxsize=4)
 def default_object_table() -> ObjectTable:
     return load_object_table(OBJECTS_FILE)
+
+
+def overlay_path() -> Path:
+    """Object types added by evolution (PDDLLM-like domain extension): a versioned overlay."""
+    from core.paths import data_home
+
+    return data_home() / "tamp_overlay.json"
+
+
+def apply_overlay(table: dict[str, Any], overlay: dict[str, Any]) -> dict[str, Any]:
+    """The shipped table plus the added object types (a shipped type is never replaced)."""
+    out = copy.deepcopy(table)
+    objects = out.setdefault("objects", {})
+    for name, spec in (overlay.get("objects") or {}).items():
+        objects.setdefault(name, {k: v for k, v in copy.deepcopy(spec).items() if k != "learned_from"})
+    return out
+
+
+def evolved_object_table(params: Any = None) -> ObjectTable:
+    """What the TAMP policy knows now: objects.yaml + evolved object types + per-type grasp offsets
+    from the parameter store (tamp.grasp_x_offset.<type>, tamp.grasp_z_offset.<type>, SIMPACT-like
+    adaptation). With no evolution on disk this is exactly the shipped table."""
+    from core.params import open_default_params
+    from core.versioned import VersionedDoc
+
+    raw = yaml.safe_load(OBJECTS_FILE.read_text())
+    path = overlay_path()
+    if path.exists():
+        raw = apply_overlay(raw, VersionedDoc(path, "tamp-overlay", {"objects": {}}).state)
+    params = params if params is not None else open_default_params()
+    for name, spec in raw.get("objects", {}).items():
+        offset = list(spec["grasp"]["offset"])
+        offset[0] += float(params.get(f"tamp.grasp_x_offset.{name}"))
+        offset[2] += float(params.get(f"tamp.grasp_z_offset.{name}"))
+        spec["grasp"]["offset"] = offset
+    try:
+        return ObjectTable.model_validate(raw)
+    except ValidationError as exc:
+        first = exc.errors(include_url=False)[0]
+        loc = ".".join(str(x) for x in first["loc"]) or "(root)"
+        raise InvalidInput(f"evolved TAMP object table ({path}): field {loc!r}: {first['msg']}", field=loc) from None

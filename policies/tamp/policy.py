@@ -17,7 +17,7 @@ import numpy as np
 from core.errors import OutOfCompetence
 from policies import primitives as P
 from policies.tamp.grounding import PlanGrounder
-from policies.tamp.knowledge import ObjectTable, default_object_table, load_object_table
+from policies.tamp.knowledge import ObjectTable, evolved_object_table, load_object_table
 from policies.tamp.planner import PlanStep, plan
 from policies.tamp.problem import build_scene, goal_for, problem_pddl
 from sim.subtasks import Subtask
@@ -38,7 +38,8 @@ class TampPolicy:
 
     def __init__(self, objects_file: Path | str | None = None, table: ObjectTable | None = None,
                  clearance: P.Clearance | None = None):
-        self.table = table or (load_object_table(objects_file) if objects_file else default_object_table())
+        # The evolved table (shipped + added types + tuned grasp offsets) unless a caller fixes one.
+        self.table = table or (load_object_table(objects_file) if objects_file else evolved_object_table())
         self.clearance = clearance or P.Clearance()
         self.planned: PlannedSubtask | None = None
         self._grounder: PlanGrounder | None = None

@@ -16,7 +16,7 @@ from memory_store.bridge import (
 from memory_store.bridge_constraints import PANDA_Q_MAX, JointSpaceCost, PandaFeasibility, path_rejection
 from memory_store.bridge_estimators import KNNEstimator, RankSVMEstimator, ranking_pairs
 from memory_store.bridge_synthetic import anchors_at_phase, make_bank, state_at, true_phase
-from tools.params import ParamStore
+from core.params import ParamStore
 
 
 @pytest.fixture(scope="module")

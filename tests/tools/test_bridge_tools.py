@@ -12,7 +12,7 @@ from core.errors import NoAdmissibleTarget, UnknownPolicy, UnknownSession
 from memory_store.bridge_synthetic import make_bank
 from memory_store.records import NodeRecord, TrajectoryRecord
 from tools.context import ToolContext
-from tools.params import ParamStore
+from core.params import ParamStore
 
 INSTR = "put the cube on the plate"
 

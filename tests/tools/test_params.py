@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from core.errors import CorruptStore, InvalidInput, NotFound
-from tools.params import DEFAULT_SPECS, ParamSpec, ParamStore, open_default_params
+from core.params import DEFAULT_SPECS, ParamSpec, ParamStore, open_default_params
 
 
 @pytest.fixture()

@@ -2,7 +2,7 @@
 does not reduce success — otherwise rolled back at once. Every change, kept or not, goes into a
 versioned log with its reason, evidence and validation, and any kept change can be rolled back.
 
-Stores touched: the parameter grid (tools.params), the TAMP overlay (tools.evolution.tamp_overlay),
+Stores touched: the parameter grid (core.params), the TAMP overlay (tools.evolution.tamp_overlay),
 the routing rules (tools.evolution.rules) and the policy cards (policies.cards).
 """
 
@@ -16,15 +16,15 @@ from typing import Any
 
 from core.errors import InvalidInput, InvalidState
 from core.paths import data_home
+from core.versioned import VersionedDoc
 from tools.evolution.paired import ValidationSet, paired_validation
-from tools.evolution.versioned import VersionedDoc
 
 Progress = Callable[[float, float | None, str | None], None]
 
 
 @dataclass
 class Stores:
-    params: Any  # tools.params.ParamStore
+    params: Any  # core.params.ParamStore
     rules: Any  # tools.evolution.rules.RuleStore
     overlay: VersionedDoc  # TAMP overlay
     cards: Any  # policies.cards.CardRepository

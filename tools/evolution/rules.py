@@ -15,9 +15,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from core.errors import InvalidInput
 from core.paths import data_home
+from core.versioned import VersionedDoc
 from sim.subtasks import SKILLS
 from sim.types import PERTURBATION_CATEGORIES
-from tools.evolution.versioned import VersionedDoc
 
 _IDENT = re.compile(r"^[a-z][a-z0-9_]{0,63}$")
 

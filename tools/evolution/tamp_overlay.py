@@ -12,24 +12,12 @@ import copy
 from pathlib import Path
 from typing import Any
 
-from core.paths import data_home
-from tools.evolution.versioned import VersionedDoc
-
-def overlay_path() -> Path:
-    return data_home() / "tamp_overlay.json"
+from core.versioned import VersionedDoc
+from policies.tamp.knowledge import apply_overlay, overlay_path  # noqa: F401 (re-exported)
 
 
 def open_overlay(path: Path | None = None) -> VersionedDoc:
     return VersionedDoc(path or overlay_path(), "tamp-overlay", {"objects": {}})
-
-
-def apply_overlay(table_dict: dict[str, Any], overlay: dict[str, Any]) -> dict[str, Any]:
-    """The effective object table: the shipped one plus the added types (shipped types win)."""
-    out = copy.deepcopy(table_dict)
-    objects = out.setdefault("objects", {})
-    for name, spec in (overlay.get("objects") or {}).items():
-        objects.setdefault(name, {k: v for k, v in copy.deepcopy(spec).items() if k != "learned_from"})
-    return out
 
 
 def with_object_type(overlay: dict[str, Any], obj_type: str, spec: dict[str, Any]) -> dict[str, Any]:

@@ -7,7 +7,7 @@ import pytest
 from core.errors import InvalidInput, UnknownPolicy, UnknownSession
 from sim.types import Perturbation
 from tools.context import ToolContext
-from tools.params import ParamStore
+from core.params import ParamStore
 from tools.understanding import tools as ut
 
 
