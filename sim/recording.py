@@ -73,7 +73,7 @@ class EpisodeRecorder:
         if p.suffix.lower() == ".mp4":
             # 16-pixel multiples keep libx264 from resizing; macro_block_size=1 keeps 128x128 as is.
             imageio.mimwrite(p, list[Any](self.frames), fps=self.fps, codec="libx264", macro_block_size=1,
-                             output_params=["-pix_fmt", "yuv420p"])
+                             pixelformat="yuv420p")
         else:
             imageio.mimwrite(p, list[Any](self.frames), duration=1000.0 / self.fps, loop=0)
         return p
