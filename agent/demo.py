@@ -7,6 +7,9 @@ import time
 from pathlib import Path
 
 DEFAULT_SUITE = "roboharness_lh"
+# Class 9 shows the parts at work in under two minutes: TAMP places the bowls, refuses the ramekin
+# (not in its object set) before acting, and a learned policy takes over through a Memory Bridge.
+DEFAULT_TASK = "lh09_side_center_bowls"
 
 
 def run_demo(task: str | None = None, seed: int = 0, out_dir: str = "runs/demo", transport: str = "memory") -> int:
@@ -28,9 +31,7 @@ def run_demo(task: str | None = None, seed: int = 0, out_dir: str = "runs/demo",
         print(f"           {tool}: {frac} {message or ''}", flush=True)
 
     if task is None:
-        from sim.suites import list_tasks
-
-        task = list_tasks(DEFAULT_SUITE)[0].name
+        task = DEFAULT_TASK
     out = Path(out_dir) / f"{task}-seed{seed}"
     log(f"RoboHarness demo: {DEFAULT_SUITE}/{task}, seed {seed}, MCP transport '{transport}'")
     report = run_episode(DEFAULT_SUITE, task, seed, transport=transport, out_dir=out, record_video=True,
