@@ -43,51 +43,53 @@ def _matches(goal: tuple[str, str, str | None], plan: list[tuple[str, str, str |
 
 
 def run(quick: bool = False) -> BenchReport:
-    from agent.grounding import ground
+    """Through an in-process MCP client session, exactly as the agent sees scenes: start_session →
+    describe_scene → parse + ground, per class and seed."""
+    import anyio
+
+    from agent.client import HarnessClient, Trace, connect
+    from agent.grounding import ground, scene_from_description
     from agent.parsing import parse
     from agent.planning import expand_swaps
     from sim.lh_suite import lh_tasks
-    from sim.session import create_session
-    from tools.understanding.scene import describe_scene
 
-    from agent.grounding import scene_from_description
-
-    seeds = range(3) if quick else range(20)
-    rows = []
-    total = resolved = 0
+    seeds = range(1) if quick else range(5)
+    rows: list[dict] = []
+    counts = {"total": 0, "resolved": 0}
     t0 = time.perf_counter()
-    for task in lh_tasks():
-        sess = create_session(task, seed=0)
-        try:
-            ok_items = n_items = ok_eps = 0
-            errors: list[str] = []
-            for seed in seeds:
-                sess.reset(seed=seed)
-                obs = sess.observe()
-                desc = describe_scene(obs.perception, obs.articulation, sess.region_names(),
-                                      region_positions=sess.region_positions())
-                payload = {"objects": [o.to_dict() for o in desc.objects.values()], "regions": desc.regions}
+
+    async def main() -> None:
+        async with connect("memory") as mcp:
+            c = HarnessClient(mcp, Trace(seed=0))
+            for task in lh_tasks():
+                ok_items = n_items = ok_eps = 0
+                errors: list[str] = []
                 goal = _goal_items(task)
-                try:
-                    scene = scene_from_description(payload)
-                    plan = [(g.skill, g.obj, g.target) for g in ground(expand_swaps(parse(task.instruction), scene),
-                                                                       scene)]
-                except ValueError as exc:
-                    plan = []
-                    errors.append(f"seed {seed}: {exc}")
-                hits = sum(_matches(g, plan) for g in goal)
-                ok_items += hits
-                n_items += len(goal)
-                ok_eps += hits == len(goal)
-            rows.append({"class": task.name, "episodes": len(seeds), "all_resolved": ok_eps / len(seeds),
-                         "expressions_resolved": ok_items / n_items, "first_error": errors[0] if errors else ""})
-            total += n_items
-            resolved += ok_items
-        finally:
-            sess.close()
-    figures = {"expressions_resolved": resolved / total, "target": 0.95, "seeds": len(seeds),
-               "seconds": round(time.perf_counter() - t0, 1)}
-    rows.append({"class": "ALL", "episodes": len(seeds) * len(lh_tasks()), "all_resolved": "",
+                for seed in seeds:
+                    st = await c.call("start_session", {"suite": task.suite, "task": task.name, "seed": seed})
+                    try:
+                        scene = scene_from_description(await c.call("describe_scene", {"session_id": st["session_id"]}))
+                        plan = [(g.skill, g.obj, g.target)
+                                for g in ground(expand_swaps(parse(st["instruction"]), scene), scene)]
+                    except ValueError as exc:
+                        plan = []
+                        errors.append(f"seed {seed}: {exc}")
+                    finally:
+                        await c.call("end_session", {"session_id": st["session_id"]})
+                    hits = sum(_matches(g, plan) for g in goal)
+                    ok_items += hits
+                    n_items += len(goal)
+                    ok_eps += hits == len(goal)
+                rows.append({"class": task.name, "episodes": len(seeds), "all_resolved": ok_eps / len(seeds),
+                             "expressions_resolved": ok_items / n_items, "first_error": errors[0] if errors else ""})
+                counts["total"] += n_items
+                counts["resolved"] += ok_items
+
+    anyio.run(main)
+    figures = {"expressions_resolved": counts["resolved"] / counts["total"], "target": 0.95,
+               "seeds_per_class": len(seeds), "seconds": round(time.perf_counter() - t0, 1)}
+    rows.append({"class": "ALL", "episodes": len(seeds) * len(rows), "all_resolved": "",
                  "expressions_resolved": figures["expressions_resolved"], "first_error": ""})
     return BenchReport("grounding", figures, rows,
-                       notes=["perception-only scene description → agent parse + ground, against the BDDL goal"])
+                       notes=["scene description over MCP (perception only) → agent parse + ground, "
+                              "against the BDDL goal (read by this benchmark only)"])

@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-
 ERROR_META_KEY = "roboharness/error"  # where the server puts its error envelope (code, message, field)
 
 
@@ -152,9 +151,9 @@ async def connect(transport: str = "memory", *, url: str | None = None, env: dic
             server = build_mcp()
         target: Any = server
     elif transport == "stdio":
-        from mcp import StdioServerParameters
-
         import os
+
+        from mcp import StdioServerParameters
 
         target = StdioServerParameters(command=sys.executable, args=["-m", "server.cli", "serve", "--stdio"],
                                        env={**os.environ, **(env or {})})

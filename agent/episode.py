@@ -18,12 +18,13 @@ from agent.client import HarnessClient, Trace, connect
 from agent.scripted import AgentConfig, EpisodeReport, ScriptedAgent
 
 
-async def run_episode_async(suite: str, task: str, seed: int, *, config: AgentConfig = AgentConfig(),
+async def run_episode_async(suite: str, task: str, seed: int, *, config: AgentConfig | None = None,
                             perturbation: dict[str, Any] | None = None, transport: str = "memory",
                             url: str | None = None, out_dir: Path | None = None, record_video: bool = False,
                             log: Callable[[str], None] | None = None,
                             on_progress: Callable[[str, float, float | None, str | None], None] | None = None,
                             server: Any = None) -> EpisodeReport:
+    config = config or AgentConfig()
     trace = Trace(seed=seed, meta={"suite": suite, "task": task, "perturbation": perturbation,
                                    "config": config.__dict__, "transport": transport})
     async with connect(transport, url=url, server=server) as mcp_client:

@@ -85,9 +85,9 @@ RETRYABLE = ("timeout", "policy_done_without_success", "")  # a second try may s
 
 
 class ScriptedAgent:
-    def __init__(self, client: HarnessClient, config: AgentConfig = AgentConfig(), log: Log | None = None):
+    def __init__(self, client: HarnessClient, config: AgentConfig | None = None, log: Log | None = None):
         self.c = client
-        self.cfg = config
+        self.cfg = config or AgentConfig()
         self.log = log or (lambda msg: None)
         self.policies: list[PolicyInfo] = []
         self.failures: dict[tuple[str, str, str], int] = {}
