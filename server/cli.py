@@ -37,6 +37,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return run_demo(task=args.task, seed=args.seed, out_dir=args.out, transport=args.transport)
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from agent.replay import replay_main
+
+    return replay_main(args.trace, transport=args.transport)
+
+
 def _cmd_tasks(args: argparse.Namespace) -> int:
     from sim.suites import list_suites, list_tasks
 
@@ -117,6 +123,11 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--transport", choices=["memory", "stdio", "http"], default="memory",
                    help="MCP transport between agent and server (memory = in-process client session)")
     d.set_defaults(func=_cmd_demo)
+
+    r = sub.add_parser("replay", help="re-issue a saved trace's tool calls and check the episode reproduces")
+    r.add_argument("trace", help="trace.json written by demo or eval")
+    r.add_argument("--transport", choices=["memory", "stdio"], default="memory")
+    r.set_defaults(func=_cmd_replay)
 
     t = sub.add_parser("tasks", help="list task suites and their tasks")
     t.add_argument("--suite", default=None)

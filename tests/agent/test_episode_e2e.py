@@ -39,3 +39,12 @@ def test_the_trace_records_every_call_and_the_routing_reasons(episode):
     routes = [d for d in trace["decisions"] if d["kind"] == "route"]
     assert routes and routes[-1]["policy"] == report.subtasks[0].policy and routes[-1]["reasons"]
     assert (out / "report.md").read_text().startswith("# Episode libero_goal/put_the_bowl_on_the_plate")
+
+
+def test_replaying_the_trace_reproduces_the_episode(episode):
+    from agent.replay import replay
+
+    _, out, _ = episode
+    result = replay(out / "trace.json")
+    assert result["fields_compared"] >= 6
+    assert result["reproduced"], result["mismatches"]
