@@ -1,0 +1,94 @@
+"""The evolution tools over a real memory store: the trigger, metadata update, history, rollback,
+and field-level errors for malformed or unsafe requests."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from core.errors import InvalidInput
+from core.paths import POLICY_CARDS_DIR
+from memory_store.records import NodeRecord, TrajectoryRecord
+from tools.catalog import build_registry
+from tools.context import ToolContext
+
+
+@pytest.fixture(scope="module")
+def env(tmp_path_factory):
+    from core.params import ParamStore
+    from memory_store.db import MemoryStore
+    from memory_store.encoders import SceneCNNEncoder, shared_text_encoder
+    from policies.cards import CardRepository
+
+    root = tmp_path_factory.mktemp("evolution_tools")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("ROBOHARNESS_HOME", str(root))
+    shutil.copytree(POLICY_CARDS_DIR, root / "shipped")
+    store = MemoryStore(root / "memory.sqlite", shared_text_encoder(), SceneCNNEncoder(), image_mode="none")
+    rng = np.random.default_rng(0)
+    outcomes = [True, False, False, False]  # oldest first: one success, then three failures in a row
+    for success in outcomes:
+        nodes = [NodeRecord("put the ketchup on the plate", rng.normal(size=16), None, 0.05 * i) for i in range(4)]
+        store.add_trajectory(TrajectoryRecord("tamp", "put the ketchup on the plate", "pick_place_on", nodes, success,
+                                              {"scene": "lh05", "objects": ["ketchup_1", "plate_1"],
+                                               "perturbation": "none"}))
+    cards = CardRepository(root / "shipped", root / "history", evolved_dir=root / "cards")
+    ctx = ToolContext({"memory": lambda: store, "cards": lambda: cards,
+                       "params": lambda: ParamStore(root / "params.json")})
+    yield build_registry(("tools.evolution.tools",)), ctx, cards
+    store.close()
+    mp.undo()
+
+
+def _call(reg, ctx, tool, **args):
+    return reg.get(tool).handler(reg.validate(tool, args), ctx)
+
+
+def test_three_failures_since_the_last_success_are_persistent_with_their_history(env):
+    reg, ctx, _ = env
+    r = _call(reg, ctx, "report_persistent_failure", policy="tamp", skill="pick_place_on", object_category="ketchup")
+    assert r.persistent and r.failures_since_success == 3 and len(r.history) == 3
+    r = _call(reg, ctx, "report_persistent_failure", policy="tamp", skill="pick_place_on", object_category="ketchup",
+              threshold=4)
+    assert not r.persistent
+
+
+def test_metadata_update_writes_a_new_card_version_outside_the_shipped_folder_and_rolls_back(env):
+    reg, ctx, cards = env
+    before = cards.get("tamp")
+    shipped_text = cards.directory.joinpath("tamp.md").read_text()
+    out = _call(reg, ctx, "update_policy_metadata", policy="tamp", reason="three failures on ketchup", min_trials=3)
+    assert out.kept
+    after = cards.get("tamp")
+    assert after.version == before.version + 1
+    assert after.historical_statistics.per_skill["pick_place_on"].attempts == 4
+    assert any("ketchup" in c for c in after.constraints)
+    assert (cards.evolved_dir / "tamp.md").is_file()
+    assert cards.directory.joinpath("tamp.md").read_text() == shipped_text  # the shipped card is untouched
+    changes = _call(reg, ctx, "list_evolution_changes").changes
+    assert changes[-1]["mechanism"] == "metadata_update"
+    _call(reg, ctx, "rollback_change", change_id=changes[-1]["id"], reason="undo")
+    assert cards.get("tamp").constraints == before.constraints
+
+
+@pytest.mark.parametrize("name,args,field", [
+    ("tune_parameter", {"name": "bridge.epsilon", "direction": "sideways", "reason": "x y z"}, "direction"),
+    ("tune_parameter", {"name": "bridge.epsilon", "direction": "increase", "reason": "no validation"}, "validation"),
+    ("propose_routing_rule", {"rule": {"id": "r", "description": "d", "prefer": "tamp", "exec": "rm -rf /"},
+                              "reason": "unsafe", "validation": {"suite": "libero_goal", "task": "t", "policy": "tamp",
+                              "subtask": {"skill": "open", "obj": "x"}, "seeds": [0, 1],
+                              "baseline_policy": "bc_articulated"}}, "rule.exec"),
+    ("adapt_policy", {"policy": "bc_pickplace", "kind": "fine_tune", "object_type": "ketchup", "reason": "x y z",
+                      "validation": {"suite": "s", "task": "t", "policy": "p", "subtask": {"skill": "open", "obj": "x"},
+                                     "seeds": [0, 1]}}, "kind"),
+    ("rollback_change", {"change_id": 999, "reason": "no such"}, "change_id"),
+])
+def test_malformed_or_unsafe_requests_get_field_level_errors_and_change_nothing(env, name, args, field):
+    reg, ctx, _ = env
+    n_before = len(_call(reg, ctx, "list_evolution_changes").changes)
+    with pytest.raises(InvalidInput) as exc:
+        _call(reg, ctx, name, **args)
+    assert exc.value.field == field
+    assert len(_call(reg, ctx, "list_evolution_changes").changes) == n_before
