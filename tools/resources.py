@@ -31,7 +31,7 @@ import numpy as np
 from pydantic import BaseModel, Field
 
 from core.errors import InvalidInput, UnknownResource
-from core.paths import AGENT_PROMPTS_DIR, POLICY_CARDS_DIR, validate_name
+from core.paths import AGENT_PROMPTS_DIR, POLICY_CARDS_DIR, data_home, validate_name
 
 SCHEME = "roboharness://"
 TEXT_MIMES = ("text/markdown", "text/plain", "application/json")
@@ -175,8 +175,7 @@ class ResourceStore:
         rest = uri[len(SCHEME):]
         kind, _, name = rest.partition("/")
         if kind in ("cards", "prompts") and "/" not in name:
-            folder = self.cards_dir if kind == "cards" else self.prompts_dir
-            docs = self._documents(folder)
+            docs = self.cards() if kind == "cards" else self.prompts()
             if name not in docs:
                 raise UnknownResource(uri, [f"{SCHEME}{kind}/{n}" for n in docs], field="uri")
             return docs[name].read_text(encoding="utf-8"), "text/markdown"
@@ -204,7 +203,11 @@ class ResourceStore:
         return {p.stem: p for p in sorted(folder.glob("*.md")) if not p.name.startswith((".", "_"))}
 
     def cards(self) -> dict[str, Path]:
-        return self._documents(self.cards_dir)
+        """Shipped cards, each replaced by its evolved version where metadata evolution revised it."""
+        docs = self._documents(self.cards_dir)
+        if self.cards_dir == POLICY_CARDS_DIR:  # the default library: evolution writes beside the data
+            docs.update(self._documents(data_home() / "cards"))
+        return docs
 
     def prompts(self) -> dict[str, Path]:
         return self._documents(self.prompts_dir)
