@@ -97,7 +97,9 @@ def expert_rows(session: Any, seeds: range, cases: tuple[SkillCase, ...] = EXPER
     return rows
 
 
-def run(quick: bool = False) -> BenchReport:
+def scene_rows(row_fn: Callable[..., list[dict[str, Any]]], quick: bool,
+               **kwargs: Any) -> tuple[list[dict[str, Any]], range]:
+    """Rows of a capability benchmark, computed in one libero_goal session (LIBERO initial states as seeds)."""
     from sim.libero_setup import ensure_libero
 
     ensure_libero()
@@ -107,9 +109,14 @@ def run(quick: bool = False) -> BenchReport:
     seeds = range(3 if quick else 10)
     session = create_session(get_task(*SCENE_TASK), seed=0, init_state=0)
     try:
-        rows = expert_rows(session, seeds, log=lambda row: print(json.dumps(row), file=sys.stderr, flush=True))
+        return row_fn(session, seeds, **kwargs), seeds
     finally:
         session.close()
+
+
+def run(quick: bool = False) -> BenchReport:
+    rows, seeds = scene_rows(expert_rows, quick,
+                             log=lambda row: print(json.dumps(row), file=sys.stderr, flush=True))
     single = [r for r in rows if not r["case"].startswith(("bowl_in_open", "wine"))]
     figures = {
         "expert_seeds_per_case": len(seeds),

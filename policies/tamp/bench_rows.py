@@ -121,18 +121,9 @@ def tamp_rows(session: Any, seeds: range, cases: tuple[TampCase, ...] = TAMP_CAS
 
 
 def run(quick: bool = False) -> BenchReport:
-    from sim.libero_setup import ensure_libero
+    from policies.bench import scene_rows
 
-    ensure_libero()
-    from sim.session import create_session
-    from sim.suites import get_task
-
-    seeds = range(3 if quick else 10)
-    session = create_session(get_task(*SCENE_TASK), seed=0, init_state=0)
-    try:
-        rows = tamp_rows(session, seeds)
-    finally:
-        session.close()
+    rows, seeds = scene_rows(tamp_rows, quick)
     inside = [r for r in rows if r["competence"] == "inside" and r["condition"] == "default"]
     outside = [r for r in rows if r["competence"] == "outside"]
     figures = {
