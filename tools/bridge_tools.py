@@ -88,7 +88,7 @@ class BuildBridgeInput(BaseModel):
 
 
 class AnchorOut(BaseModel):
-    node_id: str = Field(description="memory node id of the anchor (get_memory_window shows it)")
+    node_id: str = Field(description="memory node id of the anchor (get_trajectory_window shows it)")
     trajectory_id: str = Field(description="trajectory the anchor belongs to")
     similarity: float = Field(description="retrieval similarity of the anchor (visual, else text)")
     n_expanded: int = Field(description="nodes of its trajectory used around it (up to 2l+1)")
