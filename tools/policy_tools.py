@@ -15,6 +15,7 @@ from sim.subtasks import SKILLS, Subtask
 from sim.types import ROBOT_STATE_LAYOUT
 from tools.context import ToolContext
 from tools.registry import tool
+from tools.session_tools import RobotState
 
 DEFAULT_MAX_STEPS = 400
 MAX_STEPS_BOUND = 1500
@@ -51,13 +52,6 @@ class RunPolicyInput(BaseModel):
                                                  "recorded trajectory (0 = none; rendering costs time)")
 
 
-class TerminalRobotState(BaseModel):
-    joint_pos: list[float] = Field(description="7 arm joint positions, rad")
-    eef_pos: list[float] = Field(description="grip-site position x y z, metres, world frame")
-    eef_quat: list[float] = Field(description="grip-site orientation quaternion x y z w")
-    gripper: list[float] = Field(description="2 finger positions, metres (0.04 open … ~0.001 closed)")
-
-
 class RunPolicyResult(BaseModel):
     session_id: str = Field(description="the session the policy ran in")
     policy: str = Field(description="the policy that ran")
@@ -68,7 +62,7 @@ class RunPolicyResult(BaseModel):
         description="None on success; else timeout, out_of_competence (the policy refused before acting), "
                     "policy_done_without_success, cancelled, emergency_stop, policy_error or simulation_error")
     message: str = Field(description="what happened, in a sentence")
-    terminal_robot_state: TerminalRobotState = Field(description="robot state when the run ended")
+    terminal_robot_state: RobotState = Field(description="robot state when the run ended")
     clipped_actions: int = Field(ge=0, description="actions the safety filter had to change")
     safety: dict[str, Any] = Field(description="safety filter counts: actions, clipped, by_reason")
     trajectory_id: int | None = Field(description="id of the recorded rollout in the memory store, if stored")
@@ -143,7 +137,7 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
     return RunPolicyResult(
         session_id=inp.session_id, policy=rollout.policy, predicate=subtask.predicate, success=rollout.success,
         steps=rollout.steps, failure_reason=rollout.failure_reason, message=rollout.message,
-        terminal_robot_state=TerminalRobotState(**state), clipped_actions=rollout.clipped_actions,
+        terminal_robot_state=RobotState(**state), clipped_actions=rollout.clipped_actions,
         safety=rollout.safety, trajectory_id=trajectory_id, memory_note=note,
         duration_s=round(rollout.duration_s, 3))
 
