@@ -24,6 +24,7 @@ from sim import goals, perturbations
 from sim.libero_setup import ensure_libero
 from sim.port import ACTION_DIM
 from sim.rendering import CAMERA_ALIASES, FastRenderer, validate_size
+from sim.soft_reset import restore_fixture_frames
 from sim.suites import init_states as task_init_states
 from sim.types import (
     ROBOT_STATE_DIM,
@@ -69,24 +70,6 @@ def _small_rotation_xyzw(q_xyzw: np.ndarray, rot_std: float, rng: np.random.Gene
         dw * w - dx * x - dy * y - dz * z,
     ])
     return out / np.linalg.norm(out)
-
-
-def _restore_fixture_frames(env: Any) -> None:
-    """Put every fixture's root body back at the origin before a soft reset.
-
-    LIBERO places objects that start on or in a fixture (a bowl in a drawer, on the stove) from the
-    site's world pose at reset time, which is only right while the fixture sits where a freshly
-    compiled model has it (LIBERO's default ``hard_reset=True``). With soft resets the previous
-    episode's placement would leak in and the same seed would stop giving the same poses. (The
-    same fix as ``sim.lh_suite.restore_fixture_frames``, whose author found the problem.)
-    """
-    model = env.sim.model._model
-    for name, fixture in env.fixtures_dict.items():
-        if name == getattr(env, "workspace_name", None):  # the table belongs to the arena
-            continue
-        body = model.body(fixture.root_body).id
-        model.body_pos[body] = 0.0
-        model.body_quat[body] = (1.0, 0.0, 0.0, 0.0)
 
 
 class LiberoSession:
@@ -150,7 +133,7 @@ class LiberoSession:
         # robosuite keeps the gripper's integrated command across soft resets (a hard reset would
         # rebuild it): zero it, or the same seed and actions would not give the same episode.
         gripper.current_action = np.zeros(gripper.dof)
-        _restore_fixture_frames(self._env)
+        restore_fixture_frames(self._env)
         saved = np.random.get_state()
         np.random.seed(seed)
         try:
