@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from agent.eval_report import summarize, write_outputs
 from core.bench import markdown_table
-from core.stats import mean_ci, wilson
 
 PERTURBATION_BASE_SUITE = "libero_goal"
 PERTURBATION_SEVERITY = 0.6
@@ -30,6 +29,7 @@ class Job:
     seed: int
     ablation: str
     perturbation: tuple[str, float] | None = None
+    home: str | None = None  # the ablation's own data home (memory, parameters, cards); not part of the key
 
     @property
     def key(self) -> str:
@@ -37,12 +37,24 @@ class Job:
         return f"{self.ablation}|{self.suite}|{self.task}|{self.seed}|{p}"
 
 
-def make_jobs(suite: str, episodes: int, ablations: list[str], seed: int) -> list[Job]:
+def make_jobs(suite: str, episodes: int, ablations: list[str], seed: int,
+              tasks_filter: list[str] | None = None) -> list[Job]:
     from sim.suites import list_tasks
+
+    def chosen(suite_name: str) -> list[Any]:
+        tasks = list_tasks(suite_name)
+        if not tasks_filter:
+            return tasks
+        picked = [t for t in tasks if t.name in tasks_filter]
+        unknown = sorted(set(tasks_filter) - {t.name for t in picked})
+        if unknown:
+            raise SystemExit(f"unknown task(s) for suite {suite_name}: {', '.join(unknown)}; "
+                             f"`roboharness tasks --suite {suite_name}` lists them")
+        return picked
 
     jobs: list[Job] = []
     if suite == "perturbation":
-        tasks = list_tasks(PERTURBATION_BASE_SUITE)
+        tasks = chosen(PERTURBATION_BASE_SUITE)
         for ablation in ablations:
             for cat in CATEGORIES:
                 for k in range(episodes):
@@ -50,7 +62,7 @@ def make_jobs(suite: str, episodes: int, ablations: list[str], seed: int) -> lis
                     jobs.append(Job(PERTURBATION_BASE_SUITE, t.name, seed + k, ablation, (cat, PERTURBATION_SEVERITY)))
         return jobs
     for ablation in ablations:
-        for t in list_tasks(suite):
+        for t in chosen(suite):
             for k in range(episodes):
                 jobs.append(Job(suite, t.name, seed + k, ablation))
     return jobs
@@ -58,9 +70,13 @@ def make_jobs(suite: str, episodes: int, ablations: list[str], seed: int) -> lis
 
 def run_job(job: Job) -> dict[str, Any]:
     """One episode in this process (the worker entry point)."""
+    import os
+
     from agent.episode import run_episode
     from agent.scripted import AgentConfig
 
+    if job.home is not None:  # each server this process builds reads the home when it starts
+        os.environ["ROBOHARNESS_HOME"] = job.home
     perturbation = {"category": job.perturbation[0], "severity": job.perturbation[1]} if job.perturbation else None
     try:
         report = run_episode(job.suite, job.task, job.seed, config=AgentConfig.ablation(job.ablation),
@@ -73,75 +89,24 @@ def run_job(job: Job) -> dict[str, Any]:
     return rec
 
 
-def summarize(results: list[dict[str, Any]]) -> dict[str, Any]:
-    by = defaultdict(list)
-    for r in results:
-        by[(r["ablation"], r.get("perturbation") or r["task"])].append(r)
-    rows = []
-    for (ablation, group), rs in sorted(by.items()):
-        s = sum(1 for r in rs if r.get("success"))
-        lo, hi = wilson(s, len(rs))
-        pm, plo, phi = mean_ci([float(r.get("progress") or 0.0) for r in rs])
-        rows.append({"ablation": ablation, "class": group, "n": len(rs), "success": s / len(rs),
-                     "success_ci95": f"[{lo:.2f}, {hi:.2f}]", "progress": pm, "progress_ci95": f"[{plo:.2f}, {phi:.2f}]"})
-    overall = []
-    for ablation in sorted({r["ablation"] for r in results}):
-        rs = [r for r in results if r["ablation"] == ablation]
-        s = sum(1 for r in rs if r.get("success"))
-        lo, hi = wilson(s, len(rs))
-        pm, plo, phi = mean_ci([float(r.get("progress") or 0.0) for r in rs])
-        overall.append({"ablation": ablation, "n": len(rs), "success": s / len(rs), "success_ci95": f"[{lo:.2f}, {hi:.2f}]",
-                        "progress": pm, "progress_ci95": f"[{plo:.2f}, {phi:.2f}]"})
-    usage = defaultdict(lambda: defaultdict(int))
-    for r in results:
-        group = r.get("perturbation") or "nominal"
-        for st in r.get("subtasks", []):
-            for a in st.get("attempts", []):
-                usage[(r["ablation"], group)][a["policy"]] += 1
-    usage_rows = []
-    for (ablation, group), counts in sorted(usage.items()):
-        total = sum(counts.values())
-        usage_rows.append({"ablation": ablation, "context": group,
-                           **{p: round(c / total, 3) for p, c in sorted(counts.items())}})
-    return {"per_class": rows, "overall": overall, "policy_usage": usage_rows}
+def ablation_home(out: Path, ablation: str) -> Path:
+    """The ablation's private data home under ``out``: a copy of the current one, made once.
 
+    Rollouts are stored, statistics and cards revised, parameters evolved as episodes run; with one
+    shared home the ablations would learn from each other (and change the user's own memory). Each
+    starts from the same copy of the current home and keeps it when the run resumes.
+    """
+    import shutil
 
-def write_outputs(out: Path, summary: dict[str, Any]) -> None:
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    md = ["# Evaluation", "", "## Overall", "", markdown_table(summary["overall"]), "",
-          "## Per class", "", markdown_table(summary["per_class"]), ""]
-    if summary["policy_usage"]:
-        cols = sorted({k for r in summary["policy_usage"] for k in r})
-        cols = ["ablation", "context"] + [c for c in cols if c not in ("ablation", "context")]
-        md += ["## Policy usage ratios", "", markdown_table(summary["policy_usage"], cols), ""]
-    (out / "tables.md").write_text("\n".join(md))
-    _plot(out, summary)
+    from core.paths import data_home
 
-
-def _plot(out: Path, summary: dict[str, Any]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = summary["per_class"]
-    if not rows:
-        return
-    classes = sorted({r["class"] for r in rows})
-    ablations = sorted({r["ablation"] for r in rows})
-    fig, ax = plt.subplots(figsize=(max(6, len(classes) * 0.9), 4))
-    width = 0.8 / max(1, len(ablations))
-    for i, a in enumerate(ablations):
-        vals = [next((r["success"] for r in rows if r["class"] == c and r["ablation"] == a), 0.0) for c in classes]
-        ax.bar([k + i * width for k in range(len(classes))], vals, width, label=a)
-    ax.set_xticks([k + 0.4 - width / 2 for k in range(len(classes))])
-    ax.set_xticklabels(classes, rotation=45, ha="right", fontsize=7)
-    ax.set_ylabel("success rate")
-    ax.set_ylim(0, 1)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "success_per_class.png", dpi=120)
-    plt.close(fig)
+    home = out / "homes" / ablation.replace(":", "_")
+    if not home.exists():
+        tmp = home.with_name(home.name + ".partial")
+        shutil.rmtree(tmp, ignore_errors=True)
+        shutil.copytree(data_home(), tmp, ignore=shutil.ignore_patterns("resources", "recordings", "*.partial"))
+        tmp.rename(home)
+    return home
 
 
 def main(args: argparse.Namespace) -> int:
@@ -150,7 +115,10 @@ def main(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     ablations = args.ablation or ["full"]
-    jobs = make_jobs(args.suite, args.episodes, ablations, args.seed)
+    jobs = make_jobs(args.suite, args.episodes, ablations, args.seed, getattr(args, "task", None))
+    if not getattr(args, "shared_home", False):
+        homes = {a: str(ablation_home(out, a)) for a in ablations}
+        jobs = [Job(j.suite, j.task, j.seed, j.ablation, j.perturbation, homes[j.ablation]) for j in jobs]
     results_path = out / "results.jsonl"
     done: dict[str, dict[str, Any]] = {}
     if results_path.exists():

@@ -140,13 +140,19 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(func=_cmd_bench)
 
     e = sub.add_parser("eval", help="evaluate suites and ablations through the scripted agent")
-    e.add_argument("--suite", default="roboharness_lh")
-    e.add_argument("--episodes", type=int, default=5, help="episodes per task class")
+    e.add_argument("--suite", default="roboharness_lh",
+                   help="roboharness_lh, libero_goal, libero_10, ... or 'perturbation' (libero_goal under the "
+                        "seven perturbation categories)")
+    e.add_argument("--episodes", type=int, default=5, help="episodes per task class (seeds seed, seed+1, ...)")
+    e.add_argument("--task", action="append", default=None, help="only this task class (repeatable)")
     e.add_argument("--ablation", action="append", default=None,
                    help="full, no_understanding, no_bridge, no_evolution, only:<policy> (repeatable)")
-    e.add_argument("--workers", type=int, default=1)
+    e.add_argument("--workers", type=int, default=1, help="parallel episode processes (each builds its own server)")
     e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--out", default="runs/eval")
+    e.add_argument("--out", default="runs/eval", help="results.jsonl (resumable), summary.json, tables.md, PNGs")
+    e.add_argument("--shared-home", action="store_true",
+                   help="run every ablation in the current data home instead of a private copy per ablation "
+                        "(they then learn from each other's rollouts and evolution)")
     e.set_defaults(func=_cmd_eval)
 
     tr = sub.add_parser("train", help="regenerate a shipped policy weight file with a fixed seed")

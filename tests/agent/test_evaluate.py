@@ -33,3 +33,54 @@ def test_summary_tables_and_plot(tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text())["overall"]
     assert "| ablation |" in (tmp_path / "tables.md").read_text()
     assert (tmp_path / "success_per_class.png").stat().st_size > 1000
+
+
+def _ep(ablation, task, seed, success, progress, ctx=None, policies=()):
+    return {"ablation": ablation, "suite": "s", "task": task, "seed": seed, "success": success,
+            "progress": progress, "perturbation": ctx,
+            "subtasks": [{"success": success, "attempts": [{"policy": p} for p in policies]}]}
+
+
+def test_ablation_cost_is_paired_on_task_seed_and_context():
+    results = [_ep("full", "a", 0, True, 1.0), _ep("full", "a", 1, True, 1.0), _ep("full", "b", 0, False, 0.5),
+               _ep("no_bridge", "a", 0, False, 0.5), _ep("no_bridge", "a", 1, True, 1.0),
+               _ep("no_bridge", "b", 0, False, 0.0),
+               _ep("no_bridge", "c", 9, True, 1.0)]  # no full partner: left out of the pairing
+    (row,) = summarize(results)["ablation_costs"]
+    assert row["paired_episodes"] == 3
+    assert row["success_cost_points"] == round(100 / 3, 1)
+    assert row["progress_cost_points"] == round(100 * (0.5 + 0 + 0.5) / 3, 1)
+    assert (row["only_full_succeeded"], row["only_ablation_succeeded"]) == (1, 0)
+    assert row["mcnemar_p"] == 1.0  # one discordant pair proves nothing
+
+
+def test_fig3_and_best_single_compare_within_each_context():
+    results = [_ep("full", "a", 0, True, 1.0, "camera", ["tamp", "bc_pickplace", "tamp", "tamp"]),
+               _ep("only:bc_pickplace", "a", 0, False, 0.25, "camera", ["bc_pickplace"]),
+               _ep("only:tamp", "a", 0, True, 1.0, "camera", ["tamp"]),
+               _ep("full", "a", 0, False, 0.5, "lighting", ["bc_pickplace"]),
+               _ep("only:tamp", "a", 0, True, 1.0, "lighting", ["tamp"])]
+    s = summarize(results)
+    fig3 = {(r["policy"], r["context"]): r for r in s["invocation_vs_standalone"]}
+    assert fig3[("bc_pickplace", "camera")]["invocation_ratio_full"] == 0.25
+    assert fig3[("tamp", "camera")]["standalone_episode_success"] == 1.0
+    assert ("bc_pickplace", "lighting") not in fig3  # no standalone run there
+    best = {r["context"]: r for r in s["full_vs_best_single"]}
+    assert best["camera"]["full_at_least_as_good"] is True
+    assert best["lighting"]["full_at_least_as_good"] is False and best["lighting"]["best_single"] == "only:tamp"
+
+
+def test_each_ablation_gets_its_own_copy_of_the_data_home(tmp_path, monkeypatch):
+    from agent.evaluate import ablation_home
+
+    base = tmp_path / "base"
+    (base / "resources").mkdir(parents=True)
+    (base / "memory.sqlite").write_bytes(b"db")
+    monkeypatch.setenv("ROBOHARNESS_HOME", str(base))
+    a = ablation_home(tmp_path / "out", "only:tamp")
+    b = ablation_home(tmp_path / "out", "full")
+    assert a != b and (a / "memory.sqlite").read_bytes() == b"db"
+    assert not (a / "resources").exists()
+    (a / "memory.sqlite").write_bytes(b"changed")
+    assert ablation_home(tmp_path / "out", "only:tamp").joinpath("memory.sqlite").read_bytes() == b"changed"
+    assert (base / "memory.sqlite").read_bytes() == b"db"
