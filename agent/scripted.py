@@ -254,6 +254,15 @@ class ScriptedAgent:
         quality = await self._optional("check_input_quality", {"session_id": sid}, "is the camera image usable")
         if quality:
             ev.input_quality_ok = quality.get("verdict", "ok") in ("ok", "good", "pass", "usable", True)
+        if skill.startswith("pick"):  # a fixture part (drawer, knob) is not a perceived object
+            poses = await self._optional("check_pose_uncertainty", {"session_id": sid, "objects": [obj]},
+                                         "is the object's pose estimate stable enough to plan on")
+            if poses and poses.get("objects"):
+                ev.pose_uncertainty_ok = poses.get("verdict") == "stable"
+        visual = await self._optional("check_visual_context", {"session_id": sid},
+                                      "does this view resemble each policy's experience")
+        if visual:
+            ev.visual = {r["policy"]: float(r["score"]) for r in visual.get("per_policy", [])}
         return ev
 
     async def _optional(self, tool: str, args: dict[str, Any], note: str) -> dict[str, Any] | None:
