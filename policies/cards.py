@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import re
+import stat
 import threading
 import time
 from pathlib import Path
@@ -178,6 +179,10 @@ class CardRepository:
         # a card that evolution revised is read from here instead. None = write in place.
         self.evolved_dir = Path(evolved_dir) if evolved_dir else None
         self._lock = threading.Lock()
+        # path -> (file identity, validated card). A card is read on every routing decision and every
+        # get_policy_card call; parsing YAML and validating costs ~10 ms, a stat costs microseconds.
+        # The identity (mtime, size, inode, ctime) changes on any rewrite, so edits are seen at once.
+        self._cache: dict[Path, tuple[tuple[int, int, int, int], PolicyCard]] = {}
 
     def _path(self, name: str) -> Path:
         stem = f"{validate_name(name, 'name')}.md"
@@ -201,10 +206,27 @@ class CardRepository:
         return [self.get(n) for n in self.names()]
 
     def get(self, name: str) -> PolicyCard:
-        path = self._path(name)
-        if not path.is_file():
+        """The validated card, an evolved one first. Served from a cache while the file is unchanged:
+        treat the returned card as read-only (derive changes with ``model_copy(update=...)``)."""
+        stem = f"{validate_name(name, 'name')}.md"
+        folders = ([self.evolved_dir] if self.evolved_dir is not None else []) + [self.directory]
+        for folder in folders:  # one stat per folder: the evolved card wins, as in _path()
+            path = folder / stem
+            try:
+                st = path.stat()
+            except OSError:
+                continue
+            if stat.S_ISREG(st.st_mode):
+                break
+        else:
             raise UnknownPolicy(name, self.names(), field="name")
-        return load_card(path)
+        key = (st.st_mtime_ns, st.st_size, st.st_ino, st.st_ctime_ns)
+        hit = self._cache.get(path)
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        card = load_card(path)
+        self._cache[path] = (key, card)
+        return card
 
     def save(self, card: PolicyCard, reason: str) -> PolicyCard:
         """Write a changed card as the next version; the previous one goes to history with ``reason``."""
@@ -225,6 +247,7 @@ class CardRepository:
             tmp = path.with_suffix(".md.tmp")
             tmp.write_text(new.to_markdown(), encoding="utf-8")
             tmp.replace(path)
+            self._cache.pop(path, None)
             return new
 
     def _archive(self, card: PolicyCard, reason: str, superseded_by: int) -> None:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import asyncio
 import functools
-import json
 import logging
 import threading
 import time
@@ -216,7 +215,11 @@ class RoboHarnessMCP(MCPServer):
         try:
             result = await anyio.to_thread.run_sync(functools.partial(t.handler, inp, child),
                                                     abandon_on_cancel=True)
-            data = t.result_model.model_validate(result).model_dump(mode="json")
+            model = t.result_model.model_validate(result)  # an instance of the model passes through as is
+            data = model.model_dump(mode="json")
+            # The text block carries the same JSON (the spec's backwards-compatible form). pydantic's own
+            # encoder writes it ~10x faster than json.dumps over the dumped dict (which escapes non-ASCII).
+            text = model.model_dump_json()
         except anyio.get_cancelled_exc_class():
             cancel.set()  # the worker stops at its next check_cancelled(); the session lock is released then
             raise
@@ -224,7 +227,7 @@ class RoboHarnessMCP(MCPServer):
             failed = error_result(exc)
             await self._log(context, "warning", {"tool": name, "error": (failed.meta or {})[ERROR_META_KEY]["code"]})
             return failed
-        content: list[Any] = [TextContent(type="text", text=json.dumps(data, separators=(",", ":")))]
+        content: list[Any] = [TextContent(type="text", text=text)]
         for ref in (_links(result) if self._has_links.get(name) else ()):
             content.append(ResourceLink(type="resource_link", uri=ref.uri, name=ref.name, mime_type=ref.mime_type,
                                         description=ref.description or None, size=ref.size_bytes))
