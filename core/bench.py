@@ -18,6 +18,7 @@ BENCHMARKS: dict[str, str] = {
     "policies": "policies.bench:run",
     "understanding": "tools.understanding.bench:run",
     "bridge": "memory_store.bridge_bench:run",
+    "handoff": "memory_store.bridge_bench:run_handoff",
     "evolution": "tools.evolution.bench:run",
     "grounding": "agent.bench_grounding:run",
     "tamp": "policies.tamp.bench_rows:run",

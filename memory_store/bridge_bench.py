@@ -87,13 +87,34 @@ def _quality(quick: bool) -> list[dict[str, Any]]:
     return out
 
 
-def handoff_benchmark(seeds: int = 20, memory_seeds: int = 6) -> BenchReport:
+def handoff_benchmark(quick: bool = False, seeds: int = 20, memory_seeds: int = 6,
+                      pairs: tuple[str, ...] | None = None) -> BenchReport:
     """The issue's handoff benchmark in real LIBERO sessions (memory_store.bridge_handoff): for each
-    ordered pair A → B, B's success from A's terminal state directly, after the bridge, after a
-    nearest-neighbour bridge, and from B's default start, with Wilson 95% intervals."""
-    from memory_store.bridge_handoff import handoff_report
+    ordered pair A → B of the roboharness_lh classes, B's success from A's terminal state directly,
+    after the bridge, after a nearest-neighbour bridge, and from B's default start, Wilson 95%.
+    Resumable: finished seeds are read back from $ROBOHARNESS_HOME/handoff[-quick]/<pair>.jsonl.
+    ``quick``: lh07 only, 2 seeds, 2 memory rollouts (a smoke run of the whole pipeline)."""
+    from core.paths import data_home
+    from memory_store.bridge_handoff import run_pair
+    from memory_store.bridge_handoff_pairs import DEFAULT_ORDER, get_pair
+    from memory_store.bridge_handoff_report import report_from_records
 
-    return handoff_report(seeds=seeds, memory_seeds=memory_seeds)
+    if quick:
+        pairs, seeds, memory_seeds = pairs or ("lh07",), 2, 2
+    chosen = [get_pair(k) for k in (pairs or DEFAULT_ORDER)]
+    out = data_home() / ("handoff-quick" if quick else "handoff")
+    records = []
+    for pair in chosen:
+        records += run_pair(pair, range(seeds), out, memory_seeds=memory_seeds)
+    return report_from_records(chosen, records)
+
+
+def run_handoff(quick: bool = False) -> BenchReport:
+    """``roboharness bench handoff [--quick]``: the real-session handoff benchmark alone."""
+    report = handoff_benchmark(quick=quick)
+    report.notes.insert(0, "Conditions per seed start from one snapshot of A's terminal state (paired). "
+                           "Per-seed evidence (support distances, bridge plans, setup sources) is in the JSONL files.")
+    return report
 
 
 def run(quick: bool = False) -> BenchReport:
@@ -111,7 +132,7 @@ def run(quick: bool = False) -> BenchReport:
         "Synthetic banks (memory_store.bridge_synthetic): Panda-like approach trajectories with known phase; "
         "timing excludes motion execution, as the paper's target does.",
         "Real-session handoff benchmark (A→B success direct / bridged / nearest / default start) runs only "
-        "in the full benchmark (not --quick): memory_store.bridge_handoff.",
+        "in the full benchmark (not --quick), or alone: roboharness bench handoff [--quick].",
     ]
     rows = timing + quality
     if not quick:  # the real-session handoff benchmark: tens of minutes of LIBERO

@@ -1,66 +1,44 @@
 """The handoff benchmark in real LIBERO sessions (issue 7): does the bridge close a real A → B gap?
 
-For an ordered pair (policy A on subtask 1, then policy B on subtask 2) in one task, and for each
-evaluation seed (a LIBERO initial state), B's subtask success is measured under four conditions,
-each starting from a fresh ``reset`` and a fresh run of A (deterministic given the seed):
+For each ordered pair (``memory_store.bridge_handoff_pairs``: A's subtask, then B's, in a
+``roboharness_lh`` scene) and each evaluation seed, A really runs in the scene (the privileged
+expert redoes a setup step only where its policy fails, recorded per seed). A's terminal state is
+snapshotted (``bridge_handoff_state``) and B then starts from it four ways — the same physical
+state for every condition, so outcomes are paired by seed:
 
 - ``direct``   — B starts from A's terminal state;
-- ``bridged``  — the Memory Bridge (paper estimator) moves the arm first;
-- ``nearest``  — the bridge with the plain nearest-memory-state target (no progress model);
-- ``default``  — B starts from its own default start: the arm servoed back to the episode's initial
-  grip-site pose with the hand open (what B's training/demonstrations started from).
+- ``bridged``  — the Memory Bridge (pairwise-ranking estimator, the paper's) moves the arm first;
+- ``nearest``  — the bridge with a plain nearest-neighbour target (the memory state nearest to s_t,
+  no progress model): what the ranking model adds;
+- ``default``  — B's own default start: the arm servoed back to the episode's initial grip-site pose
+  with the hand open, which is where B's training demonstrations started.
 
-B's memory bank is B's own successful rollouts of subtask 2 from its default start, recorded on
-seeds disjoint from the evaluation seeds. Success is the simulator's goal predicate (run_policy).
-Intervals are Wilson 95% intervals.
+B's memory bank is B's own successful rollouts of its subtask from the default start in the same
+scene class, on seeds disjoint from the evaluation seeds (``memory_seed_base`` + k). Success is the
+simulator's goal predicate (``policies.runner.run_policy``); intervals are Wilson 95%.
+
+Resumable: every finished seed is one JSON line in ``<out>/<pair>.jsonl`` and the bank is a SQLite
+file next to it; a rerun skips what is there. ``python -m memory_store.bridge_handoff --help``.
 """
 
 from __future__ import annotations
 
-import tempfile
+import json
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from core.bench import BenchReport
-from core.stats import wilson
-from sim.subtasks import Subtask
+from memory_store.bridge_handoff_pairs import HandoffPair, SetupStep
+from memory_store.bridge_handoff_report import CONDITIONS
 
-
-@dataclass(frozen=True)
-class HandoffPair:
-    suite: str
-    task: str
-    first: Subtask
-    first_policy: str
-    second: Subtask
-    second_policy: str
-    check_after_home: str = ""  # a predicate A achieved that going home must not undo (logged)
-
-    @property
-    def label(self) -> str:
-        return f"{self.first_policy}:{self.first.skill} -> {self.second_policy}:{self.second.skill}"
-
-
-DEFAULT_PAIRS: tuple[HandoffPair, ...] = (
-    HandoffPair("libero_goal", "open_the_top_drawer_and_put_the_bowl_inside",
-                # TAMP has no drawer model; the drawer opener is a learned policy (bc_articulated) once its
-                # weights ship. Until then the privileged expert stands in to produce A's terminal state.
-                Subtask("open", "wooden_cabinet_1_top_region", None, "open the top drawer of the cabinet"),
-                "privileged_expert",
-                Subtask("pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region",
-                        "put the black bowl in the top drawer of the cabinet"), "tamp",
-                "(Open wooden_cabinet_1_top_region)"),
-)
+Loader = Callable[[str, Any], Any]
 
 
 def default_loader(name: str, session: Any) -> Any:
-    """Agent-facing policies from the registry; ``privileged_expert`` only as a stand-in for the
-    FIRST policy of a pair (it produces A's terminal state; it is never the policy measured)."""
+    """Agent-facing policies from the registry; ``privileged_expert`` only for setup steps."""
     if name == "privileged_expert":
         from policies.expert import PrivilegedExpert
 
@@ -70,8 +48,9 @@ def default_loader(name: str, session: Any) -> Any:
     return load_policy(name)
 
 
-def _go_home(session: Any, home: np.ndarray, max_steps: int = 200) -> None:
-    """Servo the grip site back to the episode's initial pose, hand open (B's default start)."""
+def go_home(session: Any, home: np.ndarray, max_steps: int = 200) -> int:
+    """Servo the grip site back to the episode's initial pose, hand open (B's default start):
+    open the hand, rise to at least the home height where it is, then move to the home pose."""
     from policies.primitives import MotionContext, MotionExecutor, Pose, move_through, set_gripper
     from policies.safety import SafetyFilter
 
@@ -86,135 +65,188 @@ def _go_home(session: Any, home: np.ndarray, max_steps: int = 200) -> None:
 
     ex = MotionExecutor(ctx, motion())
     safety = SafetyFilter()
-    for _ in range(max_steps):
+    steps = 0
+    while steps < max_steps:
         a = ex.act(obs)
         if a is None:
             break
         obs = session.step(safety.filter(a, obs.robot_state))
+        steps += 1
+    return steps
 
 
-def run_handoff(pair: HandoffPair, *, seeds: int = 20, memory_seeds: int = 6, seed_offset: int = 0,
-                load_policy: Callable[[str, Any], Any] | None = None, max_steps: int = 400,
-                log: Callable[[str], None] = print) -> list[dict[str, Any]]:
-    """Measure one pair; returns one row per condition."""
-    if pair.second_policy == "privileged_expert":
-        from core.errors import InvalidInput
+def weights_fingerprint(policies: Sequence[str]) -> str:
+    """A short hash of the shipped weight files of ``policies`` (those that have one): a run folder's
+    results and memory bank belong to one set of weights, and retrained weights start a new run."""
+    import hashlib
 
-        raise InvalidInput("the measured (second) policy must be an agent-facing policy, not the privileged expert",
-                           field="second_policy")
-    from memory_store.bridge import BridgeConfig, build_distribution, select_target
-    from memory_store.bridge_exec import execute_plan
-    from memory_store.bridge_memory import anchors_from_store
-    from memory_store.db import MemoryStore
-    from memory_store.encoders import SceneCNNEncoder, shared_text_encoder
-    from policies.runner import run_policy
-    from sim.session import create_session
-    from sim.suites import get_task
+    from core.paths import WEIGHTS_DIR
 
-    if load_policy is None:
-        load_policy = default_loader
-    session = create_session(get_task(pair.suite, pair.task), seed=0, init_state=0)
-    tmp = Path(tempfile.mkdtemp(prefix="handoff-"))
-    store = MemoryStore(tmp / "memory.db", shared_text_encoder(), SceneCNNEncoder())
-    n_init = int(getattr(session, "n_init_states", 50))
-    t0 = time.perf_counter()
+    h = hashlib.sha256()
+    for name in sorted(set(policies)):
+        path = WEIGHTS_DIR / f"{name}.pt"
+        if path.is_file():
+            h.update(name.encode() + hashlib.sha256(path.read_bytes()).digest())
+    return h.hexdigest()[:10]
 
-    def run_first(init: int) -> tuple[bool, np.ndarray]:
-        obs = session.reset(seed=init, init_state=init)
-        home = np.asarray(obs.robot_state, float).copy()
-        r = run_policy(session, load_policy(pair.first_policy, session), pair.first, max_steps, record=False)
-        return r.success, home
 
-    try:
-        # B's memory bank: B's successful rollouts of subtask 2 after A (where B is known to work), on
-        # seeds disjoint from the evaluation seeds.
-        recorded = 0
-        for k in range(memory_seeds * 3):
-            if recorded >= memory_seeds:
-                break
-            init = (seed_offset + seeds + k) % n_init
-            ok, _ = run_first(init)
-            if not ok:
-                continue
-            r = run_policy(session, load_policy(pair.second_policy, session), pair.second, max_steps,
-                           record_images_every=5)
-            if r.success and r.trajectory is not None:
-                store.add_trajectory(r.trajectory)
-                recorded += 1
-        log(f"[handoff] memory bank: {recorded} successful rollouts of {pair.second_policy} "
-            f"({time.perf_counter() - t0:.0f} s)")
-        conds = ["direct", "default"] + (["bridged", "nearest"] if recorded else [])
-        results: dict[str, list[bool]] = {c: [] for c in conds}
-        first_failed = 0
-        bridge_failed: dict[str, int] = {"bridged": 0, "nearest": 0}
-        for s in range(seeds):
-            init = (seed_offset + s) % n_init
-            outcome: dict[str, bool] = {}
-            for cond in results:
-                ok, home = run_first(init)
-                if not ok:
+class PairRunner:
+    """One pair in one LIBERO session: setup (A), B's memory bank, the seed loop."""
+
+    def __init__(self, pair: HandoffPair, out_dir: Path, *, load_policy: Loader = default_loader,
+                 log: Callable[[str], None] = print, finish_steps: int = 60):
+        from memory_store.db import MemoryStore
+        from memory_store.encoders import SceneCNNEncoder, shared_text_encoder
+        from sim.session import create_session
+        from sim.suites import get_task
+
+        self.pair, self.load, self.log, self.finish_steps = pair, load_policy, log, finish_steps
+        out_dir.mkdir(parents=True, exist_ok=True)
+        self.weights = weights_fingerprint([s.policy for s in pair.setup] + [pair.second_policy])
+        self.jsonl = out_dir / f"{pair.key}.{self.weights}.jsonl"
+        self.store = MemoryStore(out_dir / f"{pair.key}.{self.weights}.memory.db", shared_text_encoder(),
+                                 SceneCNNEncoder())
+        self.session = create_session(get_task(pair.suite, pair.task), seed=0)
+        self.t0 = time.perf_counter()
+
+    def close(self) -> None:
+        self.session.close()
+        self.store.close()
+
+    # ---- A: the setup steps, with the expert redoing a failed step -------------------------------
+    def _run(self, policy: str, step: SetupStep, **kw: Any) -> Any:
+        from policies.runner import run_policy
+
+        return run_policy(self.session, self.load(policy, self.session), step.subtask, step.max_steps,
+                          record=False, finish_steps=self.finish_steps, **kw)
+
+    def setup(self, seed: int) -> tuple[list[dict[str, Any]], np.ndarray | None]:
+        """Reset to ``seed`` and run the setup steps. A step its policy fails is redone by the expert
+        (the scene replayed from the reset: the earlier steps are deterministic given the seed).
+        Returns the final attempt's per-step records and the home state (None when even the expert
+        failed a step)."""
+        sources = [s.policy for s in self.pair.setup]
+        failed_policies: list[dict[str, Any]] = []
+        while True:
+            obs = self.session.reset(seed=seed)
+            home = np.asarray(obs.robot_state, float).copy()
+            records: list[dict[str, Any]] = []
+            for k, step in enumerate(self.pair.setup):
+                r = self._run(sources[k], step)
+                records.append({"step": k, "policy": step.policy, "source": sources[k], "success": bool(r.success),
+                                "steps": r.steps, "failure": r.failure_reason})
+                if not r.success:
                     break
-                if cond == "default":
-                    _go_home(session, home)
-                    if pair.check_after_home:
-                        held = session.evaluate([pair.check_after_home])[0].satisfied
-                        log(f"[handoff] seed {init} default start: {pair.check_after_home} = {held}")
-                elif cond in ("bridged", "nearest"):
-                    obs = session.observe(("agentview",))
-                    cfg = BridgeConfig(estimator="rank_svm" if cond == "bridged" else "nearest", seed=s)
-                    try:
-                        anchors = anchors_from_store(store, pair.second_policy, pair.second.instruction,
-                                                     obs.images["agentview"], l=cfg.l)
-                        plan = select_target(build_distribution(anchors, cfg), obs.robot_state, cfg)
-                        execute_plan(session, plan, instruction=pair.second.instruction,
-                                     from_policy=pair.first_policy, to_policy=pair.second_policy, record_images=False)
-                    except Exception as exc:  # noqa: BLE001 -- counted and reported, B still runs
-                        bridge_failed[cond] += 1
-                        log(f"[handoff] seed {init} {cond}: bridge failed: {exc}")
-                r = run_policy(session, load_policy(pair.second_policy, session), pair.second, max_steps, record=False)
-                outcome[cond] = bool(r.success)
-            if len(outcome) < len(results):
-                first_failed += 1
-                log(f"[handoff] seed {init}: {pair.first_policy} failed subtask 1; seed not evaluable")
+            else:
+                return failed_policies + records, home
+            if sources[k] == "privileged_expert":
+                return failed_policies + records, None
+            failed_policies.append(records[-1])
+            sources[k] = "privileged_expert"
+
+    # ---- B's memory bank --------------------------------------------------------------------------
+    def build_memory(self, n: int, base: int) -> int:
+        """B's successful rollouts from its default start on seeds base, base+1, … (≤ 3n tries);
+        each tried seed is noted in the bank, so a rerun continues where it stopped."""
+        from policies.runner import run_policy
+
+        done = sum(1 for k in range(3 * n) if self.store.get_meta(f"handoff-memory:{base + k}") == "success")
+        for k in range(3 * n):
+            if done >= n:
+                break
+            key = f"handoff-memory:{base + k}"
+            if self.store.get_meta(key) is not None:
                 continue
-            for cond, v in outcome.items():
-                results[cond].append(v)
-            log(f"[handoff] seed {init}: {outcome} ({time.perf_counter() - t0:.0f} s)")
+            _, home = self.setup(base + k)
+            if home is None:
+                self.store.set_meta(key, "setup_failed")
+                continue
+            go_home(self.session, home)
+            r = run_policy(self.session, self.load(self.pair.second_policy, self.session), self.pair.second,
+                           self.pair.max_steps, record_images_every=5)
+            if r.success and r.trajectory is not None:
+                r.trajectory.context["handoff_memory_seed"] = base + k
+                self.store.add_trajectory(r.trajectory)
+                done += 1
+            self.store.set_meta(key, "success" if r.success else "failure")
+            self.log(f"[{self.pair.key}] memory seed {base + k}: {'success' if r.success else 'failure'} "
+                     f"({done}/{n}, {time.perf_counter() - self.t0:.0f} s)")
+        return done
+
+    # ---- the evaluation seeds ---------------------------------------------------------------------
+    def finished_seeds(self) -> set[int]:
+        if not self.jsonl.exists():
+            return set()
+        return {json.loads(line)["seed"] for line in self.jsonl.read_text().splitlines() if line.strip()}
+
+    def evaluate_seed(self, seed: int, conditions: Sequence[str] = CONDITIONS) -> dict[str, Any]:
+        from memory_store.bridge_handoff_conditions import run_conditions
+
+        setup, home = self.setup(seed)
+        record: dict[str, Any] = {"pair": self.pair.key, "label": self.pair.label, "seed": seed, "setup": setup,
+                                  "weights": self.weights,
+                                  "a_source": setup[-1]["source"] if setup else None, "evaluable": home is not None}
+        if home is not None:
+            record |= run_conditions(self, seed, home, conditions)
+        return record
+
+    def run(self, seeds: Sequence[int], conditions: Sequence[str] = CONDITIONS) -> list[dict[str, Any]]:
+        done = self.finished_seeds()
+        for seed in seeds:
+            if seed in done:
+                continue
+            rec = self.evaluate_seed(seed, conditions)
+            with self.jsonl.open("a") as fh:
+                fh.write(json.dumps(rec, default=float) + "\n")
+            outcome = {c: v["success"] for c, v in rec.get("conditions", {}).items()}
+            self.log(f"[{self.pair.key}] seed {seed} (A by {rec['a_source']}): {outcome} "
+                     f"({time.perf_counter() - self.t0:.0f} s)")
+        return [json.loads(line) for line in self.jsonl.read_text().splitlines() if line.strip()]
+
+
+def run_pair(pair: HandoffPair, seeds: Sequence[int], out_dir: Path, *, memory_seeds: int = 6,
+             memory_seed_base: int = 1000, conditions: Sequence[str] = CONDITIONS,
+             load_policy: Loader = default_loader, log: Callable[[str], None] = print) -> list[dict[str, Any]]:
+    """Measure one pair (resumable); returns every finished seed's record for this pair."""
+    runner = PairRunner(pair, out_dir, load_policy=load_policy, log=log)
+    try:
+        banked = runner.build_memory(memory_seeds, memory_seed_base)
+        log(f"[{pair.key}] memory bank: {banked} successful rollouts of {pair.second_policy}")
+        return runner.run(seeds, conditions)
     finally:
-        session.close()
-        store.close()
-    rows = []
-    for cond in ("direct", "bridged", "nearest", "default"):
-        outcomes = results.get(cond, [])
-        k, n = int(sum(outcomes)), len(outcomes)
-        lo, hi = wilson(k, n)
-        rows.append({"pair": pair.label, "condition": cond, "n": n, "successes": k,
-                     "success_rate": k / n if n else None, "ci95_low": lo, "ci95_high": hi,
-                     "first_policy_failures": first_failed, "bridge_failures": bridge_failed.get(cond, 0),
-                     "memory_rollouts": recorded, "run": cond in results})
-    return rows
+        runner.close()
 
 
-def handoff_report(pairs: tuple[HandoffPair, ...] = DEFAULT_PAIRS, seeds: int = 20, memory_seeds: int = 6,
-                   **kwargs: Any) -> BenchReport:
-    rows: list[dict[str, Any]] = []
-    notes: list[str] = []
+def main(argv: Sequence[str] | None = None) -> int:
+    import argparse
+
+    from core.paths import data_home
+    from memory_store.bridge_handoff_pairs import ALL_PAIRS, DEFAULT_ORDER, get_pair
+    from memory_store.bridge_handoff_report import report_from_records
+
+    ap = argparse.ArgumentParser(prog="python -m memory_store.bridge_handoff", description=__doc__.split("\n")[0])
+    ap.add_argument("--pairs", default=",".join(DEFAULT_ORDER), help=f"comma-separated, of {', '.join(ALL_PAIRS)}")
+    ap.add_argument("--seeds", type=int, default=20, help="evaluation seeds 0..N-1")
+    ap.add_argument("--memory-seeds", type=int, default=6, help="B's successful rollouts in its memory bank")
+    ap.add_argument("--out", type=Path, default=None, help="run folder (default $ROBOHARNESS_HOME/handoff)")
+    ap.add_argument("--report-only", action="store_true", help="summarise the JSONL files, run nothing")
+    args = ap.parse_args(argv)
+    out = args.out or data_home() / "handoff"
+    pairs = [get_pair(k.strip()) for k in args.pairs.split(",") if k.strip()]
+    records: list[dict[str, Any]] = []
     for pair in pairs:
-        prow = run_handoff(pair, seeds=seeds, memory_seeds=memory_seeds, **kwargs)
-        rows += prow
-        rate = {r["condition"]: r["success_rate"] for r in prow}
-        if rate["direct"] is None:
-            notes.append(f"{pair.label}: no evaluable seeds (policy A never succeeded)")
-            continue
-        if rate["bridged"] is None:
-            notes.append(f"{pair.label}: B never succeeded on the memory seeds, so there is no memory bank to "
-                         "bridge to; bridged/nearest not run")
-            continue
-        if rate["direct"] >= rate["default"] - 0.1:
-            notes.append(f"{pair.label}: direct handoff ({rate['direct']:.2f}) is not clearly below the default start "
-                         f"({rate['default']:.2f}) — this pair has no real start-state mismatch, so it cannot show "
-                         "what the bridge adds")
-        notes.append(f"{pair.label}: bridged {rate['bridged']:.2f} vs 0.9 x default = {0.9 * rate['default']:.2f}; "
-                     f"nearest-target bridge {rate['nearest']:.2f}")
-    figures = {f"{r['pair']}|{r['condition']}": r["success_rate"] for r in rows}
-    return BenchReport("bridge_handoff", figures, rows=rows, notes=notes)
+        if args.report_only:
+            fp = weights_fingerprint([s.policy for s in pair.setup] + [pair.second_policy])
+            path = out / f"{pair.key}.{fp}.jsonl"
+            records += [json.loads(x) for x in path.read_text().splitlines() if x.strip()] if path.exists() else []
+        else:
+            records += run_pair(pair, range(args.seeds), out, memory_seeds=args.memory_seeds)
+    report = report_from_records(pairs, records)
+    print(report.table())
+    for note in report.notes:
+        print("-", note)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
