@@ -7,6 +7,8 @@
     ├── CapacityExceeded      "capacity_exceeded"  429  e.g. too many live sessions
     ├── InvalidState          "invalid_state"      409  the call is valid but not now (session closed …)
     ├── OutOfCompetence       "out_of_competence"  409  a policy says before acting that it cannot do this
+    ├── PolicyUnavailable     "policy_unavailable" 503  the policy cannot be reached (remote server down,
+    │                                                    refused, timed out): says nothing about competence
     ├── NoAdmissibleTarget    "no_admissible_target" 409  the Memory Bridge found no valid handoff state
     ├── StoreError            "store_error"        500  the memory database refused an operation
     │   └── CorruptStore      "store_corrupt"      500  a corrupted or foreign file: refused, never overwritten
@@ -104,6 +106,18 @@ class InvalidState(RoboHarnessError):
 class OutOfCompetence(RoboHarnessError):
     code = "out_of_competence"
     http_status = 409
+
+
+class PolicyUnavailable(RoboHarnessError):
+    """The policy could not be asked at all (its server is unreachable, refused us, or stopped answering).
+
+    Distinct from OutOfCompetence on purpose: a refusal is evidence about the policy's capability
+    boundary (route elsewhere for this kind of subtask, maybe evolve), unavailability is not — route
+    around it for now, do not count it against the policy, try again later.
+    """
+
+    code = "policy_unavailable"
+    http_status = 503
 
 
 class NoAdmissibleTarget(RoboHarnessError):

@@ -15,6 +15,11 @@ robot state, perception, articulation and the subtask under ``roboharness/...`` 
 server can refuse (out of competence) or finish (empty chunk) — that is how any local policy is
 served and how this client is tested here against a real server.
 
+A server that cannot be reached, refuses the connection or stops answering raises
+``PolicyUnavailable`` (runner outcome ``unavailable``), never ``OutOfCompetence``: an absent server
+says nothing about what the policy can do, so the agent routes around it without learning a
+capability boundary from it.
+
 Action chunking: the first ``execute_steps`` actions of each chunk are executed open-loop, then the
 policy asks again. Actions are LIBERO's OSC_POSE deltas already (gripper −1 open, +1 close); the
 client only clips them to [−1, 1].
@@ -29,7 +34,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from core.errors import InvalidInput, OutOfCompetence
+from core.errors import InvalidInput, OutOfCompetence, PolicyUnavailable
 from sim.subtasks import Subtask
 from sim.types import ROBOT_STATE_LAYOUT, Observation
 
@@ -121,11 +126,12 @@ class RemotePolicy:
                                                 legacy=True)  # one connection held across calls
             self.server_metadata = msgpack_numpy.unpackb(ws.recv(timeout=self._connect_timeout))
         except (OSError, TimeoutError) as exc:
-            raise OutOfCompetence(f"remote policy server at {self.url} is unreachable: {exc}",
-                                  details={"reason": "endpoint_unreachable", "url": self.url}) from None
+            raise PolicyUnavailable(f"{self.name} is unavailable: its server at {self.url} is unreachable ({exc})",
+                                    details={"reason": "endpoint_unreachable", "url": self.url}) from None
         except Exception as exc:  # websockets' handshake errors (InvalidStatus, InvalidURI, ...)
-            raise OutOfCompetence(f"remote policy server at {self.url} refused the connection: {exc}",
-                                  details={"reason": "endpoint_unreachable", "url": self.url}) from None
+            raise PolicyUnavailable(f"{self.name} is unavailable: its server at {self.url} refused the "
+                                    f"connection ({exc})",
+                                    details={"reason": "endpoint_refused", "url": self.url}) from None
         self._ws = ws
         return self.server_metadata
 
@@ -156,12 +162,13 @@ class RemotePolicy:
             reply = self._ws.recv(timeout=self._recv_timeout)
         except TimeoutError:
             self.close()
-            raise OutOfCompetence(f"remote policy at {self.url} did not answer within {self._recv_timeout} s",
-                                  details={"reason": "endpoint_timeout"}) from None
+            raise PolicyUnavailable(f"{self.name} is unavailable: its server at {self.url} did not answer within "
+                                    f"{self._recv_timeout} s", details={"reason": "endpoint_timeout", "url": self.url}
+                                    ) from None
         except Exception as exc:
             self.close()
-            raise OutOfCompetence(f"remote policy connection to {self.url} failed: {exc}",
-                                  details={"reason": "endpoint_error"}) from None
+            raise PolicyUnavailable(f"{self.name} is unavailable: the connection to {self.url} failed ({exc})",
+                                    details={"reason": "endpoint_error", "url": self.url}) from None
         if isinstance(reply, str):  # openpi servers send the traceback as text on an error
             self.close()
             raise RuntimeError(f"error in the remote policy server:\n{reply}")

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from core.errors import OutOfCompetence, SimulationError
+from core.errors import OutOfCompetence, PolicyUnavailable, SimulationError
 from memory_store.records import NodeRecord, TrajectoryRecord
 from policies.port import Policy
 from policies.safety import SafetyFilter
@@ -26,7 +26,7 @@ from sim.port import SimSession
 from sim.subtasks import Subtask
 from sim.types import Observation
 
-FAILURE_REASONS = ("timeout", "out_of_competence", "policy_done_without_success", "cancelled",
+FAILURE_REASONS = ("timeout", "out_of_competence", "unavailable", "policy_done_without_success", "cancelled",
                    "emergency_stop", "policy_error", "simulation_error")
 IMAGE_CAMERA = "agentview"
 IMAGE_SIZE = 64
@@ -176,14 +176,17 @@ def run_policy(
     obs = seen(obs)
     try:
         policy.check(subtask, obs)
-    except OutOfCompetence as exc:
-        return Rollout(name, subtask, False, 0, "out_of_competence", exc.message,
+    except (OutOfCompetence, PolicyUnavailable) as exc:
+        reason = "unavailable" if isinstance(exc, PolicyUnavailable) else "out_of_competence"
+        return Rollout(name, subtask, False, 0, reason, exc.message,
                        np.asarray(obs.robot_state, float).copy(), 0, safety.report.to_dict(),
                        time.monotonic() - t0, None)
     try:
         policy.reset(subtask, obs)
     except OutOfCompetence as exc:
         return finish(False, 0, "out_of_competence", exc.message)
+    except PolicyUnavailable as exc:
+        return finish(False, 0, "unavailable", exc.message)
     node(obs, 0, None)
     steps = 0
     while steps < max_steps:
@@ -195,6 +198,8 @@ def run_policy(
             action = policy.act(obs)
         except OutOfCompetence as exc:
             return finish(False, steps, "out_of_competence", exc.message)
+        except PolicyUnavailable as exc:  # e.g. a remote server that went away mid-run
+            return finish(False, steps, "unavailable", exc.message)
         except Exception as exc:  # a policy's own bug must not take the server down
             return finish(False, steps, "policy_error", f"{type(exc).__name__}: {exc}")
         if action is None:

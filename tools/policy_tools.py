@@ -60,7 +60,9 @@ class RunPolicyResult(BaseModel):
     steps: int = Field(ge=0, description="simulator steps the policy took")
     failure_reason: str | None = Field(
         description="None on success; else timeout, out_of_competence (the policy refused before acting), "
-                    "policy_done_without_success, cancelled, emergency_stop, policy_error or simulation_error")
+                    "unavailable (the policy could not be reached, e.g. its remote server is down: route around "
+                    "it, this says nothing about its competence), policy_done_without_success, cancelled, "
+                    "emergency_stop, policy_error or simulation_error")
     message: str = Field(description="what happened, in a sentence")
     terminal_robot_state: RobotState = Field(description="robot state when the run ended")
     clipped_actions: int = Field(ge=0, description="actions the safety filter had to change")
@@ -100,7 +102,8 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
     """Run one policy from the library on one subtask in a live session, for at most max_steps steps.
 
     The policy first says whether it can attempt the subtask at all; if not, the result has
-    failure_reason "out_of_competence" and no step is taken. Otherwise it acts until the subtask's goal
+    failure_reason "out_of_competence" and no step is taken. A policy that cannot be reached (a remote
+    server that is down) gives failure_reason "unavailable": choose another policy for now. Otherwise it acts until the subtask's goal
     predicate holds, it stops by itself, or the budget runs out. Every action passes the safety filter
     (workspace box, step size, joint limits); clipped actions are counted. Progress is reported while it
     runs and the call can be cancelled. Success comes from the simulator's goal check, never from the

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from core.errors import InvalidInput, OutOfCompetence
+from core.errors import InvalidInput, OutOfCompetence, PolicyUnavailable
 from policies import registry
 from policies.remote import RemotePolicy, openpi_image, openpi_state
 from policies.remote_server import LocalPolicyEndpoint, PolicyServer, local_policy_server
@@ -199,14 +199,56 @@ def test_pi05_style_server_chunks_are_executed_five_at_a_time() -> None:
         session.close()
 
 
-def test_an_unreachable_server_is_refused_quickly() -> None:
+def _dead_url() -> str:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    client = RemotePolicy(f"ws://127.0.0.1:{port}", execute_steps=5, image_size=64, connect_timeout_s=2.0)
-    with pytest.raises(OutOfCompetence) as err:
+        return f"ws://127.0.0.1:{s.getsockname()[1]}"
+
+
+def test_an_unreachable_server_is_unavailable_not_out_of_competence() -> None:
+    client = RemotePolicy(_dead_url(), execute_steps=5, image_size=64, connect_timeout_s=2.0)
+    with pytest.raises(PolicyUnavailable) as err:
         client.connect()
-    assert err.value.details["reason"] == "endpoint_unreachable"
+    assert err.value.details["reason"] == "endpoint_unreachable" and err.value.code == "policy_unavailable"
+    assert not isinstance(err.value, OutOfCompetence) and "unavailable" in err.value.message
+
+
+def test_the_runner_reports_an_unreachable_remote_policy_as_unavailable() -> None:
+    from policies.runner import run_policy
+
+    session = fake_session()
+    client = RemotePolicy(_dead_url(), execute_steps=5, image_size=64, connect_timeout_s=2.0, name="pi05_libero")
+    try:
+        rollout = run_policy(session, client, REACH, max_steps=20, record=False)
+    finally:
+        session.close()
+    assert (rollout.success, rollout.steps, rollout.failure_reason) == (False, 0, "unavailable")
+    assert "pi05_libero is unavailable" in rollout.message
+
+
+def test_a_server_that_goes_away_mid_run_makes_the_policy_unavailable(served: PolicyServer) -> None:
+    from policies.runner import run_policy
+
+    server = local_policy_server("reach_above", port=0).start()
+    session = fake_session()
+    client = RemotePolicy(server.url, cameras=(), execute_steps=1, image_size=64, connect_timeout_s=2.0,
+                          recv_timeout_s=2.0)
+    stepped = {"n": 0}
+    real_act = client.act
+
+    def act_then_lose_the_server(obs: Observation) -> np.ndarray | None:
+        stepped["n"] += 1
+        if stepped["n"] == 3:
+            server.shutdown()
+        return real_act(obs)
+
+    client.act = act_then_lose_the_server  # type: ignore[method-assign]
+    try:
+        rollout = run_policy(session, client, REACH, max_steps=50, record=False)
+    finally:
+        client.close()
+        session.close()
+    assert rollout.failure_reason == "unavailable" and rollout.steps == 2, (rollout.failure_reason, rollout.steps)
 
 
 def test_a_server_error_comes_back_as_text_and_closes() -> None:
@@ -232,8 +274,9 @@ def test_non_loopback_needs_a_token_and_the_token_is_checked() -> None:
         PolicyServer(lambda: (lambda r: r), {}, host="0.0.0.0", port=0)
     server = PolicyServer(lambda: ChunkServerPolicy(), {"policy": "x"}, port=0, token="s3cret").start()
     try:
-        with pytest.raises(OutOfCompetence, match="refused"):
+        with pytest.raises(PolicyUnavailable, match="refused") as err:
             RemotePolicy(server.url, execute_steps=5, image_size=64, connect_timeout_s=2.0).connect()
+        assert err.value.details["reason"] == "endpoint_refused"
         ok = RemotePolicy(server.url, execute_steps=5, image_size=64, api_key="s3cret")
         assert ok.connect() == {"policy": "x"}
         ok.close()
