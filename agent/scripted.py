@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from agent.client import HarnessClient, ToolCallError
+from agent.evolve import Evolver
 from agent.grounding import GroundingError, category_of, ground, scene_from_description
 from agent.parsing import ParseError, parse
 from agent.planning import expand_swaps
@@ -29,6 +30,8 @@ class AgentConfig:
     retries_per_policy: int = 1
     max_steps: int = 400
     failures_before_evolution: int = 2
+    validation_seeds: tuple[int, ...] = (1000, 1001)  # paired seeds each proposed evolution is validated on
+    grasp_steps: int = 3  # grasp-adaptation grid steps tried per direction
 
     @staticmethod
     def ablation(name: str) -> AgentConfig:
@@ -95,7 +98,15 @@ class ScriptedAgent:
         self.rules: list[dict[str, Any]] = []
         self.perturbation: str | None = None
         self.task: str = ""
-        self.evolution: list[dict[str, Any]] = []
+        self.suite: str = ""
+        self.evolver = Evolver(client, lambda: self.tools, self.log, threshold=self.cfg.failures_before_evolution,
+                               validation_seeds=self.cfg.validation_seeds, grasp_steps=self.cfg.grasp_steps,
+                               max_steps=self.cfg.max_steps)
+
+    @property
+    def evolution(self) -> list[dict[str, Any]]:
+        """Every evolution change this agent proposed (kept, rejected or rolled back), oldest first."""
+        return self.evolver.changes
 
     # ----- the episode ------------------------------------------------------------------------
     async def run_episode(self, suite: str, task: str, seed: int, perturbation: dict[str, Any] | None = None,
@@ -114,6 +125,7 @@ class ScriptedAgent:
             self.tools = set(await self.c.list_tools())
             self.perturbation = (perturbation or {}).get("category")
             self.task = task
+            self.suite = suite
             await self._load_policies()
             if "list_routing_rules" in self.tools:
                 self.rules = (await self.c.call("list_routing_rules", {}, note="harness rules in force"))["rules"]
@@ -179,7 +191,9 @@ class ScriptedAgent:
             self.log(f"    → {choice.policy} ({'; '.join(choice.reasons[:3])})")
             if self.cfg.use_bridge and previous is not None and previous != choice.policy:
                 out.bridge = await self._handoff(sid, choice.policy, skill, obj, target, text)
-            for attempt in range(1 + self.cfg.retries_per_policy):
+            attempts, attempt, evolved = 1 + self.cfg.retries_per_policy, 0, False
+            while attempt < attempts:
+                attempt += 1
                 result = await self._run(sid, choice.policy, skill, obj, target, text)
                 out.attempts.append({"policy": choice.policy, **{k: result.get(k) for k in
                                      ("success", "steps", "failure_reason", "clipped_actions")}})
@@ -189,39 +203,31 @@ class ScriptedAgent:
                 reason = str(result.get("failure_reason") or "")
                 key = (choice.policy, skill, category_of(obj))
                 self.failures[key] = self.failures.get(key, 0) + 1
-                if self.cfg.use_evolution and result.get("steps"):
-                    await self._maybe_evolve(choice.policy, skill, category_of(obj))
+                if self.cfg.use_evolution and not evolved and await self._maybe_evolve(
+                        choice.policy, skill, obj, target, text, result, self.failures[key]):
+                    evolved, attempts = True, attempts + 1  # a validated update is in force: one more try
+                    continue
                 if reason.split(":")[0] not in RETRYABLE:
                     break  # it said it cannot (out of competence, unavailable, error): retrying is pointless
-                self.log(f"    attempt {attempt + 1} failed ({reason or 'goal not reached'})")
+                self.log(f"    attempt {attempt} failed ({reason or 'goal not reached'})")
             ev.excluded[choice.policy] = out.attempts[-1].get("failure_reason") or "failed"
             if any(a.get("steps") for a in out.attempts if a["policy"] == choice.policy):
                 previous = choice.policy  # it moved the robot: the next policy takes over from its state
 
-    async def _maybe_evolve(self, policy: str, skill: str, obj_category: str) -> None:
-        """Evolution only on persistent failure (paper §3.3): ask memory whether this subtask keeps failing in
-        this context; if so, revise the policy's card from the recorded outcomes (metadata update), so that
-        routing — in this episode and later ones — knows the boundary. The behavioural updates (tune_parameter,
-        adapt_policy, propose_routing_rule) each cost paired-seed validation runs; this scripted agent does not
-        make them on its own."""
-        if "report_persistent_failure" not in self.tools:
-            return
-        args: dict[str, Any] = {"policy": policy, "skill": skill, "object_category": obj_category}
-        if self.perturbation:
-            args["perturbation"] = self.perturbation
-        report = await self._optional("report_persistent_failure", args, "is this failure persistent?")
-        if not report or not report.get("persistent"):
-            return
-        change = await self._optional("update_policy_metadata",
-                                      {"policy": policy, "reason": f"persistent failure: {skill} on {obj_category} "
-                                                                   f"({report['failures_since_success']} in a row)"},
-                                      "metadata update from the failure history")
-        if change:
-            self.evolution.append(change["change"])
-            self.c.trace.decisions.append({"kind": "evolve", "policy": policy, "skill": skill,
-                                           "object": obj_category, "change_id": change["change"]["id"]})
+    async def _maybe_evolve(self, policy: str, skill: str, obj: str, target: str | None, text: str,
+                            result: dict[str, Any], failures: int) -> bool:
+        """Evolution only on persistent failure (paper §3.3); agent/evolve.py picks the mechanism from the
+        evidence (domain extension, grasp adaptation, else a metadata update) and the tools validate it on
+        paired seeds. True when a behavioural update was kept; the revised card is re-read either way."""
+        n_before = len(self.evolver.changes)
+        subtask = {"skill": skill, "obj": obj, "target": target, "instruction": text}
+        changed = await self.evolver.on_failure(suite=self.suite, task=self.task, perturbation=self.perturbation,
+                                                policy=policy, skill=skill, obj_category=category_of(obj),
+                                                subtask=subtask, result=result, failures=failures)
+        if len(self.evolver.changes) > n_before:
             card = await self.c.call("get_policy_card", {"name": policy}, note="re-read the revised card")
             self.policies = [policy_info_from_card(card) if p.name == policy else p for p in self.policies]
+        return changed
 
     async def _run(self, sid: str, policy: str, skill: str, obj: str, target: str | None, text: str) -> dict[str, Any]:
         subtask = {"skill": skill, "obj": obj, "target": target, "instruction": text}

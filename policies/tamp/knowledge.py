@@ -143,9 +143,13 @@ def overlay_path() -> Path:
 
 
 def apply_overlay(table: dict[str, Any], overlay: dict[str, Any]) -> dict[str, Any]:
-    """The shipped table plus the added object types (a shipped type is never replaced)."""
+    """The shipped table minus withdrawn types plus the added object types (a shipped type is never
+    replaced). ``withdrawn`` lists types taken out of the domain (a deliberately bad configuration, or
+    a type found unsafe); an added type of the same name puts an evolved grasp model back."""
     out = copy.deepcopy(table)
     objects = out.setdefault("objects", {})
+    for name in overlay.get("withdrawn") or []:
+        objects.pop(name, None)
     for name, spec in (overlay.get("objects") or {}).items():
         objects.setdefault(name, {k: v for k, v in copy.deepcopy(spec).items() if k != "learned_from"})
     return out

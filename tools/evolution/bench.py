@@ -1,95 +1,70 @@
-"""Benchmark `evolution`: a learning curve from a deliberately bad setting, evolution on vs off.
+"""Benchmark `evolution`: the episode-level learning curve of issue 8 (tools/evolution/stream.py).
 
-The mis-set knob is TAMP's grasp height for the black bowl (tamp.grasp_z_offset.akita_black_bowl,
-raised above the rim, so grasps close on air). A stream of passes runs TAMP on libero_goal's
-"put the bowl on the plate" over fresh seeds. With evolution on, persistent failure in a pass
-triggers SIMPACT-like grasp adaptation (one grid step down), each step validated on that pass's
-seeds with the exact McNemar paired test and kept only if success does not drop. Off, nothing
-changes. The well-configured reference is the shipped setting on the same seeds. This is a
-subtask-level curve; the issue's episode-level curve over roboharness_lh is not run here.
+Three passes over a stream of ``roboharness_lh`` episodes (full: lh07 and lh09, seeds 0 and 1; quick:
+lh07 seed 0), run by the scripted agent through a real MCP client session, from a deliberately bad
+setting (a mis-set TAMP grasp height for the bowl, cream cheese withdrawn from the TAMP domain;
+the wine bottle and the ramekin are unfamiliar to every arm). Arms: well-configured reference,
+evolution off, evolution on — same episodes, same seeds, each in a private ROBOHARNESS_HOME.
+
+The curve is the mean stage progress per pass (fraction of the class's stages whose BDDL predicates
+hold after the episode, from the simulator). Every proposed update is reported with its exact
+McNemar paired test on the agent's validation seeds and whether it was kept or rolled back.
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
-import time
-from pathlib import Path
 from typing import Any
 
 from core.bench import BenchReport
+from tools.evolution.stream import BAD_GRASP, WITHDRAWN, run_stream, summarise_change
 
-TASK = ("libero_goal", "put_the_bowl_on_the_plate")
-KNOB = "tamp.grasp_z_offset.akita_black_bowl"
+TARGET_GAP_POINTS = 5.0
+
+
+def report_from(result: dict[str, Any]) -> BenchReport:
+    """The benchmark's figures and rows from a ``run_stream`` result (no simulator here)."""
+    curves = result["curves"]
+    passes = result["passes"]
+    rows: list[dict[str, Any]] = []
+    for arm, r in result["arms"].items():
+        for k in range(passes):
+            kept = [c for c in r["changes"] if c["status"] == "kept" and _pass_of(r, c["id"]) == k + 1]
+            rows.append({"arm": arm, "pass": k + 1, "progress": curves[arm]["progress"][k],
+                         "success": curves[arm]["success"][k], "subtask_success": curves[arm]["subtask_success"][k],
+                         "updates_kept": ", ".join(f"#{c['id']} {c['mechanism']} {c['target']}" for c in kept) or "—"})
+    updates = {arm: [summarise_change(c) for c in r["changes"]] for arm, r in result["arms"].items()}
+    lowered = [u for us in updates.values() for u in us
+               if u["status"] == "kept" and u["before"] is not None and u["after"] < u["before"]]
+    figures: dict[str, Any] = {
+        "stream": result["stream"], "passes": passes,
+        "bad_setting": {BAD_GRASP[0]: BAD_GRASP[1], "withdrawn_from_tamp_domain": list(WITHDRAWN),
+                        "unfamiliar_to_every_arm": ["wine_bottle (lh07)", "glazed_rim_porcelain_ramekin (lh09)"]},
+        "curves": curves, "updates": updates, "declined": {a: r["declined"] for a, r in result["arms"].items()},
+        "kept_updates_that_lowered_validated_success": len(lowered),
+        "seeded_memory": result["seeded_memory"], "episodes": {a: r["episodes"] for a, r in result["arms"].items()},
+        "seconds": result["seconds"], "target_gap_points": TARGET_GAP_POINTS,
+    }
+    if "reference" in curves and "on" in curves:
+        gap = 100 * (curves["reference"]["progress"][-1] - curves["on"]["progress"][-1])
+        figures["on_final_gap_to_reference_points"] = round(gap, 1)
+        figures["target_met"] = gap <= TARGET_GAP_POINTS
+    if "reference" in curves and "off" in curves:
+        figures["off_final_gap_to_reference_points"] = round(
+            100 * (curves["reference"]["progress"][-1] - curves["off"]["progress"][-1]), 1)
+    return BenchReport("evolution", figures, rows, notes=[
+        "curve: mean stage progress per pass (simulator's BDDL stage predicates, read after each episode)",
+        "agent library: TAMP only (the bad settings are TAMP's; learned policies fail the lh layouts)",
+        "paired test: exact McNemar on the agent's validation seeds; kept iff improved pairs >= worsened pairs",
+        "full episode success is 0 in every arm: each class has stages no policy here can do "
+        "(stove knob, wine bottle, ramekin)"])
+
+
+def _pass_of(arm_result: dict[str, Any], change_id: int) -> int | None:
+    for e in arm_result["episodes"]:
+        if change_id in e["changes_in_episode"]:
+            return int(e["pass"])
+    return None
 
 
 def run(quick: bool = False) -> BenchReport:
-    home = Path(tempfile.mkdtemp(prefix="rh-evolution-bench-"))
-    os.environ["ROBOHARNESS_HOME"] = str(home)  # a private params/overlay/log: the user's are untouched
-    from core.params import open_default_params
-    from policies.cards import CardRepository
-    from policies.registry import load_policy
-    from policies.runner import run_policy
-    from sim.session import create_session
-    from sim.subtasks import Subtask
-    from sim.suites import get_task
-    from tools.evolution.manager import EvolutionManager, Stores
-    from tools.evolution.paired import ValidationSet
-    from tools.evolution.rules import RuleStore
-    from tools.evolution.tamp_overlay import open_overlay
-
-    bad = 0.02 if quick else 0.03  # both close the hand above the rim (probed: 0.01 still grasps)
-    n = 2 if quick else 6
-    passes = 2 if quick else 3
-    subtask = Subtask("pick_place_on", "akita_black_bowl_1", "plate_1", "put the black bowl on the plate")
-    params = open_default_params()
-    manager = EvolutionManager(Stores(params, RuleStore(), open_overlay(), CardRepository(evolved_dir=home / "cards")))
-    session = create_session(get_task(*TASK), seed=0)
-    t0 = time.perf_counter()
-
-    def episode_pass(seeds: list[int]) -> list[bool]:
-        out = []
-        for s in seeds:
-            session.reset(seed=s)
-            out.append(run_policy(session, load_policy("tamp"), subtask, 300, record=False).success)
-        return out
-
-    rows: list[dict[str, Any]] = []
-    updates: list[dict[str, Any]] = []
-    try:
-        curves: dict[str, list[float]] = {}
-        for mode in ("reference", "off", "on"):
-            params.set(KNOB, 0.0 if mode == "reference" else bad, f"{mode}: start of the stream")
-            curves[mode] = []
-            for k in range(passes):
-                seeds = [1000 + k * n + i for i in range(n)]
-                outcomes = episode_pass(seeds)
-                rate = sum(outcomes) / n
-                curves[mode].append(rate)
-                row = {"mode": mode, "pass": k + 1, "success": rate, KNOB: params.get(KNOB), "updates": ""}
-                if mode == "on" and n - sum(outcomes) >= max(2, n // 2):  # persistent: most of the pass failed
-                    vs = ValidationSet(*TASK, "tamp", subtask, tuple(seeds), 300)
-                    for _ in range(8):
-                        entry = manager.adapt_grasp("akita_black_bowl", "z", "decrease",
-                                                    f"pass {k + 1}: {n - sum(outcomes)}/{n} grasps failed", vs)
-                        v = entry["validation"]
-                        updates.append({"pass": k + 1, "status": entry["status"], "to": entry["change"].get("to"),
-                                        "before": v["success_before"], "after": v["success_after"],
-                                        "p_value": round(v["p_value"], 4)})
-                        if entry["status"] != "kept" or v["success_after"] == 1.0:
-                            break
-                    row["updates"] = ", ".join(f"{u['status']}→{u['to']}" for u in updates if u["pass"] == k + 1)
-                rows.append(row)
-    finally:
-        session.close()
-    worsened = [u for u in updates if u["status"] == "kept" and u["after"] < u["before"]]
-    figures = {
-        "passes": passes, "seeds_per_pass": n, "bad_setting": bad,
-        "reference": curves["reference"], "evolution_off": curves["off"], "evolution_on": curves["on"],
-        "on_final_gap_to_reference_points": round(100 * (curves["reference"][-1] - curves["on"][-1]), 1),
-        "target_gap_points": 5.0, "updates": updates, "kept_updates_that_lowered_success": len(worsened),
-        "seconds": round(time.perf_counter() - t0, 1),
-    }
-    return BenchReport("evolution", figures, rows, notes=[
-        "paired test: exact McNemar on the pass's seeds; kept iff improved pairs >= worsened pairs",
-        "subtask-level stream (TAMP bowl→plate, libero_goal); the roboharness_lh episode curve is not run"])
+    return report_from(run_stream(quick=quick))

@@ -1,0 +1,156 @@
+"""What the scripted agent does about persistent failure (paper §3.3): pick the evolution mechanism
+the failure evidence points to, propose it through the evolution tools, and let their paired-seed
+validation decide whether it stays.
+
+Only tool results are used: the run_policy result (its failure reason and message), the failure
+history that ``report_persistent_failure`` hands back from memory, and the validation each evolution
+tool reports. The mechanisms, in the order the evidence selects them:
+
+- TAMP refused because the object's type is not in its domain ("no grasp model", repeated) →
+  symbolic-model extension (``adapt_policy`` kind=add_object_type), the grasp learned by the server
+  from other policies' successful rollouts in memory; if memory holds none, nothing is proposed.
+- TAMP acted and the grasp closed on nothing, persistently → SIMPACT-like grasp adaptation: one grid
+  step of the object's grasp height at a time (down first: a hand that closes on air was above
+  the grip; up if going down never helps). Validated ties are kept by the tool (not worse), so a
+  direction that never strictly improves validated success is rolled back as a whole.
+- Otherwise (or when no behavioural update was kept) → metadata update of the card, so routing
+  knows the boundary in this episode and later ones.
+
+Each behavioural proposal costs 2 × len(validation seeds) simulator runs inside the server.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from agent.client import HarnessClient, ToolCallError
+
+UNKNOWN_TYPE_MARK = "not in the known object set"  # TAMP's refusal when the object's type has no grasp model
+MISSED_GRASP_MARK = "grasp missed"  # report_persistent_failure's suggestion when the hand closed on nothing
+
+
+class Evolver:
+    """Proposes evolution for one agent; ``changes`` lists every change the tools logged for it."""
+
+    def __init__(self, client: HarnessClient, tools: Callable[[], set[str]], log: Callable[[str], None], *,
+                 threshold: int, validation_seeds: tuple[int, ...], grasp_steps: int, max_steps: int):
+        self.c = client
+        self._tools = tools
+        self.log = log
+        self.threshold = threshold
+        self.validation_seeds = validation_seeds
+        self.grasp_steps = grasp_steps
+        self.max_steps = max_steps
+        self.changes: list[dict[str, Any]] = []
+        self.declined: list[dict[str, Any]] = []  # mechanisms considered but not proposable (and why)
+
+    def _validation(self, suite: str, task: str, policy: str, subtask: dict[str, Any],
+                    perturbation: str | None) -> dict[str, Any]:
+        spec: dict[str, Any] = {"suite": suite, "task": task, "policy": policy, "subtask": subtask,
+                                "seeds": list(self.validation_seeds), "max_steps": self.max_steps}
+        if perturbation:
+            spec["perturbation"] = perturbation
+        return spec
+
+    def _note(self, change: dict[str, Any], subtask: dict[str, Any]) -> None:
+        self.changes.append(change)
+        v = change.get("validation") or {}
+        self.c.trace.decisions.append({"kind": "evolve", "mechanism": change.get("mechanism"),
+                                       "target": change.get("target"), "status": change.get("status"),
+                                       "change_id": change.get("id"), "subtask": subtask,
+                                       "p_value": v.get("p_value"), "success_before": v.get("success_before"),
+                                       "success_after": v.get("success_after")})
+        self.log(f"    evolution #{change.get('id')}: {change.get('mechanism')} {change.get('target')} → "
+                 f"{change.get('status')} ({v.get('success_before')} → {v.get('success_after')}, "
+                 f"p = {v.get('p_value')})")
+
+    async def _call(self, tool: str, args: dict[str, Any], note: str) -> dict[str, Any] | None:
+        if tool not in self._tools():
+            return None
+        try:
+            return await self.c.call(tool, args, note=note)
+        except ToolCallError as exc:
+            if exc.code == "invalid_input":
+                raise  # the agent built a bad call: a bug to see
+            self.declined.append({"tool": tool, "args": {k: v for k, v in args.items() if k != "validation"},
+                                  "reason": f"{exc.code}: {exc.envelope.get('message')}"})
+            self.log(f"    ({tool} declined: {exc.envelope.get('message')})")
+            return None
+
+    async def on_failure(self, *, suite: str, task: str, perturbation: str | None, policy: str, skill: str,
+                         obj_category: str, subtask: dict[str, Any], result: dict[str, Any],
+                         failures: int) -> bool:
+        """Called after a failed run. Returns True when a behavioural update is now in force (kept after
+        validation), i.e. another attempt is worth making."""
+        refused = result.get("failure_reason") == "out_of_competence" and not result.get("steps")
+        if refused:
+            if UNKNOWN_TYPE_MARK not in str(result.get("message", "")) or failures < self.threshold:
+                return False  # a refusal for another reason, or not yet persistent
+            return await self._extend_domain(suite, task, perturbation, policy, obj_category, subtask, failures)
+        if not result.get("steps"):
+            return False
+        args: dict[str, Any] = {"policy": policy, "skill": skill, "object_category": obj_category,
+                                "threshold": self.threshold}
+        if perturbation:
+            args["perturbation"] = perturbation
+        report = await self._call("report_persistent_failure", args, "is this failure persistent?")
+        if not report or not report.get("persistent"):
+            return False
+        changed = False
+        if any(MISSED_GRASP_MARK in s for s in report.get("suggestions", [])):
+            changed = await self._adapt_grasp(suite, task, perturbation, policy, obj_category, subtask,
+                                              report["failures_since_success"])
+        if not changed:
+            await self._update_metadata(policy, skill, obj_category, report["failures_since_success"])
+        return changed
+
+    async def _extend_domain(self, suite: str, task: str, perturbation: str | None, policy: str,
+                             obj_category: str, subtask: dict[str, Any], failures: int) -> bool:
+        change = await self._call("adapt_policy", {
+            "policy": policy, "kind": "add_object_type", "object_type": obj_category,
+            "reason": f"{policy} refused {obj_category} {failures} times: its type is not in the domain",
+            "validation": self._validation(suite, task, policy, subtask, perturbation)},
+            f"extend {policy}'s domain with {obj_category}")
+        if change is None:
+            return False
+        self._note(change["change"], subtask)
+        return bool(change["kept"])
+
+    async def _adapt_grasp(self, suite: str, task: str, perturbation: str | None, policy: str,
+                           obj_category: str, subtask: dict[str, Any], failures: int) -> bool:
+        for direction in ("decrease", "increase"):
+            chain: list[int] = []
+            for _ in range(self.grasp_steps):
+                change = await self._call("adapt_policy", {
+                    "policy": policy, "kind": "grasp", "object_type": obj_category, "axis": "z",
+                    "direction": direction,
+                    "reason": f"{failures} failed grasps of {obj_category} in a row, the hand closed on nothing",
+                    "validation": self._validation(suite, task, policy, subtask, perturbation)},
+                    f"grasp adaptation: {direction} the grasp height of {obj_category}")
+                if change is None:
+                    return False
+                entry = change["change"]
+                self._note(entry, subtask)
+                if not change["kept"]:
+                    break  # validated success dropped: the tool rolled it back
+                chain.append(int(entry["id"]))
+                v = entry.get("validation") or {}
+                if float(v.get("success_after", 0.0)) > float(v.get("success_before", 0.0)):
+                    return True
+                if (entry.get("change") or {}).get("move", {}).get("at_edge"):
+                    break
+            if chain:  # kept as ties, never better: undo the whole direction before trying the other
+                undone = await self._call("rollback_change", {
+                    "change_id": chain[0], "reason": f"grasp {direction} never improved validated success"},
+                    "undo a direction that did not help")
+                if undone is not None:
+                    self._note(undone["change"], subtask)
+        return False
+
+    async def _update_metadata(self, policy: str, skill: str, obj_category: str, failures: int) -> None:
+        change = await self._call("update_policy_metadata", {
+            "policy": policy, "reason": f"persistent failure: {skill} on {obj_category} ({failures} in a row)"},
+            "metadata update from the failure history")
+        if change is not None:
+            self._note(change["change"], {"skill": skill, "object_category": obj_category})

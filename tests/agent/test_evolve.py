@@ -1,0 +1,140 @@
+"""The agent's choice of evolution mechanism from tool evidence (agent/evolve.py).
+
+The client here answers the evolution tools the way the real tools do (same result shapes), with
+validation outcomes written into each case: what is under test is which tool the agent calls, when,
+with what, and what it does with a kept, tied, rejected or declined proposal.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import anyio
+import pytest
+
+from agent.client import ToolCallError, Trace
+from agent.evolve import Evolver
+
+SUBTASK = {"skill": "pick_place_on", "obj": "akita_black_bowl_1", "target": "plate_1", "instruction": "bowl on plate"}
+CC = {"skill": "pick_place_on", "obj": "cream_cheese_1", "target": "akita_black_bowl_1", "instruction": "cc on bowl"}
+REFUSED = {"success": False, "steps": 0, "failure_reason": "out_of_competence",
+           "message": "TAMP has no grasp model for 'cream_cheese_1': its type is not in the known object set"}
+MISSED = {"success": False, "steps": 74, "failure_reason": "policy_done_without_success", "message": "did not hold"}
+TOOLS = {"report_persistent_failure", "adapt_policy", "rollback_change", "update_policy_metadata"}
+
+
+class ScriptedTools:
+    """Answers tool calls in order from ``answers`` (a list per tool); records every call."""
+
+    def __init__(self, answers: dict[str, list[Any]]):
+        self.answers = {k: list(v) for k, v in answers.items()}
+        self.calls: list[tuple[str, dict[str, Any]]] = []
+        self.trace = Trace(seed=0)
+
+    async def call(self, tool: str, args: dict[str, Any], note: str = "") -> dict[str, Any]:
+        self.calls.append((tool, args))
+        answer = self.answers[tool].pop(0)
+        if isinstance(answer, ToolCallError):
+            raise answer
+        return answer
+
+    def names(self) -> list[str]:
+        return [t for t, _ in self.calls]
+
+
+def change(cid: int, status: str, before: float, after: float, mechanism: str = "policy_adaptation.grasp",
+           at_edge: bool = False) -> dict[str, Any]:
+    entry = {"id": cid, "mechanism": mechanism, "target": "x", "status": status,
+             "validation": {"success_before": before, "success_after": after, "p_value": 1.0},
+             "change": {"move": {"at_edge": at_edge}}}
+    return {"change": entry, "kept": status == "kept"}
+
+
+def persistent(yes: bool = True, missed: bool = True) -> dict[str, Any]:
+    sugg = ["gripper closed on nothing at the end: the grasp missed — adapt the grasp"] if missed else []
+    return {"persistent": yes, "failures_since_success": 2, "threshold": 2, "history": [],
+            "suggestions": sugg + ["tune a parameter by direction"]}
+
+
+def run(client: ScriptedTools, result: dict[str, Any], failures: int, subtask: dict[str, Any] = SUBTASK) -> tuple[
+        bool, Evolver]:
+    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(1000, 1001),
+                 grasp_steps=3, max_steps=300)
+
+    async def main() -> bool:
+        return await ev.on_failure(suite="roboharness_lh", task="lh07_stove_bowl_wine", perturbation=None,
+                                   policy="tamp", skill="pick_place_on", obj_category=subtask["obj"][:-2],
+                                   subtask=subtask, result=result, failures=failures)
+
+    return anyio.run(main), ev
+
+
+def test_a_single_refusal_for_an_unknown_type_is_not_persistent_and_proposes_nothing():
+    client = ScriptedTools({})
+    changed, _ = run(client, REFUSED, failures=1, subtask=CC)
+    assert not changed and client.calls == []
+
+
+def test_a_repeated_unknown_type_refusal_proposes_a_validated_domain_extension():
+    client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
+    changed, ev = run(client, REFUSED, failures=2, subtask=CC)
+    assert changed
+    (tool, args), = client.calls
+    assert tool == "adapt_policy" and args["kind"] == "add_object_type" and args["object_type"] == "cream_cheese"
+    assert args["validation"]["seeds"] == [1000, 1001] and args["validation"]["subtask"] == CC
+    assert [c["id"] for c in ev.changes] == [1]
+    assert client.trace.decisions[-1]["kind"] == "evolve"
+
+
+def test_a_declined_extension_is_recorded_and_changes_nothing():
+    nothing = ToolCallError("adapt_policy", {"code": "invalid_state", "message": "nothing to learn the grasp from"})
+    client = ScriptedTools({"adapt_policy": [nothing]})
+    changed, ev = run(client, REFUSED, failures=3, subtask=CC)
+    assert not changed and ev.changes == []
+    assert ev.declined and "nothing to learn" in ev.declined[0]["reason"]
+
+
+def test_a_missed_grasp_steps_down_until_validated_success_improves():
+    client = ScriptedTools({"report_persistent_failure": [persistent()],
+                            "adapt_policy": [change(1, "kept", 0.0, 0.0), change(2, "kept", 0.0, 1.0)]})
+    changed, ev = run(client, MISSED, failures=2)
+    assert changed
+    assert client.names() == ["report_persistent_failure", "adapt_policy", "adapt_policy"]
+    assert all(a["direction"] == "decrease" and a["kind"] == "grasp" for t, a in client.calls if t == "adapt_policy")
+    assert "update_policy_metadata" not in client.names()  # a kept fix, not a boundary
+
+
+def test_a_direction_that_only_ties_is_rolled_back_before_the_other_is_tried():
+    ties = [change(i, "kept", 0.0, 0.0) for i in (1, 2, 3)]
+    up = [change(4, "rejected", 0.5, 0.0), ]
+    client = ScriptedTools({"report_persistent_failure": [persistent()], "adapt_policy": ties + up,
+                            "rollback_change": [change(1, "rolled_back", 0.0, 0.0)],
+                            "update_policy_metadata": [change(5, "kept", 0.0, 0.0, "metadata_update")]})
+    changed, _ = run(client, MISSED, failures=2)
+    assert not changed
+    assert client.names() == ["report_persistent_failure"] + ["adapt_policy"] * 3 + ["rollback_change",
+                                                                                      "adapt_policy",
+                                                                                      "update_policy_metadata"]
+    assert client.calls[4][1]["change_id"] == 1
+    assert client.calls[5][1]["direction"] == "increase"
+
+
+def test_a_failure_that_is_not_persistent_triggers_no_update():
+    client = ScriptedTools({"report_persistent_failure": [persistent(yes=False)]})
+    changed, _ = run(client, MISSED, failures=1)
+    assert not changed and client.names() == ["report_persistent_failure"]
+
+
+def test_a_persistent_failure_without_a_missed_grasp_only_updates_the_card():
+    client = ScriptedTools({"report_persistent_failure": [persistent(missed=False)],
+                            "update_policy_metadata": [change(1, "kept", 0.0, 0.0, "metadata_update")]})
+    changed, ev = run(client, MISSED, failures=2)
+    assert not changed and client.names() == ["report_persistent_failure", "update_policy_metadata"]
+    assert ev.changes[0]["mechanism"] == "metadata_update"
+
+
+def test_a_bad_call_is_raised_not_swallowed():
+    bad = ToolCallError("adapt_policy", {"code": "invalid_input", "message": "validation.seeds: too short"})
+    client = ScriptedTools({"adapt_policy": [bad]})
+    with pytest.raises(ToolCallError):
+        run(client, REFUSED, failures=2, subtask=CC)
