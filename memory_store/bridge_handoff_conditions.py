@@ -40,7 +40,12 @@ def _bridge(runner: Any, estimator: str, seed: int, image: np.ndarray | None, s_
                 "target_state": [float(v) for v in plan.target_state]}
         done = execute_plan(runner.session, plan, instruction=pair.second.instruction,
                             from_policy=pair.first.policy, to_policy=pair.second_policy, record_images=False)
-        out |= {"exec_steps": done.steps, "reached": done.reached, "position_error": done.position_error}
+        gap = np.abs(done.final_state - plan.target_state)
+        out |= {"exec_steps": done.steps, "reached": done.reached, "position_error": done.position_error,
+                "final_state": [float(v) for v in done.final_state],
+                # where the executed state misses the target: joints (rad) vs grip-site pose vs fingers
+                "final_gap": {"joints": float(np.linalg.norm(gap[:7])), "eef_pos": float(np.linalg.norm(gap[7:10])),
+                              "fingers": float(np.linalg.norm(gap[14:16]))}}
     except RoboHarnessError as exc:  # counted and reported; B still runs from wherever the arm is
         out["error"] = f"{type(exc).__name__}: {exc}"
     return out
