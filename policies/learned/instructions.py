@@ -19,6 +19,11 @@ _NICE = {
     "cream_cheese": "cream cheese",
     "plate": "plate",
     "microwave": "microwave",
+    # roboharness_lh objects, named as people (and the scripted agent) name them
+    "chefmate": "frying pan",  # chefmate_8_frypan: the name pattern keeps only "chefmate"
+    "glazed_rim_porcelain_ramekin": "ramekin",
+    "wooden_tray": "tray",
+    "white_bowl": "white bowl",
 }
 _LEVELS = ("top", "middle", "bottom")
 
@@ -39,7 +44,10 @@ TEMPLATES: dict[str, tuple[str, ...]] = {
 
 
 def nice_name(name: str) -> str:
-    """'akita_black_bowl_1' -> 'black bowl'; 'wooden_cabinet_1_top_region' -> 'top drawer'."""
+    """'akita_black_bowl_1' -> 'black bowl'; 'wooden_cabinet_1_top_region' -> 'top drawer';
+    'wooden_cabinet_1_top_side' -> 'top of the cabinet' (its lid, not its top drawer)."""
+    if name.endswith("_top_side"):
+        return f"top of the {nice_name(name.removesuffix('_top_side'))}"
     for level in _LEVELS:
         if f"_{level}_" in f"_{name}_" and "cabinet" in name:
             return f"{level} drawer"

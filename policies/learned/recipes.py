@@ -60,6 +60,44 @@ def articulated_specs(n: int = 15, per_drawer: int = 6) -> tuple[DemoSpec, ...]:
     )
 
 
+LH_SUITE = "roboharness_lh"
+LH_TOP_DRAWER = "wooden_cabinet_1_top_region"
+LH_TOP_OPEN = (("wooden_cabinet_1_top_level", -0.16, -0.145),)  # open enough to put things in
+LH_TRAY = "wooden_tray_1_contain_region"
+# The roboharness_lh pick-and-place subtasks outside TAMP's object set (policies/tamp/objects.yaml:
+# bowl, plate, cream cheese) or its targets (drawer inside, tray, another object's top), each in the
+# scene of the class that needs it, from the scene's seeded layout with LIBERO's default robot start.
+LH_PICKPLACE: tuple[tuple[str, Subtask, tuple[tuple[str, float, float], ...]], ...] = (
+    ("lh01_drawer_bowls", Subtask("pick_place_in", "akita_black_bowl_3", LH_TOP_DRAWER), LH_TOP_OPEN),
+    ("lh02_pan_stove", Subtask("pick_place_on", "butter_1", "chefmate_8_frypan_1"), ()),
+    ("lh02_pan_stove", Subtask("pick_place_on", "chocolate_pudding_1", "chefmate_8_frypan_1"), ()),
+    ("lh03_stack_ramekin", Subtask("pick_place_on", "akita_black_bowl_1", "glazed_rim_porcelain_ramekin_1"), ()),
+    ("lh04_microwave_bowls", Subtask("pick_place_on", "white_bowl_1", "akita_black_bowl_1"), ()),
+    ("lh05_drawer_ketchup", Subtask("pick_place_on", "ketchup_1", "plate_1"), ()),
+    *(("lh08_tray_collect", Subtask("pick_place_in", obj, LH_TRAY), ())
+      for obj in ("cookies_1", "alphabet_soup_1", "cream_cheese_1", "butter_1")),
+    ("lh09_side_center_bowls", Subtask("pick_place_on", "glazed_rim_porcelain_ramekin_1",
+                                       "flat_stove_1_cook_region"), ()),
+)
+# Left out: the privileged expert failed them when probed (2 attempts each, seeds 500-501, default
+# start), so there are no demonstrations to clone:
+LH_NO_EXPERT: dict[str, str] = {
+    "lh02 frying pan -> stove": "0/2: the pan is wider than the hand and its handle is not grasped",
+    "lh03 cookies -> top of the cabinet": "0/2: the hand stalls carrying the box up to the cabinet lid",
+    "lh04 black bowl -> microwave top": "0/2: the bowl rests on the microwave but LIBERO's On stays false",
+    "lh06 ramekin -> stove, bowl out of the drawer -> plate, cookies -> top drawer":
+        "0/2 each in lh06's layout: objects sampled near x = 0 are at the top-down hand's reach limit "
+        "(the arm stalls tilted above them); the bowl under the cabinet top is dragged but not lifted",
+    "lh07 wine bottle -> rack": "0/2: released above the rack, the bottle does not settle On it",
+    "lh10 swaps": "targets are table regions that perception does not report: no input can be built",
+}
+
+
+def lh_pickplace_specs(n: int = 10) -> tuple[DemoSpec, ...]:
+    """Demos of :data:`LH_PICKPLACE` in their roboharness_lh scenes (layouts drawn by seed)."""
+    return tuple(DemoSpec(LH_SUITE, task, st, n, joints) for task, st, joints in LH_PICKPLACE)
+
+
 def pickplace_specs(n: int = 10) -> tuple[DemoSpec, ...]:
     # Cream cheese -> bowl is LIBERO's own "put the cream cheese in the bowl" goal, which is written
     # with On: LIBERO's In predicate raises for a bowl target (its object class has no in_box).
@@ -68,6 +106,7 @@ def pickplace_specs(n: int = 10) -> tuple[DemoSpec, ...]:
         DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "akita_black_bowl_1", "flat_stove_1_cook_region"), n),
         DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "cream_cheese_1", "akita_black_bowl_1"), n),
         DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "cream_cheese_1", "plate_1"), n),
+        *lh_pickplace_specs(n),
     )
 
 
