@@ -22,6 +22,7 @@ BENCHMARKS: dict[str, str] = {
     "evolution": "tools.evolution.bench:run",
     "grounding": "agent.bench_grounding:run",
     "tamp": "policies.tamp.bench_rows:run",
+    "capability": "policies.capability:run",
 }
 
 

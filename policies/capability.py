@@ -1,0 +1,393 @@
+"""The capability matrix: every shipped policy x skill type x start condition x perturbation.
+
+    roboharness bench capability [--quick]        the whole matrix (resumable), JSON + Markdown table
+    python -m policies.capability --perturbation nominal --perturbation camera --seeds 10 ...   a slice
+
+This is the ground truth routing must exploit (issue 4): where each policy succeeds, refuses or fails.
+Every cell is measured in a real LIBERO session of the libero_goal scene (one env serves every cell:
+all libero_goal tasks share the scene; ``policies.bench.scene_rows`` opens it), through the policy
+runner (safety filter, success = the subtask's BDDL predicate checked by the simulator).
+
+Axes
+* policy: whatever ``policies.registry`` offers now (the command uses the shipped weights and code).
+* skill type: pick-and-place of a known object (the bowl), of an unknown one (the wine bottle: in no
+  TAMP object set and no BC dataset), and each articulated skill the scene has (open / close a
+  drawer, turn the stove on / off). ``close`` and ``turn_off`` start from a drawer opened / a stove
+  turned on by the privileged expert — scene set-up only, never counted. The microwave skills are not
+  in this scene and no policy or expert here solves its door, so they have no cell.
+* start: ``default`` (LIBERO's initial robot configuration) or ``after:<Q>``, the terminal state of
+  another policy Q that first ran the subtask an lh episode would put before this one (an
+  articulated subtask before a pick-and-place, a pick-and-place before an articulated one). Seeds
+  where Q did not move the robot at all (it refused or was unavailable) are the default start again
+  and are not counted in that cell (``prior_no_motion``).
+* perturbation: nominal and the seven LIBERO-Plus categories of ``sim.perturbations`` at
+  ``SEVERITY``; ``language`` paraphrases the instruction the policy is given.
+* seeds: LIBERO initial states counted down from the last (held out from the demonstrations, which
+  were collected from the first ones), episode seed ``SEED0 + i``.
+
+Resumable: each finished cell is one line of ``bench-results/capability[.quick].cells.jsonl``, keyed
+by the cell, its seeds, its step budget and a fingerprint of the policy's code and weights; a rerun
+skips cells it already has (a retrained policy's cells are measured again).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from core.bench import BenchReport
+from core.paths import POLICY_CARDS_DIR, WEIGHTS_DIR
+from core.stats import wilson
+from sim.subtasks import Subtask
+from sim.types import PERTURBATION_CATEGORIES, Perturbation
+
+ROOT = Path(__file__).resolve().parent.parent
+SEVERITY = 0.5
+SEED0 = 1000
+N_INIT_STATES = 50  # LIBERO's fixed initial states per task
+BOWL = "akita_black_bowl_1"
+TOP = "wooden_cabinet_1_top_region"
+MIDDLE = "wooden_cabinet_1_middle_region"
+NOMINAL = "nominal"
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One skill case of the matrix. ``prepare`` is expert scene set-up; ``prior`` is what another
+    policy runs first for an ``after:<Q>`` start."""
+
+    skill_type: str
+    case: str
+    subtask: Subtask
+    prior: Subtask
+    prepare: tuple[Subtask, ...] = ()
+    max_steps: int = 500
+
+
+_PRIOR_ARTICULATED = Subtask("open", MIDDLE, None, "open the middle drawer of the cabinet")
+_PRIOR_PICK = Subtask("pick_place_on", BOWL, "plate_1", "put the bowl on the plate")
+CELLS: tuple[Cell, ...] = (
+    Cell("pick_place_known", "bowl_on_plate", _PRIOR_PICK, _PRIOR_ARTICULATED),
+    Cell("pick_place_unknown", "wine_bottle_on_cabinet",
+         Subtask("pick_place_on", "wine_bottle_1", "wooden_cabinet_1_top_side",
+                 "put the wine bottle on top of the cabinet"), _PRIOR_ARTICULATED),
+    Cell("open", "open_top_drawer", Subtask("open", TOP, None, "open the top drawer of the cabinet"), _PRIOR_PICK),
+    Cell("close", "close_top_drawer", Subtask("close", TOP, None, "close the top drawer of the cabinet"),
+         _PRIOR_PICK, prepare=(Subtask("open", TOP),)),
+    Cell("turn_on", "turn_on_stove", Subtask("turn_on", "flat_stove_1", None, "turn on the stove"), _PRIOR_PICK),
+    Cell("turn_off", "turn_off_stove", Subtask("turn_off", "flat_stove_1", None, "turn off the stove"),
+         _PRIOR_PICK, prepare=(Subtask("turn_on", "flat_stove_1"),)),
+)
+PERTURBATIONS: tuple[str, ...] = (NOMINAL, *PERTURBATION_CATEGORIES)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Which part of the matrix to measure."""
+
+    policies: tuple[str, ...]
+    cells: tuple[Cell, ...] = CELLS
+    starts: tuple[str, ...] | None = None  # None: default + after:<every other policy>
+    perturbations: tuple[str, ...] = PERTURBATIONS
+    seeds: int = 10
+    severity: float = SEVERITY
+
+    def starts_for(self, policy: str) -> list[str]:
+        if self.starts is not None:
+            return [s for s in self.starts if s != f"after:{policy}"]
+        return ["default"] + [f"after:{q}" for q in self.policies if q != policy]
+
+    def size(self) -> int:
+        return sum(len(self.starts_for(p)) for p in self.policies) * len(self.cells) * len(self.perturbations)
+
+
+def quick_plan(policies: Sequence[str]) -> Plan:
+    """One seed of the known-object pick-and-place and the stove, default start, nominal."""
+    return Plan(tuple(policies), cells=(CELLS[0], CELLS[4]), starts=("default",), perturbations=(NOMINAL,), seeds=1)
+
+
+def fingerprint(policy: str) -> str:
+    """A hash of what decides a policy's behaviour here: its package's code, data and weights, and its
+    card (a remote policy's endpoint). A retrained or edited policy gets new cells."""
+    from policies.registry import POLICIES
+
+    target = POLICIES.get(policy)
+    if target is None:  # registered at run time (a callable): its name is all there is to go by
+        return hashlib.sha1(f"runtime:{policy}".encode()).hexdigest()[:12]
+    module = target.split(":", 1)[0]
+    parts = module.split(".")
+    base = ROOT.joinpath(*parts[:2]) if len(parts) > 2 else ROOT.joinpath(*parts)
+    files: list[Path] = sorted(base.rglob("*.py")) + sorted(base.rglob("*.yaml")) if base.is_dir() else \
+        [base.with_suffix(".py")]
+    files += [p for p in (WEIGHTS_DIR / f"{policy}.pt", POLICY_CARDS_DIR / f"{policy}.md") if p.exists()]
+    h = hashlib.sha1(target.encode())
+    for p in files:
+        if p.is_file():
+            h.update(p.name.encode())
+            h.update(p.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def cell_key(policy: str, cell: Cell, start: str, perturbation: str, seeds: int, severity: float,
+             fp: str) -> str:
+    return "|".join([policy, cell.case, start, perturbation if perturbation == NOMINAL else
+                     f"{perturbation}@{severity:g}", f"seeds={seeds}", f"budget={cell.max_steps}", fp])
+
+
+@dataclass
+class Done:
+    """The JSONL of finished cells: read at start, appended to after every cell."""
+
+    path: Path
+    rows: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.path.exists():
+            for line in self.path.read_text(encoding="utf-8").splitlines():
+                if line.strip():
+                    try:
+                        row = json.loads(line)
+                    except json.JSONDecodeError:  # a line cut short by a kill: that cell runs again
+                        continue
+                    self.rows[row["key"]] = row
+
+    def add(self, row: dict[str, Any]) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with self.path.open("ab") as f:
+            cut = f.tell() > 0 and self.path.read_bytes()[-1:] != b"\n"  # a line cut short by a kill
+            f.write((("\n" if cut else "") + json.dumps(row) + "\n").encode("utf-8"))
+        self.rows[row["key"]] = row
+
+
+class Policies:
+    """One instance per policy for the whole run (BC policies load torch weights and a text encoder)."""
+
+    def __init__(self) -> None:
+        self._cache: dict[str, Any] = {}
+
+    def get(self, name: str) -> Any:
+        if name not in self._cache:
+            from policies.registry import load_policy
+
+            self._cache[name] = load_policy(name)
+        return self._cache[name]
+
+    def close(self) -> None:
+        for p in self._cache.values():
+            close = getattr(p, "close", None)
+            if callable(close):
+                close()
+
+
+def _told(subtask: Subtask, perturbation: str, severity: float, seed: int) -> Subtask:
+    """The subtask as the policy is told it: paraphrased under the language perturbation."""
+    if perturbation != "language" or not subtask.instruction:
+        return subtask
+    from sim.paraphrase import paraphrase
+
+    return Subtask(subtask.skill, subtask.obj, subtask.target, paraphrase(subtask.instruction, severity, seed))
+
+
+def measure_cell(session: Any, library: Policies, policy: str, cell: Cell, start: str, perturbation: str,
+                 seeds: int, severity: float) -> dict[str, Any]:
+    """Run one cell's episodes in ``session`` (its perturbation already set) and return its row."""
+    from policies.expert import PrivilegedExpert
+    from policies.runner import run_policy
+
+    t0 = time.monotonic()
+    ok = trials = refused = unavailable = no_motion = prep_failed = 0
+    steps: list[int] = []
+    reasons: dict[str, int] = {}
+    prior_ok = 0
+    episodes: list[dict[str, Any]] = []
+    for i in range(seeds):
+        seed, init = SEED0 + i, N_INIT_STATES - 1 - (i % N_INIT_STATES)
+        session.reset(seed=seed, init_state=init)
+        prepared = True
+        for prep in cell.prepare:  # scene set-up by the privileged expert, not part of the measurement
+            r = run_policy(session, PrivilegedExpert(session), prep, cell.max_steps, record=False,
+                           stop_on_success=False)
+            prepared = prepared and r.success
+        if not prepared:
+            prep_failed += 1
+            episodes.append({"seed": seed, "init_state": init, "outcome": "preparation_failed"})
+            continue
+        if start != "default":
+            q = start.split(":", 1)[1]
+            r0 = run_policy(session, library.get(q), _told(cell.prior, perturbation, severity, seed),
+                            cell.max_steps, record=False, finish_steps=60)
+            prior_ok += r0.success
+            if r0.steps == 0:
+                no_motion += 1
+                episodes.append({"seed": seed, "init_state": init, "outcome": "prior_no_motion",
+                                 "prior_reason": r0.failure_reason})
+                continue
+        r = run_policy(session, library.get(policy), _told(cell.subtask, perturbation, severity, seed),
+                       cell.max_steps, record=False)
+        trials += 1
+        ok += r.success
+        if r.success:
+            steps.append(r.steps)
+        else:
+            reasons[r.failure_reason or "?"] = reasons.get(r.failure_reason or "?", 0) + 1
+        refused += int(r.failure_reason == "out_of_competence" and r.steps == 0)
+        unavailable += int(r.failure_reason == "unavailable")
+        episodes.append({"seed": seed, "init_state": init, "success": bool(r.success), "steps": r.steps,
+                         "reason": r.failure_reason})
+    lo, hi = wilson(ok, trials)
+    return {
+        "policy": policy, "skill_type": cell.skill_type, "case": cell.case, "start": start,
+        "perturbation": perturbation if perturbation == NOMINAL else f"{perturbation}@{severity:g}",
+        "successes": ok, "trials": trials, "success_rate": (ok / trials) if trials else None,
+        "ci95_lo": round(lo, 3), "ci95_hi": round(hi, 3),
+        "refused_before_acting": refused, "unavailable": unavailable, "prior_no_motion": no_motion,
+        "prior_successes": prior_ok, "preparation_failed": prep_failed,
+        "median_steps": float(np.median(steps)) if steps else None,
+        "failures": ", ".join(f"{k}:{v}" for k, v in sorted(reasons.items())) or "-",
+        "seeds_asked": seeds, "episodes": episodes, "wall_s": round(time.monotonic() - t0, 1),
+    }
+
+
+def matrix_rows(session: Any, _seeds: Iterable[int], plan: Plan, done: Done,
+                log: Callable[[str], None] = lambda m: print(m, file=sys.stderr, flush=True)) -> list[dict[str, Any]]:
+    """Every cell of ``plan``: from ``done`` where already measured, else measured now and appended."""
+    fps = {p: fingerprint(p) for p in plan.policies}
+    library = Policies()
+    rows: list[dict[str, Any]] = []
+    total, n = plan.size(), 0
+    try:
+        for pert in plan.perturbations:
+            session.set_perturbation(None if pert == NOMINAL else Perturbation(pert, plan.severity))
+            for cell in plan.cells:
+                for policy in plan.policies:
+                    for start in plan.starts_for(policy):
+                        n += 1
+                        key = cell_key(policy, cell, start, pert, plan.seeds, plan.severity, fps[policy])
+                        if key in done.rows:
+                            rows.append(done.rows[key])
+                            continue
+                        row = {"key": key, **measure_cell(session, library, policy, cell, start, pert,
+                                                          plan.seeds, plan.severity)}
+                        done.add(row)
+                        rows.append(row)
+                        log(f"[capability {n}/{total}] {policy} {cell.case} {start} {row['perturbation']}: "
+                            f"{row['successes']}/{row['trials']} ({row['wall_s']:.0f} s)")
+    finally:
+        session.set_perturbation(None)
+        library.close()
+    return rows
+
+
+# ---- the report ------------------------------------------------------------------------------------
+COLUMNS = ("policy", "skill_type", "start", "perturbation", "successes", "trials", "success_rate", "ci95_lo",
+           "ci95_hi", "refused_before_acting", "unavailable", "prior_no_motion", "median_steps", "failures")
+COMPETENT = 0.8
+
+
+def summarise(rows: list[dict[str, Any]], plan: Plan, measured_now: int, wall_s: float) -> dict[str, Any]:
+    """Figures: default-start nominal success per policy and skill type, who covers what, and what the
+    full matrix would cost at the measured seconds per episode."""
+    base = {(r["policy"], r["skill_type"]): r for r in rows if r["start"] == "default" and r["perturbation"] == NOMINAL}
+    by_policy: dict[str, dict[str, float | None]] = {}
+    for (p, s), r in sorted(base.items()):
+        by_policy.setdefault(p, {})[s] = r["success_rate"]
+    competent = {p: sorted(s for s, v in d.items() if v is not None and v >= COMPETENT) for p, d in by_policy.items()}
+    types = sorted({r["skill_type"] for r in rows})
+    seeds_run = sum(int(r["seeds_asked"]) for r in rows)
+    per_seed = sum(float(r["wall_s"]) for r in rows) / seeds_run if seeds_run else None
+    full = Plan(plan.policies)
+    full_episodes = full.size() * full.seeds
+    return {
+        "cells": len(rows), "cells_measured_now": measured_now, "cells_from_jsonl": len(rows) - measured_now,
+        "episodes_asked": seeds_run, "wall_s": round(wall_s, 1),
+        "seconds_per_episode": round(per_seed, 2) if per_seed is not None else None,
+        "success_default_nominal": by_policy,
+        f"competent_skill_types_ge_{COMPETENT}": competent,
+        "single_policy_covering_every_skill_type": [p for p, c in competent.items() if set(types) <= set(c)],
+        "full_matrix_cells": full.size(), "full_matrix_episodes": full_episodes,
+        "full_matrix_estimate_hours": round(full_episodes * per_seed / 3600, 1) if per_seed is not None else None,
+    }
+
+
+def report(rows: list[dict[str, Any]], plan: Plan, measured_now: int, wall_s: float, name: str,
+           done_path: Path) -> BenchReport:
+    figures = summarise(rows, plan, measured_now, wall_s)
+    figures["plan"] = {"policies": list(plan.policies), "cases": [c.case for c in plan.cells],
+                       "starts": list(plan.starts) if plan.starts is not None else "default + after:<each other policy>",
+                       "perturbations": list(plan.perturbations), "seeds": plan.seeds, "severity": plan.severity}
+    figures["cells_detail"] = rows
+    table = [{k: r.get(k) for k in COLUMNS} for r in rows]
+    notes = [
+        "scene libero_goal (one env); success = the subtask's BDDL predicate checked by the simulator after "
+        "every step; intervals: Wilson 95% (core.stats)",
+        f"seeds: episode seed {SEED0}+i, LIBERO initial state {N_INIT_STATES - 1}-i (held out from the BC demos); "
+        f"perturbations at severity {plan.severity:g}; language = the instruction paraphrased",
+        "close / turn_off start after the privileged expert opened the drawer / turned the stove on (set-up only); "
+        "after:<Q> = Q first ran the preceding subtask (open the middle drawer before a pick-and-place, bowl on "
+        "the plate before an articulated skill); seeds where Q never moved are not counted (prior_no_motion)",
+        f"finished cells: {done_path} (a rerun skips them; a changed policy gets new cells)",
+        f"full matrix: {figures['full_matrix_cells']} cells, {figures['full_matrix_episodes']} episodes, "
+        f"about {figures['full_matrix_estimate_hours']} h at {figures['seconds_per_episode']} s per episode "
+        "(measured in this run)",
+    ]
+    out = BenchReport(name, figures, table, notes)
+    return out
+
+
+def _run(plan: Plan, name: str, done_path: Path) -> BenchReport:
+    from policies.bench import scene_rows
+
+    done = Done(done_path)
+    before = len(done.rows)
+    t0 = time.monotonic()
+    rows, _ = scene_rows(matrix_rows, quick=True, plan=plan, done=done)
+    return report(rows, plan, len(done.rows) - before, time.monotonic() - t0, name, done_path)
+
+
+def run(quick: bool = False) -> BenchReport:
+    """``roboharness bench capability``: the whole matrix (resumable), or --quick: one seed of two cells."""
+    from policies.registry import list_policies
+
+    policies = tuple(list_policies())
+    if quick:
+        return _run(quick_plan(policies), "capability", Path("bench-results/capability.quick.cells.jsonl"))
+    return _run(Plan(policies), "capability", Path("bench-results/capability.cells.jsonl"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """A slice of the matrix (same cells file as the full run, so a slice counts towards it)."""
+    from core.bench import write_report
+    from policies.registry import list_policies
+
+    ap = argparse.ArgumentParser(description="a slice of the capability matrix")
+    ap.add_argument("--policy", action="append", help="default: every registered policy")
+    ap.add_argument("--case", action="append", choices=[c.case for c in CELLS])
+    ap.add_argument("--start", action="append", help="default, after:<policy>; default: all")
+    ap.add_argument("--perturbation", action="append", choices=PERTURBATIONS)
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--severity", type=float, default=SEVERITY)
+    ap.add_argument("--name", default="capability_slice", help="bench-results/NAME.json")
+    args = ap.parse_args(argv)
+    policies = tuple(args.policy or list_policies())
+    cells = tuple(c for c in CELLS if not args.case or c.case in args.case)
+    plan = Plan(policies, cells, tuple(args.start) if args.start else None,
+                tuple(args.perturbation or PERTURBATIONS), args.seeds, args.severity)
+    rep = _run(plan, args.name, Path("bench-results/capability.cells.jsonl"))
+    path = write_report(rep, quick=False)
+    print(rep.table())
+    print("\n" + "\n".join(f"- {n}" for n in rep.notes))
+    print(f"\nfigures: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
