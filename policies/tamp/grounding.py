@@ -15,11 +15,21 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from policies import primitives as P
+from policies.tamp.geometry import (
+    Obstacle,
+    box_obstacle,
+    clearance_report,
+    drawer_walls,
+    hand_clearance,
+    reachable,
+)
 from policies.tamp.knowledge import HandModel, ObjectTable, ObjectType
 from policies.tamp.planner import PlanStep
 from policies.tamp.problem import TABLE_REGION, SceneModel, build_scene, yaw_of
 
 PLACE_MARGIN = 0.01  # release the object this much above where it would rest
+CARRY_MARGIN = 0.03  # a carried object passes this far above (and beside) what it must clear
+MAX_CARRY_Z = 1.24  # the grip site's highest transport height: above ~1.25 the arm stalls at its reach
 _PICKS = ("pick", "pick-from")
 _PLACES = ("place-on", "place-on-roomy", "place-in", "stack")
 
@@ -44,53 +54,38 @@ def grasp_pose(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray, t
 
 
 @dataclass(frozen=True)
-class Obstacle:
-    """Something the hand must not sweep into: a disc (``half_size`` None) or a yawed box in xy,
-    reaching up to ``top`` (world z)."""
+class PlaceQuery:
+    """Where a grasped object will be set down: candidate origin positions (xy, best first) at
+    height ``z``, among ``obstacles``. The grasp must leave the hand free there too (fingers between
+    a drawer's walls), so it is chosen with the place in view."""
 
-    centre: np.ndarray
-    radius: float
-    top: float
-    half_size: tuple[float, float] | None = None
-    yaw: float = 0.0
-
-    def distance(self, p: np.ndarray) -> float:
-        d = np.asarray(p, float)[:2] - np.asarray(self.centre, float)[:2]
-        if self.half_size is None:
-            return float(np.linalg.norm(d)) - self.radius
-        c, s = np.cos(-self.yaw), np.sin(-self.yaw)
-        local = np.abs(np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])) - np.asarray(self.half_size)
-        outside = float(np.linalg.norm(np.maximum(local, 0.0)))
-        return outside if outside > 0 else float(np.max(local))
+    candidates: tuple[np.ndarray, ...]
+    z: float
+    obstacles: tuple[Obstacle, ...] = ()
 
 
-def hand_clearance(grasp: P.Pose, obstacles: Sequence[Obstacle], hand: HandModel) -> float:
-    """Smallest xy gap between the hand's footprint (a segment along the finger axis, sampled) and
-    the obstacles that reach up to the hand (lower ones pass under it)."""
-    axis = grasp.rotation.apply([1.0, 0.0, 0.0])[:2]  # fingers separate along the site x axis
-    axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
-    c = np.asarray(grasp.pos, float)[:2]
-    points = [c + t * axis for t in np.linspace(-hand.half_span, hand.half_span, 15)]
-    gap = np.inf
-    for ob in obstacles:
-        if ob.top < float(grasp.pos[2]) + hand.pass_over:
-            continue
-        gap = min(gap, min(ob.distance(q) for q in points) - hand.half_width)
-    return float(gap)
-
-
-def reachable(pos: np.ndarray, hand: HandModel) -> bool:
-    """Whether a top-down hand pose is inside the arm's comfortable reach (FACTS: beyond x ~ 0.06
-    with the hand vertical, joint 4 hits its limit and the controller stalls)."""
-    return bool(hand.reach_x[0] <= pos[0] <= hand.reach_x[1] and abs(pos[1]) <= hand.reach_y)
+def place_hand_gap(grasp: P.Pose, position: np.ndarray, query: PlaceQuery,
+                   hand: HandModel) -> tuple[bool, float, np.ndarray]:
+    """For a grasp of an object at ``position``: (reachable, clearance, object xy) of the best
+    place candidate, keeping the hand's offset from the object's origin while carrying."""
+    grip_minus_obj = np.asarray(grasp.pos, float) - np.asarray(position, float)
+    best: tuple[tuple[bool, float], np.ndarray] | None = None
+    for xy in query.candidates:
+        at = np.array([xy[0], xy[1], query.z]) + grip_minus_obj
+        pose = P.Pose(at, grasp.quat)
+        score = (reachable(at, hand), hand_clearance(pose, query.obstacles, hand))
+        if best is None or score > best[0]:
+            best = (score, np.asarray(xy, float))
+    assert best is not None
+    return best[0][0], best[0][1], best[1]
 
 
 def choose_grasp(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray,
                  obstacles: Sequence[Obstacle], hand: HandModel,
-                 place_xy: np.ndarray | None = None) -> tuple[P.Pose, float]:
+                 place: PlaceQuery | None = None) -> tuple[P.Pose, float]:
     """Pick among the type's grasp candidates (in its preference order) the first that is feasible:
-    the hand's footprint clears every other perceived object, and both the grasp and — when the
-    destination is known — the place hand pose are within reach. Else the least bad candidate.
+    every arm part clears every perceived obstacle at the grasp and — when the destination is known
+    — at the place, and both hand poses are within reach. Else the least bad candidate.
     Returns (pose, clearance)."""
     turns = otype.grasp.turns if otype.grasp.turns else (0.0,)
     best: tuple[tuple[bool, float], P.Pose, float] | None = None
@@ -98,9 +93,10 @@ def choose_grasp(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray,
         pose = grasp_pose(otype, position, quat_xyzw, turn)
         gap = hand_clearance(pose, obstacles, hand)
         reach = reachable(pose.pos, hand)
-        if place_xy is not None:  # the hand keeps its offset from the object's origin while carrying
-            grip_minus_obj = np.asarray(pose.pos, float)[:2] - np.asarray(position, float)[:2]
-            reach = reach and reachable(np.asarray(place_xy, float) + grip_minus_obj, hand)
+        if place is not None:
+            place_reach, place_gap, _ = place_hand_gap(pose, position, place, hand)
+            reach = reach and place_reach
+            gap = min(gap, place_gap)
         if reach and gap >= hand.min_gap:
             return pose, gap
         score = (reach, gap)
@@ -161,10 +157,12 @@ class PlanGrounder:
             self.log.reason = f"{obj} is no longer perceived"
             return False
         spec = self.table.objects[otype]
-        place_xy = self._next_place_xy(ctx, obj)
-        grasp, gap = choose_grasp(spec, pose.position, pose.quaternion, self._obstacles(ctx, obj),
-                                  self.table.hand, place_xy)
-        self.log.events.append(f"grasp {obj} at {np.round(grasp.pos, 3).tolist()} (hand clearance {gap:.3f} m)")
+        place = self._next_place(ctx, obj)
+        obstacles = self._obstacles(ctx, obj)
+        grasp, gap = choose_grasp(spec, pose.position, pose.quaternion, obstacles, self.table.hand, place)
+        _, nearest = clearance_report(grasp, obstacles, self.table.hand)
+        self.log.events.append(f"grasp {obj} at {np.round(grasp.pos, 3).tolist()} "
+                               f"(arm clearance {gap:.3f} m, nearest: {nearest})")
         clearance = P.Clearance(approach=spec.grasp.approach_height, lift=spec.grasp.lift_height,
                                 safe_z=self.clearance.safe_z, release=self.clearance.release)
         if ctx.eef.pos[2] < clearance.safe_z - 0.03:
@@ -191,35 +189,44 @@ class PlanGrounder:
         self._in_hand = lifted - ctx.eef.pos
         return True
 
-    def _next_place_xy(self, ctx: P.MotionContext, obj: str) -> np.ndarray | None:
-        """Where the plan will put ``obj`` next (xy), so the grasp can be chosen to reach it there."""
+    def _next_place(self, ctx: P.MotionContext, obj: str) -> PlaceQuery | None:
+        """Where the plan will put ``obj`` next, so the grasp can be chosen to fit there too."""
         for step in self.plan[self._cursor + 1:]:
             if step.action in _PLACES and step.args[0] == obj:
-                found = self._target_surface(self._scene(ctx), ctx, obj, step.args[1], step.action)
-                return None if found is None else found[0]
+                return self._place_query(self._scene(ctx), ctx, obj, step.args[1], step.action)
         return None
 
-    def _obstacles(self, ctx: P.MotionContext, obj: str) -> list[Obstacle]:
+    def _obstacles(self, ctx: P.MotionContext, obj: str, exclude: tuple[str, ...] = ()) -> list[Obstacle]:
         """Every other perceived object as a disc with a top (known types: their size; unknown: the
-        hand model's conservative default, tall), and every open drawer as a box."""
+        hand model's conservative default, tall), every fixture body as a box, and the walls of
+        every open drawer."""
+        hand = self.table.hand
         out = []
         for name, pose in ctx.obs.perception.items():
-            if name == obj or self.table.fixture_type(name):
+            if name == obj or name in exclude:
+                continue
+            p = np.asarray(pose.position, float)
+            ftype = self.table.fixture_type(name)
+            if ftype:
+                body = self.table.fixtures[ftype].body
+                if body is not None:
+                    yaw = yaw_of(np.asarray(pose.quaternion, float))
+                    out.append(box_obstacle(p, yaw, body.offset, body.half_size, float(p[2]) + body.top,
+                                            f"{name} body"))
                 continue
             otype = self.table.object_type(name)
-            p = np.asarray(pose.position, float)
             if otype:
                 spec = self.table.objects[otype]
-                out.append(Obstacle(p, spec.footprint_radius, float(p[2]) + spec.height))
+                out.append(Obstacle(p, spec.footprint_radius, float(p[2]) + spec.height, label=name))
             else:
-                out.append(Obstacle(p, self.table.hand.unknown_radius, float(p[2]) + self.table.hand.unknown_height))
-        # An open drawer sticks out of its cabinet into the workspace: its box is an obstacle.
+                out.append(Obstacle(p, hand.unknown_radius, float(p[2]) + hand.unknown_height, label=name))
+        # An open drawer sticks out of its cabinet into the workspace: its walls are obstacles, and
+        # between them is where a hand reaching into it must fit.
         scene = self._scene(ctx)
         for ref in scene.regions.values():
             if ref.spec.joint is not None and ("is-open", ref.name) in scene.facts:
-                margin = self.table.hand.drawer_margin
-                out.append(Obstacle(ref.centre, 0.0, float(ref.centre[2]) + self.table.hand.drawer_wall,
-                                    (ref.spec.half_size[0] + margin, ref.spec.half_size[1] + margin), ref.yaw))
+                out += drawer_walls(ref.centre, ref.yaw, ref.spec.half_size, float(ref.centre[2]) + hand.drawer_wall,
+                                    hand.drawer_wall_thickness, hand.drawer_front_depth, ref.name)
         return out
 
     def _place(self, ctx: P.MotionContext, step: PlanStep) -> P.Motion:
@@ -227,22 +234,65 @@ class PlanGrounder:
         if self._held != obj or self._in_hand is None or self._grasp_quat is None:
             self.log.reason = f"asked to place {obj} while holding {self._held}"
             return False
-        scene = self._scene(ctx)
-        found = self._target_surface(scene, ctx, obj, target, step.action)
-        if found is None:
+        query = self._place_query(self._scene(ctx), ctx, obj, target, step.action)
+        if query is None:
             self.log.reason = f"target {target} is no longer perceived"
             return False
-        xy, surface_z = found
-        otype = self.table.objects[self.table.object_type(obj) or ""]
-        obj_goal = np.array([xy[0], xy[1], surface_z + otype.place.rest_height + PLACE_MARGIN])
+        hand_now = P.Pose(ctx.eef.pos, self._grasp_quat)
+        obj_now = ctx.eef.pos + self._in_hand  # where the held object's origin is, from perception after the lift
+        _, gap, xy = place_hand_gap(hand_now, obj_now, query, self.table.hand)
+        obj_goal = np.array([xy[0], xy[1], query.z])
         hand = P.Pose(obj_goal - self._in_hand, self._grasp_quat)
+        carry = self._carry_clearance(obj, obj_now, obj_goal, query.obstacles)
         self.log.events.append(f"place {obj} at {np.round(obj_goal, 3).tolist()} "
-                               f"(hand {np.round(hand.pos, 3).tolist()}, in-hand {np.round(self._in_hand, 3).tolist()})")
-        yield from P.place(ctx, hand, self.clearance)
+                               f"(hand {np.round(hand.pos, 3).tolist()}, in-hand {np.round(self._in_hand, 3).tolist()}, "
+                               f"arm clearance {gap:.3f} m, carried at z {carry.safe_z:.3f})")
+        yield from P.place(ctx, hand, carry)
         yield from P.lift_to(ctx, max(ctx.eef.pos[2], self.clearance.safe_z - 0.05))
         self._held = None
         self._in_hand = None
         return True
+
+    def _carry_clearance(self, obj: str, start: np.ndarray, goal: np.ndarray,
+                         obstacles: Sequence[Obstacle]) -> P.Clearance:
+        """The transport height for a held object: the usual safe height, or higher where the object
+        hanging under the hand would otherwise sweep through something on the way (an open drawer's
+        front wall, the cabinet top), capped below the arm's reach stall."""
+        spec = self.table.objects[self.table.object_type(obj) or ""]
+        assert self._in_hand is not None
+        hang = float(-self._in_hand[2]) + spec.place.rest_height  # grip site to the object's bottom
+        path = [np.asarray(start, float)[:2] + t * (np.asarray(goal, float)[:2] - np.asarray(start, float)[:2])
+                for t in np.linspace(0.0, 1.0, 15)]
+        tops = [ob.top for ob in obstacles
+                if min(ob.distance(q) for q in path) < spec.footprint_radius + CARRY_MARGIN]
+        needed = max(tops, default=0.0) + hang + CARRY_MARGIN
+        safe = float(np.clip(needed, self.clearance.safe_z, MAX_CARRY_Z))
+        return P.Clearance(approach=self.clearance.approach, lift=self.clearance.lift, safe_z=safe,
+                           release=self.clearance.release)
+
+    def _place_query(self, scene: SceneModel, ctx: P.MotionContext, obj: str, target: str,
+                     action: str) -> PlaceQuery | None:
+        """Candidate resting positions of ``obj``'s origin on / in ``target`` (best first) with the
+        obstacles around them; None when the target is not perceived."""
+        found = self._target_surface(scene, ctx, obj, target, action)
+        if found is None:
+            return None
+        xy, surface_z = found
+        otype = self.table.objects[self.table.object_type(obj) or ""]
+        z = surface_z + otype.place.rest_height + PLACE_MARGIN
+        candidates = [np.asarray(xy, float)]
+        ref = scene.regions.get(target)
+        if action == "place-in" and ref is not None and ref.spec.place_half_size is not None:
+            # Inside a drawer: any origin within the goal's box will do; the hand must fit between
+            # the walls, so offer a grid and let the hand's clearance choose.
+            hx, hy = ref.spec.place_half_size
+            c, s_ = np.cos(ref.yaw), np.sin(ref.yaw)
+            for u in np.linspace(-hx, hx, 5):
+                for v in np.linspace(-hy, hy, 5):
+                    if u or v:
+                        candidates.append(np.asarray(xy, float) + np.array([c * u - s_ * v, s_ * u + c * v]))
+        exclude = (target,) if action == "stack" else ()
+        return PlaceQuery(tuple(candidates), float(z), tuple(self._obstacles(ctx, obj, exclude)))
 
     def _target_surface(self, scene: SceneModel, ctx: P.MotionContext, obj: str, target: str,
                         action: str) -> tuple[np.ndarray, float] | None:

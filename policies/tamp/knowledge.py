@@ -65,27 +65,52 @@ class Region(BaseModel):
         None, description="interior displacement per unit of joint value, fixture frame (drawers)")
     offset: tuple[float, float, float] = Field(description="region centre in the fixture frame; z = surface, m")
     half_size: tuple[float, float] = Field(description="region xy half extents, m")
+    place_half_size: tuple[float, float] | None = Field(
+        None, description="how far from the centre (region frame) an object's origin may be set and still "
+                          "count as in/on the region (the goal check's box); None: only the centre")
 
 
 class HandModel(BaseModel):
+    """The arm as obstacle footprints (see geometry.py), measured on LIBERO's Panda collision geoms."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    half_span: float = Field(0.105, gt=0.0, description="half the hand's length along the finger axis, m")
-    half_width: float = Field(0.03, gt=0.0, description="half the hand's thickness across it, m")
+    half_span: float = Field(0.09, gt=0.0, description="half the palm's length along the finger axis, m")
+    half_width: float = Field(0.035, gt=0.0, description="half the palm's thickness across it, m")
+    palm_bottom: float = Field(0.04, description="lowest point of the palm above the grip site, m")
+    finger_reach: float = Field(0.062, gt=0.0, description="outer face of an open finger from the site, m")
+    finger_half_width: float = Field(0.012, gt=0.0, description="half a finger's width across the axis, m")
+    finger_bottom: float = Field(-0.008, description="fingertips relative to the grip site (below: <0), m")
+    wrist_back: float = Field(0.11, ge=0.0, description="wrist links reach this far toward the base, m")
+    wrist_front: float = Field(0.03, ge=0.0, description="and this far away from it, m")
+    wrist_radius: float = Field(0.047, gt=0.0, description="radius of the wrist links, m")
+    wrist_bottom: float = Field(0.15, description="lowest point of the wrist links above the site, m")
+    base_xy: tuple[float, float] = Field((-0.66, 0.0), description="robot base in world xy, m")
     min_gap: float = Field(0.01, description="clearance from other objects a grasp must keep, m")
     unknown_radius: float = Field(0.04, gt=0.0, description="obstacle radius of objects outside the set, m")
     unknown_height: float = Field(0.30, gt=0.0, description="assumed height of objects outside the set, m")
     reach_x: tuple[float, float] = Field((-0.40, 0.05), description="world-x range of comfortable top-down reach, m")
     reach_y: float = Field(0.35, gt=0.0, description="|world y| limit of comfortable reach, m")
-    drawer_margin: float = Field(0.02, ge=0.0, description="an open drawer's walls beyond its interior, m")
-    drawer_wall: float = Field(0.06, gt=0.0, description="an open drawer's wall top above its interior floor, m")
-    pass_over: float = Field(0.02, description="obstacles whose top is below grasp z + this pass under the hand, m")
+    drawer_wall: float = Field(0.055, gt=0.0, description="an open drawer's wall top above its region centre, m")
+    drawer_wall_thickness: float = Field(0.008, gt=0.0, description="an open drawer's side and back walls, m")
+    drawer_front_depth: float = Field(0.045, gt=0.0, description="an open drawer's front wall and handle, m")
+
+
+class FixtureBody(BaseModel):
+    """The solid part of a fixture (a cabinet's carcass) as an obstacle box, in the fixture frame."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    offset: tuple[float, float] = Field(description="box centre in the fixture frame (xy), m")
+    half_size: tuple[float, float] = Field(description="box xy half extents, m")
+    top: float = Field(gt=0.0, description="box top above the fixture origin, m")
 
 
 class FixtureType(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     regions: dict[str, Region] = Field(description="named regions of the fixture")
+    body: FixtureBody | None = Field(None, description="the fixture's solid part as an obstacle (None: flat)")
 
 
 class ObjectTable(BaseModel):

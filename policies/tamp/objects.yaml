@@ -3,11 +3,17 @@
 # grasp parameters per type without touching code. Lengths in metres, angles in radians.
 # Measured on LIBERO's meshes (libero_goal scene, collision-geom boxes and downward rays).
 # Bump `version` on every change (the card's historical statistics refer to it).
-version: 1
+version: 2
 
-# The hand as an obstacle footprint when choosing among grasp candidates (Panda hand: 21 cm span).
-hand: {half_span: 0.105, half_width: 0.03, min_gap: 0.01, unknown_radius: 0.04, unknown_height: 0.30, pass_over: 0.02,
-       reach_x: [-0.40, 0.03], reach_y: 0.35}
+# The arm as obstacle footprints when choosing among grasp candidates (policies/tamp/geometry.py):
+# fingers, palm and wrist, each with its bottom height relative to the grip site; measured on the
+# Panda's collision geoms in LIBERO. The wrist points back toward the robot base.
+hand: {half_span: 0.09, half_width: 0.035, palm_bottom: 0.04,
+       finger_reach: 0.062, finger_half_width: 0.012, finger_bottom: -0.008,
+       wrist_back: 0.11, wrist_front: 0.03, wrist_radius: 0.047, wrist_bottom: 0.15, base_xy: [-0.66, 0.0],
+       min_gap: 0.01, unknown_radius: 0.04, unknown_height: 0.30,
+       reach_x: [-0.40, 0.03], reach_y: 0.35,
+       drawer_wall: 0.055, drawer_wall_thickness: 0.008, drawer_front_depth: 0.045}
 
 # Movable objects: a type here has a grasp model, so the planner marks instances `graspable`.
 objects:
@@ -22,7 +28,9 @@ objects:
       offset: [-0.047, 0.0, 0.040]  # rim on the robot side (-x), 1.2 cm below the rim top, world frame
       yaw: 1.5708                   # fingers separate along world x, straddling the rim wall
       align_to_object: false        # a bowl is round: the grasp ignores its perceived yaw
-      turns: [0.0, 1.5708, -1.5708, 0.7854, -0.7854]  # rim points to try: robot side, then -y, +y sides
+      # rim points to try, in order: robot side, -y / +y sides, diagonals, then toward the corners of
+      # a drawer (the only grasps whose fingers fit between its walls), then the far side
+      turns: [0.0, 1.5708, -1.5708, 0.7854, -0.7854, -0.6283, -2.5133, 0.6283, 2.5133, 3.1416]
       approach_height: 0.08
       lift_height: 0.12
     place:
@@ -63,7 +71,8 @@ objects:
 # Fixtures: not graspable; their named regions are place targets, addressed as
 # <fixture instance>_<region> (LIBERO's site names), e.g. flat_stove_1_cook_region. `offset` is the
 # region centre in the fixture's frame (its perceived yaw applied); its z is the surface height.
-# A receptacle with a `joint` is reachable only when that joint reads below `open_below`; its
+# `place_half_size`: how far from the centre an origin may be set (the goal box, less the object's
+# own radius from the walls: a bowl is 10.7 cm wide in a 15 cm deep drawer). A receptacle with a `joint` is reachable only when that joint reads below `open_below`; its
 # interior moves `slide` metres (fixture frame) per unit of joint value.
 fixtures:
   main_table:
@@ -73,8 +82,10 @@ fixtures:
     regions:
       cook_region: {kind: surface, offset: [0.150, 0.0, 0.020], half_size: [0.075, 0.075]}
   wooden_cabinet:
+    # the carcass (drawers closed inside it, handles 2.5 cm proud of its front) up to its top plate
+    body: {offset: [0.004, 0.004], half_size: [0.127, 0.108], top: 0.224}
     regions:
       top_side: {kind: surface, offset: [0.0035, 0.0157, 0.223], half_size: [0.12, 0.09]}
-      top_region: {kind: receptacle, joint: top_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.165], half_size: [0.10, 0.075]}
-      middle_region: {kind: receptacle, joint: middle_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.095], half_size: [0.10, 0.075]}
-      bottom_region: {kind: receptacle, joint: bottom_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.025], half_size: [0.10, 0.075]}
+      top_region: {kind: receptacle, place_half_size: [0.02, 0.015], joint: top_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.165], half_size: [0.10, 0.075]}
+      middle_region: {kind: receptacle, place_half_size: [0.02, 0.015], joint: middle_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.095], half_size: [0.10, 0.075]}
+      bottom_region: {kind: receptacle, place_half_size: [0.02, 0.015], joint: bottom_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.025], half_size: [0.10, 0.075]}

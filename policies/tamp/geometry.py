@@ -1,0 +1,127 @@
+"""Collision geometry of the TAMP grounding: the hand and arm as footprints, the scene as obstacles.
+
+Everything here is computed from *perceived* poses and the object table's models, never from the
+simulator. The arm is reduced to three parts, each a horizontal footprint with a bottom height
+relative to the grip site, because what blocks a top-down grasp is a part of the arm coming down
+onto something taller than the object (measured on LIBERO's Panda collision geoms):
+
+- the **fingers**: a segment along the finger axis, ``finger_reach`` each side of the site (outer
+  faces of the open fingers), reaching down to just below the site;
+- the **palm**: a longer segment along the same axis, from ``palm_bottom`` above the site;
+- the **wrist** (links 5-6): a capsule pointing from the site back toward the robot base, from
+  ``wrist_bottom`` above the site. Near a cabinet it is the wrist, not the hand, that lands on the
+  cabinet top: a top-down grasp of a bowl beside it stalls 3 cm above the rim.
+
+Obstacles are columns (a disc or a yawed box in xy, with a top height): other objects, fixture
+bodies (the cabinet carcass), and the four walls of an open drawer, so that a bowl *inside* a
+drawer can be grasped between them and one beside it is not grasped with the wrist over them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from policies import primitives as P
+from policies.tamp.knowledge import HandModel
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """Something the hand must not sweep into: a disc (``half_size`` None) or a yawed box in xy,
+    reaching up to ``top`` (world z). ``label`` names it in the run's log."""
+
+    centre: np.ndarray
+    radius: float
+    top: float
+    half_size: tuple[float, float] | None = None
+    yaw: float = 0.0
+    label: str = ""
+
+    def distance(self, p: np.ndarray) -> float:
+        """Signed xy distance from ``p`` to the obstacle (negative inside)."""
+        d = np.asarray(p, float)[:2] - np.asarray(self.centre, float)[:2]
+        if self.half_size is None:
+            return float(np.linalg.norm(d)) - self.radius
+        c, s = np.cos(-self.yaw), np.sin(-self.yaw)
+        local = np.abs(np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])) - np.asarray(self.half_size)
+        outside = float(np.linalg.norm(np.maximum(local, 0.0)))
+        return outside if outside > 0 else float(np.max(local))
+
+
+def box_obstacle(centre: np.ndarray, yaw: float, offset: Sequence[float], half_size: Sequence[float],
+                 top: float, label: str) -> Obstacle:
+    """A box given in a fixture's frame (``offset`` from its perceived origin, rotated by its yaw)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    off = np.asarray(offset, float)
+    world = np.asarray(centre, float)[:2] + np.array([c * off[0] - s * off[1], s * off[0] + c * off[1]])
+    return Obstacle(np.array([world[0], world[1], 0.0]), 0.0, float(top),
+                    (float(half_size[0]), float(half_size[1])), float(yaw), label)
+
+
+def drawer_walls(centre: np.ndarray, yaw: float, half_size: Sequence[float], top: float,
+                 thickness: float, front_depth: float, name: str) -> list[Obstacle]:
+    """The four walls of an open drawer around its interior (region frame: the drawer opens toward
+    local -y, where the front wall also carries the handle, ``front_depth`` deep)."""
+    hx, hy = float(half_size[0]), float(half_size[1])
+    t = thickness
+    walls = [
+        ((-(hx + t / 2), 0.0), (t / 2, hy + t)),
+        ((hx + t / 2, 0.0), (t / 2, hy + t)),
+        ((0.0, hy + t / 2), (hx + t, t / 2)),
+        ((0.0, -(hy + front_depth / 2)), (hx + t, front_depth / 2)),
+    ]
+    return [box_obstacle(centre, yaw, off, hs, top, f"{name} wall") for off, hs in walls]
+
+
+def _finger_axis(grasp: P.Pose) -> np.ndarray:
+    axis = grasp.rotation.apply([1.0, 0.0, 0.0])[:2]  # fingers separate along the site x axis
+    return axis / max(float(np.linalg.norm(axis)), 1e-9)
+
+
+def _segment(c: np.ndarray, a: np.ndarray, lo: float, hi: float, n: int = 11) -> list[np.ndarray]:
+    return [c + t * a for t in np.linspace(lo, hi, n)]
+
+
+def arm_parts(grasp: P.Pose, hand: HandModel) -> list[tuple[str, list[np.ndarray], float, float]]:
+    """(name, xy sample points, half width, bottom z) of each arm part at a grip-site pose."""
+    c = np.asarray(grasp.pos, float)[:2]
+    z = float(grasp.pos[2])
+    axis = _finger_axis(grasp)
+    back = np.asarray(hand.base_xy, float) - c
+    back = back / max(float(np.linalg.norm(back)), 1e-9)
+    return [
+        ("fingers", _segment(c, axis, -hand.finger_reach, hand.finger_reach), hand.finger_half_width,
+         z + hand.finger_bottom),
+        ("palm", _segment(c, axis, -hand.half_span, hand.half_span), hand.half_width, z + hand.palm_bottom),
+        ("wrist", _segment(c, back, -hand.wrist_front, hand.wrist_back, 7), hand.wrist_radius,
+         z + hand.wrist_bottom),
+    ]
+
+
+def hand_clearance(grasp: P.Pose, obstacles: Iterable[Obstacle], hand: HandModel) -> float:
+    """Smallest xy gap between any arm part and the obstacles that reach up to that part (lower
+    ones pass under it). Negative: a collision."""
+    return clearance_report(grasp, obstacles, hand)[0]
+
+
+def clearance_report(grasp: P.Pose, obstacles: Iterable[Obstacle], hand: HandModel) -> tuple[float, str]:
+    """The smallest gap and what it is between (``"wrist / wooden_cabinet_1 body"``), for the log."""
+    gap, what = np.inf, "nothing near"
+    obstacles = list(obstacles)
+    for part, points, half_width, bottom in arm_parts(grasp, hand):
+        for ob in obstacles:
+            if ob.top <= bottom:
+                continue
+            d = min(ob.distance(q) for q in points) - half_width
+            if d < gap:
+                gap, what = d, f"{part} / {ob.label or 'object'}"
+    return float(gap), what
+
+
+def reachable(pos: np.ndarray, hand: HandModel) -> bool:
+    """Whether a top-down hand pose is inside the arm's comfortable reach (FACTS: beyond x ~ 0.06
+    with the hand vertical, joint 4 hits its limit and the controller stalls)."""
+    return bool(hand.reach_x[0] <= pos[0] <= hand.reach_x[1] and abs(pos[1]) <= hand.reach_y)
