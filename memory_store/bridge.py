@@ -51,6 +51,7 @@ __all__ = [
     "sample_candidates", "score_state", "select_target",
 ]
 
+_P = slice(*ROBOT_STATE_LAYOUT["eef_pos"])
 _R = slice(*ROBOT_STATE_LAYOUT["eef_quat"])
 _G = slice(*ROBOT_STATE_LAYOUT["gripper"])
 
@@ -60,11 +61,21 @@ def sample_candidates(dist: SpatialDistribution, n: int, scale: float, rng: np.r
 
     Per-component σ = scale·ε/√d, so a perturbation's expected norm is about scale·ε: most samples stay
     inside R_conf and explore it. Quaternions are renormalized and finger positions kept physical.
+    With a calibrated arm model (``dist.kinematics``) only the joints and fingers are perturbed and
+    the grip-site pose is recomputed from the joints, so every candidate is a state the robot can be
+    in — independent perturbations of q and of the pose describe no robot, and the executed state
+    then misses the claimed support distance (see ``memory_store.bridge_kinematics``).
     """
     d = dist.states.shape[1]
     base = dist.states[rng.integers(0, len(dist.states), size=n)]
-    noisy = base + rng.normal(size=(n, d)) * (scale * dist.epsilon / np.sqrt(d))
-    if d >= _R.stop:
+    noise = rng.normal(size=(n, d)) * (scale * dist.epsilon / np.sqrt(d))
+    if dist.kinematics is not None:
+        noise[:, _P] = 0.0
+        noise[:, _R] = 0.0
+    noisy = base + noise
+    if dist.kinematics is not None:
+        noisy = dist.kinematics.complete(noisy, dist.quat_ref)
+    elif d >= _R.stop:
         q = noisy[:, _R]
         noisy[:, _R] = q / np.maximum(np.linalg.norm(q, axis=1, keepdims=True), 1e-9)
     if d >= _G.stop:

@@ -28,6 +28,7 @@ from memory_store.bridge_estimators import ProgressEstimator, make_estimator
 from sim.types import ROBOT_STATE_LAYOUT
 
 _R = slice(*ROBOT_STATE_LAYOUT["eef_quat"])
+ROBOT_STATE_DIM = max(stop for _, stop in ROBOT_STATE_LAYOUT.values())
 
 
 def canonical_quaternions(states: np.ndarray, ref: np.ndarray | None) -> np.ndarray:
@@ -81,6 +82,7 @@ class BridgeConfig:
     accept_support: float = 1.0
     seed: int = 0
     path_checks: int = 12  # interpolated states checked on the path s_t -> s*
+    kinematic_candidates: bool = True  # sample in joint space, pose by calibrated FK (bridge_kinematics)
 
     def __post_init__(self) -> None:
         for name, ok in (("l", self.l >= 0), ("dt", self.dt > 0), ("epsilon", self.epsilon > 0),
@@ -116,6 +118,9 @@ class SpatialDistribution:
     anchors: list[AnchorWindow]
     fit_ms: float = 0.0
     quat_ref: np.ndarray | None = None  # the hemisphere all quaternions are flipped into
+    # joints -> grip-site pose, calibrated on S_ret; None where the states are not a Panda's (synthetic
+    # banks) or the fit is poor: candidates are then perturbed component-wise
+    kinematics: Any = None
     _tree: Any = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -190,7 +195,13 @@ def build_distribution(anchors: Iterable[AnchorWindow] | Callable[[], Iterable[A
     est = estimator or make_estimator(config.estimator, c=config.svm_c, seed=config.seed)
     est.fit(s, y, g)
     fit_ms = (time.perf_counter() - t0) * 1e3
-    return SpatialDistribution(s, y, g, is_anchor, est, config.epsilon, used, fit_ms, ref)
+    kin = None
+    if config.kinematic_candidates and s.shape[1] == ROBOT_STATE_DIM and len(s) >= 8:
+        from memory_store.bridge_kinematics import PandaKinematics
+
+        fitted = PandaKinematics.fit(s)
+        kin = fitted if fitted.ok else None
+    return SpatialDistribution(s, y, g, is_anchor, est, config.epsilon, used, fit_ms, ref, kin)
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,17 @@
 
 The plan's path is followed as end-effector waypoints with the project's motion primitives (an OSC
 pose servo: ``policies.primitives.move_through``), then the hand is set to the target's gripper
-state. Every action passes the project's safety filter (``policies.safety.SafetyFilter``: finite,
+state.
+
+The target s* is a full robot state, joints included, and the next policy reads its joints (the
+learned policies' first 7 inputs). An end-effector servo alone leaves the arm's redundant
+(null-space) posture wherever the previous policy left it: measured on lh07 after TAMP, the grip site
+reached s* within 1 mm while the 16-d state stayed 0.1–0.19 from memory (ε = 0.15), the joints
+carrying the gap. So while the bridge runs, the OSC controller's null-space posture target is set
+to s*'s joints (robosuite's ``initial_joint``; the torque acts only in the null space of the task,
+so the grip-site motion is unchanged), the pose is held until the joints settle (``settle_steps``,
+``joint_tol``), and the controller's own posture target is put back before the next policy runs.
+Sessions without such a controller get the end-effector servo only. Every action passes the project's safety filter (``policies.safety.SafetyFilter``: finite,
 step size, workspace box, joint-limit guard, e-stop) before it reaches the simulator.
 The executed states become a :class:`memory_store.records.TrajectoryRecord` flagged ``is_bridge``
 so later handoffs can retrieve it (paper §3.2.2, last paragraph).
@@ -23,6 +33,7 @@ from memory_store.records import NodeRecord, TrajectoryRecord
 from sim.port import CONTROL_HZ
 from sim.types import ROBOT_STATE_LAYOUT
 
+_Q = slice(*ROBOT_STATE_LAYOUT["joint_pos"])
 _P = slice(*ROBOT_STATE_LAYOUT["eef_pos"])
 _R = slice(*ROBOT_STATE_LAYOUT["eef_quat"])
 _G = slice(*ROBOT_STATE_LAYOUT["gripper"])
@@ -37,6 +48,16 @@ class BridgeExecution:
     position_error: float
     record: TrajectoryRecord
     log: list[str]
+    joint_error: float = float("nan")  # ‖q_final − q*‖ (rad)
+    posture_controlled: bool = False
+
+
+def _posture_controller(session: Any) -> Any | None:
+    """The OSC controller of a robosuite-backed session, if it has a null-space posture target."""
+    env = getattr(session, "_env", None)
+    robots = getattr(env, "robots", None)
+    ctrl = getattr(robots[0], "controller", None) if robots else None
+    return ctrl if ctrl is not None and hasattr(ctrl, "initial_joint") else None
 
 
 def _waypoints(plan: BridgePlan, n: int) -> list[Any]:
@@ -48,10 +69,11 @@ def _waypoints(plan: BridgePlan, n: int) -> list[Any]:
 
 def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_policy: str = "", to_policy: str = "",
                  max_steps: int = 300, pos_tol: float = 0.012, n_waypoints: int = 3, record_images: bool = True,
+                 posture: bool = True, settle_steps: int = 40, joint_tol: float = 0.05,
                  progress: Callable[[float, float | None, str | None], None] | None = None,
                  cancelled: Callable[[], bool] | None = None, safety: Any | None = None) -> BridgeExecution:
     """Drive ``session`` (sim.port.SimSession) from its current state to ``plan.target_state``."""
-    from policies.primitives import MotionContext, move_through, set_gripper
+    from policies.primitives import MotionContext, hold, move_through, set_gripper
     from policies.safety import SafetyFilter
 
     safety = safety or SafetyFilter()
@@ -63,17 +85,29 @@ def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_polic
     close = float(np.mean(np.abs(target[_G]))) < 0.02  # fingers nearly shut in the target state
     ctx.gripper = 1.0 if float(np.mean(np.abs(obs.robot_state[_G]))) < 0.02 else -1.0
 
+    q_target = np.asarray(target[_Q], dtype=float)
+    ctrl = _posture_controller(session) if posture else None
+    saved_posture = None if ctrl is None else np.array(ctrl.initial_joint, dtype=float, copy=True)
+
     def motion():  # type: ignore[no-untyped-def]
-        ok = yield from move_through(ctx, _waypoints(plan, n_waypoints), final_tol=pos_tol,
+        waypoints = _waypoints(plan, n_waypoints)
+        ok = yield from move_through(ctx, waypoints, final_tol=pos_tol,
                                      max_steps_each=max(20, max_steps // (n_waypoints + 1)))
         if (ctx.gripper > 0) != close:
             yield from set_gripper(ctx, close=close)
+        if ctrl is not None:  # hold s*'s pose while the null-space torque brings the joints to s*'s
+            for _ in range(settle_steps):
+                if float(np.linalg.norm(ctx.obs.robot_state[_Q] - q_target)) <= joint_tol:
+                    break
+                yield from hold(ctx, 1, waypoints[-1])
         return ok
 
     text = f"bridge to {to_policy}: {instruction}" if to_policy else f"bridge: {instruction}"
     nodes = [NodeRecord(text, obs.robot_state.copy(), obs.images.get("agentview"), 0.0, {"step": obs.step})]
     gen = motion()
     steps = 0
+    if ctrl is not None:
+        ctrl.initial_joint = q_target.copy()
     try:
         action = next(gen)
         while steps < max_steps:
@@ -92,6 +126,9 @@ def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_polic
             action = gen.send(None)
     except StopIteration:
         pass
+    finally:
+        if ctrl is not None and saved_posture is not None:
+            ctrl.initial_joint = saved_posture
     if record_images:
         final = session.observe(("agentview",))
         nodes[-1] = NodeRecord(text, final.robot_state.copy(), final.images.get("agentview"), nodes[-1].t,
@@ -106,4 +143,6 @@ def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_polic
                  "target_score": plan.target_score, "target_support_distance": plan.support_distance,
                  "estimator": plan.estimator},
         is_bridge=True, duration_s=time.perf_counter() - t0)
-    return BridgeExecution(steps, reached, final_state, err, record, list(ctx.log))
+    joint_err = float(np.linalg.norm(final_state[_Q] - q_target))
+    record.context["joint_error"] = joint_err
+    return BridgeExecution(steps, reached, final_state, err, record, list(ctx.log), joint_err, ctrl is not None)

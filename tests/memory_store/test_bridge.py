@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from core.errors import InvalidInput, NoAdmissibleTarget
+from core.params import ParamStore
 from memory_store.bridge import (
     AnchorWindow,
     BridgeConfig,
@@ -16,7 +17,6 @@ from memory_store.bridge import (
 from memory_store.bridge_constraints import PANDA_Q_MAX, JointSpaceCost, PandaFeasibility, path_rejection
 from memory_store.bridge_estimators import KNNEstimator, RankSVMEstimator, ranking_pairs
 from memory_store.bridge_synthetic import anchors_at_phase, make_bank, state_at, true_phase
-from core.params import ParamStore
 
 
 @pytest.fixture(scope="module")
