@@ -11,8 +11,9 @@ load it.
 
 Skills: pick_place_on / pick_place_in (rim grasps for bowls and plates, top-down grasps across
 the thinnest side for small objects, high grasps for tall ones), open / close (slide-joint drawers,
-e.g. LIBERO's wooden cabinet), turn_on / turn_off (the flat stove's knob). Hinged doors (the
-microwave) are not scripted: ``check`` says so (OutOfCompetence) before any step.
+e.g. LIBERO's wooden cabinet; hinged doors such as LIBERO's microwave by pushing the door round
+its hinge — closing, and opening a door already ajar), turn_on / turn_off (the flat stove's knob).
+Pulling a closed door open is not scripted: ``check`` says so (OutOfCompetence) before any step.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 
 from core.errors import OutOfCompetence
 from policies import primitives as P
-from policies.expert_scene import SceneTruth
+from policies.expert_scene import Articulation, SceneTruth
 from sim.port import SimSession
 from sim.subtasks import Subtask
 from sim.types import Observation
@@ -58,10 +59,10 @@ class PrivilegedExpert:
             art = truth.articulation_for(subtask.obj)
             if art is None:
                 raise OutOfCompetence(f"no drawer or door joint found for {subtask.obj!r}")
-            if art.kind != "drawer":
-                # Tried on libero_90 KITCHEN_SCENE7 (microwave): the handle slips or the door does not
-                # follow the hand's arc; not solved yet, so the expert says so instead of flailing.
-                raise OutOfCompetence(f"the scripted expert does not swing hinged doors ({art.joint})")
+            if art.kind != "drawer" and subtask.skill == "open" and art.qpos > art.lo + 0.5 * (art.hi - art.lo):
+                # A (nearly) closed door can only be opened by pulling its handle, which is not scripted:
+                # pushing works only from the door's outer side, the side a closed door hides.
+                raise OutOfCompetence(f"the scripted expert does not pull hinged doors open ({art.joint})")
         elif subtask.skill in ("turn_on", "turn_off"):
             if truth.knob_for(subtask.obj) is None:
                 raise OutOfCompetence(f"no knob joint found for {subtask.obj!r}")
@@ -133,7 +134,38 @@ class PrivilegedExpert:
                 ok = yield from P.push_from(ctx, contact, -art.open_dir, closed_travel)
             yield from P.lift_to(ctx, max(ctx.eef.pos[2], 1.1))
             return ok
+        if art.kind == "door":
+            return (yield from self._door(ctx, art, opening))
         raise OutOfCompetence(f"no motion for articulation kind {art.kind!r}")
+
+    def _door(self, ctx: P.MotionContext, art: Articulation, opening: bool) -> P.Motion:
+        """Swing a hinged door (LIBERO's microwave) by pushing its plate round the hinge.
+
+        Closing pushes the outer face toward the closed stop (LIBERO's Close needs the joint within
+        5 mm rad of it, so the arc goes 0.1 rad past); opening further pushes from the inner face,
+        which only an already ajar door offers.
+        """
+        from policies.primitives_door import swing_door
+
+        k = art.axis / np.linalg.norm(art.axis)
+        plate, top = _door_plate(self._truth(), art)
+        radial = plate - art.axis_pos
+        radial = radial - k * float(np.dot(radial, k))
+        tangent = np.cross(k, radial / np.linalg.norm(radial))  # where the plate goes as qpos grows
+        # LIBERO's doors are closed at the joint's upper end (microwave: range [-2.094, 0], 0 closed).
+        if opening:
+            angle, push = -((art.qpos - art.lo) * 0.85), -tangent
+        else:
+            angle, push = (art.hi - art.qpos) + 0.1, tangent
+        # Push the plate half way out from the hinge (the handle bar, near the free edge, is out of
+        # reach for a vertical hand when the door is wide open): fingertips 2.6 cm off the plate's
+        # mid-plane (its 1.2 cm half thickness, half a closed finger pair, 4 mm), 3 cm below its top.
+        contact = plate - push * 0.026
+        contact[2] = top - 0.03
+        ctx.log.append(f"door: contact {np.round(contact, 3).tolist()} push {np.round(push, 2).tolist()} "
+                       f"angle {angle:.2f}")
+        ok = yield from swing_door(ctx, art.axis_pos, k, contact, push, angle, clear_z=top + 0.06)
+        return ok
 
     def _knob(self, ctx: P.MotionContext, st: Subtask, on: bool) -> P.Motion:
         yield from P.ensure_upright(ctx)
@@ -146,3 +178,15 @@ class PrivilegedExpert:
         grasp = P.top_down_pose(knob.grasp_pos, yaw=knob.yaw)
         ok = yield from P.turn_knob(ctx, grasp, angle)
         return ok
+
+
+def _door_plate(truth: SceneTruth, art: Articulation) -> tuple[np.ndarray, float]:
+    """(centre of the door's plate, world z of the door's top): the plate is the door body's largest
+    collision geom; the top is the highest point of any of its collision geoms."""
+    body = int(truth.model.jnt_bodyid[truth.model.joint(art.joint).id])
+    geoms = [g for g in range(truth.model.ngeom) if int(truth.model.geom_bodyid[g]) == body and truth.collides(g)]
+    if not geoms:
+        return art.handle_pos.copy(), float(art.handle_pos[2] + 0.1)
+    plate = max(geoms, key=lambda g: float(np.prod(truth.model.geom_size[g][:3] + 1e-3)))
+    top = max(truth.geom_aabb(g)[1][2] for g in geoms)
+    return np.array(truth.data.geom_xpos[plate], float), float(top)

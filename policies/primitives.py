@@ -274,20 +274,26 @@ def pick_and_place(ctx: MotionContext, grasp: Pose, place_at: Pose,
 
 
 def pull_handle(ctx: MotionContext, handle: Pose, direction: Sequence[float] | np.ndarray, distance: float,
-                *, standoff: float = 0.08, release: bool = True, speed: float = 0.6) -> Motion:
+                *, standoff: float = 0.08, release: bool = True, speed: float = 0.6,
+                depth: float = 0.006, lift: float = 0.0) -> Motion:
     """Grasp a handle bar with a horizontal grasp and pull it ``distance`` m along ``direction``.
 
     Approaches from ``standoff`` in front of the handle (along ``direction``), closes on the bar,
     drags it linearly, then (optionally) lets go and backs off along the pull direction.
+    The hand aims ``depth`` m past the bar's centre: coming in along the pull axis it stops as soon as
+    it is within tolerance, i.e. short of its aim, with the bar held only by the fingertips' ends.
     """
     d = np.asarray(direction, float)
     d = d / np.linalg.norm(d)
     front = handle.at(handle.pos + d * standoff)
     yield from set_gripper(ctx, close=False, steps=6)
     yield from move_through(ctx, [front.at(front.pos + [0, 0, 0.03]), front], max_steps_each=150)
-    yield from move_to(ctx, handle, pos_tol=0.006, rot_tol=0.08, max_steps=80, speed=0.5)
+    yield from move_to(ctx, handle.at(handle.pos - d * depth), pos_tol=0.004, rot_tol=0.08, max_steps=80,
+                       speed=0.5)
     yield from set_gripper(ctx, close=True)
-    end = handle.at(handle.pos + d * distance)
+    # ``lift`` aims the pull that far above the bar: the hand then also pushes the drawer up, which
+    # frees a drawer sunk into its cabinet's base at reset (lh scenes, qpos > 0: pulled level it slipped).
+    end = handle.at(handle.pos + d * distance + [0.0, 0.0, lift])
     ok = yield from move_to(ctx, end, pos_tol=0.01, rot_tol=0.15, max_steps=150, speed=speed)
     if release:
         yield from set_gripper(ctx, close=False, steps=8)

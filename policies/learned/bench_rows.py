@@ -13,6 +13,7 @@ distribution ("in_distribution" | "unseen_scene" | "unseen_object" | "perturbed_
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -35,7 +36,7 @@ def _factory(name: str) -> Callable[[], Any]:
 
 
 def _retarget(spec: DemoSpec, n: int = 0) -> DemoSpec:
-    return DemoSpec(spec.suite, spec.task, spec.subtask, n, spec.set_joints, spec.max_steps)
+    return dataclasses.replace(spec, n=n)
 
 
 def trained_specs(name: str) -> tuple[DemoSpec, ...]:

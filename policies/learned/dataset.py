@@ -30,7 +30,10 @@ from sim.types import Observation, TaskSpec
 HOLD_OPEN = np.array([0, 0, 0, 0, 0, 0, -1.0])
 
 
-@dataclass(frozen=True)
+ArmBox = tuple[tuple[float, float, float], tuple[float, float, float]]
+
+
+@dataclass(frozen=True, repr=False)
 class DemoSpec:
     """Demos of one subtask in one LIBERO task's scene."""
 
@@ -41,11 +44,23 @@ class DemoSpec:
     # joint name -> (low, high): set uniformly in this range after reset, before the expert starts
     set_joints: tuple[tuple[str, float, float], ...] = ()
     max_steps: int = 400
+    # (low, high) offsets (m, world frame) from the subtask object's perceived position: before the
+    # episode starts the arm is driven (unrecorded) to a top-down pose at a uniform point of that box,
+    # so the demos start where another policy may have left the hand, not only at LIBERO's default.
+    arm_start: ArmBox | None = None
 
     @property
     def key(self) -> str:
         tgt = f"->{self.subtask.target}" if self.subtask.target else ""
-        return f"{self.subtask.skill}:{self.subtask.obj}{tgt}@{self.suite}/{self.task}"
+        arm = "+arm_start" if self.arm_start else ""
+        return f"{self.subtask.skill}:{self.subtask.obj}{tgt}@{self.suite}/{self.task}{arm}"
+
+    def __repr__(self) -> str:
+        # Written out so a spec without an arm start keeps the repr (hence the demo-cache digest,
+        # training.demo_cache_path) it had before the field existed.
+        arm = f", arm_start={self.arm_start!r}" if self.arm_start else ""
+        return (f"DemoSpec(suite={self.suite!r}, task={self.task!r}, subtask={self.subtask!r}, n={self.n!r}, "
+                f"set_joints={self.set_joints!r}, max_steps={self.max_steps!r}{arm})")
 
 
 @dataclass
@@ -125,6 +140,37 @@ def set_joints(session: Any, joints: Sequence[tuple[str, float, float]], rng: np
     gt["sim"].forward()
     for _ in range(3):
         session.step(HOLD_OPEN)
+
+
+ARM_START_STEPS = 60  # enough to cross the workspace at the servo's speed cap (~1.3 cm/step)
+
+
+def drive_arm_to_start(session: Any, box: ArmBox | None, anchor: str, rng: np.random.Generator) -> None:
+    """Move the hand (unrecorded) to a random top-down pose in ``box`` around ``anchor``'s perceived
+    position, yaw within +-0.6 rad of LIBERO's start, hand open; then stop it there."""
+    if not box:
+        return
+    from policies import primitives as P
+    from policies.learned.features import resolve_perceived
+
+    obs = session.observe()
+    ref = resolve_perceived(anchor, obs.perception)
+    if ref is None:
+        return
+    lo, hi = np.asarray(box[0], float), np.asarray(box[1], float)
+    goal = P.top_down_pose(ref.position + rng.uniform(lo, hi), yaw=float(rng.uniform(-0.6, 0.6)))
+    ctx = P.MotionContext(obs)
+    motion = P.move_to(ctx, goal, pos_tol=0.015, rot_tol=0.1, max_steps=ARM_START_STEPS)
+    for a in motion:
+        ctx.obs = session.step(a)
+    for _ in range(3):
+        session.step(HOLD_OPEN)
+
+
+def prepare_start(session: Any, spec: DemoSpec, rng: np.random.Generator) -> None:
+    """Put the scene and the arm in the state a spec's episodes start from (joints, then the arm)."""
+    set_joints(session, spec.set_joints, rng)
+    drive_arm_to_start(session, spec.arm_start, spec.subtask.obj, rng)
 
 
 def rollout_expert(session: Any, expert: Any, subtask: Subtask, obs: Observation, g: Grounding, *,
@@ -215,7 +261,7 @@ def _collect_spec(session: Any, expert: Any, spec: DemoSpec, seed: int, n_init: 
         st["attempts"] += 1
         ep_seed = int(rng.integers(2**31))
         obs = session.reset(seed=ep_seed, init_state=attempt % n_init if n_init else None)
-        set_joints(session, spec.set_joints, rng)
+        prepare_start(session, spec, rng)
         obs = session.observe()
         g = ground(spec.subtask, obs, needs_joint=needs_joint)
         noise = float(noise_levels[attempt % len(noise_levels)])

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from policies.learned.dataset import DemoSpec, set_joints
+from policies.learned.dataset import DemoSpec, prepare_start
 from sim.types import Perturbation
 
 
@@ -43,7 +43,7 @@ def rollout(session: Any, policy: Any, spec: DemoSpec, *, seed: int, init_state:
 
     rng = np.random.default_rng(seed)
     session.reset(seed=seed, init_state=init_state)
-    set_joints(session, spec.set_joints, rng)
+    prepare_start(session, spec, rng)
     budget: int = max_steps if max_steps else int(getattr(policy, "horizon", 400))
     r = run_policy(session, policy, spec.subtask, budget, record=False)
     return {"success": bool(r.success), "steps": r.steps, "reason": r.failure_reason or "",

@@ -46,17 +46,58 @@ def _drawer(skill: str, level: str, n: int) -> DemoSpec:
     return DemoSpec(*GOAL_SCENE, Subtask(skill, f"wooden_cabinet_1_{level}_region"), n, start)
 
 
-def articulated_specs(n: int = 15, per_drawer: int = 6) -> tuple[DemoSpec, ...]:
+# roboharness_lh scenes (sim/lh_suite.py) put the cabinet, stove and microwave elsewhere than
+# libero_goal; their articulated stages get demos in their own scenes. Stages that follow another
+# policy's work also get demos whose arm starts where that policy leaves it (``arm_start``: a box of
+# hand positions around the part, relative to its perceived position), since the default start is
+# not where a handoff begins.
+LH = "roboharness_lh"
+_TOP = "wooden_cabinet_1_top_region"
+# lh01's BDDL starts the drawer Closed, which LIBERO samples in [0, 0.005]; above ~0.002 the drawer sits
+# 1-2 mm into the cabinet's base (measured contact g6/g11) and neither the expert's pull nor a pull
+# with a 4 cm upward aim frees it: the grasp slips. The open demos start it at a free closed value.
+LH_DRAWER_FREE_CLOSED = ("wooden_cabinet_1_top_level", 0.0, 0.0015)
+# Where TAMP's place leaves the hand: above the placed object, after its 10 cm retreat.
+ABOVE_CABINET: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-0.08, 0.0, 0.22), (0.08, 0.2, 0.33))
+ABOVE_STOVE: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-0.1, -0.1, 0.15), (0.1, 0.1, 0.28))
+ABOVE_MICROWAVE: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-0.08, -0.06, 0.25), (0.08, 0.06, 0.33))
+
+
+def lh_articulated_specs(n: int = 10) -> tuple[DemoSpec, ...]:
+    """The articulated stages of the lh classes: open the top drawer (lh01), close it after the bowl
+    went in (lh05), turn the stove on (lh02, lh07), close the open microwave (lh04)."""
+    top, stove, mw = Subtask("open", _TOP), Subtask("turn_on", "flat_stove_1"), Subtask("close", "microwave_1")
+    return (
+        DemoSpec(LH, "lh01_drawer_bowls", top, n, (LH_DRAWER_FREE_CLOSED,)),
+        DemoSpec(LH, "lh05_drawer_ketchup", Subtask("close", _TOP), n),
+        DemoSpec(LH, "lh05_drawer_ketchup", Subtask("close", _TOP), n, arm_start=ABOVE_CABINET),
+        DemoSpec(LH, "lh02_pan_stove", stove, n),
+        DemoSpec(LH, "lh02_pan_stove", stove, n, arm_start=ABOVE_STOVE),
+        DemoSpec(LH, "lh07_stove_bowl_wine", stove, n, arm_start=ABOVE_STOVE),
+        DemoSpec(LH, "lh04_microwave_bowls", mw, n),
+        DemoSpec(LH, "lh04_microwave_bowls", mw, n, arm_start=ABOVE_MICROWAVE),
+    )
+
+
+def articulated_specs(n: int = 15, per_drawer: int = 8, per_close: int = 16, n_off: int = 24,
+                      n_lh: int = 10) -> tuple[DemoSpec, ...]:
+    """libero_goal from the default start, then the lh stages.
+
+    Closing and turning off get more demos than opening and turning on: with 6 close demos per drawer
+    the clone froze in front of the drawer (1/10), with 15 turn-off demos it drifted off the knob
+    (4/10); both start from a spread of part states (drawer -0.16..-0.12 m, knob 0.8..1.6 rad) that
+    the opening skills do not have, so the same coverage needs more episodes.
+    """
     return (
         *(_drawer("open", lv, per_drawer) for lv in DRAWER_LEVELS),
-        *(_drawer("close", lv, per_drawer) for lv in DRAWER_LEVELS),
+        *(_drawer("close", lv, per_close) for lv in DRAWER_LEVELS),
         DemoSpec(*GOAL_SCENE, Subtask("turn_on", "flat_stove_1"), n),
-        DemoSpec(*GOAL_SCENE, Subtask("turn_off", "flat_stove_1"), n,
+        DemoSpec(*GOAL_SCENE, Subtask("turn_off", "flat_stove_1"), n_off,
                  (("flat_stove_1_button", *STOVE_ON_RANGE),)),
         DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), n),
-        DemoSpec(*MICROWAVE_SCENE, Subtask("open", "microwave_1"), 10),
-        DemoSpec(*MICROWAVE_SCENE, Subtask("close", "microwave_1"), 10,
+        DemoSpec(*MICROWAVE_SCENE, Subtask("close", "microwave_1"), 8,
                  (("microwave_1_microjoint", *MICROWAVE_OPEN_RANGE),)),
+        *lh_articulated_specs(n_lh),
     )
 
 
