@@ -32,7 +32,9 @@ def _bridge(runner: Any, estimator: str, seed: int, image: np.ndarray | None, s_
         t0 = time.perf_counter()
         anchors = anchors_from_store(runner.store, pair.second_policy, pair.second.instruction, image, l=cfg.l)
         t1 = time.perf_counter()
-        plan = select_target(build_distribution(anchors, cfg), s_t, cfg, t_start=t1)
+        dist = build_distribution(anchors, cfg)
+        plan = select_target(dist, s_t, cfg, t_start=t1)
+        plan_kinematic = dist.kinematics is not None
         out |= {"retrieval_ms": (t1 - t0) * 1e3, "build_ms": plan.build_ms, "fit_ms": plan.fit_ms,
                 "n_anchors": len(anchors), "target_score": plan.target_score,
                 "target_support": plan.support_distance, "start_support": plan.current_support_distance,
@@ -42,6 +44,8 @@ def _bridge(runner: Any, estimator: str, seed: int, image: np.ndarray | None, s_
                             from_policy=pair.first.policy, to_policy=pair.second_policy, record_images=False)
         gap = np.abs(done.final_state - plan.target_state)
         out |= {"exec_steps": done.steps, "reached": done.reached, "position_error": done.position_error,
+                "joint_error": done.joint_error, "posture_controlled": done.posture_controlled,
+                "kinematic_candidates": plan_kinematic,
                 "final_state": [float(v) for v in done.final_state],
                 # where the executed state misses the target: joints (rad) vs grip-site pose vs fingers
                 "final_gap": {"joints": float(np.linalg.norm(gap[:7])), "eef_pos": float(np.linalg.norm(gap[7:10])),

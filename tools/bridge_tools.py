@@ -113,6 +113,9 @@ class BuildBridgeResult(BaseModel):
     rejected: dict[str, int] = Field(description="candidates rejected, by the first constraint they failed")
     path: list[list[float]] = Field(description="planned grip-site waypoints (xyz) from the current state to s*")
     estimator: str = Field(description="progress estimator used (rank_svm = the paper's pairwise ranking SVM)")
+    kinematic_candidates: bool = Field(description="candidates were sampled in joint space with the grip-site pose "
+                                                   "from the arm's forward kinematics (calibrated on memory), so "
+                                                   "s* is a state the robot can be in; false: component-wise")
     build_ms: float = Field(description="time to construct the bridge (distribution + selection), ms")
 
 
@@ -150,7 +153,7 @@ def build_bridge_tool(inp: BuildBridgeInput, ctx: Any) -> BuildBridgeResult:
         n_admissible=plan.n_admissible, rejected=plan.rejected,
         path=[[float(v) for v in p[7:10]] for p in plan.path[:: max(1, len(plan.path) // 6)]] +
              [[float(v) for v in plan.path[-1][7:10]]],
-        estimator=plan.estimator, build_ms=plan.build_ms)
+        estimator=plan.estimator, kinematic_candidates=dist.kinematics is not None, build_ms=plan.build_ms)
 
 
 # ---- execute_bridge -----------------------------------------------------------------------------
@@ -167,6 +170,10 @@ class ExecuteBridgeResult(BaseModel):
     steps: int = Field(description="simulator steps taken")
     reached: bool = Field(description="the grip site reached the target (within tolerance) with the target's hand state")
     position_error: float = Field(description="final grip-site distance to the target, metres")
+    joint_error: float = Field(description="final distance of the 7 arm joints to s*'s joints, radians (the next "
+                                           "policy reads its joints, not only the hand pose)")
+    posture_controlled: bool = Field(description="the arm's null-space posture was driven to s*'s joints during the "
+                                                 "bridge (false: the hand pose only)")
     final_support_distance: float = Field(description="distance of the final state to the next policy's memory states")
     in_support: bool = Field(description="final state within ε of memory: the next policy starts in distribution")
     epsilon: float = Field(description="support radius ε used")
@@ -201,7 +208,8 @@ def execute_bridge_tool(inp: ExecuteBridgeInput, ctx: Any) -> ExecuteBridgeResul
         traj_id = int(ctx.service("memory").add_trajectory(done.record))
     d = float(entry.dist.support_distance(done.final_state)[0])
     return ExecuteBridgeResult(bridge_id=inp.bridge_id, steps=done.steps, reached=done.reached,
-                               position_error=done.position_error, final_support_distance=d,
+                               position_error=done.position_error, joint_error=done.joint_error,
+                               posture_controlled=done.posture_controlled, final_support_distance=d,
                                in_support=d <= entry.dist.epsilon, epsilon=entry.dist.epsilon,
                                trajectory_id=traj_id, log=done.log)
 

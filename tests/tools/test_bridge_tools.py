@@ -98,6 +98,8 @@ def test_build_and_execute_bridge_moves_fake_robot_into_support_and_stores_hando
     child = ctx.child(lambda done, total, msg: progress.append(done), None)
     done = execute_bridge_tool.handler(ExecuteBridgeInput(session_id=sid, bridge_id=plan.bridge_id), child)
     assert done.reached and done.position_error < 0.02 and progress
+    assert not done.posture_controlled and done.joint_error >= 0  # the fake has no OSC controller behind it
+    assert isinstance(plan.kinematic_candidates, bool)
     after = score_state_tool.handler(ScoreStateInput(session_id=sid, policy="vla", instruction=INSTR,
                                                      use_image=False), ctx)
     # The fake has no inverse kinematics (its joints are a nearest-demonstration lookup), so only the
