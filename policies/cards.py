@@ -205,22 +205,39 @@ class CardRepository:
         """Every card, each validated (the first bad one raises, naming its file)."""
         return [self.get(n) for n in self.names()]
 
-    def get(self, name: str) -> PolicyCard:
-        """The validated card, an evolved one first. Served from a cache while the file is unchanged:
-        treat the returned card as read-only (derive changes with ``model_copy(update=...)``)."""
+    def _locate(self, name: str) -> tuple[Path, tuple[int, int, int, int]] | None:
+        """The card's file (an evolved one first, as in _path) and its identity, by one stat per folder."""
         stem = f"{validate_name(name, 'name')}.md"
         folders = ([self.evolved_dir] if self.evolved_dir is not None else []) + [self.directory]
-        for folder in folders:  # one stat per folder: the evolved card wins, as in _path()
+        for folder in folders:
             path = folder / stem
             try:
                 st = path.stat()
             except OSError:
                 continue
             if stat.S_ISREG(st.st_mode):
-                break
-        else:
+                return path, (st.st_mtime_ns, st.st_size, st.st_ino, st.st_ctime_ns)
+        return None
+
+    def cached(self, name: str) -> PolicyCard | None:
+        """The card if it is cached and its file unchanged, else None — never parses, so it cannot block
+        for longer than a stat (the MCP adapter calls it on its event loop)."""
+        try:
+            found = self._locate(name)
+        except InvalidInput:
+            return None
+        if found is None:
+            return None
+        hit = self._cache.get(found[0])
+        return hit[1] if hit is not None and hit[0] == found[1] else None
+
+    def get(self, name: str) -> PolicyCard:
+        """The validated card, an evolved one first. Served from a cache while the file is unchanged:
+        treat the returned card as read-only (derive changes with ``model_copy(update=...)``)."""
+        found = self._locate(name)
+        if found is None:
             raise UnknownPolicy(name, self.names(), field="name")
-        key = (st.st_mtime_ns, st.st_size, st.st_ino, st.st_ctime_ns)
+        path, key = found
         hit = self._cache.get(path)
         if hit is not None and hit[0] == key:
             return hit[1]

@@ -151,10 +151,12 @@ def _endpoint(t: Tool, mcp: RoboHarnessMCP) -> Any:
     async def call(request: Request, body: Any) -> Any:
         inp = body if body is not None else t.input_model()
         cancel = threading.Event()
-        run = functools.partial(t.handler, inp, mcp.context.child(None, cancel.is_set))
+        child = mcp.context.child(None, cancel.is_set)
+        run = functools.partial(t.handler, inp, child)
         try:
             if not t.long_running:
-                return await anyio.to_thread.run_sync(run)
+                cached = t.fast(inp, child) if t.fast is not None else None  # see Tool.fast
+                return cached if cached is not None else await anyio.to_thread.run_sync(run)
             # A long tool stops when its HTTP client goes away (it checks cancel at each step).
             async with anyio.create_task_group() as tg:
                 tg.start_soon(_watch_disconnect, request, cancel)

@@ -213,8 +213,11 @@ class RoboHarnessMCP(MCPServer):
 
         child = self.context.child(progress if t.long_running else None, cancel.is_set)
         try:
-            result = await anyio.to_thread.run_sync(functools.partial(t.handler, inp, child),
-                                                    abandon_on_cancel=True)
+            # A cached answer (Tool.fast) is served on the loop: the worker-thread hop costs more than it.
+            result = t.fast(inp, child) if t.fast is not None else None
+            if result is None:
+                result = await anyio.to_thread.run_sync(functools.partial(t.handler, inp, child),
+                                                        abandon_on_cancel=True)
             model = t.result_model.model_validate(result)  # an instance of the model passes through as is
             data = model.model_dump(mode="json")
             # The text block carries the same JSON (the spec's backwards-compatible form). pydantic's own

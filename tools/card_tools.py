@@ -76,14 +76,26 @@ class GetPolicyCardResult(BaseModel):
     card_uri: str = Field(description="resource URI of the card (text/markdown)")
 
 
-@tool("get_policy_card", "policies", GetPolicyCardInput, GetPolicyCardResult, read_only=True, idempotent=True)
+def _card_result(card: PolicyCard) -> GetPolicyCardResult:
+    return GetPolicyCardResult(name=card.name, version=card.version, front_matter=card.front_matter(),
+                               body=card.body, card_uri=CARD_URI.format(name=card.name))
+
+
+def _cached_card(inp: GetPolicyCardInput, ctx: ToolContext) -> GetPolicyCardResult | None:
+    """The fast path: a card already parsed and unchanged on disk (one stat per folder), else None."""
+    if "cards" not in ctx._instances:  # noqa: SLF001 - opening the service (imports) is the slow path's job
+        return None
+    card = _cards(ctx).cached(inp.name)
+    return None if card is None else _card_result(card)
+
+
+@tool("get_policy_card", "policies", GetPolicyCardInput, GetPolicyCardResult, read_only=True, idempotent=True,
+      fast=_cached_card)
 def get_policy_card(inp: GetPolicyCardInput, ctx: ToolContext) -> GetPolicyCardResult:
     """Read one policy card: capabilities (skills, objects, scenes), interface (observation keys,
     action space and units, control frequency, action chunking), constraints, assumptions, training
     tasks and historical statistics, plus the Markdown notes. An unknown name lists the policies."""
-    card: PolicyCard = _cards(ctx).get(inp.name)
-    return GetPolicyCardResult(name=card.name, version=card.version, front_matter=card.front_matter(),
-                               body=card.body, card_uri=CARD_URI.format(name=card.name))
+    return _card_result(_cards(ctx).get(inp.name))
 
 
 TOOLS: list[Tool] = [list_policies, get_policy_card]

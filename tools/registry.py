@@ -31,6 +31,11 @@ class Tool:
     idempotent: bool = False
     long_running: bool = False  # reports progress and honours cancellation
     title: str | None = None
+    # Optional non-blocking attempt from caches: (input, ToolContext) -> result, or None when the answer
+    # is not at hand. Transports call it on their event loop and fall back to ``handler`` in a worker
+    # thread on None. It must never do I/O beyond a stat, nor take a lock another thread may hold long.
+    # Why: for a cached read (a policy card) the thread hop costs more than the work itself.
+    fast: Callable[[Any, Any], BaseModel | None] | None = None
 
     def input_schema(self) -> dict[str, Any]:
         return self.input_model.model_json_schema()
@@ -59,6 +64,7 @@ def tool(
     idempotent: bool = False,
     long_running: bool = False,
     title: str | None = None,
+    fast: Callable[[Any, Any], BaseModel | None] | None = None,
 ) -> Callable[[Callable[[Any, Any], BaseModel]], Tool]:
     """Decorator: turns a handler into a Tool. The handler's docstring is the description the agent reads."""
 
@@ -70,8 +76,10 @@ def tool(
             raise ValueError(f"tool {name!r}: unknown group {group!r}; one of {GROUPS}")
         import inspect
 
+        if fast is not None and (long_running or not read_only):
+            raise ValueError(f"tool {name!r}: only a read-only, short tool may have a fast path")
         return Tool(name, group, inspect.cleandoc(doc), input_model, result_model, handler,
-                    read_only, destructive, idempotent, long_running, title)
+                    read_only, destructive, idempotent, long_running, title, fast)
 
     return wrap
 
