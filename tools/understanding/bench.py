@@ -10,11 +10,18 @@ state-compatibility region. Scores are oriented so that a higher value means "lo
 
 | check | signal (higher = perturbed) | perturbations |
 | --- | --- | --- |
-| input quality | 1 − quality score | sensor_noise, lighting |
-| visual context | 1 − mean top-5 cosine to the nominal bank | camera, background |
+| input quality | 1 − quality score, against the bank's photometric reference | sensor_noise, lighting |
+| visual context | 1 − mean top-5 similarity (CNN + layout) to the nominal bank | camera, background |
 | pose uncertainty | max object position std over a 10-reading window | sensor_noise (pose noise) |
 | state compatibility | support distance to nominal start states | robot_init |
 | semantic context | 1 − best card similarity | out-of-competence instructions vs LIBERO instructions and their paraphrases |
+
+Frames are rendered at 128 px (the tools' default, for the absolute quality metrics) and at memory's
+frame size (``policies.runner.IMAGE_SIZE``, for whatever is compared with memory), as the tools do.
+The input-quality and visual-context scores are computed by the same functions the tools call (``quality.assess`` with a ``PhotometricReference`` built from the bank;
+``context.visual_vectors`` with the configured layout weight); their parameters are ParamStore
+defaults. Absolute-only quality (no reference) and CNN-only visual context are reported alongside
+as ablation rows, so the effect of each part is visible.
 
 The scene-description check against ground truth on ``roboharness_lh`` needs that suite; it is
 reported as not run while the suite is missing.
@@ -45,62 +52,135 @@ def auroc(nominal: list[float], perturbed: list[float]) -> float:
     return float(greater / (len(a) * len(b)))
 
 
-def _episode(session: Any, perturbation: Any, init: int) -> tuple[Any, list[Any]]:
+MOTION_STEPS = 12  # smoothed random arm actions before the "arm moving" frame
+
+
+def _episode(session: Any, perturbation: Any, init: int, size: int) -> tuple[Any, list[Any], Any]:
+    """The first observation, a 10-reading perception window, and the observation after the arm has
+    moved for MOTION_STEPS smoothed random actions (seeded by the initial state, so a perturbed
+    episode repeats the nominal one's motion). Each observation carries the agentview frame at full
+    resolution and, as ``images["small"]``, at memory's frame size."""
     session.set_perturbation(perturbation)
     session.reset(seed=init, init_state=init)
-    obs = session.observe(("agentview",))
+    obs = session.observe(("agentview",))  # full resolution (128): the absolute quality metrics
+    obs.images["small"] = session.observe(("agentview",), size=size).images["agentview"]
     window = [session.observe().perception for _ in range(10)]
-    return obs, window
+    rng = np.random.default_rng([init, 7])
+    action = np.zeros(7)
+    for _ in range(MOTION_STEPS):
+        action = 0.8 * action + 0.2 * rng.uniform(-1.0, 1.0, 7)
+        action[6] = -1.0  # gripper open: the arm moves, nothing is grasped
+        session.step(action)
+    moving = session.observe(("agentview",))
+    moving.images["small"] = session.observe(("agentview",), size=size).images["agentview"]
+    return obs, window, moving
+
+
+class _Defaults:
+    """The parameter grid's default values, read like a ParamStore (no file)."""
+
+    def __init__(self) -> None:
+        from core.params import DEFAULT_SPECS
+
+        self._values = {s.name: s.default for s in DEFAULT_SPECS}
+
+    def get(self, name: str) -> Any:
+        return self._values[name]
+
+
+def _defaults() -> tuple[Any, float, dict[str, float]]:
+    """(quality config, layout weight, verdict thresholds on the 1 − score signal) from the defaults."""
+    from tools.understanding.tools import quality_config
+
+    d = _Defaults()
+    flags = {"quality": 1.0 - float(d.get("understanding.quality_threshold")),
+             "visual": 1.0 - float(d.get("understanding.visual_threshold"))}
+    return quality_config(d), float(d.get("understanding.visual.w_layout")), flags
 
 
 def _sim_rows(quick: bool) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     from memory_store.bridge import AnchorWindow, BridgeConfig, build_distribution
     from memory_store.encoders import SceneCNNEncoder
+    from policies.runner import IMAGE_SIZE
     from sim.session import create_session
     from sim.suites import get_task
     from sim.types import Perturbation
+    from tools.understanding import context as cx
     from tools.understanding import pose as ps
     from tools.understanding import quality as qa
+    from tools.understanding.references import LAYOUT
 
     n, m = (8, 8) if quick else (20, 15)
+    cfg, w_layout, flags = _defaults()
     enc = SceneCNNEncoder()
     session = create_session(get_task(*TASK), seed=0, init_state=0)
     t0 = time.perf_counter()
     try:
-        bank_imgs, bank_states = [], []
+        bank_imgs, bank_states, bank_moving = [], [], []
         for init in range(n, n + m):
-            obs, _ = _episode(session, None, init)
-            bank_imgs.append(obs.images["agentview"])
+            obs, _, moving = _episode(session, None, init, IMAGE_SIZE)
+            bank_imgs.append(obs.images["small"])  # what memory stores
             bank_states.append(obs.robot_state)
-        bank = enc.encode(bank_imgs)
+            bank_moving.append(moving.images["small"])
+        bank_cnn = enc.encode(bank_imgs)
+        bank = cx.visual_vectors(bank_cnn, LAYOUT.encode(bank_imgs), w_layout)
+        reference = qa.PhotometricReference.from_images(bank_imgs)
+        # The "arm moving" protocol: memory holds frames of motion too (as rollouts do), and the
+        # queries are frames mid-motion: does the arm's own motion raise false alarms?
+        both = bank_imgs + bank_moving
+        bank_both = cx.visual_vectors(enc.encode(both), LAYOUT.encode(both), w_layout)
+        reference_both = qa.PhotometricReference.from_images(both)
         anchors = [AnchorWindow(f"start{i}", f"start{i}", s[None], 0) for i, s in enumerate(bank_states)]
         region = build_distribution(anchors, BridgeConfig(l=0, estimator="knn"))
         signals: dict[str, dict[str, list[float]]] = {}
         for cond in ("nominal", "sensor_noise", "lighting", "camera", "background", "robot_init"):
             pert = None if cond == "nominal" else Perturbation(cond, SEVERITY)
-            sig: dict[str, list[float]] = {"quality": [], "visual": [], "pose": [], "state": []}
+            sig: dict[str, list[float]] = {k: [] for k in ("quality", "quality_abs", "visual", "visual_cnn",
+                                                           "pose", "state", "quality_moving", "visual_moving")}
             for init in range(n):
-                obs, window = _episode(session, pert, init)
-                img = obs.images["agentview"]
-                sig["quality"].append(1.0 - qa.assess(img)[2])
-                q = enc.encode([img])[0]
+                obs, window, moving = _episode(session, pert, init, IMAGE_SIZE)
+                img, small = obs.images["agentview"], obs.images["small"]
+                sig["quality"].append(1.0 - qa.assess(img, cfg, reference, small)[2])
+                sig["quality_abs"].append(1.0 - qa.assess(img, cfg)[2])
+                q_cnn = enc.encode([small])
+                q = cx.visual_vectors(q_cnn, LAYOUT.encode([small]), w_layout)[0]
                 sig["visual"].append(1.0 - float(np.sort(bank @ q)[-5:].mean()))
+                sig["visual_cnn"].append(1.0 - float(np.sort(bank_cnn @ q_cnn[0])[-5:].mean()))
                 sig["pose"].append(max(s.position_std for s in ps.pose_statistics(window).values()))
                 sig["state"].append(float(region.support_distance(obs.robot_state)[0]))
+                m_img, m_small = moving.images["agentview"], moving.images["small"]
+                sig["quality_moving"].append(1.0 - qa.assess(m_img, cfg, reference_both, m_small)[2])
+                q_m = cx.visual_vectors(enc.encode([m_small]), LAYOUT.encode([m_small]), w_layout)[0]
+                sig["visual_moving"].append(1.0 - float(np.sort(bank_both @ q_m)[-5:].mean()))
             signals[cond] = sig
     finally:
         session.set_perturbation(None)
         session.close()
     pairs = [("input_quality", "quality", "sensor_noise"), ("input_quality", "quality", "lighting"),
              ("visual_context", "visual", "camera"), ("visual_context", "visual", "background"),
-             ("pose_uncertainty", "pose", "sensor_noise"), ("state_compatibility", "state", "robot_init")]
+             ("pose_uncertainty", "pose", "sensor_noise"), ("state_compatibility", "state", "robot_init"),
+             ("input_quality[arm moving]", "quality_moving", "sensor_noise"),
+             ("input_quality[arm moving]", "quality_moving", "lighting"),
+             ("visual_context[arm moving]", "visual_moving", "camera"),
+             ("visual_context[arm moving]", "visual_moving", "background"),
+             ("input_quality[absolute only, ablation]", "quality_abs", "sensor_noise"),
+             ("input_quality[absolute only, ablation]", "quality_abs", "lighting"),
+             ("visual_context[CNN only, ablation]", "visual_cnn", "camera"),
+             ("visual_context[CNN only, ablation]", "visual_cnn", "background")]
     rows = []
     for check, key, cond in pairs:
         nom, per = signals["nominal"][key], signals[cond][key]
         rows.append({"check": check, "perturbation": f"{cond}@{SEVERITY}", "n_nominal": len(nom),
                      "n_perturbed": len(per), "auroc": auroc(nom, per),
-                     "nominal_mean": float(np.mean(nom)), "perturbed_mean": float(np.mean(per))})
-    return rows, {"sim_seconds": time.perf_counter() - t0, "episodes_per_condition": n, "reference_episodes": m}
+                     "nominal_mean": float(np.mean(nom)), "perturbed_mean": float(np.mean(per)),
+                     "nominal_max": float(np.max(nom)), "perturbed_min": float(np.min(per))})
+        if key.split("_")[0] in flags and key.split("_")[-1] not in ("abs", "cnn"):  # the verdict at the default threshold: flagged = 'poor' / 'unfamiliar'
+            flag = flags[key.split("_")[0]]
+            rows[-1] |= {"verdict_threshold": 1.0 - flag,
+                         "nominal_flagged": float(np.mean(np.asarray(nom) > flag)),
+                         "perturbed_flagged": float(np.mean(np.asarray(per) > flag))}
+    return rows, {"sim_seconds": time.perf_counter() - t0, "episodes_per_condition": n, "reference_episodes": m,
+                  "image_size": IMAGE_SIZE, "w_layout": w_layout}
 
 
 def _semantic_rows() -> list[dict[str, Any]]:
@@ -137,9 +217,16 @@ def _semantic_rows() -> list[dict[str, Any]]:
 def run(quick: bool = False) -> BenchReport:
     rows, meta = _sim_rows(quick)
     rows += _semantic_rows()
-    below = [f"{r['check']} vs {r['perturbation']}: {r['auroc']:.3f}" for r in rows if r["auroc"] < 0.9]
+    below = [f"{r['check']} vs {r['perturbation']}: {r['auroc']:.3f}" for r in rows
+             if r["auroc"] < 0.9 and "ablation" not in r["check"]]
     notes = [f"Scene {TASK[0]}/{TASK[1]}, severity {SEVERITY}; nominal = LIBERO init states 0..n-1, "
              "reference (bank / region) = other nominal init states.",
+             f"[arm moving] rows: frames after {MOTION_STEPS} smoothed random arm actions (same actions per "
+             "init state in every condition); reference = the bank's first and moving frames.",
+             "[ablation] rows: the checks as they were before the reference / layout parts "
+             "(absolute metrics only; scene-CNN cosine only).",
+             "verdict_threshold / *_flagged: the tool's verdict at the ParamStore default threshold "
+             "(flagged = 'poor' or 'unfamiliar').",
              "Scene-description accuracy on roboharness_lh referring expressions: NOT run (suite not available "
              "to this benchmark yet).",
              ("pairs below the 0.9 AUROC target: " + "; ".join(below)) if below else "every pair reached AUROC >= 0.9"]

@@ -9,6 +9,13 @@ Both are cosine similarities between a query embedding and a policy's reference 
 
 Per policy the similarity is the mean of the top-k cosines (k small: robust to one lucky match,
 still a nearest-neighbour statistic), with the best matches kept as evidence.
+
+Visual similarity has two parts, because one embedding cannot serve both purposes: the memory's
+scene CNN (what the scene is: trained to ignore lighting and small camera jitter, so blind to a
+moved camera) and a layout descriptor (where the edges are: ``memory_store.encoders_layout``,
+sensitive to viewpoint and background, robust to a global brightness change). Per reference node
+the similarity is ``(1 − w_layout)·cos_cnn + w_layout·cos_layout`` — realised as one inner product
+of concatenated, weighted unit vectors (:func:`visual_vectors`), so the top-k statistic is unchanged.
 """
 
 from __future__ import annotations
@@ -57,6 +64,20 @@ def similarity_by_policy(query: np.ndarray, references: Mapping[str, tuple[np.nd
         out.append(PolicySimilarity(policy, float(cos[top[:k]].mean()), float(cos[top[0]]), len(cos),
                                     [(str(labels[i]), float(cos[i])) for i in top[:n_evidence]]))
     return sorted(out, key=lambda s: -s.similarity)
+
+
+def visual_vectors(cnn: np.ndarray, layout: np.ndarray, w_layout: float) -> np.ndarray:
+    """Per row, one unit vector whose inner products are (1 − w)·cos_cnn + w·cos_layout."""
+    from memory_store.encoders import combine_embeddings
+
+    if not 0.0 <= w_layout <= 1.0:
+        raise InvalidInput(f"w_layout must be in [0, 1], got {w_layout}", field="w_layout")
+    cnn, layout = np.atleast_2d(cnn), np.atleast_2d(layout)
+    if len(cnn) != len(layout):
+        raise InvalidInput(f"{len(cnn)} CNN rows but {len(layout)} layout rows", field="embedding")
+    if len(cnn) == 0:
+        return np.zeros((0, cnn.shape[1] + layout.shape[1]), dtype=np.float32)
+    return combine_embeddings([cnn, layout], [1.0 - w_layout, w_layout])
 
 
 def card_texts(card: object) -> list[str]:

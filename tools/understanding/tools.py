@@ -13,14 +13,22 @@ from tools.registry import tool
 from tools.understanding import context as cx
 from tools.understanding import pose as ps
 from tools.understanding import quality as qa
+from tools.understanding import references as rf
 from tools.understanding import scene as sc
 
 _CAMERAS = ("agentview", "wrist")
 
 
-def _observe(ctx: Any, session_id: str, cameras: tuple[str, ...] = ()) -> Any:
+def _observe(ctx: Any, session_id: str, cameras: tuple[str, ...] = (), size: int = 128) -> Any:
     with ctx.service("sessions").use(session_id, "understanding check") as live:
-        return live.sim.observe(cameras)
+        return live.sim.observe(cameras, size=size)
+
+
+def _memory(ctx: Any) -> Any | None:
+    """The memory service if this server has one (input quality without memory uses absolute metrics)."""
+    if "memory" not in ctx.factories:
+        return None
+    return ctx.service("memory")
 
 
 def _camera(name: str) -> str:
@@ -37,12 +45,17 @@ class InputQualityInput(BaseModel):
 
 class InputQualityResult(BaseModel):
     raw: dict[str, float] = Field(description="mean_grey, under/over_exposed_fraction, laplacian_variance, "
-                                              "contrast_std, entropy_bits, noise_sigma")
-    components: dict[str, float] = Field(description="each metric normalised to [0, 1], 1 = good")
+                                              "contrast_std, entropy_bits, noise_sigma; with a reference also "
+                                              "z_log_mean_red/green/blue, z_log_contrast (signed shifts from the "
+                                              "camera's nominal frames), reference_z_max, reference_frames")
+    components: dict[str, float] = Field(description="each metric normalised to [0, 1], 1 = good; 'reference' "
+                                                     "(consistency with the camera's nominal frames) when known")
     weights: dict[str, float] = Field(description="weights of the components in the score")
     score: float = Field(description="weighted quality score in [0, 1]")
     threshold: float = Field(description="score below which the image is judged unreliable")
     verdict: str = Field(description="ok | poor")
+    reference: str = Field("none", description="what the frame was compared with: 'memory: N nominal frames of "
+                                                "<suite>/<task> (M trajectories)' or 'none' (absolute metrics only)")
 
 
 def quality_config(params: Any) -> qa.QualityConfig:
@@ -50,24 +63,43 @@ def quality_config(params: Any) -> qa.QualityConfig:
     return qa.QualityConfig(
         under_level=int(params.get(p + "under_level")), over_level=int(params.get(p + "over_level")),
         sharpness_ref=float(params.get(p + "sharpness_ref")), noise_ref=float(params.get(p + "noise_ref")),
+        reference_floor=float(params.get(p + "reference_floor")),
+        reference_tolerance=float(params.get(p + "reference_tolerance")),
         weights=qa.QualityWeights(*(float(params.get(p + "w_" + k))
-                                    for k in ("exposure", "sharpness", "contrast", "entropy", "noise"))))
+                                    for k in ("exposure", "sharpness", "contrast", "entropy", "noise", "reference"))))
 
 
 @tool("check_input_quality", "understanding", InputQualityInput, InputQualityResult, read_only=True, idempotent=True)
 def check_input_quality(inp: InputQualityInput, ctx: Any) -> InputQualityResult:
-    """Is the camera image reliable enough to act on? Exposure, sharpness, contrast, entropy and noise.
+    """Is the camera image reliable enough to act on? Exposure, sharpness, contrast, entropy, noise —
+    and, when memory holds nominal frames of this camera in this scene, the shift in exposure, colour
+    and contrast from them (a lighting change is invisible to absolute metrics).
 
     A 'poor' verdict means a vision policy is likely to misread the scene (dark, washed out,
-    blurred or noisy frame): prefer a policy that relies on perception poses, or re-observe.
+    re-lit, blurred or noisy frame): prefer a policy that relies on perception poses, or re-observe.
     """
     params = ctx.service("params")
     cfg = quality_config(params)
-    obs = _observe(ctx, inp.session_id, (_camera(inp.camera),))
-    raw, comp, score = qa.assess(obs.images[inp.camera], cfg)
+    camera = _camera(inp.camera)
+    match, where = None, "none"
+    store = _memory(ctx) if camera == rf.MEMORY_CAMERA else None
+    if store is not None:
+        with ctx.service("sessions").use(inp.session_id, "input quality") as live:
+            suite, task = live.task.suite, live.task.name
+        match = rf.nominal_scene_reference(store, suite, task, int(params.get("understanding.quality.reference_frames")))
+        if match is not None:
+            where = (f"memory: {match.reference.n} nominal frames of {suite}/{task} "
+                     f"({match.trajectories} trajectories)")
+    image = _observe(ctx, inp.session_id, (camera,)).images[camera]
+    view = None
+    if match is not None:  # the same view at the size of memory's frames, for the photometric shift
+        view = image if match.size == image.shape[0] else \
+            _observe(ctx, inp.session_id, (camera,), size=match.size).images[camera]
+    raw, comp, score = qa.assess(image, cfg, match.reference if match else None, view)
     thr = float(params.get("understanding.quality_threshold"))
-    return InputQualityResult(raw=raw, components=comp, weights=dict(cfg.weights.__dict__), score=score,
-                              threshold=thr, verdict="ok" if score >= thr else "poor")
+    weights = {k: v for k, v in cfg.weights.__dict__.items() if k in comp}
+    return InputQualityResult(raw=raw, components=comp, weights=weights, score=score,
+                              threshold=thr, verdict="ok" if score >= thr else "poor", reference=where)
 
 
 # ---- pose uncertainty ---------------------------------------------------------------------------
@@ -153,33 +185,45 @@ class ContextResult(BaseModel):
     threshold: float = Field(description="similarity at or above which the verdict is positive")
 
 
-def _visual_references(store: Any, policies: list[str]) -> dict[str, tuple[np.ndarray, list[str]]]:
+def _visual_references(store: Any, policies: list[str], w_layout: float
+                       ) -> tuple[dict[str, tuple[np.ndarray, list[str]]], int | None]:
+    """Per policy: (combined CNN + layout vectors of its nodes, node ids); and the side of the
+    stored images (the current frame is rendered at it), None if memory holds no images."""
     store.sync_indices()
     cache = store.node_cache
     known = dict(cache.policies)
     for p in policies:
         if p not in known:
             raise UnknownPolicy(p, known, field="policies", hint="no trajectories of it in memory")
-    out = {}
+    out, size = {}, None
     for name in policies or sorted(known):
         mask = (cache.policy == known[name]) & cache.has_vis
-        out[name] = (cache.vis[mask], [str(int(i)) for i in cache.node_id[mask]])
-    return out
+        ids = cache.node_id[mask]
+        layout, side = rf.node_layouts(store, ids) if w_layout > 0 else (np.zeros((len(ids), rf.LAYOUT.dim)), None)
+        size = size or side
+        out[name] = (cx.visual_vectors(cache.vis[mask], layout, w_layout), [str(int(i)) for i in ids])
+    return out, size
 
 
 @tool("check_visual_context", "understanding", VisualContextInput, ContextResult, read_only=True, idempotent=True)
 def check_visual_context(inp: VisualContextInput, ctx: Any) -> ContextResult:
     """Does the current scene look like what each policy has seen? Camera image vs each policy's memory.
 
-    Embeds the image with the memory's visual encoder and compares it with the embeddings of every
-    node of each policy's training/rollout trajectories. A low score (unfamiliar viewpoint,
-    background or lighting) warns that a vision-based policy is outside its training distribution.
+    Compares the image with every node of each policy's training/rollout trajectories on two
+    things: the memory's scene embedding (which scene it is) and a layout descriptor (where the
+    edges are: moves with the camera viewpoint and the background). A low score (unfamiliar
+    viewpoint, background or lighting) warns that a vision-based policy is outside its training
+    distribution.
     """
-    obs = _observe(ctx, inp.session_id, (_camera(inp.camera),))
+    camera = _camera(inp.camera)
     store = ctx.service("memory")
-    q = store.visual_encoder.encode([obs.images[inp.camera]])[0]
-    refs = _visual_references(store, inp.policies)
-    thr = float(ctx.service("params").get("understanding.visual_threshold"))
+    params = ctx.service("params")
+    w_layout = float(params.get("understanding.visual.w_layout"))
+    refs, size = _visual_references(store, inp.policies, w_layout)
+    obs = _observe(ctx, inp.session_id, (camera,), size=size or 128)
+    img = obs.images[camera]
+    q = cx.visual_vectors(store.visual_encoder.encode([img]), rf.LAYOUT.encode([img]), w_layout)[0]
+    thr = float(params.get("understanding.visual_threshold"))
     rows = [PolicyContext(policy=s.policy, score=s.similarity, best=s.best, n_reference=s.n_reference,
                           verdict="in_distribution" if s.similarity >= thr else "unfamiliar",
                           evidence=[{"node_id": nid, "cosine": c} for nid, c in s.nearest])

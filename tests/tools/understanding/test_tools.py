@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from core.errors import InvalidInput, UnknownPolicy, UnknownSession
+from core.params import ParamStore
 from sim.types import Perturbation
 from tools.context import ToolContext
-from core.params import ParamStore
 from tools.understanding import tools as ut
 
 
