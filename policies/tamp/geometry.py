@@ -125,3 +125,28 @@ def reachable(pos: np.ndarray, hand: HandModel) -> bool:
     """Whether a top-down hand pose is inside the arm's comfortable reach (FACTS: beyond x ~ 0.06
     with the hand vertical, joint 4 hits its limit and the controller stalls)."""
     return bool(hand.reach_x[0] <= pos[0] <= hand.reach_x[1] and abs(pos[1]) <= hand.reach_y)
+
+
+def wrist_turn(joint_pos: np.ndarray, current: P.Pose, yaw: float, margin: float = 0.5) -> float:
+    """Of the two equivalent top-down yaws of a parallel gripper (``yaw`` and ``yaw`` + pi), the one
+    the wrist can turn to without running joint 7 into its limit (from proprioception: the arm's
+    Jacobian says which way joint 7 moves for a turn about world z). A grasp of a bowl at the
+    robot's left asks joint 7 for 2.9 rad the short way round and the hand stalls 9 cm above the
+    rim. Returns the yaw to command, as current yaw + signed turn (the turn may exceed pi/2)."""
+    from policies.safety import PANDA_JOINT_HI, PANDA_JOINT_LO, panda_jacobian
+
+    q = np.asarray(joint_pos, float)
+    J = panda_jacobian(q)
+    # Joint motion for a pure turn about world z (position held), damped least squares.
+    twist = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    dq = J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), twist)
+    now = float(np.arctan2(*(current.rotation.apply([1.0, 0.0, 0.0])[[1, 0]])))  # site x axis heading
+    base = float(np.arctan2(np.sin(yaw + np.pi / 2 - now), np.cos(yaw + np.pi / 2 - now)))
+    best_turn, best_key = base, None
+    for turn in (base, base - np.pi if base > 0 else base + np.pi):
+        q_end = q + dq * turn
+        room = float(np.min(np.minimum(q_end - PANDA_JOINT_LO, PANDA_JOINT_HI - q_end)[6:7]))
+        key = (room >= margin, -abs(turn) if room >= margin else room)
+        if best_key is None or key > best_key:
+            best_turn, best_key = turn, key
+    return now - np.pi / 2 + best_turn

@@ -22,6 +22,7 @@ from policies.tamp.geometry import (
     drawer_walls,
     hand_clearance,
     reachable,
+    wrist_turn,
 )
 from policies.tamp.knowledge import HandModel, ObjectTable, ObjectType
 from policies.tamp.planner import PlanStep
@@ -29,6 +30,7 @@ from policies.tamp.problem import TABLE_REGION, SceneModel, build_scene, yaw_of
 
 PLACE_MARGIN = 0.01  # release the object this much above where it would rest
 CARRY_MARGIN = 0.03  # a carried object passes this far above (and beside) what it must clear
+WIDE_TURN = 1.8  # wrist turns wider than this (rad) are split in two so the controller takes that way
 MAX_CARRY_Z = 1.24  # the grip site's highest transport height: above ~1.25 the arm stalls at its reach
 _PICKS = ("pick", "pick-from")
 _PLACES = ("place-on", "place-on-roomy", "place-in", "stack")
@@ -37,6 +39,12 @@ _PLACES = ("place-on", "place-on-roomy", "place-in", "stack")
 def _wrap_half_pi(a: float) -> float:
     """A parallel gripper is symmetric: yaw and yaw + pi are the same grasp; keep |yaw| <= pi/2."""
     return float((a + np.pi / 2) % np.pi - np.pi / 2)
+
+
+def _heading(pose: P.Pose) -> float:
+    """World heading of the grip site's x axis (the finger axis); yaw = heading - pi/2."""
+    x = pose.rotation.apply([1.0, 0.0, 0.0])
+    return float(np.arctan2(x[1], x[0]))
 
 
 def grasp_pose(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray, turn: float = 0.0) -> P.Pose:
@@ -172,6 +180,13 @@ class PlanGrounder:
         # Cross to above the grasp at the safe height and turn the wrist there: the hand's 21 cm
         # span sweeping low is what knocks objects and pushes open drawers shut. Then descend.
         high = max(clearance.safe_z, float(ctx.eef.pos[2]))
+        now_yaw = _heading(ctx.eef) - np.pi / 2
+        yaw = wrist_turn(ctx.obs.robot_state[:7], ctx.eef, _heading(grasp) - np.pi / 2)
+        grasp = P.top_down_pose(grasp.pos, yaw)
+        if abs(yaw - now_yaw) > WIDE_TURN:  # the long way round: turn in two halves so it goes that way
+            mid = np.asarray(ctx.eef.pos, float) + 0.5 * (np.array([grasp.pos[0], grasp.pos[1], high]) - ctx.eef.pos)
+            yield from P.move_to(ctx, P.top_down_pose(mid, now_yaw + 0.5 * (yaw - now_yaw)),
+                                 pos_tol=0.03, rot_tol=0.2, max_steps=80)
         yield from P.move_to(ctx, P.Pose(np.array([grasp.pos[0], grasp.pos[1], high]), grasp.quat),
                              pos_tol=0.015, rot_tol=0.1, max_steps=160)
         held = yield from P.approach_and_grasp(ctx, grasp, clearance)
