@@ -230,6 +230,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--memory-seeds", type=int, default=6, help="B's successful rollouts in its memory bank")
     ap.add_argument("--out", type=Path, default=None, help="run folder (default $ROBOHARNESS_HOME/handoff)")
     ap.add_argument("--report-only", action="store_true", help="summarise the JSONL files, run nothing")
+    ap.add_argument("--write", action="store_true", help="also write bench-results/bridge_handoff.json")
     args = ap.parse_args(argv)
     out = args.out or data_home() / "handoff"
     pairs = [get_pair(k.strip()) for k in args.pairs.split(",") if k.strip()]
@@ -242,6 +243,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             records += run_pair(pair, range(args.seeds), out, memory_seeds=args.memory_seeds)
     report = report_from_records(pairs, records)
+    if args.write:
+        from core.bench import write_report
+
+        print("figures:", write_report(report, quick=False))
     print(report.table())
     for note in report.notes:
         print("-", note)

@@ -67,7 +67,8 @@ _CLOSE_TOP = Subtask("close", _TOP, None, "close the top drawer of the cabinet")
 LH_PAIRS: dict[str, HandoffPair] = {p.key: p for p in (
     # lh07: TAMP sets the bowl on the stove, then the learned policy turns the knob next to it.
     HandoffPair("lh07", LH, "lh07_stove_bowl_wine", (SetupStep("tamp", _BOWL_ON_STOVE),),
-                _STOVE_ON, "bc_articulated", keep=("(On akita_black_bowl_1 flat_stove_1_cook_region)",)),
+                _STOVE_ON, "bc_articulated", keep=("(On akita_black_bowl_1 flat_stove_1_cook_region)",),
+                max_steps=300),  # its successes take 60-135 steps (debug runs); failures would burn 400
     # lh01: the learned policy opens the top drawer, then TAMP puts the middle bowl in it.
     HandoffPair("lh01", LH, "lh01_drawer_bowls", (SetupStep("bc_articulated", _OPEN_TOP),),
                 Subtask("pick_place_in", "akita_black_bowl_3", _TOP, "put the middle bowl in the top drawer"),
