@@ -171,6 +171,8 @@ DEFAULT_SPECS: tuple[ParamSpec, ...] = (
           "most nominal memory frames of the scene used as the camera's photometric reference", "int"),
     _spec("understanding.visual.w_layout", _f(0.0, 1.0, 11), 0.5,
           "visual context: weight of the layout (edge-orientation grid) cosine against the scene-CNN cosine"),
+    _spec("understanding.visual.layout_candidates", (16, 32, 64, 128, 256, 512), 64,
+          "visual context: per policy, memory nodes nearest by scene-CNN cosine that are compared on layout", "int"),
     _spec("understanding.scene.middle_tolerance", (0.01, 0.02, 0.03, 0.05, 0.08), 0.03,
           "m: objects closer than this along an axis are not 'left/right of' each other"),
     _spec("understanding.scene.open_threshold", (0.02, 0.04, 0.06, 0.08, 0.1, 0.14), 0.06,

@@ -19,8 +19,9 @@ state-compatibility region. Scores are oriented so that a higher value means "lo
 Frames are rendered at 128 px (the tools' default, for the absolute quality metrics) and at memory's
 frame size (``policies.runner.IMAGE_SIZE``, for whatever is compared with memory), as the tools do.
 The input-quality and visual-context scores are computed by the same functions the tools call (``quality.assess`` with a ``PhotometricReference`` built from the bank;
-``context.visual_vectors`` with the configured layout weight); their parameters are ParamStore
-defaults. Absolute-only quality (no reference) and CNN-only visual context are reported alongside
+``context.visual_vectors`` with the configured layout weight; the banks are smaller than the tool's
+``layout_candidates`` shortlist, so every bank frame is compared on layout); their parameters are
+ParamStore defaults. Absolute-only quality (no reference) and CNN-only visual context are reported alongside
 as ablation rows, so the effect of each part is visible.
 
 The scene-description check against ground truth on ``roboharness_lh`` needs that suite; it is

@@ -98,3 +98,57 @@ def clear_caches() -> None:
     with _lock:
         _photometric.clear()
         _layout.clear()
+
+
+# ---- visual context: each policy's nodes, shortlisted by the scene CNN, compared on layout too ----
+def policy_nodes(store: Any, policies: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per policy (all in memory if ``policies`` is empty): (CNN embeddings (n, d), node ids (n,))
+    of its nodes that have a visual embedding. Unknown policies raise UnknownPolicy."""
+    from core.errors import UnknownPolicy
+
+    store.sync_indices()
+    cache = store.node_cache
+    known = dict(cache.policies)
+    for p in policies:
+        if p not in known:
+            raise UnknownPolicy(p, known, field="policies", hint="no trajectories of it in memory")
+    out = {}
+    for name in policies or sorted(known):
+        mask = (cache.policy == known[name]) & cache.has_vis
+        out[name] = (cache.vis[mask], cache.node_id[mask].copy())
+    return out
+
+
+def memory_image_size(store: Any, nodes: dict[str, tuple[np.ndarray, np.ndarray]]) -> int | None:
+    """The side of the stored frames (from the first node with an image), None if there is none."""
+    for _, ids in nodes.values():
+        for nid in ids[:5]:
+            _, side = node_layouts(store, np.asarray([nid]))
+            if side is not None:
+                return side
+    return None
+
+
+def shortlist(q_cnn: np.ndarray, ref_cnn: np.ndarray, m: int) -> np.ndarray:
+    """Indices of the ``m`` references nearest to the query by scene-CNN cosine (all if fewer), in
+    their original order. The CNN says *which scene and arm stage*; the layout comparison is then
+    spent on those nodes only — like the memory's own text-then-visual retrieval — so a memory of
+    thousands of frames costs ``m`` image decodes per policy, not thousands."""
+    n = len(ref_cnn)
+    if n <= m:
+        return np.arange(n)
+    cos = np.asarray(ref_cnn, dtype=np.float64) @ np.asarray(q_cnn, dtype=np.float64)
+    return np.sort(np.argsort(-cos, kind="stable")[:m])
+
+
+def combined_references(store: Any, nodes: dict[str, tuple[np.ndarray, np.ndarray]], q_cnn: np.ndarray,
+                        w_layout: float, candidates: int) -> dict[str, tuple[np.ndarray, list[str]]]:
+    """Per policy: (combined CNN + layout vectors of its shortlisted nodes, their node ids)."""
+    from tools.understanding.context import visual_vectors
+
+    out = {}
+    for name, (cnn, ids) in nodes.items():
+        keep = shortlist(q_cnn, cnn, candidates) if w_layout > 0 else np.arange(len(ids))
+        layout = node_layouts(store, ids[keep])[0] if w_layout > 0 else np.zeros((len(keep), LAYOUT.dim))
+        out[name] = (visual_vectors(cnn[keep], layout, w_layout), [str(int(i)) for i in ids[keep]])
+    return out

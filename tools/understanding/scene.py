@@ -204,14 +204,15 @@ def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[s
     regions: list[dict[str, Any]] = []
     art_regions = {a.region: a for a in arts if a.region}
     for r in sorted(set(region_names) | set(art_regions)):
-        a = art_regions.get(r)
-        owner = a.owner if a else next((f for f in fixtures | set(objects) if r.startswith(f + "_")), "")
+        art = art_regions.get(r)
+        owner = art.owner if art else next((f for f in fixtures | set(objects) if r.startswith(f + "_")), "")
+        where: list[float] | None
         if region_positions and r in region_positions:
-            position = [round(float(v), 4) for v in region_positions[r]]
+            where = [round(float(v), 4) for v in region_positions[r]]
         else:
-            position = [round(float(v), 4) for v in objects[owner].position] if owner in objects else None
-        regions.append({"name": r, "owner": owner, "kind": a.kind if a else None, "level": a.level if a else None,
-                        "state": a.state if a else None, "position": position})
+            where = [round(float(v), 4) for v in objects[owner].position] if owner in objects else None
+        regions.append({"name": r, "owner": owner, "kind": art.kind if art else None,
+                        "level": art.level if art else None, "state": art.state if art else None, "position": where})
     return SceneDescription(objects, arts, regions, relations)
 
 

@@ -175,7 +175,9 @@ class PolicyContext(BaseModel):
     policy: str = Field(description="policy name")
     score: float = Field(description="similarity (mean of top-k cosines)")
     best: float = Field(description="highest single cosine")
-    n_reference: int = Field(description="reference items compared (memory nodes or card texts)")
+    n_reference: int = Field(description="reference items: the policy's memory nodes with images (visual: the "
+                                         "layout stage compares the understanding.visual.layout_candidates "
+                                         "nearest of them by scene-CNN cosine) or its card texts (semantic)")
     verdict: str = Field(description="in_distribution | unfamiliar (visual); match | mismatch (semantic)")
     evidence: list[dict[str, Any]] = Field(description="nearest memory nodes / best-matching texts with cosines")
 
@@ -185,46 +187,28 @@ class ContextResult(BaseModel):
     threshold: float = Field(description="similarity at or above which the verdict is positive")
 
 
-def _visual_references(store: Any, policies: list[str], w_layout: float
-                       ) -> tuple[dict[str, tuple[np.ndarray, list[str]]], int | None]:
-    """Per policy: (combined CNN + layout vectors of its nodes, node ids); and the side of the
-    stored images (the current frame is rendered at it), None if memory holds no images."""
-    store.sync_indices()
-    cache = store.node_cache
-    known = dict(cache.policies)
-    for p in policies:
-        if p not in known:
-            raise UnknownPolicy(p, known, field="policies", hint="no trajectories of it in memory")
-    out, size = {}, None
-    for name in policies or sorted(known):
-        mask = (cache.policy == known[name]) & cache.has_vis
-        ids = cache.node_id[mask]
-        layout, side = rf.node_layouts(store, ids) if w_layout > 0 else (np.zeros((len(ids), rf.LAYOUT.dim)), None)
-        size = size or side
-        out[name] = (cx.visual_vectors(cache.vis[mask], layout, w_layout), [str(int(i)) for i in ids])
-    return out, size
-
-
 @tool("check_visual_context", "understanding", VisualContextInput, ContextResult, read_only=True, idempotent=True)
 def check_visual_context(inp: VisualContextInput, ctx: Any) -> ContextResult:
     """Does the current scene look like what each policy has seen? Camera image vs each policy's memory.
 
-    Compares the image with every node of each policy's training/rollout trajectories on two
-    things: the memory's scene embedding (which scene it is) and a layout descriptor (where the
-    edges are: moves with the camera viewpoint and the background). A low score (unfamiliar
-    viewpoint, background or lighting) warns that a vision-based policy is outside its training
-    distribution.
+    Compares the image with the nodes of each policy's training/rollout trajectories on two things:
+    the memory's scene embedding (which scene it is) and a layout descriptor (where the edges are:
+    moves with the camera viewpoint and the background). A low score (unfamiliar viewpoint,
+    background or lighting) warns that a vision-based policy is outside its training distribution.
     """
     camera = _camera(inp.camera)
     store = ctx.service("memory")
     params = ctx.service("params")
     w_layout = float(params.get("understanding.visual.w_layout"))
-    refs, size = _visual_references(store, inp.policies, w_layout)
-    obs = _observe(ctx, inp.session_id, (camera,), size=size or 128)
-    img = obs.images[camera]
-    q = cx.visual_vectors(store.visual_encoder.encode([img]), rf.LAYOUT.encode([img]), w_layout)[0]
+    nodes = rf.policy_nodes(store, inp.policies)
+    size = rf.memory_image_size(store, nodes) if w_layout > 0 else None
+    img = _observe(ctx, inp.session_id, (camera,), size=size or 128).images[camera]
+    q_cnn = store.visual_encoder.encode([img])
+    q = cx.visual_vectors(q_cnn, rf.LAYOUT.encode([img]), w_layout)[0]
+    refs = rf.combined_references(store, nodes, q_cnn[0], w_layout,
+                                  int(params.get("understanding.visual.layout_candidates")))
     thr = float(params.get("understanding.visual_threshold"))
-    rows = [PolicyContext(policy=s.policy, score=s.similarity, best=s.best, n_reference=s.n_reference,
+    rows = [PolicyContext(policy=s.policy, score=s.similarity, best=s.best, n_reference=len(nodes[s.policy][1]),
                           verdict="in_distribution" if s.similarity >= thr else "unfamiliar",
                           evidence=[{"node_id": nid, "cosine": c} for nid, c in s.nearest])
             for s in cx.similarity_by_policy(q, refs, top_k=inp.top_k)]
@@ -312,7 +296,8 @@ def check_state_compatibility(inp: CompatibilityInput, ctx: Any) -> Compatibilit
             continue
         c = score_state(dist, s_t, cfg.accept_support)
         rows.append(PolicyCompatibility(policy=policy, score=c.normalised, support_distance=c.support_distance,
-                                        progress_score=c.progress_score, verdict=c.verdict, threshold=c.threshold))
+                                        progress_score=c.progress_score, verdict=c.verdict, threshold=c.threshold,
+                                        detail=""))
     rows.sort(key=lambda r: -r.score)
     return CompatibilityResult(per_policy=rows)
 
