@@ -1,14 +1,25 @@
 """`roboharness bench server`: what the tool server adds to an MCP round trip.
 
-A light RoboHarness tool (list_tasks on a cached suite; get_policy_card when the card tools are
-registered) is timed in-process, over stdio and over streamable HTTP, against a bare `MCPServer` with
-one trivial tool, in the same run and on the same transports (servers in their own processes for stdio
-and HTTP). Then 8 concurrent HTTP clients × 200 calls: errors and latency percentiles.
-Targets: ≤ 1.25x the bare server on every transport, p50 ≤ 3 ms over stdio, zero errors.
+The light RoboHarness tools (get_policy_card, list_tasks on a cached suite) are timed in-process, over
+stdio and over streamable HTTP against a bare SDK `MCPServer` (server/bench_servers.py), in the same
+run, through the same SDK `Client`, on the same transport (stdio and HTTP servers each in their own
+process). Two yardsticks, called right next to every RoboHarness call in a rotating order (so the load
+of a shared machine falls on all three alike):
+
+* ``bare trivial``: one trivial tool returning an int — the issue's target (≤ 1.25x on every transport);
+* ``bare same payload``: the bare server answering the *same* tool name, arguments and precomputed result
+  of the same pydantic model — what the harness adds over any server sending that answer.
+
+Ratios are medians of call-by-call ratios, with a 95% interval of that median (order statistics).
+Also: CPU milliseconds per call (client + server process, far less load-sensitive than wall time),
+the adapter alone (the trivial tool through registry + RoboHarnessMCP), and 8 concurrent HTTP clients
+x 200 calls (errors, percentiles). Targets: ≤ 1.25x the bare server on every transport, p50 ≤ 3 ms over
+stdio, zero errors.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import socket
 import statistics
@@ -27,45 +38,10 @@ from mcp import Client, StdioServerParameters
 from core.bench import BenchReport
 
 ROOT = Path(__file__).resolve().parent.parent
-LIGHT: tuple[str, dict[str, Any]] = ("list_tasks", {"suite": "libero_goal", "limit": 1})
-CARD = "get_policy_card"
-
-
-def bare_server() -> Any:
-    from mcp.server.mcpserver import MCPServer
-
-    bare = MCPServer("bare", log_level="WARNING")
-
-    @bare.tool()
-    def trivial(n: int = 0) -> int:
-        """Return n."""
-        return n
-
-    return bare
-
-
-def adapter_server() -> Any:
-    """The bare server's trivial tool, but registered in a ToolRegistry and served by RoboHarnessMCP:
-    isolates what the adapter adds from what a real tool's payload and schema cost."""
-    from pydantic import BaseModel, Field
-
-    from server.mcp_app import RoboHarnessMCP
-    from server.services import build_context
-    from server.settings import Settings
-    from tools.registry import ToolRegistry, tool
-
-    class TrivialInput(BaseModel):
-        n: int = Field(default=0, description="a number")
-
-    class TrivialResult(BaseModel):
-        result: int = Field(description="the same number")
-
-    @tool("trivial", "session", TrivialInput, TrivialResult, read_only=True)
-    def trivial(inp: TrivialInput, ctx: Any) -> TrivialResult:
-        """Return n."""
-        return TrivialResult(result=inp.n)
-
-    return RoboHarnessMCP(ToolRegistry([trivial]), build_context(Settings()))
+LIGHT_TOOLS: tuple[tuple[str, dict[str, Any]], ...] = (("get_policy_card", {"name": "tamp"}),
+                                                     ("list_tasks", {"suite": "libero_goal", "limit": 1}))
+TRIVIAL: tuple[str, dict[str, Any]] = ("trivial", {"n": 1})
+SERVERS = [sys.executable, "-m", "server.bench_servers"]
 
 
 def _pct(values: list[float], q: float) -> float:
@@ -82,30 +58,38 @@ async def _one(client: Client, name: str, args: dict[str, Any]) -> float:
     return dt
 
 
-def _measure(connect_ours: Callable[[], Any], connect_bare: Callable[[], Any], calls: list[tuple[str, dict[str, Any]]],
-             n: int, warmup: int) -> tuple[dict[str, list[float]], list[float]]:
-    """Both servers at once, calls interleaved (ours, bare, ours, …) so that the load of a shared
-    machine falls on both alike; returns (ours by tool, bare)."""
+def median_ci(values: list[float], z: float = 1.96) -> tuple[float, float, float]:
+    """Median and a distribution-free 95% interval for it (ranks n/2 ± z·√n/2 of the sorted values)."""
+    v = sorted(values)
+    n = len(v)
+    half = z * n ** 0.5 / 2
+    lo, hi = max(0, int(n / 2 - half)), min(n - 1, int(n / 2 + half + 0.999))
+    return statistics.median(v), v[lo], v[hi]
 
-    async def main() -> tuple[dict[str, list[float]], list[float]]:
+
+def _measure(connect_ours: Callable[[], Any], connect_bare: Callable[[], Any], calls: list[tuple[str, dict[str, Any]]],
+             n: int, warmup: int) -> dict[str, dict[str, list[float]]]:
+    """Per tool: {"ours": ..., "bare": trivial call timed next to it, "same": the bare server's same-payload
+    tool (when it has it)}, index-aligned; the order of the three rotates from one round to the next."""
+
+    async def main() -> dict[str, dict[str, list[float]]]:
         async with connect_ours() as ours, connect_bare() as bare:
             names = {t.name for t in (await ours.list_tools()).tools}
+            bare_names = {t.name for t in (await bare.list_tools()).tools}
             todo = [(name, args) for name, args in calls if name in names]
-            await bare.list_tools()
-            out: dict[str, list[float]] = {name: [] for name, _ in todo}
-            base: list[float] = []  # one bare call per ours call, index-aligned across tools in order
+            out: dict[str, dict[str, list[float]]] = {
+                name: {"ours": [], "bare": [], **({"same": []} if name in bare_names else {})} for name, _ in todo}
             for i in range(warmup + n):
                 for name, args in todo:
-                    if i % 2:  # alternate who goes first: the second call of a pair runs on a warmer loop
-                        dt_bare = await _one(bare, "trivial", {"n": 1})
-                        dt_ours = await _one(ours, name, args)
-                    else:
-                        dt_ours = await _one(ours, name, args)
-                        dt_bare = await _one(bare, "trivial", {"n": 1})
+                    seq = [("ours", ours, name, args), ("bare", bare, *TRIVIAL)]
+                    if "same" in out[name]:
+                        seq.append(("same", bare, name, args))
+                    k = i % len(seq)
+                    times = {label: await _one(c, nm, a) for label, c, nm, a in seq[k:] + seq[:k]}
                     if i >= warmup:
-                        out[name].append(dt_ours)
-                        base.append(dt_bare)
-            return out, base
+                        for label, t in times.items():
+                            out[name][label].append(t)
+            return out
 
     return anyio.run(main)
 
@@ -196,7 +180,7 @@ def _ours_exe() -> list[str]:
 
 
 def _concurrent(url: str, clients: int, calls: int) -> dict[str, Any]:
-    name, args = LIGHT
+    name, args = LIGHT_TOOLS[0]
     latencies: list[float] = []
     errors = 0
 
@@ -221,139 +205,166 @@ def _concurrent(url: str, clients: int, calls: int) -> dict[str, Any]:
         return time.perf_counter() - t0
 
     wall = anyio.run(main)
-    return {"clients": clients, "calls_per_client": calls, "errors": errors, "p50_ms": _pct(latencies, 0.5),
-            "p95_ms": _pct(latencies, 0.95), "throughput_calls_s": len(latencies) / wall}
+    return {"tool": name, "clients": clients, "calls_per_client": calls, "errors": errors,
+            "p50_ms": _pct(latencies, 0.5), "p95_ms": _pct(latencies, 0.95),
+            "throughput_calls_s": len(latencies) / wall}
+
+
+def _payloads(server: Any) -> dict[str, dict[str, Any]]:
+    """The light tools' answers, computed once by our own handlers, for the bare same-payload tools."""
+    out = {}
+    for name, args in LIGHT_TOOLS:
+        t = server.registry.get(name)
+        out[name] = t.handler(server.registry.validate(name, args), server.context).model_dump(mode="json")
+    return out
+
+
+def _row(transport: str, tool: str, t: list[float], **extra: Any) -> dict[str, Any]:
+    return {"transport": transport, "tool": tool, "p50_ms": statistics.median(t), "p95_ms": _pct(t, 0.95), **extra}
+
+
+def _ratio(a: list[float], b: list[float]) -> tuple[float, float, float]:
+    return median_ci([x / y for x, y in zip(a, b, strict=True)])
+
+
+class _Table:
+    """Rows and figures of the run, filled transport by transport."""
+
+    def __init__(self) -> None:
+        self.rows: list[dict[str, Any]] = []
+        self.figures: dict[str, Any] = {}
+
+    def record(self, transport: str, out: dict[str, dict[str, list[float]]]) -> None:
+        bare_all = [x for d in out.values() for x in d["bare"]]
+        self.rows.append(_row(transport, "bare trivial", bare_all, vs_bare_trivial="1", vs_bare_same_payload=""))
+        self.figures[f"{transport}.bare.p50_ms"] = statistics.median(bare_all)
+        for name, d in out.items():
+            r, lo, hi = _ratio(d["ours"], d["bare"])
+            f = self.figures
+            f[f"{transport}.{name}.p50_ms"] = statistics.median(d["ours"])
+            f[f"{transport}.{name}.ratio"] = r
+            f[f"{transport}.{name}.ratio_ci95"] = [lo, hi]
+            f[f"{transport}.{name}.ratio_of_p50s"] = statistics.median(d["ours"]) / statistics.median(d["bare"])
+            same = ""
+            if "same" in d:
+                s, slo, shi = _ratio(d["ours"], d["same"])
+                f[f"{transport}.{name}.vs_same_payload"] = s
+                f[f"{transport}.{name}.vs_same_payload_ci95"] = [slo, shi]
+                f[f"{transport}.bare_same_payload.{name}.p50_ms"] = statistics.median(d["same"])
+                same = f"{s:.3f} [{slo:.3f}, {shi:.3f}]"
+                self.rows.append(_row(transport, f"bare same payload ({name})", d["same"],
+                                      vs_bare_trivial=f"{_ratio(d['same'], d['bare'])[0]:.3f}",
+                                      vs_bare_same_payload="1"))
+            self.rows.append(_row(transport, name, d["ours"], vs_bare_trivial=f"{r:.3f} [{lo:.3f}, {hi:.3f}]",
+                                  vs_bare_same_payload=same))
+
+    def adapter(self, transport: str, out: dict[str, dict[str, list[float]]]) -> None:
+        d = out["trivial"]
+        r, lo, hi = _ratio(d["ours"], d["bare"])
+        self.figures[f"{transport}.adapter_trivial.ratio"] = r
+        self.rows.append(_row(transport, "trivial via RoboHarness adapter", d["ours"],
+                              vs_bare_trivial=f"{r:.3f} [{lo:.3f}, {hi:.3f}]", vs_bare_same_payload=""))
+
+    def cpu(self, transport: str, ours: dict[str, float], bare: float) -> None:
+        self.figures[f"{transport}.bare.cpu_ms_per_call"] = bare
+        self.rows.append({"transport": transport, "tool": "bare trivial, CPU ms per call", "p50_ms": bare,
+                          "p95_ms": "", "vs_bare_trivial": "1", "vs_bare_same_payload": ""})
+        for name, o in ours.items():
+            self.figures[f"{transport}.{name}.cpu_ms_per_call"] = o
+            self.figures[f"{transport}.{name}.cpu_ratio"] = o / bare
+            self.rows.append({"transport": transport, "tool": f"{name}, CPU ms per call", "p50_ms": o, "p95_ms": "",
+                              "vs_bare_trivial": f"{o / bare:.3f}", "vs_bare_same_payload": ""})
 
 
 def run(quick: bool = False) -> BenchReport:
+    from server.bench_servers import PAYLOADS_ENV, adapter_server, bare_server
     from server.main import build_mcp
     from server.settings import Settings
 
-    n, warmup = (100, 20) if quick else (500, 50)
+    n, warmup = (150, 30) if quick else (600, 60)
     per_client = 50 if quick else 200
-    rows: list[dict[str, Any]] = []
-    figures: dict[str, Any] = {}
     home = tempfile.mkdtemp(prefix="rh-bench-")
     os.environ.setdefault("ROBOHARNESS_HOME", home)
-    ours_calls: list[tuple[str, dict[str, Any]]] = [LIGHT, (CARD, {"name": "tamp"})]
-
-    def record(transport: str, ours: dict[str, list[float]], b: list[float]) -> None:
-        rows.append({"transport": transport, "tool": "bare trivial", "p50_ms": statistics.median(b),
-                     "p95_ms": _pct(b, 0.95), "ratio_p50": 1.0, "paired_ratio_p50": 1.0})
-        k = len(ours)
-        for j, (tool_name, t) in enumerate(ours.items()):
-            pair = b[j::k]  # the bare call timed right next to each of this tool's calls
-            ratio = statistics.median(t) / statistics.median(pair)
-            paired = statistics.median([x / y for x, y in zip(t, pair, strict=True)])
-            rows.append({"transport": transport, "tool": tool_name, "p50_ms": statistics.median(t),
-                         "p95_ms": _pct(t, 0.95), "ratio_p50": ratio, "paired_ratio_p50": paired})
-            figures[f"{transport}.{tool_name}.p50_ms"] = statistics.median(t)
-            figures[f"{transport}.{tool_name}.ratio"] = ratio
-            figures[f"{transport}.{tool_name}.paired_ratio"] = paired
-        figures[f"{transport}.bare.p50_ms"] = statistics.median(b)
-
-    def adapter(transport: str, adapter_c: Callable[[], Any], bare_c: Callable[[], Any]) -> None:
-        out, base = _measure(adapter_c, bare_c, [("trivial", {"n": 1})], n, warmup)
-        t = out["trivial"]
-        ratio = statistics.median(t) / statistics.median(base)
-        figures[f"{transport}.adapter_trivial.ratio"] = ratio
-        rows.append({"transport": transport, "tool": "trivial via RoboHarness adapter", "p50_ms": statistics.median(t),
-                     "p95_ms": _pct(t, 0.95), "ratio_p50": ratio,
-                     "paired_ratio_p50": statistics.median([x / y for x, y in zip(t, base, strict=True)])})
+    calls = list(LIGHT_TOOLS)
+    tab = _Table()
 
     def cpu(transport: str, ours_c: Callable[[], Any], bare_c: Callable[[], Any], pid_o: int | None,
             pid_b: int | None) -> None:
-        # In-process the server is this process: count its CPU once (server pid = own pid adds nothing new).
+        # In-process the server is this process: count its CPU once (server pid -1 adds nothing).
         same = pid_o == os.getpid()
-        o = _cpu_per_call(ours_c, LIGHT[0], LIGHT[1], n, warmup, -1 if same else pid_o)
-        b = _cpu_per_call(bare_c, "trivial", {"n": 1}, n, warmup, -1 if same else pid_b)
-        figures[f"{transport}.{LIGHT[0]}.cpu_ms_per_call"] = o
-        figures[f"{transport}.bare.cpu_ms_per_call"] = b
-        figures[f"{transport}.{LIGHT[0]}.cpu_ratio"] = o / b
-        rows.append({"transport": transport, "tool": "bare trivial, CPU ms per call", "p50_ms": b, "p95_ms": "",
-                     "ratio_p50": 1.0, "paired_ratio_p50": ""})
-        rows.append({"transport": transport, "tool": f"{LIGHT[0]}, CPU ms per call", "p50_ms": o, "p95_ms": "",
-                     "ratio_p50": o / b, "paired_ratio_p50": ""})
+        ours = {name: _cpu_per_call(ours_c, name, args, n, warmup, -1 if same else pid_o) for name, args in calls}
+        tab.cpu(transport, ours, _cpu_per_call(bare_c, *TRIVIAL, n, warmup, -1 if same else pid_b))
 
     # in-process
     ours_server = build_mcp(Settings(resources_dir=Path(home) / "resources"))
     try:
-        record("in-process", *_measure(lambda: Client(ours_server), lambda: Client(bare_server()), ours_calls, n,
-                                       warmup))
-        cpu("in-process", lambda: Client(ours_server), lambda: Client(bare_server()), os.getpid(), os.getpid())
-        adapter("in-process", lambda: Client(adapter_server()), lambda: Client(bare_server()))
+        payloads = _payloads(ours_server)
+        tab.record("in-process", _measure(lambda: Client(ours_server), lambda: Client(bare_server(payloads)), calls,
+                                          n, warmup))
+        cpu("in-process", lambda: Client(ours_server), lambda: Client(bare_server({})), os.getpid(), os.getpid())
+        tab.adapter("in-process", _measure(lambda: Client(adapter_server()), lambda: Client(bare_server({})),
+                                           [TRIVIAL], n, warmup))
     finally:
         ours_server.context.service("sessions").close_all()
 
     # stdio
     env = _env(home)
+    env[PAYLOADS_ENV] = json.dumps(payloads)
     ours_params = StdioServerParameters(command=_ours_exe()[0], args=["serve", "--stdio"], env=env, cwd=str(ROOT))
-    bare_params = StdioServerParameters(command=sys.executable, args=["-m", "server.bench", "--bare", "stdio"],
-                                        env=env, cwd=str(ROOT))
-    record("stdio", *_measure(lambda: Client(ours_params), lambda: Client(bare_params), ours_calls, n, warmup))
+    bare_params = StdioServerParameters(command=SERVERS[0], args=[*SERVERS[1:], "--bare", "stdio"], env=env,
+                                        cwd=str(ROOT))
+    tab.record("stdio", _measure(lambda: Client(ours_params), lambda: Client(bare_params), calls, n, warmup))
     cpu("stdio", lambda: Client(ours_params), lambda: Client(bare_params), None, None)
-    adapter_params = StdioServerParameters(command=sys.executable, args=["-m", "server.bench", "--adapter", "stdio"],
-                                           env=env, cwd=str(ROOT))
-    adapter("stdio", lambda: Client(adapter_params), lambda: Client(bare_params))
+    adapter_params = StdioServerParameters(command=SERVERS[0], args=[*SERVERS[1:], "--adapter", "stdio"], env=env,
+                                           cwd=str(ROOT))
+    tab.adapter("stdio", _measure(lambda: Client(adapter_params), lambda: Client(bare_params), [TRIVIAL], n, warmup))
 
     # streamable HTTP (each server in its own process)
     p1, p2 = _free_port(), _free_port()
     with _process(_ours_exe() + ["serve", "--http", "--port", str(p1)], env, p1) as (url, pid1), \
-            _process([sys.executable, "-m", "server.bench", "--bare", "http", str(p2)], env, p2) as (bare_url, pid2):
-        record("http", *_measure(lambda: Client(url), lambda: Client(bare_url), ours_calls, n, warmup))
+            _process([*SERVERS, "--bare", "http", str(p2)], env, p2) as (bare_url, pid2):
+        tab.record("http", _measure(lambda: Client(url), lambda: Client(bare_url), calls, n, warmup))
         cpu("http", lambda: Client(url), lambda: Client(bare_url), pid1, pid2)
         conc = _concurrent(url, 8, per_client)
     p3 = _free_port()
-    with _process([sys.executable, "-m", "server.bench", "--adapter", "http", str(p3)], env, p3) as (a_url, _), \
-            _process([sys.executable, "-m", "server.bench", "--bare", "http", str(p2)], env, p2) as (bare_url, _):
-        adapter("http", lambda: Client(a_url), lambda: Client(bare_url))
-    figures["http.concurrent"] = conc
-    rows.append({"transport": "http, 8 clients", "tool": LIGHT[0], "p50_ms": conc["p50_ms"], "p95_ms": conc["p95_ms"],
-                 "ratio_p50": "", "paired_ratio_p50": ""})
+    with _process([*SERVERS, "--adapter", "http", str(p3)], env, p3) as (a_url, _), \
+            _process([*SERVERS, "--bare", "http", str(p2)], env, p2) as (bare_url, _):
+        tab.adapter("http", _measure(lambda: Client(a_url), lambda: Client(bare_url), [TRIVIAL], n, warmup))
+    return _report(tab, conc, n, warmup, per_client)
 
-    # The target is about the light tool; the card row shows what a heavier handler costs on top.
-    worst = max(v for k, v in figures.items() if k.endswith(f".{LIGHT[0]}.ratio"))
-    figures["worst_ratio"] = worst
-    worst_cpu = max(v for k, v in figures.items() if k.endswith(".cpu_ratio"))
-    figures["worst_cpu_ratio"] = worst_cpu
-    figures["targets"] = {"ratio_le_1.25": worst <= 1.25, "cpu_ratio_le_1.25": worst_cpu <= 1.25,
-                          "stdio_p50_le_3ms": figures.get(f"stdio.{LIGHT[0]}.p50_ms", 1e9) <= 3.0,
+
+def _report(tab: _Table, conc: dict[str, Any], n: int, warmup: int, per_client: int) -> BenchReport:
+    figures = tab.figures
+    figures["http.concurrent"] = conc
+    tab.rows.append({"transport": "http, 8 clients", "tool": conc["tool"], "p50_ms": conc["p50_ms"],
+                     "p95_ms": conc["p95_ms"], "vs_bare_trivial": "", "vs_bare_same_payload": ""})
+    light = [name for name, _ in LIGHT_TOOLS]
+    ratios = {k: v for k, v in figures.items() if k.endswith(".ratio") and k.split(".")[1] in light}
+    figures["worst_ratio"] = max(ratios.values())
+    figures["worst_ratio_at"] = max(ratios, key=ratios.__getitem__)
+    same = [v for k, v in figures.items() if k.endswith(".vs_same_payload")]
+    figures["worst_vs_same_payload"] = max(same) if same else None
+    figures["worst_cpu_ratio"] = max(v for k, v in figures.items() if k.endswith(".cpu_ratio"))
+    figures["worst_adapter_ratio"] = max(v for k, v in figures.items() if k.endswith(".adapter_trivial.ratio"))
+    stdio_p50 = max(figures[f"stdio.{name}.p50_ms"] for name in light)
+    figures["targets"] = {"ratio_le_1.25": figures["worst_ratio"] <= 1.25,
+                          "stdio_p50_le_3ms": stdio_p50 <= 3.0,
                           "concurrent_zero_errors": conc["errors"] == 0}
+    figures["stdio_bare_p50_le_3ms"] = figures["stdio.bare.p50_ms"] <= 3.0
     load = os.getloadavg()[0]
     figures["load_average_1min"] = load
-    figures["worst_adapter_ratio"] = max(v for k, v in figures.items() if k.endswith(".adapter_trivial.ratio"))
-    notes = [f"{n} sequential calls after {warmup} warm-up calls per row, interleaved with the bare server's "
-             f"(ratio_p50 = p50 ours / p50 bare; paired_ratio_p50 = median of call-by-call ratios); light tool = "
-             f"{LIGHT[0]}{LIGHT[1]}",
+    notes = [f"{n} calls per tool after {warmup} warm-up rounds; each RoboHarness call is timed next to a bare "
+             "trivial call and a bare same-payload call, in a rotating order; vs_* = median of call-by-call ratios "
+             "[95% interval of the median]",
+             "bare same payload = a bare MCPServer answering the same tool name and arguments with the precomputed "
+             "result (same pydantic model): what the harness adds beyond what the answer itself costs",
              "'trivial via RoboHarness adapter' = the bare server's tool served through the registry, "
              "RoboHarnessMCP and (HTTP) the FastAPI app with its guard: what the server layer itself adds",
              f"machine load average at the end: {load:.1f} on {os.cpu_count()} cores (figures are noisy above ~1)",
-             f"8 concurrent HTTP clients x {per_client} calls: {conc['errors']} errors, "
+             f"8 concurrent HTTP clients x {per_client} calls of {conc['tool']}: {conc['errors']} errors, "
              f"{conc['throughput_calls_s']:.0f} calls/s",
+             f"stdio p50: RoboHarness {stdio_p50:.2f} ms (slowest light tool), bare trivial "
+             f"{figures['stdio.bare.p50_ms']:.2f} ms" + ("" if figures["stdio_bare_p50_le_3ms"] else
+                                                         " — the bare SDK server itself is above 3 ms here"),
              "targets: " + ", ".join(f"{k}={'met' if v else 'MISSED'}" for k, v in figures["targets"].items())]
-    return BenchReport("server", figures, rows, notes)
-
-
-def _serve(kind: str, argv: list[str]) -> None:
-    if kind == "--bare":
-        server = bare_server()
-        if argv[0] == "stdio":
-            server.run("stdio")
-        else:
-            server.run("streamable-http", host="127.0.0.1", port=int(argv[1]))
-        return
-    mcp = adapter_server()
-    if argv[0] == "stdio":
-        mcp.run("stdio")
-        return
-    import uvicorn
-
-    from server.http_app import create_app
-    from server.settings import Settings
-
-    uvicorn.run(create_app(mcp, Settings()), host="127.0.0.1", port=int(argv[1]), log_level="warning")
-
-
-if __name__ == "__main__":
-    if len(sys.argv) >= 3 and sys.argv[1] in ("--bare", "--adapter"):
-        _serve(sys.argv[1], sys.argv[2:])
+    return BenchReport("server", figures, tab.rows, notes)

@@ -74,10 +74,19 @@ class ListTasksResult(BaseModel):
     total: int = Field(ge=0, description="number of tasks in the suite (may exceed len(tasks) when limited)")
 
 
-@tool("list_tasks", "session", ListTasksInput, ListTasksResult, read_only=True, idempotent=True)
+def _cached_tasks(inp: ListTasksInput, ctx: ToolContext) -> ListTasksResult | None:
+    """Fast path (Tool.fast): a suite listed before is answered without the worker thread."""
+    tasks = _sessions(ctx).cached_tasks(inp.suite)
+    return None if tasks is None else _tasks_result(inp, tasks)
+
+
+@tool("list_tasks", "session", ListTasksInput, ListTasksResult, read_only=True, idempotent=True, fast=_cached_tasks)
 def list_tasks(inp: ListTasksInput, ctx: ToolContext) -> ListTasksResult:
     """List the tasks of one suite with their instructions. Pick a task name (or index) for start_session."""
-    tasks = _sessions(ctx).list_tasks(inp.suite)
+    return _tasks_result(inp, _sessions(ctx).list_tasks(inp.suite))
+
+
+def _tasks_result(inp: ListTasksInput, tasks: list[Any]) -> ListTasksResult:
     return ListTasksResult(suite=inp.suite, total=len(tasks), tasks=[
         TaskInfo(suite=t.suite, name=t.name, index=t.index, instruction=t.instruction, n_stages=len(t.stages),
                  notes=t.notes) for t in tasks[:inp.limit]])

@@ -145,6 +145,11 @@ class SessionManager:
             self._tasks[suite] = tuple(self._backend(suite).list_tasks(suite))
         return list(self._tasks[suite])
 
+    def cached_tasks(self, suite: str) -> list[TaskSpec] | None:
+        """The suite's tasks if already listed, else None: never touches the disk (a tool's fast path)."""
+        tasks = self._tasks.get(suite)
+        return None if tasks is None else list(tasks)
+
     def get_task(self, suite: str, task: str | int) -> TaskSpec:
         self._check_suite(suite)
         return self._backend(suite).get_task(suite, task)

@@ -108,3 +108,30 @@ def test_only_a_read_only_short_tool_may_have_a_fast_path() -> None:
         tool("writes", "session", _In, _Out, fast=fast)(handler)
     with pytest.raises(ValueError, match="fast path"):
         tool("long", "session", _In, _Out, read_only=True, long_running=True, fast=fast)(handler)
+
+
+def test_a_listed_suite_is_answered_by_the_fast_path(tmp_path: Path) -> None:
+    srv = build_test_mcp(tmp_path)
+    calls = {"handler": 0}
+    t = srv.registry.get("list_tasks")
+
+    def counted(inp, ctx):  # type: ignore[no-untyped-def]
+        calls["handler"] += 1
+        return t.handler(inp, ctx)
+
+    srv.registry._tools["list_tasks"] = dataclasses.replace(t, handler=counted)  # noqa: SLF001
+
+    async def main() -> list[dict]:
+        async with Client(srv) as client:
+            out = [(await client.call_tool("list_tasks", {"suite": "fake", "limit": n})).structured_content
+                   for n in (5, 5, 1)]
+            unknown = await client.call_tool("list_tasks", {"suite": "no_such_suite"})
+            assert unknown.is_error and "unknown suite" in unknown.content[0].text
+            return out
+
+    try:
+        first, second, limited = anyio.run(main)
+    finally:
+        srv.context.service("sessions").close_all()
+    assert first == second and first["total"] == 2 and len(limited["tasks"]) == 1
+    assert calls["handler"] == 2  # the first listing, and the unknown suite (never cached)

@@ -1,0 +1,43 @@
+"""The server benchmark's yardsticks are what they claim: the bare same-payload tools answer exactly
+what RoboHarness answers, and the median's interval brackets it."""
+
+from __future__ import annotations
+
+import random
+from pathlib import Path
+
+import anyio
+from mcp import Client
+
+from server.bench import _payloads, median_ci
+from server.bench_servers import bare_server
+from tests.server.helpers import build_test_mcp
+
+
+def test_the_bare_same_payload_tools_answer_what_roboharness_answers(tmp_path: Path) -> None:
+    srv = build_test_mcp(tmp_path)
+    try:
+        payloads = _payloads(srv)
+
+        async def main() -> None:
+            async with Client(srv) as ours, Client(bare_server(payloads)) as bare:
+                names = {t.name for t in (await bare.list_tools()).tools}
+                assert names == {"trivial", "list_tasks", "get_policy_card"}
+                for name, args in (("get_policy_card", {"name": "tamp"}),
+                                   ("list_tasks", {"suite": "libero_goal", "limit": 1})):
+                    a, b = await ours.call_tool(name, args), await bare.call_tool(name, args)
+                    assert not a.is_error and not b.is_error
+                    assert a.structured_content == b.structured_content
+
+        anyio.run(main)
+    finally:
+        srv.context.service("sessions").close_all()
+
+
+def test_the_median_interval_brackets_the_median() -> None:
+    rng = random.Random(0)
+    values = [rng.lognormvariate(0, 0.5) for _ in range(401)]
+    m, lo, hi = median_ci(values)
+    assert lo < m < hi
+    inside = sum(lo <= v <= hi for v in values) / len(values)
+    assert 0.05 < inside < 0.2  # about ±1.96·√n/2 ranks of 401 values around the middle
