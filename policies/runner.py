@@ -174,6 +174,10 @@ def run_policy(
         return session.observe(cameras=cameras, size=image_size) if cameras else o
 
     obs = seen(obs)
+    bind_map = getattr(policy, "bind_scene_map", None)  # a planner that places things in named table zones
+    places = getattr(session, "region_positions", None)
+    if callable(bind_map) and callable(places):
+        bind_map(places())
     try:
         policy.check(subtask, obs)
     except (OutOfCompetence, PolicyUnavailable) as exc:

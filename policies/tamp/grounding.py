@@ -9,7 +9,7 @@ the lift, so a grasp that slipped a little is still placed where the object (not
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -126,8 +126,10 @@ class GroundingLog:
 class PlanGrounder:
     """Turns a plan into one motion (a generator of OSC_POSE actions), re-perceiving per action."""
 
-    def __init__(self, plan: Sequence[PlanStep], table: ObjectTable, clearance: P.Clearance | None = None):
+    def __init__(self, plan: Sequence[PlanStep], table: ObjectTable, clearance: P.Clearance | None = None,
+                 zones: Mapping[str, np.ndarray] | None = None):
         self.plan = list(plan)
+        self.zones = dict(zones or {})
         self.table = table
         self.clearance = clearance or P.Clearance()
         self.log = GroundingLog()
@@ -138,7 +140,7 @@ class PlanGrounder:
 
     def _scene(self, ctx: P.MotionContext) -> SceneModel:
         obs = ctx.obs
-        return build_scene(obs.perception, obs.articulation, obs.robot_state, self.table)
+        return build_scene(obs.perception, obs.articulation, obs.robot_state, self.table, self.zones)
 
     def motion(self, ctx: P.MotionContext) -> P.Motion:
         for i, step in enumerate(self.plan):

@@ -9,8 +9,10 @@ steps it and returns None when the plan has been executed.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -19,7 +21,7 @@ from policies import primitives as P
 from policies.tamp.grounding import PlanGrounder
 from policies.tamp.knowledge import ObjectTable, evolved_object_table, load_object_table
 from policies.tamp.planner import PlanStep, plan
-from policies.tamp.problem import build_scene, goal_for, problem_pddl
+from policies.tamp.problem import build_scene, goal_for, problem_pddl, table_zones
 from sim.subtasks import Subtask
 from sim.types import Observation
 
@@ -44,11 +46,22 @@ class TampPolicy:
         self.planned: PlannedSubtask | None = None
         self._grounder: PlanGrounder | None = None
         self._exec: P.MotionExecutor | None = None
+        self._scene_map: dict[str, np.ndarray] = {}
+
+    def bind_scene_map(self, places: Mapping[str, Any]) -> None:
+        """The scene's map of named places (``SimSession.region_positions``, what describe_scene gives
+        the agent): TAMP uses the table's zones from it (\"the popcorn's initial region\") as place
+        targets. Regions of objects and fixtures are not taken from it: those move, and TAMP derives
+        them from the perceived poses."""
+        self._scene_map = {n: np.asarray(p, float) for n, p in places.items()}
+
+    def _zones(self, obs: Observation) -> dict[str, np.ndarray]:
+        return table_zones(self._scene_map, obs.perception)
 
     def plan_for(self, subtask: Subtask, obs: Observation) -> PlannedSubtask:
         """The plan for a subtask in the perceived scene; OutOfCompetence with the reason if none."""
         self._check_workspace(obs)
-        scene = build_scene(obs.perception, obs.articulation, obs.robot_state, self.table)
+        scene = build_scene(obs.perception, obs.articulation, obs.robot_state, self.table, self._zones(obs))
         goal = goal_for(subtask, scene)
         problem = problem_pddl(scene, goal)
         return PlannedSubtask(subtask, problem, tuple(plan(problem)))
@@ -63,7 +76,7 @@ class TampPolicy:
 
     def reset(self, subtask: Subtask, obs: Observation) -> None:
         self.planned = self.plan_for(subtask, obs)
-        self._grounder = PlanGrounder(self.planned.plan, self.table, self.clearance)
+        self._grounder = PlanGrounder(self.planned.plan, self.table, self.clearance, self._zones(obs))
         ctx = P.MotionContext(obs)
         self._exec = P.MotionExecutor(ctx, self._grounder.motion(ctx))
 

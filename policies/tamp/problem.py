@@ -10,7 +10,9 @@ perceived positions with the per-type radii of the table, so pose noise reaches 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -25,6 +27,10 @@ TABLE_TOP_Z = 0.895  # LIBERO tabletop scenes: the table surface height in world
 _CLOSED_FINGER = 0.03  # finger qpos below this (0.04 = fully open) means the gripper is closing on something
 _HOLD_RADIUS = 0.06  # an object origin this close to the grip site while closed is being held
 _ON_DZ = (0.005, 0.15)  # a rests on b when a is this much above b (metres)
+# A named zone of the table from the scene's map (LIBERO's table regions, e.g. the place an object
+# started in): a small surface. 6 x 6 cm is the size LIBERO's init regions have; the map gives only
+# the centre, so the zone is taken no larger than that.
+TABLE_ZONE = Region(kind="surface", offset=(0.0, 0.0, 0.0), half_size=(0.03, 0.03))
 
 
 @dataclass(frozen=True)
@@ -96,11 +102,25 @@ def _holding(robot_state: np.ndarray | None, poses: dict[str, np.ndarray]) -> st
     return None
 
 
+def table_zones(scene_map: Mapping[str, Any] | None, perception: Mapping[str, ObjectPose]) -> dict[str, np.ndarray]:
+    """The zones of a scene map that belong to the table, not to a perceived object or fixture
+    (whose regions move with them and are derived from their perceived poses instead)."""
+    if not scene_map:
+        return {}
+    owners = tuple(f"{name}_" for name in perception)
+    return {n: np.asarray(p, float) for n, p in scene_map.items() if not n.startswith(owners)}
+
+
 def build_scene(perception: dict[str, ObjectPose], articulation: dict[str, float],
-                robot_state: np.ndarray | None, table: ObjectTable) -> SceneModel:
-    """Type the perceived names and derive the symbolic state from their estimated poses."""
+                robot_state: np.ndarray | None, table: ObjectTable,
+                zones: Mapping[str, np.ndarray] | None = None) -> SceneModel:
+    """Type the perceived names and derive the symbolic state from their estimated poses.
+    ``zones``: named table zones (centres) from the scene's map, place targets like any surface."""
     scene = SceneModel()
     scene.regions = _regions(perception, articulation, table)
+    for name, centre in (zones or {}).items():
+        at = np.array([float(centre[0]), float(centre[1]), TABLE_TOP_Z])
+        scene.regions.setdefault(name, RegionRef(name, TABLE, TABLE_ZONE, at, 0.0))
     for name, pose in perception.items():
         if table.fixture_type(name):
             continue

@@ -1,0 +1,118 @@
+"""The TAMP grounding's collision geometry on crafted perceptions (no simulator): the arm parts
+against a cabinet and an open drawer, the wrist turn joint 7 can make, the carry height, and
+where in a drawer a bowl is set. Poses are as perceived in roboharness_lh scenes."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from policies import primitives as P
+from policies.tamp.geometry import drawer_walls, hand_clearance, wrist_turn
+from policies.tamp.grounding import PlanGrounder, choose_grasp, grasp_pose, place_hand_gap
+from policies.tamp.knowledge import default_object_table
+from policies.tamp.planner import PlanStep
+from sim.types import ROBOT_STATE_DIM, ObjectPose, Observation
+
+YAW_PI = np.array([0.0, 0.0, 1.0, 0.0])
+IDENT = np.array([0.0, 0.0, 0.0, 1.0])
+TOP = "wooden_cabinet_1_top_region"
+BOWL = "akita_black_bowl_1"
+HOME_Q = np.array([0.0, 0.196, 0.0, -2.618, 0.0, 2.94, 0.785])  # robosuite's Panda start
+
+
+def _obs(bowl: tuple[float, float, float], drawer: float, **others: tuple[float, float, float]) -> Observation:
+    """An lh05/lh06-like scene: the cabinet at the robot's right facing +y, its top drawer at ``drawer``."""
+    perception = {BOWL: ObjectPose(BOWL, np.array(bowl), IDENT),
+                  "wooden_cabinet_1": ObjectPose("wooden_cabinet_1", np.array([-0.222, -0.244, 0.905]), YAW_PI)}
+    for name, p in others.items():
+        perception[name] = ObjectPose(name, np.array(p), IDENT)
+    state = np.zeros(ROBOT_STATE_DIM)
+    state[:7] = HOME_Q
+    state[7:10] = [-0.208, 0.0, 1.173]
+    state[10:14] = P.top_down_quat(0.0)
+    state[14:16] = [0.039, -0.039]
+    art = {"wooden_cabinet_1_top_level": drawer, "wooden_cabinet_1_middle_level": 0.0,
+           "wooden_cabinet_1_bottom_level": 0.0}
+    return Observation(step=0, robot_state=state, perception=perception, articulation=art)
+
+
+def _grounder(*plan: PlanStep) -> PlanGrounder:
+    return PlanGrounder(list(plan), default_object_table())
+
+
+def test_a_bowl_in_an_open_drawer_is_grasped_where_the_fingers_fit_between_the_walls() -> None:
+    table = default_object_table()
+    obs = _obs((-0.225, -0.115, 1.063), -0.141)
+    g = _grounder(PlanStep("pick-from", (BOWL, TOP)), PlanStep("stack", (BOWL, "plate_1")))
+    ctx = P.MotionContext(obs)
+    obstacles = g._obstacles(ctx, BOWL)
+    spec = table.objects["akita_black_bowl"]
+    robot_side = grasp_pose(spec, obs.perception[BOWL].position, IDENT, 0.0)
+    assert hand_clearance(robot_side, obstacles, table.hand) < 0  # the outer finger lands on a side wall
+    grasp, gap = choose_grasp(spec, obs.perception[BOWL].position, IDENT, obstacles, table.hand)
+    assert gap > -0.002, gap
+    # toward the drawer's front (world +y here: the cabinet is yawed by pi), never under the carcass
+    assert grasp.pos[1] > obs.perception[BOWL].position[1]
+
+
+def test_the_wrist_over_the_cabinet_rules_out_a_grasp_of_the_bowl_beside_it() -> None:
+    """A bowl just in front of the closed cabinet's corner: the rim point toward the cabinet would
+    bring the wrist links down onto its top (measured: the hand stalls 3 cm above the rim)."""
+    table = default_object_table()
+    obs = _obs((0.005, -0.144, 0.898), 0.0)
+    ctx = P.MotionContext(obs)
+    obstacles = _grounder()._obstacles(ctx, BOWL)
+    spec = table.objects["akita_black_bowl"]
+    toward_cabinet = grasp_pose(spec, obs.perception[BOWL].position, IDENT, np.pi / 2)  # rim on the -y side
+    away = grasp_pose(spec, obs.perception[BOWL].position, IDENT, -np.pi / 2)
+    assert hand_clearance(toward_cabinet, obstacles, table.hand) < 0
+    assert hand_clearance(away, obstacles, table.hand) > table.hand.min_gap
+
+
+def test_an_open_drawer_has_four_walls_around_its_interior() -> None:
+    walls = drawer_walls(np.array([0.0, 0.0, 1.07]), 0.0, (0.10, 0.075), 1.125, 0.008, 0.045, TOP)
+    assert len(walls) == 4
+    assert all(w.distance(np.zeros(2)) > 0.07 for w in walls)  # the interior is free
+    assert min(w.distance(np.array([0.0, -0.1])) for w in walls) < 0  # the front (handle side) is not
+
+
+def test_the_wrist_turns_the_way_joint_7_has_room_for() -> None:
+    start = P.Pose(np.array([-0.2, 0.0, 1.15]), P.top_down_quat(0.0))
+    near_hi, near_lo = HOME_Q.copy(), HOME_Q.copy()
+    near_hi[6], near_lo[6] = 2.6, -2.6
+    a = wrist_turn(near_hi, start, np.pi / 2)
+    b = wrist_turn(near_lo, start, np.pi / 2)
+    assert np.isclose(abs(a), np.pi / 2) and np.isclose(abs(b), np.pi / 2)
+    assert np.sign(a) != np.sign(b)  # the same grasp, reached by opposite turns
+    assert np.isclose(wrist_turn(HOME_Q, start, 0.3), 0.3)  # with room either way: the short turn
+
+
+def test_a_bowl_carried_out_of_the_drawer_is_lifted_over_its_front_wall() -> None:
+    obs = _obs((-0.225, -0.115, 1.063), -0.141, plate_1=(0.036, 0.197, 0.902))
+    g = _grounder(PlanStep("pick-from", (BOWL, TOP)), PlanStep("stack", (BOWL, "plate_1")))
+    ctx = P.MotionContext(obs)
+    g._held, g._in_hand = BOWL, np.array([0.0, 0.03, -0.045])
+    over = g._carry_clearance(BOWL, np.array([-0.225, -0.115, 1.1]), np.array([0.036, 0.197, 0.93]),
+                              g._obstacles(ctx, BOWL, ("plate_1",)))
+    clear = g._carry_clearance(BOWL, np.array([0.0, 0.1, 0.95]), np.array([0.036, 0.197, 0.93]), [])
+    assert over.safe_z > g.clearance.safe_z + 0.03
+    assert clear.safe_z == g.clearance.safe_z
+
+
+def test_a_bowl_goes_into_the_drawer_off_centre_where_the_hand_fits() -> None:
+    table = default_object_table()
+    obs = _obs((0.014, -0.06, 0.898), -0.141)
+    g = _grounder(PlanStep("pick", (BOWL, "main_table_table")), PlanStep("place-in", (BOWL, TOP)))
+    ctx = P.MotionContext(obs)
+    query = g._place_query(g._scene(ctx), ctx, BOWL, TOP, "place-in")
+    assert query is not None and len(query.candidates) > 1
+    centre = g._scene(ctx).regions[TOP].centre
+    spec = table.objects["akita_black_bowl"]
+    grasp = grasp_pose(spec, obs.perception[BOWL].position, IDENT, 0.0)  # rim on the robot side
+    _, gap, xy = place_hand_gap(grasp, obs.perception[BOWL].position, query, table.hand)
+    hx, hy = table.fixtures["wooden_cabinet"].regions["top_region"].place_half_size
+    assert abs(xy[0] - centre[0]) <= hx + 1e-9 and abs(xy[1] - centre[1]) <= hy + 1e-9
+    # set toward the far side (+x: the hand holds the rim on the robot side), so the outer finger
+    # keeps off the near wall: more room than at the centre
+    centred = type(query)(query.candidates[:1], query.z, query.obstacles)
+    assert xy[0] > centre[0] and gap > place_hand_gap(grasp, obs.perception[BOWL].position, centred, table.hand)[1] + 0.005
