@@ -31,7 +31,9 @@ from policies.tamp.problem import TABLE_REGION, SceneModel, build_scene, yaw_of
 PLACE_MARGIN = 0.01  # release the object this much above where it would rest
 CARRY_MARGIN = 0.03  # a carried object passes this far above (and beside) what it must clear
 WIDE_TURN = 1.8  # wrist turns wider than this (rad) are split in two so the controller takes that way
-MAX_CARRY_Z = 1.24  # the grip site's highest transport height: above ~1.25 the arm stalls at its reach
+MAX_CARRY_Z = 1.24
+UNFOLD_MARGIN = 0.02  # a start this close to (or behind) the near reach limit goes home first
+MAX_START_TILT = 0.3  # rad: a start tilted more than this goes home first  # the grip site's highest transport height: above ~1.25 the arm stalls at its reach
 _PICKS = ("pick", "pick-from")
 _PLACES = ("place-on", "place-on-roomy", "place-in", "stack")
 
@@ -143,6 +145,7 @@ class PlanGrounder:
         return build_scene(obs.perception, obs.articulation, obs.robot_state, self.table, self.zones)
 
     def motion(self, ctx: P.MotionContext) -> P.Motion:
+        yield from self._unfold(ctx)
         for i, step in enumerate(self.plan):
             self._cursor = i
             if step.action in _PICKS:
@@ -157,6 +160,17 @@ class PlanGrounder:
                 self.log.failed_step = str(step)
                 self.log.reason = self.log.reason or f"{step} failed: {'; '.join(ctx.log[-2:]) or 'unknown'}"
                 return False
+        return True
+
+    def _unfold(self, ctx: P.MotionContext) -> P.Motion:
+        """Start from a neutral pose when another policy left the arm in an awkward one: the hand
+        tilted (after a drawer-handle grasp) or pulled in near the base (after turning the stove
+        knob, the elbow is at its limit and every move from there runs a joint into its stop)."""
+        folded = float(ctx.eef.pos[0]) < self.table.hand.reach_x[0] + UNFOLD_MARGIN
+        if folded or P.tilt_from_vertical(ctx.eef) > MAX_START_TILT:
+            self.log.events.append(f"unfold: start pose {np.round(ctx.eef.pos, 3).tolist()} "
+                                   f"({'near the base' if folded else 'hand tilted'}), going home first")
+            yield from P.go_home(ctx, backoff=(0.0, 0.0, 0.03))
         return True
 
     def _pick(self, ctx: P.MotionContext, step: PlanStep) -> P.Motion:
