@@ -1,6 +1,7 @@
 """The HTTP adapter: FastAPI routes generated from the same registry, with MCP mounted at /mcp.
 
-    POST /tools/{name}     body = the tool's input model, response = its result model
+    POST /tools/{name}     body = the tool's input model, response = its result model; a long tool
+                           streams progress lines first with Accept: application/x-ndjson
     GET  /tools            every tool with its input/output schemas and annotations
     GET  /resources?uri=…  a stored resource (frames, cards, prompts, session status)
     GET  /health           liveness; /openapi.json and /docs come from FastAPI
@@ -31,6 +32,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from core.errors import InvalidInput, RoboHarnessError
 from server.errors import envelope
+from server.http_stream import stream_tool, wants_stream
 from server.mcp_app import RoboHarnessMCP
 from server.settings import Settings, is_loopback
 from tools.registry import Tool, ToolRegistry
@@ -157,6 +159,8 @@ def _endpoint(t: Tool, mcp: RoboHarnessMCP) -> Any:
             if not t.long_running:
                 cached = t.fast(inp, child) if t.fast is not None else None  # see Tool.fast
                 return cached if cached is not None else await anyio.to_thread.run_sync(run)
+            if wants_stream(request):  # progress as JSON lines, then the result (server/http_stream.py)
+                return stream_tool(t, inp, mcp.context, request)
             # A long tool stops when its HTTP client goes away (it checks cancel at each step).
             async with anyio.create_task_group() as tg:
                 tg.start_soon(_watch_disconnect, request, cancel)
