@@ -353,6 +353,23 @@ def _run(plan: Plan, name: str, done_path: Path) -> BenchReport:
     return report(rows, plan, len(done.rows) - before, time.monotonic() - t0, name, done_path)
 
 
+def _report_only(plan: Plan, name: str, done_path: Path) -> BenchReport:
+    """The plan's cells as far as the cells file has them (the latest line per cell, whatever policy
+    fingerprint it was measured with): what a stopped run had finished."""
+    latest: dict[str, dict[str, Any]] = {}
+    for row in Done(done_path).rows.values():
+        latest[row["key"].rsplit("|", 1)[0]] = row
+    rows = []
+    for pert in plan.perturbations:
+        for cell in plan.cells:
+            for policy in plan.policies:
+                for start in plan.starts_for(policy):
+                    key = cell_key(policy, cell, start, pert, plan.seeds, plan.severity, "").rsplit("|", 1)[0]
+                    if key in latest:
+                        rows.append(latest[key])
+    return report(rows, plan, 0, 0.0, name, done_path)
+
+
 def run(quick: bool = False) -> BenchReport:
     """``roboharness bench capability``: the whole matrix (resumable), or --quick: one seed of two cells."""
     from policies.registry import list_policies
@@ -376,12 +393,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--severity", type=float, default=SEVERITY)
     ap.add_argument("--name", default="capability_slice", help="bench-results/NAME.json")
+    ap.add_argument("--report-only", action="store_true",
+                    help="no simulation: the report of the plan's cells already in the cells file (any fingerprint)")
     args = ap.parse_args(argv)
     policies = tuple(args.policy or list_policies())
     cells = tuple(c for c in CELLS if not args.case or c.case in args.case)
     plan = Plan(policies, cells, tuple(args.start) if args.start else None,
                 tuple(args.perturbation or PERTURBATIONS), args.seeds, args.severity)
-    rep = _run(plan, args.name, Path("bench-results/capability.cells.jsonl"))
+    done_path = Path("bench-results/capability.cells.jsonl")
+    rep = _report_only(plan, args.name, done_path) if args.report_only else _run(plan, args.name, done_path)
     path = write_report(rep, quick=False)
     print(rep.table())
     print("\n" + "\n".join(f"- {n}" for n in rep.notes))

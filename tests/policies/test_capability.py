@@ -195,3 +195,15 @@ def test_the_full_plan_covers_every_skill_type_and_perturbation() -> None:
                                                  "turn_on", "turn_off"}
     assert cap.PERTURBATIONS[0] == "nominal" and len(cap.PERTURBATIONS) == 8
     assert "capability" in __import__("core.bench", fromlist=["BENCHMARKS"]).BENCHMARKS
+
+
+def test_report_only_reads_what_a_stopped_run_finished(fake_policies, tmp_path: Path,
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    path = tmp_path / "cells.jsonl"
+    plan = cap.Plan(("mover",), (CELL,), starts=("default",), perturbations=("nominal", "camera"), seeds=1)
+    _run(cap.Plan(("mover",), (CELL,), starts=("default",), perturbations=("nominal",), seeds=1), path)
+    monkeypatch.setattr(cap, "fingerprint", lambda policy: "edited since")
+    CALLS.clear()
+    rep = cap._report_only(plan, "capability_slice", path)
+    assert not CALLS and [r["perturbation"] for r in rep.figures["cells_detail"]] == ["nominal"]
+    assert rep.figures["success_default_nominal"] == {"mover": {"pick_place_known": 1.0}}
