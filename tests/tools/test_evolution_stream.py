@@ -102,3 +102,20 @@ def test_the_report_gives_the_final_gap_and_where_each_update_was_kept():
 def test_the_report_flags_a_kept_update_that_lowered_validated_success():
     rep = report_from(_result([_change(1, "kept", 1.0, 0.5), _change(2, "rejected", 1.0, 0.0)]))
     assert rep.figures["kept_updates_that_lowered_validated_success"] == 1  # a rejected one does not count
+
+
+@pytest.mark.slow
+@pytest.mark.sim
+def test_with_evolution_on_the_agent_recovers_the_bowl_and_the_cream_cheese_in_real_episodes():
+    """The quick stream (lh07 seed 0) twice with evolution on, in MuJoCo through MCP: the mis-set grasp
+    is adapted and cream cheese put back in TAMP's domain, each kept only after paired validation;
+    the wine bottle stays out (nothing in memory to learn it from). About 3-4 minutes."""
+    from tools.evolution.stream import run_stream
+
+    r = run_stream(quick=True, arms=("on",), passes=2, log=lambda m: None)
+    progress = r["curves"]["on"]["progress"]
+    assert progress[-1] > progress[0] and progress[-1] == pytest.approx(0.5)  # 2 of 4 stages: bowl, cheese
+    kept = [c for c in r["arms"]["on"]["changes"] if c["status"] == "kept"]
+    assert {c["mechanism"] for c in kept} >= {"policy_adaptation.grasp", "policy_adaptation.domain"}
+    assert all(c["validation"]["success_after"] >= c["validation"]["success_before"] for c in kept)
+    assert any("wine_bottle" in str(d["args"]) for d in r["arms"]["on"]["declined"])

@@ -2,9 +2,11 @@
 
 Three passes over a stream of ``roboharness_lh`` episodes (full: lh07 and lh09, seeds 0 and 1; quick:
 lh07 seed 0), run by the scripted agent through a real MCP client session, from a deliberately bad
-setting (a mis-set TAMP grasp height for the bowl, cream cheese withdrawn from the TAMP domain;
-the wine bottle and the ramekin are unfamiliar to every arm). Arms: well-configured reference,
-evolution off, evolution on — same episodes, same seeds, each in a private ROBOHARNESS_HOME.
+setting (a mis-set TAMP grasp height for the bowl, cream cheese withdrawn from the TAMP domain, the
+ramekin unfamiliar: in no shipped domain, but demonstrated in memory; the wine bottle is unfamiliar
+to every arm with nothing to learn it from). Arms: well-configured reference (shipped configuration,
+no evolution), evolution off, evolution on — same episodes, same seeds, each in a private
+ROBOHARNESS_HOME.
 
 The curve is the mean stage progress per pass (fraction of the class's stages whose BDDL predicates
 hold after the episode, from the simulator). Every proposed update is reported with its exact
@@ -38,8 +40,10 @@ def report_from(result: dict[str, Any]) -> BenchReport:
     figures: dict[str, Any] = {
         "stream": result["stream"], "passes": passes,
         "bad_setting": {BAD_GRASP[0]: BAD_GRASP[1], "withdrawn_from_tamp_domain": list(WITHDRAWN),
-                        "unfamiliar_to_every_arm": ["wine_bottle (lh07)", "glazed_rim_porcelain_ramekin (lh09)"]},
-        "curves": curves, "updates": updates, "declined": {a: r["declined"] for a, r in result["arms"].items()},
+                        "unfamiliar_demonstrated_in_memory": ["glazed_rim_porcelain_ramekin (lh09)"],
+                        "unfamiliar_nothing_to_learn_from": ["wine_bottle (lh07)"]},
+        "validation_seeds": result.get("validation_seeds"),
+        "curves": curves, "progress_by_task": _by_task(result), "updates": updates, "declined": {a: r["declined"] for a, r in result["arms"].items()},
         "kept_updates_that_lowered_validated_success": len(lowered),
         "seeded_memory": result["seeded_memory"], "episodes": {a: r["episodes"] for a, r in result["arms"].items()},
         "seconds": result["seconds"], "target_gap_points": TARGET_GAP_POINTS,
@@ -55,8 +59,20 @@ def report_from(result: dict[str, Any]) -> BenchReport:
         "curve: mean stage progress per pass (simulator's BDDL stage predicates, read after each episode)",
         "agent library: TAMP only (the bad settings are TAMP's; learned policies fail the lh layouts)",
         "paired test: exact McNemar on the agent's validation seeds; kept iff improved pairs >= worsened pairs",
-        "full episode success is 0 in every arm: each class has stages no policy here can do "
-        "(stove knob, wine bottle, ramekin)"])
+        "negative gap: evolution on ends above the shipped configuration (it learned a type the shipped one lacks)",
+        "full episode success needs every stage; the stove knob (lh07) is outside TAMP and the wine bottle "
+        "outside every policy here"])
+
+
+def _by_task(result: dict[str, Any]) -> dict[str, dict[str, list[float]]]:
+    """Mean progress per pass for each task of the stream, per arm."""
+    out: dict[str, dict[str, list[float]]] = {}
+    for arm, r in result["arms"].items():
+        tasks = sorted({e["task"] for e in r["episodes"]})
+        out[arm] = {t: [round(sum(e["progress"] for e in eps) / len(eps), 4) if eps else 0.0
+                        for eps in ([e for e in r["episodes"] if e["task"] == t and e["pass"] == k + 1]
+                                    for k in range(result["passes"]))] for t in tasks}
+    return out
 
 
 def _pass_of(arm_result: dict[str, Any], change_id: int) -> int | None:

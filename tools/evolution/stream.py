@@ -11,9 +11,11 @@ The bad setting (applied in the off and on arms; the reference keeps the shipped
   Memory holds three demonstrations of the cream cheese by the privileged expert (libero_goal,
   recorded like every demonstration the learned policies are trained on), which is what the
   PDDLLM-like extension learns the type's grasp from.
-- **unfamiliar objects**: the wine bottle (lh07) and the ramekin (lh09) are in no policy's domain here
-  and memory has no successful rollout of them, in every arm: the agent's extension proposal is
-  declined by the tool (nothing to learn from). They bound the reachable progress of all arms alike.
+- **unfamiliar object**: the ramekin (lh09) is in no shipped domain. Memory holds three expert
+  demonstrations of it (lh09, seeds 500-502), so the on arm can learn it as a new TAMP type; the
+  reference (shipped configuration, no evolution) cannot. The wine bottle (lh07) stays unfamiliar to
+  every arm: the expert fails it too (policies/learned/recipes.py), so memory has nothing to learn
+  from and the tool declines the extension.
 
 The agent's library is TAMP alone (``only_policy="tamp"``): the bad settings are TAMP's, and the
 learned policies, trained in the libero_goal layout, fail the lh layouts (session 1) — rerouting to
@@ -45,6 +47,7 @@ ARMS = ("reference", "off", "on")
 BAD_GRASP = ("tamp.grasp_z_offset.akita_black_bowl", 0.02)
 WITHDRAWN = ("cream_cheese",)
 SUITE = "roboharness_lh"
+VALIDATION_SEEDS = (1000, 1001, 1002, 1003, 1004, 1005)
 
 
 @dataclass(frozen=True)
@@ -76,17 +79,27 @@ def private_home(home: Path) -> Iterator[Path]:
                 os.environ[k] = v
 
 
+DEMO_SEEDS = (500, 501, 502)  # lh layouts for the ramekin demonstrations: not stream, not validation seeds
+
+
 def seed_demonstrations(home: Path, log: Log) -> dict[str, int]:
-    """The memory every arm starts from: expert demonstrations of the cream cheese (libero_goal)."""
+    """The memory every arm starts from: expert demonstrations of the cream cheese (libero_goal, its
+    init states 0-2) and of the ramekin (lh09, DEMO_SEEDS) — demonstrations, as recorded for training."""
     from memory_store import open_default_store
     from memory_store.seed import SeedItem, run_seed_rollouts
 
-    item = SeedItem("libero_goal", "put_the_cream_cheese_in_the_bowl", "pick_place_on", "cream_cheese_1",
-                    "akita_black_bowl_1", "put the cream cheese in the bowl", 300)
+    cheese = SeedItem("libero_goal", "put_the_cream_cheese_in_the_bowl", "pick_place_on", "cream_cheese_1",
+                      "akita_black_bowl_1", "put the cream cheese in the bowl", 300)
+    ramekin = SeedItem(SUITE, "lh09_side_center_bowls", "pick_place_on", "glazed_rim_porcelain_ramekin_1",
+                       "flat_stove_1_cook_region", "put the ramekin on the stove", 300)
     with private_home(home):
         store = open_default_store()
         try:
-            return run_seed_rollouts(store, plan=(item,), init_states=(0, 1, 2), policies=(), log=log)
+            counts = run_seed_rollouts(store, plan=(cheese,), init_states=(0, 1, 2), policies=(), log=log)
+            for seed in DEMO_SEEDS:  # lh tasks have no init-state files: one layout per seed
+                more = run_seed_rollouts(store, plan=(ramekin,), init_states=(None,), policies=(), seed=seed, log=log)
+                counts = {k: counts.get(k, 0) + v for k, v in more.items()}
+            return counts
         finally:
             store.close()
 
@@ -108,12 +121,14 @@ def configure_arm(home: Path, arm: str) -> dict[str, Any]:
         return {"setting": "bad", name: value, "withdrawn": list(WITHDRAWN)}
 
 
-async def _run_arm(arm: str, stream: tuple[StreamEpisode, ...], passes: int, log: Log) -> dict[str, Any]:
+async def _run_arm(arm: str, stream: tuple[StreamEpisode, ...], passes: int, log: Log,
+                   validation_seeds: tuple[int, ...]) -> dict[str, Any]:
     from agent.client import HarnessClient, Trace, connect
     from agent.scripted import AgentConfig, ScriptedAgent
     from server.main import build_mcp
 
-    config = AgentConfig(only_policy="tamp", use_bridge=False, use_evolution=arm == "on", max_steps=300)
+    config = AgentConfig(only_policy="tamp", use_bridge=False, use_evolution=arm == "on", max_steps=300,
+                         validation_seeds=validation_seeds)
     trace = Trace(seed=0, meta={"bench": "evolution stream", "arm": arm, "config": config.__dict__})
     episodes: list[dict[str, Any]] = []
     async with connect("memory", server=build_mcp()) as mcp_client:
@@ -140,11 +155,12 @@ async def _run_arm(arm: str, stream: tuple[StreamEpisode, ...], passes: int, log
     return {"episodes": episodes, "changes": logged["changes"], "declined": list(agent.evolver.declined)}
 
 
-def run_arm(arm: str, home: Path, stream: tuple[StreamEpisode, ...], passes: int, log: Log) -> dict[str, Any]:
+def run_arm(arm: str, home: Path, stream: tuple[StreamEpisode, ...], passes: int, log: Log,
+            validation_seeds: tuple[int, ...]) -> dict[str, Any]:
     """Configure and run one arm in ``home`` (which must hold the seeded memory)."""
     setting = configure_arm(home, arm)
     with private_home(home):
-        out = anyio.run(_run_arm, arm, stream, passes, log)
+        out = anyio.run(_run_arm, arm, stream, passes, log, validation_seeds)
     return {"setting": setting, **out}
 
 
@@ -162,9 +178,11 @@ def summarise_change(c: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_stream(quick: bool = False, arms: tuple[str, ...] = ARMS, passes: int = 3, log: Log = print,
-               keep_dir: Path | None = None) -> dict[str, Any]:
-    """All arms on the same stream and seeds; returns curves, episodes and every proposed update."""
+               keep_dir: Path | None = None, validation_seeds: tuple[int, ...] | None = None) -> dict[str, Any]:
+    """All arms on the same stream and seeds; returns curves, episodes and every proposed update.
+    Validation: 6 paired seeds in the full run (a 6/6 improvement has exact McNemar p = 0.031), 2 in quick."""
     stream = QUICK_STREAM if quick else FULL_STREAM
+    validation_seeds = validation_seeds or (VALIDATION_SEEDS[:2] if quick else VALIDATION_SEEDS)
     root = Path(tempfile.mkdtemp(prefix="rh-evolution-stream-", dir=keep_dir))
     t0 = time.perf_counter()
     try:
@@ -175,7 +193,7 @@ def run_stream(quick: bool = False, arms: tuple[str, ...] = ARMS, passes: int = 
         for arm in arms:
             home = root / arm
             shutil.copytree(base, home)
-            results[arm] = run_arm(arm, home, stream, passes, log)
+            results[arm] = run_arm(arm, home, stream, passes, log, validation_seeds)
     finally:
         if keep_dir is None:
             shutil.rmtree(root, ignore_errors=True)
@@ -189,6 +207,7 @@ def run_stream(quick: bool = False, arms: tuple[str, ...] = ARMS, passes: int = 
             "subtask_success": [round(_subtask_rate(p), 4) for p in by_pass],
         }
     return {"stream": [e.__dict__ for e in stream], "passes": passes, "seeded_memory": seeded,
+            "validation_seeds": list(validation_seeds),
             "curves": curves, "arms": results, "seconds": round(time.perf_counter() - t0, 1)}
 
 
