@@ -44,6 +44,9 @@ class Evolver:
         self.max_steps = max_steps
         self.changes: list[dict[str, Any]] = []
         self.declined: list[dict[str, Any]] = []  # mechanisms considered but not proposable (and why)
+        # grasp adaptation that found no validated improvement in a context is not repeated by this agent:
+        # each try costs paired simulator runs, and the same evidence would lead to the same walk
+        self.exhausted: set[tuple[str, str]] = set()
 
     def _validation(self, suite: str, task: str, policy: str, subtask: dict[str, Any],
                     perturbation: str | None) -> dict[str, Any]:
@@ -98,9 +101,12 @@ class Evolver:
         if not report or not report.get("persistent"):
             return False
         changed = False
-        if any(MISSED_GRASP_MARK in s for s in report.get("suggestions", [])):
+        if (policy, obj_category) not in self.exhausted and any(
+                MISSED_GRASP_MARK in s for s in report.get("suggestions", [])):
             changed = await self._adapt_grasp(suite, task, perturbation, policy, obj_category, subtask,
                                               report["failures_since_success"])
+            if not changed:
+                self.exhausted.add((policy, obj_category))
         if not changed:
             await self._update_metadata(policy, skill, obj_category, report["failures_since_success"])
         return changed

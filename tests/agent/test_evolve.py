@@ -138,3 +138,21 @@ def test_a_bad_call_is_raised_not_swallowed():
     client = ScriptedTools({"adapt_policy": [bad]})
     with pytest.raises(ToolCallError):
         run(client, REFUSED, failures=2, subtask=CC)
+
+
+def test_a_grasp_walk_that_found_nothing_is_not_repeated_by_the_same_agent():
+    ties = [change(i, "kept", 0.0, 0.0) for i in (1, 2, 3)] + [change(4, "rejected", 0.5, 0.0)]
+    client = ScriptedTools({"report_persistent_failure": [persistent(), persistent()], "adapt_policy": ties,
+                            "rollback_change": [change(1, "rolled_back", 0.0, 0.0)],
+                            "update_policy_metadata": [change(5, "kept", 0.0, 0.0, "metadata_update"),
+                                                       change(6, "kept", 0.0, 0.0, "metadata_update")]})
+    _, ev = run(client, MISSED, failures=2)
+    n = len(client.calls)
+
+    async def again() -> bool:
+        return await ev.on_failure(suite="roboharness_lh", task="lh07_stove_bowl_wine", perturbation=None,
+                                   policy="tamp", skill="pick_place_on", obj_category="akita_black_bowl",
+                                   subtask=SUBTASK, result=MISSED, failures=3)
+
+    assert not anyio.run(again)
+    assert client.names()[n:] == ["report_persistent_failure", "update_policy_metadata"]  # no second walk
