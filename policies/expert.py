@@ -89,11 +89,15 @@ class PrivilegedExpert:
 
     def _pick_place(self, ctx: P.MotionContext, st: Subtask, inside: bool) -> P.Motion:
         """Grasp with an object-specific grasp, carry at the safe height, set it on/in the target."""
-        from policies.expert_grasps import escape_shift, grasp_for
+        from dataclasses import replace
+
+        from policies.expert_grasps import carry_height, escape_shift, grasp_for
 
         yield from P.ensure_upright(ctx)
         truth = self._truth()
         grasp = grasp_for(truth, st.obj)
+        carry = replace(self.clearance,
+                        safe_z=carry_height(truth, st.obj, float(grasp.pose.pos[2]), self.clearance.safe_z))
         origin = truth.body_pos(st.obj)
         # How high the object's origin sits above the surface it rests on (kept when placing).
         rest_height = origin[2] - truth.ray_down(origin + [0, 0, 0.005], exclude_body=st.obj)
@@ -114,7 +118,10 @@ class PrivilegedExpert:
         obj_z = surface_z + rest_height + 0.01
         hand = ctx.eef.at([target_xy[0] - offset[0], target_xy[1] - offset[1], obj_z - offset[2]])
         hand = P.Pose(hand.pos, grasp.pose.quat)
-        yield from P.place(ctx, hand, self.clearance)
+        if carry.safe_z > self.clearance.safe_z:
+            ctx.log.append(f"carrying at z {carry.safe_z:.3f}: walls around the start rise above the default")
+            yield from P.lift_to(ctx, carry.safe_z, speed=0.7)
+        yield from P.place(ctx, hand, carry)
         yield from P.lift_to(ctx, max(ctx.eef.pos[2], self.clearance.safe_z - 0.05))
         return True
 

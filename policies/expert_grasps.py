@@ -151,3 +151,21 @@ def escape_shift(truth: SceneTruth, obj: str, grasp: P.Pose, yaw: float) -> np.n
             if c < best[0] - 1e-9:
                 best = (c, d)
     return best[1]
+
+
+def carry_height(truth: SceneTruth, obj: str, grip_z: float, safe_z: float, *, margin: float = 0.025,
+                 ceiling: float = 1.22) -> float:
+    """Transport height for the hand holding ``obj``: ``safe_z``, or higher when the walls around the
+    object's start (an open drawer's sides and front) rise above what the held object would clear.
+
+    Measured in lh06 (bowl taken out of the open top drawer, walls up to z 1.12): carried at the
+    default 1.15 m the bowl's bottom (4 cm below the grip) caught the drawer front and fell out.
+    """
+    lo, hi = truth.object_box(obj)
+    below = max(0.0, grip_z - float(lo[2]))  # how far the held object hangs below the grip site
+    top = 0.0
+    for o_lo, o_hi in _obstacles(truth, obj, float(lo[2])):
+        near = np.all(o_hi[:2] > lo[:2] - 0.06) and np.all(o_lo[:2] < hi[:2] + 0.06)
+        if near:
+            top = max(top, float(o_hi[2]))
+    return float(min(ceiling, max(safe_z, top + below + margin)))

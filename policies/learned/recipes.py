@@ -79,18 +79,20 @@ def lh_articulated_specs(n: int = 10) -> tuple[DemoSpec, ...]:
     )
 
 
-def articulated_specs(n: int = 15, per_drawer: int = 8, per_close: int = 16, n_off: int = 24,
-                      n_lh: int = 10) -> tuple[DemoSpec, ...]:
-    """libero_goal from the default start, then the lh stages.
+# Close demos per drawer level. With 6 per level the clone froze in front of the drawer (1/10 from the
+# default start): closing starts from a spread of drawer states (-0.16..-0.12 m) opening does not have.
+# The middle drawer stays at 6: the expert fails about half its middle closes, each to the 400-step cap
+# (6/12 in session 1), so 16 would cost ~40 min of collection on this machine; the lh05 close demos
+# (top drawer, another placement) add to the skill instead.
+CLOSE_PER_LEVEL = {"top": 16, "middle": 6}
 
-    Closing and turning off get more demos than opening and turning on: with 6 close demos per drawer
-    the clone froze in front of the drawer (1/10), with 15 turn-off demos it drifted off the knob
-    (4/10); both start from a spread of part states (drawer -0.16..-0.12 m, knob 0.8..1.6 rad) that
-    the opening skills do not have, so the same coverage needs more episodes.
-    """
+
+def articulated_specs(n: int = 15, per_drawer: int = 8, n_off: int = 15,
+                      n_lh: int = 10) -> tuple[DemoSpec, ...]:
+    """libero_goal from the default start, then the lh stages."""
     return (
         *(_drawer("open", lv, per_drawer) for lv in DRAWER_LEVELS),
-        *(_drawer("close", lv, per_close) for lv in DRAWER_LEVELS),
+        *(_drawer("close", lv, CLOSE_PER_LEVEL[lv]) for lv in DRAWER_LEVELS),
         DemoSpec(*GOAL_SCENE, Subtask("turn_on", "flat_stove_1"), n),
         DemoSpec(*GOAL_SCENE, Subtask("turn_off", "flat_stove_1"), n_off,
                  (("flat_stove_1_button", *STOVE_ON_RANGE),)),
@@ -115,6 +117,7 @@ LH_PICKPLACE: tuple[tuple[str, Subtask, tuple[tuple[str, float, float], ...]], .
     ("lh03_stack_ramekin", Subtask("pick_place_on", "akita_black_bowl_1", "glazed_rim_porcelain_ramekin_1"), ()),
     ("lh04_microwave_bowls", Subtask("pick_place_on", "white_bowl_1", "akita_black_bowl_1"), ()),
     ("lh05_drawer_ketchup", Subtask("pick_place_on", "ketchup_1", "plate_1"), ()),
+    ("lh06_open_drawer_retrieve", Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), ()),  # out of the drawer
     *(("lh08_tray_collect", Subtask("pick_place_in", obj, LH_TRAY), ())
       for obj in ("cookies_1", "alphabet_soup_1", "cream_cheese_1", "butter_1")),
     ("lh09_side_center_bowls", Subtask("pick_place_on", "glazed_rim_porcelain_ramekin_1",
@@ -124,11 +127,12 @@ LH_PICKPLACE: tuple[tuple[str, Subtask, tuple[tuple[str, float, float], ...]], .
 # start), so there are no demonstrations to clone:
 LH_NO_EXPERT: dict[str, str] = {
     "lh02 frying pan -> stove": "0/2: the pan is wider than the hand and its handle is not grasped",
-    "lh03 cookies -> top of the cabinet": "0/2: the hand stalls carrying the box up to the cabinet lid",
+    "lh03 cookies -> top of the cabinet": "0/2: at lh03's start bowl 1 stands on the cabinet lid (the "
+        "class moves it first) and the expert aims at the lid's centre, so the box lands on the bowl",
     "lh04 black bowl -> microwave top": "0/2: the bowl rests on the microwave but LIBERO's On stays false",
-    "lh06 ramekin -> stove, bowl out of the drawer -> plate, cookies -> top drawer":
+    "lh06 ramekin -> stove, cookies -> top drawer":
         "0/2 each in lh06's layout: objects sampled near x = 0 are at the top-down hand's reach limit "
-        "(the arm stalls tilted above them); the bowl under the cabinet top is dragged but not lifted",
+        "(the arm stalls tilted above them; tipping the hand away from the robot made it worse)",
     "lh07 wine bottle -> rack": "0/2: released above the rack, the bottle does not settle On it",
     "lh10 swaps": "targets are table regions that perception does not report: no input can be built",
 }
@@ -161,7 +165,7 @@ RECIPES: dict[str, Recipe] = {
     "bc_pickplace": Recipe(
         specs=pickplace_specs(),
         tiny_specs=(DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), 1),),
-        train=TrainConfig(steps=3000, chunk=4),
+        train=TrainConfig(steps=5000, chunk=4),  # 15 scenes x subtasks: ~4x the libero_goal-only data
         tiny_train=TrainConfig(steps=60, chunk=4, hidden=64, layers=2),
     ),
 }

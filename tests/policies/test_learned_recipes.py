@@ -45,9 +45,12 @@ def test_each_lh_spec_names_things_of_its_own_class_scene(spec) -> None:  # type
 
 def test_every_lh_spec_is_outside_what_tamp_models() -> None:
     """The learned policy is given the lh work TAMP cannot do: an object outside its set, or a
-    target it has no placement for (inside a drawer or tray, onto another object type)."""
+    target it has no placement for (inside a drawer or tray, onto another object type), or a start
+    it does not model (lh06's bowl lies inside the open drawer: TAMP refused it in the session-1 eval)."""
     for spec in lh_pickplace_specs():
         st = spec.subtask
+        if spec.task == "lh06_open_drawer_retrieve" and st.obj == "akita_black_bowl_1":
+            continue
         obj_known = any(st.obj.startswith(o) for o in TAMP_OBJECTS)
         target_known = st.target is not None and any(st.target.startswith(o) for o in TAMP_OBJECTS) \
             or (st.target or "").endswith(("cook_region", "top_side"))
@@ -84,7 +87,7 @@ def test_the_memory_seed_plan_holds_lh_subtasks_bc_pickplace_was_trained_on() ->
     from memory_store.seed import SEED_PLAN
 
     trained = {(str(s.task), s.subtask.skill, s.subtask.obj, s.subtask.target) for s in lh_pickplace_specs()}
-    lh_items = [i for i in SEED_PLAN if i.suite == LH_SUITE]
+    lh_items = [i for i in SEED_PLAN if i.suite == LH_SUITE and i.skill in PICK_PLACE_SKILLS]
     assert lh_items
     for item in lh_items:
         assert (item.task, item.skill, item.obj, item.target) in trained, item
