@@ -1,21 +1,26 @@
 """Executing a bridge plan in a simulator session, and the handoff trajectory it leaves in memory.
 
-The plan's path is followed as end-effector waypoints with the project's motion primitives (an OSC
-pose servo: ``policies.primitives.move_through``), then the hand is set to the target's gripper
-state.
+Order of the motion, and why:
 
-The target s* is a full robot state, joints included, and the next policy reads its joints (the
-learned policies' first 7 inputs). An end-effector servo alone leaves the arm's redundant
-(null-space) posture wherever the previous policy left it: measured on lh07 after TAMP, the grip site
-reached s* within 1 mm while the 16-d state stayed 0.1–0.19 from memory (ε = 0.15), the joints
-carrying the gap. So while the bridge runs, the OSC controller's null-space posture target is set
-to s*'s joints (robosuite's ``initial_joint``; the torque acts only in the null space of the task,
-so the grip-site motion is unchanged), the pose is held until the joints settle (``settle_steps``,
-``joint_tol``), and the controller's own posture target is put back before the next policy runs.
-Sessions without such a controller get the end-effector servo only. Every action passes the project's safety filter (``policies.safety.SafetyFilter``: finite,
-step size, workspace box, joint-limit guard, e-stop) before it reaches the simulator.
-The executed states become a :class:`memory_store.records.TrajectoryRecord` flagged ``is_bridge``
-so later handoffs can retrieve it (paper §3.2.2, last paragraph).
+1. **Let go** when s* has the hand open and it is closed: never drag what the previous policy held.
+2. **Back out** along the hand's approach axis (``retreat``, grip-site z): the bridge plans in robot-
+   state space with no model of the scene's obstacles, and on lh01 the straight line from the drawer
+   handle pushed the open drawer shut.
+3. **Follow the plan's path** as grip-site waypoints with the project's OSC pose servo
+   (``policies.primitives.move_through``), then set the hand to s*'s state.
+4. **Posture**: s* is a full robot state, joints included, and the next policy reads its joints (the
+   learned policies' first 7 inputs). A grip-site servo alone leaves the arm's redundant (null-space)
+   posture where the previous policy left it: on lh07 after TAMP the grip site reached s* within 1 mm
+   while the 16-d state stayed 0.1–0.19 from memory (ε = 0.15). So during the bridge the OSC
+   controller's null-space posture target is s*'s joints (robosuite's ``initial_joint``; that torque
+   acts only in the task's null space, the hand's motion is unchanged), the pose is held until the
+   joints settle (``settle_steps``, ``joint_tol``), and the controller's own posture target is put
+   back before the next policy runs. Sessions without such a controller get the servo only.
+
+Every action passes the project's safety filter (``policies.safety.SafetyFilter``: finite, step size,
+workspace box, joint-limit guard, e-stop). The executed states become a
+:class:`memory_store.records.TrajectoryRecord` flagged ``is_bridge`` so later handoffs can retrieve
+it (paper §3.2.2, last paragraph).
 """
 
 from __future__ import annotations
@@ -67,9 +72,28 @@ def _waypoints(plan: BridgePlan, n: int) -> list[Any]:
     return [Pose(plan.path[i][_P].copy(), plan.path[i][_R] / np.linalg.norm(plan.path[i][_R])) for i in idx]
 
 
+def _retreat_pose(state: np.ndarray, distance: float) -> Any:
+    """The grip site backed out along its own approach axis (site z) by ``distance``, same orientation.
+
+    The bridge plans in robot-state space and has no model of the scene's obstacles, so a straight
+    line from where the previous policy stopped can sweep through what it was working on: on lh01 the
+    straight move from the drawer handle pushed the open drawer shut. Backing out the way the hand
+    came in (up, for a top-down grasp; away from the handle, for a horizontal one) is what every
+    grasp retreat does, and needs nothing but the hand's own pose.
+    """
+    from scipy.spatial.transform import Rotation
+
+    from policies.primitives import Pose
+
+    quat = np.asarray(state[_R], dtype=float)
+    quat = quat / max(float(np.linalg.norm(quat)), 1e-9)
+    approach = Rotation.from_quat(quat).as_matrix()[:, 2]
+    return Pose(np.asarray(state[_P], dtype=float) - distance * approach, quat)
+
+
 def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_policy: str = "", to_policy: str = "",
                  max_steps: int = 300, pos_tol: float = 0.012, n_waypoints: int = 3, record_images: bool = True,
-                 posture: bool = True, settle_steps: int = 40, joint_tol: float = 0.05,
+                 posture: bool = True, settle_steps: int = 40, joint_tol: float = 0.05, retreat: float = 0.06,
                  progress: Callable[[float, float | None, str | None], None] | None = None,
                  cancelled: Callable[[], bool] | None = None, safety: Any | None = None) -> BridgeExecution:
     """Drive ``session`` (sim.port.SimSession) from its current state to ``plan.target_state``."""
@@ -91,8 +115,13 @@ def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_polic
 
     def motion():  # type: ignore[no-untyped-def]
         waypoints = _waypoints(plan, n_waypoints)
+        if not close and ctx.gripper > 0:  # s* has the hand open: let go first, never drag what is held
+            ctx.log.append("released the hand before moving (the target state has it open)")
+            yield from set_gripper(ctx, close=False)
+        if retreat > 0:
+            waypoints = [_retreat_pose(ctx.obs.robot_state, retreat)] + waypoints
         ok = yield from move_through(ctx, waypoints, final_tol=pos_tol,
-                                     max_steps_each=max(20, max_steps // (n_waypoints + 1)))
+                                     max_steps_each=max(20, max_steps // (len(waypoints) + 1)))
         if (ctx.gripper > 0) != close:
             yield from set_gripper(ctx, close=close)
         if ctrl is not None:  # hold s*'s pose while the null-space torque brings the joints to s*'s

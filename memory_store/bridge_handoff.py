@@ -157,9 +157,10 @@ class PairRunner:
             key = f"handoff-memory:{base + k}"
             if self.store.get_meta(key) is not None:
                 continue
-            _, home = self.setup(base + k)
+            setup, home = self.setup(base + k)
             if home is None:
                 self.store.set_meta(key, "setup_failed")
+                self.log(f"[{self.pair.key}] memory seed {base + k}: setup failed even with the expert ({setup})")
                 continue
             go_home(self.session, home)
             r = run_policy(self.session, self.load(self.pair.second_policy, self.session), self.pair.second,

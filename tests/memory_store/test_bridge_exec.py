@@ -62,3 +62,18 @@ def test_a_session_without_a_posture_controller_gets_the_eef_servo_only() -> Non
         pass
 
     assert _posture_controller(Plain()) is None
+
+
+def test_retreat_backs_out_along_the_hands_approach_axis() -> None:
+    from scipy.spatial.transform import Rotation
+
+    from memory_store.bridge_exec import _retreat_pose
+
+    state = np.zeros(16)
+    state[7:10] = [0.1, 0.0, 1.0]
+    # top-down grasp: site z points down (world -z), so backing out goes straight up
+    state[10:14] = Rotation.from_euler("x", 180, degrees=True).as_quat()
+    np.testing.assert_allclose(_retreat_pose(state, 0.06).pos, [0.1, 0.0, 1.06], atol=1e-9)
+    # a horizontal grasp toward +x (site z along world +x): backing out goes toward -x, same height
+    state[10:14] = Rotation.from_euler("y", 90, degrees=True).as_quat()
+    np.testing.assert_allclose(_retreat_pose(state, 0.06).pos, [0.04, 0.0, 1.0], atol=1e-9)
