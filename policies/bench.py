@@ -115,19 +115,39 @@ def scene_rows(row_fn: Callable[..., list[dict[str, Any]]], quick: bool,
 
 
 def run(quick: bool = False) -> BenchReport:
-    rows, seeds = scene_rows(expert_rows, quick,
-                             log=lambda row: print(json.dumps(row), file=sys.stderr, flush=True))
+    from policies.tamp.lh_rows import LH_CASES, lh_rows, refusal_rows
+
+    def log(row: dict[str, Any]) -> None:
+        print(json.dumps(row), file=sys.stderr, flush=True)
+
+    rows, seeds = scene_rows(expert_rows, quick, log=log)
     single = [r for r in rows if not r["case"].startswith(("bowl_in_open", "wine"))]
+    # TAMP on the roboharness_lh stages in its object set (policies/tamp/lh_rows.py); quick: the
+    # single-stage cases on one placement seed.
+    lh_seeds = range(1 if quick else 10)
+    lh_cases = tuple(c for c in LH_CASES if not (quick and c.prepare))
+    tamp_lh = lh_rows(lh_seeds, lh_cases, log=log)
+    refusals = refusal_rows(lh_seeds)
     figures = {
         "expert_seeds_per_case": len(seeds),
         "expert_success_by_case": {r["case"]: r["success_rate"] for r in rows},
         "expert_mean_success_single_skills": float(np.mean([r["success_rate"] for r in single])),
+        "tamp_lh_seeds_per_case": len(lh_seeds),
+        "tamp_lh_success_by_case": {r["case"]: r["success_rate"] for r in tamp_lh},
+        "tamp_lh_cases_at_or_above_0.8": sum(r["success_rate"] >= 0.8 for r in tamp_lh),
+        "tamp_lh_cases": len(tamp_lh),
+        "tamp_lh_refused_before_acting": sum(r["refused_before_acting"] for r in refusals),
+        "tamp_lh_refusal_trials": sum(r["trials"] for r in refusals),
     }
+    rows = rows + tamp_lh + refusals
     notes = [
         "privileged expert = ground-truth scripted controller used only for demonstrations; not an agent policy",
         f"scene: {SCENE_TASK[0]}/{SCENE_TASK[1]} (all libero_goal tasks share it); seeds = LIBERO initial states "
         f"0..{len(seeds) - 1}",
         "close/turn_off/bowl_in_open_top_drawer start after the expert's own open/turn_on/open; a failed "
         "preparation counts as a failure",
+        "tamp rows: roboharness_lh stages in TAMP's object set, seeds = the class's LIBERO placement seeds; "
+        "earlier in-set stages by TAMP itself, an open drawer written into its joint, the stove knob and the "
+        "popcorn by the privileged expert (scene set-up); a failed set-up counts as a failure",
     ]
     return BenchReport("policies", figures, rows, notes)

@@ -1,0 +1,44 @@
+"""TAMP on the roboharness_lh stages in its object set (policies/tamp/lh_rows.py): the cases name
+only objects TAMP knows and predicates of their classes; in the simulator (slow) it solves a
+stage of each kind on one placement seed and refuses the out-of-set stages before acting."""
+
+from __future__ import annotations
+
+import pytest
+
+from policies.tamp.knowledge import default_object_table
+from policies.tamp.lh_rows import LH_CASES, LH_REFUSALS, lh_rows, refusal_rows
+from sim.lh_suite import lh_tasks
+
+
+def test_every_lh_case_moves_only_objects_of_the_tamp_set() -> None:
+    table = default_object_table()
+    for case in LH_CASES:
+        for st in case.subtasks:
+            assert table.object_type(st.obj) is not None, (case.name, st.obj)
+
+
+def test_every_lh_case_is_measured_on_its_class_and_checks_its_stages() -> None:
+    classes = {t.name: t for t in lh_tasks()}
+    for case in LH_CASES + LH_REFUSALS:
+        task = classes[case.task]
+        goal = {p for stage in task.stages for p in stage}
+        assert set(case.stage_predicates) <= goal, case.name
+    # the two-bowl plate stage is judged by the class's own plate-area predicates, not by the stack
+    lh01 = next(c for c in LH_CASES if c.name.startswith("lh01_s3"))
+    assert "(On akita_black_bowl_1 kitchen_table_plate_area)" in lh01.stage_predicates
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["lh06_s2_bowl_from_open_drawer_to_plate", "lh03_s2_bowl_from_stove_to_plate",
+                                  "lh09_s1_side_bowl_on_cabinet"])
+def test_tamp_solves_an_lh_stage_on_one_placement(name: str) -> None:
+    case = next(c for c in LH_CASES if c.name == name)
+    row = lh_rows(range(1), (case,))[0]
+    assert row["successes"] == 1, row
+
+
+@pytest.mark.slow
+def test_tamp_refuses_the_out_of_set_lh_stages_before_acting() -> None:
+    rows = refusal_rows(range(1))
+    assert all(r["refused_before_acting"] == 1 for r in rows), [r for r in rows if not r["refused_before_acting"]]
