@@ -45,9 +45,10 @@ def test_posture_control_brings_the_joints_to_the_target_not_only_the_hand(sessi
     snap = SessionSnapshot.take(session)
     saved = np.array(_posture_controller(session).initial_joint, copy=True)
 
-    eef_only = execute_plan(session, plan, instruction="turn on the stove", record_images=False, posture=False)
+    eef_only = execute_plan(session, plan, instruction="turn on the stove", record_images=False, posture=False,
+                            retreat=0.0)
     snap.restore(session)
-    full = execute_plan(session, plan, instruction="turn on the stove", record_images=False, posture=True)
+    full = execute_plan(session, plan, instruction="turn on the stove", record_images=False, posture=True, retreat=0.0)
 
     assert eef_only.position_error < 0.02 and full.position_error < 0.02  # the hand gets there either way
     assert full.posture_controlled and not eef_only.posture_controlled
