@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from core.errors import NoAdmissibleTarget, UnknownPolicy, UnknownSession
+from core.params import ParamStore
 from memory_store.bridge_synthetic import make_bank
 from memory_store.records import NodeRecord, TrajectoryRecord
 from tools.context import ToolContext
-from core.params import ParamStore
 
 INSTR = "put the cube on the plate"
 
