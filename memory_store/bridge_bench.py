@@ -11,7 +11,9 @@
    gain over the anchors, how often it is ≥ 0 (forward progress), its distance to the *whole*
    demonstration set, motion cost, and the rank correlation of f_score with true phase on held-out
    trajectories.
-3. The handoff benchmark in real LIBERO sessions (full run only): :func:`handoff_benchmark`.
+3. The handoff benchmark in real LIBERO sessions on the roboharness_lh pairs (full run only, or alone
+   as ``roboharness bench handoff [--quick]``; sharded and resumable with
+   ``python -m memory_store.bridge_handoff --pairs lh07 --seeds 20``): :func:`handoff_benchmark`.
 """
 
 from __future__ import annotations
