@@ -38,6 +38,9 @@ import numpy as np
 from core.bench import BenchReport
 
 SEVERITY = 0.5
+# Full mode only: the two pairs this benchmark once missed, at milder severities, to show where
+# detection fades (reported, not part of the 0.9 target, which is set at SEVERITY).
+SWEEP = {"lighting": (0.1, 0.25), "camera": (0.1, 0.25)}
 TASK = ("libero_goal", "put_the_bowl_on_the_plate")
 OUT_OF_COMPETENCE = (
     "fold the towel in half", "pour the water into the glass", "wipe the table with the sponge",
@@ -134,8 +137,12 @@ def _sim_rows(quick: bool) -> tuple[list[dict[str, Any]], dict[str, Any]]:
         anchors = [AnchorWindow(f"start{i}", f"start{i}", s[None], 0) for i, s in enumerate(bank_states)]
         region = build_distribution(anchors, BridgeConfig(l=0, estimator="knn"))
         signals: dict[str, dict[str, list[float]]] = {}
-        for cond in ("nominal", "sensor_noise", "lighting", "camera", "background", "robot_init"):
-            pert = None if cond == "nominal" else Perturbation(cond, SEVERITY)
+        conditions = [(c, c, SEVERITY) for c in ("nominal", "sensor_noise", "lighting", "camera", "background",
+                                                  "robot_init")]
+        if not quick:
+            conditions += [(f"{c}@{sev}", c, sev) for c, sevs in SWEEP.items() for sev in sevs]
+        for cond, category, severity in conditions:
+            pert = None if cond == "nominal" else Perturbation(category, severity)
             sig: dict[str, list[float]] = {k: [] for k in ("quality", "quality_abs", "visual", "visual_cnn",
                                                            "pose", "state", "quality_moving", "visual_moving")}
             for init in range(n):
@@ -168,14 +175,21 @@ def _sim_rows(quick: bool) -> tuple[list[dict[str, Any]], dict[str, Any]]:
              ("input_quality[absolute only, ablation]", "quality_abs", "lighting"),
              ("visual_context[CNN only, ablation]", "visual_cnn", "camera"),
              ("visual_context[CNN only, ablation]", "visual_cnn", "background")]
+    if not quick:
+        pairs += [(f"{check}[severity sweep]", key, f"{c}@{sev}") for c, sevs in SWEEP.items() for sev in sevs
+                  for check, key in (("input_quality", "quality"), ("visual_context", "visual"),
+                                     ("input_quality[absolute only, ablation]", "quality_abs"),
+                                     ("visual_context[CNN only, ablation]", "visual_cnn"))
+                  if (c == "lighting") == key.startswith("quality")]
     rows = []
     for check, key, cond in pairs:
         nom, per = signals["nominal"][key], signals[cond][key]
-        rows.append({"check": check, "perturbation": f"{cond}@{SEVERITY}", "n_nominal": len(nom),
-                     "n_perturbed": len(per), "auroc": auroc(nom, per),
+        rows.append({"check": check, "perturbation": cond if "@" in cond else f"{cond}@{SEVERITY}",
+                     "n_nominal": len(nom), "n_perturbed": len(per), "auroc": auroc(nom, per),
                      "nominal_mean": float(np.mean(nom)), "perturbed_mean": float(np.mean(per)),
                      "nominal_max": float(np.max(nom)), "perturbed_min": float(np.min(per))})
-        if key.split("_")[0] in flags and key.split("_")[-1] not in ("abs", "cnn"):  # the verdict at the default threshold: flagged = 'poor' / 'unfamiliar'
+        # The tool's verdict at the default threshold (flagged = 'poor' / 'unfamiliar'); not for ablations.
+        if key.split("_")[0] in flags and key.split("_")[-1] not in ("abs", "cnn"):
             flag = flags[key.split("_")[0]]
             rows[-1] |= {"verdict_threshold": 1.0 - flag,
                          "nominal_flagged": float(np.mean(np.asarray(nom) > flag)),
@@ -219,13 +233,14 @@ def run(quick: bool = False) -> BenchReport:
     rows, meta = _sim_rows(quick)
     rows += _semantic_rows()
     below = [f"{r['check']} vs {r['perturbation']}: {r['auroc']:.3f}" for r in rows
-             if r["auroc"] < 0.9 and "ablation" not in r["check"]]
+             if r["auroc"] < 0.9 and "[" not in r["check"]]
     notes = [f"Scene {TASK[0]}/{TASK[1]}, severity {SEVERITY}; nominal = LIBERO init states 0..n-1, "
              "reference (bank / region) = other nominal init states.",
              f"[arm moving] rows: frames after {MOTION_STEPS} smoothed random arm actions (same actions per "
              "init state in every condition); reference = the bank's first and moving frames.",
              "[ablation] rows: the checks as they were before the reference / layout parts "
              "(absolute metrics only; scene-CNN cosine only).",
+             f"[severity sweep] rows (full mode): {SWEEP} — milder perturbations, outside the target.",
              "verdict_threshold / *_flagged: the tool's verdict at the ParamStore default threshold "
              "(flagged = 'poor' or 'unfamiliar').",
              "Scene-description accuracy on roboharness_lh referring expressions: NOT run (suite not available "
