@@ -61,10 +61,10 @@ def _per_skill_episodes(specs: tuple[DemoSpec, ...], per_skill: int) -> dict[str
             for s in specs}
 
 
-def in_distribution(name: str, per_skill: int = 10) -> list[EvalCase]:
-    """Each trained spec (one the shipped weights have demos of) from the default start, on held-out
-    initial layouts of its scene."""
-    specs = trained_specs(name)
+def in_distribution(name: str, per_skill: int = 10, suite: str | None = None) -> list[EvalCase]:
+    """Each trained spec (one the shipped weights have demos of) from its start, on held-out initial
+    layouts of its scene; ``suite`` keeps only that suite's specs (and shares ``per_skill`` among them)."""
+    specs = tuple(s for s in trained_specs(name) if suite is None or s.suite == suite)
     n = _per_skill_episodes(specs, per_skill)
     return [EvalCase(_retarget(s), label="in_distribution", n=n[s.key]) for s in specs]
 
@@ -102,11 +102,13 @@ def perturbed_starts(name: str, n: int = 5) -> list[EvalCase]:
     return out
 
 
-def cases_for(name: str, quick: bool = False) -> list[EvalCase]:
+def cases_for(name: str, quick: bool = False, suite: str | None = None, per_skill: int = 10) -> list[EvalCase]:
     """In-distribution cases, then out-of-distribution ones and perturbed starts (quick: 2 cases)."""
     if quick:
         return [EvalCase(c.spec, c.condition, c.severity, c.label, n=2) for c in in_distribution(name)[:2]]
-    return in_distribution(name) + out_of_distribution(name) + perturbed_starts(name)
+    if suite is not None:  # one suite's trained specs only (e.g. to measure two suites in parallel)
+        return in_distribution(name, per_skill, suite)
+    return in_distribution(name, per_skill) + out_of_distribution(name) + perturbed_starts(name)
 
 
 def bench_rows(quick: bool = False, policies: tuple[str, ...] = LEARNED_POLICIES,
@@ -138,14 +140,23 @@ def shipped_rows(policies: tuple[str, ...] = LEARNED_POLICIES) -> list[dict[str,
 
 
 def store_row(name: str, row: dict[str, Any], seed: int) -> None:
-    """Add (or replace) one measured row in policies/weights/NAME.eval.json."""
+    """Add (or replace) one measured row in policies/weights/NAME.eval.json (under a file lock, so two
+    measuring processes can share the file)."""
+    import fcntl
+
     path = eval_path(name)
     key = (row["skill"], row["object"], row.get("target"), row["scene"], row["condition"])
-    doc = json.loads(path.read_text()) if path.exists() else {}
-    keep = [r for r in doc.get("rows", [])
-            if (r["skill"], r["object"], r.get("target"), r["scene"], r["condition"]) != key]
-    doc.update({"policy": name, "seed": seed, "rows": keep + [row]})  # other keys (notes) are kept
-    path.write_text(json.dumps(doc, indent=1))
+    from core.paths import data_home
+
+    lock_path = data_home() / f"{name}.eval.lock"
+    lock_path.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock_path, "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        doc = json.loads(path.read_text()) if path.exists() else {}
+        keep = [r for r in doc.get("rows", [])
+                if (r["skill"], r["object"], r.get("target"), r["scene"], r["condition"]) != key]
+        doc.update({"policy": name, "seed": seed, "rows": keep + [row]})  # other keys (notes) are kept
+        path.write_text(json.dumps(doc, indent=1))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -157,9 +168,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", choices=("in", "ood", "perturbed"), default=None)
     ap.add_argument("--store", action="store_true", help="write policies/weights/NAME.eval.json")
     ap.add_argument("--max-steps", type=int, default=None, help="step budget (default: the policy's horizon)")
+    ap.add_argument("--suite", default=None, help="only the trained specs of this suite (in-distribution)")
+    ap.add_argument("--per-skill", type=int, default=10, help="in-distribution episodes per skill")
     args = ap.parse_args(argv)
     for name in tuple(args.policy or LEARNED_POLICIES):
-        cases = cases_for(name, args.quick)
+        cases = cases_for(name, args.quick, args.suite, args.per_skill)
         if args.only:
             want = {"in": {"in_distribution"},
                     "ood": {"unseen_scene", "unseen_object", "unseen_skill", "unseen_part"},

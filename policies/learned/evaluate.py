@@ -8,7 +8,8 @@ so in-distribution figures are on held-out layouts of the trained scenes.
 Start conditions:
 * ``default`` — LIBERO's default robot configuration (what the demos had);
 * ``robot_init`` — the session's robot-initialisation perturbation (joint offsets) at a severity;
-* any other perturbation category of ``sim.types.PERTURBATION_CATEGORIES`` likewise.
+* any other perturbation category of ``sim.types.PERTURBATION_CATEGORIES`` likewise;
+* ``+arm_start`` appended when the spec first moves the arm near the part (``DemoSpec.arm_start``).
 """
 
 from __future__ import annotations
@@ -88,7 +89,9 @@ def evaluate_cases(policy_factory: Callable[[], Any], cases: Sequence[EvalCase],
                     "object": case.spec.subtask.obj,
                     "target": case.spec.subtask.target,
                     "scene": f"{suite}/{task_name}",
-                    "condition": condition if condition == "default" else f"{condition}@{severity:g}",
+                    # a spec whose arm is first moved near the part (DemoSpec.arm_start) is its own condition
+                    "condition": (condition if condition == "default" else f"{condition}@{severity:g}")
+                    + ("+arm_start" if case.spec.arm_start else ""),
                     "distribution": case.label,
                     "episodes": n_case,
                     "successes": succ,

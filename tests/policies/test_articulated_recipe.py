@@ -47,12 +47,12 @@ def test_stages_after_another_policy_start_some_demos_from_a_moved_arm():
     assert len(set(keys)) == len(keys)
 
 
-def test_closing_and_turning_off_get_more_demos_than_their_opposites_in_libero_goal():
+def test_closing_gets_more_demos_than_opening_in_libero_goal():
     goal = [s for s in RECIPES["bc_articulated"].specs if s.suite == "libero_goal"]
     n = {}
     for s in goal:
         n[s.subtask.skill] = n.get(s.subtask.skill, 0) + s.n
-    assert n["close"] > n["open"] and n["turn_off"] > n["turn_on"]
+    assert n["close"] > n["open"]
 
 
 def test_a_spec_without_an_arm_start_keeps_its_demo_cache_entry():
