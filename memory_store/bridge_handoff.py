@@ -113,6 +113,16 @@ class PairRunner:
         self.session.close()
         self.store.close()
 
+    def check_weights(self) -> None:
+        """Policies load their weight files at every run: if a file changed since this run began (a
+        retraining landed), later seeds would measure other weights under this run's name. Stop."""
+        now = weights_fingerprint([s.policy for s in self.pair.setup] + [self.pair.second_policy])
+        if now != self.weights:
+            from core.errors import InvalidState
+
+            raise InvalidState(f"weights changed during the run ({self.weights} -> {now}); results so far are in "
+                               f"{self.jsonl}; rerun to start a run for the new weights")
+
     # ---- A: the setup steps, with the expert redoing a failed step -------------------------------
     def _run(self, policy: str, step: SetupStep, **kw: Any) -> Any:
         from policies.runner import run_policy
@@ -157,6 +167,7 @@ class PairRunner:
             key = f"handoff-memory:{base + k}"
             if self.store.get_meta(key) is not None:
                 continue
+            self.check_weights()
             setup, home = self.setup(base + k)
             if home is None:
                 self.store.set_meta(key, "setup_failed")
@@ -196,7 +207,9 @@ class PairRunner:
         for seed in seeds:
             if seed in done:
                 continue
+            self.check_weights()
             rec = self.evaluate_seed(seed, conditions)
+            self.check_weights()  # a file that changed during this seed: the record is not kept
             with self.jsonl.open("a") as fh:
                 fh.write(json.dumps(rec, default=float) + "\n")
             outcome = {c: v["success"] for c, v in rec.get("conditions", {}).items()}

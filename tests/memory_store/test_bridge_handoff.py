@@ -92,3 +92,15 @@ def test_snapshot_restore_replays_the_same_physics() -> None:
             np.testing.assert_allclose(second.perception[name].position, pose.position, atol=1e-9)
     finally:
         session.close()
+
+
+def test_weights_fingerprint_changes_when_a_weight_file_changes(tmp_path, monkeypatch) -> None:
+    import core.paths
+    from memory_store.bridge_handoff import weights_fingerprint
+
+    monkeypatch.setattr(core.paths, "WEIGHTS_DIR", tmp_path)
+    (tmp_path / "bc_articulated.pt").write_bytes(b"one")
+    before = weights_fingerprint(["tamp", "bc_articulated"])
+    assert weights_fingerprint(["bc_articulated", "tamp", "tamp"]) == before  # order and repeats do not matter
+    (tmp_path / "bc_articulated.pt").write_bytes(b"two")
+    assert weights_fingerprint(["tamp", "bc_articulated"]) != before
