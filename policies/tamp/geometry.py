@@ -121,10 +121,12 @@ def clearance_report(grasp: P.Pose, obstacles: Iterable[Obstacle], hand: HandMod
     return float(gap), what
 
 
-def reachable(pos: np.ndarray, hand: HandModel) -> bool:
-    """Whether a top-down hand pose is inside the arm's comfortable reach (FACTS: beyond x ~ 0.06
-    with the hand vertical, joint 4 hits its limit and the controller stalls)."""
-    return bool(hand.reach_x[0] <= pos[0] <= hand.reach_x[1] and abs(pos[1]) <= hand.reach_y)
+def reachable(pos: np.ndarray, hand: HandModel, far: bool = False) -> bool:
+    """Whether a top-down hand pose is inside the arm's comfortable reach, or (``far``) inside what
+    it can still reach at all (FACTS: beyond x ~ 0.06 with the hand vertical, joint 4 hits its limit
+    and the controller stalls)."""
+    hi = hand.reach_x_far if far else hand.reach_x[1]
+    return bool(hand.reach_x[0] <= pos[0] <= hi and abs(pos[1]) <= hand.reach_y)
 
 
 def wrist_turn(joint_pos: np.ndarray, current: P.Pose, yaw: float, margin: float = 0.5) -> float:

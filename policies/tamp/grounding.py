@@ -75,7 +75,7 @@ class PlaceQuery:
 
 
 def place_hand_gap(grasp: P.Pose, position: np.ndarray, query: PlaceQuery,
-                   hand: HandModel) -> tuple[bool, float, np.ndarray]:
+                   hand: HandModel, far: bool = False) -> tuple[bool, float, np.ndarray]:
     """For a grasp of an object at ``position``: (reachable, clearance, object xy) of the best
     place candidate, keeping the hand's offset from the object's origin while carrying."""
     grip_minus_obj = np.asarray(grasp.pos, float) - np.asarray(position, float)
@@ -83,7 +83,7 @@ def place_hand_gap(grasp: P.Pose, position: np.ndarray, query: PlaceQuery,
     for xy in query.candidates:
         at = np.array([xy[0], xy[1], query.z]) + grip_minus_obj
         pose = P.Pose(at, grasp.quat)
-        score = (reachable(at, hand), hand_clearance(pose, query.obstacles, hand))
+        score = (reachable(at, hand, far), hand_clearance(pose, query.obstacles, hand))
         if best is None or score > best[0]:
             best = (score, np.asarray(xy, float))
     assert best is not None
@@ -99,19 +99,20 @@ def choose_grasp(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray,
     Returns (pose, clearance)."""
     turns = otype.grasp.turns if otype.grasp.turns else (0.0,)
     best: tuple[tuple[bool, float], P.Pose, float] | None = None
-    for turn in turns:
-        pose = grasp_pose(otype, position, quat_xyzw, turn)
-        gap = hand_clearance(pose, obstacles, hand)
-        reach = reachable(pose.pos, hand)
-        if place is not None:
-            place_reach, place_gap, _ = place_hand_gap(pose, position, place, hand)
-            reach = reach and place_reach
-            gap = min(gap, place_gap)
-        if reach and gap >= hand.min_gap:
-            return pose, gap
-        score = (reach, gap)
-        if best is None or score > best[0]:
-            best = (score, pose, gap)
+    for far in (False, True):  # within comfortable reach first; out to the far limit only if none fits
+        for turn in turns:
+            pose = grasp_pose(otype, position, quat_xyzw, turn)
+            gap = hand_clearance(pose, obstacles, hand)
+            reach = reachable(pose.pos, hand, far)
+            if place is not None:
+                place_reach, place_gap, _ = place_hand_gap(pose, position, place, hand, far)
+                reach = reach and place_reach
+                gap = min(gap, place_gap)
+            if reach and gap >= hand.min_gap:
+                return pose, gap
+            score = (reach, gap)  # among misses: the reachable one with the most room
+            if best is None or score > best[0]:
+                best = (score, pose, gap)
     assert best is not None
     return best[1], best[2]
 

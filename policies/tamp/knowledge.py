@@ -91,6 +91,9 @@ class HandModel(BaseModel):
     unknown_height: float = Field(0.30, gt=0.0, description="assumed height of objects outside the set, m")
     reach_x: tuple[float, float] = Field((-0.40, 0.05), description="world-x range of comfortable top-down reach, m")
     reach_y: float = Field(0.35, gt=0.0, description="|world y| limit of comfortable reach, m")
+    reach_x_far: float = Field(
+        0.06, description="world-x limit the arm still reaches (joint 4 stalls beyond): grasps out to here "
+                          "are tried only when none within the comfortable reach is collision-free, m")
     drawer_wall: float = Field(0.055, gt=0.0, description="an open drawer's wall top above its region centre, m")
     drawer_wall_thickness: float = Field(0.008, gt=0.0, description="an open drawer's side and back walls, m")
     drawer_front_depth: float = Field(0.045, gt=0.0, description="an open drawer's front wall and handle, m")
