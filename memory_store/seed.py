@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from core.paths import data_home
 from memory_store.records import TrajectoryRecord, load_recording
 
@@ -32,14 +34,31 @@ class SeedItem:
     target: str | None
     instruction: str
     max_steps: int
+    # joint -> (low, high) written after each reset (e.g. a drawer open for a put-in demo)
+    set_joints: tuple[tuple[str, float, float], ...] = ()
+    # only these of the seed policies (None: all); the expert runs regardless
+    policies: tuple[str, ...] | None = None
 
 
+# roboharness_lh pick-and-place outside TAMP's object set, where bc_pickplace has lh demonstrations
+# (policies/learned/recipes.py LH_PICKPLACE): the expert's demo and bc_pickplace's rollout of each, so
+# retrieval, the statistics and the Memory Bridge know these scenes. lh scenes have no fixed initial
+# states: the layouts are drawn by seed (seed + k for the k-th of the initial-state slots).
+_LH_PICKPLACE_SEED: tuple[tuple[str, str, str, bool | None, str], ...] = (
+    ("lh08_tray_collect", "cookies_1", "wooden_tray_1_contain_region", True, "put the cookies in the tray"),
+    ("lh02_pan_stove", "butter_1", "chefmate_8_frypan_1", None, "put the butter on the frying pan"),
+    ("lh09_side_center_bowls", "glazed_rim_porcelain_ramekin_1", "flat_stove_1_cook_region", None,
+     "put the ramekin on the stove"),
+)
 SEED_PLAN: tuple[SeedItem, ...] = (
     SeedItem("libero_goal", "put_the_bowl_on_the_plate", "pick_place_on", "akita_black_bowl_1", "plate_1",
              "put the bowl on the plate", 300),
     SeedItem("libero_goal", "open_the_middle_drawer_of_the_cabinet", "open", "wooden_cabinet_1_middle_region", None,
              "open the middle drawer of the cabinet", 300),
     SeedItem("libero_goal", "turn_on_the_stove", "turn_on", "flat_stove_1", None, "turn on the stove", 400),
+    *(SeedItem("roboharness_lh", task, "pick_place_on" if inside is None else "pick_place_in", obj, target,
+               instruction, 300, policies=("bc_pickplace",))
+      for task, obj, target, inside, instruction in _LH_PICKPLACE_SEED),
 )
 # Local policies tried on every seed subtask (those not registered are skipped; remote ones such as
 # pi05_libero need a running policy server and are left out).
@@ -91,16 +110,24 @@ def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_
         task = get_task(item.suite, item.task)
         subtask = Subtask(item.skill, item.obj, item.target, item.instruction)
         t0 = time.monotonic()
-        session = create_session(task, seed=seed, init_state=init_states[0])
+        fixed = task.suite != "roboharness_lh"  # lh layouts are drawn by seed, not stored states
+        session = create_session(task, seed=seed, init_state=init_states[0] if fixed else None)
+        item_policies = [p for p in wanted if item.policies is None or p in item.policies]
         try:
             for k, init in enumerate(init_states):
-                names = (["privileged_expert"] if include_expert else []) + wanted
+                names = (["privileged_expert"] if include_expert else []) + item_policies
                 for name in names:
                     done_key = f"seed-rollout:{item.suite}/{item.task}:{init}:{name}:{seed}"
+                    if not fixed:  # several subtasks of one lh class may be seeded: name the subtask
+                        done_key += f":{item.skill}:{item.obj}"
                     if store.get_meta(done_key) is not None:
                         counts["already_done"] += 1
                         continue
-                    session.reset(seed=seed + k, init_state=init)
+                    session.reset(seed=seed + k, init_state=init if fixed else None)
+                    if item.set_joints:
+                        from policies.learned.dataset import set_joints
+
+                        set_joints(session, item.set_joints, np.random.default_rng([seed, k]))
                     policy = PrivilegedExpert(session) if name == "privileged_expert" else load_policy(name)
                     rollout = run_policy(session, policy, subtask, item.max_steps, record_images_every=image_every)
                     if rollout.failure_reason == "out_of_competence" or rollout.trajectory is None:
