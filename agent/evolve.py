@@ -83,11 +83,15 @@ class Evolver:
 
     async def on_failure(self, *, suite: str, task: str, perturbation: str | None, policy: str, skill: str,
                          obj_category: str, subtask: dict[str, Any], result: dict[str, Any],
-                         failures: int) -> bool:
+                         failures: int, policy_type: str = "tamp") -> bool:
         """Called after a failed run. Returns True when a behavioural update is now in force (kept after
-        validation), i.e. another attempt is worth making."""
+        validation), i.e. another attempt is worth making. Grasp adaptation and domain extension act on a
+        planner's model (the card's ``type: tamp``); a learned policy's persistent failure revises its card."""
+        planner = policy_type == "tamp"
         refused = result.get("failure_reason") == "out_of_competence" and not result.get("steps")
         if refused:
+            if not planner:
+                return False
             if UNKNOWN_TYPE_MARK not in str(result.get("message", "")) or failures < self.threshold:
                 return False  # a refusal for another reason, or not yet persistent
             return await self._extend_domain(suite, task, perturbation, policy, obj_category, subtask, failures)
@@ -101,7 +105,7 @@ class Evolver:
         if not report or not report.get("persistent"):
             return False
         changed = False
-        if (policy, obj_category) not in self.exhausted and any(
+        if planner and (policy, obj_category) not in self.exhausted and any(
                 MISSED_GRASP_MARK in s for s in report.get("suggestions", [])):
             changed = await self._adapt_grasp(suite, task, perturbation, policy, obj_category, subtask,
                                               report["failures_since_success"])

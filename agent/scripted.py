@@ -223,7 +223,9 @@ class ScriptedAgent:
         subtask = {"skill": skill, "obj": obj, "target": target, "instruction": text}
         changed = await self.evolver.on_failure(suite=self.suite, task=self.task, perturbation=self.perturbation,
                                                 policy=policy, skill=skill, obj_category=category_of(obj),
-                                                subtask=subtask, result=result, failures=failures)
+                                                subtask=subtask, result=result, failures=failures,
+                                                policy_type=next((p.type for p in self.policies if p.name == policy),
+                                                                 ""))
         if len(self.evolver.changes) > n_before:
             card = await self.c.call("get_policy_card", {"name": policy}, note="re-read the revised card")
             self.policies = [policy_info_from_card(card) if p.name == policy else p for p in self.policies]

@@ -56,15 +56,15 @@ def persistent(yes: bool = True, missed: bool = True) -> dict[str, Any]:
             "suggestions": sugg + ["tune a parameter by direction"]}
 
 
-def run(client: ScriptedTools, result: dict[str, Any], failures: int, subtask: dict[str, Any] = SUBTASK) -> tuple[
-        bool, Evolver]:
+def run(client: ScriptedTools, result: dict[str, Any], failures: int, subtask: dict[str, Any] = SUBTASK,
+        policy: str = "tamp", policy_type: str = "tamp") -> tuple[bool, Evolver]:
     ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(1000, 1001),
                  grasp_steps=3, max_steps=300)
 
     async def main() -> bool:
         return await ev.on_failure(suite="roboharness_lh", task="lh07_stove_bowl_wine", perturbation=None,
-                                   policy="tamp", skill="pick_place_on", obj_category=subtask["obj"][:-2],
-                                   subtask=subtask, result=result, failures=failures)
+                                   policy=policy, skill="pick_place_on", obj_category=subtask["obj"][:-2],
+                                   subtask=subtask, result=result, failures=failures, policy_type=policy_type)
 
     return anyio.run(main), ev
 
@@ -156,3 +156,16 @@ def test_a_grasp_walk_that_found_nothing_is_not_repeated_by_the_same_agent():
 
     assert not anyio.run(again)
     assert client.names()[n:] == ["report_persistent_failure", "update_policy_metadata"]  # no second walk
+
+
+def test_a_learned_policy_that_keeps_missing_gets_a_card_update_not_a_planner_adaptation():
+    client = ScriptedTools({"report_persistent_failure": [persistent()],
+                            "update_policy_metadata": [change(1, "kept", 0.0, 0.0, "metadata_update")]})
+    changed, ev = run(client, MISSED, failures=2, policy="bc_articulated", policy_type="learned")
+    assert not changed and client.names() == ["report_persistent_failure", "update_policy_metadata"]
+
+
+def test_a_learned_policy_refusing_an_unknown_object_proposes_no_domain_extension():
+    client = ScriptedTools({})
+    changed, _ = run(client, REFUSED, failures=3, subtask=CC, policy="bc_pickplace", policy_type="learned")
+    assert not changed and client.calls == []
