@@ -60,8 +60,8 @@ def sample_candidates(dist: SpatialDistribution, n: int, scale: float, rng: np.r
     """S_ret itself plus ``n`` Gaussian perturbations of random S_ret states.
 
     Per-component σ = scale·ε/√d, so a perturbation's expected norm is about scale·ε: most samples stay
-    inside R_conf and explore it. Quaternions are renormalized and finger positions kept physical.
-    With a calibrated arm model (``dist.kinematics``) only the joints and fingers are perturbed and
+    inside R_conf and explore it. Quaternions are renormalized; the fingers keep the base state's opening.
+    With a calibrated arm model (``dist.kinematics``) only the joints are perturbed and
     the grip-site pose is recomputed from the joints, so every candidate is a state the robot can be
     in — independent perturbations of q and of the pose describe no robot, and the executed state
     then misses the claimed support distance (see ``memory_store.bridge_kinematics``).
@@ -69,6 +69,12 @@ def sample_candidates(dist: SpatialDistribution, n: int, scale: float, rng: np.r
     d = dist.states.shape[1]
     base = dist.states[rng.integers(0, len(dist.states), size=n)]
     noise = rng.normal(size=(n, d)) * (scale * dist.epsilon / np.sqrt(d))
+    if d >= _G.stop:
+        # The hand keeps its memory state's opening. Perturbed fingers made targets the robot's hand
+        # was never in (one finger at 0, the other open), the ranking model read a closing hand as
+        # progress, and the bridge then closed the hand on nothing before the next policy started
+        # (lh07 and lh01 with the retrained policies, measured: B failed from those targets).
+        noise[:, _G] = 0.0
     if dist.kinematics is not None:
         noise[:, _P] = 0.0
         noise[:, _R] = 0.0
@@ -78,9 +84,6 @@ def sample_candidates(dist: SpatialDistribution, n: int, scale: float, rng: np.r
     elif d >= _R.stop:
         q = noisy[:, _R]
         noisy[:, _R] = q / np.maximum(np.linalg.norm(q, axis=1, keepdims=True), 1e-9)
-    if d >= _G.stop:
-        g = noisy[:, _G]  # finger joints are signed; keep each within its physical travel
-        noisy[:, _G] = np.sign(base[:, _G]) * np.clip(np.abs(g), 0.0, 0.04)
     return np.concatenate([dist.states, noisy])
 
 

@@ -82,3 +82,12 @@ def test_quaternion_follows_the_distributions_hemisphere(seed: int) -> None:
     ref = -states[0, 10:14]
     out = TRUE.complete(states, ref)
     assert np.all(out[:, 10:14] @ ref >= 0)
+
+
+def test_candidates_keep_a_memory_states_hand_opening() -> None:
+    rng = np.random.default_rng(4)
+    for kinematic in (True, False):
+        dist = build_distribution(_trajectory_anchors(rng), BridgeConfig(kinematic_candidates=kinematic))
+        cands = sample_candidates(dist, 256, 1.0, np.random.default_rng(5))
+        memory_hands = {tuple(np.round(s[14:16], 9)) for s in dist.states}
+        assert {tuple(np.round(c[14:16], 9)) for c in cands} <= memory_hands  # never a hand memory has not had
