@@ -138,7 +138,9 @@ class PrivilegedExpert:
                 # Push on the drawer front at handle height, from outside, back to its closed place.
                 contact = handle.at(art.handle_pos - art.open_dir * 0.005)
                 closed_travel = art.closed_travel + 0.02
-                ok = yield from P.push_from(ctx, contact, -art.open_dir, closed_travel)
+                # Arrive 8 cm over the start point: at 3 cm the clone, a centimetre low, caught the open
+                # drawer's side wall on the way in (libero_goal close: 0/10 with 22 demos).
+                ok = yield from P.push_from(ctx, contact, -art.open_dir, closed_travel, above=0.08)
             yield from P.lift_to(ctx, max(ctx.eef.pos[2], 1.1))
             return ok
         if art.kind == "door":

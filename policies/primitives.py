@@ -303,17 +303,18 @@ def pull_handle(ctx: MotionContext, handle: Pose, direction: Sequence[float] | n
 
 
 def push_from(ctx: MotionContext, contact: Pose, direction: Sequence[float] | np.ndarray, distance: float,
-              *, standoff: float = 0.06, speed: float = 0.6, closed: bool = True) -> Motion:
+              *, standoff: float = 0.06, speed: float = 0.6, closed: bool = True, above: float = 0.03) -> Motion:
     """Push a surface: come in ``standoff`` before ``contact`` (against ``direction``), push through.
 
-    Used to close drawers and doors; the hand is closed so the fingertips form a flat pusher.
+    Used to close drawers and doors; the hand is closed so the fingertips form a flat pusher. The hand
+    arrives ``above`` m over the start point and then goes down to it.
     """
     d = np.asarray(direction, float)
     d = d / np.linalg.norm(d)
     if closed:
         yield from set_gripper(ctx, close=True, steps=6)
     start = contact.at(contact.pos - d * standoff)
-    yield from move_through(ctx, [start.at(start.pos + [0, 0, 0.03]), start], max_steps_each=150)
+    yield from move_through(ctx, [start.at(start.pos + [0, 0, above]), start], max_steps_each=150)
     end = contact.at(contact.pos + d * distance)
     ok = yield from move_to(ctx, end, pos_tol=0.01, rot_tol=0.2, max_steps=120, speed=speed)
     yield from move_to(ctx, ctx.eef.at(ctx.eef.pos - d * 0.05), pos_tol=0.02, rot_tol=0.3, max_steps=40)
