@@ -8,11 +8,18 @@ card fails with ``InvalidInput`` naming the file and the field.
 Cards evolve (metadata update, §3.3): :meth:`CardRepository.save` bumps ``version``, keeps every
 previous version under ``history/`` with the reason for the change, and :meth:`CardRepository.revert`
 restores any earlier version (itself recorded as a new version, so nothing is ever lost).
+
+An evolved card is a revision of one release of the shipped card: next to it, ``<name>.base`` holds
+the digest of the shipped file it was derived from. When the shipped card changes (a retrained policy,
+a new release), revisions of the old release describe another policy and are set aside: the shipped
+card is served again and evolution starts over from it (history keeps the old lineage).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import logging
 import re
 import stat
 import threading
@@ -25,6 +32,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from core.errors import InvalidInput, UnknownPolicy
 from core.paths import POLICY_CARDS_DIR, data_home, validate_name
+
+log = logging.getLogger(__name__)
 
 PolicyType = Literal["tamp", "learned", "remote", "scripted"]
 _FRONT = re.compile(r"\A---\s*\n(?P<yaml>.*?)\n---\s*(?:\n(?P<body>.*))?\Z", re.S)
@@ -183,12 +192,49 @@ class CardRepository:
         # get_policy_card call; parsing YAML and validating costs ~10 ms, a stat costs microseconds.
         # The identity (mtime, size, inode, ctime) changes on any rewrite, so edits are seen at once.
         self._cache: dict[Path, tuple[tuple[int, int, int, int], PolicyCard]] = {}
+        self._digests: dict[Path, tuple[tuple[int, int, int, int], str]] = {}
+        self._warned: set[str] = set()
 
     def _path(self, name: str) -> Path:
         stem = f"{validate_name(name, 'name')}.md"
-        if self.evolved_dir is not None and (self.evolved_dir / stem).is_file():
+        if self.evolved_dir is not None and self._evolved_is_current(name):
             return self.evolved_dir / stem
         return self.directory / stem
+
+    def _shipped_digest(self, name: str) -> str | None:
+        """sha256 of the shipped card file, cached by file identity (None when nothing is shipped)."""
+        path = self.directory / f"{name}.md"
+        try:
+            st = path.stat()
+        except OSError:
+            return None
+        key = (st.st_mtime_ns, st.st_size, st.st_ino, st.st_ctime_ns)
+        hit = self._digests.get(path)
+        if hit is None or hit[0] != key:
+            hit = (key, hashlib.sha256(path.read_bytes()).hexdigest())
+            self._digests[path] = hit
+        return hit[1]
+
+    def _evolved_is_current(self, name: str) -> bool:
+        """An evolved card exists and revises the shipped card as it is now (see the module docstring)."""
+        assert self.evolved_dir is not None
+        evolved = self.evolved_dir / f"{name}.md"
+        if not evolved.is_file():
+            return False
+        shipped = self._shipped_digest(name)
+        if shipped is None:
+            return True  # a card that exists only here (nothing shipped to be out of date with)
+        try:
+            base = (self.evolved_dir / f"{name}.base").read_text(encoding="utf-8").strip()
+        except OSError:
+            base = ""
+        if base == shipped:
+            return True
+        if name not in self._warned:
+            self._warned.add(name)
+            log.warning("evolved card %s revises an older release of the shipped card; serving the shipped "
+                        "card (the revision stays in %s and in the card history)", name, evolved)
+        return False
 
     def _write_path(self, name: str) -> Path:
         stem = f"{validate_name(name, 'name')}.md"
@@ -208,7 +254,8 @@ class CardRepository:
     def _locate(self, name: str) -> tuple[Path, tuple[int, int, int, int]] | None:
         """The card's file (an evolved one first, as in _path) and its identity, by one stat per folder."""
         stem = f"{validate_name(name, 'name')}.md"
-        folders = ([self.evolved_dir] if self.evolved_dir is not None else []) + [self.directory]
+        folders = ([self.evolved_dir] if self.evolved_dir is not None and self._evolved_is_current(name) else [])
+        folders.append(self.directory)
         for folder in folders:
             path = folder / stem
             try:
@@ -253,6 +300,10 @@ class CardRepository:
             path = self._path(card.name)
             current = load_card(path) if path.is_file() else None
             version = (current.version + 1) if current else card.version
+            stale = self.evolved_dir / f"{card.name}.md" if self.evolved_dir is not None else None
+            if stale is not None and stale != path and stale.is_file():
+                # the set-aside lineage keeps its version numbers in history: never reuse one
+                version = max(version, load_card(stale).version + 1)
             new = card.model_copy(update={"version": version})
             try:  # re-validate the edited card before writing (model_copy does not validate)
                 PolicyCard.model_validate(new.model_dump())
@@ -264,6 +315,9 @@ class CardRepository:
             tmp = path.with_suffix(".md.tmp")
             tmp.write_text(new.to_markdown(), encoding="utf-8")
             tmp.replace(path)
+            shipped = self._shipped_digest(card.name)
+            if self.evolved_dir is not None and path.parent == self.evolved_dir and shipped is not None:
+                (self.evolved_dir / f"{card.name}.base").write_text(shipped + "\n", encoding="utf-8")
             self._cache.pop(path, None)
             return new
 

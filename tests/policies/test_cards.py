@@ -132,3 +132,30 @@ def test_save_refuses_an_invalid_edit_and_keeps_the_file(tmp_path: Path) -> None
 def test_a_card_round_trips_through_markdown(tmp_path: Path) -> None:
     card = load_card(write(tmp_path, "demo", GOOD))
     assert parse_card(card.to_markdown(), "rt.md") == card
+
+
+def test_an_evolved_card_is_set_aside_when_the_shipped_card_changes(tmp_path: Path) -> None:
+    shipped, evolved = tmp_path / "shipped", tmp_path / "evolved"
+    shipped.mkdir()
+    write(shipped, "demo", GOOD)
+    repo = CardRepository(shipped, tmp_path / "history", evolved_dir=evolved)
+    revised = repo.save(repo.get("demo").model_copy(update={"summary": "Revised from outcomes."}), reason="evidence")
+    assert repo.get("demo").summary == "Revised from outcomes." and revised.version == 2
+    # a new release of the policy ships a new card: the old revision describes another policy
+    write(shipped, "demo", GOOD.replace("A demonstration card.", "Retrained release."))
+    assert repo.get("demo").summary == "Retrained release."
+    assert (evolved / "demo.md").is_file()  # set aside, not deleted
+    again = repo.save(repo.get("demo").model_copy(update={"summary": "Revised again."}), reason="new evidence")
+    assert again.version == 3 and repo.get("demo").summary == "Revised again."  # no version number reused
+
+
+def test_an_evolved_card_without_a_recorded_base_is_not_trusted(tmp_path: Path) -> None:
+    shipped, evolved = tmp_path / "shipped", tmp_path / "evolved"
+    shipped.mkdir()
+    evolved.mkdir()
+    write(shipped, "demo", GOOD)
+    write(evolved, "demo", GOOD.replace("A demonstration card.", "Legacy revision.").replace("version: 1", "version: 7"))
+    repo = CardRepository(shipped, tmp_path / "history", evolved_dir=evolved)
+    assert repo.get("demo").summary == "A demonstration card."
+    write(evolved, "only_here", GOOD.replace("name: demo", "name: only_here"))
+    assert repo.get("only_here").name == "only_here"  # nothing shipped to be out of date with

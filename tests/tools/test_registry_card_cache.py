@@ -3,6 +3,7 @@ of the file, an evolved card appearing in the data home (it wins over the shippe
 
 from __future__ import annotations
 
+import hashlib
 import re
 from pathlib import Path
 
@@ -65,6 +66,8 @@ def test_an_evolved_card_wins_over_the_cached_shipped_one(setup) -> None:
     evolved.mkdir()
     text = (shipped / "tamp.md").read_text(encoding="utf-8")
     (evolved / "tamp.md").write_text(with_version(text, 40), encoding="utf-8")
+    # an evolved card names the shipped release it revises (policies/cards.py); it wins only over that one
+    (evolved / "tamp.base").write_text(hashlib.sha256((shipped / "tamp.md").read_bytes()).hexdigest())
     assert call().version == 40
     (evolved / "tamp.md").unlink()  # a rollback that removes the evolved file: the shipped card again
     assert call().version == shipped_version
