@@ -96,6 +96,8 @@ class ScriptedAgent:
         self.failures: dict[tuple[str, str, str], int] = {}
         self.tools: set[str] = set()
         self.rules: list[dict[str, Any]] = []
+        # policies that answered "unavailable" (remote server down): not offered again this episode
+        self.unavailable: dict[str, str] = {}
         self.perturbation: str | None = None
         self.task: str = ""
         self.suite: str = ""
@@ -211,6 +213,8 @@ class ScriptedAgent:
                     break  # it said it cannot (out of competence, unavailable, error): retrying is pointless
                 self.log(f"    attempt {attempt} failed ({reason or 'goal not reached'})")
             ev.excluded[choice.policy] = out.attempts[-1].get("failure_reason") or "failed"
+            if reason.split(":")[0] in ("unavailable", "policy_unavailable"):
+                self.unavailable[choice.policy] = reason
             if any(a.get("steps") for a in out.attempts if a["policy"] == choice.policy):
                 previous = choice.policy  # it moved the robot: the next policy takes over from its state
 
@@ -243,7 +247,7 @@ class ScriptedAgent:
             return {"success": False, "failure_reason": f"{exc.code}: {exc.envelope.get('message')}"}
 
     async def _evidence(self, sid: str, skill: str, obj: str, text: str) -> Evidence:
-        ev = Evidence(skill=skill, obj_category=category_of(obj), rules=self.rules)
+        ev = Evidence(skill=skill, obj_category=category_of(obj), rules=self.rules, excluded=dict(self.unavailable))
         if "policy_statistics" in self.tools:
             overall = await self.c.call("policy_statistics", {"skill": skill},
                                         note="execution history for routing")
