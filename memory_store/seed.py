@@ -50,6 +50,18 @@ _LH_PICKPLACE_SEED: tuple[tuple[str, str, str, bool | None, str], ...] = (
     ("lh09_side_center_bowls", "glazed_rim_porcelain_ramekin_1", "flat_stove_1_cook_region", None,
      "put the ramekin on the stove"),
 )
+# roboharness_lh articulated stages that bc_articulated has demonstrations of (policies/learned/recipes.py
+# lh_articulated_specs): the expert's demo and bc_articulated's rollout of each (TAMP refuses these
+# skills, bc_pickplace has no data for them). lh01's drawer is set to a free closed value, as in its
+# demos: LIBERO's Close sampling can sink it into the cabinet's base, where no pull frees it.
+_LH_ARTICULATED_SEED: tuple[tuple[str, str, str, tuple[tuple[str, float, float], ...], str], ...] = (
+    ("lh01_drawer_bowls", "open", "wooden_cabinet_1_top_region", (("wooden_cabinet_1_top_level", 0.0, 0.0015),),
+     "open the top drawer of the cabinet"),
+    ("lh05_drawer_ketchup", "close", "wooden_cabinet_1_top_region", (), "close the top drawer of the cabinet"),
+    ("lh02_pan_stove", "turn_on", "flat_stove_1", (), "turn on the stove"),
+    ("lh07_stove_bowl_wine", "turn_on", "flat_stove_1", (), "turn on the stove"),
+    ("lh04_microwave_bowls", "close", "microwave_1", (), "close the microwave"),
+)
 SEED_PLAN: tuple[SeedItem, ...] = (
     SeedItem("libero_goal", "put_the_bowl_on_the_plate", "pick_place_on", "akita_black_bowl_1", "plate_1",
              "put the bowl on the plate", 300),
@@ -59,6 +71,9 @@ SEED_PLAN: tuple[SeedItem, ...] = (
     *(SeedItem("roboharness_lh", task, "pick_place_on" if inside is None else "pick_place_in", obj, target,
                instruction, 300, policies=("bc_pickplace",))
       for task, obj, target, inside, instruction in _LH_PICKPLACE_SEED),
+    *(SeedItem("roboharness_lh", task, skill, obj, None, instruction, 400, set_joints=joints,
+               policies=("bc_articulated",))
+      for task, skill, obj, joints, instruction in _LH_ARTICULATED_SEED),
 )
 # Local policies tried on every seed subtask (those not registered are skipped; remote ones such as
 # pi05_libero need a running policy server and are left out).
