@@ -24,7 +24,7 @@ from sim import goals, perturbations
 from sim.libero_setup import ensure_libero
 from sim.port import ACTION_DIM
 from sim.rendering import CAMERA_ALIASES, FastRenderer, validate_size
-from sim.soft_reset import restore_fixture_frames
+from sim.soft_reset import restore_fixture_frames, seat_closed_drawers
 from sim.suites import init_states as task_init_states
 from sim.types import (
     ROBOT_STATE_DIM,
@@ -145,6 +145,8 @@ class LiberoSession:
             raise SimulationError(f"reset failed for task {self.task.name}: {exc}") from exc
         finally:
             np.random.set_state(saved)
+        if self.task.suite == "roboharness_lh":  # our own scenes: a closed drawer must be openable
+            seat_closed_drawers(self._env)
         for model in self._renderer.models():  # same draws for the physics and the render copy
             rng = np.random.default_rng([seed, _SALT_PERTURB])
             perturbations.apply_model(model, self._snapshot, self.perturbation, rng)
