@@ -25,6 +25,14 @@ COMPARED = {
     "get_goal_status": ("success", "progress"),
 }
 
+# Reads of the memory: evidence for decisions, not part of the episode. The memory grows with every
+# rollout (the recorded episode's own included), so their answers — and whether there was anything to
+# answer from — may differ at replay; the calls are still re-issued, and a difference is reported
+# under ``memory_differences``, not as a failure to reproduce.
+MEMORY_READS = frozenset({"check_visual_context", "check_input_quality", "check_state_compatibility", "score_state",
+                          "check_semantic_context", "policy_statistics", "retrieve_memory",
+                          "get_trajectory_window", "report_persistent_failure"})
+
 
 def _substitute(value: Any, ids: dict[str, str]) -> Any:
     if isinstance(value, str):
@@ -40,6 +48,7 @@ async def replay_async(trace_path: Path, transport: str = "memory", url: str | N
     recorded = json.loads(Path(trace_path).read_text())
     ids: dict[str, str] = {}
     mismatches: list[dict[str, Any]] = []
+    memory_differences: list[dict[str, Any]] = []
     compared = 0
     async with connect(transport, url=url) as mcp:
         client = HarnessClient(mcp, Trace(seed=recorded.get("seed", 0), meta={"replay_of": str(trace_path)}))
@@ -55,8 +64,9 @@ async def replay_async(trace_path: Path, transport: str = "memory", url: str | N
                 if result and key in result and key in old:
                     ids[str(old[key])] = str(result[key])
             if (call.get("error") is None) != (error is None):
-                mismatches.append({"index": call["index"], "tool": call["tool"], "recorded_error": call.get("error"),
-                                   "replayed_error": error})
+                diff = {"index": call["index"], "tool": call["tool"], "recorded_error": call.get("error"),
+                        "replayed_error": error}
+                (memory_differences if call["tool"] in MEMORY_READS else mismatches).append(diff)
                 continue
             for key in COMPARED.get(call["tool"], ()):
                 compared += 1
@@ -64,7 +74,7 @@ async def replay_async(trace_path: Path, transport: str = "memory", url: str | N
                     mismatches.append({"index": call["index"], "tool": call["tool"], "field": key,
                                        "recorded": old.get(key), "replayed": result.get(key)})
     return {"calls": len(recorded["calls"]), "fields_compared": compared, "mismatches": mismatches,
-            "reproduced": not mismatches}
+            "memory_differences": memory_differences, "reproduced": not mismatches}
 
 
 def replay(trace_path: Path, transport: str = "memory", url: str | None = None) -> dict[str, Any]:
@@ -77,6 +87,8 @@ def replay(trace_path: Path, transport: str = "memory", url: str | None = None) 
 def replay_main(trace: str, transport: str = "memory") -> int:
     out = replay(Path(trace), transport)
     print(f"replayed {out['calls']} calls; {out['fields_compared']} outcome fields compared")
+    for m in out["memory_differences"]:
+        print(f"  memory read differs at call {m['index']} ({m['tool']}): the memory changed since the recording")
     for m in out["mismatches"]:
         print(f"  mismatch at call {m['index']} ({m['tool']}): {json.dumps(m, default=str)}")
     print("REPRODUCED" if out["reproduced"] else "NOT REPRODUCED")

@@ -48,3 +48,18 @@ def test_replaying_the_trace_reproduces_the_episode(episode):
     result = replay(out / "trace.json")
     assert result["fields_compared"] >= 6
     assert result["reproduced"], result["mismatches"]
+
+
+def test_a_memory_read_that_differs_at_replay_is_reported_not_a_failure(tmp_path):
+    from agent.replay import MEMORY_READS, replay
+
+    assert "check_visual_context" in MEMORY_READS and "run_policy" not in MEMORY_READS
+    trace = {"seed": 0, "calls": [
+        {"index": 0, "tool": "list_policies", "arguments": {}, "result": {"policies": []}, "error": None},
+        {"index": 1, "tool": "retrieve_memory", "arguments": {"instruction": "put the bowl on the plate"},
+         "result": None, "error": {"code": "invalid_state", "message": "recorded on an empty memory"}}]}
+    path = tmp_path / "trace.json"
+    path.write_text(json.dumps(trace))
+    out = replay(path)
+    assert out["calls"] == 2
+    assert all(m["tool"] != "retrieve_memory" for m in out["mismatches"])

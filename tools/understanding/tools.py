@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, Field
 
-from core.errors import InvalidInput, UnknownPolicy
+from core.errors import InvalidInput, InvalidState, UnknownPolicy
 from tools.registry import tool
 from tools.understanding import context as cx
 from tools.understanding import pose as ps
@@ -201,6 +201,9 @@ def check_visual_context(inp: VisualContextInput, ctx: Any) -> ContextResult:
     params = ctx.service("params")
     w_layout = float(params.get("understanding.visual.w_layout"))
     nodes = rf.policy_nodes(store, inp.policies)
+    if not nodes:  # valid input, but nothing remembered to compare with: a state of the memory, not the call
+        raise InvalidState("memory holds no policy executions with images to compare against; record "
+                           "rollouts first (`roboharness memory seed`)")
     size = rf.memory_image_size(store, nodes) if w_layout > 0 else None
     img = _observe(ctx, inp.session_id, (camera,), size=size or 128).images[camera]
     q_cnn = store.visual_encoder.encode([img])

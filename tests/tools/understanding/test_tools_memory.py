@@ -99,3 +99,12 @@ def test_visual_context_tells_the_remembered_viewpoint_from_a_moved_one(services
     cnn_only = {p.policy: p.score for p in
                 ut.check_visual_context.handler(ut.VisualContextInput(session_id=again, top_k=1), ctx).per_policy}
     assert cnn_only["same_view"] - cnn_only["moved_view"] < by["same_view"].score - by["moved_view"].score
+
+
+def test_visual_context_on_an_empty_memory_is_a_state_error_not_bad_input(services) -> None:
+    from core.errors import InvalidState
+
+    ctx, sessions, _ = services
+    sid = sessions.create("fake", 0, seed=0).session_id
+    with pytest.raises(InvalidState, match="memory holds no policy executions"):
+        ut.check_visual_context.handler(ut.VisualContextInput(session_id=sid), ctx)
