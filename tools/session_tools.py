@@ -17,7 +17,7 @@ from sim.types import ROBOT_STATE_LAYOUT, Perturbation
 from tools.context import ToolContext
 from tools.registry import Tool, tool
 from tools.resources import ResourceRef, ResourceStore, status_uri, thumbnail_png
-from tools.sessions import LiveSession, SessionManager
+from tools.sessions import SessionManager
 
 SessionId = Field(min_length=1, max_length=128, description="id returned by start_session")
 Camera = Literal["agentview", "wrist"]

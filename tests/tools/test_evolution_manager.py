@@ -4,6 +4,7 @@ simulator: success of a seed is a deterministic function of the current paramete
 import pytest
 
 from core.errors import InvalidInput, InvalidState
+from core.params import ParamStore
 from policies.cards import CardRepository
 from sim.subtasks import Subtask
 from tools.evolution.manager import EvolutionManager, Stores
@@ -11,7 +12,6 @@ from tools.evolution.paired import ValidationSet
 from tools.evolution.rules import RuleStore, parse_rule
 from tools.evolution.tamp_overlay import apply_overlay, open_overlay
 from tools.evolution.validation import PairedResult
-from core.params import ParamStore
 
 VS = ValidationSet("libero_goal", "put_the_bowl_on_the_plate", "tamp",
                    Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), (0, 1, 2, 3, 4, 5))
