@@ -193,7 +193,7 @@ class ScriptedAgent:
             self.log(f"    → {choice.policy} ({'; '.join(choice.reasons[:3])})")
             if self.cfg.use_bridge and previous is not None and previous != choice.policy:
                 out.bridge = await self._handoff(sid, choice.policy, skill, obj, target, text)
-            attempts, attempt, evolved = 1 + self.cfg.retries_per_policy, 0, False
+            attempts, attempt, evolved = self._attempt_budget(choice.policy, obj), 0, False
             while attempt < attempts:
                 attempt += 1
                 result = await self._run(sid, choice.policy, skill, obj, target, text)
@@ -234,6 +234,14 @@ class ScriptedAgent:
             card = await self.c.call("get_policy_card", {"name": policy}, note="re-read the revised card")
             self.policies = [policy_info_from_card(card) if p.name == policy else p for p in self.policies]
         return changed
+
+    def _attempt_budget(self, policy: str, obj: str) -> int:
+        """Tries for one routed policy. A policy routed outside the objects its card lists is a last
+        resort: one try, no retry (a failing rollout also moves things about for the next policy)."""
+        info = next((p for p in self.policies if p.name == policy), None)
+        if info is not None and info.objects and category_of(obj) not in info.objects:
+            return 1
+        return 1 + self.cfg.retries_per_policy
 
     async def _run(self, sid: str, policy: str, skill: str, obj: str, target: str | None, text: str) -> dict[str, Any]:
         subtask = {"skill": skill, "obj": obj, "target": target, "instruction": text}

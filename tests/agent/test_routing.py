@@ -42,3 +42,14 @@ def test_a_routing_rule_and_an_evolved_card_boundary_change_the_choice():
     assert evolved.observed_failures == ("pick_place_on objects=akita_black_bowl_1",)
     choice = route([evolved, BC], Evidence("pick_place_on", "akita_black_bowl"))
     assert choice.policy == "bc_pickplace"
+
+
+def test_a_policy_routed_outside_its_cards_objects_gets_one_try_and_others_their_retries():
+    from agent.scripted import AgentConfig, ScriptedAgent
+
+    agent = ScriptedAgent(client=None, config=AgentConfig(retries_per_policy=1))  # type: ignore[arg-type]
+    agent.policies = [PolicyInfo("bc_articulated", "learned", ("pick_place_on",), objects=("akita_black_bowl",)),
+                      PolicyInfo("tamp", "tamp", ("pick_place_on",))]
+    assert agent._attempt_budget("bc_articulated", "ketchup_1") == 1
+    assert agent._attempt_budget("bc_articulated", "akita_black_bowl_2") == 2
+    assert agent._attempt_budget("tamp", "ketchup_1") == 2  # a card without an object list is not restricted
