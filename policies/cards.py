@@ -24,6 +24,7 @@ import re
 import stat
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal
 
@@ -192,7 +193,7 @@ class CardRepository:
         # get_policy_card call; parsing YAML and validating costs ~10 ms, a stat costs microseconds.
         # The identity (mtime, size, inode, ctime) changes on any rewrite, so edits are seen at once.
         self._cache: dict[Path, tuple[tuple[int, int, int, int], PolicyCard]] = {}
-        self._digests: dict[Path, tuple[tuple[int, int, int, int], str]] = {}
+        self._by_identity_cache: dict[Path, tuple[tuple[int, int, int, int], str]] = {}
         self._warned: set[str] = set()
 
     def _path(self, name: str) -> Path:
@@ -201,19 +202,24 @@ class CardRepository:
             return self.evolved_dir / stem
         return self.directory / stem
 
-    def _shipped_digest(self, name: str) -> str | None:
-        """sha256 of the shipped card file, cached by file identity (None when nothing is shipped)."""
-        path = self.directory / f"{name}.md"
+    def _by_identity(self, path: Path, read: Callable[[Path], str]) -> str | None:
+        """``read(path)``, cached while the file's identity is unchanged (None when there is no file): the
+        evolved-card check runs on every card lookup, including the event-loop fast path, so it costs
+        a stat per file, not a read."""
         try:
             st = path.stat()
         except OSError:
             return None
         key = (st.st_mtime_ns, st.st_size, st.st_ino, st.st_ctime_ns)
-        hit = self._digests.get(path)
+        hit = self._by_identity_cache.get(path)
         if hit is None or hit[0] != key:
-            hit = (key, hashlib.sha256(path.read_bytes()).hexdigest())
-            self._digests[path] = hit
+            hit = (key, read(path))
+            self._by_identity_cache[path] = hit
         return hit[1]
+
+    def _shipped_digest(self, name: str) -> str | None:
+        """sha256 of the shipped card file (None when nothing is shipped)."""
+        return self._by_identity(self.directory / f"{name}.md", lambda p: hashlib.sha256(p.read_bytes()).hexdigest())
 
     def _evolved_is_current(self, name: str) -> bool:
         """An evolved card exists and revises the shipped card as it is now (see the module docstring)."""
@@ -224,10 +230,8 @@ class CardRepository:
         shipped = self._shipped_digest(name)
         if shipped is None:
             return True  # a card that exists only here (nothing shipped to be out of date with)
-        try:
-            base = (self.evolved_dir / f"{name}.base").read_text(encoding="utf-8").strip()
-        except OSError:
-            base = ""
+        base = self._by_identity(self.evolved_dir / f"{name}.base",
+                                 lambda p: p.read_text(encoding="utf-8").strip()) or ""
         if base == shipped:
             return True
         if name not in self._warned:
