@@ -225,20 +225,24 @@ class ScriptedAgent:
         paired seeds. True when a behavioural update was kept; the revised card is re-read either way."""
         n_before = len(self.evolver.changes)
         subtask = {"skill": skill, "obj": obj, "target": target, "instruction": text}
+        info = self._info(policy)
         changed = await self.evolver.on_failure(suite=self.suite, task=self.task, perturbation=self.perturbation,
                                                 policy=policy, skill=skill, obj_category=category_of(obj),
                                                 subtask=subtask, result=result, failures=failures,
-                                                policy_type=next((p.type for p in self.policies if p.name == policy),
-                                                                 ""))
+                                                policy_type=info.type if info else "")
         if len(self.evolver.changes) > n_before:
             card = await self.c.call("get_policy_card", {"name": policy}, note="re-read the revised card")
             self.policies = [policy_info_from_card(card) if p.name == policy else p for p in self.policies]
         return changed
 
+    def _info(self, policy: str) -> PolicyInfo | None:
+        """The card-derived facts about a policy of the library (None if the card was not read)."""
+        return next((p for p in self.policies if p.name == policy), None)
+
     def _attempt_budget(self, policy: str, obj: str) -> int:
         """Tries for one routed policy. A policy routed outside the objects its card lists is a last
         resort: one try, no retry (a failing rollout also moves things about for the next policy)."""
-        info = next((p for p in self.policies if p.name == policy), None)
+        info = self._info(policy)
         if info is not None and info.objects and category_of(obj) not in info.objects:
             return 1
         return 1 + self.cfg.retries_per_policy
