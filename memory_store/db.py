@@ -15,7 +15,6 @@ import json
 import sqlite3
 import threading
 import time
-import uuid
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -23,8 +22,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from core.errors import InvalidInput, StoreError
+from core.errors import InvalidInput
 from memory_store import schema, stats
+from memory_store.db_encoders import EncoderBookkeeping
 from memory_store.encoders import Encoder, identity, normalize_rows
 from memory_store.images import decode_png, encode_png
 from memory_store.index import InstructionIndex, NodeCache
@@ -42,7 +42,7 @@ from memory_store.rows import (  # noqa: F401 (Node and the errors are part of t
 ImageMode = Literal["blob", "file", "none"]
 
 
-class MemoryStore:
+class MemoryStore(EncoderBookkeeping):
     """The memory bank. Thread-safe within a process; several processes may open the same file."""
 
     def __init__(self, path: str | Path, text_encoder: Encoder, visual_encoder: Encoder, *,
@@ -110,59 +110,6 @@ class MemoryStore:
     def generation(self) -> str:
         """Changes whenever stored rows change other than by appending (re-embedding)."""
         return self._meta("generation") or ""
-
-    # ---- encoders --------------------------------------------------------------------------
-    def _encoder_id(self, enc: Encoder) -> int:
-        # Read first and write only when missing: opening must not wait for another writer's lock.
-        sql = "SELECT id, dim FROM encoders WHERE kind = ? AND name = ? AND version = ?"
-        row = self._conn.execute(sql, (enc.kind, enc.name, enc.version)).fetchone()
-        if row is None:
-            with self._write() as c:
-                c.execute("INSERT OR IGNORE INTO encoders(kind, name, version, dim) VALUES (?, ?, ?, ?)",
-                          (enc.kind, enc.name, enc.version, enc.dim))
-                row = c.execute(sql, (enc.kind, enc.name, enc.version)).fetchone()
-        if row[1] != enc.dim:
-            raise StoreError(f"encoder {identity(enc)} is registered with dimension {row[1]}, not {enc.dim}")
-        return int(row[0])
-
-    def _check_encoders(self, reembed: bool) -> None:
-        for kind, enc in (("text", self.text_encoder), ("visual", self.visual_encoder)):
-            stored = self._meta(f"{kind}_encoder")
-            if stored is None:
-                with self._write() as c:
-                    c.execute("INSERT OR IGNORE INTO meta(key, value) VALUES (?, ?)",
-                              (f"{kind}_encoder", identity(enc)))
-                stored = self._meta(f"{kind}_encoder")
-            if stored != identity(enc):
-                if not reembed:
-                    raise StoreError(
-                        f"{self.path} holds {kind} embeddings from {stored}; this store was opened with "
-                        f"{identity(enc)}. Mixing encoder versions is refused: open it with the same "
-                        "encoder, or with reembed=True to re-embed everything stored.",
-                        details={"stored": stored, "requested": identity(enc), "kind": kind},
-                    )
-                self._reembed(kind)
-
-    def _reembed(self, kind: str) -> None:
-        """Re-encode every stored instruction (text) or stored image (visual) with the current encoder."""
-        updates: list[tuple[int | None, bytes | None, int]] = []
-        if kind == "text":
-            rows = self._conn.execute("SELECT id, text FROM instructions").fetchall()
-            vecs = self.text_encoder.encode([r[1] for r in rows]) if rows else np.zeros((0, 1))
-            updates = [(self._text_enc_id, v.astype(np.float32).tobytes(), r[0]) for r, v in zip(rows, vecs, strict=True)]
-            sql = "UPDATE instructions SET encoder_id = ?, embedding = ? WHERE id = ?"
-        else:
-            rows = self._conn.execute("SELECT id, image_png, image_path FROM nodes").fetchall()
-            for r in rows:
-                img = self._load_image(r[1], r[2])
-                vec = self.visual_encoder.encode([img])[0].tobytes() if img is not None else None
-                updates.append((self._vis_enc_id if vec is not None else None, vec, r[0]))
-            sql = "UPDATE nodes SET visual_encoder_id = ?, visual_embedding = ? WHERE id = ?"
-        enc = self.text_encoder if kind == "text" else self.visual_encoder
-        with self._write() as c:
-            c.executemany(sql, updates)
-            c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES (?, ?)", (f"{kind}_encoder", identity(enc)))
-            c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES ('generation', ?)", (uuid.uuid4().hex,))
 
     def sync_indices(self, force: bool = False) -> None:
         """Bring the faiss instruction index and the node cache in line with the database.
