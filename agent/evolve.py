@@ -6,9 +6,13 @@ Only tool results are used: the run_policy result (its failure reason and messag
 history that ``report_persistent_failure`` hands back from memory, and the validation each evolution
 tool reports. The mechanisms, in the order the evidence selects them:
 
-- TAMP refused because the object's type is not in its domain ("no grasp model", repeated) →
-  symbolic-model extension (``adapt_policy`` kind=add_object_type), the grasp learned by the server
-  from other policies' successful rollouts in memory; if memory holds none, nothing is proposed.
+- TAMP refused because the object's type is not in its domain ("no grasp model") → symbolic-model
+  extension (``adapt_policy`` kind=add_object_type), the grasp learned by the server from other
+  policies' successful rollouts in memory; if memory holds none, nothing is proposed. This refusal is
+  persistent at its first occurrence: it states a fact of the planner's model (the type is absent),
+  not an outcome of chance, and it would recur on every later episode (refusals take no step, so
+  memory records no rollout to count them by). The server keeps the new type only if it is strictly
+  better on the paired seeds.
 - TAMP acted and the grasp closed on nothing, persistently → SIMPACT-like grasp adaptation: one grid
   step of the object's grasp height at a time (down first: a hand that closes on air was above
   the grip; up if going down never helps). Validated ties are kept by the tool (not worse), so a
@@ -46,7 +50,7 @@ class Evolver:
         self.declined: list[dict[str, Any]] = []  # mechanisms considered but not proposable (and why)
         # grasp adaptation that found no validated improvement in a context is not repeated by this agent:
         # each try costs paired simulator runs, and the same evidence would lead to the same walk
-        self.exhausted: set[tuple[str, str]] = set()
+        self.exhausted: set[tuple[str, ...]] = set()
 
     def _validation(self, suite: str, task: str, policy: str, subtask: dict[str, Any],
                     perturbation: str | None) -> dict[str, Any]:
@@ -92,9 +96,14 @@ class Evolver:
         if refused:
             if not planner:
                 return False
-            if UNKNOWN_TYPE_MARK not in str(result.get("message", "")) or failures < self.threshold:
-                return False  # a refusal for another reason, or not yet persistent
-            return await self._extend_domain(suite, task, perturbation, policy, obj_category, subtask, failures)
+            if UNKNOWN_TYPE_MARK not in str(result.get("message", "")):
+                return False  # a refusal for another reason (articulated skill, unknown target, …)
+            if ("domain", policy, obj_category) in self.exhausted:
+                return False  # declined or rejected once in this episode: the same evidence gives the same answer
+            changed = await self._extend_domain(suite, task, perturbation, policy, obj_category, subtask, failures)
+            if not changed:
+                self.exhausted.add(("domain", policy, obj_category))
+            return changed
         if not result.get("steps"):
             return False
         args: dict[str, Any] = {"policy": policy, "skill": skill, "object_category": obj_category,

@@ -19,6 +19,7 @@ class PolicyInfo:
     uses_images: bool = False
     uses_poses: bool = True
     observed_failures: tuple[str, ...] = ()  # "skill objects=name" boundaries written by metadata evolution
+    starts_anywhere: bool = False  # the card assumes no start state (a planner): a handoff needs no bridge
 
 
 @dataclass
@@ -55,8 +56,10 @@ def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
         if isinstance(c, str) and c.startswith("observed: fails on "):
             skill, _, where = c[len("observed: fails on "):].partition(" ")
             observed += [f"{skill} {w.strip()}" for w in where.split(",") if w.strip()]
+    assumptions = [str(a).lower() for a in fm.get("assumptions", []) or []]
     return PolicyInfo(
         name=fm["name"],
+        starts_anywhere=any(a.startswith("starts from any") for a in assumptions),
         observed_failures=tuple(observed),
         type=str(fm.get("type", "")),
         skills=tuple(caps.get("skills", []) or fm.get("skills", []) or ()),

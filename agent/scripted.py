@@ -191,12 +191,16 @@ class ScriptedAgent:
             out.routing = {"policy": choice.policy, "reasons": list(choice.reasons), "ranking": list(choice.ranking)}
             self.c.trace.decisions.append({"kind": "route", "subtask": text, **out.routing})
             self.log(f"    → {choice.policy} ({'; '.join(choice.reasons[:3])})")
-            if self.cfg.use_bridge and previous is not None and previous != choice.policy:
-                out.bridge = await self._handoff(sid, choice.policy, skill, obj, target, text)
             attempts, attempt, evolved = self._attempt_budget(choice.policy, obj), 0, False
             while attempt < attempts:
                 attempt += 1
+                if self.cfg.use_bridge and previous is not None:
+                    # The robot is where the last mover left it — another policy, another subtask, or this
+                    # policy's own failed try: the compatibility check decides whether to bridge first.
+                    out.bridge = await self._handoff(sid, choice.policy, skill, obj, target, text)
                 result = await self._run(sid, choice.policy, skill, obj, target, text)
+                if result.get("steps"):
+                    previous = choice.policy
                 out.attempts.append({"policy": choice.policy, **{k: result.get(k) for k in
                                      ("success", "steps", "failure_reason", "clipped_actions")}})
                 if result.get("success"):
@@ -215,8 +219,6 @@ class ScriptedAgent:
             ev.excluded[choice.policy] = out.attempts[-1].get("failure_reason") or "failed"
             if reason.split(":")[0] in ("unavailable", "policy_unavailable"):
                 self.unavailable[choice.policy] = reason
-            if any(a.get("steps") for a in out.attempts if a["policy"] == choice.policy):
-                previous = choice.policy  # it moved the robot: the next policy takes over from its state
 
     async def _maybe_evolve(self, policy: str, skill: str, obj: str, target: str | None, text: str,
                             result: dict[str, Any], failures: int) -> bool:
@@ -303,6 +305,9 @@ class ScriptedAgent:
 
     async def _handoff(self, sid: str, policy: str, skill: str, obj: str, target: str | None,
                        text: str) -> dict[str, Any]:
+        info = self._info(policy)
+        if info is not None and info.starts_anywhere:
+            return {"built": False, "reason": "the next policy plans from any start state (its card's assumption)"}
         score = await self._optional("score_state", {"session_id": sid, "policy": policy, "instruction": text},
                                      "state–policy compatibility at a handoff")
         if score is None:

@@ -69,15 +69,16 @@ def run(client: ScriptedTools, result: dict[str, Any], failures: int, subtask: d
     return anyio.run(main), ev
 
 
-def test_a_single_refusal_for_an_unknown_type_is_not_persistent_and_proposes_nothing():
+def test_a_refusal_for_another_reason_proposes_nothing():
     client = ScriptedTools({})
-    changed, _ = run(client, REFUSED, failures=1, subtask=CC)
+    other = {**REFUSED, "message": "TAMP has no model of articulated interaction (open)"}
+    changed, _ = run(client, other, failures=3, subtask=CC)
     assert not changed and client.calls == []
 
 
-def test_a_repeated_unknown_type_refusal_proposes_a_validated_domain_extension():
+def test_an_unknown_type_refusal_is_structural_and_proposes_a_validated_domain_extension_at_once():
     client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
-    changed, ev = run(client, REFUSED, failures=2, subtask=CC)
+    changed, ev = run(client, REFUSED, failures=1, subtask=CC)
     assert changed
     (tool, args), = client.calls
     assert tool == "adapt_policy" and args["kind"] == "add_object_type" and args["object_type"] == "cream_cheese"
@@ -169,3 +170,18 @@ def test_a_learned_policy_refusing_an_unknown_object_proposes_no_domain_extensio
     client = ScriptedTools({})
     changed, _ = run(client, REFUSED, failures=3, subtask=CC, policy="bc_pickplace", policy_type="learned")
     assert not changed and client.calls == []
+
+
+def test_a_declined_extension_is_not_proposed_again_in_the_same_episode():
+    nothing = ToolCallError("adapt_policy", {"code": "invalid_state", "message": "nothing to learn the grasp from"})
+    client = ScriptedTools({"adapt_policy": [nothing]})
+    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(1000, 1001),
+                 grasp_steps=3, max_steps=300)
+
+    async def twice() -> list[bool]:
+        return [await ev.on_failure(suite="roboharness_lh", task="lh07_stove_bowl_wine", perturbation=None,
+                                    policy="tamp", skill="pick_place_on", obj_category="cream_cheese", subtask=CC,
+                                    result=REFUSED, failures=n) for n in (1, 2)]
+
+    assert anyio.run(twice) == [False, False]
+    assert client.names() == ["adapt_policy"]

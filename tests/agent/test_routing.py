@@ -53,3 +53,25 @@ def test_a_policy_routed_outside_its_cards_objects_gets_one_try_and_others_their
     assert agent._attempt_budget("bc_articulated", "ketchup_1") == 1
     assert agent._attempt_budget("bc_articulated", "akita_black_bowl_2") == 2
     assert agent._attempt_budget("tamp", "ketchup_1") == 2  # a card without an object list is not restricted
+
+
+def test_a_card_that_assumes_no_start_state_gets_no_bridge_and_learned_cards_do():
+    from core.paths import POLICY_CARDS_DIR
+    from policies.cards import CardRepository
+
+    cards = CardRepository(POLICY_CARDS_DIR)
+    infos = {n: policy_info_from_card({"front_matter": cards.get(n).front_matter()})
+             for n in ("tamp", "bc_pickplace", "bc_articulated")}
+    assert infos["tamp"].starts_anywhere  # "Starts from any collision-free arm configuration"
+    assert not infos["bc_pickplace"].starts_anywhere and not infos["bc_articulated"].starts_anywhere
+
+
+def test_a_handoff_to_a_planner_builds_no_bridge_without_asking_the_server():
+    import anyio
+
+    from agent.scripted import AgentConfig, ScriptedAgent
+
+    agent = ScriptedAgent(client=None, config=AgentConfig())  # type: ignore[arg-type]  # no tool may be called
+    agent.policies = [PolicyInfo("tamp", "tamp", ("pick_place_on",), starts_anywhere=True)]
+    out = anyio.run(agent._handoff, "s1", "tamp", "pick_place_on", "akita_black_bowl_1", "plate_1", "put the bowl")
+    assert out["built"] is False and "any start state" in out["reason"]

@@ -75,15 +75,38 @@ def test_behavioural_updates_need_a_validation_set(stores, tmp_path):
     assert exc.value.field == "validation"
 
 
+KETCHUP = {"description": "ketchup", "stackable": False, "support_height": 0.01, "support_radius": 0.03,
+           "grasp": {"offset": [0, 0, 0.02], "yaw": 0.0, "align_to_object": True, "approach_height": 0.08,
+                     "lift_height": 0.12}, "place": {"rest_height": 0.01}}
+
+
+def overlay_evaluator(stores, succeeds_with_type):
+    """TAMP refuses an unknown type (every seed fails before); with the type, seeds succeed or not."""
+
+    def validate(vs, apply, revert, progress=None, cancelled=None):
+        known = lambda: "ketchup" in apply_overlay({"objects": {}}, stores.overlay.state)["objects"]  # noqa: E731
+        before = tuple(known() and succeeds_with_type for _ in vs.seeds)
+        apply()
+        after = tuple(known() and succeeds_with_type for _ in vs.seeds)
+        return PairedResult(vs.seeds, before, after), []
+
+    return validate
+
+
 def test_domain_extension_adds_a_type_to_the_effective_table_and_rolls_back(stores, tmp_path):
-    m = EvolutionManager(stores, tmp_path / "log.json", validate=evaluator(stores.params, good_value=0.15))
-    spec = {"description": "ketchup", "stackable": False, "support_height": 0.01, "support_radius": 0.03,
-            "grasp": {"offset": [0, 0, 0.02], "yaw": 0.0, "align_to_object": True, "approach_height": 0.08,
-                      "lift_height": 0.12}, "place": {"rest_height": 0.01}}
-    entry = m.extend_domain("ketchup", spec, "unknown to TAMP", VS)
-    assert entry["status"] == "kept"  # ties are kept: the evaluator ignores the overlay
+    m = EvolutionManager(stores, tmp_path / "log.json", validate=overlay_evaluator(stores, succeeds_with_type=True))
+    entry = m.extend_domain("ketchup", KETCHUP, "unknown to TAMP", VS)
+    assert entry["status"] == "kept" and entry["validation"]["success_after"] == 1.0
     assert "ketchup" in apply_overlay({"objects": {}}, stores.overlay.state)["objects"]
     m.rollback(entry["id"], "undo")
+    assert "ketchup" not in apply_overlay({"objects": {}}, stores.overlay.state)["objects"]
+
+
+def test_a_domain_extension_that_never_succeeds_is_rejected_not_kept_as_a_tie(stores, tmp_path):
+    """Refusing costs nothing; acting and failing disturbs the scene: a 0 -> 0 tie is not "not worse"."""
+    m = EvolutionManager(stores, tmp_path / "log.json", validate=overlay_evaluator(stores, succeeds_with_type=False))
+    entry = m.extend_domain("ketchup", KETCHUP, "unknown to TAMP", VS)
+    assert entry["status"] == "rejected" and "strictly better" in entry["validation"]["rule"]
     assert "ketchup" not in apply_overlay({"objects": {}}, stores.overlay.state)["objects"]
 
 

@@ -60,19 +60,21 @@ class EvolutionManager:
     def _validated(self, mechanism: str, target: str, reason: str, evidence: dict[str, Any],
                    store: str, before_version: int, apply: Callable[[], Any], revert: Callable[[], None],
                    validation: ValidationSet | None, progress: Progress | None,
-                   cancelled: Callable[[], bool] | None, describe: Callable[[], dict[str, Any]]) -> dict[str, Any]:
+                   cancelled: Callable[[], bool] | None, describe: Callable[[], dict[str, Any]],
+                   allow_ties: bool = True) -> dict[str, Any]:
         if validation is None:
             raise InvalidInput("a behavioural update needs a validation set (suite, task, policy, subtask, seeds)",
                                field="validation")
         result, details = self._validate(validation, apply, revert, progress=progress, cancelled=cancelled)
-        kept = result.keep(allow_ties=True)
+        kept = result.keep(allow_ties=allow_ties)
         if not kept:
             revert()
         entry = {"mechanism": mechanism, "target": target, "reason": reason, "evidence": evidence,
                  "store": store, "store_version_before": before_version,
                  "status": "kept" if kept else "rejected", "validation": {**result.to_dict(),
                  "set": validation.to_dict(), "runs": details,
-                 "rule": "kept iff improved pairs >= worsened pairs (success on the paired set not reduced)"},
+                 "rule": ("kept iff improved pairs >= worsened pairs (success on the paired set not reduced)"
+                          if allow_ties else "kept iff improved pairs > worsened pairs (strictly better)")},
                  "change": describe()}
         return self._record(entry)
 
@@ -119,6 +121,9 @@ class EvolutionManager:
     def extend_domain(self, obj_type: str, spec: dict[str, Any], reason: str, validation: ValidationSet | None,
                       evidence: dict[str, Any] | None = None, progress: Progress | None = None,
                       cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
+        """PDDLLM-like: add an object type to TAMP's domain. Kept only if validation is strictly better: before
+        the update TAMP refuses the type without moving (harmless); after it, TAMP acts — and a type that never
+        succeeds on the paired seeds would only make it act, fail and disturb the scene, so a tie is a reject."""
         from tools.evolution.tamp_overlay import with_object_type
 
         ov = self.s.overlay
@@ -127,7 +132,7 @@ class EvolutionManager:
         return self._validated(
             "policy_adaptation.domain", obj_type, reason, evidence or {}, "tamp_overlay", before_version,
             lambda: ov.commit(new_state, reason, evidence), lambda: ov.rollback(before_version, "validation rejected"),
-            validation, progress, cancelled, lambda: {"object_type": obj_type, "spec": spec})
+            validation, progress, cancelled, lambda: {"object_type": obj_type, "spec": spec}, allow_ties=False)
 
     def add_rule(self, rule: Any, reason: str, validation: ValidationSet | None,
                  progress: Progress | None = None, cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
