@@ -5,8 +5,23 @@ Stages 1–2 (anchors → expanded states → f_score and the support region R_c
 ``memory_store.bridge`` stays the one import for the whole algorithm.
 
 3. **Target selection** — sample candidates around S_ret (seeded), keep those in
-   R_conf ∩ S_plan with f_score ≥ 0, choose s* = argmax f_score(s) − λ_motion·C_motion(s_t, s), and
-   check the straight path s_t → s* with the feasibility test (falling back to the next best).
+   R_conf ∩ S_plan with f_score ≥ 0 and an open hand, choose s* = argmax f_score(s) −
+   λ_motion·C_motion(s_t, s), and check the straight path s_t → s* with the feasibility test
+   (falling back to the next best).
+
+Two rules the paper leaves implicit, both measured on the roboharness_lh handoffs:
+
+- **No bridge needed**: when s_t is already in R_conf with f_score(s_t) ≥ 0 (at or ahead of the
+  anchors: the bar every target must pass), the plan is s* = s_t with ``needed = False`` and the
+  executor moves nothing. Moving the arm costs what the objective does not see (execution error,
+  contact with the scene), so a bridge must never replace a start the next policy's memory already
+  accepts. The nearest-target baseline stays when s_t is in R_conf.
+- **The hand is open at the target** (``hand_closed`` rejection): a memory state with the fingers
+  shut is one where the next policy was holding its object (TAMP carrying the bowl on lh01). The
+  bridge moves the arm; it cannot put the object in the hand, so such a state is not one the next
+  policy will ever start from; and the executor keeps a closed target's hand shut while it moves, so
+  it left the drawer handle on lh01 still in hand (the drawer ended shut on 4/4 seeds, TAMP then
+  refused: no open drawer to place into).
 
 Everything here is numpy over plain arrays: the store, the simulator and the server are adapters
 (``memory_store.bridge_exec``, ``tools.bridge_tools``). Failures raise
@@ -46,14 +61,23 @@ from memory_store.bridge_estimators import ProgressEstimator
 from sim.types import ROBOT_STATE_LAYOUT
 
 __all__ = [
-    "AnchorEvidence", "AnchorWindow", "BridgeConfig", "BridgePlan", "Compatibility", "SpatialDistribution",
-    "build_bridge", "build_distribution", "canonical_quaternions", "expand_anchors", "quaternion_reference",
-    "sample_candidates", "score_state", "select_target",
+    "CLOSED_HAND", "AnchorEvidence", "AnchorWindow", "BridgeConfig", "BridgePlan", "Compatibility",
+    "SpatialDistribution", "build_bridge", "build_distribution", "canonical_quaternions", "expand_anchors",
+    "hand_closed", "quaternion_reference", "sample_candidates", "score_state", "select_target",
 ]
 
 _P = slice(*ROBOT_STATE_LAYOUT["eef_pos"])
 _R = slice(*ROBOT_STATE_LAYOUT["eef_quat"])
 _G = slice(*ROBOT_STATE_LAYOUT["gripper"])
+CLOSED_HAND = 0.02  # mean |finger joint| (m) below which the hand counts as shut (0.04 = fully open)
+
+
+def hand_closed(states: np.ndarray) -> np.ndarray:
+    """(n,) bool: the fingers are nearly shut. All False for states without the gripper components."""
+    s = np.atleast_2d(np.asarray(states, dtype=float))
+    if s.shape[1] < _G.stop:
+        return np.zeros(len(s), bool)
+    return np.mean(np.abs(s[:, _G]), axis=1) < CLOSED_HAND
 
 
 def sample_candidates(dist: SpatialDistribution, n: int, scale: float, rng: np.random.Generator) -> np.ndarray:
@@ -119,11 +143,24 @@ class BridgePlan:
     path: np.ndarray  # (m, d) waypoints from s_t to s*
     build_ms: float
     fit_ms: float
+    needed: bool = True  # False: s_t is already accepted by the next policy's region; s* = s_t, no motion
 
     def summary(self) -> dict[str, Any]:
         return {"target_score": self.target_score, "support_distance": self.support_distance,
                 "motion_cost": self.motion_cost, "n_candidates": self.n_candidates,
-                "n_admissible": self.n_admissible, "rejected": dict(self.rejected)}
+                "n_admissible": self.n_admissible, "rejected": dict(self.rejected), "needed": self.needed}
+
+
+def _stay(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConfig,
+          feasibility: FeasibilityCheck) -> tuple[bool, float, float]:
+    """Whether s_t itself is an acceptable start (the 'no bridge needed' rule), its support distance
+    and score. rank_svm: in R_conf, feasible and f_score ≥ 0; nearest: in R_conf and feasible."""
+    support = float(dist.support_distance(s_t)[0])
+    score = float(dist.score(s_t)[0])
+    ok = support <= dist.epsilon and feasibility(s_t[None])[0] == ""
+    if config.estimator != "nearest":
+        ok = ok and score >= 0
+    return ok, support, score
 
 
 def select_target(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConfig,
@@ -138,6 +175,16 @@ def select_target(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConf
         raise InvalidInput(f"current state has dimension {s_t.shape[0]}, memory states {dist.states.shape[1]}",
                            field="state")
     s_t = dist.canonical(s_t)[0]
+    stay, cur_support, cur_score = _stay(dist, s_t, config, feasibility)
+    evidence = [AnchorEvidence(a.node_id, a.trajectory_id, float(a.similarity), a.policy,
+                               int((dist.groups == i).sum())) for i, a in enumerate(dist.anchors)]
+    if stay:
+        return BridgePlan(
+            target_state=s_t.copy(), target_score=cur_score, support_distance=cur_support, motion_cost=0.0,
+            objective=cur_score, current_state=s_t, current_score=cur_score, current_support_distance=cur_support,
+            epsilon=dist.epsilon, lambda_motion=config.lambda_motion, estimator=config.estimator, anchors=evidence,
+            n_candidates=0, n_admissible=0, rejected={}, violations={}, path=np.stack([s_t, s_t]),
+            build_ms=(time.perf_counter() - t_start) * 1e3, fit_ms=dist.fit_ms, needed=False)
     candidates_are_sampled = candidates is None
     if candidates is None:
         rng = np.random.default_rng(config.seed)
@@ -147,21 +194,24 @@ def select_target(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConf
     score = dist.score(cands)
     feas = feasibility(cands)
     in_support = support <= dist.epsilon
+    open_hand = ~hand_closed(cands)
     feasible = feas == ""
     nonneg = score >= 0
 
     violations: Counter[str] = Counter()
     violations["support"] = int((~in_support).sum())
+    violations["hand_closed"] = int((~open_hand).sum())
     for reason, count in Counter(r for r in feas if r).items():
         violations[f"feasibility:{reason}"] = count
     violations["negative_score"] = int((~nonneg).sum())
     rejected: Counter[str] = Counter()
     rejected["support"] = int((~in_support).sum())
-    for reason, count in Counter(feas[in_support & ~feasible]).items():
+    rejected["hand_closed"] = int((in_support & ~open_hand).sum())
+    for reason, count in Counter(feas[in_support & open_hand & ~feasible]).items():
         rejected[f"feasibility:{reason}"] = count
-    rejected["negative_score"] = int((in_support & feasible & ~nonneg).sum())
+    rejected["negative_score"] = int((in_support & open_hand & feasible & ~nonneg).sum())
 
-    admissible = in_support & feasible & nonneg
+    admissible = in_support & open_hand & feasible & nonneg
     cost = motion_cost(s_t, cands)
     if config.estimator == "nearest":
         # Baseline without a progress model: the feasible *memory state* nearest to s_t (L2).
@@ -170,7 +220,7 @@ def select_target(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConf
             is_memory[: len(dist.states)] = True
         else:
             is_memory = dist.support_distance(cands) <= 1e-9
-        admissible = is_memory & feasible
+        admissible = is_memory & open_hand & feasible
         objective = -np.linalg.norm(cands - s_t, axis=1)
     else:
         objective = score - config.lambda_motion * cost
@@ -191,13 +241,10 @@ def select_target(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConf
                                           "violations": {k: v for k, v in violations.items() if v}})
     target = cands[chosen]
     path = np.linspace(s_t, target, config.path_checks + 1)
-    cur_support = float(dist.support_distance(s_t)[0])
-    evidence = [AnchorEvidence(a.node_id, a.trajectory_id, float(a.similarity), a.policy,
-                               int((dist.groups == i).sum())) for i, a in enumerate(dist.anchors)]
     return BridgePlan(
         target_state=target, target_score=float(score[chosen]), support_distance=float(support[chosen]),
         motion_cost=float(cost[chosen]), objective=float(objective[chosen]), current_state=s_t,
-        current_score=float(dist.score(s_t)[0]), current_support_distance=cur_support,
+        current_score=cur_score, current_support_distance=cur_support,
         epsilon=dist.epsilon, lambda_motion=config.lambda_motion, estimator=config.estimator,
         anchors=evidence, n_candidates=len(cands), n_admissible=int(admissible.sum()), rejected=counts,
         violations={k: v for k, v in violations.items() if v}, path=path,
@@ -216,6 +263,8 @@ def _no_target_reason(n: int, rejected: dict[str, int], n_admissible: int) -> st
         return (f"the {n_admissible} admissible targets all failed the path check from the current state ({parts})")
     main = max(rejected, key=lambda k: rejected[k])
     hint = {"negative_score": "every supported, reachable candidate scores behind the anchors",
+            "hand_closed": "the supported memory states have the hand shut (the next policy was holding its "
+                           "object there), which a bridge cannot reproduce",
             }.get(main, f"most candidates fail {main}")
     return f"no admissible handoff target among {n} candidates — {hint} ({parts})"
 

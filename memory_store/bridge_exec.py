@@ -6,8 +6,14 @@ Order of the motion, and why:
 2. **Back out** along the hand's approach axis (``retreat``, grip-site z): the bridge plans in robot-
    state space with no model of the scene's obstacles, and on lh01 the straight line from the drawer
    handle pushed the open drawer shut.
-3. **Follow the plan's path** as grip-site waypoints with the project's OSC pose servo
-   (``policies.primitives.move_through``), then set the hand to s*'s state.
+3. **Over, not through** (``lift``): when s* is more than ``min_lateral`` away in xy, rise to
+   ``max(z + lift, z*)`` where the hand is, cross at that height and descend onto s*; nearer targets
+   follow the plan's straight path. On lh01 the straight line from the open drawer's handle to
+   TAMP's start states near the bowl crossed the drawer front at handle height and pushed the drawer
+   shut (4/4 seeds, even with the hand open); tabletop fixtures are below the hand, not above it.
+   The pose servo is the project's (``policies.primitives.move_through``); the hand is then set
+   to s*'s state.
+   A plan with ``needed = False`` (s_t already accepted by the next policy's region) moves nothing.
 4. **Posture**: s* is a full robot state, joints included, and the next policy reads its joints (the
    learned policies' first 7 inputs). A grip-site servo alone leaves the arm's redundant (null-space)
    posture where the previous policy left it: on lh07 after TAMP the grip site reached s* within 1 mm
@@ -91,9 +97,26 @@ def _retreat_pose(state: np.ndarray, distance: float) -> Any:
     return Pose(np.asarray(state[_P], dtype=float) - distance * approach, quat)
 
 
+def _transit(start: Any, plan: BridgePlan, n: int, lift: float, min_lateral: float) -> list[Any]:
+    """Waypoints from ``start`` (the pose after the retreat) to s*: up, across, down when s* is more
+    than ``min_lateral`` away in xy (see the module docstring, step 3), else the plan's straight path."""
+    from policies.primitives import Pose
+
+    target = plan.target_state
+    p_star = np.asarray(target[_P], dtype=float)
+    q_star = np.asarray(target[_R], dtype=float) / max(float(np.linalg.norm(target[_R])), 1e-9)
+    p0 = np.asarray(start.pos, dtype=float)
+    if lift <= 0 or float(np.linalg.norm(p_star[:2] - p0[:2])) <= min_lateral:
+        return _waypoints(plan, n)
+    z = max(float(p0[2]) + lift, float(p_star[2]))
+    return [Pose(np.array([p0[0], p0[1], z]), np.asarray(start.quat, dtype=float)),
+            Pose(np.array([p_star[0], p_star[1], z]), q_star), Pose(p_star.copy(), q_star)]
+
+
 def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_policy: str = "", to_policy: str = "",
                  max_steps: int = 300, pos_tol: float = 0.012, n_waypoints: int = 3, record_images: bool = True,
                  posture: bool = True, settle_steps: int = 40, joint_tol: float = 0.05, retreat: float = 0.06,
+                 lift: float = 0.08, min_lateral: float = 0.05,
                  progress: Callable[[float, float | None, str | None], None] | None = None,
                  cancelled: Callable[[], bool] | None = None, safety: Any | None = None) -> BridgeExecution:
     """Drive ``session`` (sim.port.SimSession) from its current state to ``plan.target_state``."""
@@ -114,12 +137,17 @@ def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_polic
     saved_posture = None if ctrl is None else np.array(ctrl.initial_joint, dtype=float, copy=True)
 
     def motion():  # type: ignore[no-untyped-def]
-        waypoints = _waypoints(plan, n_waypoints)
+        if not plan.needed:  # s_t is already accepted by the next policy's region: nothing to do
+            ctx.log.append("no bridge needed: the current state is in the next policy's region, at or ahead "
+                           "of its anchors")
+            return True
         if not close and ctx.gripper > 0:  # s* has the hand open: let go first, never drag what is held
             ctx.log.append("released the hand before moving (the target state has it open)")
             yield from set_gripper(ctx, close=False)
+        start = _retreat_pose(ctx.obs.robot_state, retreat) if retreat > 0 else ctx.eef
+        waypoints = _transit(start, plan, n_waypoints, lift, min_lateral)
         if retreat > 0:
-            waypoints = [_retreat_pose(ctx.obs.robot_state, retreat)] + waypoints
+            waypoints = [start] + waypoints
         ok = yield from move_through(ctx, waypoints, final_tol=pos_tol,
                                      max_steps_each=max(20, max_steps // (len(waypoints) + 1)))
         if (ctx.gripper > 0) != close:
@@ -138,7 +166,7 @@ def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_polic
     if ctrl is not None:
         ctrl.initial_joint = q_target.copy()
     try:
-        action = next(gen)
+        action = next(gen)  # a plan that needs no motion ends here (StopIteration)
         while steps < max_steps:
             if cancelled is not None and cancelled():
                 raise Cancelled(f"bridge execution cancelled after {steps} steps")

@@ -39,6 +39,7 @@ def _bridge(runner: Any, estimator: str, seed: int, image: np.ndarray | None, s_
                 "n_anchors": len(anchors), "target_score": plan.target_score,
                 "target_support": plan.support_distance, "start_support": plan.current_support_distance,
                 "motion_cost": plan.motion_cost, "n_admissible": plan.n_admissible, "rejected": plan.rejected,
+                "needed": plan.needed,
                 "target_state": [float(v) for v in plan.target_state]}
         done = execute_plan(runner.session, plan, instruction=pair.second.instruction,
                             from_policy=pair.first.policy, to_policy=pair.second_policy, record_images=False)

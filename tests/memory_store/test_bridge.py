@@ -157,9 +157,11 @@ def test_path_check_rejects_targets_behind_an_obstacle(anchors) -> None:
 
 def test_nearest_baseline_picks_memory_state_closest_to_current(anchors) -> None:
     s_t = state_at(0.3)
+    s_t[0:7] += 0.15  # outside R_conf: inside it the baseline stays where it is
     plan = build_bridge(anchors, s_t, BridgeConfig(estimator="nearest"))
     dist = build_distribution(anchors, BridgeConfig(estimator="nearest"))
     d = np.linalg.norm(dist.states - s_t, axis=1)
+    assert d.min() > dist.epsilon and plan.needed
     assert np.array_equal(plan.target_state, dist.states[int(np.argmin(d))])
 
 
@@ -189,3 +191,72 @@ def test_quaternion_sign_flip_is_not_a_distance(anchors) -> None:
     flipped[10:14] *= -1
     assert dist.support_distance(flipped)[0] == pytest.approx(dist.support_distance(s)[0], abs=1e-12)
     assert dist.score(flipped)[0] == pytest.approx(dist.score(s)[0])
+
+
+# ---- the 'no bridge needed' rule and the open-hand constraint -----------------------------------
+def _ahead_state(anchors, offset: int) -> np.ndarray:
+    a = anchors[0]
+    return a.states[a.anchor_index + offset].copy()
+
+
+def test_no_bridge_when_the_current_state_is_in_support_and_ahead_of_the_anchors(anchors) -> None:
+    cfg = BridgeConfig(seed=0)
+    dist = build_distribution(anchors, cfg)
+    s_t = _ahead_state(anchors, 4)
+    assert dist.support_distance(s_t)[0] <= cfg.epsilon and dist.score(s_t)[0] >= 0  # the premise
+    plan = select_target(dist, s_t, cfg)
+    assert not plan.needed
+    np.testing.assert_allclose(plan.target_state, dist.canonical(s_t)[0])
+    assert plan.motion_cost == 0.0 and plan.n_candidates == 0
+
+
+def test_a_supported_state_behind_the_anchors_still_gets_a_bridge_forward(anchors) -> None:
+    cfg = BridgeConfig(seed=0)
+    dist = build_distribution(anchors, cfg)
+    s_t = _ahead_state(anchors, -5)
+    assert dist.support_distance(s_t)[0] <= cfg.epsilon and dist.score(s_t)[0] < 0  # the premise
+    plan = select_target(dist, s_t, cfg)
+    assert plan.needed and plan.target_score >= 0 > plan.current_score
+
+
+def test_a_state_outside_support_is_always_bridged(anchors) -> None:
+    s_t = state_at(0.0)
+    s_t[0:7] += 0.4
+    plan = build_bridge(anchors, s_t, BridgeConfig(seed=0))
+    assert plan.needed and plan.current_support_distance > plan.epsilon >= plan.support_distance
+
+
+def test_nearest_baseline_stays_when_the_current_state_is_in_support(anchors) -> None:
+    cfg = BridgeConfig(seed=0, estimator="nearest")
+    s_t = _ahead_state(anchors, -5)  # behind, but in support: the baseline has no progress model
+    assert not build_bridge(anchors, s_t, cfg).needed
+
+
+def _closed_after(anchors, phase_index: int) -> list[AnchorWindow]:
+    """The same windows with the hand shut from ``phase_index`` on (the policy grasped its object)."""
+    out = []
+    for a in anchors:
+        s = a.states.copy()
+        s[phase_index:, 14:16] = [0.001, -0.001]
+        out.append(AnchorWindow(a.node_id, a.trajectory_id, s, a.anchor_index, a.similarity, a.policy))
+    return out
+
+
+def test_memory_states_with_a_closed_hand_are_never_targets(anchors) -> None:
+    # the hand shuts at the anchors: every state ahead of them (the ranking model's favourites) holds something
+    closed = _closed_after(anchors, anchors[0].anchor_index)
+    s_t = state_at(0.0)
+    s_t[0:7] += 0.3
+    for estimator in ("rank_svm", "nearest"):
+        plan = build_bridge(closed, s_t, BridgeConfig(seed=0, estimator=estimator))
+        assert np.mean(np.abs(plan.target_state[14:16])) >= 0.02
+        assert plan.rejected.get("hand_closed", 0) > 0
+
+
+def test_a_region_where_the_hand_is_always_shut_has_no_target_and_says_why(anchors) -> None:
+    closed = _closed_after(anchors, 0)
+    s_t = state_at(0.0)
+    s_t[0:7] += 0.3
+    with pytest.raises(NoAdmissibleTarget) as err:
+        build_bridge(closed, s_t, BridgeConfig(seed=0))
+    assert "hand" in str(err.value) and err.value.details["rejected"].get("hand_closed", 0) > 0
