@@ -53,6 +53,8 @@ def pair_rows(key: str, label: str, records: Sequence[dict[str, Any]]) -> list[d
             "start_support_p50": _median(c.get("start_support") for c in got),
             "bridge_errors": sum(1 for b in bridges if "error" in b),
             "bridge_reached": sum(1 for b in bridges if b.get("reached")),
+            # the 'no bridge needed' rule: A's terminal state was already in B's region, at/ahead of its anchors
+            "bridge_not_needed": sum(1 for b in bridges if b.get("needed") is False),
             "a_by_expert": sum(1 for r in ev if r.get("a_source") == "privileged_expert"),
             "not_evaluable": sum(1 for r in records if not r.get("evaluable")),
             "key": key,

@@ -60,6 +60,13 @@ def test_report_rates_intervals_and_the_bridge_verdict() -> None:
     assert rep.figures["construction.build_p50_ms"] == pytest.approx(24.5)
 
 
+def test_report_counts_the_bridges_that_were_not_needed() -> None:
+    recs = [_rec("lh07", s, {"direct": True, "bridged": True, "nearest": True, "default": True}) for s in range(4)]
+    recs[1]["conditions"]["bridged"]["bridge"]["needed"] = False
+    rows = {r["condition"]: r for r in report_from_records([get_pair("lh07")], recs).rows}
+    assert rows["bridged"]["bridge_not_needed"] == 1 and rows["direct"]["bridge_not_needed"] == 0
+
+
 def test_report_says_when_a_pair_has_no_real_mismatch() -> None:
     pair = get_pair("lh01")
     recs = [_rec("lh01", s, {"direct": s % 2 == 0, "bridged": s % 2 == 0, "nearest": True, "default": s % 2 == 0},
