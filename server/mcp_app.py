@@ -184,6 +184,22 @@ class RoboHarnessMCP(MCPServer):
     def _sessions(self) -> SessionManager:
         return self.context.service("sessions")
 
+    # -- transports ------------------------------------------------------------------------------
+    async def run_stdio_async(self) -> None:
+        """stdio with the pipes driven by the event loop when they are pipes (server/stdio.py), else the
+        SDK's thread-based transport; the SDK's stdio_server() frames the messages either way."""
+        from mcp.server.stdio import stdio_server
+
+        from server.stdio import loop_pipes, native_stdio_possible
+
+        low = self._lowlevel_server
+        if not native_stdio_possible():
+            await super().run_stdio_async()
+            return
+        async with loop_pipes() as (stdin, stdout), \
+                stdio_server(stdin=stdin, stdout=stdout) as (read_stream, write_stream):  # type: ignore[arg-type]
+            await low.run(read_stream, write_stream, low.create_initialization_options())
+
     # -- tools -----------------------------------------------------------------------------------
     async def list_tools(self) -> list[MCPTool]:
         return self._tools
