@@ -124,6 +124,7 @@ def run_policy(
         if step == 0 and subtask.obj in o.perception:
             # where the moved object was perceived at the start: what grasp learning from this rollout needs
             extra["obj_pos"] = [round(float(v), 5) for v in o.perception[subtask.obj].position]
+            extra["obj_quat"] = [round(float(v), 5) for v in o.perception[subtask.obj].quaternion]  # x y z w
         if action is not None:
             extra["action"] = [round(float(v), 5) for v in action]
         nodes.append(NodeRecord(instruction=instruction, robot_state=np.asarray(o.robot_state, float).copy(),

@@ -53,11 +53,13 @@ def grasp_pose(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray, t
     """The grip-site pose that grasps an object of this type at a perceived pose.
 
     ``turn`` rotates the whole grasp (offset and yaw) about the object's vertical axis: for round
-    objects any turn is the same grasp of another part of the rim.
+    objects any turn is the same grasp of another part of the rim. A grasp aligned to the object
+    (boxes) turns with the object's perceived yaw as well: its offset and yaw are in the object's frame.
     """
     g = otype.grasp
-    yaw = g.yaw + turn + (yaw_of(quat_xyzw) if g.align_to_object else 0.0)
-    c, s = np.cos(turn), np.sin(turn)
+    spin = turn + (yaw_of(quat_xyzw) if g.align_to_object else 0.0)
+    yaw = g.yaw + spin
+    c, s = np.cos(spin), np.sin(spin)
     off = np.asarray(g.offset, float)
     off = np.array([c * off[0] - s * off[1], s * off[0] + c * off[1], off[2]])
     return P.top_down_pose(np.asarray(position, float) + off, _wrap_half_pi(yaw))

@@ -26,9 +26,10 @@ class GraspModel(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     offset: tuple[float, float, float] = Field(
-        description="grip-site target relative to the perceived body origin, world frame, metres")
+        description="grip-site target relative to the perceived body origin, metres: world frame, or the "
+                    "object's frame (its perceived yaw) when align_to_object")
     yaw: float = Field(0.0, description="yaw of the top-down grasp (0 = fingers along world y), radians")
-    align_to_object: bool = Field(False, description="add the object's perceived yaw to `yaw` (boxes)")
+    align_to_object: bool = Field(False, description="turn `yaw` and `offset` with the object's perceived yaw (boxes)")
     turns: tuple[float, ...] = Field(
         (0.0,), description="rotations of the grasp about the object's z to try, in order (collision avoidance)")
     approach_height: float = Field(0.12, gt=0.0, description="pre-grasp height above the grasp point, m")

@@ -68,38 +68,68 @@ def failure_report(memory: Any, policy: str, skill: str, obj_category: str | Non
     return FailureReport(len(streak) >= threshold, len(streak), threshold, history, suggestions)
 
 
+def _yaw(quat_xyzw: Any) -> float:
+    """Heading of a frame's x axis about world z (the object's yaw; for the grip site, its finger axis)."""
+    from scipy.spatial.transform import Rotation
+
+    x = Rotation.from_quat(np.asarray(quat_xyzw, float)).apply([1.0, 0.0, 0.0])
+    return float(np.arctan2(x[1], x[0]))
+
+
+def _half_turn_mean(angles: list[float]) -> float:
+    """Mean of grasp yaws, which repeat every pi (a parallel gripper is symmetric): doubled-angle mean."""
+    a = 2.0 * np.asarray(angles, float)
+    return float(np.arctan2(np.sin(a).mean(), np.cos(a).mean()) / 2.0)
+
+
 def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "tamp") -> dict[str, Any]:
     """A grasp model for an object type from other policies' successful rollouts (PDDLLM-like
     extension: the new type's action parameters come from observed interactions).
 
-    Needs rollouts whose first node records the object's perceived position (``extra['obj_pos']``)
-    and whose actions show the gripper closing; the grasp offset is the grip-site position at the
-    closing step minus the object's position.
+    Needs rollouts whose first node records the object's perceived pose (``extra['obj_pos']``, and
+    ``extra['obj_quat']`` in rollouts recorded since it was added) and whose actions show the gripper
+    closing. At the closing step, the grip site's offset from the object and its finger heading are
+    the grasp. With the object's yaw recorded, both are expressed in the object's frame
+    (``align_to_object``: a box rotated in another scene is grasped the same way); without it, in the
+    world frame, which holds only for objects placed the way they were in the rollouts. The grasp
+    yaw follows TAMP's convention (0 = fingers along world y, i.e. finger-axis heading - pi/2).
     """
     from core.errors import InvalidState
 
-    offsets = []
+    world: list[tuple[np.ndarray, float]] = []
+    framed: list[tuple[np.ndarray, float]] = []
     for t in memory.list_trajectories(success=True, is_bridge=False, limit=500):
         if t.policy == exclude_policy or not t.skill.startswith("pick_place"):
             continue
         if category_of((t.context or {}).get("objects", [""])[0]) != obj_type:
             continue
         _, nodes = memory.get_trajectory(t.id)
-        obj_pos = next((n.extra.get("obj_pos") for n in nodes if n.extra.get("obj_pos")), None)
-        if obj_pos is None:
+        first = next((n.extra for n in nodes if n.extra.get("obj_pos")), None)
+        if first is None:
             continue
         for prev, cur in zip(nodes, nodes[1:], strict=False):
             a0, a1 = prev.extra.get("action"), cur.extra.get("action")
             if a0 is not None and a1 is not None and a0[6] <= 0 < a1[6]:
-                offsets.append(np.asarray(cur.robot_state[7:10]) - np.asarray(obj_pos))
+                d = np.asarray(cur.robot_state[7:10], float) - np.asarray(first["obj_pos"], float)
+                yaw = _yaw(cur.robot_state[10:14]) - np.pi / 2
+                world.append((d, yaw))
+                if first.get("obj_quat"):
+                    psi = _yaw(first["obj_quat"])
+                    c, s = np.cos(-psi), np.sin(-psi)
+                    framed.append((np.array([c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]]), yaw - psi))
                 break
-    if not offsets:
+    if not world:
         raise InvalidState(f"no successful rollout of another policy on {obj_type} with recorded object "
                            "positions: nothing to learn the grasp from yet")
-    off = np.median(np.stack(offsets), axis=0)
-    return {"description": f"{obj_type}: grasp learned from {len(offsets)} successful rollouts of other policies",
+    aligned = len(framed) == len(world)  # one frame for all: mixing frames would average apples and pears
+    samples = framed if aligned else world
+    off = np.median(np.stack([d for d, _ in samples]), axis=0)
+    yaw = _half_turn_mean([y for _, y in samples])
+    frame = "the object's frame" if aligned else "the world frame (no object yaw recorded)"
+    return {"description": f"{obj_type}: grasp learned from {len(samples)} successful rollouts of other "
+                           f"policies, in {frame}",
             "stackable": False, "support_height": 0.01, "support_radius": 0.03,
-            "grasp": {"offset": [round(float(v), 4) for v in off], "yaw": 0.0, "align_to_object": True,
+            "grasp": {"offset": [round(float(v), 4) for v in off], "yaw": round(yaw, 4), "align_to_object": aligned,
                       "approach_height": 0.08, "lift_height": 0.12},
             "place": {"rest_height": max(0.0, round(float(-off[2]) if off[2] < 0 else 0.01, 4))},
-            "learned_from": len(offsets)}
+            "learned_from": len(samples)}

@@ -1,0 +1,82 @@
+"""Domain extension learns a new type's grasp from other policies' successful rollouts (real SQLite
+store): in the object's frame when the rollouts recorded the object's yaw, so that TAMP's grasp pose
+for the object rotated elsewhere is the observed grasp rotated with it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from core.errors import InvalidState
+from memory_store.records import NodeRecord, TrajectoryRecord
+from policies import primitives as P
+from policies.tamp.knowledge import ObjectType
+from tools.evolution.trigger import learn_grasp_from_memory
+
+
+def _quat_yaw(yaw: float) -> list[float]:
+    return [float(v) for v in Rotation.from_euler("z", yaw).as_quat()]
+
+
+def _rollout(obj_yaw: float, local_offset: np.ndarray, local_grasp_yaw: float, *, with_quat: bool = True,
+             policy: str = "bc_pickplace", success: bool = True, obj: str = "cookies_1") -> TrajectoryRecord:
+    """A pick whose gripper closes at the given grasp, expressed in the frame of an object at obj_yaw."""
+    obj_pos = np.array([0.05, -0.10, 0.90])
+    c, s = np.cos(obj_yaw), np.sin(obj_yaw)
+    d = np.array([c * local_offset[0] - s * local_offset[1], s * local_offset[0] + c * local_offset[1],
+                  local_offset[2]])
+    grip = P.top_down_pose(obj_pos + d, local_grasp_yaw + obj_yaw)
+    state_far = np.concatenate([np.zeros(7), obj_pos + [0, 0, 0.2], grip.quat, [0.04, 0.04]])
+    state_grip = np.concatenate([np.zeros(7), grip.pos, grip.quat, [0.04, 0.04]])
+    first = {"step": 0, "obj_pos": [float(v) for v in obj_pos], "action": [0.0] * 6 + [-1.0]}
+    if with_quat:
+        first["obj_quat"] = _quat_yaw(obj_yaw)
+    nodes = [NodeRecord("put the cookies in the tray", state_far, None, 0.0, first),
+             NodeRecord("put the cookies in the tray", state_grip, None, 0.05, {"step": 1, "action": [0.0] * 6 + [1.0]})]
+    return TrajectoryRecord(policy, "put the cookies in the tray", "pick_place_in", nodes, success,
+                            {"scene": "lh08", "objects": [obj, "wooden_tray_1_contain_region"], "perturbation": "none"})
+
+
+@pytest.fixture
+def store(tmp_path):
+    from memory_store.db import MemoryStore
+    from memory_store.encoders import SceneCNNEncoder, shared_text_encoder
+
+    return MemoryStore(tmp_path / "memory.sqlite", shared_text_encoder(), SceneCNNEncoder(), image_mode="none")
+
+
+def test_a_grasp_learned_in_the_objects_frame_follows_the_object_to_a_new_yaw(store):
+    local, local_yaw = np.array([0.0, -0.02, 0.004]), 0.3
+    for yaw in (0.0, 0.4, -0.5):  # the box lay differently in each demonstration
+        store.add_trajectory(_rollout(yaw, local, local_yaw))
+    store.add_trajectory(_rollout(1.0, np.array([0.3, 0.3, 0.3]), 0.0, success=False))  # failures teach nothing
+    store.add_trajectory(_rollout(1.0, np.array([0.3, 0.3, 0.3]), 0.0, policy="tamp"))  # nor TAMP's own
+    spec = learn_grasp_from_memory(store, "cookies")
+    assert spec["learned_from"] == 3 and spec["grasp"]["align_to_object"]
+    np.testing.assert_allclose(spec["grasp"]["offset"], local, atol=1e-3)
+    assert spec["grasp"]["yaw"] == pytest.approx(local_yaw, abs=1e-3)
+
+    from policies.tamp.grounding import grasp_pose
+
+    otype = ObjectType.model_validate({k: v for k, v in spec.items() if k != "learned_from"})
+    here, new_yaw = np.array([0.1, 0.2, 0.9]), 1.1
+    pose = grasp_pose(otype, here, np.array(_quat_yaw(new_yaw)))
+    c, s = np.cos(new_yaw), np.sin(new_yaw)
+    expected = here + [c * local[0] - s * local[1], s * local[0] + c * local[1], local[2]]
+    np.testing.assert_allclose(pose.pos, expected, atol=2e-3)
+    heading = np.arctan2(*pose.rotation.apply([1.0, 0.0, 0.0])[[1, 0]])
+    assert np.cos(2 * (heading - np.pi / 2 - (local_yaw + new_yaw))) == pytest.approx(1.0, abs=1e-4)
+
+
+def test_rollouts_without_the_objects_yaw_give_a_world_frame_grasp(store):
+    store.add_trajectory(_rollout(0.0, np.array([0.0, -0.039, 0.033]), 0.0, with_quat=False))
+    spec = learn_grasp_from_memory(store, "cookies")
+    assert not spec["grasp"]["align_to_object"] and "world frame" in spec["description"]
+    np.testing.assert_allclose(spec["grasp"]["offset"], [0.0, -0.039, 0.033], atol=1e-3)
+
+
+def test_nothing_to_learn_from_is_a_clear_invalid_state(store):
+    store.add_trajectory(_rollout(0.0, np.zeros(3), 0.0, obj="ketchup_1"))
+    with pytest.raises(InvalidState, match="nothing to learn the grasp from"):
+        learn_grasp_from_memory(store, "cookies")
