@@ -28,6 +28,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from mcp.server.transport_security import TransportSecuritySettings
 from pydantic import BaseModel
+from starlette.routing import Route
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from core.errors import InvalidInput, RoboHarnessError
@@ -36,6 +37,8 @@ from server.http_stream import stream_tool, wants_stream
 from server.mcp_app import RoboHarnessMCP
 from server.settings import Settings, is_loopback
 from tools.registry import Tool, ToolRegistry
+
+MCP_PATH = "/mcp"
 
 
 def security_settings(settings: Settings, host: str, port: int | None = None) -> TransportSecuritySettings:
@@ -60,11 +63,16 @@ class Guard:
 
     OPEN_PATHS = ("/health",)
 
-    def __init__(self, app: ASGIApp, settings: Settings, security: TransportSecuritySettings):
+    def __init__(self, app: ASGIApp, settings: Settings, security: TransportSecuritySettings,
+                 direct: dict[str, ASGIApp] | None = None):
         self.app = app
         self.token = settings.token.get_secret_value() if settings.token else None
         self.max_bytes = settings.max_request_bytes
         self.security = security
+        # Exact paths served by their ASGI app straight after the checks (the MCP endpoint): FastAPI's
+        # middleware stack and a match against every tool route cost ~80 µs a request, which is ~4% of
+        # an MCP round trip; the routes stay in the FastAPI app too, for anything else that reaches it.
+        self.direct = dict(direct or {})
 
     def _host_ok(self, host: str | None) -> bool:
         if not host:
@@ -117,10 +125,36 @@ class Guard:
                     raise _BodyTooLarge()
             return message
 
+        direct = self.direct.get(scope["path"])
+        if direct is not None:
+            await self._direct(direct, scope, receive, limited, send)
+            return
         try:
             await self.app(scope, limited, send)
         except _BodyTooLarge:
             await self._too_large(scope, receive, send)
+
+    async def _direct(self, app: ASGIApp, scope: Scope, receive: Receive, limited: Receive, send: Send) -> None:
+        """What the FastAPI app's handlers did for a route: 413 for an oversize body, the envelope (no
+        traceback; it goes to the log) for an unexpected error before the response started."""
+        started = False
+
+        async def tracked(message: Message) -> None:
+            nonlocal started
+            started = started or message["type"] == "http.response.start"
+            await send(message)
+
+        try:
+            await app(scope, limited, tracked)
+        except _BodyTooLarge:
+            if started:
+                raise
+            await self._too_large(scope, receive, send)
+        except Exception as exc:
+            if started:
+                raise
+            env, status = envelope(exc)
+            await JSONResponse(env, status_code=status)(scope, receive, send)
 
     async def _too_large(self, scope: Scope, receive: Receive, send: Send) -> None:
         await _error(413, "request_too_large", f"request body exceeds {self.max_bytes} bytes")(scope, receive, send)
@@ -195,7 +229,7 @@ async def _watch_disconnect(request: Request, cancel: threading.Event, every_s: 
 def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1") -> ASGIApp:
     registry: ToolRegistry = mcp.registry
     security = security_settings(settings, host)
-    mcp_app = mcp.streamable_http_app(streamable_http_path="/mcp", transport_security=security,
+    mcp_app = mcp.streamable_http_app(streamable_http_path=MCP_PATH, transport_security=security,
                                       max_request_body_size=settings.max_request_bytes, host=host)
 
     @asynccontextmanager
@@ -259,4 +293,5 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
         return _error(405, "invalid_state", "use the tool's own route")  # unreachable: real tools match first
 
     app.router.routes.extend(mcp_app.routes)
-    return Guard(app, settings, security)
+    direct = {r.path: r.app for r in mcp_app.routes if isinstance(r, Route) and r.path == MCP_PATH}
+    return Guard(app, settings, security, direct)

@@ -14,6 +14,7 @@ import threading
 import time
 import warnings
 import weakref
+from collections import OrderedDict
 from collections.abc import Iterable
 from typing import Any
 
@@ -144,6 +145,35 @@ def _links(value: Any) -> Iterable[ResourceRef]:
 ERROR_META_KEY = "roboharness/error"
 
 
+class EncodingCache:
+    """The encoded forms (structured dict, JSON text) of answers a fast path handed back, by identity.
+
+    Why: a fast path serves a cached answer; while it hands back the very same instance (a policy card
+    unchanged on disk), dumping it again each call (~40 µs for a 9 KB card) buys nothing. A fast path
+    that returns an instance again promises it is unchanged (cached answers are read-only; a changed one
+    is a new instance). Entries hold the instance, so its id cannot be reused while it is remembered;
+    the least recently used go beyond ``size``. The structured dict is shared by every call that
+    serves it: transports only serialize it (the in-process client gets a dumped copy).
+    """
+
+    def __init__(self, size: int = 32):
+        self.size = size
+        self._entries: OrderedDict[int, tuple[Any, dict[str, Any], str]] = OrderedDict()
+
+    def get(self, result: Any) -> tuple[dict[str, Any], str] | None:
+        hit = self._entries.get(id(result))
+        if hit is None or hit[0] is not result:
+            return None
+        self._entries.move_to_end(id(result))
+        return hit[1], hit[2]
+
+    def put(self, result: Any, encoded: tuple[dict[str, Any], str]) -> None:
+        self._entries[id(result)] = (result, *encoded)
+        self._entries.move_to_end(id(result))
+        while len(self._entries) > self.size:
+            self._entries.popitem(last=False)
+
+
 def error_result(exc: BaseException) -> CallToolResult:
     """An isError result: readable text for the agent, the envelope under ``_meta`` for programs.
 
@@ -166,6 +196,7 @@ class RoboHarnessMCP(MCPServer):
         self._schemas = {t.name: dict(m.input_schema) for t, m in zip(registry, self._tools, strict=True)}
         # Only results whose schema can hold a ResourceRef are walked for resource links.
         self._has_links = {t.name: "ResourceRef" in t.output_schema().get("$defs", {}) for t in registry}
+        self._encodings = EncodingCache()
         self._subscribers: dict[str, weakref.WeakSet[Any]] = {}
         self._levels: weakref.WeakKeyDictionary[Any, int] = weakref.WeakKeyDictionary()
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -231,14 +262,21 @@ class RoboHarnessMCP(MCPServer):
         try:
             # A cached answer (Tool.fast) is served on the loop: the worker-thread hop costs more than it.
             result = t.fast(inp, child) if t.fast is not None else None
-            if result is None:
-                result = await anyio.to_thread.run_sync(functools.partial(t.handler, inp, child),
-                                                        abandon_on_cancel=True)
-            model = t.result_model.model_validate(result)  # an instance of the model passes through as is
-            data = model.model_dump(mode="json")
-            # The text block carries the same JSON (the spec's backwards-compatible form). pydantic's own
-            # encoder writes it ~10x faster than json.dumps over the dumped dict (which escapes non-ASCII).
-            text = model.model_dump_json()
+            encoded = self._encodings.get(result) if result is not None else None
+            if encoded is not None:
+                data, text = encoded
+            else:
+                fast = result is not None
+                if result is None:
+                    result = await anyio.to_thread.run_sync(functools.partial(t.handler, inp, child),
+                                                            abandon_on_cancel=True)
+                model = t.result_model.model_validate(result)  # an instance of the model passes through as is
+                data = model.model_dump(mode="json")
+                # The text block carries the same JSON (the spec's backwards-compatible form). pydantic's own
+                # encoder writes it ~10x faster than json.dumps over the dumped dict (which escapes non-ASCII).
+                text = model.model_dump_json()
+                if fast:
+                    self._encodings.put(result, (data, text))
         except anyio.get_cancelled_exc_class():
             cancel.set()  # the worker stops at its next check_cancelled(); the session lock is released then
             raise

@@ -81,12 +81,26 @@ def _card_result(card: PolicyCard) -> GetPolicyCardResult:
                                body=card.body, card_uri=CARD_URI.format(name=card.name))
 
 
+# card name -> (the cached card, its answer). The fast path hands the *same* result instance back while
+# the repository hands back the same card object (it does so while the file is unchanged), so a
+# transport can keep that answer's encoding (server/mcp_app.py); a changed card is a new object, hence
+# a new answer. Only the transports' fast path uses it: they serialize the answer and never change it.
+_answers: dict[str, tuple[PolicyCard, GetPolicyCardResult]] = {}
+
+
 def _cached_card(inp: GetPolicyCardInput, ctx: ToolContext) -> GetPolicyCardResult | None:
     """The fast path: a card already parsed and unchanged on disk (one stat per folder), else None."""
     if "cards" not in ctx._instances:  # noqa: SLF001 - opening the service (imports) is the slow path's job
         return None
     card = _cards(ctx).cached(inp.name)
-    return None if card is None else _card_result(card)
+    if card is None:
+        return None
+    hit = _answers.get(card.name)
+    if hit is not None and hit[0] is card:
+        return hit[1]
+    answer = _card_result(card)
+    _answers[card.name] = (card, answer)
+    return answer
 
 
 @tool("get_policy_card", "policies", GetPolicyCardInput, GetPolicyCardResult, read_only=True, idempotent=True,

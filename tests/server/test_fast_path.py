@@ -135,3 +135,55 @@ def test_a_listed_suite_is_answered_by_the_fast_path(tmp_path: Path) -> None:
         srv.context.service("sessions").close_all()
     assert first == second and first["total"] == 2 and len(limited["tasks"]) == 1
     assert calls["handler"] == 2  # the first listing, and the unknown suite (never cached)
+
+
+def test_an_unchanged_card_is_encoded_once_and_an_edit_is_encoded_afresh(server, monkeypatch) -> None:
+    srv, shipped, _ = server
+    from tools.card_tools import GetPolicyCardResult
+
+    dumps = {"n": 0}
+    original = GetPolicyCardResult.model_dump_json
+
+    def counted(self, **kw):  # type: ignore[no-untyped-def]
+        dumps["n"] += 1
+        return original(self, **kw)
+
+    monkeypatch.setattr(GetPolicyCardResult, "model_dump_json", counted)
+
+    async def main() -> list[dict]:
+        out = []
+        async with Client(srv) as client:
+            for i in range(4):  # the slow first read, then three fast ones (one encoding for all three)
+                r = await client.call_tool("get_policy_card", {"name": "tamp"})
+                assert json.loads(r.content[0].text) == r.structured_content
+                out.append(r.structured_content)
+                if i == 2:  # a client's copy is its own: changing it cannot reach the server's cached answer
+                    r.structured_content["front_matter"]["summary"] = "changed by the client"
+            text = (shipped / "tamp.md").read_text(encoding="utf-8")
+            (shipped / "tamp.md").write_text(re.sub(r"^version: \d+$", "version: 44", text, count=1, flags=re.M),
+                                             encoding="utf-8")
+            for _ in range(3):  # slow read of the edit, a fast one (encoded), a fast one (reused)
+                r = await client.call_tool("get_policy_card", {"name": "tamp"})
+                assert json.loads(r.content[0].text) == r.structured_content
+                out.append(r.structured_content)
+        return out
+
+    out = anyio.run(main)
+    assert out[0] == out[1] == out[3] and out[3]["front_matter"]["summary"] != "changed by the client"
+    assert [o["version"] for o in out[4:]] == [44, 44, 44]
+    assert out[4]["front_matter"]["summary"] == out[0]["front_matter"]["summary"]
+    assert dumps["n"] == 4  # slow, first fast, slow after the edit, first fast after it
+
+
+def test_the_encoding_cache_goes_by_identity_and_keeps_the_most_recent() -> None:
+    from server.mcp_app import EncodingCache
+
+    cache = EncodingCache(size=2)
+    a, a_equal, b, c = _Out(n=1), _Out(n=1), _Out(n=2), _Out(n=3)
+    cache.put(a, ({"n": 1}, '{"n":1}'))
+    assert cache.get(a) == ({"n": 1}, '{"n":1}')
+    assert cache.get(a_equal) is None  # equal is not enough: only the very instance handed back again
+    cache.put(b, ({"n": 2}, '{"n":2}'))
+    cache.get(a)  # a is now the most recent
+    cache.put(c, ({"n": 3}, '{"n":3}'))
+    assert cache.get(b) is None and cache.get(a) is not None and cache.get(c) is not None
