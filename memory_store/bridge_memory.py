@@ -5,13 +5,15 @@ Only the next policy's bank is searched (``policy=``), successful trajectories b
 in-distribution region of a policy is where it *worked*), and bridge trajectories are kept out of
 the anchors so a bridge never bridges to another bridge's states.
 
-**Open-hand fallback.** When every state of every retrieved window has the hand shut, the
-observation matched the next policy's *carrying* phase (lh09: TAMP's terminal scene looked most
-like bc_pickplace moving the ramekin; 3 of its first 9 seeds). A bridge cannot put the object in the
-hand (``memory_store.bridge``, ``hand_closed``), so that region has no target at all. The search is
-then widened (``fallback_factor`` × K_vis nodes by the same ranking) and the best-ranked anchors whose
-own hand is open are taken: the nearest phase of the next policy a bridge can actually reach.
-Retrievals with any open-hand state are returned unchanged.
+**Open-hand fallback.** When every retrieved anchor node has the hand shut, the observation
+matched the next policy's *carrying* phase (lh09: TAMP's terminal scene looked most like
+bc_pickplace moving the ramekin; 3 of its first 9 seeds). A bridge cannot put the object in the hand
+(``memory_store.bridge``, ``hand_closed``): the open-hand states of such windows are the ones before
+the grasp, which score behind the anchors (f < 0), or after the release, with the next policy's task
+already done in another scene; on lh09 no target was admissible. The search is then widened
+(``fallback_factor`` × K_vis nodes by the same ranking) and the best-ranked anchors whose own hand
+is open are taken: the nearest phase of the next policy a bridge can actually reach. A retrieval
+with any open-hand anchor is returned unchanged.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ def anchors_from_store(store: Any, policy: str, instruction: str, image: np.ndar
     nodes = store.retrieve(instruction, image, k_text=k_text, k_vis=k_vis, policy=policy,
                            success_only=success_only)
     out = _windows(store, nodes, l, include_bridges)
-    if out and fallback_factor > 1 and all(hand_closed(a.states).all() for a in out):
+    if out and fallback_factor > 1 and all(hand_closed(a.states[a.anchor_index])[0] for a in out):
         wider = store.retrieve(instruction, image, k_text=k_text, k_vis=k_vis * fallback_factor, policy=policy,
                                success_only=success_only)
         reachable = [a for a in _windows(store, wider, l, include_bridges)

@@ -37,7 +37,7 @@ def test_an_observation_that_matches_only_the_carrying_phase_falls_back_to_open_
     store, frames = _carry_bank(tmp_path, text_encoder, visual_encoder)
     try:
         plain = anchors_from_store(store, "bc_pickplace", INSTR, frames[9], k_vis=2, l=1, fallback_factor=1)
-        assert all(hand_closed(a.states).all() for a in plain)  # the premise: no reachable state at all
+        assert all(hand_closed(a.states[a.anchor_index])[0] for a in plain)  # the premise: every anchor carries
         got = anchors_from_store(store, "bc_pickplace", INSTR, frames[9], k_vis=2, l=1)
         assert len(got) == 2
         assert not any(hand_closed(a.states[a.anchor_index])[0] for a in got)
@@ -51,9 +51,9 @@ def test_an_observation_that_matches_only_the_carrying_phase_falls_back_to_open_
 def test_a_retrieval_with_an_open_hand_state_is_left_alone(tmp_path, text_encoder, visual_encoder) -> None:
     store, frames = _carry_bank(tmp_path, text_encoder, visual_encoder)
     try:
-        got = anchors_from_store(store, "bc_pickplace", INSTR, frames[4], k_vis=2, l=1)
-        plain = anchors_from_store(store, "bc_pickplace", INSTR, frames[4], k_vis=2, l=1, fallback_factor=1)
+        got = anchors_from_store(store, "bc_pickplace", INSTR, frames[3], k_vis=2, l=1)
+        plain = anchors_from_store(store, "bc_pickplace", INSTR, frames[3], k_vis=2, l=1, fallback_factor=1)
         assert [a.node_id for a in got] == [a.node_id for a in plain]
-        assert any(not hand_closed(a.states).all() for a in got)
+        assert any(not hand_closed(a.states[a.anchor_index])[0] for a in got)
     finally:
         store.close()
