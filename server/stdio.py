@@ -17,7 +17,6 @@ process cannot corrupt the wire — and restores them (blocking again) on exit.
 from __future__ import annotations
 
 import asyncio
-import fcntl
 import os
 import stat
 import sys
@@ -91,6 +90,8 @@ class _Claim:
     """fd diverted while serving (0 -> /dev/null, 1 -> stderr); the wire lives on a private duplicate."""
 
     def __init__(self, fd: int, divert_to: int):
+        import fcntl  # POSIX only, like this whole path (native_stdio_possible says no on Windows)
+
         self.fd = fd
         self.private = fcntl.fcntl(fd, fcntl.F_DUPFD_CLOEXEC, 3)
         try:
