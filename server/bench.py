@@ -11,6 +11,10 @@ of a shared machine falls on all three alike):
   of the same pydantic model — what the harness adds over any server sending that answer.
 
 Ratios are medians of call-by-call ratios, with a 95% interval of that median (order statistics).
+A control pass runs the same procedure with a second bare same-payload server (its own process) in
+RoboHarness's place: the figure a server that adds nothing gets. It is needed because the yardsticks
+share one process, which the rotation calls twice in a row in two rounds of three (warm), while the
+server in RoboHarness's place is always called cold, after another process ran.
 Also: CPU milliseconds per call (client + server process, far less load-sensitive than wall time),
 the adapter alone (the trivial tool through registry + RoboHarnessMCP), and 8 concurrent HTTP clients
 x 200 calls (errors, percentiles). Targets: ≤ 1.25x the bare server on every transport, p50 ≤ 3 ms over
@@ -258,6 +262,17 @@ class _Table:
             self.rows.append(_row(transport, name, d["ours"], vs_bare_trivial=f"{r:.3f} [{lo:.3f}, {hi:.3f}]",
                                   vs_bare_same_payload=same))
 
+    def control(self, transport: str, out: dict[str, dict[str, list[float]]]) -> None:
+        """The A/A pass: a second bare server answering the same payload, in RoboHarness's place."""
+        for name, d in out.items():
+            r, lo, hi = _ratio(d["ours"], d["bare"])
+            s, slo, shi = _ratio(d["ours"], d["same"])
+            self.figures[f"{transport}.control.{name}.ratio"] = r
+            self.figures[f"{transport}.control.{name}.vs_same_payload"] = s
+            self.rows.append(_row(transport, f"control: bare same payload in RoboHarness's place ({name})", d["ours"],
+                                  vs_bare_trivial=f"{r:.3f} [{lo:.3f}, {hi:.3f}]",
+                                  vs_bare_same_payload=f"{s:.3f} [{slo:.3f}, {shi:.3f}]"))
+
     def adapter(self, transport: str, out: dict[str, dict[str, list[float]]]) -> None:
         d = out["trivial"]
         r, lo, hi = _ratio(d["ours"], d["bare"])
@@ -301,6 +316,8 @@ def run(quick: bool = False) -> BenchReport:
         payloads = _payloads(ours_server)
         tab.record("in-process", _measure(lambda: Client(ours_server), lambda: Client(bare_server(payloads)), calls,
                                           n, warmup))
+        tab.control("in-process", _measure(lambda: Client(bare_server(payloads)), lambda: Client(bare_server(payloads)),
+                                           calls, n, warmup))
         cpu("in-process", lambda: Client(ours_server), lambda: Client(bare_server({})), os.getpid(), os.getpid())
         tab.adapter("in-process", _measure(lambda: Client(adapter_server()), lambda: Client(bare_server({})),
                                            [TRIVIAL], n, warmup))
@@ -315,6 +332,7 @@ def run(quick: bool = False) -> BenchReport:
                                         cwd=str(ROOT))
     tab.record("stdio", _measure(lambda: Client(ours_params), lambda: Client(bare_params), calls, n, warmup))
     cpu("stdio", lambda: Client(ours_params), lambda: Client(bare_params), None, None)
+    tab.control("stdio", _measure(lambda: Client(bare_params), lambda: Client(bare_params), calls, n, warmup))
     adapter_params = StdioServerParameters(command=SERVERS[0], args=[*SERVERS[1:], "--adapter", "stdio"], env=env,
                                            cwd=str(ROOT))
     tab.adapter("stdio", _measure(lambda: Client(adapter_params), lambda: Client(bare_params), [TRIVIAL], n, warmup))
@@ -326,9 +344,11 @@ def run(quick: bool = False) -> BenchReport:
         tab.record("http", _measure(lambda: Client(url), lambda: Client(bare_url), calls, n, warmup))
         cpu("http", lambda: Client(url), lambda: Client(bare_url), pid1, pid2)
         conc = _concurrent(url, 8, per_client)
-    p3 = _free_port()
+    p3, p4 = _free_port(), _free_port()
     with _process([*SERVERS, "--adapter", "http", str(p3)], env, p3) as (a_url, _), \
-            _process([*SERVERS, "--bare", "http", str(p2)], env, p2) as (bare_url, _):
+            _process([*SERVERS, "--bare", "http", str(p2)], env, p2) as (bare_url, _), \
+            _process([*SERVERS, "--bare", "http", str(p4)], env, p4) as (control_url, _):
+        tab.control("http", _measure(lambda: Client(control_url), lambda: Client(bare_url), calls, n, warmup))
         tab.adapter("http", _measure(lambda: Client(a_url), lambda: Client(bare_url), [TRIVIAL], n, warmup))
     return _report(tab, conc, n, warmup, per_client)
 
@@ -342,8 +362,9 @@ def _report(tab: _Table, conc: dict[str, Any], n: int, warmup: int, per_client: 
     ratios = {k: v for k, v in figures.items() if k.endswith(".ratio") and k.split(".")[1] in light}
     figures["worst_ratio"] = max(ratios.values())
     figures["worst_ratio_at"] = max(ratios, key=ratios.__getitem__)
-    same = [v for k, v in figures.items() if k.endswith(".vs_same_payload")]
+    same = [v for k, v in figures.items() if k.endswith(".vs_same_payload") and ".control." not in k]
     figures["worst_vs_same_payload"] = max(same) if same else None
+    figures["worst_control_ratio"] = max(v for k, v in figures.items() if ".control." in k and k.endswith(".ratio"))
     figures["worst_cpu_ratio"] = max(v for k, v in figures.items() if k.endswith(".cpu_ratio"))
     figures["worst_adapter_ratio"] = max(v for k, v in figures.items() if k.endswith(".adapter_trivial.ratio"))
     stdio_p50 = max(figures[f"stdio.{name}.p50_ms"] for name in light)
@@ -358,6 +379,9 @@ def _report(tab: _Table, conc: dict[str, Any], n: int, warmup: int, per_client: 
              "[95% interval of the median]",
              "bare same payload = a bare MCPServer answering the same tool name and arguments with the precomputed "
              "result (same pydantic model): what the harness adds beyond what the answer itself costs",
+             "control = the same procedure with a second bare same-payload server in RoboHarness's place (its own "
+             "process, always called cold, as RoboHarness is): what a server that adds nothing scores; "
+             f"worst control ratio {figures['worst_control_ratio']:.3f}",
              "'trivial via RoboHarness adapter' = the bare server's tool served through the registry, "
              "RoboHarnessMCP and (HTTP) the FastAPI app with its guard: what the server layer itself adds",
              f"machine load average at the end: {load:.1f} on {os.cpu_count()} cores (figures are noisy above ~1)",

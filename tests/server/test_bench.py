@@ -7,6 +7,7 @@ import random
 from pathlib import Path
 
 import anyio
+import pytest
 from mcp import Client
 
 from server.bench import _payloads, median_ci
@@ -41,3 +42,22 @@ def test_the_median_interval_brackets_the_median() -> None:
     assert lo < m < hi
     inside = sum(lo <= v <= hi for v in values) / len(values)
     assert 0.05 < inside < 0.2  # about ±1.96·√n/2 ranks of 401 values around the middle
+
+
+def test_the_control_pass_is_reported_but_never_counted_as_roboharness() -> None:
+    from server.bench import _report, _Table
+
+    tab = _Table()
+    ours = {"get_policy_card": {"ours": [1.1] * 9, "bare": [1.0] * 9, "same": [1.05] * 9},
+            "list_tasks": {"ours": [1.0] * 9, "bare": [1.0] * 9, "same": [1.0] * 9}}
+    control = {name: {"ours": [2.0] * 9, "bare": [1.0] * 9, "same": [1.0] * 9} for name in ours}
+    for transport in ("in-process", "stdio", "http"):
+        tab.record(transport, ours)
+        tab.control(transport, control)
+        tab.adapter(transport, {"trivial": {"ours": [1.0] * 9, "bare": [1.0] * 9}})
+        tab.cpu(transport, {"get_policy_card": 1.0, "list_tasks": 1.0}, 1.0)
+    conc = {"tool": "get_policy_card", "errors": 0, "p50_ms": 1.0, "p95_ms": 2.0, "throughput_calls_s": 100.0}
+    f = _report(tab, conc, 9, 1, 5).figures
+    assert f["worst_ratio"] == pytest.approx(1.1) and f["worst_vs_same_payload"] == pytest.approx(1.1 / 1.05)
+    assert f["worst_control_ratio"] == pytest.approx(2.0) and f["http.control.list_tasks.vs_same_payload"] == 2.0
+    assert f["targets"]["ratio_le_1.25"]
