@@ -137,10 +137,13 @@ async def loop_pipes() -> AsyncIterator[tuple[LineReader, LineWriter]]:
         writer = asyncio.StreamWriter(w_transport, w_protocol, None, loop)
         yield LineReader(reader), LineWriter(writer)
     finally:
-        for transport in (r_transport, w_transport):
-            if transport is not None:
-                transport.close()
-        await asyncio.sleep(0)  # let the transports run their close callbacks
+        if r_transport is not None:
+            r_transport.close()
+        if w_transport is not None:
+            # Bytes still buffered here mean the serving was cut short (cancelled mid-write): drop them now
+            # rather than let a closing transport write later to a descriptor about to be closed.
+            w_transport.abort() if w_transport.get_write_buffer_size() else w_transport.close()
+        await asyncio.sleep(0)  # let the transports run their close callbacks (scheduled with call_soon)
         for claim in (claim_out, claim_in):
             claim.restore()
             with suppress(OSError):
