@@ -159,19 +159,24 @@ class EncodingCache:
     def __init__(self, size: int = 32):
         self.size = size
         self._entries: OrderedDict[int, tuple[Any, dict[str, Any], str]] = OrderedDict()
+        # One server object may be served by loops in several threads (HTTP in uvicorn's thread and an
+        # in-process client): an uncontended lock costs far less than the dump it saves.
+        self._lock = threading.Lock()
 
     def get(self, result: Any) -> tuple[dict[str, Any], str] | None:
-        hit = self._entries.get(id(result))
-        if hit is None or hit[0] is not result:
-            return None
-        self._entries.move_to_end(id(result))
-        return hit[1], hit[2]
+        with self._lock:
+            hit = self._entries.get(id(result))
+            if hit is None or hit[0] is not result:
+                return None
+            self._entries.move_to_end(id(result))
+            return hit[1], hit[2]
 
     def put(self, result: Any, encoded: tuple[dict[str, Any], str]) -> None:
-        self._entries[id(result)] = (result, *encoded)
-        self._entries.move_to_end(id(result))
-        while len(self._entries) > self.size:
-            self._entries.popitem(last=False)
+        with self._lock:
+            self._entries[id(result)] = (result, *encoded)
+            self._entries.move_to_end(id(result))
+            while len(self._entries) > self.size:
+                self._entries.popitem(last=False)
 
 
 def error_result(exc: BaseException) -> CallToolResult:
