@@ -176,7 +176,7 @@ def test_an_unchanged_card_is_encoded_once_and_an_edit_is_encoded_afresh(server,
 
 
 def test_the_encoding_cache_goes_by_identity_and_keeps_the_most_recent() -> None:
-    from server.mcp_app import EncodingCache
+    from server.encoding import EncodingCache
 
     cache = EncodingCache(size=2)
     a, a_equal, b, c = _Out(n=1), _Out(n=1), _Out(n=2), _Out(n=3)
