@@ -40,8 +40,11 @@ def test_posture_control_brings_the_joints_to_the_target_not_only_the_hand(sessi
     anchors = [AnchorWindow("n0", "t0", np.stack(states), 6)]  # the next policy's region: this short motion
     _drift_posture(session, np.array([0.0, 0.0, 0.5, 0.0, -0.5, 0.0, 0.0]))
     start = session.observe().robot_state
-    cfg = BridgeConfig(estimator="nearest", epsilon=0.3)
+    gap = float(np.min(np.linalg.norm(np.stack(states) - start, axis=1)))
+    # ε below the drift: the drifted arm is outside the region, so the bridge must act (no 'stay')
+    cfg = BridgeConfig(estimator="nearest", epsilon=0.5 * gap)
     plan = build_bridge(anchors, start, cfg)
+    assert plan.needed
     snap = SessionSnapshot.take(session)
     saved = np.array(_posture_controller(session).initial_joint, copy=True)
 
