@@ -46,18 +46,31 @@ NOUNS: dict[str, str] = {
     "popcorn": "popcorn",
     "wooden cabinet": "wooden_cabinet",
     "cabinet": "wooden_cabinet",
+    "cupboard": "wooden_cabinet",
     "basket": "basket",
+    "bin": "basket",
     "tomato sauce": "tomato_sauce",
     "bbq sauce": "bbq_sauce",
     "salad dressing": "salad_dressing",
     "orange juice": "orange_juice",
     "milk": "milk",
+    "yellow and white mug": "white_yellow_mug",
+    "white and yellow mug": "white_yellow_mug",
+    "red coffee mug": "red_coffee_mug",
+    "red mug": "red_coffee_mug",
+    "coffee mug": "red_coffee_mug",
+    "white mug": "porcelain_mug",
     "mug": "porcelain_mug",
+    "black book": "black_book",
+    "book": "black_book",
+    "desk caddy": "desk_caddy",
+    "caddy": "desk_caddy",
     "moka pot": "moka_pot",
     "macaroni and cheese": "macaroni_and_cheese",
     "mayo": "mayo",
 }
-PLURALS: dict[str, str] = {"bowls": "bowl", "plates": "plate", "pans": "pan", "mugs": "mug", "trays": "tray"}
+PLURALS: dict[str, str] = {"bowls": "bowl", "plates": "plate", "pans": "pan", "mugs": "mug", "trays": "tray",
+                           "pots": "pot"}
 
 # Fixtures with openable parts addressed by level: "the top drawer" → part "top" of a cabinet.
 DRAWER_LEVELS = ("top", "middle", "bottom")
@@ -69,9 +82,10 @@ QUANTIFIERS = {"both": 2, "all": -1, "two": 2, "three": 3, "all the": -1, "each"
 
 PLACE_VERBS = ("place", "put", "set", "move", "stack", "drop", "transfer", "bring", "relocate", "lay", "position",
                "return", "load", "insert", "deposit", "store", "carry")
-FETCH_VERBS = ("retrieve", "take", "grab", "get", "fetch", "pick up", "pick", "remove", "collect", "gather")
-OPEN_VERBS = ("open up", "pull open", "open")
-CLOSE_VERBS = ("push shut", "push closed", "shut", "close")
+FETCH_VERBS = ("retrieve", "take", "grab", "get", "fetch", "pick up", "pick", "lift up", "lift", "remove", "collect",
+               "gather")
+OPEN_VERBS = ("open up", "pull open", "slide open", "swing open", "open")
+CLOSE_VERBS = ("push shut", "push closed", "slide shut", "slide closed", "swing shut", "shut", "close")
 ON_VERBS = ("turn on", "switch on", "power on", "activate", "ignite", "light", "start", "heat up")
 OFF_VERBS = ("turn off", "switch off", "power off", "deactivate", "extinguish", "stop")
 SWAP_VERBS = ("switch the position of", "switch the positions of", "swap the positions of", "swap the position of",

@@ -49,6 +49,7 @@ class Step:
 class _State:
     last_verb: str | None = None
     pending: list[NounPhrase] = field(default_factory=list)  # collected/fetched, awaiting a destination
+    last_dest: NounPhrase | None = None  # where the last thing was put: what "close it" closes
 
 
 _FILLER = re.compile(r"\b(please|carefully|then|finally|first|next|lastly|also|afterwards|now)\b\s*")
@@ -56,10 +57,38 @@ _RELATIVE = re.compile(r"\b(that is|which is|that's|that are|which are|currently
 _PARTICLE = re.compile(r"\b(turn|switch|power)\s+(the\s+[a-z ]+?)\s+(on|off)\b")
 
 
+# Conversational framing around the command ("could you …?", "your task is to …", "… for me, please").
+_FRAME_HEAD = re.compile(
+    r"^(?:please|kindly|(?:could|can|would|will) you(?: please)?|i (?:need|want|would like|'d like) you to"
+    r"|your (?:task|job|goal) is to|the (?:goal|task|objective)(?: is)?(?: to)?\s*:|(?:go ahead|proceed) and"
+    r"|make sure (?:to|that you)|try to|let's)\s+")
+_FRAME_TAIL = re.compile(r"\s*(?:,?\s*please|for me|,?\s*thanks|,?\s*thank you)$")
+# Rewrites to the parser's canonical phrasing: possessive drawers, "the heat" of a stove, "the two the …",
+# a state adjective said as a verb phrase ("the pull open drawer").
+_REWRITES: tuple[tuple[re.Pattern[str], str], ...] = (
+    (re.compile(r"\bthe ([a-z]+(?: [a-z]+)?)'s (top|middle|bottom) drawer\b"), r"the \2 drawer of the \1"),
+    (re.compile(r"\b(turn|switch) the heat (on|off) (?:for|under|of)\b"), r"\1 \2"),
+    (re.compile(r"\b(turn|switch) (on|off) the heat (?:for|under|of)\b"), r"\1 \2"),
+    (re.compile(r"\bthe two the\b"), "both the"),
+    (re.compile(r"\bthe (?:pull|pulled|slide|slid) open\b"), "the open"),
+)
+
+
+def _strip_frame(s: str) -> str:
+    while True:
+        t = _FRAME_TAIL.sub("", _FRAME_HEAD.sub("", s)).strip(" ,")
+        if t == s:
+            return s
+        s = t
+
+
 def normalize(instruction: str) -> str:
     s = instruction.strip().lower()
     s = re.sub(r"[.!?]+$", "", s)
+    s = _strip_frame(s)
     s = s.replace(";", ",").replace(" , ", ", ")
+    for pattern, repl in _REWRITES:
+        s = pattern.sub(repl, s)
     s = _PARTICLE.sub(lambda m: f"{m.group(1)} {m.group(3)} {m.group(2)}", s)
     s = _RELATIVE.sub("", s)
     s = re.sub(r"\s+", " ", s)
@@ -128,6 +157,10 @@ def _find_head(words: list[str]) -> tuple[int, int, str, bool] | None:
             plural = False
             if phrase in lx.PLURALS:
                 phrase, plural = lx.PLURALS[phrase], True
+            elif phrase not in lx.NOUNS and words[j - 1] in lx.PLURALS:  # "moka pots" → "moka pot"
+                singular = " ".join(words[i:j - 1] + [lx.PLURALS[words[j - 1]]])
+                if singular in lx.NOUNS:
+                    phrase, plural = singular, True
             if phrase in lx.NOUNS or phrase in ("drawer", "drawers", "door"):
                 cat = lx.NOUNS.get(phrase, "wooden_cabinet" if phrase.startswith("drawer") else "door")
                 if phrase == "drawers":
@@ -202,11 +235,18 @@ def parse_np(text: str) -> NounPhrase:
 def _split_objects(text: str) -> list[str]:
     parts = [p.strip() for p in re.split(r",|\band\b|\bas well as\b", text) if p.strip()]
     out: list[str] = []
+    carry = ""  # a headless first conjunct: "the yellow and white mug" is one mug
     for p in parts:
-        if out and _find_head(p.split()) is None:
-            out[-1] += " " + p  # "macaroni and cheese" style: not an object on its own
-        else:
-            out.append(p)
+        if _find_head(p.split()) is None:
+            if out and not carry:
+                out[-1] += " " + p  # "macaroni and cheese" style: not an object on its own
+            else:
+                carry = f"{carry} and {p}" if carry else p
+            continue
+        out.append(f"{carry} and {p}" if carry else p)
+        carry = ""
+    if carry:
+        out.append(carry)  # nothing to attach it to: parse_np will name it in its error
     return out
 
 
@@ -250,10 +290,13 @@ def parse(instruction: str) -> list[Step]:
             last_obj = [steps[-1].obj, steps[-1].obj2]  # type: ignore[list-item]
             continue
         if action in ("open", "close", "turn_on", "turn_off"):
-            np_ = _resolve_pronoun(parse_np(rest), last_obj)
+            # "put the mug in the microwave and close it": what one opens or closes is the container, not the mug
+            np_ = _resolve_pronoun(parse_np(rest), [st.last_dest] if st.last_dest is not None else last_obj)
             steps.append(Step(action, np_, clause=clause))
             last_obj = [np_]
             continue
+        # "open the drawer and put the bowl inside": a bare final preposition points back at the last thing named
+        rest = re.sub(r"\b(inside|into|in|onto|on top)$", lambda m: f"{m.group(1)} it", rest) if last_obj else rest
         obj_text, relation, dest_text = _split_destination(rest)
         if action == "fetch" and relation is None:
             # "retrieve the bowl from the drawer": source is a constraint on the object
@@ -286,6 +329,7 @@ def parse(instruction: str) -> list[Step]:
         st.pending = []
         for o in objs:
             steps.append(Step("place", o, relation=relation, dest=dest, clause=clause))
+        st.last_dest = dest
         last_obj = [dest] if dest.part is not None else objs
     if not steps and not st.pending:
         raise ParseError(f"no steps in instruction {instruction!r}")

@@ -102,3 +102,48 @@ def test_paraphrased_particle_and_relative_clause():
 def test_unreadable_instructions_raise_a_clear_error(bad):
     with pytest.raises(ParseError):
         parse(bad)
+
+
+def _signature(instruction):
+    return [(s.action, s.obj.category, s.obj.part, s.obj.count, s.relation,
+             s.dest.category if s.dest else None, s.dest.part if s.dest else None) for s in parse(instruction)]
+
+
+@pytest.mark.parametrize("suite", ["libero_goal", "roboharness_lh", "libero_10"])
+def test_language_perturbation_paraphrases_parse_to_the_same_steps_as_the_original(suite):
+    """The perturbation suite's `language` category (sim.paraphrase: synonyms, conversational frames,
+    restructuring) at four severities x 15 seeds: the plan must not change with the wording."""
+    from sim.paraphrase import paraphrase
+    from sim.suites import list_tasks
+
+    checked = 0
+    for task in list_tasks(suite):
+        try:
+            reference = _signature(task.instruction)
+        except ParseError:
+            continue  # an instruction the parser cannot read at all is tested elsewhere
+        for severity in (0.3, 0.5, 0.8, 1.0):
+            for seed in range(15):
+                text = paraphrase(task.instruction, severity, seed)
+                assert _signature(text) == reference, text
+                checked += 1
+    assert checked >= 300
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("open the top drawer and put the bowl inside",
+     [("open", "wooden_cabinet", "top", None, None, None, None),
+      ("place", "bowl", None, None, "in", "wooden_cabinet", "top")]),
+    ("could you slide open the cupboard's middle drawer for me?",
+     [("open", "wooden_cabinet", "middle", None, None, None, None)]),
+    ("the goal: turn the heat on for the cooktop",
+     [("turn_on", "flat_stove", None, None, None, None, None)]),
+    ("put both moka pots on the stove", [("place", "moka_pot", None, 2, "on", "flat_stove", None)]),
+    ("put the yellow and white mug in the microwave and close it",
+     [("place", "white_yellow_mug", None, None, "in", "microwave", None),
+      ("close", "microwave", None, None, None, None, None)]),
+    ("lift up the book and place it in the back compartment of the caddy",
+     [("place", "black_book", None, None, "in", "desk_caddy", None)]),
+])
+def test_frames_possessives_anaphora_and_multiword_objects(text, expected):
+    assert _signature(text) == expected
