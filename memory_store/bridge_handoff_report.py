@@ -85,7 +85,17 @@ def pair_notes(label: str, rows: Sequence[dict[str, Any]], records: Sequence[dic
     ev = [r for r in records if r.get("evaluable") and {"direct", "bridged"} <= set(r.get("conditions", {}))]
     b = sum(1 for r in ev if r["conditions"]["bridged"]["success"] and not r["conditions"]["direct"]["success"])
     c = sum(1 for r in ev if r["conditions"]["direct"]["success"] and not r["conditions"]["bridged"]["success"])
+    bridges = [r["conditions"][c]["bridge"] for r in ev for c in ("bridged", "nearest")
+               if "bridge" in r["conditions"].get(c, {})]
+    errors = [b["error"] for b in bridges if "error" in b]
+    if errors:
+        common = max(set(e.split(":")[0] for e in errors), key=lambda k: sum(e.startswith(k) for e in errors))
+        notes.append(f"{label}: {len(errors)} of {len(bridges)} bridges (rank_svm and nearest) could not be built "
+                     f"(mostly {common}: '{next(e for e in errors if e.startswith(common))[:160]}'); B then "
+                     "started from A's terminal state, as in the direct condition")
     target = "met" if br >= 0.9 * dft else "missed"
+    if dft == 0:
+        target = "not assessable: B never succeeds from its default start"
     notes.append(f"{label}: bridged {br:.2f} vs 0.9 x default {0.9 * dft:.2f} ({target}); direct {d:.2f}; "
                  f"nearest-target bridge {nn:.2f}; paired bridged-vs-direct: {b} seeds only bridged succeeded, "
                  f"{c} only direct (exact McNemar p = {mcnemar_exact(b, c):.3g})")

@@ -67,6 +67,15 @@ def test_report_counts_the_bridges_that_were_not_needed() -> None:
     assert rows["bridged"]["bridge_not_needed"] == 1 and rows["direct"]["bridge_not_needed"] == 0
 
 
+def test_report_names_bridges_that_could_not_be_built_and_a_vacuous_target() -> None:
+    recs = [_rec("lh05", s, {"direct": False, "bridged": False, "nearest": False, "default": False}) for s in range(3)]
+    for r in recs:
+        r["conditions"]["bridged"]["bridge"] = {"estimator": "rank_svm", "error": "UnknownPolicy: no trajectories"}
+    text = " ".join(report_from_records([get_pair("lh05")], recs).notes)
+    assert "3 of 3 bridges" in text and "UnknownPolicy" in text
+    assert "not assessable" in text and "(met)" not in text
+
+
 def test_report_says_when_a_pair_has_no_real_mismatch() -> None:
     pair = get_pair("lh01")
     recs = [_rec("lh01", s, {"direct": s % 2 == 0, "bridged": s % 2 == 0, "nearest": True, "default": s % 2 == 0},
