@@ -20,6 +20,7 @@ from sim.subtasks import Subtask
 
 LH = "roboharness_lh"
 _TOP = "wooden_cabinet_1_top_region"
+_PAN = "chefmate_8_frypan_1"
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,23 @@ LH_PAIRS: dict[str, HandoffPair] = {p.key: p for p in (
                  SetupStep("bc_articulated", _CLOSE_TOP)),
                 Subtask("pick_place_on", "ketchup_1", "plate_1", "put the ketchup on the plate"), "bc_pickplace",
                 keep=(f"(Close {_TOP})",)),
+    # lh02: bc_pickplace (TAMP has no butter/pudding/pan model) fills the pan, the learned policy turns
+    # the stove on, then bc_pickplace is asked to put the pan on the stove. B here is a subtask with no
+    # demonstrations (policies/learned/recipes.py LH_NO_EXPERT: the expert cannot grasp the pan), so this
+    # pair measures whether B can do it at all from any start, not what the bridge adds.
+    HandoffPair("lh02", LH, "lh02_pan_stove",
+                (SetupStep("bc_pickplace", Subtask("pick_place_on", "butter_1", _PAN, "put the butter in the pan")),
+                 SetupStep("bc_pickplace", Subtask("pick_place_on", "chocolate_pudding_1", _PAN,
+                                                   "put the chocolate pudding in the pan")),
+                 SetupStep("bc_articulated", _STOVE_ON)),
+                Subtask("pick_place_on", _PAN, "flat_stove_1_cook_region", "put the frying pan on the stove"),
+                "bc_pickplace", keep=("(TurnOn flat_stove_1)",)),
+    # lh05b: lh05's first handoff: TAMP puts the bowl in the (initially open) top drawer, then the
+    # learned policy closes the drawer with the bowl inside.
+    HandoffPair("lh05b", LH, "lh05_drawer_ketchup",
+                (SetupStep("tamp", Subtask("pick_place_in", "akita_black_bowl_1", _TOP,
+                                           "put the bowl in the top drawer")),),
+                _CLOSE_TOP, "bc_articulated", keep=(f"(In akita_black_bowl_1 {_TOP})",)),
 )}
 
 # Session 1's pair on libero_goal (kept for comparison; the privileged expert stands in for A).
@@ -99,7 +117,7 @@ LEGACY_PAIR = HandoffPair("goal_drawer", "libero_goal", "open_the_top_drawer_and
                           keep=(f"(Open {_TOP})",))
 
 ALL_PAIRS: dict[str, HandoffPair] = {**LH_PAIRS, LEGACY_PAIR.key: LEGACY_PAIR}
-DEFAULT_ORDER: tuple[str, ...] = ("lh07", "lh01", "lh09", "lh05")
+DEFAULT_ORDER: tuple[str, ...] = ("lh07", "lh01", "lh09", "lh05", "lh02", "lh05b")
 
 
 def get_pair(key: str) -> HandoffPair:
