@@ -11,10 +11,11 @@ of a shared machine falls on all three alike):
   of the same pydantic model — what the harness adds over any server sending that answer.
 
 Ratios are medians of call-by-call ratios, with a 95% interval of that median (order statistics).
-A control pass runs the same procedure with a second bare same-payload server (its own process) in
-RoboHarness's place: the figure a server that adds nothing gets. It is needed because the yardsticks
-share one process, which the rotation calls twice in a row in two rounds of three (warm), while the
-server in RoboHarness's place is always called cold, after another process ran.
+Each server runs in its own process (the two yardsticks too: one bare process serving both got two
+calls in a row in two rounds of three and stayed warm, while RoboHarness's server never did — an
+identical bare server in RoboHarness's place then read 1.1-1.27x). A control pass runs the same
+procedure with a third bare server in RoboHarness's place: the figure a server that adds nothing
+gets (about 1 when the layout is fair); it is reported, never counted as ours.
 Also: CPU milliseconds per call (client + server process, far less load-sensitive than wall time),
 the adapter alone (the trivial tool through registry + RoboHarnessMCP), and 8 concurrent HTTP clients
 x 200 calls (errors, percentiles). Targets: ≤ 1.25x the bare server on every transport, p50 ≤ 3 ms over
@@ -72,14 +73,19 @@ def median_ci(values: list[float], z: float = 1.96) -> tuple[float, float, float
 
 
 def _measure(connect_ours: Callable[[], Any], connect_bare: Callable[[], Any], calls: list[tuple[str, dict[str, Any]]],
-             n: int, warmup: int) -> dict[str, dict[str, list[float]]]:
+             n: int, warmup: int, connect_same: Callable[[], Any] | None = None) -> dict[str, dict[str, list[float]]]:
     """Per tool: {"ours": ..., "bare": trivial call timed next to it, "same": the bare server's same-payload
-    tool (when it has it)}, index-aligned; the order of the three rotates from one round to the next."""
+    tool (when it has it)}, index-aligned; the order of the three rotates from one round to the next.
+
+    ``connect_same``: a second bare server (its own process over stdio/HTTP) for the same-payload
+    yardstick. With one bare process serving both yardsticks, it gets two calls in a row in two rounds
+    of three and stays warm while ours never does — measured: an identical bare server put in ours'
+    place then reads 1.1-1.27x (the control pass). One process per server, one call each per round."""
 
     async def main() -> dict[str, dict[str, list[float]]]:
-        async with connect_ours() as ours, connect_bare() as bare:
+        async with connect_ours() as ours, connect_bare() as bare, (connect_same or connect_bare)() as same_srv:
             names = {t.name for t in (await ours.list_tools()).tools}
-            bare_names = {t.name for t in (await bare.list_tools()).tools}
+            bare_names = {t.name for t in (await same_srv.list_tools()).tools}
             todo = [(name, args) for name, args in calls if name in names]
             out: dict[str, dict[str, list[float]]] = {
                 name: {"ours": [], "bare": [], **({"same": []} if name in bare_names else {})} for name, _ in todo}
@@ -87,7 +93,7 @@ def _measure(connect_ours: Callable[[], Any], connect_bare: Callable[[], Any], c
                 for name, args in todo:
                     seq = [("ours", ours, name, args), ("bare", bare, *TRIVIAL)]
                     if "same" in out[name]:
-                        seq.append(("same", bare, name, args))
+                        seq.append(("same", same_srv, name, args))
                     k = i % len(seq)
                     times = {label: await _one(c, nm, a) for label, c, nm, a in seq[k:] + seq[:k]}
                     if i >= warmup:
@@ -314,10 +320,11 @@ def run(quick: bool = False) -> BenchReport:
     ours_server = build_mcp(Settings(resources_dir=Path(home) / "resources"))
     try:
         payloads = _payloads(ours_server)
-        tab.record("in-process", _measure(lambda: Client(ours_server), lambda: Client(bare_server(payloads)), calls,
-                                          n, warmup))
-        tab.control("in-process", _measure(lambda: Client(bare_server(payloads)), lambda: Client(bare_server(payloads)),
-                                           calls, n, warmup))
+        def bare_c() -> Any:
+            return Client(bare_server(payloads))
+
+        tab.record("in-process", _measure(lambda: Client(ours_server), bare_c, calls, n, warmup, bare_c))
+        tab.control("in-process", _measure(bare_c, bare_c, calls, n, warmup, bare_c))
         cpu("in-process", lambda: Client(ours_server), lambda: Client(bare_server({})), os.getpid(), os.getpid())
         tab.adapter("in-process", _measure(lambda: Client(adapter_server()), lambda: Client(bare_server({})),
                                            [TRIVIAL], n, warmup))
@@ -330,25 +337,32 @@ def run(quick: bool = False) -> BenchReport:
     ours_params = StdioServerParameters(command=_ours_exe()[0], args=["serve", "--stdio"], env=env, cwd=str(ROOT))
     bare_params = StdioServerParameters(command=SERVERS[0], args=[*SERVERS[1:], "--bare", "stdio"], env=env,
                                         cwd=str(ROOT))
-    tab.record("stdio", _measure(lambda: Client(ours_params), lambda: Client(bare_params), calls, n, warmup))
+    # every Client(params) spawns its own server process: trivial and same-payload yardsticks apart
+    tab.record("stdio", _measure(lambda: Client(ours_params), lambda: Client(bare_params), calls, n, warmup,
+                                 lambda: Client(bare_params)))
     cpu("stdio", lambda: Client(ours_params), lambda: Client(bare_params), None, None)
-    tab.control("stdio", _measure(lambda: Client(bare_params), lambda: Client(bare_params), calls, n, warmup))
+    tab.control("stdio", _measure(lambda: Client(bare_params), lambda: Client(bare_params), calls, n, warmup,
+                                  lambda: Client(bare_params)))
     adapter_params = StdioServerParameters(command=SERVERS[0], args=[*SERVERS[1:], "--adapter", "stdio"], env=env,
                                            cwd=str(ROOT))
     tab.adapter("stdio", _measure(lambda: Client(adapter_params), lambda: Client(bare_params), [TRIVIAL], n, warmup))
 
     # streamable HTTP (each server in its own process)
-    p1, p2 = _free_port(), _free_port()
+    p1, p2, p5 = _free_port(), _free_port(), _free_port()
     with _process(_ours_exe() + ["serve", "--http", "--port", str(p1)], env, p1) as (url, pid1), \
-            _process([*SERVERS, "--bare", "http", str(p2)], env, p2) as (bare_url, pid2):
-        tab.record("http", _measure(lambda: Client(url), lambda: Client(bare_url), calls, n, warmup))
+            _process([*SERVERS, "--bare", "http", str(p2)], env, p2) as (bare_url, pid2), \
+            _process([*SERVERS, "--bare", "http", str(p5)], env, p5) as (same_url, _):
+        tab.record("http", _measure(lambda: Client(url), lambda: Client(bare_url), calls, n, warmup,
+                                    lambda: Client(same_url)))
         cpu("http", lambda: Client(url), lambda: Client(bare_url), pid1, pid2)
         conc = _concurrent(url, 8, per_client)
     p3, p4 = _free_port(), _free_port()
     with _process([*SERVERS, "--adapter", "http", str(p3)], env, p3) as (a_url, _), \
             _process([*SERVERS, "--bare", "http", str(p2)], env, p2) as (bare_url, _), \
-            _process([*SERVERS, "--bare", "http", str(p4)], env, p4) as (control_url, _):
-        tab.control("http", _measure(lambda: Client(control_url), lambda: Client(bare_url), calls, n, warmup))
+            _process([*SERVERS, "--bare", "http", str(p4)], env, p4) as (control_url, _), \
+            _process([*SERVERS, "--bare", "http", str(p5)], env, p5) as (same_url, _):
+        tab.control("http", _measure(lambda: Client(control_url), lambda: Client(bare_url), calls, n, warmup,
+                                     lambda: Client(same_url)))
         tab.adapter("http", _measure(lambda: Client(a_url), lambda: Client(bare_url), [TRIVIAL], n, warmup))
     return _report(tab, conc, n, warmup, per_client)
 
