@@ -38,7 +38,7 @@ class Job:
 
 
 def make_jobs(suite: str, episodes: int, ablations: list[str], seed: int,
-              tasks_filter: list[str] | None = None) -> list[Job]:
+              tasks_filter: list[str] | None = None, categories: list[str] | None = None) -> list[Job]:
     from sim.suites import list_tasks
 
     def chosen(suite_name: str) -> list[Any]:
@@ -55,8 +55,12 @@ def make_jobs(suite: str, episodes: int, ablations: list[str], seed: int,
     jobs: list[Job] = []
     if suite == "perturbation":
         tasks = chosen(PERTURBATION_BASE_SUITE)
+        unknown_cats = sorted(set(categories or ()) - set(CATEGORIES))
+        if unknown_cats:
+            raise SystemExit(f"unknown perturbation categor{'y' if len(unknown_cats) == 1 else 'ies'} "
+                             f"{', '.join(unknown_cats)}: {', '.join(CATEGORIES)}")
         for ablation in ablations:
-            for cat in CATEGORIES:
+            for cat in (c for c in CATEGORIES if not categories or c in categories):
                 for k in range(episodes):
                     t = tasks[k % len(tasks)]
                     jobs.append(Job(PERTURBATION_BASE_SUITE, t.name, seed + k, ablation, (cat, PERTURBATION_SEVERITY)))
@@ -115,7 +119,10 @@ def main(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     ablations = args.ablation or ["full"]
-    jobs = make_jobs(args.suite, args.episodes, ablations, args.seed, getattr(args, "task", None))
+    if getattr(args, "category", None) and args.suite != "perturbation":
+        raise SystemExit("--category selects categories of the perturbation suite: use --suite perturbation")
+    jobs = make_jobs(args.suite, args.episodes, ablations, args.seed, getattr(args, "task", None),
+                     getattr(args, "category", None))
     if not getattr(args, "shared_home", False):
         homes = {a: str(ablation_home(out, a)) for a in ablations}
         jobs = [Job(j.suite, j.task, j.seed, j.ablation, j.perturbation, homes[j.ablation]) for j in jobs]

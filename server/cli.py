@@ -145,6 +145,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "seven perturbation categories)")
     e.add_argument("--episodes", type=int, default=5, help="episodes per task class (seeds seed, seed+1, ...)")
     e.add_argument("--task", action="append", default=None, help="only this task class (repeatable)")
+    e.add_argument("--category", action="append", default=None,
+                   help="perturbation suite: only this category (repeatable; robot_init, language, layout, "
+                        "background, lighting, camera, sensor_noise)")
     e.add_argument("--ablation", action="append", default=None,
                    help="full, no_understanding, no_bridge, no_evolution, only:<policy> (repeatable)")
     e.add_argument("--workers", type=int, default=1, help="parallel episode processes (each builds its own server)")

@@ -84,3 +84,15 @@ def test_each_ablation_gets_its_own_copy_of_the_data_home(tmp_path, monkeypatch)
     (a / "memory.sqlite").write_bytes(b"changed")
     assert ablation_home(tmp_path / "out", "only:tamp").joinpath("memory.sqlite").read_bytes() == b"changed"
     assert (base / "memory.sqlite").read_bytes() == b"db"
+
+
+def test_perturbation_jobs_can_be_limited_to_categories_and_an_unknown_one_is_refused():
+    import pytest
+
+    from agent.evaluate import make_jobs
+
+    jobs = make_jobs("perturbation", 2, ["full", "only:tamp"], 0, categories=["language"])
+    assert len(jobs) == 4 and {j.perturbation[0] for j in jobs} == {"language"}
+    assert len(make_jobs("perturbation", 1, ["full"], 0)) == 7  # every category by default
+    with pytest.raises(SystemExit, match="unknown perturbation category"):
+        make_jobs("perturbation", 1, ["full"], 0, categories=["fog"])
