@@ -93,7 +93,10 @@ LH_PAIRS: dict[str, HandoffPair] = {p.key: p for p in (
     # lh02: bc_pickplace (TAMP has no butter/pudding/pan model) fills the pan, the learned policy turns
     # the stove on, then bc_pickplace is asked to put the pan on the stove. B here is a subtask with no
     # demonstrations (policies/learned/recipes.py LH_NO_EXPERT: the expert cannot grasp the pan), so this
-    # pair measures whether B can do it at all from any start, not what the bridge adds.
+    # pair measures whether B can do it at all from any start, not what the bridge adds. Measured
+    # (Dec 14): the handoff itself is rarely reached — bc_pickplace failed the butter on every seed, and
+    # the expert, which aims at the pan's centre, mostly failed the second item (it lands on the first):
+    # 3 of 20 evaluation seeds and 0 of 18 memory seeds got through the setup.
     HandoffPair("lh02", LH, "lh02_pan_stove",
                 (SetupStep("bc_pickplace", Subtask("pick_place_on", "butter_1", _PAN, "put the butter in the pan")),
                  SetupStep("bc_pickplace", Subtask("pick_place_on", "chocolate_pudding_1", _PAN,
