@@ -72,7 +72,8 @@ def render_report(r: EpisodeReport) -> str:
         lines += [f"**Planning error:** {r.error}", ""]
     lines += ["| # | subtask | policy | handoff / bridge | attempts | result |", "|---|---|---|---|---|---|"]
     prev = None
-    for k, s in enumerate(r.subtasks, 1):
+    rows = [(str(k), s) for k, s in enumerate(r.subtasks, 1)] + [(f"redo {k}", s) for k, s in enumerate(r.repairs, 1)]
+    for k, s in rows:
         if s.bridge is None:
             handoff = "—" if prev in (None, s.policy) else "handoff, no bridge"
         elif s.bridge.get("built"):

@@ -19,6 +19,7 @@ from agent.grounding import GroundingError, category_of, ground, scene_from_desc
 from agent.parsing import ParseError, parse
 from agent.planning import expand_swaps
 from agent.routing import Evidence, PolicyInfo, policy_info_from_card, route
+from agent.verify import undone
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,7 @@ class AgentConfig:
     failures_before_evolution: int = 2
     validation_seeds: tuple[int, ...] = (1000, 1001)  # paired seeds each proposed evolution is validated on
     grasp_steps: int = 3  # grasp-adaptation grid steps tried per direction
+    verify_at_end: bool = True  # re-describe the scene after the plan and redo what a later rollout undid
 
     @staticmethod
     def ablation(name: str) -> AgentConfig:
@@ -73,13 +75,14 @@ class EpisodeReport:
     error: str | None = None
     session_id: str | None = None
     artifacts: dict[str, str] = field(default_factory=dict)
+    repairs: list[SubtaskOutcome] = field(default_factory=list)  # subtasks redone after the end-of-plan check
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "suite": self.suite, "task": self.task, "seed": self.seed, "instruction": self.instruction,
             "success": self.success, "progress": self.progress, "error": self.error,
             "session_id": self.session_id, "artifacts": self.artifacts,
-            "subtasks": [s.__dict__ for s in self.subtasks],
+            "subtasks": [s.__dict__ for s in self.subtasks], "repairs": [s.__dict__ for s in self.repairs],
         }
 
 
@@ -142,6 +145,8 @@ class ScriptedAgent:
                 previous = movers[-1] if movers else previous
                 if not out.success:
                     self.log(f"    failed after {len(out.attempts)} attempts; continuing with the next subtask")
+            if self.cfg.verify_at_end:
+                previous = await self._repair(sid, report, previous)
         except (ParseError, GroundingError) as exc:
             report.error = f"{type(exc).__name__}: {exc}"
             self.log(f"cannot plan: {exc}")
@@ -151,6 +156,21 @@ class ScriptedAgent:
             report.success = bool(status.get("success"))
             report.progress = float(status.get("progress", 0.0))
         return report
+
+    async def _repair(self, sid: str, report: EpisodeReport, previous: str | None) -> str | None:
+        """One pass: re-describe the scene and redo, in plan order, each finished subtask that perception
+        shows undone (agent/verify.py says which relations count)."""
+        todo = undone(report.subtasks, await self._scene(sid))
+        self.c.trace.decisions.append({"kind": "verify", "undone": [{"subtask": report.subtasks[k].instruction,
+                                                                     "why": why} for k, why in todo]})
+        for k, why in todo:
+            s = report.subtasks[k]
+            self.log(f"[check] {why}: redo '{s.instruction}'")
+            out = await self._do_subtask(sid, s.skill, s.obj, s.target, s.instruction, previous)
+            report.repairs.append(out)
+            movers = [a["policy"] for a in out.attempts if a.get("steps")]
+            previous = movers[-1] if movers else previous
+        return previous
 
     async def _load_policies(self) -> None:
         listed = await self.c.call("list_policies", {}, note="read the policy library")

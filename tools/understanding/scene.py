@@ -152,7 +152,7 @@ def _region_relations(objects: dict[str, SceneObject], fixtures: set[str], place
 
 def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[str, float] | None = None,
                    region_names: Iterable[str] = (), *, middle_tolerance: float = 0.03,
-                   open_threshold: float = 0.06,
+                   open_threshold: float = 0.1,
                    region_positions: Mapping[str, Any] | None = None) -> SceneDescription:
     """Objects with poses, per-category ordinal labels, on/in support relations, articulated parts."""
     if not perception:
