@@ -26,14 +26,11 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +38,7 @@ import anyio
 from mcp import Client, StdioServerParameters
 
 from core.bench import BenchReport
+from server.bench_procs import child_pids, cpu_seconds, free_port, server_process
 
 ROOT = Path(__file__).resolve().parent.parent
 LIGHT_TOOLS: tuple[tuple[str, dict[str, Any]], ...] = (("get_policy_card", {"name": "tamp"}),
@@ -104,45 +102,24 @@ def _measure(connect_ours: Callable[[], Any], connect_bare: Callable[[], Any], c
     return anyio.run(main)
 
 
-def _children() -> set[int]:
-    out: set[int] = set()
-    for task in Path("/proc/self/task").iterdir():
-        try:
-            out |= {int(x) for x in (task / "children").read_text().split()}
-        except OSError:
-            pass
-    return out
-
-
-def _cpu_s(pid: int | None) -> float:
-    """CPU seconds (user + system) of a process; 0 if it cannot be read."""
-    if pid is None:
-        return 0.0
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return 0.0
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 def _cpu_per_call(connect: Callable[[], Any], name: str, args: dict[str, Any], n: int, warmup: int,
                   server_pid: int | None = None) -> float:
     """CPU milliseconds per round trip, client and server process together: unlike wall time, this
     hardly depends on what else the machine is running."""
 
     async def main() -> float:
-        before = _children()
+        before = child_pids()
         async with connect() as client:
             pid = server_pid
             if pid is None:
-                new = _children() - before
+                new = child_pids() - before
                 pid = min(new) if new else None  # a spawned stdio server
             for _ in range(warmup):
                 await _one(client, name, args)
-            c0, s0 = time.process_time(), _cpu_s(pid)
+            c0, s0 = time.process_time(), cpu_seconds(pid)
             for _ in range(n):
                 await _one(client, name, args)
-            return 1000 * ((time.process_time() - c0) + (_cpu_s(pid) - s0)) / n
+            return 1000 * ((time.process_time() - c0) + (cpu_seconds(pid) - s0)) / n
 
     return anyio.run(main)
 
@@ -152,37 +129,6 @@ def _env(home: str) -> dict[str, str]:
     env.update(ROBOHARNESS_HOME=home, MUJOCO_GL=env.get("MUJOCO_GL", "egl"), PYTHONHASHSEED="0",
                ROBOHARNESS_LOG_LEVEL="WARNING")
     return env
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-@contextmanager
-def _process(args: list[str], env: dict[str, str], port: int) -> Iterator[tuple[str, int]]:
-    proc = subprocess.Popen(args, env=env, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            if proc.poll() is not None:
-                raise RuntimeError(f"server exited: {proc.stderr.read().decode()[-2000:] if proc.stderr else ''}")
-            try:
-                with socket.create_connection(("127.0.0.1", port), timeout=0.2):
-                    break
-            except OSError:
-                time.sleep(0.1)
-        else:
-            raise RuntimeError("server did not listen within 60 s")
-        yield f"http://127.0.0.1:{port}/mcp", proc.pid
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(5)
 
 
 def _ours_exe() -> list[str]:
@@ -348,19 +294,19 @@ def run(quick: bool = False) -> BenchReport:
     tab.adapter("stdio", _measure(lambda: Client(adapter_params), lambda: Client(bare_params), [TRIVIAL], n, warmup))
 
     # streamable HTTP (each server in its own process)
-    p1, p2, p5 = _free_port(), _free_port(), _free_port()
-    with _process(_ours_exe() + ["serve", "--http", "--port", str(p1)], env, p1) as (url, pid1), \
-            _process([*SERVERS, "--bare", "http", str(p2)], env, p2) as (bare_url, pid2), \
-            _process([*SERVERS, "--bare", "http", str(p5)], env, p5) as (same_url, _):
+    p1, p2, p5 = free_port(), free_port(), free_port()
+    with server_process(_ours_exe() + ["serve", "--http", "--port", str(p1)], env, p1) as (url, pid1), \
+            server_process([*SERVERS, "--bare", "http", str(p2)], env, p2) as (bare_url, pid2), \
+            server_process([*SERVERS, "--bare", "http", str(p5)], env, p5) as (same_url, _):
         tab.record("http", _measure(lambda: Client(url), lambda: Client(bare_url), calls, n, warmup,
                                     lambda: Client(same_url)))
         cpu("http", lambda: Client(url), lambda: Client(bare_url), pid1, pid2)
         conc = _concurrent(url, 8, per_client)
-    p3, p4 = _free_port(), _free_port()
-    with _process([*SERVERS, "--adapter", "http", str(p3)], env, p3) as (a_url, _), \
-            _process([*SERVERS, "--bare", "http", str(p2)], env, p2) as (bare_url, _), \
-            _process([*SERVERS, "--bare", "http", str(p4)], env, p4) as (control_url, _), \
-            _process([*SERVERS, "--bare", "http", str(p5)], env, p5) as (same_url, _):
+    p3, p4 = free_port(), free_port()
+    with server_process([*SERVERS, "--adapter", "http", str(p3)], env, p3) as (a_url, _), \
+            server_process([*SERVERS, "--bare", "http", str(p2)], env, p2) as (bare_url, _), \
+            server_process([*SERVERS, "--bare", "http", str(p4)], env, p4) as (control_url, _), \
+            server_process([*SERVERS, "--bare", "http", str(p5)], env, p5) as (same_url, _):
         tab.control("http", _measure(lambda: Client(control_url), lambda: Client(bare_url), calls, n, warmup,
                                      lambda: Client(same_url)))
         tab.adapter("http", _measure(lambda: Client(a_url), lambda: Client(bare_url), [TRIVIAL], n, warmup))
