@@ -6,13 +6,12 @@ Primitives compose with ``yield from`` and return a bool (reached or not). They 
 they are given — poses — so the TAMP planner can feed them *perceived* poses and the privileged
 expert *true* ones. :class:`MotionExecutor` turns a motion into a policy's ``act(obs)``.
 
-Frames (FACTS.md, "Controlling a Panda in LIBERO"): the controlled point is the grip site and the
-robot state's quaternion (x y z w) is the grip-site frame. Top-down: site x along world +y, site z
-down; fingers separate along site x. The controller's rotation delta is a world-frame axis-angle.
+Frames (FACTS.md, "Controlling a Panda in LIBERO"): the controlled point is the grip site, whose frame
+the robot state's quaternion (x y z w) is. Top-down: site x along world +y, site z down; fingers
+separate along site x. The controller's rotation delta is a world-frame axis-angle.
 
     ctx = MotionContext(obs)
-    motion = pick_and_place(ctx, grasp=top_down_grasp(bowl_rim_point), place_at=..., ...)
-    executor = MotionExecutor(ctx, motion)
+    executor = MotionExecutor(ctx, pick_and_place(ctx, grasp=top_down_pose(rim_point, yaw), place_at=...))
     action = executor.act(obs)    # None when the motion is finished
 """
 
@@ -110,8 +109,7 @@ class Gains:
     max_rot: float = 1.0
 
 
-def pose_action(current: Pose, target: Pose, gripper: float, gains: Gains = Gains(),
-                speed: float = 1.0) -> np.ndarray:
+def pose_action(current: Pose, target: Pose, gripper: float, gains: Gains = Gains(), speed: float = 1.0) -> np.ndarray:
     """One OSC_POSE action steering ``current`` toward ``target`` (proportional, clipped)."""
     dp = (np.asarray(target.pos, float) - current.pos) * gains.pos
     cap = gains.max_pos * speed
