@@ -87,6 +87,12 @@ class EpisodeReport:
 
 
 Log = Callable[[str], None]
+
+
+def _last_mover(out: SubtaskOutcome, previous: str | None) -> str | None:
+    """The policy that last moved the robot (the next one takes over from its state), else ``previous``."""
+    movers = [a["policy"] for a in out.attempts if a.get("steps")]
+    return movers[-1] if movers else previous
 RETRYABLE = ("timeout", "policy_done_without_success", "")  # a second try may succeed; others will not
 
 
@@ -141,8 +147,7 @@ class ScriptedAgent:
                 self.log(f"[{k + 1}/{len(plan)}] {text}")
                 out = await self._do_subtask(sid, skill, obj, target, text, previous)
                 report.subtasks.append(out)
-                movers = [a["policy"] for a in out.attempts if a.get("steps")]
-                previous = movers[-1] if movers else previous
+                previous = _last_mover(out, previous)
                 if not out.success:
                     self.log(f"    failed after {len(out.attempts)} attempts; continuing with the next subtask")
             if self.cfg.verify_at_end:
@@ -168,8 +173,7 @@ class ScriptedAgent:
             self.log(f"[check] {why}: redo '{s.instruction}'")
             out = await self._do_subtask(sid, s.skill, s.obj, s.target, s.instruction, previous)
             report.repairs.append(out)
-            movers = [a["policy"] for a in out.attempts if a.get("steps")]
-            previous = movers[-1] if movers else previous
+            previous = _last_mover(out, previous)
         return previous
 
     async def _load_policies(self) -> None:
