@@ -68,14 +68,6 @@ def failure_report(memory: Any, policy: str, skill: str, obj_category: str | Non
     return FailureReport(len(streak) >= threshold, len(streak), threshold, history, suggestions)
 
 
-def _yaw(quat_xyzw: Any) -> float:
-    """Heading of a frame's x axis about world z (the object's yaw; for the grip site, its finger axis)."""
-    from scipy.spatial.transform import Rotation
-
-    x = Rotation.from_quat(np.asarray(quat_xyzw, float)).apply([1.0, 0.0, 0.0])
-    return float(np.arctan2(x[1], x[0]))
-
-
 def _half_turn_mean(angles: list[float]) -> float:
     """Mean of grasp yaws, which repeat every pi (a parallel gripper is symmetric): doubled-angle mean."""
     a = 2.0 * np.asarray(angles, float)
@@ -95,6 +87,7 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
     yaw follows TAMP's convention (0 = fingers along world y, i.e. finger-axis heading - pi/2).
     """
     from core.errors import InvalidState
+    from policies.tamp.problem import yaw_of  # heading of a frame's x axis: object yaw, grip-site finger axis
 
     world: list[tuple[np.ndarray, float]] = []
     framed: list[tuple[np.ndarray, float]] = []
@@ -111,10 +104,10 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
             a0, a1 = prev.extra.get("action"), cur.extra.get("action")
             if a0 is not None and a1 is not None and a0[6] <= 0 < a1[6]:
                 d = np.asarray(cur.robot_state[7:10], float) - np.asarray(first["obj_pos"], float)
-                yaw = _yaw(cur.robot_state[10:14]) - np.pi / 2
+                yaw = yaw_of(cur.robot_state[10:14]) - np.pi / 2
                 world.append((d, yaw))
                 if first.get("obj_quat"):
-                    psi = _yaw(first["obj_quat"])
+                    psi = yaw_of(first["obj_quat"])
                     c, s = np.cos(-psi), np.sin(-psi)
                     framed.append((np.array([c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]]), yaw - psi))
                 break
