@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import sqlite3
 import uuid
+from collections.abc import Callable
 from contextlib import AbstractContextManager
 from pathlib import Path
 
@@ -27,14 +28,10 @@ class EncoderBookkeeping:
     _text_enc_id: int
     _vis_enc_id: int
 
-    def _write(self) -> AbstractContextManager[sqlite3.Connection]:
-        raise NotImplementedError
-
-    def _meta(self, key: str) -> str | None:
-        raise NotImplementedError
-
-    def _load_image(self, png: bytes | None, path: str | None) -> np.ndarray | None:
-        raise NotImplementedError
+    # Provided by the store this mixin is part of (memory_store.db.MemoryStore).
+    _write: Callable[[], AbstractContextManager[sqlite3.Connection]]
+    _meta: Callable[[str], str | None]
+    _load_image: Callable[[bytes | None, str | None], np.ndarray | None]
 
     def _encoder_id(self, enc: Encoder) -> int:
         # Read first and write only when missing: opening must not wait for another writer's lock.
