@@ -4,6 +4,8 @@ their training distribution, measured in real LIBERO sessions.
     bench_rows(quick=False)            -> list of row dicts (runs the simulator; ~minutes per policy)
     shipped_rows()                     -> the rows measured for the shipped weights (stored JSON)
     python -m policies.learned.bench_rows [--quick] [--policy NAME] [--store]
+    python -m policies.learned.bench_rows --policy NAME --weights PATH [--case KEY] [--rows-out FILE]
+        (another weight file, e.g. a retrained one, on the shipped weights' cases; never stored)
 
 Each row: policy, skill, object, target, scene, condition ("default" or "<category>@<severity>"),
 distribution ("in_distribution" | "unseen_scene" | "unseen_object" | "perturbed_start" |
@@ -29,10 +31,21 @@ LEARNED_POLICIES = ("bc_articulated", "bc_pickplace")
 ROBOT_INIT_SEVERITY = 0.5
 
 
-def _factory(name: str) -> Callable[[], Any]:
+def _factory(name: str, weights: str | Path | None = None) -> Callable[[], Any]:
+    """The policy class of ``name``; with ``weights``, one that loads that file instead of the shipped one."""
+    import functools
+
     from policies.learned.policy import ArticulatedBCPolicy, PickPlaceBCPolicy
 
-    return {"bc_articulated": ArticulatedBCPolicy, "bc_pickplace": PickPlaceBCPolicy}[name]
+    cls = {"bc_articulated": ArticulatedBCPolicy, "bc_pickplace": PickPlaceBCPolicy}[name]
+    return cls if weights is None else functools.partial(cls, weights)
+
+
+def select_cases(cases: list[EvalCase], keys: list[str] | None) -> list[EvalCase]:
+    """The cases whose spec key contains one of ``keys`` (all when none are given)."""
+    if not keys:
+        return cases
+    return [c for c in cases if any(k in c.spec.key for k in keys)]
 
 
 def _retarget(spec: DemoSpec, n: int = 0) -> DemoSpec:
@@ -170,7 +183,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-steps", type=int, default=None, help="step budget (default: the policy's horizon)")
     ap.add_argument("--suite", default=None, help="only the trained specs of this suite (in-distribution)")
     ap.add_argument("--per-skill", type=int, default=10, help="in-distribution episodes per skill")
+    ap.add_argument("--weights", default=None,
+                    help="evaluate this weight file (e.g. a retrained one) on the shipped weights' cases")
+    ap.add_argument("--case", action="append", default=None,
+                    help="only cases whose spec key contains this (repeatable), e.g. 'plate_1@libero_goal'")
+    ap.add_argument("--rows-out", default=None, help="also write the full rows to this JSON file")
     args = ap.parse_args(argv)
+    if args.weights is not None and len(args.policy or LEARNED_POLICIES) != 1:
+        ap.error("--weights is one policy's weight file: name that policy with one --policy")
+    if args.weights is not None and args.store:
+        ap.error("--store records the shipped weights' rows; it cannot be combined with --weights")
+    if args.weights is not None and not Path(args.weights).exists():
+        ap.error(f"--weights: no such file {args.weights}")
+    all_rows: list[dict[str, Any]] = []
     for name in tuple(args.policy or LEARNED_POLICIES):
         cases = cases_for(name, args.quick, args.suite, args.per_skill)
         if args.only:
@@ -178,16 +203,21 @@ def main(argv: list[str] | None = None) -> int:
                     "ood": {"unseen_scene", "unseen_object", "unseen_skill", "unseen_part"},
                     "perturbed": {"perturbed_start"}}[args.only]
             cases = [c for c in cases if c.label in want]
+        cases = select_cases(cases, args.case)
         if args.n is not None:
             cases = [EvalCase(c.spec, c.condition, c.severity, c.label, n=args.n) for c in cases]
         def keep(row: dict[str, Any], name: str = name) -> None:
             store_row(name, row, args.seed)
 
-        rows = evaluate_cases(_factory(name), cases, n=10, seed=args.seed, max_steps=args.max_steps,
-                              on_row=keep if args.store else None)
+        rows = evaluate_cases(_factory(name, args.weights), cases, n=10, seed=args.seed,
+                              max_steps=args.max_steps, on_row=keep if args.store else None)
         for r in rows:
             print(json.dumps({k: r[k] for k in ("policy", "skill", "object", "scene", "condition",
                                                 "distribution", "successes", "episodes")}))
+        all_rows += [{**r, "weights": str(args.weights or WEIGHTS_DIR / f"{name}.pt")} for r in rows]
+    if args.rows_out:
+        Path(args.rows_out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.rows_out).write_text(json.dumps(all_rows, indent=1))
     return 0
 
 

@@ -6,10 +6,14 @@ from collections import Counter
 
 import pytest
 
+from core.paths import WEIGHTS_DIR
 from policies.learned.bench_rows import (
     LEARNED_POLICIES,
+    _factory,
     cases_for,
     in_distribution,
+    main,
+    select_cases,
     shipped_rows,
     trained_specs,
 )
@@ -36,3 +40,27 @@ def test_stored_rows_are_measurements_of_the_shipped_policies() -> None:
     for r in rows:
         assert 0 <= r["successes"] <= r["episodes"] and r["success_rate"] == r["successes"] / r["episodes"]
         assert len(r["seeds"]) == r["episodes"]
+
+
+def test_weights_option_loads_that_file_and_is_never_stored(tmp_path) -> None:
+    import shutil
+
+    other = tmp_path / "retrained.pt"
+    shutil.copy(WEIGHTS_DIR / "bc_pickplace.pt", other)
+    policy = _factory("bc_pickplace", other)()
+    assert policy.name == "bc_pickplace" and policy.weights_path == other
+    assert _factory("bc_pickplace")().weights_path == WEIGHTS_DIR / "bc_pickplace.pt"
+    for argv in (["--policy", "bc_pickplace", "--weights", str(other), "--store"],  # would overwrite shipped rows
+                 ["--weights", str(other)],  # which policy's file?
+                 ["--policy", "bc_pickplace", "--weights", str(tmp_path / "missing.pt")]):
+        with pytest.raises(SystemExit):
+            main(argv)
+
+
+def test_case_filter_keeps_the_named_specs() -> None:
+    cases = in_distribution("bc_pickplace")
+    assert select_cases(cases, None) == cases
+    kept = select_cases(cases, ["akita_black_bowl_1->plate_1@libero_goal", "cookies_1->wooden_tray"])
+    assert [c.spec.key for c in kept] == [
+        "pick_place_on:akita_black_bowl_1->plate_1@libero_goal/put_the_bowl_on_the_plate",
+        "pick_place_in:cookies_1->wooden_tray_1_contain_region@roboharness_lh/lh08_tray_collect"]
