@@ -298,12 +298,17 @@ def _run(plan: Plan, name: str, done_path: Path) -> BenchReport:
     return report(rows, plan, len(done.rows) - before, time.monotonic() - t0, name, done_path)
 
 
-def _report_only(plan: Plan, name: str, done_path: Path) -> BenchReport:
+def _report_only(plan: Plan, name: str, done_path: Path, current: bool = False) -> BenchReport:
     """The plan's cells as far as the cells file has them (the latest line per cell, whatever policy
-    fingerprint it was measured with): what a stopped run had finished."""
+    fingerprint it was measured with): what a stopped run had finished. ``current``: only cells measured
+    with each policy's fingerprint now (the others are stale: counted in a note, left out)."""
+    done = Done(done_path)
+    fps = {p: fingerprint(p) for p in plan.policies} if current else {}
     latest: dict[str, dict[str, Any]] = {}
-    for row in Done(done_path).rows.values():
-        latest[row["key"].rsplit("|", 1)[0]] = row
+    for key, row in done.rows.items():
+        base, fp = key.rsplit("|", 1)
+        if not current or fps.get(row["policy"]) == fp:
+            latest[base] = row
     rows = []
     for pert in plan.perturbations:
         for cell in plan.cells:
@@ -312,7 +317,13 @@ def _report_only(plan: Plan, name: str, done_path: Path) -> BenchReport:
                     key = cell_key(policy, cell, start, pert, plan.seeds, plan.severity, "").rsplit("|", 1)[0]
                     if key in latest:
                         rows.append(latest[key])
-    return report(rows, plan, 0, 0.0, name, done_path)
+    rep = report(rows, plan, 0, 0.0, name, done_path)
+    if current:
+        stale = {k.rsplit("|", 1)[0] for k in done.rows} - set(latest)
+        rep.figures["stale_cells_left_out"] = len(stale)
+        rep.notes.append(f"current fingerprints only {fps}; {len(stale)} cells in the file measured with "
+                         "another fingerprint (or none now) left out")
+    return rep
 
 
 def run(quick: bool = False) -> BenchReport:
@@ -340,13 +351,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--name", default="capability_slice", help="bench-results/NAME.json")
     ap.add_argument("--report-only", action="store_true",
                     help="no simulation: the report of the plan's cells already in the cells file (any fingerprint)")
+    ap.add_argument("--current", action="store_true",
+                    help="with --report-only: only cells measured with each policy's current fingerprint")
     args = ap.parse_args(argv)
     policies = tuple(args.policy or list_policies())
     cells = tuple(c for c in CELLS if not args.case or c.case in args.case)
     plan = Plan(policies, cells, tuple(args.start) if args.start else None,
                 tuple(args.perturbation or PERTURBATIONS), args.seeds, args.severity)
     done_path = Path("bench-results/capability.cells.jsonl")
-    rep = _report_only(plan, args.name, done_path) if args.report_only else _run(plan, args.name, done_path)
+    rep = _report_only(plan, args.name, done_path, args.current) if args.report_only else _run(plan, args.name, done_path)
     path = write_report(rep, quick=False)
     print(rep.table())
     print("\n" + "\n".join(f"- {n}" for n in rep.notes))

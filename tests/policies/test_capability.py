@@ -207,3 +207,17 @@ def test_report_only_reads_what_a_stopped_run_finished(fake_policies, tmp_path: 
     rep = cap._report_only(plan, "capability_slice", path)
     assert not CALLS and [r["perturbation"] for r in rep.figures["cells_detail"]] == ["nominal"]
     assert rep.figures["success_default_nominal"] == {"mover": {"pick_place_known": 1.0}}
+
+
+def test_report_only_current_leaves_out_cells_of_an_edited_policy(fake_policies, tmp_path: Path,
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    path = tmp_path / "cells.jsonl"
+    plan = cap.Plan(("mover", "refuser"), (CELL,), starts=("default",), perturbations=("nominal",), seeds=1)
+    _run(plan, path)
+    real = cap.fingerprint
+    monkeypatch.setattr(cap, "fingerprint", lambda policy: "edited since" if policy == "mover" else real(policy))
+    CALLS.clear()
+    rep = cap._report_only(plan, "capability_slice", path, current=True)
+    assert not CALLS and [r["policy"] for r in rep.figures["cells_detail"]] == ["refuser"]
+    assert rep.figures["stale_cells_left_out"] == 1
+    assert [r["policy"] for r in cap._report_only(plan, "x", path).figures["cells_detail"]] == ["mover", "refuser"]
