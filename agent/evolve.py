@@ -8,7 +8,8 @@ tool reports. The mechanisms, in the order the evidence selects them:
 
 - TAMP refused because the object's type is not in its domain ("no grasp model") → symbolic-model
   extension (``adapt_policy`` kind=add_object_type), the grasp learned by the server from other
-  policies' successful rollouts in memory; if memory holds none, nothing is proposed. This refusal is
+  policies' successful rollouts in memory, or, when memory holds none, from the refused instance's
+  perceived shape in the agent's session (a geometric prior the validation judges). This refusal is
   persistent at its first occurrence: it states a fact of the planner's model (the type is absent),
   not an outcome of chance, and it would recur on every later episode (refusals take no step, so
   memory records no rollout to count them by). The server keeps the new type only if it is strictly
@@ -87,7 +88,7 @@ class Evolver:
 
     async def on_failure(self, *, suite: str, task: str, perturbation: str | None, policy: str, skill: str,
                          obj_category: str, subtask: dict[str, Any], result: dict[str, Any],
-                         failures: int, policy_type: str = "tamp") -> bool:
+                         failures: int, policy_type: str = "tamp", session_id: str | None = None) -> bool:
         """Called after a failed run. Returns True when a behavioural update is now in force (kept after
         validation), i.e. another attempt is worth making. Grasp adaptation and domain extension act on a
         planner's model (the card's ``type: tamp``); a learned policy's persistent failure revises its card."""
@@ -100,7 +101,8 @@ class Evolver:
                 return False  # a refusal for another reason (articulated skill, unknown target, …)
             if ("domain", policy, obj_category) in self.exhausted:
                 return False  # declined or rejected once in this episode: the same evidence gives the same answer
-            changed = await self._extend_domain(suite, task, perturbation, policy, obj_category, subtask, failures)
+            changed = await self._extend_domain(suite, task, perturbation, policy, obj_category, subtask, failures,
+                                                session_id)
             if not changed:
                 self.exhausted.add(("domain", policy, obj_category))
             return changed
@@ -125,12 +127,15 @@ class Evolver:
         return changed
 
     async def _extend_domain(self, suite: str, task: str, perturbation: str | None, policy: str,
-                             obj_category: str, subtask: dict[str, Any], failures: int) -> bool:
-        change = await self._call("adapt_policy", {
+                             obj_category: str, subtask: dict[str, Any], failures: int,
+                             session_id: str | None = None) -> bool:
+        args: dict[str, Any] = {
             "policy": policy, "kind": "add_object_type", "object_type": obj_category,
             "reason": f"{policy} refused {obj_category} {failures} times: its type is not in the domain",
-            "validation": self._validation(suite, task, policy, subtask, perturbation)},
-            f"extend {policy}'s domain with {obj_category}")
+            "validation": self._validation(suite, task, policy, subtask, perturbation)}
+        if session_id is not None:  # the server falls back to the instance's perceived shape without rollouts
+            args.update(session_id=session_id, instance=subtask["obj"])
+        change = await self._call("adapt_policy", args, f"extend {policy}'s domain with {obj_category}")
         if change is None:
             return False
         self._note(change["change"], subtask)

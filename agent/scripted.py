@@ -234,7 +234,7 @@ class ScriptedAgent:
                 key = (choice.policy, skill, category_of(obj))
                 self.failures[key] = self.failures.get(key, 0) + 1
                 if self.cfg.use_evolution and not evolved and await self._maybe_evolve(
-                        choice.policy, skill, obj, target, text, result, self.failures[key]):
+                        sid, choice.policy, skill, obj, target, text, result, self.failures[key]):
                     evolved, attempts = True, attempts + 1  # a validated update is in force: one more try
                     continue
                 if reason.split(":")[0] not in RETRYABLE:
@@ -244,7 +244,7 @@ class ScriptedAgent:
             if reason.split(":")[0] in ("unavailable", "policy_unavailable"):
                 self.unavailable[choice.policy] = reason
 
-    async def _maybe_evolve(self, policy: str, skill: str, obj: str, target: str | None, text: str,
+    async def _maybe_evolve(self, sid: str, policy: str, skill: str, obj: str, target: str | None, text: str,
                             result: dict[str, Any], failures: int) -> bool:
         """Evolution only on persistent failure (paper §3.3); agent/evolve.py picks the mechanism from the
         evidence (domain extension, grasp adaptation, else a metadata update) and the tools validate it on
@@ -255,7 +255,7 @@ class ScriptedAgent:
         changed = await self.evolver.on_failure(suite=self.suite, task=self.task, perturbation=self.perturbation,
                                                 policy=policy, skill=skill, obj_category=category_of(obj),
                                                 subtask=subtask, result=result, failures=failures,
-                                                policy_type=info.type if info else "")
+                                                policy_type=info.type if info else "", session_id=sid)
         if len(self.evolver.changes) > n_before:
             card = await self.c.call("get_policy_card", {"name": policy}, note="re-read the revised card")
             self.policies = [policy_info_from_card(card) if p.name == policy else p for p in self.policies]

@@ -6,7 +6,8 @@ step (~90 ms per frame on this CPU) — and images are drawn only in ``observe(c
 
 Determinism: LIBERO's placement samplers draw from NumPy's global generator, so ``reset(seed)``
 seeds it for the duration of the reset and restores the caller's state afterwards; perturbations
-and perception noise use generators derived from the same seed. Same seed → same poses, bit for bit.
+and perception noise (sim/perception.py) use generators derived from the same seed. Same
+seed → same poses, bit for bit.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from sim import goals, perturbations
 from sim.libero_setup import ensure_libero
 from sim.port import ACTION_DIM
 from sim.rendering import CAMERA_ALIASES, FastRenderer, validate_size
+from sim.perception import ShapeSensor, small_rotation_xyzw
 from sim.soft_reset import restore_fixture_frames, seat_closed_drawers
 from sim.suites import init_states as task_init_states
 from sim.types import (
@@ -40,7 +42,7 @@ SETTLE_STEPS = 10  # no-op steps after a reset: objects placed ~cm above their s
 GRIP_SITE = "gripper0_grip_site"  # the controlled point; robot0_eef_quat is the hand body, 90° off
 _SETTLE_ACTION = np.array([0, 0, 0, 0, 0, 0, -1.0])  # hold pose, keep the gripper open
 # Salts that separate the generators derived from one episode seed.
-_SALT_PERTURB, _SALT_PERCEPTION, _SALT_IMAGE = 1, 2, 3
+_SALT_PERTURB, _SALT_PERCEPTION, _SALT_IMAGE, _SALT_SHAPE = 1, 2, 3, 4
 
 
 def _validate_seed(seed: Any, field: str = "seed") -> int:
@@ -51,25 +53,6 @@ def _validate_seed(seed: Any, field: str = "seed") -> int:
 
 def _wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
     return np.array([q[1], q[2], q[3], q[0]], dtype=float)
-
-
-def _small_rotation_xyzw(q_xyzw: np.ndarray, rot_std: float, rng: np.random.Generator) -> np.ndarray:
-    """Compose a random rotation of Gaussian angle ``rot_std`` with a unit quaternion (x y z w)."""
-    if rot_std <= 0:
-        return q_xyzw
-    axis = rng.normal(size=3)
-    axis /= np.linalg.norm(axis)
-    half = 0.5 * rng.normal() * rot_std
-    dx, dy, dz = np.sin(half) * axis
-    dw = np.cos(half)
-    x, y, z, w = q_xyzw
-    out = np.array([
-        dw * x + dx * w + dy * z - dz * y,
-        dw * y - dx * z + dy * w + dz * x,
-        dw * z + dx * y - dy * x + dz * w,
-        dw * w - dx * x - dy * y - dz * z,
-    ])
-    return out / np.linalg.norm(out)
 
 
 class LiberoSession:
@@ -99,11 +82,13 @@ class LiberoSession:
         self._bodies = {name: self._model.body(obj.root_body).id
                         for name, obj in {**self._env.objects_dict, **self._env.fixtures_dict}.items()}
         self._articulated = self._articulated_joints()
+        self._shapes = ShapeSensor(self._model, {n: self._bodies[n] for n in self._env.objects_dict})
         self._step = 0
         self._latched = 0
         self._closed = False
         self._init_state: int | None = None
         self._rng_perception = np.random.default_rng([seed, _SALT_PERCEPTION])
+        self._rng_shape = np.random.default_rng([seed, _SALT_SHAPE])
         self._rng_image = np.random.default_rng([seed, _SALT_IMAGE])
 
     # ----- the port -------------------------------------------------------------------------------
@@ -159,6 +144,7 @@ class LiberoSession:
         self._step = 0
         self._latched = 0
         self._rng_perception = np.random.default_rng([seed, _SALT_PERCEPTION])
+        self._rng_shape = np.random.default_rng([seed, _SALT_SHAPE])
         self._rng_image = np.random.default_rng([seed, _SALT_IMAGE])
         return self.observe()
 
@@ -265,10 +251,9 @@ class LiberoSession:
 
     def robot_state(self) -> np.ndarray:
         """16-d: 7 arm joints, grip-site position, grip-site quaternion (x y z w), 2 finger joints."""
-        d = self._data
-        quat = np.zeros(4)
         import mujoco
 
+        d, quat = self._data, np.zeros(4)
         mujoco.mju_mat2Quat(quat, d.site_xmat[self._grip_site])
         out = np.concatenate([d.qpos[self._arm_qpos], d.site_xpos[self._grip_site], _wxyz_to_xyzw(quat),
                               d.qpos[self._finger_qpos]]).astype(float)
@@ -325,7 +310,8 @@ class LiberoSession:
             pose = self._true_pose(name)
             if pos_std > 0:
                 pose.position = pose.position + self._rng_perception.normal(scale=pos_std, size=3)
-                pose.quaternion = _small_rotation_xyzw(pose.quaternion, rot_std, self._rng_perception)
+                pose.quaternion = small_rotation_xyzw(pose.quaternion, rot_std, self._rng_perception)
+            pose.box = self._shapes.read(self._data, name, pos_std, self._rng_shape)
             out[name] = pose
         return out
 

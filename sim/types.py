@@ -59,10 +59,16 @@ class ObjectPose:
     name: str
     position: np.ndarray  # (3,) world frame, metres
     quaternion: np.ndarray  # (4,) x y z w
+    # (2, 3): lowest and highest corner of the object's box relative to its origin, in its upright frame
+    # (world z up, x along its perceived heading; sim/perception.py). None where perception gives no shape.
+    box: np.ndarray | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "position": [float(v) for v in self.position],
-                "quaternion": [float(v) for v in self.quaternion]}
+        out: dict[str, Any] = {"name": self.name, "position": [float(v) for v in self.position],
+                               "quaternion": [float(v) for v in self.quaternion]}
+        if self.box is not None:
+            out["box"] = [[round(float(v), 4) for v in corner] for corner in self.box]
+        return out
 
 
 @dataclass

@@ -272,3 +272,17 @@ def test_recording_an_episode_to_mp4_and_states(fresh: LiberoSession, tmp_path):
     assert list(states["steps"]) == [0, 1, 2, 3, 4]
     frames = read_video(paths["video"])
     assert len(frames) == 5 and frames[0].shape == (64, 64, 3)
+
+
+def test_perception_reports_each_objects_box_in_its_upright_frame(fresh: LiberoSession):
+    """The box is the object's collision geometry relative to its origin, turned into its upright frame:
+    the bowl (10.7 cm wide, 5 cm tall, origin at its base) reads the same whatever its yaw; fixtures
+    carry no box."""
+    p = fresh.observe().perception
+    lo, hi = p["akita_black_bowl_1"].box
+    assert hi[0] - lo[0] == pytest.approx(0.107, abs=0.004) and hi[1] - lo[1] == pytest.approx(0.107, abs=0.004)
+    assert lo[2] == pytest.approx(0.0, abs=0.005) and hi[2] == pytest.approx(0.05, abs=0.005)
+    assert sorted((p["cream_cheese_1"].box[1] - p["cream_cheese_1"].box[0])[:2]) == pytest.approx([0.042, 0.082],
+                                                                                                  abs=0.004)
+    assert p["wooden_cabinet_1"].box is None and "box" not in p["wooden_cabinet_1"].to_dict()
+    assert np.asarray(p["akita_black_bowl_1"].to_dict()["box"]).shape == (2, 3)

@@ -92,3 +92,23 @@ def test_malformed_or_unsafe_requests_get_field_level_errors_and_change_nothing(
         _call(reg, ctx, name, **args)
     assert exc.value.field == field
     assert len(_call(reg, ctx, "list_evolution_changes").changes) == n_before
+
+
+def test_a_type_with_no_rollouts_to_learn_from_asks_for_an_instance_and_checks_it(env):
+    """Memory holds only TAMP's own ketchup rollouts: nothing to learn a grasp from. Without a session
+    and instance the error says what would let the server derive the type from perceived shape; an
+    instance of another category is a field error. Nothing is recorded either way."""
+    from core.errors import InvalidState
+
+    reg, ctx, _ = env
+    n_before = len(_call(reg, ctx, "list_evolution_changes").changes)
+    args = {"policy": "tamp", "kind": "add_object_type", "object_type": "ketchup", "reason": "refused ketchup",
+            "validation": {"suite": "roboharness_lh", "task": "lh05_drawer_ketchup", "policy": "tamp",
+                           "subtask": {"skill": "pick_place_on", "obj": "ketchup_1", "target": "plate_1"},
+                           "seeds": [0, 1]}}
+    with pytest.raises(InvalidState, match="session_id and instance"):
+        _call(reg, ctx, "adapt_policy", **args)
+    with pytest.raises(InvalidInput) as exc:
+        _call(reg, ctx, "adapt_policy", **args, session_id="s-1", instance="plate_1")
+    assert exc.value.field == "instance"
+    assert len(_call(reg, ctx, "list_evolution_changes").changes) == n_before

@@ -80,3 +80,33 @@ def test_nothing_to_learn_from_is_a_clear_invalid_state(store):
     store.add_trajectory(_rollout(0.0, np.zeros(3), 0.0, obj="ketchup_1"))
     with pytest.raises(InvalidState, match="nothing to learn the grasp from"):
         learn_grasp_from_memory(store, "cookies")
+
+
+KETCHUP_BOX = [[-0.028, -0.019, -0.072], [0.029, 0.018, 0.073]]  # lh05's ketchup bottle, measured
+
+
+def test_a_type_from_a_perceived_box_grasps_across_its_thin_side_near_the_top_and_turns_with_it():
+    from policies.tamp.grounding import grasp_pose
+    from tools.evolution.trigger import type_from_shape
+
+    spec = type_from_shape("ketchup", KETCHUP_BOX, "ketchup_1")
+    otype = ObjectType.model_validate({k: v for k, v in spec.items() if k != "learned_from"})
+    assert otype.grasp.align_to_object and otype.grasp.yaw == 0.0  # fingers close along its 3.7 cm y side
+    assert otype.grasp.offset[2] == pytest.approx(0.073 - 0.04)  # tall: 4 cm below the top
+    assert otype.place.rest_height == pytest.approx(0.072) and otype.height == pytest.approx(0.073)
+    pos = np.array([0.0, 0.1, 0.97])
+    straight = grasp_pose(otype, pos, np.array(_quat_yaw(0.0)))
+    turned = grasp_pose(otype, pos, np.array(_quat_yaw(np.pi / 2)))
+    assert np.allclose(straight.pos[2], turned.pos[2])
+    # the finger axis (grip-site x) lies along the object's y, world y at yaw 0 and world -x a quarter turn on
+    assert abs(np.dot(straight.rotation.apply([1.0, 0, 0]), [0, 1, 0])) == pytest.approx(1.0, abs=1e-6)
+    assert abs(np.dot(turned.rotation.apply([1.0, 0, 0]), [1, 0, 0])) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_a_box_wider_than_the_hand_both_ways_gives_no_grasp():
+    from tools.evolution.trigger import type_from_shape
+
+    with pytest.raises(InvalidState, match="wider than the hand"):
+        type_from_shape("frypan", [[-0.12, -0.12, 0.0], [0.12, 0.12, 0.05]], "chefmate_8_frypan_1")
+    with pytest.raises(InvalidState, match="degenerate"):
+        type_from_shape("ketchup", [[0.0, 0.0, 0.0], [0.0, 0.02, 0.1]], "ketchup_1")

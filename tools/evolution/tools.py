@@ -7,7 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
-from core.errors import InvalidInput
+from core.errors import InvalidInput, InvalidState
 from sim.subtasks import Subtask
 from sim.types import PERTURBATION_CATEGORIES, Perturbation
 from tools.evolution.manager import EvolutionManager, Stores
@@ -135,20 +135,47 @@ class AdaptInput(BaseModel):
     policy: str = Field(min_length=1, description="the policy to adapt (TAMP supports grasp and add_object_type)")
     kind: Literal["grasp", "add_object_type", "fine_tune"] = Field(
         description="grasp: move a per-object grasp offset; add_object_type: extend the symbolic domain with a "
-                    "type learned from other policies' successful rollouts; fine_tune: retrain a learned policy")
+                    "type learned from other policies' successful rollouts, or, when there are none, from the "
+                    "perceived shape of `instance` in session `session_id`; fine_tune: retrain a learned policy")
     object_type: str = Field(min_length=1, max_length=64, description="object category, e.g. ketchup")
     axis: Literal["x", "z"] = Field("z", description="grasp: which offset")
     direction: Literal["increase", "decrease"] = Field("decrease", description="grasp: which way on the grid")
     reason: str = Field(min_length=3, max_length=500, description="why, from the failure evidence")
     validation: ValidationSpec = Field(description="paired-seed validation set")
+    session_id: str | None = Field(None, description="add_object_type: a session in which an instance is perceived")
+    instance: str | None = Field(None, max_length=128, description="add_object_type: that instance, e.g. ketchup_1")
+
+
+def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The new type's model and its provenance: from other policies' successful rollouts (observed
+    interactions), else from the perceived shape of an instance (a geometric prior)."""
+    from tools.evolution.trigger import category_of, learn_grasp_from_memory, type_from_shape
+
+    try:
+        spec = learn_grasp_from_memory(ctx.service("memory"), inp.object_type, exclude_policy=inp.policy)
+        return spec, {"learned_from": spec["learned_from"]}
+    except InvalidState as exc:
+        if inp.session_id is None or inp.instance is None:
+            raise InvalidState(f"{exc.message}; pass session_id and instance to derive the type from an "
+                               "instance's perceived shape instead") from None
+    if category_of(inp.instance) != inp.object_type:
+        raise InvalidInput(f"instance {inp.instance!r} is not a {inp.object_type}", field="instance")
+    with ctx.service("sessions").use(inp.session_id, "perceived shape") as live:
+        pose = live.sim.observe().perception.get(inp.instance)
+    if pose is None:
+        raise InvalidInput(f"{inp.instance!r} is not perceived in session {inp.session_id}", field="instance")
+    if pose.box is None:
+        raise InvalidState(f"perception in session {inp.session_id} reports no shape for {inp.instance}")
+    spec = type_from_shape(inp.object_type, pose.box, inp.instance)
+    return spec, {"learned_from": 0, "from_shape": {"instance": inp.instance, "session_id": inp.session_id,
+                                                    "box": pose.to_dict()["box"]}}
 
 
 @tool("adapt_policy", "evolution", AdaptInput, ChangeResult, long_running=True)
 def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
     """Policy adaptation: SIMPACT-like grasp adjustment, or PDDLLM-like extension of the TAMP domain with a
-    new object type learned from successful rollouts of other policies. Validated before it is kept."""
-    from tools.evolution.trigger import learn_grasp_from_memory
-
+    new object type learned from successful rollouts of other policies (or from an instance's perceived
+    shape when none exist). Validated before it is kept."""
     if inp.kind == "fine_tune":
         raise InvalidInput("fine-tuning a learned policy through a tool is not offered: retrain it with "
                            "`roboharness train NAME` on the new rollouts and validate with the benchmark", field="kind")
@@ -159,8 +186,8 @@ def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
     if inp.kind == "grasp":
         return _result(m.adapt_grasp(inp.object_type, inp.axis, inp.direction, inp.reason, vs,
                                      ctx.report_progress, ctx.cancelled))
-    spec = learn_grasp_from_memory(ctx.service("memory"), inp.object_type, exclude_policy=inp.policy)
-    return _result(m.extend_domain(inp.object_type, spec, inp.reason, vs, {"learned_from": spec["learned_from"]},
+    spec, evidence = _spec_for_type(inp, ctx)
+    return _result(m.extend_domain(inp.object_type, spec, inp.reason, vs, evidence,
                                    ctx.report_progress, ctx.cancelled))
 
 
