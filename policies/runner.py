@@ -104,6 +104,8 @@ def run_policy(
     it has set on the plate, or the drawer handle it pulled) finish its release and retreat for up
     to that many more steps, so the next policy does not start with the hand closed on something;
     success is then re-checked at the end, so a release that undoes the goal is reported as failure.
+    A policy whose motion ends by itself (``act`` returns None) may raise that bound with its own
+    ``finish_steps`` attribute.
     """
     if max_steps < 1:
         raise ValueError("max_steps must be >= 1")
@@ -144,7 +146,8 @@ def run_policy(
     def _finish_motion(steps: int) -> Rollout:
         nonlocal obs
         reached_at = steps
-        for _ in range(finish_steps):
+        # a policy whose motion ends by itself may ask for a longer wrap-up (policies/tamp/policy.py)
+        for _ in range(max(finish_steps, int(getattr(policy, "finish_steps", 0)))):
             if safety.stopped or (cancelled is not None and cancelled()):
                 break
             try:

@@ -37,6 +37,11 @@ class TampPolicy:
     """Task-and-motion planning over the known object set (policies/tamp/objects.yaml)."""
 
     name = "tamp"
+    # A planned motion ends by itself (act -> None): when the goal holds mid-place, the runner lets it
+    # release and retreat for up to this many steps, whatever a caller's shorter wrap-up for policies
+    # that never stop. (A thin box's On holds while it is still 4-5 cm above the table: 60 steps left
+    # lh10's popcorn in a closed hand, and TAMP's next plan started by "placing" it.)
+    finish_steps = 200
 
     def __init__(self, objects_file: Path | str | None = None, table: ObjectTable | None = None,
                  clearance: P.Clearance | None = None):

@@ -86,3 +86,15 @@ def test_finish_steps_let_the_policy_release_after_the_goal_holds(fresh):
     assert r.success and "reached at step" in r.message
     assert finger_opening(r.terminal_robot_state) > 0.06  # the hand let go of the bowl
     assert fresh.evaluate([BOWL_ON_PLATE.predicate])[0].satisfied
+
+
+def test_a_policy_whose_motion_ends_by_itself_may_ask_for_a_longer_wrap_up(fresh):
+    """TAMP declares ``finish_steps``: a caller's short wrap-up (meant for policies that never stop)
+    must not leave the object in its closed hand."""
+    from policies.primitives import finger_opening
+
+    class FinishingExpert(PrivilegedExpert):
+        finish_steps = 80
+
+    r = run_policy(fresh, FinishingExpert(fresh), BOWL_ON_PLATE, max_steps=400, record=False, finish_steps=1)
+    assert r.success and finger_opening(r.terminal_robot_state) > 0.06
