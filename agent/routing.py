@@ -30,6 +30,8 @@ class Evidence:
     obj_category: str
     stats: dict[str, tuple[int, int]] = field(default_factory=dict)  # policy -> (successes, failures)
     scene_stats: dict[str, tuple[int, int]] = field(default_factory=dict)  # the same, in this scene only
+    # the same, for this very subtask (its object and target) in this scene: the most specific evidence
+    subtask_stats: dict[str, tuple[int, int]] = field(default_factory=dict)
     semantic: dict[str, float] = field(default_factory=dict)  # policy -> similarity in [0, 1]
     visual: dict[str, float] = field(default_factory=dict)
     input_quality_ok: bool = True
@@ -107,6 +109,11 @@ def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool =
             m = beta_mean(s, f)
             score += 2.0 * (m - 0.5)
             reasons.append(f"in this scene {s}/{s + f} successes")
+        s, f = ev.subtask_stats.get(p.name, (0, 0))
+        if s + f:
+            m = beta_mean(s, f)
+            score += 2.0 * (m - 0.5)
+            reasons.append(f"on this very subtask here {s}/{s + f} successes")
         if use_understanding:
             if p.name in ev.semantic:
                 score += 0.5 * ev.semantic[p.name]

@@ -204,7 +204,7 @@ class ScriptedAgent:
     async def _do_subtask(self, sid: str, skill: str, obj: str, target: str | None, text: str,
                           previous: str | None) -> SubtaskOutcome:
         out = SubtaskOutcome(skill, obj, target, text, None, False)
-        ev = await self._evidence(sid, skill, obj, text)
+        ev = await self._evidence(sid, skill, obj, target, text)
         while True:
             try:
                 choice = route(self.policies, ev, use_understanding=self.cfg.use_understanding)
@@ -284,7 +284,7 @@ class ScriptedAgent:
             # out of competence, policy unavailable (unknown, remote server down), simulator error …
             return {"success": False, "failure_reason": f"{exc.code}: {exc.envelope.get('message')}"}
 
-    async def _evidence(self, sid: str, skill: str, obj: str, text: str) -> Evidence:
+    async def _evidence(self, sid: str, skill: str, obj: str, target: str | None, text: str) -> Evidence:
         ev = Evidence(skill=skill, obj_category=category_of(obj), rules=self.rules, excluded=dict(self.unavailable))
         if "policy_statistics" in self.tools:
             overall = await self.c.call("policy_statistics", {"skill": skill},
@@ -296,6 +296,12 @@ class ScriptedAgent:
                                      note="history in this very scene")
             for row in here.get("rows", []):
                 ev.scene_stats[row["group"]["policy"]] = (int(row["successes"]), int(row["failures"]))
+            if target:  # memory keys a rollout's objects as its object and target, sorted
+                same = await self.c.call("policy_statistics", {
+                    "skill": skill, "scene": self.task, "objects": ",".join(sorted((obj, target))),
+                    "group_by": ["policy", "skill", "scene", "objects"]}, note="history on this very subtask")
+                for row in same.get("rows", []):
+                    ev.subtask_stats[row["group"]["policy"]] = (int(row["successes"]), int(row["failures"]))
         if not self.cfg.use_understanding:
             return ev
         sem = await self._optional("check_semantic_context", {"instruction": text}, "which policy's language fits")

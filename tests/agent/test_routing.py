@@ -75,3 +75,13 @@ def test_a_handoff_to_a_planner_builds_no_bridge_without_asking_the_server():
     agent.policies = [PolicyInfo("tamp", "tamp", ("pick_place_on",), starts_anywhere=True)]
     out = anyio.run(agent._handoff, "s1", "tamp", "pick_place_on", "akita_black_bowl_1", "plate_1", "put the bowl")
     assert out["built"] is False and "any start state" in out["reason"]
+
+
+def test_history_on_the_very_subtask_outweighs_the_skill_wide_record():
+    """bc_pickplace is good at pick-and-place in general but has failed this object-target pair in this
+    scene; TAMP has done it: the most specific record decides."""
+    ev = Evidence("pick_place_on", "akita_black_bowl", stats={"tamp": (5, 3), "bc_pickplace": (9, 1)},
+                  subtask_stats={"tamp": (2, 0), "bc_pickplace": (0, 3)})
+    choice = route([TAMP, BC], ev)
+    assert choice.policy == "tamp" and any("this very subtask" in r for r in choice.reasons)
+    assert route([TAMP, BC], Evidence("pick_place_on", "akita_black_bowl", stats=ev.stats)).policy == "bc_pickplace"
