@@ -213,27 +213,27 @@ def select_target(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConf
 
     admissible = in_support & open_hand & feasible & nonneg
     cost = motion_cost(s_t, cands)
+    # Baseline without a progress model: the feasible open-hand *memory state* nearest to s_t (L2).
+    is_memory = np.zeros(len(cands), bool)
+    if candidates_are_sampled:
+        is_memory[: len(dist.states)] = True
+    else:
+        is_memory = dist.support_distance(cands) <= 1e-9
+    nearest = (is_memory & open_hand & feasible, -np.linalg.norm(cands - s_t, axis=1))
+    estimator = config.estimator
     if config.estimator == "nearest":
-        # Baseline without a progress model: the feasible *memory state* nearest to s_t (L2).
-        is_memory = np.zeros(len(cands), bool)
-        if candidates_are_sampled:
-            is_memory[: len(dist.states)] = True
-        else:
-            is_memory = dist.support_distance(cands) <= 1e-9
-        admissible = is_memory & open_hand & feasible
-        objective = -np.linalg.norm(cands - s_t, axis=1)
+        admissible, objective = nearest
     else:
         objective = score - config.lambda_motion * cost
-
-    order = np.flatnonzero(admissible)
-    order = order[np.argsort(-objective[order], kind="stable")]
-    chosen = -1
-    for idx in order:
-        why = path_rejection(s_t, cands[idx], feasibility, config.path_checks)
-        if not why:
-            chosen = int(idx)
-            break
-        rejected[why] += 1
+    chosen, order = _first_clear_path(s_t, cands, admissible, objective, feasibility, config, rejected)
+    if chosen < 0 and config.estimator != "nearest":
+        # The ranking model found no target (every open-hand state scored behind anchors where the next
+        # policy already held its object): the nearest open-hand memory state instead, which the handoff
+        # benchmark measured at least as good on every pair (issue 7's note).
+        fallback, _ = _first_clear_path(s_t, cands, nearest[0], nearest[1], feasibility, config, Counter())
+        if fallback >= 0:
+            chosen, objective, admissible = fallback, nearest[1], nearest[0]
+            estimator = f"nearest (fallback: {config.estimator} found no admissible target)"
     counts = {k: v for k, v in rejected.items() if v}
     if chosen < 0:
         raise NoAdmissibleTarget(_no_target_reason(len(cands), counts, order.size),
@@ -245,11 +245,25 @@ def select_target(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConf
         target_state=target, target_score=float(score[chosen]), support_distance=float(support[chosen]),
         motion_cost=float(cost[chosen]), objective=float(objective[chosen]), current_state=s_t,
         current_score=cur_score, current_support_distance=cur_support,
-        epsilon=dist.epsilon, lambda_motion=config.lambda_motion, estimator=config.estimator,
+        epsilon=dist.epsilon, lambda_motion=config.lambda_motion, estimator=estimator,
         anchors=evidence, n_candidates=len(cands), n_admissible=int(admissible.sum()), rejected=counts,
         violations={k: v for k, v in violations.items() if v}, path=path,
         build_ms=(time.perf_counter() - t_start) * 1e3, fit_ms=dist.fit_ms,
     )
+
+
+def _first_clear_path(s_t: np.ndarray, cands: np.ndarray, admissible: np.ndarray, objective: np.ndarray,
+                      feasibility: FeasibilityCheck, config: BridgeConfig,
+                      rejected: Counter[str]) -> tuple[int, np.ndarray]:
+    """The best admissible candidate (by objective) whose straight path from s_t is clear, or -1."""
+    order = np.flatnonzero(admissible)
+    order = order[np.argsort(-objective[order], kind="stable")]
+    for idx in order:
+        why = path_rejection(s_t, cands[idx], feasibility, config.path_checks)
+        if not why:
+            return int(idx), order
+        rejected[why] += 1
+    return -1, order
 
 
 def _no_target_reason(n: int, rejected: dict[str, int], n_admissible: int) -> str:

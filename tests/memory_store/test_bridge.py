@@ -131,8 +131,23 @@ def test_no_admissible_target_reasons_are_specific(anchors) -> None:
         select_target(dist, state_at(0.3), cfg, candidates=far)
     behind = np.concatenate([a.states[a.anchor_index - 6: a.anchor_index - 2] for a in anchors])
     with pytest.raises(NoAdmissibleTarget, match="negative_score") as exc:
-        select_target(dist, state_at(0.3), cfg, candidates=behind)
+        select_target(dist, state_at(0.3), cfg, candidates=behind + 1e-3)  # near memory, not in it
     assert exc.value.details["rejected"]["negative_score"] == len(behind)
+
+
+def test_when_the_ranking_finds_no_target_the_nearest_open_hand_memory_state_is_the_fallback(anchors) -> None:
+    """Every candidate scores behind the anchors, but they are states of the next policy's memory with
+    the hand open: the nearest of them is a start that policy has been in (issue 7: the nearest-state
+    target was at least as good as the ranking one on every measured pair)."""
+    cfg = BridgeConfig()
+    dist = build_distribution(anchors, cfg)
+    behind = np.concatenate([a.states[a.anchor_index - 6: a.anchor_index - 2] for a in anchors])
+    s_t = state_at(0.3)
+    plan = select_target(dist, s_t, cfg, candidates=behind)
+    assert plan.estimator.startswith("nearest (fallback")
+    nearest = behind[np.argmin(np.linalg.norm(dist.canonical(behind) - dist.canonical(s_t)[0], axis=1))]
+    assert np.allclose(plan.target_state, dist.canonical(nearest[None])[0])
+    assert plan.rejected["negative_score"] == len(behind)
     with pytest.raises(NoAdmissibleTarget, match="no anchor nodes"):
         build_bridge([], state_at(0.3), cfg)
 
