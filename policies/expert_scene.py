@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-COLLISION_GROUP = 0  # LIBERO puts collision geoms in group 0, visual meshes in group 1
+from sim.perception import COLLISION_GROUP, collision_geoms
 
 
 @dataclass(frozen=True)
@@ -85,25 +85,9 @@ class SceneTruth:
         return (np.array(self.data.site_xpos[s.id], float), np.array(self.model.site_size[s.id], float),
                 np.array(self.data.site_xmat[s.id], float).reshape(3, 3))
 
-    def _subtree(self, root: int) -> set[int]:
-        out = {root}
-        for b in range(self.model.nbody):
-            p = b
-            while p > 0:
-                if p == root:
-                    out.add(b)
-                    break
-                p = int(self.model.body_parentid[p])
-        return out
-
     def collision_geoms(self, body_name: str) -> list[int]:
         i = self._body_id(body_name)
-        if i is None:
-            return []
-        bodies = self._subtree(i)
-        return [g for g in range(self.model.ngeom)
-                if int(self.model.geom_bodyid[g]) in bodies and self.model.geom_group[g] == COLLISION_GROUP
-                and self.collides(g)]
+        return [] if i is None else collision_geoms(self.model, i)
 
     def collides(self, g: int) -> bool:
         """A geom takes part in contacts if either of its bit masks is set (LIBERO's microwave has

@@ -23,9 +23,9 @@ from core.errors import InvalidInput, InvalidState, SimulationError
 from core.paths import validate_name
 from sim import goals, perturbations
 from sim.libero_setup import ensure_libero
+from sim.perception import ShapeSensor, small_rotation_xyzw
 from sim.port import ACTION_DIM
 from sim.rendering import CAMERA_ALIASES, FastRenderer, validate_size
-from sim.perception import ShapeSensor, small_rotation_xyzw
 from sim.soft_reset import restore_fixture_frames, seat_closed_drawers
 from sim.suites import init_states as task_init_states
 from sim.types import (
