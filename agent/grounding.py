@@ -170,8 +170,12 @@ class Grounder:
 
     # ----- parts and destinations -----------------------------------------------------------
     def part(self, np_: NounPhrase) -> str:
-        drawers = [r for r in self.scene.regions.values() if r.kind == "drawer"
-                   and (np_.category is None or category_of(r.owner) == np_.category)]
+        all_drawers = [r for r in self.scene.regions.values() if r.kind == "drawer"]
+        drawers = [r for r in all_drawers if np_.category is None or category_of(r.owner) == np_.category]
+        if not drawers and np_.category is not None:
+            # "the cabinet" names the scene's cabinet, whatever it is made of (libero_10's white cabinet)
+            head = np_.category.rsplit("_", 1)[-1]
+            drawers = [r for r in all_drawers if _is_a(category_of(r.owner), head)]
         if np_.part in ("top", "middle", "bottom"):
             hits = [r for r in drawers if r.level == np_.part]
         elif np_.state is not None:

@@ -247,6 +247,9 @@ def _split_objects(text: str) -> list[str]:
         carry = ""
     if carry:
         out.append(carry)  # nothing to attach it to: parse_np will name it in its error
+    if len(out) > 1:
+        # "both the alphabet soup and the tomato sauce": the quantifier counts the conjuncts, not soups
+        out[0] = re.sub(r"^(both|all)\s+(of\s+)?", "", out[0])
     return out
 
 

@@ -115,3 +115,20 @@ def test_missing_object_is_a_clear_grounding_error():
     sc = scene([("plate_1", [0.0, 0.0, 0.9], {})])
     with pytest.raises(GroundingError, match="no 'the ketchup'"):
         plan("Put the ketchup on the plate.", sc)
+
+
+def test_libero_10_phrasings_both_a_and_b_and_the_cabinet_made_of_something_else():
+    """libero_10: "both the alphabet soup and the tomato sauce" are two objects, one of each; "the cabinet"
+    of KITCHEN_SCENE4 is a white cabinet (the lexicon's default cabinet is wooden)."""
+    sc = scene([("alphabet_soup_1", [0.0, 0.1, 0.9], {}), ("tomato_sauce_1", [0.1, 0.0, 0.9], {}),
+                ("basket_1", [0.0, -0.2, 0.9], {})], [("basket_1_contain_region", "basket_1", {})])
+    assert plan("put both the alphabet soup and the tomato sauce in the basket", sc) == [
+        ("pick_place_in", "alphabet_soup_1", "basket_1_contain_region"),
+        ("pick_place_in", "tomato_sauce_1", "basket_1_contain_region")]
+    white = [("white_cabinet_1_top_region", "white_cabinet_1", {"state": "closed"}),
+             ("white_cabinet_1_bottom_region", "white_cabinet_1", {"state": "closed"})]
+    sc = scene([("akita_black_bowl_1", [0.0, 0.1, 0.9], {}), ("white_cabinet_1", [-0.1, -0.35, 0.9], {})], white)
+    assert plan("put the black bowl in the bottom drawer of the cabinet and close it", sc) == [
+        ("open", "white_cabinet_1_bottom_region", None),
+        ("pick_place_in", "akita_black_bowl_1", "white_cabinet_1_bottom_region"),
+        ("close", "white_cabinet_1_bottom_region", None)]
