@@ -99,21 +99,14 @@ def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool =
             if skill == ev.skill and col == "objects" and value.rsplit("_", 1)[0] == ev.obj_category:
                 score -= 0.8
                 reasons.append(f"card: observed to fail on {value}")
-        s, f = ev.stats.get(p.name, (0, 0))
-        if s + f:
-            m = beta_mean(s, f)
-            score += 1.5 * (m - 0.5)
-            reasons.append(f"history {s}/{s + f} successes (posterior mean {m:.2f})")
-        s, f = ev.scene_stats.get(p.name, (0, 0))
-        if s + f:
-            m = beta_mean(s, f)
-            score += 2.0 * (m - 0.5)
-            reasons.append(f"in this scene {s}/{s + f} successes")
-        s, f = ev.subtask_stats.get(p.name, (0, 0))
-        if s + f:
-            m = beta_mean(s, f)
-            score += 2.0 * (m - 0.5)
-            reasons.append(f"on this very subtask here {s}/{s + f} successes")
+        # execution records, coarse to specific: (table, weight, how the reason names it)
+        for table, weight, where in ((ev.stats, 1.5, "history"), (ev.scene_stats, 2.0, "in this scene"),
+                                     (ev.subtask_stats, 2.0, "on this very subtask here")):
+            s, f = table.get(p.name, (0, 0))
+            if s + f:
+                m = beta_mean(s, f)
+                score += weight * (m - 0.5)
+                reasons.append(f"{where} {s}/{s + f} successes (posterior mean {m:.2f})")
         if use_understanding:
             if p.name in ev.semantic:
                 score += 0.5 * ev.semantic[p.name]

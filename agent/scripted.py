@@ -287,21 +287,13 @@ class ScriptedAgent:
     async def _evidence(self, sid: str, skill: str, obj: str, target: str | None, text: str) -> Evidence:
         ev = Evidence(skill=skill, obj_category=category_of(obj), rules=self.rules, excluded=dict(self.unavailable))
         if "policy_statistics" in self.tools:
-            overall = await self.c.call("policy_statistics", {"skill": skill},
-                                        note="execution history for routing")
-            for row in overall.get("rows", []):
-                ev.stats[row["group"]["policy"]] = (int(row["successes"]), int(row["failures"]))
-            here = await self.c.call("policy_statistics", {"skill": skill, "scene": self.task,
-                                                           "group_by": ["policy", "skill", "scene"]},
-                                     note="history in this very scene")
-            for row in here.get("rows", []):
-                ev.scene_stats[row["group"]["policy"]] = (int(row["successes"]), int(row["failures"]))
+            ev.stats = await self._stats({"skill": skill}, "execution history for routing")
+            ev.scene_stats = await self._stats({"skill": skill, "scene": self.task,
+                                                "group_by": ["policy", "skill", "scene"]}, "history in this very scene")
             if target:  # memory keys a rollout's objects as its object and target, sorted
-                same = await self.c.call("policy_statistics", {
+                ev.subtask_stats = await self._stats({
                     "skill": skill, "scene": self.task, "objects": ",".join(sorted((obj, target))),
-                    "group_by": ["policy", "skill", "scene", "objects"]}, note="history on this very subtask")
-                for row in same.get("rows", []):
-                    ev.subtask_stats[row["group"]["policy"]] = (int(row["successes"]), int(row["failures"]))
+                    "group_by": ["policy", "skill", "scene", "objects"]}, "history on this very subtask")
         if not self.cfg.use_understanding:
             return ev
         sem = await self._optional("check_semantic_context", {"instruction": text}, "which policy's language fits")
@@ -320,6 +312,11 @@ class ScriptedAgent:
         if visual:
             ev.visual = {r["policy"]: float(r["score"]) for r in visual.get("per_policy", [])}
         return ev
+
+    async def _stats(self, args: dict[str, Any], note: str) -> dict[str, tuple[int, int]]:
+        """policy -> (successes, failures) from memory's statistics for one filter."""
+        rows = (await self.c.call("policy_statistics", args, note=note)).get("rows", [])
+        return {r["group"]["policy"]: (int(r["successes"]), int(r["failures"])) for r in rows}
 
     async def _optional(self, tool: str, args: dict[str, Any], note: str) -> dict[str, Any] | None:
         """Evidence that helps but is not required: a failing check is logged and routing goes on."""

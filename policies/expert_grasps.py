@@ -13,8 +13,8 @@ import numpy as np
 
 from policies import primitives as P
 from policies.expert_scene import SceneTruth
+from policies.top_grasp import HAND_SPAN, TALL, top_grasp_depth
 
-HAND_SPAN = 0.075  # widest thing the fingers close around, with a margin
 RIM_KEYWORDS = ("bowl", "plate", "ramekin")
 
 
@@ -58,12 +58,8 @@ def grasp_for(truth: SceneTruth, obj: str) -> Grasp:
         _, pos, yaw = best
         return Grasp(P.top_down_pose(pos, yaw=yaw), "rim", yaw)
     yaw = _thin_axis_yaw(truth, obj)
-    height = ext[2]
-    if height > 0.12:
-        z = hi[2] - 0.04
-        return Grasp(P.top_down_pose([centre[0], centre[1], z], yaw=yaw), "tall", yaw)
-    z = hi[2] - min(0.025, height * 0.5)
-    return Grasp(P.top_down_pose([centre[0], centre[1], z], yaw=yaw), "top", yaw)
+    z = hi[2] - top_grasp_depth(float(ext[2]))
+    return Grasp(P.top_down_pose([centre[0], centre[1], z], yaw=yaw), "tall" if ext[2] > TALL else "top", yaw)
 
 
 def _thin_axis_yaw(truth: SceneTruth, obj: str) -> float:

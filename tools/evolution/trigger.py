@@ -128,22 +128,19 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
             "learned_from": len(samples)}
 
 
-HAND_SPAN = 0.075  # widest thing the Panda's fingers close around, with a margin (m)
-TALL = 0.12  # objects taller than this are held near the top of the body, not at its middle
-
-
 def type_from_shape(obj_type: str, box: Any, instance: str) -> dict[str, Any]:
     """A TAMP object type from one perceived instance's box (sim/perception.py: lowest and highest
     corner relative to the body origin, in the object's upright frame) — the geometric prior a
     planner uses for an object it has never handled, when no rollout shows how it is held.
 
     Top-down grasp at the box's xy centre, fingers closing across its thinner horizontal side (which
-    must fit the hand), 2.5 cm below the top (half the height for flat things, 4 cm for tall ones);
+    must fit the hand), 2.5 cm below the top (4 cm on tall things, half the height of flat ones: policies/top_grasp.py);
     the offset and yaw are in the object's frame (``align_to_object``), so the grasp turns with the
     object. Rest height, height and footprint follow from the box. Whether the prior works is for the
     paired validation to say; grasp adaptation can then move its height.
     """
     from core.errors import InvalidState
+    from policies.top_grasp import HAND_SPAN, top_grasp_depth
 
     lo, hi = (np.asarray(c, float) for c in box)
     ext = hi - lo
@@ -154,7 +151,7 @@ def type_from_shape(obj_type: str, box: Any, instance: str) -> dict[str, Any]:
                            "sides, no top-down grasp follows from its shape")
     yaw = 0.0 if ext[1] <= ext[0] else np.pi / 2  # yaw 0: fingers close along the object's y
     top = float(hi[2])
-    depth = 0.04 if ext[2] > TALL else min(0.025, 0.5 * float(ext[2]))
+    depth = top_grasp_depth(float(ext[2]))
     centre = 0.5 * (lo + hi)
     return {"description": f"{obj_type}: grasp from the perceived shape of {instance} "
                            f"({ext[0]:.3f} x {ext[1]:.3f} x {ext[2]:.3f} m), in the object's frame",
