@@ -13,7 +13,9 @@ tool reports. The mechanisms, in the order the evidence selects them:
   persistent at its first occurrence: it states a fact of the planner's model (the type is absent),
   not an outcome of chance, and it would recur on every later episode (refusals take no step, so
   memory records no rollout to count them by). The server keeps the new type only if it is strictly
-  better on the paired seeds.
+  better on the paired seeds. A refusal because the *place target* is an object outside the domain
+  (a ramekin to stack a bowl on) extends it the same way with the target as a support
+  (``role=support``: from its perceived shape, never picked up when wider than the hand).
 - TAMP acted and the grasp closed on nothing, persistently → SIMPACT-like grasp adaptation: one grid
   step of the object's grasp height at a time (down first: a hand that closes on air was above
   the grip; up if going down never helps). Validated ties are kept by the tool (not worse), so a
@@ -26,12 +28,15 @@ Each behavioural proposal costs 2 × len(validation seeds) simulator runs inside
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from typing import Any
 
 from agent.client import HarnessClient, ToolCallError
 
 UNKNOWN_TYPE_MARK = "not in the known object set"  # TAMP's refusal when the object's type has no grasp model
+UNKNOWN_TARGET_MARK = "of the TAMP object set"  # its refusal when the place target is not a known surface
+_INSTANCE = re.compile(r"^[a-z][a-z0-9_]*_\d+$")  # an object instance (bowl_1), not a region (tray_1_contain_region)
 MISSED_GRASP_MARK = "grasp missed"  # report_persistent_failure's suggestion when the hand closed on nothing
 
 
@@ -97,14 +102,20 @@ class Evolver:
         if refused:
             if not planner:
                 return False
-            if UNKNOWN_TYPE_MARK not in str(result.get("message", "")):
-                return False  # a refusal for another reason (articulated skill, unknown target, …)
-            if ("domain", policy, obj_category) in self.exhausted:
+            message = str(result.get("message", ""))
+            target = str(subtask.get("target") or "")
+            if UNKNOWN_TYPE_MARK in message:
+                role, instance, category = "object", subtask["obj"], obj_category
+            elif UNKNOWN_TARGET_MARK in message and _INSTANCE.match(target) and session_id is not None:
+                role, instance, category = "support", target, target.rpartition("_")[0]
+            else:
+                return False  # a refusal for another reason (articulated skill, a region it does not model, …)
+            if ("domain", policy, category) in self.exhausted:
                 return False  # declined or rejected once in this episode: the same evidence gives the same answer
-            changed = await self._extend_domain(suite, task, perturbation, policy, obj_category, subtask, failures,
-                                                session_id)
+            changed = await self._extend_domain(suite, task, perturbation, policy, category, subtask, failures,
+                                                session_id, role=role, instance=instance)
             if not changed:
-                self.exhausted.add(("domain", policy, obj_category))
+                self.exhausted.add(("domain", policy, category))
             return changed
         if not result.get("steps"):
             return False
@@ -128,13 +139,17 @@ class Evolver:
 
     async def _extend_domain(self, suite: str, task: str, perturbation: str | None, policy: str,
                              obj_category: str, subtask: dict[str, Any], failures: int,
-                             session_id: str | None = None) -> bool:
+                             session_id: str | None = None, *, role: str = "object",
+                             instance: str | None = None) -> bool:
+        what = "place target" if role == "support" else "object"
         args: dict[str, Any] = {
             "policy": policy, "kind": "add_object_type", "object_type": obj_category,
-            "reason": f"{policy} refused {obj_category} {failures} times: its type is not in the domain",
+            "reason": f"{policy} refused {obj_category} as {what} {failures} times: its type is not in the domain",
             "validation": self._validation(suite, task, policy, subtask, perturbation)}
+        if role != "object":
+            args["role"] = role
         if session_id is not None:  # the server falls back to the instance's perceived shape without rollouts
-            args.update(session_id=session_id, instance=subtask["obj"])
+            args.update(session_id=session_id, instance=instance or subtask["obj"])
         change = await self._call("adapt_policy", args, f"extend {policy}'s domain with {obj_category}")
         if change is None:
             return False

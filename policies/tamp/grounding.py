@@ -197,8 +197,11 @@ class PlanGrounder:
             # straight up first: a sideways move at that height is what pushes fixtures around.
             yield from P.lift_to(ctx, clearance.safe_z)
         # Cross to above the grasp at the safe height and turn the wrist there: the hand's 21 cm
-        # span sweeping low is what knocks objects and pushes open drawers shut. Then descend.
-        high = max(clearance.safe_z, float(ctx.eef.pos[2]))
+        # span sweeping low is what knocks objects and pushes open drawers shut. Then descend. An
+        # object standing high (a bowl on the cabinet, top at 1.18 m) raises that height so the
+        # fingertips pass over it: at the default 1.15 m the hand swept lh03's bowl 6 cm aside.
+        top = float(pose.position[2]) + spec.height - self.table.hand.finger_bottom + CARRY_MARGIN
+        high = max(clearance.safe_z, float(ctx.eef.pos[2]), min(top, MAX_CARRY_Z))
         now_yaw = _heading(ctx.eef) - np.pi / 2
         yaw = wrist_turn(ctx.obs.robot_state[:7], ctx.eef, _heading(grasp) - np.pi / 2)
         grasp = P.top_down_pose(grasp.pos, yaw)

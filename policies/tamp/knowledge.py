@@ -51,7 +51,9 @@ class ObjectType(BaseModel):
     support_radius: float = Field(0.04, gt=0.0, description="xy radius for 'resting on it', m")
     footprint_radius: float = Field(0.04, gt=0.0, description="xy radius of the object as an obstacle, m")
     height: float = Field(0.05, gt=0.0, description="top of the object above its body origin, m")
-    grasp: GraspModel
+    grasp: GraspModel | None = Field(
+        None, description="how it is picked up; None: a support the planner places things on but never "
+                          "picks up (wider than the hand)")
     place: PlaceModel
 
 
@@ -197,6 +199,8 @@ def evolved_object_table(params: Any = None) -> ObjectTable:
         raw = apply_overlay(raw, VersionedDoc(path, "tamp-overlay", {"objects": {}}).state)
     params = params if params is not None else open_default_params()
     for name, spec in raw.get("objects", {}).items():
+        if not spec.get("grasp"):
+            continue  # a support only: no grasp to offset
         offset = list(spec["grasp"]["offset"])
         offset[0] += float(params.get(f"tamp.grasp_x_offset.{name}"))
         offset[2] += float(params.get(f"tamp.grasp_z_offset.{name}"))

@@ -65,6 +65,10 @@ LH_CASES: tuple[LhCase, ...] = (
            (_OPEN_TOP, ("tamp", _in(_B + "3", TOP, "place the middle bowl inside the top drawer"))),
            ("(On akita_black_bowl_2 kitchen_table_plate_area)", "(On akita_black_bowl_1 kitchen_table_plate_area)",
             f"(In akita_black_bowl_3 {TOP})")),
+    # not a stage of lh03 (its bowl goes onto the ramekin, outside the set) but the same high pick:
+    # a bowl standing on the cabinet, whose rim is above the default transport height
+    LhCase("lh03_bowl_from_cabinet_to_plate", "lh03_stack_ramekin",
+           (_on(_B + "1", "plate_1", "place the bowl on the cabinet onto the plate"),)),
     LhCase("lh03_s2_bowl_from_stove_to_plate", "lh03_stack_ramekin",
            (_on(_B + "2", "plate_1", "place the bowl on the stove onto the plate"),)),
     LhCase("lh05_s1_bowl_in_open_drawer", "lh05_drawer_ketchup",

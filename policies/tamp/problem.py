@@ -145,7 +145,8 @@ def build_scene(perception: dict[str, ObjectPose], articulation: dict[str, float
         if name in scene.movables:
             facts.append((kind, name, target))
     for name, otype in scene.movables.items():
-        facts.append(("graspable", name))
+        if table.objects[otype].grasp is not None:
+            facts.append(("graspable", name))
         if table.objects[otype].stackable:
             facts.append(("stackable", name))
         if name not in covered:
@@ -206,6 +207,10 @@ def goal_for(subtask: Subtask, scene: SceneModel) -> list[tuple[str, ...]]:
         if obj not in scene.movables:
             raise OutOfCompetence(f"{obj!r} is not perceived in the scene as a movable object",
                                   details={"reason": "not_perceived", "object": obj})
+        if ("graspable", obj) not in scene.facts:
+            raise OutOfCompetence(
+                f"TAMP knows {obj!r} ({scene.movables[obj]}) only as a support to place things on: its type has "
+                "no grasp (it is wider than the hand)", details={"reason": "support_only", "object": obj})
         assert target is not None
         if subtask.skill == "pick_place_on":
             if target in scene.movables or (target in scene.regions and scene.regions[target].spec.kind == "surface"):

@@ -57,14 +57,15 @@ def persistent(yes: bool = True, missed: bool = True) -> dict[str, Any]:
 
 
 def run(client: ScriptedTools, result: dict[str, Any], failures: int, subtask: dict[str, Any] = SUBTASK,
-        policy: str = "tamp", policy_type: str = "tamp") -> tuple[bool, Evolver]:
+        policy: str = "tamp", policy_type: str = "tamp", session_id: str | None = None) -> tuple[bool, Evolver]:
     ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(1000, 1001),
                  grasp_steps=3, max_steps=300)
 
     async def main() -> bool:
         return await ev.on_failure(suite="roboharness_lh", task="lh07_stove_bowl_wine", perturbation=None,
                                    policy=policy, skill="pick_place_on", obj_category=subtask["obj"][:-2],
-                                   subtask=subtask, result=result, failures=failures, policy_type=policy_type)
+                                   subtask=subtask, result=result, failures=failures, policy_type=policy_type,
+                                   session_id=session_id)
 
     return anyio.run(main), ev
 
@@ -85,6 +86,35 @@ def test_an_unknown_type_refusal_is_structural_and_proposes_a_validated_domain_e
     assert args["validation"]["seeds"] == [1000, 1001] and args["validation"]["subtask"] == CC
     assert [c["id"] for c in ev.changes] == [1]
     assert client.trace.decisions[-1]["kind"] == "evolve"
+
+
+TARGET_REFUSED = {"success": False, "steps": 0, "failure_reason": "out_of_competence",
+                  "message": "target 'glazed_rim_porcelain_ramekin_1' is not a known surface of the TAMP object set "
+                             "(known here: akita_black_bowl_1, main_table_table)"}
+
+
+def test_an_unknown_object_target_is_added_as_a_support_from_its_perceived_shape():
+    stack = {"skill": "pick_place_on", "obj": "akita_black_bowl_1", "target": "glazed_rim_porcelain_ramekin_1",
+             "instruction": "stack the bowl onto the ramekin"}
+    client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
+    changed, _ = run(client, TARGET_REFUSED, failures=1, subtask=stack, session_id="s1")
+    assert changed
+    (tool, args), = client.calls
+    assert args["kind"] == "add_object_type" and args["role"] == "support"
+    assert args["object_type"] == "glazed_rim_porcelain_ramekin" and args["instance"] == stack["target"]
+    assert args["session_id"] == "s1"
+
+
+def test_a_region_target_or_no_session_proposes_no_support_type():
+    into_tray = {"skill": "pick_place_in", "obj": "cookies_1", "target": "wooden_tray_1_contain_region",
+                 "instruction": "cookies in the tray"}
+    refused = {**TARGET_REFUSED, "message": "target 'wooden_tray_1_contain_region' is not a known receptacle "
+                                            "of the TAMP object set"}
+    client = ScriptedTools({})
+    assert not run(client, refused, failures=1, subtask=into_tray, session_id="s1")[0]
+    stack = {**SUBTASK, "target": "glazed_rim_porcelain_ramekin_1"}
+    assert not run(client, TARGET_REFUSED, failures=1, subtask=stack)[0]  # no session: no shape to read
+    assert client.calls == []
 
 
 def test_a_declined_extension_is_recorded_and_changes_nothing():

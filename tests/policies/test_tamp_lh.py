@@ -31,7 +31,7 @@ def test_every_lh_case_is_measured_on_its_class_and_checks_its_stages() -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["lh06_s2_bowl_from_open_drawer_to_plate", "lh03_s2_bowl_from_stove_to_plate",
-                                  "lh09_s1_side_bowl_on_cabinet"])
+                                  "lh09_s1_side_bowl_on_cabinet", "lh03_bowl_from_cabinet_to_plate"])
 def test_tamp_solves_an_lh_stage_on_one_placement(name: str) -> None:
     case = next(c for c in LH_CASES if c.name == name)
     row = lh_rows(range(1), (case,))[0]

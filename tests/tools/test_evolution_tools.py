@@ -112,3 +112,7 @@ def test_a_type_with_no_rollouts_to_learn_from_asks_for_an_instance_and_checks_i
         _call(reg, ctx, "adapt_policy", **args, session_id="s-1", instance="plate_1")
     assert exc.value.field == "instance"
     assert len(_call(reg, ctx, "list_evolution_changes").changes) == n_before
+    with pytest.raises(InvalidInput, match="perceived shape") as exc:  # a support comes from a shape only
+        _call(reg, ctx, "adapt_policy", **args, role="support")
+    assert exc.value.field == "instance"
+    assert len(_call(reg, ctx, "list_evolution_changes").changes) == n_before

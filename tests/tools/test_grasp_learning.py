@@ -6,12 +6,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import yaml
 from scipy.spatial.transform import Rotation
 
-from core.errors import InvalidState
+from core.errors import InvalidState, OutOfCompetence
 from memory_store.records import NodeRecord, TrajectoryRecord
 from policies import primitives as P
-from policies.tamp.knowledge import ObjectType
+from policies.tamp.knowledge import OBJECTS_FILE, ObjectTable, ObjectType, apply_overlay
 from tools.evolution.trigger import learn_grasp_from_memory
 
 
@@ -110,3 +111,28 @@ def test_a_box_wider_than_the_hand_both_ways_gives_no_grasp():
         type_from_shape("frypan", [[-0.12, -0.12, 0.0], [0.12, 0.12, 0.05]], "chefmate_8_frypan_1")
     with pytest.raises(InvalidState, match="degenerate"):
         type_from_shape("ketchup", [[0.0, 0.0, 0.0], [0.0, 0.02, 0.1]], "ketchup_1")
+
+
+def test_as_a_support_a_wide_object_is_stackable_but_never_graspable():
+    from policies.tamp.problem import build_scene, goal_for
+    from sim.subtasks import Subtask
+    from sim.types import ObjectPose
+    from tools.evolution.trigger import type_from_shape
+
+    box = [[-0.0445, -0.0445, 0.0], [0.0445, 0.0445, 0.0427]]  # LIBERO's ramekin, as perceived
+    spec = type_from_shape("glazed_rim_porcelain_ramekin", box, "glazed_rim_porcelain_ramekin_1", support=True)
+    assert spec["grasp"] is None and spec["stackable"] and spec["support_height"] == pytest.approx(0.0427)
+    narrow = type_from_shape("ketchup", KETCHUP_BOX, "ketchup_1", support=True)
+    assert narrow["grasp"] is not None and narrow["stackable"]  # fits the hand: both roles
+    raw = yaml.safe_load(OBJECTS_FILE.read_text())
+    table = ObjectTable.model_validate(apply_overlay(raw, {"objects": {"glazed_rim_porcelain_ramekin": spec}}))
+    q = np.array([0.0, 0.0, 0.0, 1.0])
+    perception = {n: ObjectPose(n, np.array(p), q) for n, p in (("akita_black_bowl_1", (-0.1, 0.1, 0.90)),
+                                                               ("glazed_rim_porcelain_ramekin_1", (0.0, -0.1, 0.90)))}
+    scene = build_scene(perception, {}, None, table)
+    assert ("stackable", "glazed_rim_porcelain_ramekin_1") in scene.facts
+    assert ("graspable", "glazed_rim_porcelain_ramekin_1") not in scene.facts
+    assert goal_for(Subtask("pick_place_on", "akita_black_bowl_1", "glazed_rim_porcelain_ramekin_1"), scene) == \
+        [("on", "akita_black_bowl_1", "glazed_rim_porcelain_ramekin_1")]
+    with pytest.raises(OutOfCompetence, match="only as a support"):
+        goal_for(Subtask("pick_place_on", "glazed_rim_porcelain_ramekin_1", "main_table_table"), scene)

@@ -144,6 +144,9 @@ class AdaptInput(BaseModel):
     validation: ValidationSpec = Field(description="paired-seed validation set")
     session_id: str | None = Field(None, description="add_object_type: a session in which an instance is perceived")
     instance: str | None = Field(None, max_length=128, description="add_object_type: that instance, e.g. ketchup_1")
+    role: Literal["object", "support"] = Field(
+        "object", description="add_object_type: 'object' (something to pick up) or 'support' (a refused place "
+                              "target: something to put things on; from its perceived shape, no grasp if wider than the hand)")
 
 
 def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -151,13 +154,18 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
     interactions), else from the perceived shape of an instance (a geometric prior)."""
     from tools.evolution.trigger import category_of, learn_grasp_from_memory, type_from_shape
 
-    try:
-        spec = learn_grasp_from_memory(ctx.service("memory"), inp.object_type, exclude_policy=inp.policy)
-        return spec, {"learned_from": spec["learned_from"]}
-    except InvalidState as exc:
-        if inp.session_id is None or inp.instance is None:
-            raise InvalidState(f"{exc.message}; pass session_id and instance to derive the type from an "
-                               "instance's perceived shape instead") from None
+    support = inp.role == "support"
+    if support and (inp.session_id is None or inp.instance is None):
+        raise InvalidInput("a support type comes from an instance's perceived shape: pass session_id and instance",
+                           field="instance")
+    if not support:
+        try:
+            spec = learn_grasp_from_memory(ctx.service("memory"), inp.object_type, exclude_policy=inp.policy)
+            return spec, {"learned_from": spec["learned_from"]}
+        except InvalidState as exc:
+            if inp.session_id is None or inp.instance is None:
+                raise InvalidState(f"{exc.message}; pass session_id and instance to derive the type from an "
+                                   "instance's perceived shape instead") from None
     if category_of(inp.instance) != inp.object_type:
         raise InvalidInput(f"instance {inp.instance!r} is not a {inp.object_type}", field="instance")
     with ctx.service("sessions").use(inp.session_id, "perceived shape") as live:
@@ -166,9 +174,9 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
         raise InvalidInput(f"{inp.instance!r} is not perceived in session {inp.session_id}", field="instance")
     if pose.box is None:
         raise InvalidState(f"perception in session {inp.session_id} reports no shape for {inp.instance}")
-    spec = type_from_shape(inp.object_type, pose.box, inp.instance)
-    return spec, {"learned_from": 0, "from_shape": {"instance": inp.instance, "session_id": inp.session_id,
-                                                    "box": pose.to_dict()["box"]}}
+    spec = type_from_shape(inp.object_type, pose.box, inp.instance, support=support)
+    return spec, {"learned_from": 0, "role": inp.role,
+                  "from_shape": {"instance": inp.instance, "session_id": inp.session_id, "box": pose.to_dict()["box"]}}
 
 
 @tool("adapt_policy", "evolution", AdaptInput, ChangeResult, long_running=True)

@@ -128,7 +128,7 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
             "learned_from": len(samples)}
 
 
-def type_from_shape(obj_type: str, box: Any, instance: str) -> dict[str, Any]:
+def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = False) -> dict[str, Any]:
     """A TAMP object type from one perceived instance's box (sim/perception.py: lowest and highest
     corner relative to the body origin, in the object's upright frame) — the geometric prior a
     planner uses for an object it has never handled, when no rollout shows how it is held.
@@ -138,6 +138,10 @@ def type_from_shape(obj_type: str, box: Any, instance: str) -> dict[str, Any]:
     the offset and yaw are in the object's frame (``align_to_object``), so the grasp turns with the
     object. Rest height, height and footprint follow from the box. Whether the prior works is for the
     paired validation to say; grasp adaptation can then move its height.
+
+    ``support``: the type is wanted as something to place other objects on (a refused *target*): it
+    is stackable, carries at its top within half its narrower side, and when it is wider than the
+    hand both ways it gets no grasp (the planner never picks it up) instead of being refused.
     """
     from core.errors import InvalidState
     from policies.top_grasp import HAND_SPAN, top_grasp_depth
@@ -146,21 +150,25 @@ def type_from_shape(obj_type: str, box: Any, instance: str) -> dict[str, Any]:
     ext = hi - lo
     if np.any(ext <= 0):
         raise InvalidState(f"the perceived box of {instance} is degenerate: {box}")
-    if min(ext[0], ext[1]) > HAND_SPAN:
+    too_wide = min(ext[0], ext[1]) > HAND_SPAN
+    if too_wide and not support:
         raise InvalidState(f"{instance} is {ext[0]:.3f} x {ext[1]:.3f} m across: wider than the hand on both "
                            "sides, no top-down grasp follows from its shape")
     yaw = 0.0 if ext[1] <= ext[0] else np.pi / 2  # yaw 0: fingers close along the object's y
     top = float(hi[2])
     depth = top_grasp_depth(float(ext[2]))
     centre = 0.5 * (lo + hi)
-    return {"description": f"{obj_type}: grasp from the perceived shape of {instance} "
-                           f"({ext[0]:.3f} x {ext[1]:.3f} x {ext[2]:.3f} m), in the object's frame",
-            "stackable": False, "support_height": round(top, 4),
+    size = f"{ext[0]:.3f} x {ext[1]:.3f} x {ext[2]:.3f} m"
+    grasp = None if too_wide else {
+        "offset": [round(float(centre[0]), 4), round(float(centre[1]), 4), round(top - depth, 4)],
+        "yaw": round(yaw, 4), "align_to_object": True, "turns": [0.0, round(np.pi, 4)],
+        "approach_height": 0.08, "lift_height": 0.12}
+    what = "a support only (wider than the hand)" if too_wide else "grasp in the object's frame"
+    return {"description": f"{obj_type}: {what}, from the perceived shape of {instance} ({size})",
+            "stackable": support, "support_height": round(top, 4),
             "support_radius": round(0.5 * float(min(ext[0], ext[1])), 4),
             "footprint_radius": round(0.5 * float(np.hypot(ext[0], ext[1])), 4),
             "height": round(max(top, 0.005), 4),
-            "grasp": {"offset": [round(float(centre[0]), 4), round(float(centre[1]), 4), round(top - depth, 4)],
-                      "yaw": round(yaw, 4), "align_to_object": True, "turns": [0.0, round(np.pi, 4)],
-                      "approach_height": 0.08, "lift_height": 0.12},
+            "grasp": grasp,
             "place": {"rest_height": round(max(0.0, float(-lo[2])), 4)},
             "learned_from": 0}
