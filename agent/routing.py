@@ -20,6 +20,8 @@ class PolicyInfo:
     uses_poses: bool = True
     observed_failures: tuple[str, ...] = ()  # "skill objects=name" boundaries written by metadata evolution
     starts_anywhere: bool = False  # the card assumes no start state (a planner): a handoff needs no bridge
+    # the card's benchmark rows: (scene, skill, object, target) -> (successes, failures)
+    measured: dict[tuple[str, str, str, str | None], tuple[int, int]] = field(default_factory=dict)
 
 
 @dataclass
@@ -32,6 +34,7 @@ class Evidence:
     scene_stats: dict[str, tuple[int, int]] = field(default_factory=dict)  # the same, in this scene only
     # the same, for this very subtask (its object and target) in this scene: the most specific evidence
     subtask_stats: dict[str, tuple[int, int]] = field(default_factory=dict)
+    card_subtask_stats: dict[str, tuple[int, int]] = field(default_factory=dict)  # the cards' benchmark rows for it
     semantic: dict[str, float] = field(default_factory=dict)  # policy -> similarity in [0, 1]
     visual: dict[str, float] = field(default_factory=dict)
     input_quality_ok: bool = True
@@ -59,7 +62,11 @@ def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
             skill, _, where = c[len("observed: fails on "):].partition(" ")
             observed += [f"{skill} {w.strip()}" for w in where.split(",") if w.strip()]
     assumptions = [str(a).lower() for a in fm.get("assumptions", []) or []]
+    measured = {(str(r["scene"]), str(r["skill"]), str(r["object"]), r.get("target")):
+                (int(r["successes"]), int(r["attempts"]) - int(r["successes"]))
+                for r in (fm.get("historical_statistics", {}) or {}).get("per_subtask", []) or []}
     return PolicyInfo(
+        measured=measured,
         name=fm["name"],
         starts_anywhere=any(a.startswith("starts from any") for a in assumptions),
         observed_failures=tuple(observed),
@@ -101,7 +108,8 @@ def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool =
                 reasons.append(f"card: observed to fail on {value}")
         # execution records, coarse to specific: (table, weight, how the reason names it)
         for table, weight, where in ((ev.stats, 1.5, "history"), (ev.scene_stats, 2.0, "in this scene"),
-                                     (ev.subtask_stats, 2.0, "on this very subtask here")):
+                                     (ev.subtask_stats, 2.0, "on this very subtask here"),
+                                     (ev.card_subtask_stats, 2.0, "card: measured on this subtask")):
             s, f = table.get(p.name, (0, 0))
             if s + f:
                 m = beta_mean(s, f)

@@ -239,6 +239,12 @@ class ScriptedAgent:
                     continue
                 if reason.split(":")[0] not in RETRYABLE:
                     break  # it said it cannot (out of competence, unavailable, error): retrying is pointless
+                if 2 * int(result.get("clipped_actions") or 0) > int(result.get("steps") or 0):
+                    # most of its actions pushed out of the workspace or the joint limits: it is outside what it
+                    # knows, not unlucky, and a second such rollout moves the scene further (lh03: a bowl
+                    # carried off the table)
+                    self.log(f"    attempt {attempt} failed with most actions clipped by the safety filter: no retry")
+                    break
                 self.log(f"    attempt {attempt} failed ({reason or 'goal not reached'})")
             ev.excluded[choice.policy] = out.attempts[-1].get("failure_reason") or "failed"
             if reason.split(":")[0] in ("unavailable", "policy_unavailable"):
@@ -286,6 +292,8 @@ class ScriptedAgent:
 
     async def _evidence(self, sid: str, skill: str, obj: str, target: str | None, text: str) -> Evidence:
         ev = Evidence(skill=skill, obj_category=category_of(obj), rules=self.rules, excluded=dict(self.unavailable))
+        here = (f"{self.suite}/{self.task}", skill, obj, target)
+        ev.card_subtask_stats = {p.name: p.measured[here] for p in self.policies if here in p.measured}
         if "policy_statistics" in self.tools:
             ev.stats = await self._stats({"skill": skill}, "execution history for routing")
             ev.scene_stats = await self._stats({"skill": skill, "scene": self.task,

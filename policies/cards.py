@@ -78,9 +78,21 @@ class SkillStatistics(_Strict):
         return self
 
 
+class SubtaskStatistics(SkillStatistics):
+    """A measured row for one subtask in one scene (a capability benchmark row): the most specific
+    evidence a router has before memory holds rollouts of its own."""
+
+    scene: str = Field(min_length=1, description="suite/task the subtask was measured in, e.g. roboharness_lh/lh03_stack_ramekin")
+    skill: str = Field(min_length=1, description="the subtask's skill")
+    object: str = Field(min_length=1, description="the instance moved or operated, e.g. akita_black_bowl_1")
+    target: str | None = Field(None, description="the place target (instance or region), if any")
+
+
 class HistoricalStatistics(_Strict):
     status: Literal["not_yet_measured", "measured"] = Field(description="whether any numbers exist yet")
     per_skill: dict[str, SkillStatistics] = Field(default_factory=dict, description="statistics by skill or condition")
+    per_subtask: list[SubtaskStatistics] = Field(
+        default_factory=list, description="measured rows per (scene, skill, object, target), default start")
     updated_at: str | None = Field(None, description="ISO time of the last update")
     notes: str = Field("", description="caveats of the numbers")
 

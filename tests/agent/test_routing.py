@@ -85,3 +85,46 @@ def test_history_on_the_very_subtask_outweighs_the_skill_wide_record():
     choice = route([TAMP, BC], ev)
     assert choice.policy == "tamp" and any("this very subtask" in r for r in choice.reasons)
     assert route([TAMP, BC], Evidence("pick_place_on", "akita_black_bowl", stats=ev.stats)).policy == "bc_pickplace"
+
+
+def test_a_cards_benchmark_row_for_this_very_subtask_moves_the_choice():
+    """The shipped bc_pickplace card records its measured 0/5 on lh03's bowl onto the ramekin (a training
+    subtask it never learned): before memory holds a rollout there, that row keeps it from going first."""
+    from core.paths import POLICY_CARDS_DIR
+    from policies.cards import CardRepository
+
+    card = CardRepository(POLICY_CARDS_DIR).get("bc_pickplace")
+    bc = policy_info_from_card({"front_matter": card.front_matter()})
+    here = ("roboharness_lh/lh03_stack_ramekin", "pick_place_on", "akita_black_bowl_1", "glazed_rim_porcelain_ramekin_1")
+    assert bc.measured[here] == (0, 5)
+    stats = {"tamp": (5, 3), "bc_pickplace": (9, 1)}
+    assert route([TAMP, bc], Evidence("pick_place_on", "akita_black_bowl", stats=stats)).policy == "bc_pickplace"
+    choice = route([TAMP, bc], Evidence("pick_place_on", "akita_black_bowl", stats=stats,
+                                        card_subtask_stats={"bc_pickplace": bc.measured[here]}))
+    assert choice.policy == "tamp"
+
+
+def test_a_failure_with_most_actions_clipped_is_not_retried():
+    import anyio
+
+    from agent.client import Trace
+    from agent.scripted import AgentConfig, ScriptedAgent
+
+    class Client:
+        def __init__(self, clipped: int):
+            self.clipped, self.runs, self.trace = clipped, [], Trace(seed=0)
+
+        async def call(self, tool: str, args: dict, note: str = "") -> dict:
+            assert tool == "run_policy"
+            self.runs.append(args["policy"])
+            return {"success": False, "steps": 300, "failure_reason": "policy_done_without_success",
+                    "clipped_actions": self.clipped}
+
+    for clipped, tries in ((200, 1), (20, 2)):
+        client = Client(clipped)
+        agent = ScriptedAgent(client=client, config=AgentConfig(retries_per_policy=1, use_evolution=False,
+                                                                use_understanding=False))  # type: ignore[arg-type]
+        agent.tools = {"run_policy"}
+        agent.policies = [PolicyInfo("bc_pickplace", "learned", ("pick_place_on",))]
+        out = anyio.run(agent._do_subtask, "s1", "pick_place_on", "akita_black_bowl_1", "plate_1", "bowl on plate", None)
+        assert not out.success and client.runs == ["bc_pickplace"] * tries

@@ -154,6 +154,7 @@ class EvolutionManager:
         before_version = card.version
         per_skill = {k: SkillStatistics(**v) for k, v in statistics.items()}
         hist = HistoricalStatistics(status="measured" if per_skill else "not_yet_measured", per_skill=per_skill,
+                                    per_subtask=card.historical_statistics.per_subtask,  # benchmark rows stay
                                     updated_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                                     notes="updated by metadata evolution from the memory store's statistics")
         constraints = [c for c in card.constraints if not c.startswith("observed:")]
