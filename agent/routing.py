@@ -35,6 +35,7 @@ class Evidence:
     # the same, for this very subtask (its object and target) in this scene: the most specific evidence
     subtask_stats: dict[str, tuple[int, int]] = field(default_factory=dict)
     card_subtask_stats: dict[str, tuple[int, int]] = field(default_factory=dict)  # the cards' benchmark rows for it
+    unmeasured: set[str] = field(default_factory=set)  # policies whose cards have benchmark rows, none for it
     semantic: dict[str, float] = field(default_factory=dict)  # policy -> similarity in [0, 1]
     visual: dict[str, float] = field(default_factory=dict)
     input_quality_ok: bool = True
@@ -100,6 +101,9 @@ def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool =
             else:
                 score -= 0.5
                 reasons.append(f"{ev.obj_category} not among the card's objects")
+        if p.name in ev.unmeasured:
+            score -= 0.5
+            reasons.append("not among the subtasks its card's benchmark measured (its training tasks)")
         for boundary in p.observed_failures:
             skill, _, where = boundary.partition(" ")
             col, _, value = where.partition("=")

@@ -215,7 +215,7 @@ class ScriptedAgent:
             out.routing = {"policy": choice.policy, "reasons": list(choice.reasons), "ranking": list(choice.ranking)}
             self.c.trace.decisions.append({"kind": "route", "subtask": text, **out.routing})
             self.log(f"    → {choice.policy} ({'; '.join(choice.reasons[:3])})")
-            attempts, attempt, evolved = self._attempt_budget(choice.policy, obj), 0, False
+            attempts, attempt, evolved = self._attempt_budget(choice.policy, obj, ev), 0, False
             while attempt < attempts:
                 attempt += 1
                 if self.cfg.use_bridge and previous is not None:
@@ -271,11 +271,14 @@ class ScriptedAgent:
         """The card-derived facts about a policy of the library (None if the card was not read)."""
         return next((p for p in self.policies if p.name == policy), None)
 
-    def _attempt_budget(self, policy: str, obj: str) -> int:
-        """Tries for one routed policy. A policy routed outside the objects its card lists is a last
-        resort: one try, no retry (a failing rollout also moves things about for the next policy)."""
+    def _attempt_budget(self, policy: str, obj: str, ev: Evidence | None = None) -> int:
+        """Tries for one routed policy. A policy routed outside the objects its card lists, or outside the
+        subtasks its card's benchmark measured, is a last resort: one try, no retry (a failing rollout
+        also moves things about for the next policy)."""
         info = self._info(policy)
         if info is not None and info.objects and category_of(obj) not in info.objects:
+            return 1
+        if ev is not None and policy in ev.unmeasured:
             return 1
         return 1 + self.cfg.retries_per_policy
 
@@ -292,8 +295,14 @@ class ScriptedAgent:
 
     async def _evidence(self, sid: str, skill: str, obj: str, target: str | None, text: str) -> Evidence:
         ev = Evidence(skill=skill, obj_category=category_of(obj), rules=self.rules, excluded=dict(self.unavailable))
-        here = (f"{self.suite}/{self.task}", skill, obj, target)
-        ev.card_subtask_stats = {p.name: p.measured[here] for p in self.policies if here in p.measured}
+        # a card's benchmark rows name a scene as suite/task, or the suite alone where its tasks share one scene
+        keys = [(scene, skill, obj, target) for scene in (f"{self.suite}/{self.task}", self.suite)]
+        for p in self.policies:
+            rows = [p.measured[k] for k in keys if k in p.measured]
+            if rows:
+                ev.card_subtask_stats[p.name] = rows[0]
+            elif p.measured:
+                ev.unmeasured.add(p.name)
         if "policy_statistics" in self.tools:
             ev.stats = await self._stats({"skill": skill}, "execution history for routing")
             ev.scene_stats = await self._stats({"skill": skill, "scene": self.task,

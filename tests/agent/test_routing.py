@@ -104,6 +104,37 @@ def test_a_cards_benchmark_row_for_this_very_subtask_moves_the_choice():
     assert choice.policy == "tamp"
 
 
+def test_a_learned_policy_off_its_measured_subtasks_loses_priority_and_its_retry():
+    """lh05's bowl into the drawer is not among bc_pickplace's training subtasks (it learned lh01's middle
+    bowl): its card has rows, none for this one, so TAMP goes first and bc_pickplace gets a single try."""
+    import anyio
+
+    from agent.scripted import AgentConfig, ScriptedAgent
+    from core.paths import POLICY_CARDS_DIR
+    from policies.cards import CardRepository
+
+    class Client:
+        async def call(self, tool: str, args: dict, note: str = "") -> dict:
+            raise AssertionError(f"no tool call expected, got {tool}")
+
+    cards = CardRepository(POLICY_CARDS_DIR)
+    agent = ScriptedAgent(client=Client(), config=AgentConfig(retries_per_policy=1, use_understanding=False))  # type: ignore[arg-type]
+    agent.policies = [policy_info_from_card({"front_matter": cards.get(n).front_matter()}) for n in ("tamp", "bc_pickplace")]
+    agent.tools, agent.suite = set(), "roboharness_lh"
+    for task, obj, measured in (("lh05_drawer_ketchup", "akita_black_bowl_1", False),
+                                ("lh01_drawer_bowls", "akita_black_bowl_3", True)):
+        agent.task = task
+        ev = anyio.run(agent._evidence, "s1", "pick_place_in", obj, "wooden_cabinet_1_top_region", "bowl in the drawer")
+        assert ("bc_pickplace" in ev.unmeasured) is not measured
+        assert ("bc_pickplace" in ev.card_subtask_stats) is measured
+        assert agent._attempt_budget("bc_pickplace", obj, ev) == (2 if measured else 1)
+        if not measured:
+            assert route(agent.policies, ev).policy == "tamp"
+    agent.suite, agent.task = "libero_goal", "put_the_bowl_on_the_stove"  # a libero_goal row holds suite-wide
+    ev = anyio.run(agent._evidence, "s1", "pick_place_on", "akita_black_bowl_1", "plate_1", "bowl on plate")
+    assert ev.card_subtask_stats["bc_pickplace"] == (10, 0) and not ev.unmeasured
+
+
 def test_a_failure_with_most_actions_clipped_is_not_retried():
     import anyio
 
