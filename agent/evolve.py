@@ -15,7 +15,9 @@ tool reports. The mechanisms, in the order the evidence selects them:
   memory records no rollout to count them by). The server keeps the new type only if it is strictly
   better on the paired seeds. A refusal because the *place target* is an object outside the domain
   (a ramekin to stack a bowl on) extends it the same way with the target as a support
-  (``role=support``: from its perceived shape, never picked up when wider than the hand).
+  (``role=support``: from its perceived shape, never picked up when wider than the hand); a refused
+  region of a container object (a tray's contain_region) as a receptacle (``role=receptacle``),
+  validated with an object the planner already knows when the subtask's own is outside it too.
 - TAMP acted and the grasp closed on nothing, persistently → SIMPACT-like grasp adaptation: one grid
   step of the object's grasp height at a time (down first: a hand that closes on air was above
   the grip; up if going down never helps). Validated ties are kept by the tool (not worse), so a
@@ -37,6 +39,7 @@ from agent.client import HarnessClient, ToolCallError
 UNKNOWN_TYPE_MARK = "not in the known object set"  # TAMP's refusal when the object's type has no grasp model
 UNKNOWN_TARGET_MARK = "of the TAMP object set"  # its refusal when the place target is not a known surface
 _INSTANCE = re.compile(r"^[a-z][a-z0-9_]*_\d+$")  # an object instance (bowl_1), not a region (tray_1_contain_region)
+_REGION_OF = re.compile(r"^(?P<instance>[a-z][a-z0-9_]*_\d+)_(?P<region>[a-z][a-z0-9_]*)$")  # a region of an object
 MISSED_GRASP_MARK = "grasp missed"  # report_persistent_failure's suggestion when the hand closed on nothing
 
 
@@ -93,10 +96,13 @@ class Evolver:
 
     async def on_failure(self, *, suite: str, task: str, perturbation: str | None, policy: str, skill: str,
                          obj_category: str, subtask: dict[str, Any], result: dict[str, Any],
-                         failures: int, policy_type: str = "tamp", session_id: str | None = None) -> bool:
+                         failures: int, policy_type: str = "tamp", session_id: str | None = None,
+                         stand_in: str | None = None) -> bool:
         """Called after a failed run. Returns True when a behavioural update is now in force (kept after
         validation), i.e. another attempt is worth making. Grasp adaptation and domain extension act on a
-        planner's model (the card's ``type: tamp``); a learned policy's persistent failure revises its card."""
+        planner's model (the card's ``type: tamp``); a learned policy's persistent failure revises its card.
+        ``stand_in``: an object the planner already knows, perceived in the scene, to validate a new
+        container with when the subtask's own object is outside the domain as well."""
         planner = policy_type == "tamp"
         refused = result.get("failure_reason") == "out_of_competence" and not result.get("steps")
         if refused:
@@ -104,16 +110,23 @@ class Evolver:
                 return False
             message = str(result.get("message", ""))
             target = str(subtask.get("target") or "")
+            m = None
             if UNKNOWN_TYPE_MARK in message:
                 role, instance, category = "object", subtask["obj"], obj_category
             elif UNKNOWN_TARGET_MARK in message and _INSTANCE.match(target) and session_id is not None:
                 role, instance, category = "support", target, target.rpartition("_")[0]
+            elif (UNKNOWN_TARGET_MARK in message and skill == "pick_place_in" and session_id is not None
+                  and (m := _REGION_OF.match(target))):
+                role, instance, category = "receptacle", m["instance"], m["instance"].rpartition("_")[0]
+                if stand_in is not None:  # validated on what the planner can already carry into it
+                    subtask = {**subtask, "obj": stand_in, "instruction": f"put the {stand_in} in the {category}"}
             else:
                 return False  # a refusal for another reason (articulated skill, a region it does not model, …)
             if ("domain", policy, category) in self.exhausted:
                 return False  # declined or rejected once in this episode: the same evidence gives the same answer
             changed = await self._extend_domain(suite, task, perturbation, policy, category, subtask, failures,
-                                                session_id, role=role, instance=instance)
+                                                session_id, role=role, instance=instance,
+                                                region=m["region"] if m else None)
             if not changed:
                 self.exhausted.add(("domain", policy, category))
             return changed
@@ -140,14 +153,16 @@ class Evolver:
     async def _extend_domain(self, suite: str, task: str, perturbation: str | None, policy: str,
                              obj_category: str, subtask: dict[str, Any], failures: int,
                              session_id: str | None = None, *, role: str = "object",
-                             instance: str | None = None) -> bool:
-        what = "place target" if role == "support" else "object"
+                             instance: str | None = None, region: str | None = None) -> bool:
+        what = {"support": "place target", "receptacle": "container"}.get(role, "object")
         args: dict[str, Any] = {
             "policy": policy, "kind": "add_object_type", "object_type": obj_category,
             "reason": f"{policy} refused {obj_category} as {what} {failures} times: its type is not in the domain",
             "validation": self._validation(suite, task, policy, subtask, perturbation)}
         if role != "object":
             args["role"] = role
+        if region is not None:
+            args["region"] = region
         if session_id is not None:  # the server falls back to the instance's perceived shape without rollouts
             args.update(session_id=session_id, instance=instance or subtask["obj"])
         change = await self._call("adapt_policy", args, f"extend {policy}'s domain with {obj_category}")

@@ -110,6 +110,7 @@ class ScriptedAgent:
         self.perturbation: str | None = None
         self.task: str = ""
         self.suite: str = ""
+        self.scene_objects: list[str] = []  # perceived names from the planning scene description
         self.evolver = Evolver(client, lambda: self.tools, self.log, threshold=self.cfg.failures_before_evolution,
                                validation_seeds=self.cfg.validation_seeds, grasp_steps=self.cfg.grasp_steps,
                                max_steps=self.cfg.max_steps)
@@ -194,6 +195,7 @@ class ScriptedAgent:
     async def _plan(self, sid: str, instruction: str) -> list[tuple[str, str, str | None, str]]:
         steps = parse(instruction)
         scene = await self._scene(sid)
+        self.scene_objects = list(scene.objects)
         steps = expand_swaps(steps, scene)
         grounded = ground(steps, scene)
         self.c.trace.decisions.append({"kind": "plan", "instruction": instruction,
@@ -215,7 +217,7 @@ class ScriptedAgent:
             out.routing = {"policy": choice.policy, "reasons": list(choice.reasons), "ranking": list(choice.ranking)}
             self.c.trace.decisions.append({"kind": "route", "subtask": text, **out.routing})
             self.log(f"    → {choice.policy} ({'; '.join(choice.reasons[:3])})")
-            attempts, attempt, evolved = self._attempt_budget(choice.policy, obj, ev), 0, False
+            attempts, attempt, evolved = self._attempt_budget(choice.policy, obj, ev), 0, 0
             while attempt < attempts:
                 attempt += 1
                 if self.cfg.use_bridge and previous is not None:
@@ -233,9 +235,11 @@ class ScriptedAgent:
                 reason = str(result.get("failure_reason") or "")
                 key = (choice.policy, skill, category_of(obj))
                 self.failures[key] = self.failures.get(key, 0) + 1
-                if self.cfg.use_evolution and not evolved and await self._maybe_evolve(
+                # a validated update is in force: one more try. Twice at most: a container and then the
+                # object to put in it may each be outside a planner's domain.
+                if self.cfg.use_evolution and evolved < 2 and await self._maybe_evolve(
                         sid, choice.policy, skill, obj, target, text, result, self.failures[key]):
-                    evolved, attempts = True, attempts + 1  # a validated update is in force: one more try
+                    evolved, attempts = evolved + 1, attempts + 1
                     continue
                 if reason.split(":")[0] not in RETRYABLE:
                     break  # it said it cannot (out of competence, unavailable, error): retrying is pointless
@@ -261,11 +265,20 @@ class ScriptedAgent:
         changed = await self.evolver.on_failure(suite=self.suite, task=self.task, perturbation=self.perturbation,
                                                 policy=policy, skill=skill, obj_category=category_of(obj),
                                                 subtask=subtask, result=result, failures=failures,
-                                                policy_type=info.type if info else "", session_id=sid)
+                                                policy_type=info.type if info else "", session_id=sid,
+                                                stand_in=self._stand_in(info, obj, target))
         if len(self.evolver.changes) > n_before:
             card = await self.c.call("get_policy_card", {"name": policy}, note="re-read the revised card")
             self.policies = [policy_info_from_card(card) if p.name == policy else p for p in self.policies]
         return changed
+
+    def _stand_in(self, info: PolicyInfo | None, obj: str, target: str | None) -> str | None:
+        """A perceived object whose category the policy's card lists, to validate a new container with when
+        the subtask's own object is not one (None when it is, or when there is none)."""
+        if info is None or not info.objects or category_of(obj) in info.objects:
+            return None
+        return next((o for o in sorted(self.scene_objects) if category_of(o) in info.objects
+                     and o != obj and not (target or "").startswith(f"{o}_")), None)
 
     def _info(self, policy: str) -> PolicyInfo | None:
         """The card-derived facts about a policy of the library (None if the card was not read)."""

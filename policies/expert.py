@@ -198,4 +198,4 @@ def _door_plate(truth: SceneTruth, art: Articulation) -> tuple[np.ndarray, float
         return art.handle_pos.copy(), float(art.handle_pos[2] + 0.1)
     plate = max(geoms, key=lambda g: float(np.prod(truth.model.geom_size[g][:3] + 1e-3)))
     top = max(truth.geom_aabb(g)[1][2] for g in geoms)
-    return np.array(truth.data.geom_xpos[plate], float), float(top)
+    return truth.at(truth.data.geom_xpos[plate]), float(top)

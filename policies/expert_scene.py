@@ -51,6 +51,12 @@ class SceneTruth:
         self.data = truth["data"]
         self.poses = truth.get("object_poses", {})
         self.joints = truth.get("joint_qpos", {})
+        # raw MuJoCo positions + this = the frame the session reports everything else in (sim/frame.py)
+        self.offset = np.asarray(truth.get("frame_offset", np.zeros(3)), float)
+
+    def at(self, raw: Any) -> np.ndarray:
+        """A raw MuJoCo position in the session's reported frame."""
+        return np.array(raw, float) + self.offset
 
     # ----- names ----------------------------------------------------------------------------------
 
@@ -78,11 +84,11 @@ class SceneTruth:
         i = self._body_id(name)
         if i is None:
             raise KeyError(name)
-        return np.array(self.data.xpos[i], float)
+        return self.at(self.data.xpos[i])
 
     def site(self, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         s = self.model.site(name)
-        return (np.array(self.data.site_xpos[s.id], float), np.array(self.model.site_size[s.id], float),
+        return (self.at(self.data.site_xpos[s.id]), np.array(self.model.site_size[s.id], float),
                 np.array(self.data.site_xmat[s.id], float).reshape(3, 3))
 
     def collision_geoms(self, body_name: str) -> list[int]:
@@ -96,7 +102,7 @@ class SceneTruth:
 
     def geom_aabb(self, g: int) -> tuple[np.ndarray, np.ndarray]:
         """World axis-aligned box of a box/cylinder/capsule/sphere geom (half extents rotated)."""
-        pos = np.array(self.data.geom_xpos[g], float)
+        pos = self.at(self.data.geom_xpos[g])
         R = np.array(self.data.geom_xmat[g], float).reshape(3, 3)
         size = np.array(self.model.geom_size[g], float)
         t = int(self.model.geom_type[g])
@@ -181,7 +187,7 @@ class SceneTruth:
         qpos = float(self.data.qpos[self.model.jnt_qposadr[jid]])
         lo, hi = (float(v) for v in self.model.jnt_range[jid])
         axis = np.array(self.data.xaxis[jid], float)
-        anchor = np.array(self.data.xanchor[jid], float)
+        anchor = self.at(self.data.xanchor[jid])
         body = int(self.model.jnt_bodyid[jid])
         open_dir = -axis if kind == "drawer" else np.zeros(3)  # LIBERO drawers open toward negative qpos
         geoms = [g for g in range(self.model.ngeom) if int(self.model.geom_bodyid[g]) == body
@@ -192,8 +198,8 @@ class SceneTruth:
             # The handle bar is the collision geom furthest out along the opening direction.
             g = max(geoms, key=lambda g: float(np.dot(self.data.geom_xpos[g], open_dir)))
         else:
-            g = max(geoms, key=lambda g: float(np.linalg.norm(np.cross(self.data.geom_xpos[g] - anchor, axis))))
-        return Articulation(kind, jname, qpos, lo, hi, np.array(self.data.geom_xpos[g], float), open_dir,
+            g = max(geoms, key=lambda g: float(np.linalg.norm(np.cross(self.at(self.data.geom_xpos[g]) - anchor, axis))))
+        return Articulation(kind, jname, qpos, lo, hi, self.at(self.data.geom_xpos[g]), open_dir,
                             anchor, axis)
 
     def knob_for(self, part: str) -> Knob | None:
@@ -209,7 +215,7 @@ class SceneTruth:
         body = int(self.model.jnt_bodyid[j.id])
         geoms = [g for g in range(self.model.ngeom) if int(self.model.geom_bodyid[g]) == body
                  and self.model.geom_group[g] == COLLISION_GROUP and self.collides(g)]
-        anchor = np.array(self.data.xanchor[j.id], float)
+        anchor = self.at(self.data.xanchor[j.id])
         top = max(self.geom_aabb(g)[1][2] for g in geoms) if geoms else anchor[2] + 0.03
         grasp = np.array([anchor[0], anchor[1], top - 0.012])
         return Knob(jname, qpos, grasp, yaw=qpos)

@@ -22,6 +22,7 @@ import numpy as np
 from core.errors import InvalidInput, InvalidState, SimulationError
 from core.paths import validate_name
 from sim import goals, perturbations
+from sim.frame import base_offset
 from sim.libero_setup import ensure_libero
 from sim.perception import ShapeSensor, small_rotation_xyzw
 from sim.port import ACTION_DIM
@@ -83,6 +84,8 @@ class LiberoSession:
                         for name, obj in {**self._env.objects_dict, **self._env.fixtures_dict}.items()}
         self._articulated = self._articulated_joints()
         self._shapes = ShapeSensor(self._model, {n: self._bodies[n] for n in self._env.objects_dict})
+        self._env.sim.forward()
+        self._offset = base_offset(self._model, self._data)  # world -> the reported frame (sim/frame.py)
         self._step = 0
         self._latched = 0
         self._closed = False
@@ -136,6 +139,7 @@ class LiberoSession:
             rng = np.random.default_rng([seed, _SALT_PERTURB])
             perturbations.apply_model(model, self._snapshot, self.perturbation, rng)
         self._env.sim.forward()  # camera and light poses follow the edited model
+        self._offset = base_offset(self._model, self._data)
         rng = np.random.default_rng([seed, _SALT_PERTURB, 1])
         perturbations.apply_robot_init(self._env, perturbations.severity_of(self.perturbation, "robot_init"), rng)
         perturbations.apply_layout(self._env, perturbations.severity_of(self.perturbation, "layout"), rng)
@@ -202,13 +206,13 @@ class LiberoSession:
         return list(self._env.object_sites_dict)
 
     def region_positions(self) -> dict[str, np.ndarray]:
-        """Where each named region is (its site centre, world frame): the scene's map of named places,
+        """Where each named region is (its site centre, reported frame): the scene's map of named places,
         as a semantic map would give it — table zones, drawer interiors, fixture tops."""
         self._check_open()
         out = {}
         for name in self._env.object_sites_dict:
             try:
-                out[name] = self._data.site_xpos[self._model.site(name).id].copy()
+                out[name] = self._data.site_xpos[self._model.site(name).id] + self._offset
             except KeyError:  # a region LIBERO names but MuJoCo compiled away
                 continue
         return out
@@ -223,6 +227,7 @@ class LiberoSession:
         self._check_open()
         return {
             "object_poses": {n: self._true_pose(n) for n in self._bodies},
+            "frame_offset": self._offset.copy(),  # add to raw MuJoCo positions to match everything else
             "joint_qpos": {j: float(self._data.qpos[adr]) for j, adr in self._articulated.items()},
             "robot_state": self.robot_state(),
             "env": self._env,
@@ -255,7 +260,7 @@ class LiberoSession:
 
         d, quat = self._data, np.zeros(4)
         mujoco.mju_mat2Quat(quat, d.site_xmat[self._grip_site])
-        out = np.concatenate([d.qpos[self._arm_qpos], d.site_xpos[self._grip_site], _wxyz_to_xyzw(quat),
+        out = np.concatenate([d.qpos[self._arm_qpos], d.site_xpos[self._grip_site] + self._offset, _wxyz_to_xyzw(quat),
                               d.qpos[self._finger_qpos]]).astype(float)
         assert out.shape == (ROBOT_STATE_DIM,)
         return out
@@ -301,7 +306,7 @@ class LiberoSession:
 
     def _true_pose(self, name: str) -> ObjectPose:
         b = self._bodies[name]
-        return ObjectPose(name, self._data.xpos[b].copy(), _wxyz_to_xyzw(self._data.xquat[b]))
+        return ObjectPose(name, self._data.xpos[b] + self._offset, _wxyz_to_xyzw(self._data.xquat[b]))
 
     def _perception(self) -> dict[str, ObjectPose]:
         pos_std, rot_std, _ = perturbations.pose_noise(self.perturbation)

@@ -57,7 +57,7 @@ class TaskSpec:
 @dataclass
 class ObjectPose:
     name: str
-    position: np.ndarray  # (3,) world frame, metres
+    position: np.ndarray  # (3,) metres, in the robot-base frame of sim/frame.py (the world frame in kitchen scenes)
     quaternion: np.ndarray  # (4,) x y z w
     # (2, 3): lowest and highest corner of the object's box relative to its origin, in its upright frame
     # (world z up, x along its perceived heading; sim/perception.py). None where perception gives no shape.

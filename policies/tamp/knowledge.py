@@ -115,6 +115,7 @@ class FixtureBody(BaseModel):
 class FixtureType(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    description: str = Field("", description="what it is, for people (evolved receptacles say where they came from)")
     regions: dict[str, Region] = Field(description="named regions of the fixture")
     body: FixtureBody | None = Field(None, description="the fixture's solid part as an obstacle (None: flat)")
 
@@ -174,8 +175,8 @@ def overlay_path() -> Path:
 
 
 def apply_overlay(table: dict[str, Any], overlay: dict[str, Any]) -> dict[str, Any]:
-    """The shipped table minus withdrawn types plus the added object types (a shipped type is never
-    replaced). ``withdrawn`` lists types taken out of the domain (a deliberately bad configuration, or
+    """The shipped table minus withdrawn types plus the added object and receptacle types (a shipped
+    type is never replaced). ``withdrawn`` lists types taken out of the domain (a deliberately bad configuration, or
     a type found unsafe); an added type of the same name puts an evolved grasp model back."""
     out = copy.deepcopy(table)
     objects = out.setdefault("objects", {})
@@ -183,6 +184,9 @@ def apply_overlay(table: dict[str, Any], overlay: dict[str, Any]) -> dict[str, A
         objects.pop(name, None)
     for name, spec in (overlay.get("objects") or {}).items():
         objects.setdefault(name, {k: v for k, v in copy.deepcopy(spec).items() if k != "learned_from"})
+    fixtures = out.setdefault("fixtures", {})
+    for name, spec in (overlay.get("fixtures") or {}).items():  # receptacles of objects (a tray, a basket)
+        fixtures.setdefault(name, {k: v for k, v in copy.deepcopy(spec).items() if k != "learned_from"})
     return out
 
 

@@ -199,6 +199,10 @@ def goal_for(subtask: Subtask, scene: SceneModel) -> list[tuple[str, ...]]:
     """The subtask as PDDL goal facts, or OutOfCompetence when the domain cannot even express it."""
     obj, target = subtask.obj, subtask.target
     if subtask.skill in ("pick_place_on", "pick_place_in"):
+        assert target is not None
+        if subtask.skill == "pick_place_in" and target not in scene.regions and \
+                any(target.startswith(f"{u}_") for u in scene.unknown):
+            raise _unknown_target(subtask, scene)  # a container outside the set: what can go in depends on it first
         if obj in scene.unknown:
             raise OutOfCompetence(
                 f"TAMP has no grasp model for {obj!r}: its type is not in the known object set "
@@ -211,22 +215,25 @@ def goal_for(subtask: Subtask, scene: SceneModel) -> list[tuple[str, ...]]:
             raise OutOfCompetence(
                 f"TAMP knows {obj!r} ({scene.movables[obj]}) only as a support to place things on: its type has "
                 "no grasp (it is wider than the hand)", details={"reason": "support_only", "object": obj})
-        assert target is not None
         if subtask.skill == "pick_place_on":
             if target in scene.movables or (target in scene.regions and scene.regions[target].spec.kind == "surface"):
                 return [("on", obj, target)]
         elif target in scene.regions and scene.regions[target].spec.kind == "receptacle":
             return [("in", obj, target)]
-        raise OutOfCompetence(
-            f"target {target!r} is not a known {'surface' if subtask.skill == 'pick_place_on' else 'receptacle'} "
-            f"of the TAMP object set (known here: {', '.join(sorted(list(scene.movables) + list(scene.regions)))})",
-            details={"reason": "unknown_target", "target": target})
+        raise _unknown_target(subtask, scene)
     if subtask.skill == "open" and obj in scene.regions and scene.regions[obj].spec.kind == "receptacle":
         return [("is-open", obj)]  # expressible, but no action achieves it: the planner will say so
     raise OutOfCompetence(
         f"the TAMP domain cannot express {subtask.skill!r} on {obj!r}: it models pick-and-place only, "
         "with no actions for articulated objects (drawers, doors, knobs)",
         details={"reason": "inexpressible_goal", "skill": subtask.skill})
+
+
+def _unknown_target(subtask: Subtask, scene: SceneModel) -> OutOfCompetence:
+    kind = "surface" if subtask.skill == "pick_place_on" else "receptacle"
+    known = ", ".join(sorted(list(scene.movables) + list(scene.regions)))
+    return OutOfCompetence(f"target {subtask.target!r} is not a known {kind} of the TAMP object set (known here: {known})",
+                           details={"reason": "unknown_target", "target": subtask.target})
 
 
 def _sym(name: str) -> str:

@@ -215,3 +215,25 @@ def test_a_declined_extension_is_not_proposed_again_in_the_same_episode():
 
     assert anyio.run(twice) == [False, False]
     assert client.names() == ["adapt_policy"]
+
+
+def test_a_refused_container_is_added_as_a_receptacle_validated_with_a_known_object():
+    """lh08: TAMP knows neither the tray nor the alphabet soup. It names the container first; the agent
+    proposes the tray as a receptacle, validated by carrying the cream cheese (which it knows) into it."""
+    soup = {"skill": "pick_place_in", "obj": "alphabet_soup_1", "target": "wooden_tray_1_contain_region",
+            "instruction": "put the alphabet soup in the tray"}
+    refused = {**TARGET_REFUSED, "message": "target 'wooden_tray_1_contain_region' is not a known receptacle of "
+                                            "the TAMP object set (known here: cream_cheese_1, main_table_table)"}
+    client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
+    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(1000, 1001),
+                 grasp_steps=3, max_steps=300)
+    changed = anyio.run(lambda: ev.on_failure(
+        suite="roboharness_lh", task="lh08_tray_collect", perturbation=None, policy="tamp", skill="pick_place_in",
+        obj_category="alphabet_soup", subtask=soup, result=refused, failures=1, session_id="s1",
+        stand_in="cream_cheese_1"))
+    assert changed
+    (tool, args), = client.calls
+    assert args["role"] == "receptacle" and args["region"] == "contain_region"
+    assert args["object_type"] == "wooden_tray" and args["instance"] == "wooden_tray_1"
+    assert args["validation"]["subtask"]["obj"] == "cream_cheese_1"
+    assert args["validation"]["subtask"]["target"] == soup["target"]

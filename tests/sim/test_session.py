@@ -286,3 +286,29 @@ def test_perception_reports_each_objects_box_in_its_upright_frame(fresh: LiberoS
                                                                                                   abs=0.004)
     assert p["wooden_cabinet_1"].box is None and "box" not in p["wooden_cabinet_1"].to_dict()
     assert np.asarray(p["akita_black_bowl_1"].to_dict()["box"]).shape == (2, 3)
+
+
+def test_positions_are_reported_in_the_robot_base_frame_of_the_kitchen_scenes(fresh: LiberoSession):
+    """LIBERO's living room mounts the robot 49 cm lower and 15 cm further forward than its kitchen and
+    tabletop scenes (sim/frame.py): reported in the base frame, the arm starts at the same grip-site
+    position, the table stands at kitchen height, and the scene's map moves with the objects."""
+    from policies.expert_scene import SceneTruth
+
+    kitchen = fresh.observe()
+    assert np.allclose(fresh.ground_truth()["frame_offset"], 0.0)  # nothing changes where the base is the reference
+    living = create_session(get_task("libero_10", 1), seed=0)  # LIVING_ROOM_SCENE2: ... cream cheese box and butter
+    try:
+        obs = living.reset(seed=0)
+        raw = living.ground_truth()
+        off = raw["frame_offset"]
+        assert np.allclose(off, [-0.15, 0.0, 0.492], atol=1e-3)
+        assert np.allclose(obs.robot_state[7:10], kitchen.robot_state[7:10], atol=0.01)
+        cheese = obs.perception["cream_cheese_1"].position
+        assert 0.90 < cheese[2] < 0.95  # on the table, at kitchen-table height
+        bid = raw["model"].body(living._env.objects_dict["cream_cheese_1"].root_body).id
+        assert np.allclose(SceneTruth(raw).at(raw["data"].xpos[bid]), cheese, atol=0.02)  # the expert's frame too
+        sites = living.region_positions()
+        basket = obs.perception["basket_1"].position
+        assert np.linalg.norm(sites["basket_1_contain_region"][:2] - basket[:2]) < 0.05
+    finally:
+        living.close()

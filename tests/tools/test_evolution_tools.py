@@ -115,4 +115,7 @@ def test_a_type_with_no_rollouts_to_learn_from_asks_for_an_instance_and_checks_i
     with pytest.raises(InvalidInput, match="perceived shape") as exc:  # a support comes from a shape only
         _call(reg, ctx, "adapt_policy", **args, role="support")
     assert exc.value.field == "instance"
+    with pytest.raises(InvalidInput, match="region") as exc:  # a receptacle needs the region's name
+        _call(reg, ctx, "adapt_policy", **args, role="receptacle", session_id="s-1", instance="wooden_tray_1")
+    assert exc.value.field == "region"
     assert len(_call(reg, ctx, "list_evolution_changes").changes) == n_before

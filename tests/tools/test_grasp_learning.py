@@ -136,3 +136,34 @@ def test_as_a_support_a_wide_object_is_stackable_but_never_graspable():
         [("on", "akita_black_bowl_1", "glazed_rim_porcelain_ramekin_1")]
     with pytest.raises(OutOfCompetence, match="only as a support"):
         goal_for(Subtask("pick_place_on", "glazed_rim_porcelain_ramekin_1", "main_table_table"), scene)
+
+
+def test_a_container_becomes_a_receptacle_over_its_interior_released_above_its_rim():
+    from policies.tamp.knowledge import FixtureType
+    from policies.tamp.problem import build_scene, goal_for
+    from sim.subtasks import Subtask
+    from sim.types import ObjectPose
+    from tools.evolution.trigger import receptacle_from_shape
+
+    tray_box = [[-0.142, -0.088, -0.001], [0.156, 0.079, 0.082]]  # lh08's wooden tray, as perceived
+    spec = receptacle_from_shape("wooden_tray", tray_box, "wooden_tray_1", "contain_region")
+    region = FixtureType.model_validate({k: v for k, v in spec.items() if k != "learned_from"}).regions["contain_region"]
+    assert region.kind == "receptacle" and region.offset[2] == pytest.approx(0.092)
+    assert region.half_size == pytest.approx((0.134, 0.0685), abs=1e-3)
+    with pytest.raises(InvalidState, match="too small"):
+        receptacle_from_shape("cup", [[-0.03, -0.03, 0.0], [0.03, 0.03, 0.1]], "cup_1", "contain_region")
+    q = np.array([0.0, 0.0, 0.0, 1.0])
+    perception = {n: ObjectPose(n, np.array(p), q) for n, p in (("cream_cheese_1", (-0.1, 0.1, 0.90)),
+                                                               ("alphabet_soup_1", (-0.1, -0.1, 0.93)),
+                                                               ("wooden_tray_1", (0.0, 0.0, 0.90)))}
+    into = Subtask("pick_place_in", "alphabet_soup_1", "wooden_tray_1_contain_region")
+    shipped = ObjectTable.model_validate(yaml.safe_load(OBJECTS_FILE.read_text()))
+    with pytest.raises(OutOfCompetence, match="not a known receptacle"):  # the container is named before the soup
+        goal_for(into, build_scene(perception, {}, None, shipped))
+    raw = apply_overlay(yaml.safe_load(OBJECTS_FILE.read_text()), {"fixtures": {"wooden_tray": spec}})
+    scene = build_scene(perception, {}, None, ObjectTable.model_validate(raw))
+    assert "wooden_tray_1_contain_region" in scene.regions and "wooden_tray_1" not in scene.movables
+    assert goal_for(Subtask("pick_place_in", "cream_cheese_1", into.target), scene) == \
+        [("in", "cream_cheese_1", "wooden_tray_1_contain_region")]
+    with pytest.raises(OutOfCompetence, match="not in the known object set"):  # then the soup
+        goal_for(into, scene)

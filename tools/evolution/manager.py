@@ -120,7 +120,7 @@ class EvolutionManager:
 
     def extend_domain(self, obj_type: str, spec: dict[str, Any], reason: str, validation: ValidationSet | None,
                       evidence: dict[str, Any] | None = None, progress: Progress | None = None,
-                      cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
+                      cancelled: Callable[[], bool] | None = None, section: str = "objects") -> dict[str, Any]:
         """PDDLLM-like: add an object type to TAMP's domain. Kept only if validation is strictly better: before
         the update TAMP refuses the type without moving (harmless); after it, TAMP acts — and a type that never
         succeeds on the paired seeds would only make it act, fail and disturb the scene, so a tie is a reject."""
@@ -128,7 +128,7 @@ class EvolutionManager:
 
         ov = self.s.overlay
         before_version = ov.version
-        new_state = with_object_type(ov.state, obj_type, spec)
+        new_state = with_object_type(ov.state, obj_type, spec, section)
         return self._validated(
             "policy_adaptation.domain", obj_type, reason, evidence or {}, "tamp_overlay", before_version,
             lambda: ov.commit(new_state, reason, evidence), lambda: ov.rollback(before_version, "validation rejected"),

@@ -20,7 +20,10 @@ def open_overlay(path: Path | None = None) -> VersionedDoc:
     return VersionedDoc(path or overlay_path(), "tamp-overlay", {"objects": {}})
 
 
-def with_object_type(overlay: dict[str, Any], obj_type: str, spec: dict[str, Any]) -> dict[str, Any]:
+def with_object_type(overlay: dict[str, Any], obj_type: str, spec: dict[str, Any],
+                     section: str = "objects") -> dict[str, Any]:
+    """The overlay with one type added: a movable type (``objects``) or a receptacle object, typed like a
+    fixture with named regions (``fixtures``)."""
     new = copy.deepcopy(overlay)
-    new.setdefault("objects", {})[obj_type] = spec
+    new.setdefault(section, {})[obj_type] = spec
     return new

@@ -144,20 +144,30 @@ class AdaptInput(BaseModel):
     validation: ValidationSpec = Field(description="paired-seed validation set")
     session_id: str | None = Field(None, description="add_object_type: a session in which an instance is perceived")
     instance: str | None = Field(None, max_length=128, description="add_object_type: that instance, e.g. ketchup_1")
-    role: Literal["object", "support"] = Field(
-        "object", description="add_object_type: 'object' (something to pick up) or 'support' (a refused place "
-                              "target: something to put things on; from its perceived shape, no grasp if wider than the hand)")
+    role: Literal["object", "support", "receptacle"] = Field(
+        "object", description="add_object_type: 'object' (something to pick up), 'support' (a refused place "
+                              "target: something to put things on; from its perceived shape, no grasp if wider than the "
+                              "hand) or 'receptacle' (a container object whose region was refused, e.g. a tray)")
+    region: str | None = Field(None, max_length=64, pattern=r"^[a-z][a-z0-9_]*$",
+                               description="role receptacle: the region's name after the instance, e.g. contain_region")
 
 
 def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str, Any]]:
     """The new type's model and its provenance: from other policies' successful rollouts (observed
     interactions), else from the perceived shape of an instance (a geometric prior)."""
-    from tools.evolution.trigger import category_of, learn_grasp_from_memory, type_from_shape
+    from tools.evolution.trigger import (
+        category_of,
+        learn_grasp_from_memory,
+        receptacle_from_shape,
+        type_from_shape,
+    )
 
-    support = inp.role == "support"
+    support = inp.role != "object"
     if support and (inp.session_id is None or inp.instance is None):
-        raise InvalidInput("a support type comes from an instance's perceived shape: pass session_id and instance",
+        raise InvalidInput(f"a {inp.role} type comes from an instance's perceived shape: pass session_id and instance",
                            field="instance")
+    if inp.role == "receptacle" and inp.region is None:
+        raise InvalidInput("a receptacle needs the name of its region (e.g. contain_region)", field="region")
     if not support:
         try:
             spec = learn_grasp_from_memory(ctx.service("memory"), inp.object_type, exclude_policy=inp.policy)
@@ -174,7 +184,11 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
         raise InvalidInput(f"{inp.instance!r} is not perceived in session {inp.session_id}", field="instance")
     if pose.box is None:
         raise InvalidState(f"perception in session {inp.session_id} reports no shape for {inp.instance}")
-    spec = type_from_shape(inp.object_type, pose.box, inp.instance, support=support)
+    if inp.role == "receptacle":
+        assert inp.region is not None
+        spec = receptacle_from_shape(inp.object_type, pose.box, inp.instance, inp.region)
+    else:
+        spec = type_from_shape(inp.object_type, pose.box, inp.instance, support=support)
     return spec, {"learned_from": 0, "role": inp.role,
                   "from_shape": {"instance": inp.instance, "session_id": inp.session_id, "box": pose.to_dict()["box"]}}
 
@@ -195,8 +209,8 @@ def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
         return _result(m.adapt_grasp(inp.object_type, inp.axis, inp.direction, inp.reason, vs,
                                      ctx.report_progress, ctx.cancelled))
     spec, evidence = _spec_for_type(inp, ctx)
-    return _result(m.extend_domain(inp.object_type, spec, inp.reason, vs, evidence,
-                                   ctx.report_progress, ctx.cancelled))
+    return _result(m.extend_domain(inp.object_type, spec, inp.reason, vs, evidence, ctx.report_progress,
+                                   ctx.cancelled, section="fixtures" if inp.role == "receptacle" else "objects"))
 
 
 # ---- harness refinement -------------------------------------------------------------------------

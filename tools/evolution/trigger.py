@@ -172,3 +172,35 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
             "grasp": grasp,
             "place": {"rest_height": round(max(0.0, float(-lo[2])), 4)},
             "learned_from": 0}
+
+
+RIM_WALL = 0.015  # taken off each side of a container's perceived box: its walls
+RELEASE_ABOVE_RIM = 0.01  # the carried object's origin is set this far above the rim, then released
+
+
+def receptacle_from_shape(obj_type: str, box: Any, instance: str, region: str) -> dict[str, Any]:
+    """A receptacle type for a container object (a tray, a basket) from one perceived instance's box:
+    a region named ``region`` (LIBERO's ``contain_region``) over the box's interior, less its walls.
+    The planner releases what it carries just above the rim (it has no model of the walls to descend
+    between) and lets it drop in; any origin within the interior less a 4 cm object radius will do.
+    The container itself is never picked up. Whether this works is for the paired validation to say.
+    """
+    from core.errors import InvalidState
+
+    lo, hi = (np.asarray(c, float) for c in box)
+    ext = hi - lo
+    if np.any(ext <= 0):
+        raise InvalidState(f"the perceived box of {instance} is degenerate: {box}")
+    half = 0.5 * ext[:2] - RIM_WALL
+    if np.any(half <= 0.02):
+        raise InvalidState(f"{instance} is {ext[0]:.3f} x {ext[1]:.3f} m across: too small to put things in")
+    centre = 0.5 * (lo + hi)
+    inner = np.maximum(half - 0.04, 0.0)
+    return {"description": f"{obj_type}: a container, from the perceived shape of {instance} "
+                           f"({ext[0]:.3f} x {ext[1]:.3f} x {ext[2]:.3f} m); things are released above its rim",
+            "regions": {region: {"kind": "receptacle",
+                                 "offset": [round(float(centre[0]), 4), round(float(centre[1]), 4),
+                                            round(float(hi[2]) + RELEASE_ABOVE_RIM, 4)],
+                                 "half_size": [round(float(half[0]), 4), round(float(half[1]), 4)],
+                                 "place_half_size": [round(float(inner[0]), 4), round(float(inner[1]), 4)]}},
+            "learned_from": 0}
