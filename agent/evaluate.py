@@ -87,10 +87,23 @@ def run_job(job: Job) -> dict[str, Any]:
                              perturbation=perturbation)
         rec = report.to_dict()
     except Exception as exc:  # one broken episode must not end the evaluation; it is recorded as such
-        rec = {"success": False, "progress": 0.0, "error": f"{type(exc).__name__}: {exc}", "subtasks": []}
+        rec = {"success": False, "progress": 0.0, "error": describe_error(exc), "subtasks": []}
     rec.update({"key": job.key, "ablation": job.ablation, "suite": job.suite, "task": job.task, "seed": job.seed,
                 "perturbation": job.perturbation[0] if job.perturbation else None})
     return rec
+
+
+def describe_error(exc: BaseException) -> str:
+    """``Type: message`` of what went wrong, through the task groups the MCP client runs in ("unhandled
+    errors in a TaskGroup" says nothing) down to the first exception that is not a group, with the
+    place it was raised."""
+    import traceback
+
+    while isinstance(exc, BaseExceptionGroup) and exc.exceptions:
+        exc = exc.exceptions[0]
+    where = traceback.extract_tb(exc.__traceback__)[-1:] if exc.__traceback__ else []
+    at = f" (at {Path(where[0].filename).name}:{where[0].lineno})" if where else ""
+    return f"{type(exc).__name__}: {exc}{at}"
 
 
 def ablation_home(out: Path, ablation: str) -> Path:

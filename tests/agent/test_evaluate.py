@@ -96,3 +96,20 @@ def test_perturbation_jobs_can_be_limited_to_categories_and_an_unknown_one_is_re
     assert len(make_jobs("perturbation", 1, ["full"], 0)) == 7  # every category by default
     with pytest.raises(SystemExit, match="unknown perturbation category"):
         make_jobs("perturbation", 1, ["full"], 0, categories=["fog"])
+
+
+def test_an_episode_error_names_the_exception_inside_the_task_groups():
+    from agent.evaluate import describe_error
+
+    def boom() -> None:
+        raise KeyError("card")
+
+    try:
+        try:
+            boom()
+        except KeyError as inner:
+            raise ExceptionGroup("unhandled errors in a TaskGroup", [ExceptionGroup("nested", [inner])]) from None
+    except ExceptionGroup as exc:
+        text = describe_error(exc)
+    assert text.startswith("KeyError: 'card' (at test_evaluate.py:")
+    assert describe_error(ValueError("plain")) == "ValueError: plain"
