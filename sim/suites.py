@@ -121,6 +121,9 @@ def init_states(task: TaskSpec) -> np.ndarray | None:
     """LIBERO's fixed initial states of a task (50 × state dim), or None for tasks without them."""
     if task.suite not in LIBERO_SUITES:
         return None
+    # LIBERO reads its config file on every path lookup; the cached benchmark object below does not
+    # re-run the set-up, and a data home removed since (a test's temporary one) took the file with it
+    ensure_libero()
     bench = _libero_benchmark(task.suite)
     if not os.path.exists(task.bddl_path):
         return None
