@@ -35,6 +35,7 @@ from collections.abc import Callable
 from typing import Any
 
 from agent.client import HarnessClient, ToolCallError
+from agent.grounding import category_of
 
 UNKNOWN_TYPE_MARK = "not in the known object set"  # TAMP's refusal when the object's type has no grasp model
 UNKNOWN_TARGET_MARK = "of the TAMP object set"  # its refusal when the place target is not a known surface
@@ -114,10 +115,10 @@ class Evolver:
             if UNKNOWN_TYPE_MARK in message:
                 role, instance, category = "object", subtask["obj"], obj_category
             elif UNKNOWN_TARGET_MARK in message and _INSTANCE.match(target) and session_id is not None:
-                role, instance, category = "support", target, target.rpartition("_")[0]
+                role, instance, category = "support", target, category_of(target)
             elif (UNKNOWN_TARGET_MARK in message and skill == "pick_place_in" and session_id is not None
                   and (m := _REGION_OF.match(target))):
-                role, instance, category = "receptacle", m["instance"], m["instance"].rpartition("_")[0]
+                role, instance, category = "receptacle", m["instance"], category_of(m["instance"])
                 if stand_in is not None:  # validated on what the planner can already carry into it
                     subtask = {**subtask, "obj": stand_in, "instruction": f"put the {stand_in} in the {category}"}
             else:

@@ -8,7 +8,7 @@ the planners work in metres about the robot (reach, transport height, the worksp
 session reports the grip site, perceived poses and the scene's map of regions translated by the
 difference between this scene's base and the reference: in the kitchen scenes nothing changes, in
 the living room everything reads as if the same table stood at kitchen height in front of the same
-robot. The base's orientation is the same in every LIBERO scene (checked at session creation).
+robot. The base's orientation is the same in every LIBERO scene (checked at every reset).
 """
 
 from __future__ import annotations

@@ -84,8 +84,7 @@ class LiberoSession:
                         for name, obj in {**self._env.objects_dict, **self._env.fixtures_dict}.items()}
         self._articulated = self._articulated_joints()
         self._shapes = ShapeSensor(self._model, {n: self._bodies[n] for n in self._env.objects_dict})
-        self._env.sim.forward()
-        self._offset = base_offset(self._model, self._data)  # world -> the reported frame (sim/frame.py)
+        self._offset = np.zeros(3)  # world -> the reported frame (sim/frame.py); set by every reset
         self._step = 0
         self._latched = 0
         self._closed = False

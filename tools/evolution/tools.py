@@ -162,13 +162,13 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
         type_from_shape,
     )
 
-    support = inp.role != "object"
-    if support and (inp.session_id is None or inp.instance is None):
+    shape_only = inp.role != "object"  # a support or a container: never learned from rollouts
+    if shape_only and (inp.session_id is None or inp.instance is None):
         raise InvalidInput(f"a {inp.role} type comes from an instance's perceived shape: pass session_id and instance",
                            field="instance")
     if inp.role == "receptacle" and inp.region is None:
         raise InvalidInput("a receptacle needs the name of its region (e.g. contain_region)", field="region")
-    if not support:
+    if not shape_only:
         try:
             spec = learn_grasp_from_memory(ctx.service("memory"), inp.object_type, exclude_policy=inp.policy)
             return spec, {"learned_from": spec["learned_from"]}
@@ -188,7 +188,7 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
         assert inp.region is not None
         spec = receptacle_from_shape(inp.object_type, pose.box, inp.instance, inp.region)
     else:
-        spec = type_from_shape(inp.object_type, pose.box, inp.instance, support=support)
+        spec = type_from_shape(inp.object_type, pose.box, inp.instance, support=shape_only)
     return spec, {"learned_from": 0, "role": inp.role,
                   "from_shape": {"instance": inp.instance, "session_id": inp.session_id, "box": pose.to_dict()["box"]}}
 

@@ -128,6 +128,21 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
             "learned_from": len(samples)}
 
 
+def _box(box: Any, instance: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lowest corner, highest corner, extent) of a perceived box; InvalidState when it is degenerate."""
+    from core.errors import InvalidState
+
+    lo, hi = (np.asarray(c, float) for c in box)
+    ext = hi - lo
+    if np.any(ext <= 0):
+        raise InvalidState(f"the perceived box of {instance} is degenerate: {box}")
+    return lo, hi, ext
+
+
+def _size(ext: np.ndarray) -> str:
+    return f"{ext[0]:.3f} x {ext[1]:.3f} x {ext[2]:.3f} m"
+
+
 def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = False) -> dict[str, Any]:
     """A TAMP object type from one perceived instance's box (sim/perception.py: lowest and highest
     corner relative to the body origin, in the object's upright frame) — the geometric prior a
@@ -146,10 +161,7 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
     from core.errors import InvalidState
     from policies.top_grasp import HAND_SPAN, top_grasp_depth
 
-    lo, hi = (np.asarray(c, float) for c in box)
-    ext = hi - lo
-    if np.any(ext <= 0):
-        raise InvalidState(f"the perceived box of {instance} is degenerate: {box}")
+    lo, hi, ext = _box(box, instance)
     too_wide = min(ext[0], ext[1]) > HAND_SPAN
     if too_wide and not support:
         raise InvalidState(f"{instance} is {ext[0]:.3f} x {ext[1]:.3f} m across: wider than the hand on both "
@@ -158,13 +170,12 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
     top = float(hi[2])
     depth = top_grasp_depth(float(ext[2]))
     centre = 0.5 * (lo + hi)
-    size = f"{ext[0]:.3f} x {ext[1]:.3f} x {ext[2]:.3f} m"
     grasp = None if too_wide else {
         "offset": [round(float(centre[0]), 4), round(float(centre[1]), 4), round(top - depth, 4)],
         "yaw": round(yaw, 4), "align_to_object": True, "turns": [0.0, round(np.pi, 4)],
         "approach_height": 0.08, "lift_height": 0.12}
     what = "a support only (wider than the hand)" if too_wide else "grasp in the object's frame"
-    return {"description": f"{obj_type}: {what}, from the perceived shape of {instance} ({size})",
+    return {"description": f"{obj_type}: {what}, from the perceived shape of {instance} ({_size(ext)})",
             "stackable": support, "support_height": round(top, 4),
             "support_radius": round(0.5 * float(min(ext[0], ext[1])), 4),
             "footprint_radius": round(0.5 * float(np.hypot(ext[0], ext[1])), 4),
@@ -187,17 +198,14 @@ def receptacle_from_shape(obj_type: str, box: Any, instance: str, region: str) -
     """
     from core.errors import InvalidState
 
-    lo, hi = (np.asarray(c, float) for c in box)
-    ext = hi - lo
-    if np.any(ext <= 0):
-        raise InvalidState(f"the perceived box of {instance} is degenerate: {box}")
+    lo, hi, ext = _box(box, instance)
     half = 0.5 * ext[:2] - RIM_WALL
     if np.any(half <= 0.02):
         raise InvalidState(f"{instance} is {ext[0]:.3f} x {ext[1]:.3f} m across: too small to put things in")
     centre = 0.5 * (lo + hi)
     inner = np.maximum(half - 0.04, 0.0)
     return {"description": f"{obj_type}: a container, from the perceived shape of {instance} "
-                           f"({ext[0]:.3f} x {ext[1]:.3f} x {ext[2]:.3f} m); things are released above its rim",
+                           f"({_size(ext)}); things are released above its rim",
             "regions": {region: {"kind": "receptacle",
                                  "offset": [round(float(centre[0]), 4), round(float(centre[1]), 4),
                                             round(float(hi[2]) + RELEASE_ABOVE_RIM, 4)],
