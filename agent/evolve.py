@@ -17,7 +17,9 @@ tool reports. The mechanisms, in the order the evidence selects them:
   (a ramekin to stack a bowl on) extends it the same way with the target as a support
   (``role=support``: from its perceived shape, never picked up when wider than the hand); a refused
   region of a container object (a tray's contain_region) as a receptacle (``role=receptacle``),
-  validated with an object the planner already knows when the subtask's own is outside it too.
+  validated with an object the planner already knows when the subtask's own is outside it too. A
+  refusal to carry a type the domain holds only as a support (no grasp) extends it as an object: the
+  server keeps it a support and adds a grasp (a round one is held by its rim).
 - TAMP acted and the grasp closed on nothing, persistently → SIMPACT-like grasp adaptation: one grid
   step of the object's grasp height at a time (down first: a hand that closes on air was above
   the grip; up if going down never helps). Validated ties are kept by the tool (not worse), so a
@@ -39,6 +41,7 @@ from agent.grounding import category_of
 
 UNKNOWN_TYPE_MARK = "not in the known object set"  # TAMP's refusal when the object's type has no grasp model
 UNKNOWN_TARGET_MARK = "of the TAMP object set"  # its refusal when the place target is not a known surface
+SUPPORT_ONLY_MARK = "only as a support"  # its refusal to pick up a type it was taught only to place things on
 _INSTANCE = re.compile(r"^[a-z][a-z0-9_]*_\d+$")  # an object instance (bowl_1), not a region (tray_1_contain_region)
 _REGION_OF = re.compile(r"^(?P<instance>[a-z][a-z0-9_]*_\d+)_(?P<region>[a-z][a-z0-9_]*)$")  # a region of an object
 MISSED_GRASP_MARK = "grasp missed"  # report_persistent_failure's suggestion when the hand closed on nothing
@@ -112,7 +115,7 @@ class Evolver:
             message = str(result.get("message", ""))
             target = str(subtask.get("target") or "")
             m = None
-            if UNKNOWN_TYPE_MARK in message:
+            if UNKNOWN_TYPE_MARK in message or (SUPPORT_ONLY_MARK in message and session_id is not None):
                 role, instance, category = "object", subtask["obj"], obj_category
             elif UNKNOWN_TARGET_MARK in message and _INSTANCE.match(target) and session_id is not None:
                 role, instance, category = "support", target, category_of(target)

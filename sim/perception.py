@@ -83,7 +83,7 @@ def upright_box(model, data, body: int, geoms: list[int]) -> np.ndarray | None:
 
 
 class ShapeSensor:
-    """Reads the perceived boxes of a scene's movable objects (geom lists found once)."""
+    """Reads the perceived boxes of a scene's objects and fixtures (geom lists found once)."""
 
     def __init__(self, model, bodies: dict[str, int]):
         self._bodies = bodies

@@ -83,7 +83,9 @@ class LiberoSession:
         self._bodies = {name: self._model.body(obj.root_body).id
                         for name, obj in {**self._env.objects_dict, **self._env.fixtures_dict}.items()}
         self._articulated = self._articulated_joints()
-        self._shapes = ShapeSensor(self._model, {n: self._bodies[n] for n in self._env.objects_dict})
+        # every perceived body has a box, fixtures too: a support or container the planner has never
+        # modelled (a microwave's top) is described by its shape like an unknown object
+        self._shapes = ShapeSensor(self._model, self._bodies)
         self._offset = np.zeros(3)  # world -> the reported frame (sim/frame.py); set by every reset
         self._step = 0
         self._latched = 0

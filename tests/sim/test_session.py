@@ -276,15 +276,17 @@ def test_recording_an_episode_to_mp4_and_states(fresh: LiberoSession, tmp_path):
 
 def test_perception_reports_each_objects_box_in_its_upright_frame(fresh: LiberoSession):
     """The box is the object's collision geometry relative to its origin, turned into its upright frame:
-    the bowl (10.7 cm wide, 5 cm tall, origin at its base) reads the same whatever its yaw; fixtures
-    carry no box."""
+    the bowl (10.7 cm wide, 5 cm tall, origin at its base) reads the same whatever its yaw; fixtures carry
+    theirs too (the cabinet, drawers shut: 25.5 x 22 x 22 cm), so a planner can describe a support it
+    never modelled."""
     p = fresh.observe().perception
     lo, hi = p["akita_black_bowl_1"].box
     assert hi[0] - lo[0] == pytest.approx(0.107, abs=0.004) and hi[1] - lo[1] == pytest.approx(0.107, abs=0.004)
     assert lo[2] == pytest.approx(0.0, abs=0.005) and hi[2] == pytest.approx(0.05, abs=0.005)
     assert sorted((p["cream_cheese_1"].box[1] - p["cream_cheese_1"].box[0])[:2]) == pytest.approx([0.042, 0.082],
                                                                                                   abs=0.004)
-    assert p["wooden_cabinet_1"].box is None and "box" not in p["wooden_cabinet_1"].to_dict()
+    cabinet = p["wooden_cabinet_1"].box
+    assert cabinet[1] - cabinet[0] == pytest.approx([0.255, 0.221, 0.218], abs=0.01)
     assert np.asarray(p["akita_black_bowl_1"].to_dict()["box"]).shape == (2, 3)
 
 

@@ -104,11 +104,21 @@ def test_a_type_from_a_perceived_box_grasps_across_its_thin_side_near_the_top_an
     assert abs(np.dot(turned.rotation.apply([1.0, 0, 0]), [1, 0, 0])) == pytest.approx(1.0, abs=1e-6)
 
 
-def test_a_box_wider_than_the_hand_both_ways_gives_no_grasp():
+def test_a_box_wider_than_the_hand_both_ways_gives_no_grasp_unless_it_is_round():
+    from policies.tamp.grounding import grasp_pose
     from tools.evolution.trigger import type_from_shape
 
-    with pytest.raises(InvalidState, match="wider than the hand"):
-        type_from_shape("frypan", [[-0.12, -0.12, 0.0], [0.12, 0.12, 0.05]], "chefmate_8_frypan_1")
+    with pytest.raises(InvalidState, match="wider than the hand on both sides and not round"):
+        type_from_shape("frypan", [[-0.12, -0.2, 0.0], [0.12, 0.12, 0.05]], "chefmate_8_frypan_1")
+    # lh04's white bowl, 8.1 cm across: held like TAMP's own bowls, by the wall on the robot side
+    spec = type_from_shape("white_bowl", [[-0.041, -0.041, 0.001], [0.04, 0.04, 0.035]], "white_bowl_1")
+    otype = ObjectType.model_validate({k: v for k, v in spec.items() if k != "learned_from"})
+    assert not spec["stackable"] and not otype.grasp.align_to_object and otype.grasp.yaw == pytest.approx(np.pi / 2, abs=1e-4)
+    assert otype.grasp.offset == pytest.approx([-0.0345, -0.0005, 0.023])
+    pos = np.array([0.0, 0.1, 0.97])
+    for yaw in (0.0, 1.0):  # round: the perceived yaw moves nothing
+        pose = grasp_pose(otype, pos, np.array(_quat_yaw(yaw)))
+        assert pose.pos == pytest.approx(pos + [-0.0345, -0.0005, 0.023])
     with pytest.raises(InvalidState, match="degenerate"):
         type_from_shape("ketchup", [[0.0, 0.0, 0.0], [0.0, 0.02, 0.1]], "ketchup_1")
 
@@ -167,3 +177,19 @@ def test_a_container_becomes_a_receptacle_over_its_interior_released_above_its_r
         [("in", "cream_cheese_1", "wooden_tray_1_contain_region")]
     with pytest.raises(OutOfCompetence, match="not in the known object set"):  # then the soup
         goal_for(into, scene)
+
+
+def test_a_grasp_for_a_type_known_as_a_support_keeps_it_a_support():
+    """lh03 adds the ramekin as a support (no grasp); lh06 asks TAMP to carry it: the object type that adds
+    the rim grasp keeps where things rest on it, so stacking onto it still plans afterwards."""
+    from tools.evolution.tools import _keeping_support
+    from tools.evolution.trigger import type_from_shape
+
+    box = [[-0.0445, -0.0445, 0.0], [0.0445, 0.0445, 0.0427]]
+    name, inst = "glazed_rim_porcelain_ramekin", "glazed_rim_porcelain_ramekin_1"
+    support = type_from_shape(name, box, inst, support=True)
+    carried = _keeping_support({"objects": {name: support}}, name, type_from_shape(name, box, inst))
+    assert carried["grasp"] is not None and carried["grasp"]["yaw"] == pytest.approx(np.pi / 2, abs=1e-4)
+    assert carried["stackable"] and carried["support_height"] == support["support_height"]
+    fresh = type_from_shape(name, box, inst)
+    assert _keeping_support({"objects": {}}, name, fresh) == fresh  # nothing known: the spec as derived

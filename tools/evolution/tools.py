@@ -193,6 +193,15 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
                   "from_shape": {"instance": inp.instance, "session_id": inp.session_id, "box": pose.to_dict()["box"]}}
 
 
+def _keeping_support(overlay: dict[str, Any], obj_type: str, spec: dict[str, Any]) -> dict[str, Any]:
+    """A grasp for a type the overlay already holds as a support (a ramekin a bowl was stacked on, now to
+    be carried itself): the new spec keeps it a support, where things rest on it, as before."""
+    old = (overlay.get("objects") or {}).get(obj_type) or {}
+    if not old.get("stackable") or spec.get("stackable"):
+        return spec
+    return {**spec, "stackable": True, "support_height": old["support_height"], "support_radius": old["support_radius"]}
+
+
 @tool("adapt_policy", "evolution", AdaptInput, ChangeResult, long_running=True)
 def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
     """Policy adaptation: SIMPACT-like grasp adjustment, or PDDLLM-like extension of the TAMP domain with a
@@ -209,6 +218,8 @@ def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
         return _result(m.adapt_grasp(inp.object_type, inp.axis, inp.direction, inp.reason, vs,
                                      ctx.report_progress, ctx.cancelled))
     spec, evidence = _spec_for_type(inp, ctx)
+    if inp.role == "object":
+        spec = _keeping_support(m.s.overlay.state, inp.object_type, spec)
     return _result(m.extend_domain(inp.object_type, spec, inp.reason, vs, evidence, ctx.report_progress,
                                    ctx.cancelled, section="fixtures" if inp.role == "receptacle" else "objects"))
 

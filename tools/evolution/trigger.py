@@ -143,6 +143,24 @@ def _size(ext: np.ndarray) -> str:
     return f"{ext[0]:.3f} x {ext[1]:.3f} x {ext[2]:.3f} m"
 
 
+ROUND = 0.015  # a box whose two horizontal sides differ by less than this is taken for a round object
+RIM_INSET = 0.0065  # a rim grasp straddles the wall this far in from the round object's edge (bowls: 6.5 mm)
+RIM_BELOW_TOP = 0.012  # and closes this far below its top
+# rim points to try, in order (world frame about the object's origin): the robot side, the sides, diagonals, far side
+RIM_TURNS = (0.0, round(np.pi / 2, 4), round(-np.pi / 2, 4), round(np.pi / 4, 4), round(-np.pi / 4, 4), round(np.pi, 4))
+
+
+def _rim_grasp(lo: np.ndarray, hi: np.ndarray, ext: np.ndarray) -> dict[str, Any]:
+    """Where a round object wider than the hand is held: its wall on the robot side (-x), fingers
+    separating along x across it, just below the top — how TAMP's own bowls are held (objects.yaml). In
+    the world frame about the origin: the object is round, its perceived yaw says nothing."""
+    centre = 0.5 * (lo + hi)
+    return {"offset": [round(float(centre[0] - (0.5 * ext[0] - RIM_INSET)), 4), round(float(centre[1]), 4),
+                       round(float(hi[2] - min(RIM_BELOW_TOP, 0.5 * ext[2])), 4)],
+            "yaw": round(np.pi / 2, 4), "align_to_object": False, "turns": list(RIM_TURNS),
+            "approach_height": 0.08, "lift_height": 0.12}
+
+
 def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = False) -> dict[str, Any]:
     """A TAMP object type from one perceived instance's box (sim/perception.py: lowest and highest
     corner relative to the body origin, in the object's upright frame) — the geometric prior a
@@ -151,8 +169,10 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
     Top-down grasp at the box's xy centre, fingers closing across its thinner horizontal side (which
     must fit the hand), 2.5 cm below the top (4 cm on tall things, half the height of flat ones: policies/top_grasp.py);
     the offset and yaw are in the object's frame (``align_to_object``), so the grasp turns with the
-    object. Rest height, height and footprint follow from the box. Whether the prior works is for the
-    paired validation to say; grasp adaptation can then move its height.
+    object. A round object wider than the hand both ways (a bowl, a ramekin) is held by its rim instead
+    (:func:`_rim_grasp`); a wide object that is not round gets no grasp. Rest height, height and
+    footprint follow from the box. Whether the prior works is for the paired validation to say; grasp
+    adaptation can then move its height.
 
     ``support``: the type is wanted as something to place other objects on (a refused *target*): it
     is stackable, carries at its top within half its narrower side, and when it is wider than the
@@ -163,18 +183,24 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
 
     lo, hi, ext = _box(box, instance)
     too_wide = min(ext[0], ext[1]) > HAND_SPAN
-    if too_wide and not support:
+    round_ = abs(float(ext[0] - ext[1])) < ROUND
+    if too_wide and not support and not round_:
         raise InvalidState(f"{instance} is {ext[0]:.3f} x {ext[1]:.3f} m across: wider than the hand on both "
-                           "sides, no top-down grasp follows from its shape")
+                           "sides and not round, no grasp follows from its shape")
     yaw = 0.0 if ext[1] <= ext[0] else np.pi / 2  # yaw 0: fingers close along the object's y
     top = float(hi[2])
     depth = top_grasp_depth(float(ext[2]))
     centre = 0.5 * (lo + hi)
-    grasp = None if too_wide else {
-        "offset": [round(float(centre[0]), 4), round(float(centre[1]), 4), round(top - depth, 4)],
-        "yaw": round(yaw, 4), "align_to_object": True, "turns": [0.0, round(np.pi, 4)],
-        "approach_height": 0.08, "lift_height": 0.12}
-    what = "a support only (wider than the hand)" if too_wide else "grasp in the object's frame"
+    if not too_wide:
+        grasp: dict[str, Any] | None = {
+            "offset": [round(float(centre[0]), 4), round(float(centre[1]), 4), round(top - depth, 4)],
+            "yaw": round(yaw, 4), "align_to_object": True, "turns": [0.0, round(np.pi, 4)],
+            "approach_height": 0.08, "lift_height": 0.12}
+        what = "grasp in the object's frame"
+    elif support:
+        grasp, what = None, "a support only (wider than the hand)"
+    else:
+        grasp, what = _rim_grasp(lo, hi, ext), "round and wider than the hand: held by its rim"
     return {"description": f"{obj_type}: {what}, from the perceived shape of {instance} ({_size(ext)})",
             "stackable": support, "support_height": round(top, 4),
             "support_radius": round(0.5 * float(min(ext[0], ext[1])), 4),
