@@ -77,6 +77,20 @@ def test_rollouts_without_the_objects_yaw_give_a_world_frame_grasp(store):
     np.testing.assert_allclose(spec["grasp"]["offset"], [0.0, -0.039, 0.033], atol=1e-3)
 
 
+def test_a_round_objects_grasp_stays_in_the_world_frame_when_its_yaw_orients_nothing(store):
+    """A ramekin: the clone held its rim on the robot side (-x) whatever yaw perception gave the ramekin,
+    so in the ramekin's frame the offsets scatter round a circle and in the world they agree."""
+    world = np.array([-0.039, 0.0, 0.033])
+    for yaw in (0.0, 1.2, -2.0, 2.6):
+        c, s = np.cos(-yaw), np.sin(-yaw)
+        local = np.array([c * world[0] - s * world[1], s * world[0] + c * world[1], world[2]])
+        store.add_trajectory(_rollout(yaw, local, np.pi / 2 - yaw, obj="glazed_rim_porcelain_ramekin_1"))
+    spec = learn_grasp_from_memory(store, "glazed_rim_porcelain_ramekin")
+    assert not spec["grasp"]["align_to_object"] and "agree better" in spec["description"]
+    assert spec["grasp"]["turns"][0] == 0.0 and len(spec["grasp"]["turns"]) > 1  # round: other sides are grasps too
+    np.testing.assert_allclose(spec["grasp"]["offset"], world, atol=1e-3)
+
+
 def test_nothing_to_learn_from_is_a_clear_invalid_state(store):
     store.add_trajectory(_rollout(0.0, np.zeros(3), 0.0, obj="ketchup_1"))
     with pytest.raises(InvalidState, match="nothing to learn the grasp from"):

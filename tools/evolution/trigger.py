@@ -68,10 +68,23 @@ def failure_report(memory: Any, policy: str, skill: str, obj_category: str | Non
     return FailureReport(len(streak) >= threshold, len(streak), threshold, history, suggestions)
 
 
+ROUND = 0.015  # a box whose two horizontal sides differ by less than this is taken for a round object
+RIM_INSET = 0.0065  # a rim grasp straddles the wall this far in from the round object's edge (bowls: 6.5 mm)
+RIM_BELOW_TOP = 0.012  # and closes this far below its top
+# rim points to try, in order (world frame about the object's origin): the robot side, the sides, diagonals, far side
+RIM_TURNS = (0.0, round(np.pi / 2, 4), round(-np.pi / 2, 4), round(np.pi / 4, 4), round(-np.pi / 4, 4), round(np.pi, 4))
+
+
 def _half_turn_mean(angles: list[float]) -> float:
     """Mean of grasp yaws, which repeat every pi (a parallel gripper is symmetric): doubled-angle mean."""
     a = 2.0 * np.asarray(angles, float)
     return float(np.arctan2(np.sin(a).mean(), np.cos(a).mean()) / 2.0)
+
+
+def _spread(samples: list[tuple[np.ndarray, float]]) -> float:
+    """How far the grasp offsets scatter in the horizontal plane: median distance to their median (m)."""
+    d = np.stack([o for o, _ in samples])[:, :2]
+    return float(np.median(np.linalg.norm(d - np.median(d, axis=0), axis=1)))
 
 
 def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "tamp") -> dict[str, Any]:
@@ -82,8 +95,9 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
     ``extra['obj_quat']`` in rollouts recorded since it was added) and whose actions show the gripper
     closing. At the closing step, the grip site's offset from the object and its finger heading are
     the grasp. With the object's yaw recorded, both are expressed in the object's frame
-    (``align_to_object``: a box rotated in another scene is grasped the same way); without it, in the
-    world frame, which holds only for objects placed the way they were in the rollouts. The grasp
+    (``align_to_object``: a box rotated in another scene is grasped the same way), unless the offsets
+    agree better in the world frame (a round object, held on the robot's side whatever its yaw);
+    without the yaw, in the world frame, which holds only for objects placed the way they were. The grasp
     yaw follows TAMP's convention (0 = fingers along world y, i.e. finger-axis heading - pi/2).
     """
     from core.errors import InvalidState
@@ -114,16 +128,24 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
     if not world:
         raise InvalidState(f"no successful rollout of another policy on {obj_type} with recorded object "
                            "positions: nothing to learn the grasp from yet")
-    aligned = len(framed) == len(world)  # one frame for all: mixing frames would average apples and pears
+    # One frame for all (mixing frames would average apples and pears): the object's, unless the grasps
+    # agree better in the world frame — a round object's perceived yaw is arbitrary, and the hand held the
+    # same side of it (the robot's) whatever that yaw was.
+    aligned = len(framed) == len(world) and _spread(framed) <= _spread(world)
     samples = framed if aligned else world
     off = np.median(np.stack([d for d, _ in samples]), axis=0)
     yaw = _half_turn_mean([y for _, y in samples])
-    frame = "the object's frame" if aligned else "the world frame (no object yaw recorded)"
+    symmetric = not aligned and len(framed) == len(world)
+    frame = ("the object's frame" if aligned else "the world frame (no object yaw recorded)" if not symmetric
+             else "the world frame (the grasps agree better there: the object's yaw does not orient them)")
+    grasp: dict[str, Any] = {"offset": [round(float(v), 4) for v in off], "yaw": round(yaw, 4),
+                             "align_to_object": aligned, "approach_height": 0.08, "lift_height": 0.12}
+    if symmetric:  # round as far as the hand is concerned: the same grasp turned about the object is one too
+        grasp["turns"] = list(RIM_TURNS)
     return {"description": f"{obj_type}: grasp learned from {len(samples)} successful rollouts of other "
                            f"policies, in {frame}",
             "stackable": False, "support_height": 0.01, "support_radius": 0.03,
-            "grasp": {"offset": [round(float(v), 4) for v in off], "yaw": round(yaw, 4), "align_to_object": aligned,
-                      "approach_height": 0.08, "lift_height": 0.12},
+            "grasp": grasp,
             "place": {"rest_height": max(0.0, round(float(-off[2]) if off[2] < 0 else 0.01, 4))},
             "learned_from": len(samples)}
 
@@ -141,13 +163,6 @@ def _box(box: Any, instance: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def _size(ext: np.ndarray) -> str:
     return f"{ext[0]:.3f} x {ext[1]:.3f} x {ext[2]:.3f} m"
-
-
-ROUND = 0.015  # a box whose two horizontal sides differ by less than this is taken for a round object
-RIM_INSET = 0.0065  # a rim grasp straddles the wall this far in from the round object's edge (bowls: 6.5 mm)
-RIM_BELOW_TOP = 0.012  # and closes this far below its top
-# rim points to try, in order (world frame about the object's origin): the robot side, the sides, diagonals, far side
-RIM_TURNS = (0.0, round(np.pi / 2, 4), round(-np.pi / 2, 4), round(np.pi / 4, 4), round(-np.pi / 4, 4), round(np.pi, 4))
 
 
 def _rim_grasp(lo: np.ndarray, hi: np.ndarray, ext: np.ndarray) -> dict[str, Any]:
