@@ -4,8 +4,11 @@ The scene is what the scene-description tool returns (perception only): objects 
 positions and relations, and the named regions and parts of fixtures with their state. The agent
 never sees the task's BDDL goal.
 
-Spatial words follow LIBERO's convention (the agentview image, and the roboharness_lh task files):
-"left" is −y, "right" +y; "front" is near the robot (−x), "behind" far from it (+x).
+Spatial words follow LIBERO's convention, the view of its agentview camera, which faces the robot
+from across the table (and the roboharness_lh task files): "left" is −y, "right" +y, "front" is toward
+the camera (+x: LIBERO's stove_front_region lies +x of the stove), "back" or "behind" toward the robot
+(−x); "near" and "far" are said of the robot (near: −x). A placement beside something ("to the right of
+the plate") goes to a free zone of the table's map on that side of it.
 """
 
 from __future__ import annotations
@@ -53,6 +56,12 @@ class Scene:
 
 
 STACKABLE = ("akita_black_bowl", "white_bowl", "plate")
+# a placement beside a reference: the direction (world xy) the zone must lie in from it; None: any side
+SIDES: dict[str, tuple[float, float] | None] = {
+    "right_of": (0.0, 1.0), "left_of": (0.0, -1.0), "front_of": (1.0, 0.0), "behind": (-1.0, 0.0), "next_to": None}
+BESIDE_MIN_COS = 0.7  # how squarely on that side a zone must be (within ~45 degrees)
+BESIDE_MAX_DIST = 0.45  # and how far from the reference it may be (m)
+FREE_RADIUS = 0.05  # a zone with another object this close to its centre is taken
 
 
 class GroundingError(ValueError):
@@ -128,9 +137,9 @@ class Grounder:
             chosen = [min(cands, key=lambda o: ys[o.name]).name]
         elif mods & {"right", "rightmost"}:
             chosen = [max(cands, key=lambda o: ys[o.name]).name]
-        elif mods & {"front", "near"}:
+        elif mods & {"back", "rear", "near"}:
             chosen = [min(cands, key=lambda o: o.position[0]).name]
-        elif mods & {"back", "rear", "far"}:
+        elif mods & {"front", "far"}:
             chosen = [max(cands, key=lambda o: o.position[0]).name]
         elif np_.plural or np_.count:
             chosen = sorted(o.name for o in cands)
@@ -193,7 +202,9 @@ class Grounder:
         return hits[0].name
 
     def destination(self, relation: str, np_: NounPhrase, moving: str) -> tuple[str, str]:
-        """(skill, target) for putting something on/in the phrase's object."""
+        """(skill, target) for putting something on/in the phrase's object, or beside it."""
+        if relation in SIDES:
+            return "pick_place_on", self.beside(relation, np_, moving)
         if np_.part is not None:
             return "pick_place_in", self.part(np_)
         if np_.name is not None and np_.name in self.scene.regions:
@@ -215,6 +226,35 @@ class Grounder:
         if surface and category_of(owner) in lx.SURFACE_REGION_FIXTURES:
             return "pick_place_on", surface[0].name
         return "pick_place_on", owner
+
+    def beside(self, relation: str, np_: NounPhrase, moving: str) -> str:
+        """The table zone of the scene map where "``relation`` the phrase's object" is: free (no other object
+        on it), on that side of the reference (within ~45 degrees) and, among those, the nearest to it."""
+        refs = [o for o in self.objects(np_) if o != moving]
+        self.mentioned = [m for m in self.mentioned if m not in refs]
+        if not refs:
+            raise GroundingError(f"no {np_.text!r} to place beside")
+        ref = self.scene.objects[refs[0]].position[:2] if refs[0] in self.scene.objects else None
+        if ref is None:
+            raise GroundingError(f"{refs[0]!r} has no perceived position")
+        others = [o.position[:2] for o in self.scene.objects.values() if o.name != moving]
+        side = SIDES[relation]
+        best: tuple[float, str] | None = None
+        for r in self.scene.regions.values():
+            if r.kind != "table" or r.position is None:
+                continue
+            d = np.asarray(r.position[:2], float) - ref
+            dist = float(np.linalg.norm(d))
+            if dist < FREE_RADIUS or dist > BESIDE_MAX_DIST:
+                continue  # the reference's own zone, or too far to be beside it
+            if any(np.linalg.norm(np.asarray(r.position[:2]) - p) < FREE_RADIUS for p in others):
+                continue
+            cos = 1.0 if side is None else float(np.dot(d, side)) / dist
+            if cos >= BESIDE_MIN_COS and (best is None or dist * (2.0 - cos) < best[0]):
+                best = (dist * (2.0 - cos), r.name)
+        if best is None:
+            raise GroundingError(f"no free zone of the table's map {relation.replace('_', ' ')} {np_.text!r}")
+        return best[1]
 
     def articulated(self, action: str, np_: NounPhrase) -> str:
         if np_.part is not None and np_.part != "door":

@@ -81,7 +81,7 @@ MODIFIERS = ("left", "right", "middle", "center", "centre", "side", "remaining",
 QUANTIFIERS = {"both": 2, "all": -1, "two": 2, "three": 3, "all the": -1, "each": -1}
 
 PLACE_VERBS = ("place", "put", "set", "move", "stack", "drop", "transfer", "bring", "relocate", "lay", "position",
-               "return", "load", "insert", "deposit", "store", "carry")
+               "return", "load", "insert", "deposit", "store", "carry", "push", "slide", "shift")
 FETCH_VERBS = ("retrieve", "take", "grab", "get", "fetch", "pick up", "pick", "lift up", "lift", "remove", "collect",
                "gather")
 OPEN_VERBS = ("open up", "pull open", "slide open", "swing open", "open")
@@ -98,6 +98,17 @@ GERUNDS = {"placing": "place", "putting": "put", "opening": "open", "closing": "
 
 IN_PREPS = ("inside of", "inside", "into", "in")
 ON_PREPS = ("on top of", "onto", "on", "atop", "over", "to")
+# Placements beside a reference ("put the pudding to the right of the plate"): phrase -> relation. Sides are
+# LIBERO's, as seen in its agentview image (agent/grounding.py: SIDES).
+SPATIAL_PREPS: dict[str, str] = {
+    "to the right of": "right_of", "on the right of": "right_of", "right of": "right_of",
+    "to the right side of": "right_of", "on the right side of": "right_of",
+    "to the left of": "left_of", "on the left of": "left_of", "left of": "left_of",
+    "to the left side of": "left_of", "on the left side of": "left_of",
+    "in front of": "front_of", "to the front of": "front_of", "at the front of": "front_of",
+    "behind": "behind", "in back of": "behind", "to the back of": "behind", "at the back of": "behind",
+    "next to": "next_to", "beside": "next_to", "alongside": "next_to",
+}
 
 # Fixtures whose named top region is where things are put "on" them. Others are addressed by the
 # object itself: LIBERO's microwave top_side site floats 1.2 cm above its real top, so an

@@ -39,7 +39,7 @@ class NounPhrase:
 class Step:
     action: str  # place | open | close | turn_on | turn_off | swap | fetch
     obj: NounPhrase
-    relation: str | None = None  # "on" / "in" for place
+    relation: str | None = None  # "on" / "in" for place, or beside the destination: right_of, left_of, front_of, behind, next_to
     dest: NounPhrase | None = None
     obj2: NounPhrase | None = None  # swap partner
     clause: str = ""
@@ -253,17 +253,20 @@ def _split_objects(text: str) -> list[str]:
     return out
 
 
+_DEST_PREPS = sorted((*lx.IN_PREPS, *lx.ON_PREPS, *lx.SPATIAL_PREPS), key=len, reverse=True)  # longest first
+_DEST_PATTERN = re.compile(r"\b(" + "|".join(re.escape(p) for p in _DEST_PREPS) + r")\b")
+
+
 def _split_destination(rest: str) -> tuple[str, str | None, str | None]:
-    """'X on the stove onto the plate' → ('X on the stove', 'on', 'the plate'): the last preposition."""
-    preps = sorted(lx.IN_PREPS + lx.ON_PREPS, key=len, reverse=True)
-    pattern = r"\b(" + "|".join(re.escape(p) for p in preps) + r")\b"
-    matches = list(re.finditer(pattern, rest))
-    for m in reversed(matches):
+    """'X on the stove onto the plate' → ('X on the stove', 'on', 'the plate'): the last preposition.
+    A placement beside something ('to the right of the plate') is one preposition, its relation 'right_of'."""
+    for m in reversed(list(_DEST_PATTERN.finditer(rest))):
         obj_text, dest_text = rest[: m.start()].strip(), rest[m.end():].strip()
         if not obj_text or not dest_text:
             continue
         if dest_text in ("it", "them") or _find_head(dest_text.split()):
-            relation = "in" if m.group(1) in lx.IN_PREPS else "on"
+            prep = m.group(1)
+            relation = lx.SPATIAL_PREPS.get(prep) or ("in" if prep in lx.IN_PREPS else "on")
             return obj_text, relation, dest_text
     return rest, None, None
 

@@ -132,3 +132,40 @@ def test_libero_10_phrasings_both_a_and_b_and_the_cabinet_made_of_something_else
         ("open", "white_cabinet_1_bottom_region", None),
         ("pick_place_in", "akita_black_bowl_1", "white_cabinet_1_bottom_region"),
         ("close", "white_cabinet_1_bottom_region", None)]
+
+
+# libero_10's LIVING_ROOM_SCENE6 and libero_goal's stove, as their scenes report them (positions measured)
+LIVING6 = scene([("chocolate_pudding_1", [-0.221, 0.079, 0.94], {}), ("plate_1", [0.023, -0.006, 0.93], {}),
+                 ("porcelain_mug_1", [-0.233, -0.136, 0.93], {}), ("red_coffee_mug_1", [-0.349, 0.003, 0.93], {})],
+                [(f"living_room_table_{n}_region", "", {"position": p}) for n, p in (
+                    ("chocolate_pudding_init", [-0.2, 0.1, 0.9]), ("plate_init", [0.0, 0.0, 0.9]),
+                    ("plate_left", [0.0, -0.1, 0.9]), ("plate_right", [0.0, 0.1, 0.9]),
+                    ("porcelain_mug_init", [-0.25, -0.15, 0.9]), ("red_coffee_mug_init", [-0.35, 0.0, 0.9]))])
+
+
+@pytest.mark.parametrize("instruction,target", [
+    ("put the white mug on the plate and put the chocolate pudding to the right of the plate",
+     "living_room_table_plate_right_region"),
+    ("place the pudding on the left side of the plate", "living_room_table_plate_left_region"),
+    ("set the chocolate pudding left of the dish", "living_room_table_plate_left_region"),
+])
+def test_a_placement_beside_something_goes_to_the_free_table_zone_on_that_side(instruction, target):
+    got = plan(instruction, LIVING6)
+    assert got[-1] == ("pick_place_on", "chocolate_pudding_1", target)
+    if "mug" in instruction:
+        assert got[0] == ("pick_place_on", "porcelain_mug_1", "plate_1")  # "on the plate" stays on it
+
+
+def test_front_is_toward_the_camera_and_a_taken_zone_is_skipped():
+    """libero_goal's "push the plate to the front of the stove": LIBERO's stove_front_region lies +x of the
+    stove; the cream cheese's zone is on that side too, but the cream cheese stands on it."""
+    sc = scene([("plate_1", [0.063, -0.008, 0.9], {}), ("flat_stove_1", [-0.404, 0.202, 0.9], {}),
+                ("cream_cheese_1", [-0.063, 0.119, 0.91], {}), ("akita_black_bowl_1", [-0.091, -0.002, 0.9], {})],
+               [(f"main_table_{n}_region", "", {"position": p}) for n, p in (
+                   ("stove_front", [-0.05, 0.21, 0.9]), ("cream_cheese", [-0.05, 0.13, 0.9]),
+                   ("plate", [0.05, -0.02, 0.9]), ("akita_black_bowl", [-0.09, 0.0, 0.9]))]
+               + [("flat_stove_1_cook_region", "flat_stove_1", {"position": [-0.254, 0.202, 0.9]})])
+    assert plan("push the plate to the front of the stove", sc) == [
+        ("pick_place_on", "plate_1", "main_table_stove_front_region")]
+    with pytest.raises(GroundingError, match="no free zone of the table's map behind 'the stove'"):
+        plan("put the plate behind the stove", sc)

@@ -147,3 +147,15 @@ def test_language_perturbation_paraphrases_parse_to_the_same_steps_as_the_origin
 ])
 def test_frames_possessives_anaphora_and_multiword_objects(text, expected):
     assert _signature(text) == expected
+
+
+@pytest.mark.parametrize("text,relation,obj,dest", [
+    ("put the chocolate pudding to the right of the plate", "right_of", "chocolate_pudding", "plate"),
+    ("push the plate to the front of the stove", "front_of", "plate", "flat_stove"),
+    ("place the bowl in front of the microwave", "front_of", "bowl", "microwave"),
+    ("set the ketchup next to the bowl on the plate", "on", "ketchup", "plate"),  # the last preposition wins
+    ("move the mug behind the basket", "behind", "porcelain_mug", "basket"),
+])
+def test_placements_beside_a_reference_are_one_relation(text, relation, obj, dest):
+    (step,) = parse(text)
+    assert (step.action, step.relation, step.obj.category, step.dest.category) == ("place", relation, obj, dest)

@@ -4,8 +4,9 @@ Inputs are what a perception system gives: estimated object poses (``Observation
 articulation estimates (``Observation.articulation``: drawer slides, hinges, knobs) and, where the
 simulator names them, region names. Nothing here reads ground truth or the task's goal.
 
-Spatial words follow LIBERO's convention (its agentview image and the roboharness_lh task files):
-"left" is −y, "right" +y, "front" is near the robot (−x), "behind" far from it (+x). Within a
+Spatial words follow LIBERO's convention, the view of its agentview camera, which faces the robot from
+across the table (and the roboharness_lh task files): "left" is −y, "right" +y, "front" is toward the
+camera (+x: LIBERO's stove_front_region lies +x of the stove), "behind" toward the robot (−x). Within a
 category (all bowls, all plates) each object gets a lateral and a depth label; "middle" is the
 object between the extremes along the axis of largest spread, "side" objects are at its ends.
 This is what "the middle bowl", "the side bowl", "the remaining bowls" and "the already-open
@@ -170,7 +171,7 @@ def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[s
         pos = np.array([m.position for m in members])
         for m, lat in zip(members, _label(pos[:, 1], middle_tolerance, ("left", "middle", "right")), strict=True):
             m.lateral = lat
-        for m, dep in zip(members, _label(pos[:, 0], middle_tolerance, ("front", "middle", "behind")), strict=True):
+        for m, dep in zip(members, _label(pos[:, 0], middle_tolerance, ("behind", "middle", "front")), strict=True):
             m.depth = dep
     relations: list[tuple[str, str, str]] = []
     for a in objects.values():
@@ -197,7 +198,7 @@ def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[s
                     continue
                 if b.position[1] - a.position[1] > middle_tolerance:
                     relations.append((a.name, "left_of", b.name))
-                if b.position[0] - a.position[0] > middle_tolerance:
+                if a.position[0] - b.position[0] > middle_tolerance:
                     relations.append((a.name, "in_front_of", b.name))
     if region_positions:
         _region_relations(objects, fixtures, region_positions, relations)

@@ -341,8 +341,8 @@ def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResul
     return DescribeSceneResult(
         objects=[o.to_dict() for o in desc.objects.values()], regions=desc.regions, articulated=articulated,
         parts=[a.to_dict() for a in desc.articulated], relations=[list(r) for r in desc.relations],
-        conventions="LIBERO's convention (agentview image): left = −y, right = +y, front = near the robot (−x), "
-                    "behind = far (+x)")
+        conventions="LIBERO's convention (its agentview camera faces the robot across the table): left = −y, "
+                    "right = +y, front = toward the camera (+x), behind = toward the robot (−x)")
 
 
 class ResolveInput(BaseModel):

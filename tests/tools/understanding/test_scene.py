@@ -74,8 +74,8 @@ def test_referring_expressions_resolve(expression, exclude, expected, ambiguous)
 def test_depth_middle_when_objects_are_in_a_column() -> None:
     scene = describe_scene(dict([_p("bowl_1", -0.1, 0.0), _p("bowl_2", 0.0, 0.0), _p("bowl_3", 0.1, 0.01)]))
     assert resolve(scene, "the middle bowl").names == ["bowl_2"]
-    assert resolve(scene, "the front bowl").names == ["bowl_1"]  # nearest the robot
-    assert resolve(scene, "the back bowl").names == ["bowl_3"]
+    assert resolve(scene, "the front bowl").names == ["bowl_3"]  # toward the agentview camera (+x)
+    assert resolve(scene, "the back bowl").names == ["bowl_1"]  # nearest the robot
 
 
 def test_unknown_expression_and_empty_perception_are_errors() -> None:
