@@ -4,7 +4,7 @@
     language.py      instruction -> MiniLM embedding (the policy is language-conditioned)
     instructions.py  templated wordings of each skill for the demos
     dataset.py       DART-style demo collection in real LIBERO sessions -> Demos arrays
-    model.py         BCNet (MLP, action chunks), FamilyBCNet (one BCNet per skill family), weight files
+    model.py         BCNet (MLP, action chunks) and the weight-file format
     training.py      seeded training; trainers of `roboharness train bc_articulated|bc_pickplace`
     recipes.py       what each policy is trained on
     policy.py        ArticulatedBCPolicy, PickPlaceBCPolicy (the policy port)

@@ -96,16 +96,6 @@ class Demos:
                    instructions=[str(s) for s in z["instructions"]], skills=[str(s) for s in z["skills"]],
                    spec_keys=[str(s) for s in z["spec_keys"]], info=ast.literal_eval(str(z["info"])))
 
-    def of_skills(self, skills: Sequence[str]) -> Demos:
-        """The episodes whose skill is one of ``skills`` (episode indices renumbered from 0)."""
-        keep = [e for e, sk in enumerate(self.skills) if sk in skills]
-        new_index = np.full(max(self.n_episodes, 1), -1, dtype=self.episode.dtype)
-        new_index[keep] = np.arange(len(keep), dtype=self.episode.dtype)
-        rows = np.isin(self.episode, keep)
-        return Demos(states=self.states[rows], actions=self.actions[rows], episode=new_index[self.episode[rows]],
-                     instructions=[self.instructions[e] for e in keep], skills=[self.skills[e] for e in keep],
-                     spec_keys=[self.spec_keys[e] for e in keep], info=self.info)
-
     @classmethod
     def concat(cls, parts: Sequence[Demos]) -> Demos:
         offsets = np.cumsum([0] + [p.n_episodes for p in parts])

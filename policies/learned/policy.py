@@ -4,9 +4,7 @@
 articulation) and the subtask's instruction; it never sees ground truth. It attempts whatever it is
 asked: a skill it has no data for fails because the network does the wrong thing, not because of a
 check. ``check`` refuses only what its input adapter cannot build (the object it must look at is not
-perceived). Its horizon is 1.5x its longest demonstration — a property of its data. A weight file with
-skill families (model.FamilyBCNet) runs, for each subtask, the net of its skill's family (chosen at
-reset; a skill in no family gets the family nearest in wording).
+perceived). Its horizon is 1.5x its longest demonstration — a property of its data.
 """
 
 from __future__ import annotations
@@ -48,8 +46,6 @@ class LearnedBCPolicy:
         self._decay = ensemble_decay
         self._g: Grounding | None = None
         self._lang: Any = None
-        self._active: Any = None  # the net this subtask runs (the family's, or the one net)
-        self.family: str | None = None
         self._t = 0
         self._pending: list[tuple[int, np.ndarray]] = []  # (step predicted at, chunk) for ensembling
 
@@ -64,8 +60,6 @@ class LearnedBCPolicy:
 
         self._g = ground(subtask, obs, needs_joint=subtask.skill in ARTICULATED_SKILLS)
         self._lang = torch.from_numpy(embed(instruction_of(subtask))).unsqueeze(0)
-        self.family = self.net.family_of(subtask.skill, self._lang[0])
-        self._active = self.net.for_skill(subtask.skill, self._lang[0])
         self._t = 0
         self._pending = []
 
@@ -81,7 +75,7 @@ class LearnedBCPolicy:
             return None
         x = torch.from_numpy(state_features(obs, self._g)).unsqueeze(0)
         with torch.no_grad():
-            chunk = self._active(x, self._lang)[0].numpy().astype(np.float64)
+            chunk = self.net(x, self._lang)[0].numpy().astype(np.float64)
         self._pending.append((self._t, chunk))
         self._pending = [(t0, c) for t0, c in self._pending if self._t - t0 < self.chunk]
         # ACT-style temporal ensemble: older predictions of this step weigh exp(-decay * age) more.
@@ -100,10 +94,8 @@ class LearnedBCPolicy:
     def describe(self) -> dict[str, Any]:
         """What it was trained on (for cards and reports)."""
         keys = ("skills", "training_specs", "episodes", "samples", "seed", "loss_last")
-        families = getattr(self.net, "families", None)
         return {"name": self.name, "weights": str(self.weights_path), "chunk": self.chunk,
-                "horizon": self.horizon, **{k: self.meta.get(k) for k in keys},
-                **({"families": {k: list(v) for k, v in families.items()}} if families else {})}
+                "horizon": self.horizon, **{k: self.meta.get(k) for k in keys}}
 
 
 class ArticulatedBCPolicy(LearnedBCPolicy):

@@ -38,8 +38,6 @@ class Recipe:
     train: TrainConfig
     tiny_train: TrainConfig
     noise_levels: tuple[float, ...] = (0.0, 0.1, 0.2)
-    # (name, skills) per family: one net each, trained on its skills' demos only; () = one shared net.
-    families: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
 
 def _drawer(skill: str, level: str, n: int) -> DemoSpec:

@@ -1,8 +1,5 @@
 """Behaviour-cloning training, and the two trainers behind `roboharness train bc_articulated|bc_pickplace`.
 
-A recipe with skill families (recipes.Recipe.families) trains one net per family on only that
-family's demos (train_families), each exactly as a single net would be trained on them.
-
 Training is seeded end to end (torch, numpy, batch order; single-threaded torch so that float sums
 happen in one order), so the same demos and seed give the same weights bit for bit.
 
@@ -107,60 +104,13 @@ def train(demos: Demos, cfg: TrainConfig, seed: int, log: Callable[[str], None] 
     return net, curve
 
 
-Families = tuple[tuple[str, tuple[str, ...]], ...]
-
-
-def train_families(demos: Demos, cfg: TrainConfig, families: Families, seed: int,
-                   log: Callable[[str], None] = print) -> tuple[Any, dict[str, list[float]]]:
-    """One BCNet per skill family, each fitted by :func:`train` (same config, same seed) to only the
-    demos of its family's skills; returns the FamilyBCNet and each family's loss curve.
-
-    A family with no demos here (e.g. in a tiny run) is left out; a demo skill in no family is an
-    error (its demos would silently go unused)."""
-    import torch
-
-    from core.errors import InvalidInput
-    from policies.learned.model import FamilyBCNet
-
-    listed = {sk for _, skills in families for sk in skills}
-    if missing := sorted(set(demos.skills) - listed):
-        raise InvalidInput(f"demo skills {missing} are in no family of {[n for n, _ in families]}",
-                           field="families")
-    nets: dict[str, Any] = {}
-    curves: dict[str, list[float]] = {}
-    centroids = []
-    for name, skills in families:
-        part = demos.of_skills(skills)
-        if part.n_episodes == 0:
-            log(f"[train] family {name}: no demos, left out")
-            continue
-        log(f"[train] family {name} ({', '.join(skills)}): {part.n_episodes} episodes, {len(part.states)} samples")
-        nets[name], curves[name] = train(part, cfg, seed, log)
-        centroids.append(torch.from_numpy(embed_many(part.instructions)).mean(0))
-    if not nets:
-        raise InvalidInput("no demonstrations to train on", field="demos")
-    first = next(iter(nets.values()))
-    fam = FamilyBCNet(first.cfg, {name: dict(families)[name] for name in nets})
-    for name, net in nets.items():
-        fam.nets[name] = net
-    fam.lang_centroids.copy_(torch.stack(centroids))
-    fam.eval()
-    return fam, curves
-
-
 def evaluate_loss(net: Any, demos: Demos) -> float:
     """Mean loss of a net on a demo set (the same weighting as training)."""
     import torch
 
-    from policies.learned.model import FamilyBCNet
-
     with torch.no_grad():
-        ep = torch.from_numpy(demos.episode.astype(np.int64))
-        lang = torch.from_numpy(embed_many(demos.instructions))[ep]
-        if isinstance(net, FamilyBCNet):
-            pred = net(torch.from_numpy(demos.states), lang, [demos.skills[e] for e in demos.episode])
-        else:
-            pred = net(torch.from_numpy(demos.states), lang)
+        lang = torch.from_numpy(embed_many(demos.instructions))[torch.from_numpy(demos.episode.astype(np.int64))]
+        pred = net(torch.from_numpy(demos.states), lang)
         labels = torch.from_numpy(chunk_labels(demos, net.cfg.chunk))
         return float(((pred - labels) ** 2).mean())
 
@@ -211,18 +161,7 @@ def run_trainer(name: str, tiny: bool, seed: int, out: str | None, *, reuse_demo
     t0 = time.monotonic()
     demos = gather_demos(specs, seed, tuple(recipe.noise_levels), reuse_demos)
     t_demo = time.monotonic() - t0
-    family_meta: dict[str, Any] = {}
-    if recipe.families:
-        net, curves = train_families(demos, cfg, recipe.families, seed)
-        n_of = {name: len(demos.of_skills(net.families[name]).states) for name in curves}
-        total = sum(n_of.values())
-        # The file's loss curve: the sample-weighted mean of the families' (same steps each).
-        curve = [sum(n_of[k] * curves[k][i] for k in curves) / total for i in range(len(next(iter(curves.values()))))]
-        family_meta = {"families": {k: {"skills": list(net.families[k]), "samples": n_of[k],
-                                        "episodes": demos.of_skills(net.families[k]).n_episodes,
-                                        "loss_first": c[0], "loss_last": c[-1]} for k, c in curves.items()}}
-    else:
-        net, curve = train(demos, cfg, seed)
+    net, curve = train(demos, cfg, seed)
     # A tiny run never overwrites the shipped weights unless told to.
     default = data_home() / "weights" / f"{name}-tiny.pt" if tiny else WEIGHTS_DIR / f"{name}.pt"
     target = Path(out) if out else default
@@ -243,7 +182,6 @@ def run_trainer(name: str, tiny: bool, seed: int, out: str | None, *, reuse_demo
         "demo_stats": demos.info.get("stats", {}),
         "demo_seconds": round(t_demo, 1),
         "train_seconds": round(time.monotonic() - t0 - t_demo, 1),
-        **family_meta,
     }
     path = save_weights(net, target, meta)
     print(json.dumps({k: meta[k] for k in ("policy", "episodes", "samples", "loss_first", "loss_last",
