@@ -19,7 +19,6 @@ from pathlib import Path
 from core.errors import CorruptStore, StoreError
 
 APPLICATION_ID = 0x52484D4D  # "RHMM": RoboHarness memory
-SQLITE_MAGIC = b"SQLite format 3\x00"
 
 _V1 = """
 CREATE TABLE meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -86,24 +85,22 @@ MIGRATIONS: tuple[str, ...] = (_V1, _V2)
 SCHEMA_VERSION = len(MIGRATIONS)
 
 
-def _check_header(path: Path) -> None:
-    with path.open("rb") as f:
-        head = f.read(16)
-    if head != SQLITE_MAGIC:
-        raise CorruptStore(
-            f"{path} is not a SQLite database (header {head[:16]!r}); refusing to open or overwrite it. "
-            "Move it away or choose another --db path.",
-            details={"path": str(path)},
-        )
+def _not_a_database(path: Path, exc: sqlite3.DatabaseError) -> CorruptStore:
+    return CorruptStore(
+        f"{path} is not a SQLite database ({exc}); refusing to open or overwrite it. "
+        "Move it away or choose another --db path.",
+        details={"path": str(path)},
+    )
 
 
 def connect(path: Path, *, migrate_to: int = SCHEMA_VERSION, readonly: bool = False) -> sqlite3.Connection:
     """Open (creating if absent) a memory database, verify it is ours and intact, migrate it."""
     path = Path(path)
     existed = path.exists() and path.stat().st_size > 0
-    if existed:
-        _check_header(path)
-    elif readonly:
+    # The file is never opened except through SQLite: closing any other descriptor of it would drop every
+    # POSIX lock this process holds on it, the other connections' too — another process then sees the
+    # database unused, checkpoints and deletes its WAL under them ("disk I/O error" with two eval workers).
+    if not existed and readonly:
         raise StoreError(f"no memory database at {path}", details={"path": str(path)})
     path.parent.mkdir(parents=True, exist_ok=True)
     uri = f"file:{path}?mode=ro" if readonly else f"file:{path}"
@@ -112,6 +109,10 @@ def connect(path: Path, *, migrate_to: int = SCHEMA_VERSION, readonly: bool = Fa
     except sqlite3.Error as exc:
         raise StoreError(f"cannot open memory database {path}: {exc}") from exc
     try:
+        try:
+            conn.execute("PRAGMA schema_version").fetchone()  # reads the header: nothing is written
+        except sqlite3.DatabaseError as exc:
+            raise _not_a_database(path, exc) from exc
         _verify(conn, path, existed)
         conn.execute("PRAGMA foreign_keys = ON")
         conn.execute("PRAGMA busy_timeout = 30000")

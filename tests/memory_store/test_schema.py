@@ -93,3 +93,24 @@ def test_v1_file_migrates_to_v2_with_statistics_backfilled(tmp_path):
     row = conn.execute("SELECT successes, failures, duration_n, duration_sum FROM stats").fetchone()
     assert tuple(row) == (2, 1, 2, 6.0)
     conn.close()
+
+
+def test_opening_a_second_connection_keeps_the_first_ones_lock(tmp_path):
+    """POSIX drops all of a process's locks on a file when any descriptor of it closes. Opening the store a
+    second time in a process must not do that to the first connection: another process closing its own
+    connection would then think the database unused and delete the WAL under the first (two eval workers
+    saw "disk I/O error")."""
+    import subprocess
+    import sys
+
+    from memory_store import schema
+
+    path = tmp_path / "memory.sqlite"
+    first = schema.connect(path)
+    schema.connect(path).close()
+    writer = ("import sqlite3, sys; c = sqlite3.connect(sys.argv[1]); "
+              "c.execute('INSERT INTO meta(key, value) VALUES (\\'probe\\', \\'1\\')'); c.commit(); c.close()")
+    subprocess.run([sys.executable, "-c", writer, str(path)], check=True)
+    assert (tmp_path / "memory.sqlite-wal").exists() and (tmp_path / "memory.sqlite-shm").exists()
+    assert first.execute("SELECT value FROM meta WHERE key = 'probe'").fetchone() == ("1",)
+    first.close()
