@@ -124,6 +124,9 @@ def connect(path: Path, *, migrate_to: int = SCHEMA_VERSION, readonly: bool = Fa
                 raise StoreError(f"could not switch {path} to WAL journal mode (got {mode})")
             conn.execute("PRAGMA synchronous = NORMAL")
             _migrate(conn, path, migrate_to)
+    except sqlite3.OperationalError as exc:  # locked, I/O: the file may be fine, the operation failed
+        conn.close()
+        raise StoreError(f"cannot open memory database {path}: {exc}", details={"path": str(path)}) from exc
     except sqlite3.DatabaseError as exc:
         conn.close()
         raise CorruptStore(f"{path} is damaged or not a RoboHarness memory file: {exc}",
