@@ -35,7 +35,7 @@ class Evidence:
     # the same, for this very subtask (its object and target) in this scene: the most specific evidence
     subtask_stats: dict[str, tuple[int, int]] = field(default_factory=dict)
     card_subtask_stats: dict[str, tuple[int, int]] = field(default_factory=dict)  # the cards' benchmark rows for it
-    unmeasured: set[str] = field(default_factory=set)  # policies whose cards have benchmark rows, none for it
+    unmeasured: set[str] = field(default_factory=set)  # learned policies whose cards have benchmark rows, none for it
     semantic: dict[str, float] = field(default_factory=dict)  # policy -> similarity in [0, 1]
     visual: dict[str, float] = field(default_factory=dict)
     input_quality_ok: bool = True

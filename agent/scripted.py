@@ -314,7 +314,7 @@ class ScriptedAgent:
             rows = [p.measured[k] for k in keys if k in p.measured]
             if rows:
                 ev.card_subtask_stats[p.name] = rows[0]
-            elif p.measured:
+            elif p.measured and p.type == "learned":  # rows of a clone are its training tasks; a planner's, samples
                 ev.unmeasured.add(p.name)
         if "policy_statistics" in self.tools:
             ev.stats = await self._stats({"skill": skill}, "execution history for routing")

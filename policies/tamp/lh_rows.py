@@ -248,12 +248,34 @@ def lh_rows(seeds: range, cases: tuple[LhCase, ...] = LH_CASES,
     return rows
 
 
+def card_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The policy card's ``historical_statistics.per_subtask`` rows for measured cases: one per subtask a
+    case runs, all with the case's count (a case of two subtasks succeeds only when both do, so each
+    row is a lower bound for its subtask)."""
+    by_name = {c.name: c for c in LH_CASES}
+    out: list[dict[str, Any]] = []
+    for row in rows:
+        case = by_name[row["case"]]
+        for st in case.subtasks:
+            out.append({"scene": f"roboharness_lh/{case.task}", "skill": st.skill, "object": st.obj,
+                        "target": st.target, "attempts": int(row["trials"]), "successes": int(row["successes"])})
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description="TAMP on the roboharness_lh subtasks in its object set")
     p.add_argument("--seeds", type=int, default=10)
     p.add_argument("--cases", default="", help="comma-separated case names (default: all)")
     p.add_argument("--refusals", action="store_true", help="the out-of-set refusal rows instead")
+    p.add_argument("--card", metavar="ROWS.jsonl", help="print the TAMP card's per_subtask rows (YAML flow "
+                   "lines) for the rows a previous run printed, instead of running anything")
     args = p.parse_args(argv)
+    if args.card:
+        with open(args.card) as f:
+            measured = [json.loads(line) for line in f if line.strip()]
+        for r in card_rows(measured):
+            print("  - {" + ", ".join(f"{k}: {'null' if v is None else v}" for k, v in r.items()) + "}")
+        return 0
     wanted = set(filter(None, args.cases.split(",")))
     if args.refusals:
         for row in refusal_rows(range(args.seeds)):

@@ -127,12 +127,15 @@ def test_a_learned_policy_off_its_measured_subtasks_loses_priority_and_its_retry
         ev = anyio.run(agent._evidence, "s1", "pick_place_in", obj, "wooden_cabinet_1_top_region", "bowl in the drawer")
         assert ("bc_pickplace" in ev.unmeasured) is not measured
         assert ("bc_pickplace" in ev.card_subtask_stats) is measured
+        assert ev.card_subtask_stats["tamp"] == (10, 0)  # the planner's card measured both (policies/tamp/lh_rows.py)
         assert agent._attempt_budget("bc_pickplace", obj, ev) == (2 if measured else 1)
         if not measured:
             assert route(agent.policies, ev).policy == "tamp"
     agent.suite, agent.task = "libero_goal", "put_the_bowl_on_the_stove"  # a libero_goal row holds suite-wide
     ev = anyio.run(agent._evidence, "s1", "pick_place_on", "akita_black_bowl_1", "plate_1", "bowl on plate")
     assert ev.card_subtask_stats["bc_pickplace"] == (10, 0) and not ev.unmeasured
+    # rows of a planner are samples of what it plans, not its training tasks: none here costs it nothing
+    assert "tamp" not in ev.card_subtask_stats and "tamp" not in ev.unmeasured
 
 
 def test_a_failure_with_most_actions_clipped_is_not_retried():

@@ -29,6 +29,20 @@ def test_every_lh_case_is_measured_on_its_class_and_checks_its_stages() -> None:
     assert "(On akita_black_bowl_1 kitchen_table_plate_area)" in lh01.stage_predicates
 
 
+def test_the_cards_measured_rows_are_the_lh_cases_subtasks() -> None:
+    """The TAMP card's per_subtask rows (what routing weighs as 'measured on this subtask') are written by
+    ``lh_rows --card`` from a run of these cases: each names a case's subtask in its class's scene."""
+    from core.paths import POLICY_CARDS_DIR
+    from policies.cards import load_card
+    from policies.tamp.lh_rows import card_rows
+
+    card = load_card(POLICY_CARDS_DIR / "tamp.md")
+    rows = [r.model_dump(include={"scene", "skill", "object", "target"}) for r in card.historical_statistics.per_subtask]
+    ran = [{"case": c.name, "trials": 1, "successes": 1} for c in LH_CASES]
+    cases = [{k: r[k] for k in ("scene", "skill", "object", "target")} for r in card_rows(ran)]
+    assert rows and all(r in cases for r in rows)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["lh06_s2_bowl_from_open_drawer_to_plate", "lh03_s2_bowl_from_stove_to_plate",
                                   "lh09_s1_side_bowl_on_cabinet", "lh03_bowl_from_cabinet_to_plate"])
