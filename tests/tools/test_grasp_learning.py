@@ -70,6 +70,19 @@ def test_a_grasp_learned_in_the_objects_frame_follows_the_object_to_a_new_yaw(st
     assert np.cos(2 * (heading - np.pi / 2 - (local_yaw + new_yaw))) == pytest.approx(1.0, abs=1e-4)
 
 
+def test_a_box_held_at_its_centre_keeps_the_objects_frame_whatever_its_yaw(store):
+    """The cookies: held at the box's centre (offsets ~0 in every frame), the fingers across its short side,
+    which only the object's frame keeps when the box lies otherwise."""
+    world = np.array([0.003, 0.0, 0.004])  # a few mm off the centre, the same side of the table each time
+    for yaw in (0.0, np.pi, 0.1):  # a box's perceived heading may be either end of it
+        c, s = np.cos(-yaw), np.sin(-yaw)
+        store.add_trajectory(_rollout(yaw, np.array([c * world[0] - s * world[1], s * world[0] + c * world[1], world[2]]),
+                                      np.pi / 2))
+    spec = learn_grasp_from_memory(store, "cookies")
+    assert spec["grasp"]["align_to_object"]
+    assert np.cos(2 * (spec["grasp"]["yaw"] - np.pi / 2)) == pytest.approx(1.0, abs=1e-5)  # yaw and yaw + pi alike
+
+
 def test_rollouts_without_the_objects_yaw_give_a_world_frame_grasp(store):
     store.add_trajectory(_rollout(0.0, np.array([0.0, -0.039, 0.033]), 0.0, with_quat=False))
     spec = learn_grasp_from_memory(store, "cookies")

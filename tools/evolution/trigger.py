@@ -81,6 +81,9 @@ def _half_turn_mean(angles: list[float]) -> float:
     return float(np.arctan2(np.sin(a).mean(), np.cos(a).mean()) / 2.0)
 
 
+SPREAD_TOL = 0.01  # m: grasp offsets scattered less than this agree in any frame (a box held at its centre)
+
+
 def _spread(samples: list[tuple[np.ndarray, float]]) -> float:
     """How far the grasp offsets scatter in the horizontal plane: median distance to their median (m)."""
     d = np.stack([o for o, _ in samples])[:, :2]
@@ -129,9 +132,10 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
         raise InvalidState(f"no successful rollout of another policy on {obj_type} with recorded object "
                            "positions: nothing to learn the grasp from yet")
     # One frame for all (mixing frames would average apples and pears): the object's, unless the grasps
-    # agree better in the world frame — a round object's perceived yaw is arbitrary, and the hand held the
-    # same side of it (the robot's) whatever that yaw was.
-    aligned = len(framed) == len(world) and _spread(framed) <= _spread(world)
+    # scatter there and agree in the world frame — a round object's perceived yaw is arbitrary, and the hand
+    # held the same side of it (the robot's) whatever that yaw was. A box held at its centre agrees in both
+    # (its offsets are ~0): the object's frame, where the fingers' heading across its short side holds.
+    aligned = len(framed) == len(world) and _spread(framed) <= max(2.0 * _spread(world), SPREAD_TOL)
     samples = framed if aligned else world
     off = np.median(np.stack([d for d, _ in samples]), axis=0)
     yaw = _half_turn_mean([y for _, y in samples])
