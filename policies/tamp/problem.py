@@ -171,13 +171,15 @@ def build_scene(perception: dict[str, ObjectPose], articulation: dict[str, float
 
 def _support_of(name: str, p: np.ndarray, scene: SceneModel,
                 table: ObjectTable) -> tuple[str, str] | None:
-    """What ``name`` rests on (('on', x) or ('in', region)), judged from perceived positions."""
+    """What ``name`` rests on (('on', x) or ('in', region)), judged from perceived positions. An object
+    outside the set does not count as a support: the problem has no symbol for it (it is an obstacle),
+    so what rests on it is said to rest on what holds it up as far as the planner knows, the table."""
     best: tuple[float, str] | None = None
     for other, q in scene.poses.items():
-        if other == name:
-            continue
         otype = scene.movables.get(other)
-        radius = table.objects[otype].support_radius if otype else 0.04
+        if other == name or otype is None:
+            continue
+        radius = table.objects[otype].support_radius
         dxy = float(np.linalg.norm(p[:2] - q[:2]))
         dz = float(p[2] - q[2])
         if dxy < radius and _ON_DZ[0] < dz < _ON_DZ[1] and (best is None or dxy < best[0]):

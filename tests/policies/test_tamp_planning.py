@@ -164,6 +164,18 @@ def test_planner_output_is_deterministic_across_calls() -> None:
     assert steps(st, obs) == steps(st, obs)
 
 
+def test_something_resting_on_an_unknown_object_plans_without_naming_it() -> None:
+    """lh08: the cream cheese landed on the alphabet soup (not in the set). The problem may not name the soup
+    (pyperplan: 'referenced in problem definition - but not defined'); the cream cheese can still be picked."""
+    perc = kitchen(cream_cheese_1=(-0.2, 0.1, 0.975))
+    perc["alphabet_soup_1"] = pose("alphabet_soup_1", -0.2, 0.1, 0.93)
+    table = default_object_table()
+    scene = build_scene(perc, CLOSED, None, table)
+    assert not any("alphabet_soup_1" in f for f in scene.facts)
+    result = plan(problem_pddl(scene, goal_for(Subtask("pick_place_on", "cream_cheese_1", "plate_1"), scene)))
+    assert str(result[-1]) == "(stack cream_cheese_1 plate_1)"
+
+
 def test_a_ten_object_problem_plans_quickly() -> None:
     # Ten bowls stacked in two towers; goal: the bottom bowl of one tower onto the plate.
     table = default_object_table()
