@@ -30,6 +30,7 @@ class Evidence:
 
     skill: str
     obj_category: str
+    objects: str = ""  # the subtask's object and target as memory keys a rollout: sorted, comma-joined
     stats: dict[str, tuple[int, int]] = field(default_factory=dict)  # policy -> (successes, failures)
     scene_stats: dict[str, tuple[int, int]] = field(default_factory=dict)  # the same, in this scene only
     # the same, for this very subtask (its object and target) in this scene: the most specific evidence
@@ -57,11 +58,14 @@ def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
     caps = fm.get("capabilities", {}) or {}
     interface = fm.get("interface", {}) or {}
     keys = [str(k) for k in (interface.get("observation_keys") or [])]
-    observed = []
+    observed: list[str] = []
     for c in fm.get("constraints", []) or []:
         if isinstance(c, str) and c.startswith("observed: fails on "):
+            # "observed: fails on SKILL col=value, col=value": entries part at ", "; an objects value is the
+            # memory's key of a rollout's object and target, itself comma-joined without a space
             skill, _, where = c[len("observed: fails on "):].partition(" ")
-            observed += [f"{skill} {w.strip()}" for w in where.split(",") if w.strip()]
+            observed += [f"{skill} {w.strip()}" for w in where.split(", ")
+                         if w.strip() and f"{skill} {w.strip()}" not in observed]
     assumptions = [str(a).lower() for a in fm.get("assumptions", []) or []]
     measured = {(str(r["scene"]), str(r["skill"]), str(r["object"]), r.get("target")):
                 (int(r["successes"]), int(r["attempts"]) - int(r["successes"]))
@@ -107,9 +111,13 @@ def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool =
         for boundary in p.observed_failures:
             skill, _, where = boundary.partition(" ")
             col, _, value = where.partition("=")
-            if skill == ev.skill and col == "objects" and value.rsplit("_", 1)[0] == ev.obj_category:
+            # a boundary names the instances of one kind of subtask (this object onto that target); a
+            # single name stands for its category (cards written before the target was part of the key)
+            same = value == ev.objects if "," in value else value.rsplit("_", 1)[0] == ev.obj_category
+            if skill == ev.skill and col == "objects" and same:
                 score -= 0.8
                 reasons.append(f"card: observed to fail on {value}")
+                break
         # execution records, coarse to specific: (table, weight, how the reason names it)
         for table, weight, where in ((ev.stats, 1.5, "history"), (ev.scene_stats, 2.0, "in this scene"),
                                      (ev.subtask_stats, 2.0, "on this very subtask here"),

@@ -307,7 +307,8 @@ class ScriptedAgent:
             return {"success": False, "failure_reason": f"{exc.code}: {exc.envelope.get('message')}"}
 
     async def _evidence(self, sid: str, skill: str, obj: str, target: str | None, text: str) -> Evidence:
-        ev = Evidence(skill=skill, obj_category=category_of(obj), rules=self.rules, excluded=dict(self.unavailable))
+        ev = Evidence(skill=skill, obj_category=category_of(obj), rules=self.rules, excluded=dict(self.unavailable),
+                      objects=",".join(sorted(x for x in (obj, target) if x)))
         # a card's benchmark rows name a scene as suite/task, or the suite alone where its tasks share one scene
         keys = [(scene, skill, obj, target) for scene in (f"{self.suite}/{self.task}", self.suite)]
         for p in self.policies:

@@ -44,6 +44,27 @@ def test_a_routing_rule_and_an_evolved_card_boundary_change_the_choice():
     assert choice.policy == "bc_pickplace"
 
 
+def test_a_boundary_names_one_kind_of_subtask_and_costs_once():
+    """Metadata evolution writes memory's key of a rollout's objects, object and target comma-joined, and
+    parts entries at ', ' (tools/evolution/tools.py). TAMP's timeouts with bowls onto a microwave must not
+    count against a bowl onto a plate, nor four such entries four times (session 6: the agent had read
+    them as four failures on every bowl and routed TAMP last everywhere)."""
+    card = {"front_matter": {"name": "tamp", "type": "tamp", "capabilities": {"skills": ["pick_place_on"]},
+                             "constraints": ["observed: fails on pick_place_on objects=akita_black_bowl_1,akita_black_bowl_2, "
+                                             "objects=akita_black_bowl_1,microwave_1, objects=akita_black_bowl_1,white_bowl_1, "
+                                             "scene=lh04_microwave_bowls"]}}
+    evolved = policy_info_from_card(card)
+    assert evolved.observed_failures == ("pick_place_on objects=akita_black_bowl_1,akita_black_bowl_2",
+                                         "pick_place_on objects=akita_black_bowl_1,microwave_1",
+                                         "pick_place_on objects=akita_black_bowl_1,white_bowl_1",
+                                         "pick_place_on scene=lh04_microwave_bowls")
+    onto_plate = route([evolved], Evidence("pick_place_on", "akita_black_bowl", objects="akita_black_bowl_1,plate_1"))
+    assert not any("observed to fail" in r for r in onto_plate.reasons)
+    onto_microwave = route([evolved], Evidence("pick_place_on", "akita_black_bowl", objects="akita_black_bowl_1,microwave_1"))
+    assert [r for r in onto_microwave.reasons if "observed to fail" in r] == [
+        "card: observed to fail on akita_black_bowl_1,microwave_1"]
+
+
 def test_a_policy_routed_outside_its_cards_objects_gets_one_try_and_others_their_retries():
     from agent.scripted import AgentConfig, ScriptedAgent
 
