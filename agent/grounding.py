@@ -294,8 +294,9 @@ def ground(steps: list[Step], scene: Scene) -> list[GroundedStep]:
 
 def _pretty(name: str) -> str:
     base = category_of(name) if not any(name.endswith(s) for s, _ in _REGION_KINDS) else name
-    for suffix, kind in _REGION_KINDS:
+    for suffix, _ in _REGION_KINDS:
         if name.endswith(suffix):
+            kind = region_kind(name)[0]  # a wine rack's top_region is a place on top, not a drawer
             owner = category_of(name[: -len(suffix)])
             word = {"drawer": f"{suffix.split('_')[1]} drawer of the", "surface": "top of the",
                     "container": "inside of the"}[kind]

@@ -169,3 +169,11 @@ def test_front_is_toward_the_camera_and_a_taken_zone_is_skipped():
         ("pick_place_on", "plate_1", "main_table_stove_front_region")]
     with pytest.raises(GroundingError, match="no free zone of the table's map behind 'the stove'"):
         plan("put the plate behind the stove", sc)
+
+
+def test_subtask_phrases_name_a_fixture_top_as_a_top():
+    from agent.grounding import _phrase
+
+    assert _phrase("pick_place_on", "wine_bottle_1", "wine_rack_1_top_region") == "put the wine bottle on the top of the wine rack"
+    assert _phrase("pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region") == (
+        "put the black bowl in the top drawer of the cabinet")
