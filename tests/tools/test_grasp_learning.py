@@ -70,6 +70,22 @@ def test_a_grasp_learned_in_the_objects_frame_follows_the_object_to_a_new_yaw(st
     assert np.cos(2 * (heading - np.pi / 2 - (local_yaw + new_yaw))) == pytest.approx(1.0, abs=1e-4)
 
 
+def test_a_round_instance_gets_a_world_frame_grasp_with_turns_even_from_rollouts_of_one_layout(store):
+    """lh09's rollouts all saw the ramekin at about one heading, so both frames agree; the ramekin in lh06
+    stands against the cabinet, where only other sides of its rim can be reached. Its perceived box says it
+    is round, so the grasp is a rim point to turn about it."""
+    from tools.evolution.trigger import is_round
+
+    for yaw in (0.0, 0.02, -0.01):
+        store.add_trajectory(_rollout(yaw, np.array([0.0, -0.039, 0.033]), 0.0, obj="glazed_rim_porcelain_ramekin_1"))
+    ramekin_box = [[-0.045, -0.044, 0.001], [0.045, 0.045, 0.043]]
+    assert is_round(ramekin_box) and not is_round(KETCHUP_BOX)
+    assert learn_grasp_from_memory(store, "glazed_rim_porcelain_ramekin")["grasp"]["align_to_object"]
+    spec = learn_grasp_from_memory(store, "glazed_rim_porcelain_ramekin", round_object=True)
+    assert not spec["grasp"]["align_to_object"] and len(spec["grasp"]["turns"]) > 1
+    assert "round" in spec["description"]
+
+
 def test_a_box_held_at_its_centre_keeps_the_objects_frame_whatever_its_yaw(store):
     """The cookies: held at the box's centre (offsets ~0 in every frame), the fingers across its short side,
     which only the object's frame keeps when the box lies otherwise."""

@@ -152,30 +152,11 @@ class AdaptInput(BaseModel):
                                description="role receptacle: the region's name after the instance, e.g. contain_region")
 
 
-def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The new type's model and its provenance: from other policies' successful rollouts (observed
-    interactions), else from the perceived shape of an instance (a geometric prior)."""
-    from tools.evolution.trigger import (
-        category_of,
-        learn_grasp_from_memory,
-        receptacle_from_shape,
-        type_from_shape,
-    )
+def _perceived(inp: AdaptInput, ctx: Any) -> Any:
+    """The perceived pose (with its box) of ``inp.instance`` in session ``inp.session_id``."""
+    from tools.evolution.trigger import category_of
 
-    shape_only = inp.role != "object"  # a support or a container: never learned from rollouts
-    if shape_only and (inp.session_id is None or inp.instance is None):
-        raise InvalidInput(f"a {inp.role} type comes from an instance's perceived shape: pass session_id and instance",
-                           field="instance")
-    if inp.role == "receptacle" and inp.region is None:
-        raise InvalidInput("a receptacle needs the name of its region (e.g. contain_region)", field="region")
-    if not shape_only:
-        try:
-            spec = learn_grasp_from_memory(ctx.service("memory"), inp.object_type, exclude_policy=inp.policy)
-            return spec, {"learned_from": spec["learned_from"]}
-        except InvalidState as exc:
-            if inp.session_id is None or inp.instance is None:
-                raise InvalidState(f"{exc.message}; pass session_id and instance to derive the type from an "
-                                   "instance's perceived shape instead") from None
+    assert inp.instance is not None and inp.session_id is not None
     if category_of(inp.instance) != inp.object_type:
         raise InvalidInput(f"instance {inp.instance!r} is not a {inp.object_type}", field="instance")
     with ctx.service("sessions").use(inp.session_id, "perceived shape") as live:
@@ -184,6 +165,32 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
         raise InvalidInput(f"{inp.instance!r} is not perceived in session {inp.session_id}", field="instance")
     if pose.box is None:
         raise InvalidState(f"perception in session {inp.session_id} reports no shape for {inp.instance}")
+    return pose
+
+
+def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The new type's model and its provenance: from other policies' successful rollouts (observed
+    interactions), else from the perceived shape of an instance (a geometric prior)."""
+    from tools.evolution.trigger import is_round, learn_grasp_from_memory, receptacle_from_shape, type_from_shape
+
+    shape_only = inp.role != "object"  # a support or a container: never learned from rollouts
+    if shape_only and (inp.session_id is None or inp.instance is None):
+        raise InvalidInput(f"a {inp.role} type comes from an instance's perceived shape: pass session_id and instance",
+                           field="instance")
+    if inp.role == "receptacle" and inp.region is None:
+        raise InvalidInput("a receptacle needs the name of its region (e.g. contain_region)", field="region")
+    pose = _perceived(inp, ctx) if inp.session_id is not None and inp.instance is not None else None
+    if not shape_only:
+        try:
+            # a round instance (its perceived box) is held on whatever side the hand came from: world frame
+            spec = learn_grasp_from_memory(ctx.service("memory"), inp.object_type, exclude_policy=inp.policy,
+                                           round_object=pose is not None and is_round(pose.box))
+            return spec, {"learned_from": spec["learned_from"]}
+        except InvalidState as exc:
+            if pose is None:
+                raise InvalidState(f"{exc.message}; pass session_id and instance to derive the type from an "
+                                   "instance's perceived shape instead") from None
+    assert pose is not None and pose.box is not None
     if inp.role == "receptacle":
         assert inp.region is not None
         spec = receptacle_from_shape(inp.object_type, pose.box, inp.instance, inp.region)

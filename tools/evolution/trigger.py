@@ -90,7 +90,16 @@ def _spread(samples: list[tuple[np.ndarray, float]]) -> float:
     return float(np.median(np.linalg.norm(d - np.median(d, axis=0), axis=1)))
 
 
-def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "tamp") -> dict[str, Any]:
+def is_round(box: Any) -> bool:
+    """A perceived box wider than the hand both ways whose horizontal sides are about equal: a bowl, a ramekin."""
+    from policies.top_grasp import HAND_SPAN
+
+    ext = np.asarray(box[1], float) - np.asarray(box[0], float)
+    return bool(min(ext[0], ext[1]) > HAND_SPAN and abs(float(ext[0] - ext[1])) < ROUND)
+
+
+def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "tamp",
+                            round_object: bool = False) -> dict[str, Any]:
     """A grasp model for an object type from other policies' successful rollouts (PDDLLM-like
     extension: the new type's action parameters come from observed interactions).
 
@@ -99,7 +108,8 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
     closing. At the closing step, the grip site's offset from the object and its finger heading are
     the grasp. With the object's yaw recorded, both are expressed in the object's frame
     (``align_to_object``: a box rotated in another scene is grasped the same way), unless the offsets
-    agree better in the world frame (a round object, held on the robot's side whatever its yaw);
+    agree better in the world frame, or the caller says the object is round (``round_object``: its
+    perceived box, :func:`is_round`) — a round object is held on the robot's side whatever its yaw;
     without the yaw, in the world frame, which holds only for objects placed the way they were. The grasp
     yaw follows TAMP's convention (0 = fingers along world y, i.e. finger-axis heading - pi/2).
     """
@@ -135,12 +145,14 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
     # scatter there and agree in the world frame — a round object's perceived yaw is arbitrary, and the hand
     # held the same side of it (the robot's) whatever that yaw was. A box held at its centre agrees in both
     # (its offsets are ~0): the object's frame, where the fingers' heading across its short side holds.
-    aligned = len(framed) == len(world) and _spread(framed) <= max(2.0 * _spread(world), SPREAD_TOL)
+    aligned = (not round_object and len(framed) == len(world)
+               and _spread(framed) <= max(2.0 * _spread(world), SPREAD_TOL))
     samples = framed if aligned else world
     off = np.median(np.stack([d for d, _ in samples]), axis=0)
     yaw = _half_turn_mean([y for _, y in samples])
-    symmetric = not aligned and len(framed) == len(world)
+    symmetric = round_object or (not aligned and len(framed) == len(world))
     frame = ("the object's frame" if aligned else "the world frame (no object yaw recorded)" if not symmetric
+             else "the world frame (the object is round)" if round_object
              else "the world frame (the grasps agree better there: the object's yaw does not orient them)")
     grasp: dict[str, Any] = {"offset": [round(float(v), 4) for v in off], "yaw": round(yaw, 4),
                              "align_to_object": aligned, "approach_height": 0.08, "lift_height": 0.12}
