@@ -171,7 +171,12 @@ def _perceived(inp: AdaptInput, ctx: Any) -> Any:
 def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str, Any]]:
     """The new type's model and its provenance: from other policies' successful rollouts (observed
     interactions), else from the perceived shape of an instance (a geometric prior)."""
-    from tools.evolution.trigger import is_round, learn_grasp_from_memory, receptacle_from_shape, type_from_shape
+    from tools.evolution.trigger import (
+        is_round,
+        learn_grasp_from_memory,
+        receptacle_from_shape,
+        type_from_shape,
+    )
 
     shape_only = inp.role != "object"  # a support or a container: never learned from rollouts
     if shape_only and (inp.session_id is None or inp.instance is None):
@@ -190,7 +195,7 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
             if pose is None:
                 raise InvalidState(f"{exc.message}; pass session_id and instance to derive the type from an "
                                    "instance's perceived shape instead") from None
-    assert pose is not None and pose.box is not None
+    assert pose is not None and pose.box is not None and inp.instance is not None
     if inp.role == "receptacle":
         assert inp.region is not None
         spec = receptacle_from_shape(inp.object_type, pose.box, inp.instance, inp.region)
