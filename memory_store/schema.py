@@ -111,6 +111,8 @@ def connect(path: Path, *, migrate_to: int = SCHEMA_VERSION, readonly: bool = Fa
     try:
         try:
             conn.execute("PRAGMA schema_version").fetchone()  # reads the header: nothing is written
+        except sqlite3.OperationalError:
+            raise  # locked or I/O: says nothing about the file (handled below)
         except sqlite3.DatabaseError as exc:
             raise _not_a_database(path, exc) from exc
         _verify(conn, path, existed)
