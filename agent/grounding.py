@@ -243,11 +243,12 @@ class Grounder:
         for r in self.scene.regions.values():
             if r.kind != "table" or r.position is None:
                 continue
-            d = np.asarray(r.position[:2], float) - ref
+            at = np.asarray(r.position[:2], float)
+            d = at - ref
             dist = float(np.linalg.norm(d))
             if dist < FREE_RADIUS or dist > BESIDE_MAX_DIST:
                 continue  # the reference's own zone, or too far to be beside it
-            if any(np.linalg.norm(np.asarray(r.position[:2]) - p) < FREE_RADIUS for p in others):
+            if any(np.linalg.norm(at - p) < FREE_RADIUS for p in others):
                 continue
             cos = 1.0 if side is None else float(np.dot(d, side)) / dist
             if cos >= BESIDE_MIN_COS and (best is None or dist * (2.0 - cos) < best[0]):

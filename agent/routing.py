@@ -64,8 +64,7 @@ def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
             # "observed: fails on SKILL col=value, col=value": entries part at ", "; an objects value is the
             # memory's key of a rollout's object and target, itself comma-joined without a space
             skill, _, where = c[len("observed: fails on "):].partition(" ")
-            observed += [f"{skill} {w.strip()}" for w in where.split(", ")
-                         if w.strip() and f"{skill} {w.strip()}" not in observed]
+            observed += [f"{skill} {w.strip()}" for w in where.split(", ") if w.strip()]
     assumptions = [str(a).lower() for a in fm.get("assumptions", []) or []]
     measured = {(str(r["scene"]), str(r["skill"]), str(r["object"]), r.get("target")):
                 (int(r["successes"]), int(r["attempts"]) - int(r["successes"]))
@@ -74,7 +73,7 @@ def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
         measured=measured,
         name=fm["name"],
         starts_anywhere=any(a.startswith("starts from any") for a in assumptions),
-        observed_failures=tuple(observed),
+        observed_failures=tuple(dict.fromkeys(observed)),  # each boundary once, in the card's order
         type=str(fm.get("type", "")),
         skills=tuple(caps.get("skills", []) or fm.get("skills", []) or ()),
         objects=tuple(caps.get("objects", []) or ()),

@@ -321,9 +321,9 @@ class ScriptedAgent:
             ev.stats = await self._stats({"skill": skill}, "execution history for routing")
             ev.scene_stats = await self._stats({"skill": skill, "scene": self.task,
                                                 "group_by": ["policy", "skill", "scene"]}, "history in this very scene")
-            if target:  # memory keys a rollout's objects as its object and target, sorted
+            if target:  # memory keys a rollout's objects as its object and target, sorted (ev.objects)
                 ev.subtask_stats = await self._stats({
-                    "skill": skill, "scene": self.task, "objects": ",".join(sorted((obj, target))),
+                    "skill": skill, "scene": self.task, "objects": ev.objects,
                     "group_by": ["policy", "skill", "scene", "objects"]}, "history on this very subtask")
         if not self.cfg.use_understanding:
             return ev

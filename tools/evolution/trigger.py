@@ -214,8 +214,7 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
 
     lo, hi, ext = _box(box, instance)
     too_wide = min(ext[0], ext[1]) > HAND_SPAN
-    round_ = abs(float(ext[0] - ext[1])) < ROUND
-    if too_wide and not support and not round_:
+    if too_wide and not support and not is_round(box):
         raise InvalidState(f"{instance} is {ext[0]:.3f} x {ext[1]:.3f} m across: wider than the hand on both "
                            "sides and not round, no grasp follows from its shape")
     yaw = 0.0 if ext[1] <= ext[0] else np.pi / 2  # yaw 0: fingers close along the object's y
