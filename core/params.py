@@ -7,7 +7,9 @@ snapshot of all values, so :meth:`ParamStore.rollback` restores any earlier vers
 rollback is itself a version, so it too can be undone.
 
 Persistence is one JSON file (``data_home()/params.json`` by default) written atomically
-(temporary file + ``os.replace``); a file that is not ours is refused, never overwritten.
+(temporary file + ``os.replace``); a file that is not ours is refused, never overwritten. Processes
+sharing the file (eval workers) read its latest version and write under an exclusive lock, so no
+change is lost. Values under validation are *staged*: this process reads them, no other one does.
 
 Names with a ``<object>`` placeholder are templates: ``tamp.grasp_z_offset.<object>`` declares a
 family, and ``tamp.grasp_z_offset.akita_black_bowl_1`` is a member that starts at the template's
@@ -16,22 +18,27 @@ default the first time it is used.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import tempfile
 import threading
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 from core.errors import CorruptStore, InvalidInput, NotFound
+from core.filelock import exclusive, fingerprint
 
 Value = float | int | str
 Direction = Literal["increase", "decrease", "keep"]
 _FORMAT = "roboharness-params/1"
 _PLACEHOLDER = "<object>"
+# Staged values by store (resolved file path, or the in-memory store's id): what this process reads.
+_STAGED: dict[str, dict[str, Value]] = {}
 
 
 class UnknownParameter(NotFound):
@@ -201,8 +208,41 @@ class ParamStore:
         self._path = path
         self._values: dict[str, Value] = {}
         self._history: list[Change] = []
-        if path is not None and path.exists():
-            self._load(path)
+        self._seen: tuple[int, int, int] | None = None
+        self._refresh()
+
+    def _refresh(self) -> None:
+        """Reload when the file was written since we last read it (another process, another instance)."""
+        if self._path is None:
+            return
+        seen = fingerprint(self._path)
+        if seen is not None and seen != self._seen:
+            self._load(self._path)
+            self._seen = seen
+
+    @contextmanager
+    def _writing(self) -> Iterator[None]:
+        """A read-modify-write: the thread lock, the file's lock, and the file's latest version."""
+        with self._lock:
+            if self._path is None:
+                yield
+                return
+            with exclusive(self._path):
+                self._refresh()
+                yield
+
+    @property
+    def _key(self) -> str:
+        return str(self._path.resolve()) if self._path is not None else f"memory:{id(self)}"
+
+    def stage(self, values: dict[str, Value]) -> None:
+        """Until ``unstage``, this process reads ``values`` for those names; the file is not touched."""
+        for name, value in values.items():
+            self.spec(name).index(value)  # on the grid, or InvalidInput
+        _STAGED[self._key] = dict(values)
+
+    def unstage(self) -> None:
+        _STAGED.pop(self._key, None)
 
     # ---- declaration -------------------------------------------------------------------------
     def declare(self, spec: ParamSpec) -> None:
@@ -240,6 +280,10 @@ class ParamStore:
     def get(self, name: str) -> Value:
         with self._lock:
             spec = self.spec(name)
+            staged = _STAGED.get(self._key, {})
+            if name in staged:
+                return staged[name]
+            self._refresh()
             return self._values.get(name, spec.default)
 
     def values(self, prefix: str = "") -> dict[str, Value]:
@@ -252,10 +296,12 @@ class ParamStore:
     @property
     def version(self) -> int:
         with self._lock:
+            self._refresh()
             return self._history[-1].version if self._history else 0
 
     def history(self, name: str | None = None) -> list[Change]:
         with self._lock:
+            self._refresh()
             if name is None:
                 return list(self._history)
             return [c for c in self._history if name in c.changes]
@@ -263,6 +309,7 @@ class ParamStore:
     def snapshot(self, version: int | None = None) -> dict[str, Value]:
         """The explicitly set values at ``version`` (default: now); unset parameters are at default."""
         with self._lock:
+            self._refresh()
             if version is None:
                 return dict(self._values)
             if version == 0:
@@ -275,13 +322,13 @@ class ParamStore:
     # ---- changing ----------------------------------------------------------------------------
     def set(self, name: str, value: Value, reason: str) -> Change:
         """Put a parameter at a grid value (direct set, for setup and tests; the tuner uses move)."""
-        with self._lock:
-            spec = self.spec(name)
-            value = spec.grid[spec.index(self._coerce(spec, value))]
+        spec = self.spec(name)
+        value = spec.grid[spec.index(self._coerce(spec, value))]
+        with self._writing():
             return self._commit({name: value}, reason, "set")
 
-    def move(self, name: str, direction: Direction, reason: str) -> MoveResult:
-        """One bin up ("increase"), down ("decrease") or none ("keep"), clamped at the grid's ends."""
+    def peek_move(self, name: str, direction: Direction) -> MoveResult:
+        """What ``move`` would do, without doing it (``version`` is the current one)."""
         if direction not in ("increase", "decrease", "keep"):
             raise InvalidInput(f"direction must be increase, decrease or keep, got {direction!r}",
                                field="direction")
@@ -294,17 +341,23 @@ class ParamStore:
             at_edge = step != 0 and j == i
             new = spec.grid[j]
             if j != i:
-                version = self._commit({name: new}, reason, "move").version
                 msg = f"{name}: {old!r} -> {new!r} (bin {j + 1} of {len(spec.grid)})"
             else:
-                version = self.version
                 msg = (f"{name} is already at the {'top' if step > 0 else 'bottom'} of its grid ({old!r}); unchanged"
                        if at_edge else f"{name} kept at {old!r}")
-            return MoveResult(name, direction, old, new, j, len(spec.grid), at_edge, version, msg)
+            return MoveResult(name, direction, old, new, j, len(spec.grid), at_edge, self.version, msg)
+
+    def move(self, name: str, direction: Direction, reason: str) -> MoveResult:
+        """One bin up ("increase"), down ("decrease") or none ("keep"), clamped at the grid's ends."""
+        with self._writing():
+            r = self.peek_move(name, direction)
+            if r.new == r.old:
+                return r
+            return dataclasses.replace(r, version=self._commit({name: r.new}, reason, "move").version)
 
     def rollback(self, version: int, reason: str) -> Change:
         """Restore exactly the values of ``version`` (0 = all defaults), recorded as a new version."""
-        with self._lock:
+        with self._writing():
             target = self.snapshot(version)
             names = set(target) | set(self._values)
             changes = {n: (self._values.get(n), target.get(n, self.spec(n).default)) for n in sorted(names)
@@ -338,6 +391,7 @@ class ParamStore:
         history = [*self._history, change]
         if self._path is not None:
             self._write(self._path, values, history)
+            self._seen = fingerprint(self._path)
         self._values = dict(values)
         self._history = history
         return change

@@ -1,8 +1,13 @@
 """A versioned JSON document: every change is a new version with its reason, evidence and a full
 snapshot, so any earlier version can be restored exactly (a rollback is itself a version).
 
-Used for the routing rules, the policy-card overlays and the TAMP domain extensions. One file,
-written atomically; a file that is not ours is refused, never overwritten.
+Used for the routing rules, the evolution log and the TAMP domain extensions. One file, written
+atomically; a file that is not ours is refused, never overwritten.
+
+Several processes may share the file (eval workers on one ROBOHARNESS_HOME): every read sees the
+file's latest version, and every write is a read-modify-write under an exclusive lock (``update``), so
+no process's change is lost to another's stale copy. A change under validation can be *staged*: it is
+what this process reads until it is committed or dropped, and other processes never see it.
 """
 
 from __future__ import annotations
@@ -13,10 +18,16 @@ import os
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from core.errors import CorruptStore, InvalidInput
+from core.filelock import exclusive, fingerprint
+
+State = dict[str, Any]
+# Staged changes by resolved file path: f(committed state) -> the state this process reads.
+_STAGED: dict[str, Callable[[State], State]] = {}
 
 
 class VersionedDoc:
@@ -25,12 +36,17 @@ class VersionedDoc:
         self.kind = kind
         self._format = f"roboharness-{kind}/1"
         self._lock = threading.RLock()
-        self._versions: list[dict[str, Any]] = []
-        if self.path.exists():
+        self._versions: list[dict[str, Any]] = [{"version": 0, "time": time.time(), "reason": "initial",
+                                                  "evidence": {}, "state": copy.deepcopy(initial or {})}]
+        self._seen: tuple[int, int, int] | None = None
+        self._refresh()
+
+    def _refresh(self) -> None:
+        """Reload when another process (or another instance) has written the file since we last read it."""
+        seen = fingerprint(self.path)
+        if seen is not None and seen != self._seen:
             self._load()
-        else:
-            self._versions = [{"version": 0, "time": time.time(), "reason": "initial", "evidence": {},
-                               "state": copy.deepcopy(initial or {})}]
+            self._seen = seen
 
     def _load(self) -> None:
         try:
@@ -43,36 +59,71 @@ class VersionedDoc:
         self._versions = payload["versions"]
 
     @property
-    def state(self) -> dict[str, Any]:
+    def _key(self) -> str:
+        return str(self.path.resolve())
+
+    @property
+    def state(self) -> State:
+        """The latest committed state, with this process's staged change applied if there is one."""
+        staged = _STAGED.get(self._key)
+        committed = self.committed_state
+        return staged(committed) if staged is not None else committed
+
+    @property
+    def committed_state(self) -> State:
         with self._lock:
+            self._refresh()
             return copy.deepcopy(self._versions[-1]["state"])
 
     @property
     def version(self) -> int:
-        return int(self._versions[-1]["version"])
+        with self._lock:
+            self._refresh()
+            return int(self._versions[-1]["version"])
 
     def history(self) -> list[dict[str, Any]]:
         with self._lock:
+            self._refresh()
             return [{k: v for k, v in ver.items() if k != "state"} for ver in self._versions]
 
-    def at(self, version: int) -> dict[str, Any]:
-        for ver in self._versions:
+    def at(self, version: int) -> State:
+        with self._lock:
+            self._refresh()
+            versions = list(self._versions)
+        for ver in versions:
             if ver["version"] == version:
                 return copy.deepcopy(ver["state"])
         raise InvalidInput(f"{self.kind} has no version {version} (0…{self.version})", field="version")
 
-    def commit(self, state: dict[str, Any], reason: str, evidence: dict[str, Any] | None = None) -> int:
+    def commit(self, state: State, reason: str, evidence: dict[str, Any] | None = None) -> int:
+        """Make ``state`` the new version (whatever other processes committed meanwhile is replaced:
+        prefer ``update`` for changes that build on the current state)."""
+        return self.update(lambda _: state, reason, evidence)
+
+    def update(self, change: Callable[[State], State], reason: str, evidence: dict[str, Any] | None = None) -> int:
+        """Commit ``change(latest committed state)`` as one locked read-modify-write; returns the new version."""
         if not reason.strip():
             raise InvalidInput("every change needs a reason", field="reason")
-        with self._lock:
-            new = {"version": self.version + 1, "time": time.time(), "reason": reason,
-                   "evidence": copy.deepcopy(evidence or {}), "state": copy.deepcopy(state)}
+        with self._lock, exclusive(self.path):
+            self._refresh()
+            new = {"version": int(self._versions[-1]["version"]) + 1, "time": time.time(), "reason": reason,
+                   "evidence": copy.deepcopy(evidence or {}),
+                   "state": copy.deepcopy(change(copy.deepcopy(self._versions[-1]["state"])))}
             self._write(self._versions + [new])
             self._versions.append(new)
-            return new["version"]
+            self._seen = fingerprint(self.path)
+            return int(new["version"])
 
     def rollback(self, version: int, reason: str) -> int:
         return self.commit(self.at(version), f"rollback to v{version}: {reason}", {"rollback_to": version})
+
+    # ----- staging: a change this process tries before anyone else sees it ------------------------
+    def stage(self, change: Callable[[State], State]) -> None:
+        """Until ``unstage``, this process reads ``change(committed state)``; the file is not touched."""
+        _STAGED[self._key] = change
+
+    def unstage(self) -> None:
+        _STAGED.pop(self._key, None)
 
     def _write(self, versions: list[dict[str, Any]]) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)

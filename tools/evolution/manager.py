@@ -42,64 +42,81 @@ class EvolutionManager:
         return list(self.log.state["changes"])
 
     def _record(self, entry: dict[str, Any]) -> dict[str, Any]:
-        changes = self.changes()
-        entry = {"id": len(changes) + 1, "time": time.time(), **entry}
-        self.log.commit({"changes": changes + [entry]}, f"{entry['mechanism']}: {entry['status']}", {"id": entry["id"]})
-        return entry
+        """Append ``entry`` with the next id, numbered under the log's lock (workers share the log)."""
+        out: dict[str, Any] = {}
+
+        def append(state: dict[str, Any]) -> dict[str, Any]:
+            out.update({"id": len(state["changes"]) + 1, "time": time.time(), **entry})
+            return {"changes": state["changes"] + [out]}
+
+        self.log.update(append, f"{entry['mechanism']}: {entry['status']}")
+        return out
+
+    def _edit(self, change_id: int, fields: dict[str, Any], what: str) -> dict[str, Any]:
+        if not any(c["id"] == change_id for c in self.changes()):
+            raise InvalidInput(f"no change {change_id}", field="change_id")
+        out: dict[str, Any] = {}
+
+        def edit(state: dict[str, Any]) -> dict[str, Any]:
+            for c in state["changes"]:
+                if c["id"] == change_id:
+                    c.update(fields)
+                    out.update(c)
+            return state
+
+        self.log.update(edit, f"change {change_id}: {what}")
+        return out
 
     def _set_status(self, change_id: int, status: str, extra: dict[str, Any]) -> dict[str, Any]:
-        changes = self.changes()
-        for c in changes:
-            if c["id"] == change_id:
-                c.update({"status": status, **extra})
-                self.log.commit({"changes": changes}, f"change {change_id}: {status}")
-                return c
-        raise InvalidInput(f"no change {change_id}", field="change_id")
+        return self._edit(change_id, {"status": status, **extra}, status)
 
     # ----- the one validate-or-roll-back path -----------------------------------------------
-    def _validated(self, mechanism: str, target: str, reason: str, evidence: dict[str, Any],
-                   store: str, before_version: int, apply: Callable[[], Any], revert: Callable[[], None],
+    def _validated(self, mechanism: str, target: str, reason: str, evidence: dict[str, Any], store: str,
+                   stage: Callable[[], Any], unstage: Callable[[], None], keep: Callable[[], int],
                    validation: ValidationSet | None, progress: Progress | None,
                    cancelled: Callable[[], bool] | None, describe: Callable[[], dict[str, Any]],
                    allow_ties: bool = True) -> dict[str, Any]:
+        """``stage`` makes the update what this process reads (other processes never see an unvalidated
+        update); after the paired runs it is unstaged, and committed with ``keep`` (→ the store's new
+        version) only if the rule says so. Nothing is written for a rejected update."""
         if validation is None:
             raise InvalidInput("a behavioural update needs a validation set (suite, task, policy, subtask, seeds)",
                                field="validation")
-        result, details = self._validate(validation, apply, revert, progress=progress, cancelled=cancelled)
+        try:
+            result, details = self._validate(validation, stage, unstage, progress=progress, cancelled=cancelled)
+        finally:
+            unstage()
         kept = result.keep(allow_ties=allow_ties)
-        if not kept:
-            revert()
+        change = describe()
+        before_version = keep() - 1 if kept else self._version_of(store)
         entry = {"mechanism": mechanism, "target": target, "reason": reason, "evidence": evidence,
                  "store": store, "store_version_before": before_version,
                  "status": "kept" if kept else "rejected", "validation": {**result.to_dict(),
                  "set": validation.to_dict(), "runs": details,
                  "rule": ("kept iff improved pairs >= worsened pairs (success on the paired set not reduced)"
                           if allow_ties else "kept iff improved pairs > worsened pairs (strictly better)")},
-                 "change": describe()}
+                 "change": change}
         return self._record(entry)
+
+    def _version_of(self, store: str) -> int:
+        return int({"params": lambda: self.s.params.version, "tamp_overlay": lambda: self.s.overlay.version,
+                    "routing_rules": lambda: self.s.rules.doc.version}[store]())
 
     # ----- mechanisms ---------------------------------------------------------------------
     def tune_parameter(self, name: str, direction: str, reason: str, validation: ValidationSet | None,
                        progress: Progress | None = None, cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
         params = self.s.params
-        before_version = params.version
         old = params.get(name)
-        moved: dict[str, Any] = {}
-
-        def apply() -> None:
-            r = params.move(name, direction, reason)
-            moved.update({"old": r.old, "new": r.new, "at_edge": r.at_edge, "message": r.message})
-
-        def revert() -> None:
-            params.rollback(before_version, f"validation rejected {name} {direction}")
-
         if direction == "keep":
             return self._record({"mechanism": "parameter_tuning", "target": name, "reason": reason, "evidence": {},
-                                 "store": "params", "store_version_before": before_version, "status": "kept",
+                                 "store": "params", "store_version_before": params.version, "status": "kept",
                                  "validation": None, "change": {"name": name, "value": old, "direction": "keep"}})
-        return self._validated("parameter_tuning", name, reason, {}, "params", before_version, apply, revert,
-                               validation, progress, cancelled,
-                               lambda: {"name": name, "from": old, "to": params.get(name), "move": moved})
+        move = params.peek_move(name, direction)  # validates name and direction before any run
+        moved = {"old": move.old, "new": move.new, "at_edge": move.at_edge, "message": move.message}
+        return self._validated("parameter_tuning", name, reason, {}, "params",
+                               lambda: params.stage({name: move.new}), params.unstage,
+                               lambda: params.set(name, move.new, reason).version, validation, progress, cancelled,
+                               lambda: {"name": name, "from": old, "to": move.new, "move": moved})
 
     def adapt_grasp(self, obj_type: str, axis: str, direction: str, reason: str, validation: ValidationSet | None,
                     progress: Progress | None = None, cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
@@ -111,12 +128,7 @@ class EvolutionManager:
         return self._relabel(entry["id"], "policy_adaptation.grasp")
 
     def _relabel(self, change_id: int, mechanism: str) -> dict[str, Any]:
-        changes = self.changes()
-        for c in changes:
-            if c["id"] == change_id:
-                c["mechanism"] = mechanism
-        self.log.commit({"changes": changes}, f"change {change_id} is {mechanism}")
-        return next(c for c in changes if c["id"] == change_id)
+        return self._edit(change_id, {"mechanism": mechanism}, f"is {mechanism}")
 
     def extend_domain(self, obj_type: str, spec: dict[str, Any], reason: str, validation: ValidationSet | None,
                       evidence: dict[str, Any] | None = None, progress: Progress | None = None,
@@ -127,21 +139,27 @@ class EvolutionManager:
         from tools.evolution.tamp_overlay import with_object_type
 
         ov = self.s.overlay
-        before_version = ov.version
-        new_state = with_object_type(ov.state, obj_type, spec, section)
+
+        def added(state: dict[str, Any]) -> dict[str, Any]:
+            return with_object_type(state, obj_type, spec, section)
+
         return self._validated(
-            "policy_adaptation.domain", obj_type, reason, evidence or {}, "tamp_overlay", before_version,
-            lambda: ov.commit(new_state, reason, evidence), lambda: ov.rollback(before_version, "validation rejected"),
+            "policy_adaptation.domain", obj_type, reason, evidence or {}, "tamp_overlay",
+            lambda: ov.stage(added), ov.unstage, lambda: ov.update(added, reason, evidence),
             validation, progress, cancelled, lambda: {"object_type": obj_type, "spec": spec}, allow_ties=False)
 
     def add_rule(self, rule: Any, reason: str, validation: ValidationSet | None,
                  progress: Progress | None = None, cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
-        rules = self.s.rules
-        before_version = rules.doc.version
+        from tools.evolution.rules import with_rule
+
+        doc = self.s.rules.doc
+
+        def added(state: dict[str, Any]) -> dict[str, Any]:
+            return with_rule(state, rule)
+
         return self._validated(
-            "harness_refinement", rule.id, reason, {}, "routing_rules", before_version,
-            lambda: rules.add(rule, reason), lambda: rules.doc.rollback(before_version, "validation rejected"),
-            validation, progress, cancelled, lambda: {"rule": rule.model_dump()})
+            "harness_refinement", rule.id, reason, {}, "routing_rules", lambda: doc.stage(added), doc.unstage,
+            lambda: doc.update(added, reason), validation, progress, cancelled, lambda: {"rule": rule.model_dump()})
 
     def update_metadata(self, policy: str, statistics: dict[str, dict[str, Any]], boundaries: dict[str, list[str]],
                         reason: str) -> dict[str, Any]:

@@ -100,12 +100,17 @@ class RuleStore:
         return list(self.doc.state["rules"])
 
     def add(self, rule: RoutingRule, reason: str, evidence: dict[str, Any] | None = None) -> int:
-        rules = [r for r in self.rules() if r["id"] != rule.id] + [rule.model_dump()]
-        return self.doc.commit({"rules": rules}, reason, evidence)
+        return self.doc.update(lambda state: with_rule(state, rule), reason, evidence)
 
     def remove(self, rule_id: str, reason: str) -> int:
         rules = self.rules()
         if not any(r["id"] == rule_id for r in rules):
             raise InvalidInput(f"no rule {rule_id!r}; rules: {', '.join(r['id'] for r in rules) or 'none'}",
                                field="rule_id")
-        return self.doc.commit({"rules": [r for r in rules if r["id"] != rule_id]}, reason)
+        return self.doc.update(lambda state: {**state, "rules": [r for r in state["rules"] if r["id"] != rule_id]},
+                               reason)
+
+
+def with_rule(state: dict[str, Any], rule: RoutingRule) -> dict[str, Any]:
+    """The rules document with ``rule`` added (replacing a rule of the same id)."""
+    return {**state, "rules": [r for r in state.get("rules", []) if r["id"] != rule.id] + [rule.model_dump()]}
