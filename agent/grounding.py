@@ -271,7 +271,7 @@ def ground(steps: list[Step], scene: Scene) -> list[GroundedStep]:
     for step in steps:
         if step.action in ("open", "close", "turn_on", "turn_off"):
             target = g.articulated(step.action, step.obj)
-            out.append(GroundedStep(step.action, target, None, _phrase(step.action, target)))
+            out.append(GroundedStep(step.action, target, None, subtask_phrase(step.action, target)))
             if target in g.drawer_state:
                 g.drawer_state[target] = "open" if step.action == "open" else "closed"
             continue
@@ -287,9 +287,9 @@ def ground(steps: list[Step], scene: Scene) -> list[GroundedStep]:
                 target = previous  # two bowls do not both fit flat on one plate: stack the second
             previous = obj
             if target in g.drawer_state and g.drawer_state[target] != "open":
-                out.append(GroundedStep("open", target, None, _phrase("open", target)))
+                out.append(GroundedStep("open", target, None, subtask_phrase("open", target)))
                 g.drawer_state[target] = "open"
-            out.append(GroundedStep(skill, obj, target, _phrase(skill, obj, target)))
+            out.append(GroundedStep(skill, obj, target, subtask_phrase(skill, obj, target)))
     return out
 
 
@@ -308,7 +308,7 @@ def _pretty(name: str) -> str:
         "chefmate_8_frypan", "frying pan").replace("_", " ")
 
 
-def _phrase(skill: str, obj: str, target: str | None = None) -> str:
+def subtask_phrase(skill: str, obj: str, target: str | None = None) -> str:
     """A LIBERO-style instruction for a subtask (what language-conditioned policies were trained on)."""
     if skill == "open":
         return f"open {_pretty(obj)}"

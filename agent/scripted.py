@@ -15,7 +15,7 @@ from typing import Any
 
 from agent.client import HarnessClient, ToolCallError
 from agent.evolve import Evolver
-from agent.grounding import GroundingError, category_of, ground, scene_from_description
+from agent.grounding import GroundingError, Scene, category_of, ground, scene_from_description, subtask_phrase
 from agent.parsing import ParseError, parse
 from agent.planning import expand_swaps
 from agent.routing import Evidence, PolicyInfo, policy_info_from_card, route
@@ -61,6 +61,8 @@ class SubtaskOutcome:
     attempts: list[dict[str, Any]] = field(default_factory=list)
     bridge: dict[str, Any] | None = None
     routing: dict[str, Any] | None = None
+    # subtasks done first because a policy said this one needs them (a drawer pushed shut over the object)
+    prerequisites: list[dict[str, Any]] = field(default_factory=list)
 
 
 @dataclass
@@ -93,6 +95,17 @@ def _last_mover(out: SubtaskOutcome, previous: str | None) -> str | None:
     """The policy that last moved the robot (the next one takes over from its state), else ``previous``."""
     movers = [a["policy"] for a in out.attempts if a.get("steps")]
     return movers[-1] if movers else previous
+def _opener(region: str, scene: Scene) -> str | None:
+    """What an ``open`` subtask names to open ``region``: a drawer region itself, else its articulated
+    owner (a microwave); None when the scene describes nothing that opens."""
+    r = scene.regions.get(region)
+    if r is None:
+        return None
+    if r.kind == "drawer":
+        return region
+    return r.owner if r.owner in scene.articulated else None
+
+
 RETRYABLE = ("timeout", "policy_done_without_success", "")  # a second try may succeed; others will not
 
 
@@ -233,6 +246,12 @@ class ScriptedAgent:
                     out.success = True
                     return out
                 reason = str(result.get("failure_reason") or "")
+                pre = None if out.prerequisites else await self._establish(sid, out, result.get("blocked_by"), previous)
+                if pre is not None:
+                    previous = _last_mover(pre, previous)
+                    if pre.success:
+                        attempts += 1
+                        continue
                 key = (choice.policy, skill, category_of(obj))
                 self.failures[key] = self.failures.get(key, 0) + 1
                 # a validated update is in force: one more try. Twice at most: a container and then the
@@ -253,6 +272,28 @@ class ScriptedAgent:
             ev.excluded[choice.policy] = out.attempts[-1].get("failure_reason") or "failed"
             if reason.split(":")[0] in ("unavailable", "policy_unavailable"):
                 self.unavailable[choice.policy] = reason
+
+    async def _establish(self, sid: str, out: SubtaskOutcome, blocked_by: Any,
+                         previous: str | None) -> SubtaskOutcome | None:
+        """A policy refused because the scene lacks a state another skill gives (TAMP: the drawer the
+        object lies in is shut): do that skill as a subtask of its own (its outcome; None when no
+        blocker is one the agent can give), once; on success the caller tries again."""
+        scene: Scene | None = None
+        for fact in blocked_by or []:
+            if list(fact[:1]) != ["is-open"] or len(fact) != 2:
+                continue
+            scene = scene or await self._scene(sid)
+            target = _opener(str(fact[1]), scene)
+            if target is None:
+                continue
+            text = subtask_phrase("open", target)
+            self.log(f"    {out.policy} needs {fact[1]} open first: '{text}'")
+            self.c.trace.decisions.append({"kind": "prerequisite", "subtask": out.instruction, "needs": list(fact),
+                                           "do": text})
+            pre = await self._do_subtask(sid, "open", target, None, text, previous)
+            out.prerequisites.append(pre.__dict__)
+            return pre
+        return None
 
     async def _maybe_evolve(self, sid: str, policy: str, skill: str, obj: str, target: str | None, text: str,
                             result: dict[str, Any], failures: int) -> bool:
@@ -304,7 +345,8 @@ class ScriptedAgent:
             if exc.code == "invalid_input":
                 raise  # the agent built a bad call: a bug to see, not a robot failure
             # out of competence, policy unavailable (unknown, remote server down), simulator error …
-            return {"success": False, "failure_reason": f"{exc.code}: {exc.envelope.get('message')}"}
+            return {"success": False, "failure_reason": f"{exc.code}: {exc.envelope.get('message')}",
+                    "blocked_by": (exc.envelope.get("details") or {}).get("blocked_by") or []}
 
     async def _evidence(self, sid: str, skill: str, obj: str, target: str | None, text: str) -> Evidence:
         ev = Evidence(skill=skill, obj_category=category_of(obj), rules=self.rules, excluded=dict(self.unavailable),

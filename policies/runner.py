@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -50,6 +50,8 @@ class Rollout:
     duration_s: float
     trajectory: TrajectoryRecord | None = None
     policy_log: list[str] = field(default_factory=list)
+    # a refusal's missing perceived states that another skill could give, e.g. [["is-open", drawer region]]
+    blocked_by: list[list[str]] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -63,7 +65,12 @@ class Rollout:
             "clipped_actions": self.clipped_actions,
             "safety": self.safety,
             "duration_s": self.duration_s,
+            "blocked_by": self.blocked_by,
         }
+
+
+def _blockers(exc: Exception) -> list[list[str]]:
+    return [[str(x) for x in f] for f in (getattr(exc, "details", {}) or {}).get("blocked_by", [])]
 
 
 def _context(session: SimSession, subtask: Subtask) -> dict[str, Any]:
@@ -188,11 +195,11 @@ def run_policy(
         reason = "unavailable" if isinstance(exc, PolicyUnavailable) else "out_of_competence"
         return Rollout(name, subtask, False, 0, reason, exc.message,
                        np.asarray(obs.robot_state, float).copy(), 0, safety.report.to_dict(),
-                       time.monotonic() - t0, None)
+                       time.monotonic() - t0, None, blocked_by=_blockers(exc))
     try:
         policy.reset(subtask, obs)
     except OutOfCompetence as exc:
-        return finish(False, 0, "out_of_competence", exc.message)
+        return replace(finish(False, 0, "out_of_competence", exc.message), blocked_by=_blockers(exc))
     except PolicyUnavailable as exc:
         return finish(False, 0, "unavailable", exc.message)
     node(obs, 0, None)

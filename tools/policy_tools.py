@@ -64,6 +64,10 @@ class RunPolicyResult(BaseModel):
                     "it, this says nothing about its competence), policy_done_without_success, cancelled, "
                     "emergency_stop, policy_error or simulation_error")
     message: str = Field(description="what happened, in a sentence")
+    blocked_by: list[list[str]] = Field(
+        default_factory=list, description="with out_of_competence: perceived states the policy needs and cannot "
+        "bring about itself, as facts, e.g. [[\"is-open\", \"wooden_cabinet_1_top_region\"]] (a drawer shut over "
+        "the object): another policy may give them first")
     terminal_robot_state: RobotState = Field(description="robot state when the run ended")
     clipped_actions: int = Field(ge=0, description="actions the safety filter had to change")
     safety: dict[str, Any] = Field(description="safety filter counts: actions, clipped, by_reason")
@@ -140,7 +144,7 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
     return RunPolicyResult(
         session_id=inp.session_id, policy=rollout.policy, predicate=subtask.predicate, success=rollout.success,
         steps=rollout.steps, failure_reason=rollout.failure_reason, message=rollout.message,
-        terminal_robot_state=RobotState(**state), clipped_actions=rollout.clipped_actions,
+        blocked_by=rollout.blocked_by, terminal_robot_state=RobotState(**state), clipped_actions=rollout.clipped_actions,
         safety=rollout.safety, trajectory_id=trajectory_id, memory_note=note,
         duration_s=round(rollout.duration_s, 3))
 

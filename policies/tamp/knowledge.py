@@ -198,9 +198,8 @@ def evolved_object_table(params: Any = None) -> ObjectTable:
     from core.versioned import VersionedDoc
 
     raw = yaml.safe_load(OBJECTS_FILE.read_text())
-    path = overlay_path()
-    if path.exists():
-        raw = apply_overlay(raw, VersionedDoc(path, "tamp-overlay", {"objects": {}}).state)
+    path = overlay_path()  # read even before the file exists: a type under validation is staged, not written
+    raw = apply_overlay(raw, VersionedDoc(path, "tamp-overlay", {"objects": {}}).state)
     params = params if params is not None else open_default_params()
     for name, spec in raw.get("objects", {}).items():
         if not spec.get("grasp"):

@@ -191,3 +191,23 @@ def test_a_ten_object_problem_plans_quickly() -> None:
     result = plan(problem_pddl(scene, goal))
     assert time.monotonic() - t0 < 5.0
     assert str(result[-1]) == "(stack akita_black_bowl_1 plate_1)"
+
+
+def test_an_object_in_a_half_shut_drawer_names_the_drawer_as_what_blocks_the_plan() -> None:
+    """lh06: a learned policy's failed try pushed the open drawer half shut over the bowl in it. The
+    refusal must name the drawer's state (which another policy can change), not the target."""
+    half_shut = dict(CLOSED, wooden_cabinet_1_top_level=-0.08)
+    centre = build_scene(kitchen(), half_shut, None, default_object_table()).regions["wooden_cabinet_1_top_region"].centre
+    obs = observe(kitchen(akita_black_bowl_1=(float(centre[0]), float(centre[1]), float(centre[2]) + 0.01)), half_shut)
+    with pytest.raises(OutOfCompetence) as err:
+        TampPolicy().check(Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), obs)
+    assert "it needs (is-open wooden_cabinet_1_top_region)" in err.value.message
+    assert err.value.details["blocked_by"] == [["is-open", "wooden_cabinet_1_top_region"]]
+    assert "surface plate_1" not in err.value.message
+
+
+def test_putting_into_a_closed_drawer_lists_its_state_as_the_blocker() -> None:
+    with pytest.raises(OutOfCompetence) as err:
+        TampPolicy().check(Subtask("pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region"),
+                           observe(kitchen()))
+    assert err.value.details["blocked_by"] == [["is-open", "wooden_cabinet_1_top_region"]]

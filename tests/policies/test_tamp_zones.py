@@ -57,6 +57,7 @@ def test_a_zone_something_unknown_stands_in_has_no_plan() -> None:
         _policy().check(Subtask("pick_place_on", "akita_black_bowl_1", POPCORN), _obs())
     assert err.value.details["reason"] == "no_plan"
     assert POPCORN in err.value.message
+    assert err.value.details["blocked_by"] == []  # nothing another policy could switch: an obstacle it cannot move
 
 
 def test_without_a_scene_map_a_table_zone_is_an_unknown_target() -> None:

@@ -124,3 +124,17 @@ def test_a_parameter_under_validation_is_staged_and_a_reject_writes_nothing(tmp_
     assert entry["status"] == "rejected" and seen["here"] > start
     assert stores.params.get("bridge.epsilon") == start and stores.params.version == 0
     assert not (tmp_path / "params.json").exists()
+
+
+def test_the_planner_reads_a_staged_type_before_any_overlay_file_exists(tmp_path, monkeypatch):
+    from policies.tamp.knowledge import evolved_object_table, overlay_path
+
+    monkeypatch.setenv("ROBOHARNESS_HOME", str(tmp_path / "home"))
+    ov = open_overlay()
+    assert not overlay_path().exists() and "ramekin" not in evolved_object_table().objects
+    ov.stage(lambda s: with_object_type(s, "ramekin", SPEC))
+    try:
+        assert "ramekin" in evolved_object_table().objects
+    finally:
+        ov.unstage()
+    assert "ramekin" not in evolved_object_table().objects and not overlay_path().exists()
