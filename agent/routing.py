@@ -20,6 +20,9 @@ class PolicyInfo:
     uses_poses: bool = True
     observed_failures: tuple[str, ...] = ()  # "skill objects=name" boundaries written by metadata evolution
     starts_anywhere: bool = False  # the card assumes no start state (a planner): a handoff needs no bridge
+    # the card says it refuses before moving what it cannot model: a try outside its objects costs no step
+    # and leaves the scene as it was, where a learned policy's failed try can disturb it (push a drawer shut)
+    refuses_first: bool = False
     # the card's benchmark rows: (scene, skill, object, target) -> (successes, failures)
     measured: dict[tuple[str, str, str, str | None], tuple[int, int]] = field(default_factory=dict)
 
@@ -73,6 +76,7 @@ def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
         measured=measured,
         name=fm["name"],
         starts_anywhere=any(a.startswith("starts from any") for a in assumptions),
+        refuses_first=any(a.startswith("refuses before moving") for a in assumptions),
         observed_failures=tuple(dict.fromkeys(observed)),  # each boundary once, in the card's order
         type=str(fm.get("type", "")),
         skills=tuple(caps.get("skills", []) or fm.get("skills", []) or ()),
@@ -80,6 +84,11 @@ def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
         uses_images=any("image" in k or "rgb" in k for k in keys),
         uses_poses=any("pose" in k or "perception" in k for k in keys) or fm.get("type") == "tamp",
     )
+
+
+# What an object outside a policy's card costs its score: a policy that would act on it may fail and
+# disturb the scene (0.5); one that refuses before moving loses only the time of asking.
+REFUSAL_COST = 0.1
 
 
 def beta_mean(s: int, f: int) -> float:
@@ -101,6 +110,10 @@ def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool =
             if ev.obj_category in p.objects:
                 score += 0.3
                 reasons.append(f"card lists object {ev.obj_category}")
+            elif p.refuses_first:
+                score -= REFUSAL_COST
+                reasons.append(f"{ev.obj_category} not among the card's objects (it refuses before moving: "
+                               "asking costs no step)")
             else:
                 score -= 0.5
                 reasons.append(f"{ev.obj_category} not among the card's objects")

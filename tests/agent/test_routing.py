@@ -85,6 +85,7 @@ def test_a_card_that_assumes_no_start_state_gets_no_bridge_and_learned_cards_do(
              for n in ("tamp", "bc_pickplace", "bc_articulated")}
     assert infos["tamp"].starts_anywhere  # "Starts from any collision-free arm configuration"
     assert not infos["bc_pickplace"].starts_anywhere and not infos["bc_articulated"].starts_anywhere
+    assert infos["tamp"].refuses_first and not infos["bc_pickplace"].refuses_first
 
 
 def test_a_handoff_to_a_planner_builds_no_bridge_without_asking_the_server():
@@ -183,3 +184,17 @@ def test_a_failure_with_most_actions_clipped_is_not_retried():
         agent.policies = [PolicyInfo("bc_pickplace", "learned", ("pick_place_on",))]
         out = anyio.run(agent._do_subtask, "s1", "pick_place_on", "akita_black_bowl_1", "plate_1", "bowl on plate", None)
         assert not out.success and client.runs == ["bc_pickplace"] * tries
+
+
+def test_asking_a_planner_that_refuses_before_moving_costs_less_than_a_learned_try_outside_its_data():
+    """lh06: the ramekin is outside both cards' measured subtasks. A failed bc_pickplace try pushed the
+    drawer shut over the bowl; TAMP's refusal moves nothing (and its domain can be extended at once)."""
+    tamp = PolicyInfo("tamp", "tamp", ("pick_place_on",), ("akita_black_bowl",), refuses_first=True)
+    bc = PolicyInfo("bc_pickplace", "learned", ("pick_place_on",), ("glazed_rim_porcelain_ramekin",))
+    ev = Evidence("pick_place_on", "glazed_rim_porcelain_ramekin", unmeasured={"bc_pickplace"})
+    choice = route([tamp, bc], ev)
+    assert choice.policy == "tamp" and any("refuses before moving" in r for r in choice.reasons)
+    acting = PolicyInfo("tamp", "tamp", ("pick_place_on",), ("akita_black_bowl",))  # a card without the promise
+    assert route([acting, bc], ev).policy == "bc_pickplace"
+    measured = Evidence("pick_place_on", "glazed_rim_porcelain_ramekin", card_subtask_stats={"bc_pickplace": (10, 0)})
+    assert route([tamp, bc], measured).policy == "bc_pickplace"  # where its data covers the subtask it still goes first
