@@ -89,6 +89,7 @@ def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
 # What an object outside a policy's card costs its score: a policy that would act on it may fail and
 # disturb the scene (0.5); one that refuses before moving loses only the time of asking.
 REFUSAL_COST = 0.1
+PROBE_MARGIN = 0.5  # the weight of one "not among its measured subtasks"
 
 
 def beta_mean(s: int, f: int) -> float:
@@ -165,8 +166,26 @@ def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool =
         why = "; ".join(f"{k}: {v}" for k, v in ev.excluded.items()) or "no card lists this skill"
         raise LookupError(f"no policy left for {ev.skill} {ev.obj_category} ({why})")
     ranking.sort(key=lambda r: (-r[1], r[0]))
-    best = ranking[0]
+    best = _probe_first(ranking, {p.name: p for p in policies}, ev)
     return Choice(best[0], best[1], tuple(best[2]), tuple((n, round(s, 3)) for n, s, _ in ranking))
+
+
+def _probe_first(ranking: list[tuple[str, float, list[str]]], infos: dict[str, PolicyInfo],
+                 ev: Evidence) -> tuple[str, float, list[str]]:
+    """The top of the ranking, unless nothing measured says it does this very subtask (none of its card's
+    rows is this subtask, or those rows and this scene's history say it mostly fails) while a policy that
+    refuses before moving scores within PROBE_MARGIN of it: that one is asked first. Its refusal costs no
+    step and leaves the scene as it was; a failed try of a policy that acts can leave it disturbed."""
+    top = ranking[0]
+    here = ev.subtask_stats.get(top[0]) or ev.card_subtask_stats.get(top[0])
+    if top[0] not in ev.unmeasured and (here is None or beta_mean(*here) >= 0.5):
+        return top
+    for name, score, reasons in ranking[1:]:
+        if infos[name].refuses_first and score >= top[1] - PROBE_MARGIN:
+            why = (f"asked before {top[0]} ({top[1]:.2f}), which nothing measured shows doing this subtask: "
+                   "it refuses before moving, so a refusal costs no step")
+            return name, score, [why, *reasons]
+    return top
 
 
 def _rule_applies(rule: dict[str, Any], ev: Evidence) -> bool:

@@ -198,3 +198,22 @@ def test_asking_a_planner_that_refuses_before_moving_costs_less_than_a_learned_t
     assert route([acting, bc], ev).policy == "bc_pickplace"
     measured = Evidence("pick_place_on", "glazed_rim_porcelain_ramekin", card_subtask_stats={"bc_pickplace": (10, 0)})
     assert route([tamp, bc], measured).policy == "bc_pickplace"  # where its data covers the subtask it still goes first
+
+
+def test_a_planner_that_refuses_first_is_asked_before_a_close_learned_policy_acting_outside_its_data():
+    tamp = PolicyInfo("tamp", "tamp", ("pick_place_on",), ("akita_black_bowl",), refuses_first=True)
+    bc = PolicyInfo("bc_pickplace", "learned", ("pick_place_on",), ("glazed_rim_porcelain_ramekin",))
+    ev = Evidence("pick_place_on", "glazed_rim_porcelain_ramekin", unmeasured={"bc_pickplace"},
+                  stats={"bc_pickplace": (60, 8), "tamp": (3, 0)}, semantic={"bc_pickplace": 0.6, "tamp": 0.2})
+    choice = route([tamp, bc], ev)
+    ranked = dict(choice.ranking)
+    assert ranked["bc_pickplace"] > ranked["tamp"] >= ranked["bc_pickplace"] - 0.5  # bc leads on the scores …
+    assert choice.policy == "tamp" and choice.reasons[0].startswith("asked before bc_pickplace")  # … tamp is asked
+    far = Evidence("pick_place_on", "glazed_rim_porcelain_ramekin", unmeasured={"bc_pickplace"},
+                   stats={"bc_pickplace": (60, 8), "tamp": (0, 6)}, semantic={"bc_pickplace": 0.6})
+    assert route([tamp, bc], far).policy == "bc_pickplace"  # not when the planner is far behind
+    failing = Evidence("pick_place_in", "cookies", stats={"bc_pickplace": (3, 0)}, card_subtask_stats={"bc_pickplace": (0, 5)},
+                       semantic={"bc_pickplace": 0.4, "tamp": 0.14})
+    bc_in = PolicyInfo("bc_pickplace", "learned", ("pick_place_in",), ("cookies",))
+    tamp_in = PolicyInfo("tamp", "tamp", ("pick_place_in",), ("akita_black_bowl",), refuses_first=True)
+    assert route([tamp_in, bc_in], failing).policy == "tamp"  # lh06's cookies: bc's rows for it are 0/5
