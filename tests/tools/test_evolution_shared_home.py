@@ -138,3 +138,18 @@ def test_the_planner_reads_a_staged_type_before_any_overlay_file_exists(tmp_path
     finally:
         ov.unstage()
     assert "ramekin" not in evolved_object_table().objects and not overlay_path().exists()
+
+
+def test_a_move_past_the_grid_edge_kept_as_a_tie_writes_no_version(tmp_path):
+    stores = Stores(ParamStore(tmp_path / "params.json"), RuleStore(tmp_path / "rules.json"),
+                    open_overlay(tmp_path / "overlay.json"), None)
+    stores.params.set("bridge.epsilon", 0.5, "at the top of its grid")
+
+    def validate(vs, apply, revert, progress=None, cancelled=None):
+        apply()
+        return PairedResult(vs.seeds, (True, False), (True, False)), []
+
+    entry = EvolutionManager(stores, tmp_path / "log.json", validate=validate).tune_parameter(
+        "bridge.epsilon", "increase", "try", VS)
+    assert entry["status"] == "kept" and entry["change"]["move"]["at_edge"]
+    assert stores.params.version == 1 and entry["store_version_before"] == 1

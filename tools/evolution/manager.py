@@ -77,8 +77,8 @@ class EvolutionManager:
                    cancelled: Callable[[], bool] | None, describe: Callable[[], dict[str, Any]],
                    allow_ties: bool = True) -> dict[str, Any]:
         """``stage`` makes the update what this process reads (other processes never see an unvalidated
-        update); after the paired runs it is unstaged, and committed with ``keep`` (→ the store's new
-        version) only if the rule says so. Nothing is written for a rejected update."""
+        update); after the paired runs it is unstaged, and committed with ``keep`` (→ the store's version
+        just before its commit) only if the rule says so. Nothing is written for a rejected update."""
         if validation is None:
             raise InvalidInput("a behavioural update needs a validation set (suite, task, policy, subtask, seeds)",
                                field="validation")
@@ -88,7 +88,7 @@ class EvolutionManager:
             unstage()
         kept = result.keep(allow_ties=allow_ties)
         change = describe()
-        before_version = keep() - 1 if kept else self._version_of(store)
+        before_version = keep() if kept else self._version_of(store)
         entry = {"mechanism": mechanism, "target": target, "reason": reason, "evidence": evidence,
                  "store": store, "store_version_before": before_version,
                  "status": "kept" if kept else "rejected", "validation": {**result.to_dict(),
@@ -115,7 +115,8 @@ class EvolutionManager:
         moved = {"old": move.old, "new": move.new, "at_edge": move.at_edge, "message": move.message}
         return self._validated("parameter_tuning", name, reason, {}, "params",
                                lambda: params.stage({name: move.new}), params.unstage,
-                               lambda: params.set(name, move.new, reason).version, validation, progress, cancelled,
+                               lambda: params.set(name, move.new, reason).version - 1 if move.new != move.old
+                               else params.version, validation, progress, cancelled,
                                lambda: {"name": name, "from": old, "to": move.new, "move": moved})
 
     def adapt_grasp(self, obj_type: str, axis: str, direction: str, reason: str, validation: ValidationSet | None,
@@ -145,7 +146,7 @@ class EvolutionManager:
 
         return self._validated(
             "policy_adaptation.domain", obj_type, reason, evidence or {}, "tamp_overlay",
-            lambda: ov.stage(added), ov.unstage, lambda: ov.update(added, reason, evidence),
+            lambda: ov.stage(added), ov.unstage, lambda: ov.update(added, reason, evidence) - 1,
             validation, progress, cancelled, lambda: {"object_type": obj_type, "spec": spec}, allow_ties=False)
 
     def add_rule(self, rule: Any, reason: str, validation: ValidationSet | None,
@@ -159,7 +160,7 @@ class EvolutionManager:
 
         return self._validated(
             "harness_refinement", rule.id, reason, {}, "routing_rules", lambda: doc.stage(added), doc.unstage,
-            lambda: doc.update(added, reason), validation, progress, cancelled, lambda: {"rule": rule.model_dump()})
+            lambda: doc.update(added, reason) - 1, validation, progress, cancelled, lambda: {"rule": rule.model_dump()})
 
     def update_metadata(self, policy: str, statistics: dict[str, dict[str, Any]], boundaries: dict[str, list[str]],
                         reason: str) -> dict[str, Any]:
