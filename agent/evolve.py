@@ -173,6 +173,13 @@ class Evolver:
         if change is None:
             return False
         self._note(change["change"], subtask)
+        before = float((change["change"].get("validation") or {}).get("success_before") or 0.0)
+        if not change["kept"] and before > 0.0:
+            # the planner already succeeds on the paired seeds without this update: since its refusal the
+            # domain gained the type (another worker sharing the store kept it) — a new try is worth making
+            self.log(f"    {policy} already succeeds on the validation seeds without it: try again")
+            self.exhausted.add(("domain", policy, obj_category))  # once: a second refusal is not stale
+            return True
         return bool(change["kept"])
 
     async def _adapt_grasp(self, suite: str, task: str, perturbation: str | None, policy: str,

@@ -250,3 +250,14 @@ def test_a_refused_container_is_added_as_a_receptacle_validated_with_a_known_obj
     assert args["object_type"] == "wooden_tray" and args["instance"] == "wooden_tray_1"
     assert args["validation"]["subtask"]["obj"] == "cream_cheese_1"
     assert args["validation"]["subtask"]["target"] == soup["target"]
+
+
+def test_a_rejected_extension_the_planner_already_passes_without_is_a_reason_to_try_again():
+    """Two eval workers share one store: the other kept the type after this one's refusal, so the paired
+    'before' runs already succeed and the tie is rejected; the refusal is stale, not a boundary."""
+    client = ScriptedTools({"adapt_policy": [change(5, "rejected", 1.0, 1.0, "policy_adaptation.domain")]})
+    changed, _ = run(client, REFUSED, failures=1, subtask=CC)
+    assert changed and client.names() == ["adapt_policy"]
+    client = ScriptedTools({"adapt_policy": [change(5, "rejected", 0.0, 0.0, "policy_adaptation.domain")]})
+    changed, _ = run(client, REFUSED, failures=1, subtask=CC)
+    assert not changed
