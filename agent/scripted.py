@@ -95,6 +95,8 @@ def _last_mover(out: SubtaskOutcome, previous: str | None) -> str | None:
     """The policy that last moved the robot (the next one takes over from its state), else ``previous``."""
     movers = [a["policy"] for a in out.attempts if a.get("steps")]
     return movers[-1] if movers else previous
+
+
 def _opener(region: str, scene: Scene) -> str | None:
     """What an ``open`` subtask names to open ``region``: a drawer region itself, else its articulated
     owner (a microwave); None when the scene describes nothing that opens."""
