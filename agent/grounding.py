@@ -335,3 +335,14 @@ def scene_from_description(desc: dict[str, Any]) -> Scene:
         regions[r["name"]] = Region(r["name"], r.get("owner") or "", r.get("kind") or kind, r.get("level") or level,
                                     r.get("state"), np.asarray(r["position"]) if r.get("position") else None)
     return Scene(objects, regions, {k: v for k, v in desc.get("articulated", {}).items()})
+
+
+def opener_of(region: str, scene: Scene) -> str | None:
+    """What an ``open`` subtask names to open ``region``: a drawer region itself, else its articulated
+    owner (a microwave); None when the scene describes nothing that opens."""
+    r = scene.regions.get(region)
+    if r is None:
+        return None
+    if r.kind == "drawer":
+        return region
+    return r.owner if r.owner in scene.articulated else None

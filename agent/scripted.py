@@ -10,102 +10,29 @@ after the episode, for the report only.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 from agent.client import HarnessClient, ToolCallError
 from agent.evolve import Evolver
-from agent.grounding import GroundingError, Scene, category_of, ground, scene_from_description, subtask_phrase
+from agent.grounding import (
+    GroundingError,
+    Scene,
+    category_of,
+    ground,
+    opener_of,
+    scene_from_description,
+    subtask_phrase,
+)
+from agent.outcomes import AgentConfig, EpisodeReport, SubtaskOutcome, last_mover
 from agent.parsing import ParseError, parse
 from agent.planning import expand_swaps
 from agent.routing import Evidence, PolicyInfo, policy_info_from_card, route
 from agent.verify import undone
 
-
-@dataclass(frozen=True)
-class AgentConfig:
-    use_understanding: bool = True
-    use_bridge: bool = True
-    use_evolution: bool = True
-    only_policy: str | None = None  # single-policy ablation: every subtask to this policy
-    retries_per_policy: int = 1
-    max_steps: int = 400
-    failures_before_evolution: int = 2
-    validation_seeds: tuple[int, ...] = (1000, 1001)  # paired seeds each proposed evolution is validated on
-    grasp_steps: int = 3  # grasp-adaptation grid steps tried per direction
-    verify_at_end: bool = True  # re-describe the scene after the plan and redo what a later rollout undid
-
-    @staticmethod
-    def ablation(name: str) -> AgentConfig:
-        if name == "full":
-            return AgentConfig()
-        if name == "no_understanding":
-            return AgentConfig(use_understanding=False)
-        if name == "no_bridge":
-            return AgentConfig(use_bridge=False)
-        if name == "no_evolution":
-            return AgentConfig(use_evolution=False)
-        if name.startswith("only:"):
-            return AgentConfig(only_policy=name.split(":", 1)[1], use_bridge=False)
-        raise ValueError(f"unknown ablation {name!r}: full, no_understanding, no_bridge, no_evolution, only:<policy>")
-
-
-@dataclass
-class SubtaskOutcome:
-    skill: str
-    obj: str
-    target: str | None
-    instruction: str
-    policy: str | None
-    success: bool
-    attempts: list[dict[str, Any]] = field(default_factory=list)
-    bridge: dict[str, Any] | None = None
-    routing: dict[str, Any] | None = None
-    # subtasks done first because a policy said this one needs them (a drawer pushed shut over the object)
-    prerequisites: list[dict[str, Any]] = field(default_factory=list)
-
-
-@dataclass
-class EpisodeReport:
-    suite: str
-    task: str
-    seed: int
-    instruction: str
-    subtasks: list[SubtaskOutcome]
-    success: bool | None = None
-    progress: float | None = None
-    error: str | None = None
-    session_id: str | None = None
-    artifacts: dict[str, str] = field(default_factory=dict)
-    repairs: list[SubtaskOutcome] = field(default_factory=list)  # subtasks redone after the end-of-plan check
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "suite": self.suite, "task": self.task, "seed": self.seed, "instruction": self.instruction,
-            "success": self.success, "progress": self.progress, "error": self.error,
-            "session_id": self.session_id, "artifacts": self.artifacts,
-            "subtasks": [s.__dict__ for s in self.subtasks], "repairs": [s.__dict__ for s in self.repairs],
-        }
+__all__ = ["AgentConfig", "EpisodeReport", "ScriptedAgent", "SubtaskOutcome"]
 
 
 Log = Callable[[str], None]
-
-
-def _last_mover(out: SubtaskOutcome, previous: str | None) -> str | None:
-    """The policy that last moved the robot (the next one takes over from its state), else ``previous``."""
-    movers = [a["policy"] for a in out.attempts if a.get("steps")]
-    return movers[-1] if movers else previous
-
-
-def _opener(region: str, scene: Scene) -> str | None:
-    """What an ``open`` subtask names to open ``region``: a drawer region itself, else its articulated
-    owner (a microwave); None when the scene describes nothing that opens."""
-    r = scene.regions.get(region)
-    if r is None:
-        return None
-    if r.kind == "drawer":
-        return region
-    return r.owner if r.owner in scene.articulated else None
 
 
 RETRYABLE = ("timeout", "policy_done_without_success", "")  # a second try may succeed; others will not
@@ -163,7 +90,7 @@ class ScriptedAgent:
                 self.log(f"[{k + 1}/{len(plan)}] {text}")
                 out = await self._do_subtask(sid, skill, obj, target, text, previous)
                 report.subtasks.append(out)
-                previous = _last_mover(out, previous)
+                previous = last_mover(out, previous)
                 if not out.success:
                     self.log(f"    failed after {len(out.attempts)} attempts; continuing with the next subtask")
             if self.cfg.verify_at_end:
@@ -189,7 +116,7 @@ class ScriptedAgent:
             self.log(f"[check] {why}: redo '{s.instruction}'")
             out = await self._do_subtask(sid, s.skill, s.obj, s.target, s.instruction, previous)
             report.repairs.append(out)
-            previous = _last_mover(out, previous)
+            previous = last_mover(out, previous)
         return previous
 
     async def _load_policies(self) -> None:
@@ -250,7 +177,7 @@ class ScriptedAgent:
                 reason = str(result.get("failure_reason") or "")
                 pre = None if out.prerequisites else await self._establish(sid, out, result.get("blocked_by"), previous)
                 if pre is not None:
-                    previous = _last_mover(pre, previous)
+                    previous = last_mover(pre, previous)
                     if pre.success:
                         attempts += 1
                         continue
@@ -285,7 +212,7 @@ class ScriptedAgent:
             if list(fact[:1]) != ["is-open"] or len(fact) != 2:
                 continue
             scene = scene or await self._scene(sid)
-            target = _opener(str(fact[1]), scene)
+            target = opener_of(str(fact[1]), scene)
             if target is None:
                 continue
             text = subtask_phrase("open", target)

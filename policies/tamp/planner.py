@@ -68,8 +68,9 @@ def plan(problem: str, domain: str | None = None, max_seconds: float = 10.0) -> 
         logging.root.setLevel(previous)
     del log
     if solution is None:
-        blocked = sorted({f for g in prob.goal for f in static_blockers(dom, prob, _fact(g)) or ()})
-        raise OutOfCompetence(f"the TAMP planner found no plan: {explain_failure(dom, prob)}",
+        needed = {_fact(g): static_blockers(dom, prob, _fact(g)) for g in prob.goal}
+        blocked = sorted({f for facts in needed.values() for f in facts or ()})
+        raise OutOfCompetence(f"the TAMP planner found no plan: {explain_failure(dom, prob, needed)}",
                               details={"reason": "no_plan", "problem": problem,
                                        "blocked_by": [list(f) for f in blocked]})
     if elapsed > max_seconds:  # a plan that took this long is a sign of a malformed problem
@@ -92,8 +93,9 @@ def _fact(p: Any) -> Fact:
     return (p.name, *(a for a, _ in p.signature))
 
 
-def explain_failure(dom: Any, prob: Any) -> str:
-    """Why a goal is unreachable, in terms of the domain's actions and the perceived facts."""
+def explain_failure(dom: Any, prob: Any, needed: dict[Fact, list[Fact] | None] | None = None) -> str:
+    """Why a goal is unreachable, in terms of the domain's actions and the perceived facts. ``needed``:
+    each goal fact's :func:`static_blockers`, when the caller has them already."""
     init = {_fact(p) for p in prob.initial_state}
     added = {eff.name for a in dom.actions.values() for eff in a.effect.addlist}
     reasons = []
@@ -107,9 +109,9 @@ def explain_failure(dom: Any, prob: Any) -> str:
             reasons.append(f"no action of the domain achieves {text} "
                            f"(its actions: {', '.join(sorted(dom.actions))}); it has no model of that interaction")
             continue
-        needed = static_blockers(dom, prob, fact)
-        if needed:
-            reasons.append(f"{text} is unreachable: it needs {', '.join('(' + ' '.join(f) + ')' for f in needed)}, "
+        lacking = needed[fact] if needed is not None and fact in needed else static_blockers(dom, prob, fact)
+        if lacking:
+            reasons.append(f"{text} is unreachable: it needs {', '.join('(' + ' '.join(f) + ')' for f in lacking)}, "
                            "which the perceived scene does not give and no action of the domain achieves")
             continue
         blocked = []

@@ -11,9 +11,9 @@ from typing import Any
 import anyio
 
 from agent.client import ToolCallError, Trace
-from agent.grounding import scene_from_description
+from agent.grounding import opener_of, scene_from_description
 from agent.routing import PolicyInfo
-from agent.scripted import AgentConfig, ScriptedAgent, _opener
+from agent.scripted import AgentConfig, ScriptedAgent
 
 TOP = "wooden_cabinet_1_top_region"
 SCENE = {"objects": [{"name": "akita_black_bowl_1", "position": [0.0, -0.2, 1.06], "inside": TOP},
@@ -81,6 +81,6 @@ def test_a_prerequisite_that_fails_is_recorded_and_not_retried_forever():
 
 def test_what_opens_a_region_is_the_drawer_itself_or_its_articulated_owner():
     scene = scene_from_description(SCENE)
-    assert _opener(TOP, scene) == TOP
-    assert _opener("microwave_1_heating_region", scene) == "microwave_1"
-    assert _opener("plate_1_top", scene) is None and _opener("nowhere", scene) is None
+    assert opener_of(TOP, scene) == TOP
+    assert opener_of("microwave_1_heating_region", scene) == "microwave_1"
+    assert opener_of("plate_1_top", scene) is None and opener_of("nowhere", scene) is None

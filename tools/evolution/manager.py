@@ -99,8 +99,8 @@ class EvolutionManager:
         return self._record(entry)
 
     def _version_of(self, store: str) -> int:
-        return int({"params": lambda: self.s.params.version, "tamp_overlay": lambda: self.s.overlay.version,
-                    "routing_rules": lambda: self.s.rules.doc.version}[store]())
+        doc = {"params": self.s.params, "tamp_overlay": self.s.overlay, "routing_rules": self.s.rules.doc}[store]
+        return int(doc.version)
 
     # ----- mechanisms ---------------------------------------------------------------------
     def tune_parameter(self, name: str, direction: str, reason: str, validation: ValidationSet | None,
