@@ -22,6 +22,8 @@
     (roomy ?l - location)               ; l holds many objects at once (the table): no clear needed
     (receptacle ?r - location)          ; r is an enclosed region (drawer interior, basket)
     (is-open ?r - location)             ; r can be reached: perceived, never achieved by an action
+    (cradle ?l - location)              ; l is a tilted rest an object is laid along (a wine rack's shelf)
+    (elongated ?a - movable)            ; a is tall and slender (a bottle): it can be laid in a cradle
   )
 
   (:action pick
@@ -48,6 +50,11 @@
     :parameters (?a - movable ?r - location)
     :precondition (and (holding ?a) (receptacle ?r) (is-open ?r))
     :effect (and (in ?a ?r) (handempty) (not (holding ?a))))
+
+  (:action lay-on
+    :parameters (?a - movable ?l - location)
+    :precondition (and (holding ?a) (elongated ?a) (cradle ?l) (clear ?l))
+    :effect (and (on ?a ?l) (handempty) (not (holding ?a)) (not (clear ?l))))
 
   (:action stack
     :parameters (?a - movable ?b - movable)

@@ -25,6 +25,7 @@ from policies.tamp.geometry import (
     wrist_turn,
 )
 from policies.tamp.knowledge import HandModel, ObjectTable, ObjectType
+from policies.tamp.lay import lay_motion
 from policies.tamp.planner import PlanStep
 from policies.tamp.problem import TABLE_REGION, SceneModel, build_scene, yaw_of
 
@@ -35,7 +36,7 @@ MAX_CARRY_Z = 1.24
 UNFOLD_MARGIN = 0.02  # a start this close to (or behind) the near reach limit goes home first
 MAX_START_TILT = 0.3  # rad: a start tilted more than this goes home first  # the grip site's highest transport height: above ~1.25 the arm stalls at its reach
 _PICKS = ("pick", "pick-from")
-_PLACES = ("place-on", "place-on-roomy", "place-in", "stack")
+_PLACES = ("place-on", "place-on-roomy", "place-in", "stack", "lay-on")
 
 
 def _wrap_half_pi(a: float) -> float:
@@ -229,6 +230,8 @@ class PlanGrounder:
     def _next_place(self, ctx: P.MotionContext, obj: str) -> PlaceQuery | None:
         """Where the plan will put ``obj`` next, so the grasp can be chosen to fit there too."""
         for step in self.plan[self._cursor + 1:]:
+            if step.action == "lay-on" and step.args[0] == obj:
+                return None  # laid with the wrist turned square to its roll (lay.py), whatever the grasp's yaw
             if step.action in _PLACES and step.args[0] == obj:
                 return self._place_query(self._scene(ctx), ctx, obj, step.args[1], step.action)
         return None
@@ -271,6 +274,8 @@ class PlanGrounder:
         if self._held != obj or self._in_hand is None or self._grasp_quat is None:
             self.log.reason = f"asked to place {obj} while holding {self._held}"
             return False
+        if step.action == "lay-on":
+            return (yield from self._lay(ctx, obj, target))
         query = self._place_query(self._scene(ctx), ctx, obj, target, step.action)
         if query is None:
             self.log.reason = f"target {target} is no longer perceived"
@@ -289,6 +294,18 @@ class PlanGrounder:
         self._held = None
         self._in_hand = None
         return True
+
+    def _lay(self, ctx: P.MotionContext, obj: str, target: str) -> P.Motion:
+        ref = self._scene(ctx).regions.get(target)
+        if ref is None:
+            self.log.reason = f"target {target} is no longer perceived"
+            return False
+        why = yield from lay_motion(ctx, obj, ref, self.log.events.append)
+        self._held = None
+        self._in_hand = None
+        if why is not None:
+            self.log.reason = why
+        return why is None
 
     def _carry_clearance(self, obj: str, start: np.ndarray, goal: np.ndarray,
                          obstacles: Sequence[Obstacle]) -> P.Clearance:

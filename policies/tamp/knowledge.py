@@ -13,13 +13,15 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from core.errors import InvalidInput
 
 OBJECTS_FILE = Path(__file__).with_name("objects.yaml")
 _INSTANCE = re.compile(r"^(?P<type>[a-z][a-z0-9_]*?)_(?P<index>\d+)$")
+LAY_ASPECT = 2.0  # an object at least this many footprint diameters tall can be laid in a cradle
 
 
 class GraspModel(BaseModel):
@@ -56,11 +58,18 @@ class ObjectType(BaseModel):
                           "picks up (wider than the hand)")
     place: PlaceModel
 
+    @property
+    def layable(self) -> bool:
+        """Tall and slender (a bottle): it can be laid along a cradle, held near its top."""
+        return self.grasp is not None and self.height >= LAY_ASPECT * 2.0 * self.footprint_radius
+
 
 class Region(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    kind: Literal["surface", "receptacle"] = Field(description="place-on target or place-in target")
+    kind: Literal["surface", "receptacle", "cradle"] = Field(
+        description="place-on target, place-in target, or a cradle: a tilted rest (a wine rack's shelf) a tall "
+                    "object is laid along, not stood on")
     roomy: bool = Field(False, description="holds many objects at once (no 'clear' needed)")
     joint: str | None = Field(None, description="articulation joint (suffix after the fixture name) gating access")
     open_below: float | None = Field(None, description="the region is open when the joint value is below this")
@@ -71,6 +80,21 @@ class Region(BaseModel):
     place_half_size: tuple[float, float] | None = Field(
         None, description="how far from the centre (region frame) an object's origin may be set and still "
                           "count as in/on the region (the goal check's box); None: only the centre")
+    lay_axis: tuple[float, float, float] | None = Field(
+        None, description="cradle: the direction (fixture frame, unit) a laid object's axis points from its "
+                          "base toward its top; `offset` is then where the base is set")
+    lay_bays: tuple[float, ...] = Field(
+        (0.0,), description="cradle: offsets along the region's x (m) at which an object may be laid, in order "
+                            "of preference (a rack's centre post leaves a bay either side)")
+
+    @model_validator(mode="after")
+    def _cradle_has_axis(self) -> Region:
+        if self.kind == "cradle":
+            if self.lay_axis is None:
+                raise ValueError("a cradle region needs lay_axis (the direction a laid object's axis points)")
+            if abs(float(np.linalg.norm(self.lay_axis)) - 1.0) > 0.02 or self.lay_axis[2] <= 0.0:
+                raise ValueError("lay_axis must be a unit vector pointing upward (z > 0)")
+        return self
 
 
 class HandModel(BaseModel):

@@ -3,7 +3,7 @@
 # grasp parameters per type without touching code. Lengths in metres, angles in radians.
 # Measured on LIBERO's meshes (libero_goal scene, collision-geom boxes and downward rays).
 # Bump `version` on every change (the card's historical statistics refer to it).
-version: 2
+version: 3
 
 # The arm as obstacle footprints when choosing among grasp candidates (policies/tamp/geometry.py):
 # fingers, palm and wrist, each with its bottom height relative to the grip site; measured on the
@@ -89,3 +89,15 @@ fixtures:
       top_region: {kind: receptacle, place_half_size: [0.02, 0.015], joint: top_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.165], half_size: [0.10, 0.075]}
       middle_region: {kind: receptacle, place_half_size: [0.02, 0.015], joint: middle_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.095], half_size: [0.10, 0.075]}
       bottom_region: {kind: receptacle, place_half_size: [0.02, 0.015], joint: bottom_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.025], half_size: [0.10, 0.075]}
+  wine_rack:
+    # Two shelves tilted ~33 deg, rising away from their front lip, on a centre post (the fixture's
+    # frame: shelves rise toward +y). A bottle stood on a shelf topples off; laid along the slope with
+    # its base against the lip (tilted ~51 deg from vertical) it rests there and LIBERO's On holds
+    # (measured: teleported there, 6 of 6 x offsets within 8 cm of the centre). The post rises
+    # through the top shelf's middle (to 0.33 m), so a hand laying a bottle there hits it: one bay
+    # each side of it. `offset`: where the laid bottle's base goes (LIBERO's top_region site + 3 cm up,
+    # 1 cm toward the slope).
+    body: {offset: [0.0, 0.0], half_size: [0.134, 0.127], top: 0.328}
+    regions:
+      top_region: {kind: cradle, offset: [0.0, -0.07, 0.247], half_size: [0.10, 0.05],
+                   lay_axis: [0.0, 0.777, 0.629], lay_bays: [-0.06, 0.07]}

@@ -149,12 +149,14 @@ def build_scene(perception: dict[str, ObjectPose], articulation: dict[str, float
             facts.append(("graspable", name))
         if table.objects[otype].stackable:
             facts.append(("stackable", name))
+        if table.objects[otype].layable:
+            facts.append(("elongated", name))
         if name not in covered:
             facts.append(("clear", name))
     for rname, ref in scene.regions.items():
         spec = ref.spec
-        if spec.kind == "surface":
-            facts.append(("surface", rname))
+        if spec.kind in ("surface", "cradle"):
+            facts.append((spec.kind, rname))
             facts.append(("roomy", rname) if spec.roomy else ("clear", rname) if rname not in covered else ())
         else:
             facts.append(("receptacle", rname))
@@ -218,7 +220,8 @@ def goal_for(subtask: Subtask, scene: SceneModel) -> list[tuple[str, ...]]:
                 f"TAMP knows {obj!r} ({scene.movables[obj]}) only as a support to place things on: its type has "
                 "no grasp (it is wider than the hand)", details={"reason": "support_only", "object": obj})
         if subtask.skill == "pick_place_on":
-            if target in scene.movables or (target in scene.regions and scene.regions[target].spec.kind == "surface"):
+            if target in scene.movables or (target in scene.regions
+                                            and scene.regions[target].spec.kind in ("surface", "cradle")):
                 return [("on", obj, target)]
         elif target in scene.regions and scene.regions[target].spec.kind == "receptacle":
             return [("in", obj, target)]

@@ -131,8 +131,9 @@ def test_an_object_outside_the_known_set_is_refused() -> None:
 
 
 def test_a_target_outside_the_known_set_is_refused() -> None:
+    scene = kitchen() | {"basket_1": pose("basket_1", 0.1, 0.2, 0.9)}
     with pytest.raises(OutOfCompetence) as err:
-        TampPolicy().check(Subtask("pick_place_on", "akita_black_bowl_1", "wine_rack_1_top_region"), observe(kitchen()))
+        TampPolicy().check(Subtask("pick_place_on", "akita_black_bowl_1", "basket_1_contain_region"), observe(scene))
     assert err.value.details["reason"] == "unknown_target"
 
 
