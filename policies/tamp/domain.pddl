@@ -24,11 +24,17 @@
     (is-open ?r - location)             ; r can be reached: perceived, never achieved by an action
     (cradle ?l - location)              ; l is a tilted rest an object is laid along (a wine rack's shelf)
     (elongated ?a - movable)            ; a is tall and slender (a bottle): it can be laid in a cradle
+    (carrier ?a - movable)              ; what rests in a travels with it (a pan): a may be picked up laden
   )
 
   (:action pick
     :parameters (?a - movable ?s - entity)
     :precondition (and (graspable ?a) (clear ?a) (handempty) (on ?a ?s))
+    :effect (and (holding ?a) (clear ?s) (not (on ?a ?s)) (not (handempty))))
+
+  (:action pick-laden
+    :parameters (?a - movable ?s - entity)
+    :precondition (and (graspable ?a) (carrier ?a) (handempty) (on ?a ?s))
     :effect (and (holding ?a) (clear ?s) (not (on ?a ?s)) (not (handempty))))
 
   (:action pick-from

@@ -13,6 +13,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from policies import primitives as P
 from policies.tamp.geometry import (
@@ -35,7 +36,7 @@ WIDE_TURN = 1.8  # wrist turns wider than this (rad) are split in two so the con
 MAX_CARRY_Z = 1.24
 UNFOLD_MARGIN = 0.02  # a start this close to (or behind) the near reach limit goes home first
 MAX_START_TILT = 0.3  # rad: a start tilted more than this goes home first  # the grip site's highest transport height: above ~1.25 the arm stalls at its reach
-_PICKS = ("pick", "pick-from")
+_PICKS = ("pick", "pick-from", "pick-laden")
 _PLACES = ("place-on", "place-on-roomy", "place-in", "stack", "lay-on")
 
 
@@ -77,20 +78,43 @@ class PlaceQuery:
     obstacles: tuple[Obstacle, ...] = ()
 
 
-def place_hand_gap(grasp: P.Pose, position: np.ndarray, query: PlaceQuery,
-                   hand: HandModel, far: bool = False) -> tuple[bool, float, np.ndarray]:
-    """For a grasp of an object at ``position``: (reachable, clearance, object xy) of the best
-    place candidate, keeping the hand's offset from the object's origin while carrying."""
+@dataclass(frozen=True)
+class PlaceChoice:
+    """The best place candidate for a grasp: the held object's origin (xy), its turn about the
+    vertical (``spin``), the hand pose there, whether that is within reach and the arm's clearance."""
+
+    reachable: bool
+    clearance: float
+    xy: np.ndarray
+    spin: float
+    hand: P.Pose
+
+
+def spun(hand: P.Pose, obj: np.ndarray, spin: float) -> P.Pose:
+    """The hand pose after turning the held object (origin ``obj``) by ``spin`` about the vertical."""
+    turn = Rotation.from_euler("z", spin)
+    return P.Pose(np.asarray(obj, float) + turn.apply(np.asarray(hand.pos, float) - np.asarray(obj, float)),
+                  (turn * hand.rotation).as_quat())
+
+
+def place_hand_gap(grasp: P.Pose, position: np.ndarray, query: PlaceQuery, hand: HandModel,
+                   far: bool = False, spins: Sequence[float] = (0.0,)) -> PlaceChoice:
+    """For a grasp of an object at ``position``: the best place candidate, keeping the hand's offset
+    from the object's origin while carrying — turned by one of ``spins`` (the first reachable, clear
+    one in order: no turn is preferred when it will do)."""
     grip_minus_obj = np.asarray(grasp.pos, float) - np.asarray(position, float)
-    best: tuple[tuple[bool, float], np.ndarray] | None = None
-    for xy in query.candidates:
-        at = np.array([xy[0], xy[1], query.z]) + grip_minus_obj
-        pose = P.Pose(at, grasp.quat)
-        score = (reachable(at, hand, far), hand_clearance(pose, query.obstacles, hand))
-        if best is None or score > best[0]:
-            best = (score, np.asarray(xy, float))
+    best: tuple[tuple[bool, float], PlaceChoice] | None = None
+    for spin in spins:
+        for xy in query.candidates:
+            obj = np.array([xy[0], xy[1], query.z])
+            pose = spun(P.Pose(obj + grip_minus_obj, grasp.quat), obj, spin)
+            score = (reachable(pose.pos, hand, far), hand_clearance(pose, query.obstacles, hand))
+            if best is None or score > best[0]:
+                best = (score, PlaceChoice(score[0], score[1], np.asarray(xy, float), float(spin), pose))
+        if best is not None and best[0][0] and best[0][1] >= hand.min_gap:
+            break
     assert best is not None
-    return best[0][0], best[0][1], best[1]
+    return best[1]
 
 
 def choose_grasp(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray,
@@ -108,9 +132,9 @@ def choose_grasp(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray,
             gap = hand_clearance(pose, obstacles, hand)
             reach = reachable(pose.pos, hand, far)
             if place is not None:
-                place_reach, place_gap, _ = place_hand_gap(pose, position, place, hand, far)
-                reach = reach and place_reach
-                gap = min(gap, place_gap)
+                there = place_hand_gap(pose, position, place, hand, far, otype.place.spins)
+                reach = reach and there.reachable
+                gap = min(gap, there.clearance)
             if reach and gap >= hand.min_gap:
                 return pose, gap
             score = (reach, gap)  # among misses: the reachable one with the most room
@@ -282,13 +306,15 @@ class PlanGrounder:
             return False
         hand_now = P.Pose(ctx.eef.pos, self._grasp_quat)
         obj_now = ctx.eef.pos + self._in_hand  # where the held object's origin is, from perception after the lift
-        _, gap, xy = place_hand_gap(hand_now, obj_now, query, self.table.hand)
-        obj_goal = np.array([xy[0], xy[1], query.z])
-        hand = P.Pose(obj_goal - self._in_hand, self._grasp_quat)
+        spec = self.table.objects[self.table.object_type(obj) or ""]
+        there = place_hand_gap(hand_now, obj_now, query, self.table.hand, spins=spec.place.spins)
+        obj_goal = np.array([there.xy[0], there.xy[1], query.z])
+        hand = there.hand
         carry = self._carry_clearance(obj, obj_now, obj_goal, query.obstacles)
+        turned = f", turned {np.degrees(there.spin):.0f} deg" if there.spin else ""
         self.log.events.append(f"place {obj} at {np.round(obj_goal, 3).tolist()} "
-                               f"(hand {np.round(hand.pos, 3).tolist()}, in-hand {np.round(self._in_hand, 3).tolist()}, "
-                               f"arm clearance {gap:.3f} m, carried at z {carry.safe_z:.3f})")
+                               f"(hand {np.round(hand.pos, 3).tolist()}, in-hand {np.round(self._in_hand, 3).tolist()}{turned}, "
+                               f"arm clearance {there.clearance:.3f} m, carried at z {carry.safe_z:.3f})")
         yield from P.place(ctx, hand, carry)
         yield from P.lift_to(ctx, max(ctx.eef.pos[2], self.clearance.safe_z - 0.05))
         self._held = None

@@ -42,6 +42,9 @@ class PlaceModel(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     rest_height: float = Field(description="body-origin height above the surface it rests on, m")
+    spins: tuple[float, ...] = Field(
+        (0.0,), description="turns of the held object about the vertical through its origin to try at the place, "
+                            "in order, rad: a pan held by its 20 cm handle turns so the hand stays within reach")
 
 
 class ObjectType(BaseModel):
@@ -49,6 +52,7 @@ class ObjectType(BaseModel):
 
     description: str = Field("", description="what the object is, for people")
     stackable: bool = Field(False, description="other objects may be placed on it")
+    carrier: bool = Field(False, description="what rests in it travels with it (a pan): it may be picked up laden")
     support_height: float = Field(0.0, description="top of what it carries above its body origin, m")
     support_radius: float = Field(0.04, gt=0.0, description="xy radius for 'resting on it', m")
     footprint_radius: float = Field(0.04, gt=0.0, description="xy radius of the object as an obstacle, m")

@@ -67,6 +67,30 @@ objects:
       lift_height: 0.12
     place:
       rest_height: 0.009
+  chefmate_8_frypan:
+    description: >-
+      frying pan, a 20.6 cm basin (walls 4.2 cm) with a 13 cm handle along its local +x (2.6 cm wide,
+      rising from 3.3 to 5.9 cm); wider than the hand, so it is held by the handle. Light (50 g): held
+      15 cm from its centre it tips 4-8 deg while carried, and what lies in it stays (measured on lh02,
+      butter and pudding in it, 3 of 3 placements kept On)
+    stackable: true
+    carrier: true                  # picked up with what lies in it
+    support_height: 0.013          # the basin's floor above the body origin
+    support_radius: 0.03           # LIBERO's On(item, pan): within 3 cm of the basin centre
+    footprint_radius: 0.105
+    height: 0.042
+    grasp:
+      offset: [0.20, 0.0, 0.044]   # the handle's middle, object frame
+      yaw: 0.0                     # fingers across the handle (along the object's y)
+      align_to_object: true
+      turns: [0.0]                 # one handle
+      approach_height: 0.08
+      lift_height: 0.10
+    place:
+      rest_height: 0.003
+      # the handle swings 20 cm with the pan's yaw: turned so the hand stays in reach (kept as it was
+      # the stove's centre puts the handle at y ~0.40, past the arm's comfortable reach)
+      spins: [0.0, -1.5708, 1.5708, 3.1416]
 
 # Fixtures: not graspable; their named regions are place targets, addressed as
 # <fixture instance>_<region> (LIBERO's site names), e.g. flat_stove_1_cook_region. `offset` is the

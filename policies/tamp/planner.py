@@ -26,7 +26,7 @@ DOMAIN_FILE = Path(__file__).with_name("domain.pddl")
 
 @dataclass(frozen=True)
 class PlanStep:
-    action: str  # pick | pick-from | place-on | place-on-roomy | place-in | stack | lay-on
+    action: str  # pick | pick-from | pick-laden | place-on | place-on-roomy | place-in | stack | lay-on
     args: tuple[str, ...]
 
     def __str__(self) -> str:

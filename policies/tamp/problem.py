@@ -151,6 +151,8 @@ def build_scene(perception: dict[str, ObjectPose], articulation: dict[str, float
             facts.append(("stackable", name))
         if table.objects[otype].layable:
             facts.append(("elongated", name))
+        if table.objects[otype].carrier:
+            facts.append(("carrier", name))
         if name not in covered:
             facts.append(("clear", name))
     for rname, ref in scene.regions.items():

@@ -109,10 +109,11 @@ def test_a_bowl_goes_into_the_drawer_off_centre_where_the_hand_fits() -> None:
     centre = g._scene(ctx).regions[TOP].centre
     spec = table.objects["akita_black_bowl"]
     grasp = grasp_pose(spec, obs.perception[BOWL].position, IDENT, 0.0)  # rim on the robot side
-    _, gap, xy = place_hand_gap(grasp, obs.perception[BOWL].position, query, table.hand)
+    choice = place_hand_gap(grasp, obs.perception[BOWL].position, query, table.hand)
+    gap, xy = choice.clearance, choice.xy
     hx, hy = table.fixtures["wooden_cabinet"].regions["top_region"].place_half_size
     assert abs(xy[0] - centre[0]) <= hx + 1e-9 and abs(xy[1] - centre[1]) <= hy + 1e-9
     # set toward the far side (+x: the hand holds the rim on the robot side), so the outer finger
     # keeps off the near wall: more room than at the centre
     centred = type(query)(query.candidates[:1], query.z, query.obstacles)
-    assert xy[0] > centre[0] and gap > place_hand_gap(grasp, obs.perception[BOWL].position, centred, table.hand)[1] + 0.005
+    assert xy[0] > centre[0] and gap > place_hand_gap(grasp, obs.perception[BOWL].position, centred, table.hand).clearance + 0.005
