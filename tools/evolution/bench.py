@@ -3,8 +3,8 @@
 Three passes over a stream of ``roboharness_lh`` episodes (full: lh07 and lh09, seeds 0 and 1; quick:
 lh07 seed 0), run by the scripted agent through a real MCP client session, from a deliberately bad
 setting (a mis-set TAMP grasp height for the bowl, cream cheese withdrawn from the TAMP domain, the
-ramekin unfamiliar: in no shipped domain, but demonstrated in memory; the wine bottle is unfamiliar
-to every arm with nothing to learn it from). Arms: well-configured reference (shipped configuration,
+ramekin unfamiliar: in no shipped domain, but demonstrated in memory; the wine bottle unfamiliar with
+nothing in memory to learn it from, only its perceived shape, and laid in the rack, a fixture TAMP knows). Arms: well-configured reference (shipped configuration,
 no evolution), evolution off, evolution on — same episodes, same seeds, each in a private
 ROBOHARNESS_HOME.
 
@@ -41,7 +41,7 @@ def report_from(result: dict[str, Any]) -> BenchReport:
         "stream": result["stream"], "passes": passes,
         "bad_setting": {BAD_GRASP[0]: BAD_GRASP[1], "withdrawn_from_tamp_domain": list(WITHDRAWN),
                         "unfamiliar_demonstrated_in_memory": ["glazed_rim_porcelain_ramekin (lh09)"],
-                        "unfamiliar_nothing_to_learn_from": ["wine_bottle (lh07)"]},
+                        "unfamiliar_learnable_from_shape_only": ["wine_bottle (lh07)"]},
         "validation_seeds": result.get("validation_seeds"),
         "curves": curves, "progress_by_task": _by_task(result), "updates": updates, "declined": {a: r["declined"] for a, r in result["arms"].items()},
         "kept_updates_that_lowered_validated_success": len(lowered),
@@ -60,8 +60,7 @@ def report_from(result: dict[str, Any]) -> BenchReport:
         "agent library: TAMP only (the bad settings are TAMP's; learned policies fail the lh layouts)",
         "paired test: exact McNemar on the agent's validation seeds; kept iff improved pairs >= worsened pairs",
         "negative gap: evolution on ends above the shipped configuration (it learned a type the shipped one lacks)",
-        "full episode success needs every stage; the stove knob (lh07) is outside TAMP and the wine bottle "
-        "outside every policy here"])
+        "full episode success needs every stage; the stove knob (lh07) is outside TAMP"])
 
 
 def _by_task(result: dict[str, Any]) -> dict[str, dict[str, list[float]]]:

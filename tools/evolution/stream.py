@@ -13,9 +13,9 @@ The bad setting (applied in the off and on arms; the reference keeps the shipped
   PDDLLM-like extension learns the type's grasp from.
 - **unfamiliar object**: the ramekin (lh09) is in no shipped domain. Memory holds three expert
   demonstrations of it (lh09, seeds 500-502), so the on arm can learn it as a new TAMP type; the
-  reference (shipped configuration, no evolution) cannot. The wine bottle (lh07) stays unfamiliar to
-  every arm: the expert fails it too (policies/learned/recipes.py), so memory has nothing to learn
-  from and the tool declines the extension.
+  reference (shipped configuration, no evolution) cannot. The wine bottle (lh07) has no
+  demonstration (the expert fails it too, policies/learned/recipes.py): the on arm can add it only
+  from its perceived shape, and TAMP then lays it in the rack (a fixture it knows).
 
 The agent's library is TAMP alone (``only_policy="tamp"``): the bad settings are TAMP's, and the
 learned policies, trained in the libero_goal layout, fail the lh layouts (session 1) — rerouting to
