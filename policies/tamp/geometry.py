@@ -129,12 +129,16 @@ def reachable(pos: np.ndarray, hand: HandModel, far: bool = False) -> bool:
     return bool(hand.reach_x[0] <= pos[0] <= hi and abs(pos[1]) <= hand.reach_y)
 
 
-def wrist_turn(joint_pos: np.ndarray, current: P.Pose, yaw: float, margin: float = 0.5) -> float:
+def wrist_turn(joint_pos: np.ndarray, current: P.Pose, yaw: float, margin: float = 0.5,
+               then: np.ndarray | None = None) -> float:
     """Of the two equivalent top-down yaws of a parallel gripper (``yaw`` and ``yaw`` + pi), the one
     the wrist can turn to without running joint 7 into its limit (from proprioception: the arm's
     Jacobian says which way joint 7 moves for a turn about world z). A grasp of a bowl at the
     robot's left asks joint 7 for 2.9 rad the short way round and the hand stalls 9 cm above the
-    rim. Returns the yaw to command, as current yaw + signed turn (the turn may exceed pi/2)."""
+    rim. Returns the yaw to command, as current yaw + signed turn (the turn may exceed pi/2).
+
+    ``then``: a world rotation (rotation vector) the hand makes after the turn — laying a bottle rolls
+    it 51 deg, which runs joint 7 a long way too — counted into the joint's predicted end value."""
     from policies.safety import PANDA_JOINT_HI, PANDA_JOINT_LO, panda_jacobian
 
     q = np.asarray(joint_pos, float)
@@ -142,11 +146,14 @@ def wrist_turn(joint_pos: np.ndarray, current: P.Pose, yaw: float, margin: float
     # Joint motion for a pure turn about world z (position held), damped least squares.
     twist = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
     dq = J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), twist)
+    after = np.zeros(7)
+    if then is not None:
+        after = J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), np.concatenate([np.zeros(3), then]))
     now = float(np.arctan2(*(current.rotation.apply([1.0, 0.0, 0.0])[[1, 0]])))  # site x axis heading
     base = float(np.arctan2(np.sin(yaw + np.pi / 2 - now), np.cos(yaw + np.pi / 2 - now)))
     best_turn, best_key = base, None
     for turn in (base, base - np.pi if base > 0 else base + np.pi):
-        q_end = q + dq * turn
+        q_end = q + dq * turn + after
         room = float(np.min(np.minimum(q_end - PANDA_JOINT_LO, PANDA_JOINT_HI - q_end)[6:7]))
         key = (room >= margin, -abs(turn) if room >= margin else room)
         if best_key is None or key > best_key:

@@ -59,7 +59,7 @@ def lay_motion(ctx: P.MotionContext, obj: str, ref: RegionRef, log: Callable[[st
     yield from P.lift_to(ctx, max(LAY_Z, float(ctx.eef.pos[2])))
     # Fingers closing along the slope's horizontal direction: square to the roll axis.
     heading = float(np.arctan2(-down_slope[1], -down_slope[0]))
-    yaw = wrist_turn(ctx.obs.robot_state[:7], ctx.eef, heading - np.pi / 2)
+    yaw = wrist_turn(ctx.obs.robot_state[:7], ctx.eef, heading - np.pi / 2, then=roll.as_rotvec())
     upright = P.top_down_pose(ctx.eef.pos, yaw)
     yield from P.move_to(ctx, upright, pos_tol=0.02, rot_tol=0.08, max_steps=120)
     rolled = (roll * upright.rotation).as_quat()

@@ -87,6 +87,16 @@ def test_the_wrist_turns_the_way_joint_7_has_room_for() -> None:
     assert np.isclose(wrist_turn(HOME_Q, start, 0.3), 0.3)  # with room either way: the short turn
 
 
+def test_the_wrist_turn_counts_the_roll_that_follows_it() -> None:
+    # Before laying a bottle the wrist turns, then the hand rolls 51 deg about world x, which runs
+    # joint 7 about -0.46 rad further here: the short turn would end at its stop (lh07 seeds 5 and 8).
+    q = np.array([-0.04, -0.02, -0.16, -2.14, 0.89, 1.77, -1.9])
+    start = P.Pose(np.array([-0.18, -0.02, 1.2]), P.top_down_quat(0.0))
+    roll = np.array([np.radians(51.0), 0.0, 0.0])
+    assert np.isclose(wrist_turn(q, start, 1.0), 1.0)
+    assert np.isclose(wrist_turn(q, start, 1.0, then=roll), 1.0 - np.pi)  # the same fingers, the other way round
+
+
 def test_a_bowl_carried_out_of_the_drawer_is_lifted_over_its_front_wall() -> None:
     obs = _obs((-0.225, -0.115, 1.063), -0.141, plate_1=(0.036, 0.197, 0.902))
     g = _grounder(PlanStep("pick-from", (BOWL, TOP)), PlanStep("stack", (BOWL, "plate_1")))
