@@ -33,9 +33,12 @@ from policies.tamp.problem import TABLE_REGION, SceneModel, build_scene, yaw_of
 PLACE_MARGIN = 0.01  # release the object this much above where it would rest
 CARRY_MARGIN = 0.03  # a carried object passes this far above (and beside) what it must clear
 WIDE_TURN = 1.8  # wrist turns wider than this (rad) are split in two so the controller takes that way
-MAX_CARRY_Z = 1.24
-UNFOLD_MARGIN = 0.02  # a start this close to (or behind) the near reach limit goes home first
-MAX_START_TILT = 0.3  # rad: a start tilted more than this goes home first  # the grip site's highest transport height: above ~1.25 the arm stalls at its reach
+MAX_CARRY_Z = 1.24  # the grip site's highest transport height: above ~1.25 the arm stalls at its reach
+# A start this close to (or behind) the near reach limit goes home first. 2 cm was not enough: on lh02
+# seed 1 the stove-knob turn left the hand at x = -0.375, 5 mm inside, and the lift from there ran
+# joint 5 into its stop (TAMP timed out with 356 of 400 actions clipped); going home first, it succeeds.
+UNFOLD_MARGIN = 0.05
+MAX_START_TILT = 0.3  # rad: a start tilted more than this goes home first
 _PICKS = ("pick", "pick-from", "pick-laden")
 _PLACES = ("place-on", "place-on-roomy", "place-in", "stack", "lay-on")
 
@@ -228,7 +231,11 @@ class PlanGrounder:
         top = float(pose.position[2]) + spec.height - self.table.hand.finger_bottom + CARRY_MARGIN
         high = max(clearance.safe_z, float(ctx.eef.pos[2]), min(top, MAX_CARRY_Z))
         now_yaw = _heading(ctx.eef) - np.pi / 2
-        yaw = wrist_turn(ctx.obs.robot_state[:7], ctx.eef, _heading(grasp) - np.pi / 2)
+        # The place may turn the object (a pan's handle kept in reach): joint 7 must have room for that too.
+        spin = place_hand_gap(grasp, pose.position, place, self.table.hand, spins=spec.place.spins).spin \
+            if place is not None and len(spec.place.spins) > 1 else 0.0
+        yaw = wrist_turn(ctx.obs.robot_state[:7], ctx.eef, _heading(grasp) - np.pi / 2,
+                         then=np.array([0.0, 0.0, spin]) if spin else None)
         grasp = P.top_down_pose(grasp.pos, yaw)
         if abs(yaw - now_yaw) > WIDE_TURN:  # the long way round: turn in two halves so it goes that way
             mid = np.asarray(ctx.eef.pos, float) + 0.5 * (np.array([grasp.pos[0], grasp.pos[1], high]) - ctx.eef.pos)

@@ -55,15 +55,23 @@ def test_the_pan_is_turned_at_the_stove_so_its_handle_stays_in_reach() -> None:
     assert abs(fingers[1]) == pytest.approx(1.0, abs=1e-3)  # still across the handle, which now points +x
 
 
+# Where bc_articulated leaves the arm after turning lh02's stove knob (seeds 0 and 1, measured): hand at
+# the knob, 4 cm above the table, elbow folded; from the second, lifting straight up ran joint 5 into
+# its stop, and with the first, the pan's 90-degree turn at the stove ran joint 7 into its stop.
+AFTER_KNOB = {"knob_seed0": [0.38, 0.34, -0.03, -2.75, -1.01, 3.18, 1.61],
+              "knob_seed1": [0.31, 0.37, 0.01, -2.69, -1.44, 3.2, 2.02]}
+
+
 @pytest.mark.sim
-def test_tamp_carries_the_filled_pan_onto_the_stove() -> None:
+@pytest.mark.parametrize("arm", [None, *AFTER_KNOB])
+def test_tamp_carries_the_filled_pan_onto_the_stove(arm: str | None) -> None:
     from sim.session import create_session
     from sim.suites import get_task
 
-    session = create_session(get_task("roboharness_lh", "lh02_pan_stove"), seed=0)
+    session = create_session(get_task("roboharness_lh", "lh02_pan_stove"), seed=1)
     try:
-        session.reset(seed=0)
-        gt = session.ground_truth()  # scene set-up only: the pan filled as bc_pickplace leaves it
+        session.reset(seed=1)
+        gt = session.ground_truth()  # scene set-up only: the pan filled as bc_pickplace leaves it, the arm placed
         m, d = gt["model"], gt["data"]
         pan = m.body("chefmate_8_frypan_1_main").id
         frame, origin = d.xmat[pan].reshape(3, 3), d.xpos[pan].copy()
@@ -71,15 +79,21 @@ def test_tamp_carries_the_filled_pan_onto_the_stove() -> None:
             body = m.body(f"{name}_main").id
             adr = m.jnt_qposadr[next(j for j in range(m.njnt) if m.jnt_bodyid[j] == body)]
             d.qpos[adr:adr + 3] = origin + frame @ np.asarray(offset)
+        if arm is not None:
+            for i, q in enumerate(AFTER_KNOB[arm]):
+                d.qpos[m.joint(f"robot0_joint{i + 1}").qposadr[0]] = q
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
         for _ in range(300):
             mujoco.mj_step(m, d)
+        for _ in range(5):  # let the controller take the arm's pose as its own
+            session.step(np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0]))
         contents = ["(On butter_1 chefmate_8_frypan_1)", "(On chocolate_pudding_1 chefmate_8_frypan_1)"]
         assert all(p.satisfied for p in session.evaluate(contents))
         policy = TampPolicy()
         rollout = run_policy(session, policy, PAN_ON_STOVE, max_steps=400, record=False, finish_steps=200)
-        assert rollout.success, (rollout.failure_reason, policy.report()["events"])
+        assert rollout.success, (rollout.failure_reason, rollout.safety, policy.report()["events"])
         assert all(p.satisfied for p in session.evaluate(contents))  # nothing fell out on the way
+        assert rollout.safety["by_reason"].get("joint_limit", 0) == 0
     finally:
         session.close()
