@@ -44,9 +44,12 @@ def _in(obj: str, target: str, text: str) -> Subtask:
 
 @dataclass(frozen=True)
 class LhCase:
-    """One measured stage: ``prepare`` runs first ((who, what): "tamp"/"expert" with a Subtask, or
-    "joints" with (joint, low, high)); then TAMP runs ``subtasks`` in order; ``stage_predicates``
-    must hold at the end as well."""
+    """One measured stage: ``prepare`` runs first ((who, what): "tamp"/"expert" with a Subtask,
+    "joints" with (joint, low, high), or "fill" with (container, ((object, offset in the container's
+    frame), ...)): objects set in it as an earlier policy leaves them); then TAMP runs ``subtasks``
+    in order; ``stage_predicates`` must hold at the end as well. ``shape_types``: instances outside
+    the shipped set whose type TAMP gets from their perceived shape first, as the agent's domain
+    extension gives it (tools/evolution/trigger.type_from_shape)."""
 
     name: str
     task: str
@@ -54,6 +57,7 @@ class LhCase:
     prepare: tuple[tuple[str, Any], ...] = ()
     stage_predicates: tuple[str, ...] = ()
     max_steps: int = 700
+    shape_types: tuple[str, ...] = ()
 
 
 LH_CASES: tuple[LhCase, ...] = (
@@ -82,6 +86,17 @@ LH_CASES: tuple[LhCase, ...] = (
            (("tamp", _on(_B + "1", "flat_stove_1_cook_region", "place the bowl on the stove")),
             ("expert", Subtask("turn_on", "flat_stove_1"))),
            ("(On akita_black_bowl_1 flat_stove_1_cook_region)",)),
+    LhCase("lh07_s4_wine_on_rack", "lh07_stove_bowl_wine",
+           (_on("wine_bottle_1", "wine_rack_1_top_region", "place the wine on the rack"),), shape_types=("wine_bottle_1",)),
+    # lh02's last stage: the pan as bc_pickplace leaves it (butter and pudding side by side in it), the
+    # stove turned on by the privileged expert; carried by its handle with both still in it.
+    LhCase("lh02_s3_filled_pan_on_stove", "lh02_pan_stove",
+           (_on("chefmate_8_frypan_1", "flat_stove_1_cook_region", "finally place the pan on the stove"),),
+           (("fill", ("chefmate_8_frypan_1", (("butter_1", (0.0, -0.022, 0.03)),
+                                               ("chocolate_pudding_1", (0.0, 0.024, 0.035))))),
+            ("expert", Subtask("turn_on", "flat_stove_1"))),
+           ("(On butter_1 chefmate_8_frypan_1)", "(On chocolate_pudding_1 chefmate_8_frypan_1)",
+            "(TurnOn flat_stove_1)")),
     LhCase("lh09_s1_side_bowl_on_cabinet", "lh09_side_center_bowls",
            (_on(_B + "1", "wooden_cabinet_1_top_side", "place the side bowl on the cabinet"),)),
     LhCase("lh09_s2_center_bowl_on_plate", "lh09_side_center_bowls",
@@ -185,6 +200,9 @@ def _prepare(session: Any, case: LhCase, seed: int) -> str | None:
         if who == "joints":
             set_joints(session, [what], np.random.default_rng(seed))
             continue
+        if who == "fill":
+            _fill(session, *what)
+            continue
         policy = PrivilegedExpert(session) if who == "expert" else TampPolicy()
         r = run_policy(session, policy, what, case.max_steps, record=False, finish_steps=60)
         if not r.success:
@@ -192,10 +210,48 @@ def _prepare(session: Any, case: LhCase, seed: int) -> str | None:
     return None
 
 
+def _fill(session: Any, container: str, items: tuple[tuple[str, tuple[float, float, float]], ...]) -> None:
+    """Scene set-up: set each item at its offset in ``container``'s frame, then let everything settle."""
+    from policies.learned.dataset import HOLD_OPEN
+
+    gt = session.ground_truth()
+    model, data = gt["model"], gt["data"]
+    body = model.body(f"{container}_main").id
+    frame, origin = data.xmat[body].reshape(3, 3), data.xpos[body].copy()
+    for name, offset in items:
+        item = model.body(f"{name}_main").id
+        joint = next(j for j in range(model.njnt) if model.jnt_bodyid[j] == item)
+        adr = model.jnt_qposadr[joint]
+        data.qpos[adr:adr + 3] = origin + frame @ np.asarray(offset, float)
+        data.qvel[model.jnt_dofadr[joint]:model.jnt_dofadr[joint] + 6] = 0.0
+    gt["sim"].forward()
+    for _ in range(15):  # ~300 physics steps: they drop the few cm into it and come to rest
+        session.step(HOLD_OPEN)
+
+
+def _policy(session: Any, case: LhCase) -> Any:
+    """TAMP with the shipped table, plus the case's ``shape_types`` from their perceived shapes."""
+    import yaml
+
+    from policies.tamp import TampPolicy
+    from policies.tamp.knowledge import OBJECTS_FILE, ObjectTable, apply_overlay, instance_type
+    from tools.evolution.trigger import type_from_shape
+
+    if not case.shape_types:
+        return TampPolicy()
+    seen = session.observe().perception
+    added = {}
+    for inst in case.shape_types:
+        spec = type_from_shape(instance_type(inst), seen[inst].box, inst)
+        spec.pop("learned_from", None)
+        added[instance_type(inst)] = spec
+    table = apply_overlay(yaml.safe_load(OBJECTS_FILE.read_text()), {"objects": added})
+    return TampPolicy(table=ObjectTable.model_validate(table))
+
+
 def run_case(session: Any, case: LhCase, seed: int) -> tuple[bool, str | None, int]:
     """One seed of one case: (success, failure note, TAMP steps)."""
     from policies.runner import run_policy
-    from policies.tamp import TampPolicy
 
     session.reset(seed=seed)
     why = _prepare(session, case, seed)
@@ -203,7 +259,7 @@ def run_case(session: Any, case: LhCase, seed: int) -> tuple[bool, str | None, i
         return False, f"preparation_failed ({why})", 0
     steps = 0
     for st in case.subtasks:
-        policy = TampPolicy()
+        policy = _policy(session, case)
         r = run_policy(session, policy, st, case.max_steps, record=False, finish_steps=60)
         steps += r.steps
         if not r.success:

@@ -14,8 +14,8 @@ from sim.lh_suite import lh_tasks
 def test_every_lh_case_moves_only_objects_of_the_tamp_set() -> None:
     table = default_object_table()
     for case in LH_CASES:
-        for st in case.subtasks:
-            assert table.object_type(st.obj) is not None, (case.name, st.obj)
+        for st in case.subtasks:  # or one the case adds from its perceived shape (domain extension)
+            assert table.object_type(st.obj) is not None or st.obj in case.shape_types, (case.name, st.obj)
 
 
 def test_every_lh_case_is_measured_on_its_class_and_checks_its_stages() -> None:
@@ -45,7 +45,8 @@ def test_the_cards_measured_rows_are_the_lh_cases_subtasks() -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["lh06_s2_bowl_from_open_drawer_to_plate", "lh03_s2_bowl_from_stove_to_plate",
-                                  "lh09_s1_side_bowl_on_cabinet", "lh03_bowl_from_cabinet_to_plate"])
+                                  "lh09_s1_side_bowl_on_cabinet", "lh03_bowl_from_cabinet_to_plate",
+                                  "lh07_s4_wine_on_rack", "lh02_s3_filled_pan_on_stove"])
 def test_tamp_solves_an_lh_stage_on_one_placement(name: str) -> None:
     case = next(c for c in LH_CASES if c.name == name)
     row = lh_rows(range(1), (case,))[0]
