@@ -152,10 +152,47 @@ def wrist_turn(joint_pos: np.ndarray, current: P.Pose, yaw: float, margin: float
     now = float(np.arctan2(*(current.rotation.apply([1.0, 0.0, 0.0])[[1, 0]])))  # site x axis heading
     base = float(np.arctan2(np.sin(yaw + np.pi / 2 - now), np.cos(yaw + np.pi / 2 - now)))
     best_turn, best_key = base, None
-    for turn in (base, base - np.pi if base > 0 else base + np.pi):
+    for turn in (base, base - np.pi, base + np.pi):  # the same grasp, or the other way round either way
         q_end = q + dq * turn + after
         room = float(np.min(np.minimum(q_end - PANDA_JOINT_LO, PANDA_JOINT_HI - q_end)[6:7]))
         key = (room >= margin, -abs(turn) if room >= margin else room)
         if best_key is None or key > best_key:
             best_turn, best_key = turn, key
     return now - np.pi / 2 + best_turn
+
+
+WEDGE_MARGIN = 0.1  # rad: a joint this close to a stop makes the arm "wedged" for the homing below
+
+
+def wedged_joints(joint_pos: np.ndarray, margin: float = WEDGE_MARGIN) -> list[int]:
+    """The joints (1-based) within ``margin`` of a stop: another policy left the arm twisted there."""
+    from policies.safety import PANDA_JOINT_HI, PANDA_JOINT_LO
+
+    q = np.asarray(joint_pos, float)
+    room = np.minimum(q - PANDA_JOINT_LO, PANDA_JOINT_HI - q)
+    return [int(i) + 1 for i in np.flatnonzero(room < margin)]
+
+
+def home_yaw(joint_pos: np.ndarray, current: P.Pose, probe: float = 0.3, margin: float = 0.05) -> float:
+    """The top-down yaw to head home with from a wedged arm: of yaws every 15 deg, the one needing the
+    least rotation whose first ``probe`` rad of it (Jacobian prediction) keeps every joint ``margin``
+    from its stops; else the one that leaves the most room. Any top-down yaw is a fine home, but
+    the shortest rotation to the default one may run a twisted wrist further into its stop (lh02:
+    bc_articulated left joints 5 and 7 at their stops with the hand 128 deg from vertical, and every
+    move toward the usual home was clipped to nothing for 400 steps)."""
+    from policies.safety import PANDA_JOINT_HI, PANDA_JOINT_LO, panda_jacobian
+
+    q = np.asarray(joint_pos, float)
+    J = panda_jacobian(q)
+    best: tuple[tuple[bool, float], float] | None = None
+    for yaw in np.radians(np.arange(-180.0, 180.0, 15.0)):
+        err = P.rotation_error(current.quat, P.top_down_quat(float(yaw)))
+        size = float(np.linalg.norm(err))
+        dq = J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), np.concatenate([np.zeros(3), err]))
+        q_next = q + dq * (probe / max(size, 1e-6))
+        room = float(np.min(np.minimum(q_next - PANDA_JOINT_LO, PANDA_JOINT_HI - q_next)))
+        key = (room >= margin, -size if room >= margin else room)
+        if best is None or key > best[0]:
+            best = (key, float(yaw))
+    assert best is not None
+    return best[1]

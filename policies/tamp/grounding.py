@@ -22,7 +22,9 @@ from policies.tamp.geometry import (
     clearance_report,
     drawer_walls,
     hand_clearance,
+    home_yaw,
     reachable,
+    wedged_joints,
     wrist_turn,
 )
 from policies.tamp.knowledge import HandModel, ObjectTable, ObjectType
@@ -39,6 +41,7 @@ MAX_CARRY_Z = 1.24  # the grip site's highest transport height: above ~1.25 the 
 # joint 5 into its stop (TAMP timed out with 356 of 400 actions clipped); going home first, it succeeds.
 UNFOLD_MARGIN = 0.05
 MAX_START_TILT = 0.3  # rad: a start tilted more than this goes home first
+WEDGED_HOME_STAGES = 6  # homing a wedged arm: this many 40-step legs, each toward a freshly chosen yaw
 _PICKS = ("pick", "pick-from", "pick-laden")
 _PLACES = ("place-on", "place-on-roomy", "place-in", "stack", "lay-on")
 
@@ -198,10 +201,21 @@ class PlanGrounder:
         tilted (after a drawer-handle grasp) or pulled in near the base (after turning the stove
         knob, the elbow is at its limit and every move from there runs a joint into its stop)."""
         folded = float(ctx.eef.pos[0]) < self.table.hand.reach_x[0] + UNFOLD_MARGIN
-        if folded or P.tilt_from_vertical(ctx.eef) > MAX_START_TILT:
-            self.log.events.append(f"unfold: start pose {np.round(ctx.eef.pos, 3).tolist()} "
-                                   f"({'near the base' if folded else 'hand tilted'}), going home first")
+        if not folded and P.tilt_from_vertical(ctx.eef) <= MAX_START_TILT:
+            return True
+        stuck = wedged_joints(ctx.obs.robot_state[:7])
+        self.log.events.append(f"unfold: start pose {np.round(ctx.eef.pos, 3).tolist()} "
+                               f"({'near the base' if folded else 'hand tilted'}"
+                               f"{f', joints {stuck} at their stops' if stuck else ''}), going home first")
+        if not stuck:
             yield from P.go_home(ctx, backoff=(0.0, 0.0, 0.03))
+            return True
+        # Wedged: head home toward whichever top-down yaw the wrist can turn to, re-chosen as it goes.
+        for _ in range(WEDGED_HOME_STAGES):
+            yaw = home_yaw(ctx.obs.robot_state[:7], ctx.eef)
+            if (yield from P.move_to(ctx, P.top_down_pose(P.HOME.pos, yaw), pos_tol=0.03, rot_tol=0.15,
+                                     max_steps=40)):
+                break
         return True
 
     def _pick(self, ctx: P.MotionContext, step: PlanStep) -> P.Motion:
@@ -237,6 +251,9 @@ class PlanGrounder:
         yaw = wrist_turn(ctx.obs.robot_state[:7], ctx.eef, _heading(grasp) - np.pi / 2,
                          then=np.array([0.0, 0.0, spin]) if spin else None)
         grasp = P.top_down_pose(grasp.pos, yaw)
+        self.log.events.append(f"wrist from {np.degrees(now_yaw):.0f} to {np.degrees(yaw):.0f} deg"
+                               f"{f' (then turned {np.degrees(spin):.0f} at the place)' if spin else ''}, "
+                               f"joint 7 at {float(ctx.obs.robot_state[6]):.2f}")
         if abs(yaw - now_yaw) > WIDE_TURN:  # the long way round: turn in two halves so it goes that way
             mid = np.asarray(ctx.eef.pos, float) + 0.5 * (np.array([grasp.pos[0], grasp.pos[1], high]) - ctx.eef.pos)
             yield from P.move_to(ctx, P.top_down_pose(mid, now_yaw + 0.5 * (yaw - now_yaw)),

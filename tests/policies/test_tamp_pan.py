@@ -58,8 +58,11 @@ def test_the_pan_is_turned_at_the_stove_so_its_handle_stays_in_reach() -> None:
 # Where bc_articulated leaves the arm after turning lh02's stove knob (seeds 0 and 1, measured): hand at
 # the knob, 4 cm above the table, elbow folded; from the second, lifting straight up ran joint 5 into
 # its stop, and with the first, the pan's 90-degree turn at the stove ran joint 7 into its stop.
+# And where its failed try at the pudding left it (lh02 seed 1, eval): joints 5 and 7 at their stops,
+# the hand 128 deg from vertical; every policy after it had every action clipped to nothing.
 AFTER_KNOB = {"knob_seed0": [0.38, 0.34, -0.03, -2.75, -1.01, 3.18, 1.61],
-              "knob_seed1": [0.31, 0.37, 0.01, -2.69, -1.44, 3.2, 2.02]}
+              "knob_seed1": [0.31, 0.37, 0.01, -2.69, -1.44, 3.2, 2.02],
+              "wedged": [-0.47, 0.9, 0.35, -2.04, 2.87, 0.97, 2.85]}
 
 
 @pytest.mark.sim
@@ -75,7 +78,9 @@ def test_tamp_carries_the_filled_pan_onto_the_stove(arm: str | None) -> None:
         m, d = gt["model"], gt["data"]
         pan = m.body("chefmate_8_frypan_1_main").id
         frame, origin = d.xmat[pan].reshape(3, 3), d.xpos[pan].copy()
-        for name, offset in (("butter_1", (0.0, -0.022, 0.03)), ("chocolate_pudding_1", (0.0, 0.024, 0.035))):
+        # the wedged hand hangs over the pan and would knock what is in it: that case carries it empty
+        items = () if arm == "wedged" else (("butter_1", (0.0, -0.022, 0.03)), ("chocolate_pudding_1", (0.0, 0.024, 0.035)))
+        for name, offset in items:
             body = m.body(f"{name}_main").id
             adr = m.jnt_qposadr[next(j for j in range(m.njnt) if m.jnt_bodyid[j] == body)]
             d.qpos[adr:adr + 3] = origin + frame @ np.asarray(offset)
@@ -88,12 +93,15 @@ def test_tamp_carries_the_filled_pan_onto_the_stove(arm: str | None) -> None:
             mujoco.mj_step(m, d)
         for _ in range(5):  # let the controller take the arm's pose as its own
             session.step(np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0]))
-        contents = ["(On butter_1 chefmate_8_frypan_1)", "(On chocolate_pudding_1 chefmate_8_frypan_1)"]
+        contents = [f"(On {name} chefmate_8_frypan_1)" for name, _ in items]
         assert all(p.satisfied for p in session.evaluate(contents))
         policy = TampPolicy()
         rollout = run_policy(session, policy, PAN_ON_STOVE, max_steps=400, record=False, finish_steps=200)
         assert rollout.success, (rollout.failure_reason, rollout.safety, policy.report()["events"])
         assert all(p.satisfied for p in session.evaluate(contents))  # nothing fell out on the way
-        assert rollout.safety["by_reason"].get("joint_limit", 0) == 0
+        if arm == "wedged":
+            assert "joints [5, 7] at their stops" in policy.report()["events"][0]
+        else:
+            assert rollout.safety["by_reason"].get("joint_limit", 0) == 0
     finally:
         session.close()
