@@ -8,7 +8,8 @@ import numpy as np
 
 from policies import primitives as P
 from policies.tamp.geometry import drawer_walls, hand_clearance, wrist_turn
-from policies.tamp.grounding import PlanGrounder, choose_grasp, grasp_pose, place_hand_gap
+from policies.tamp.grasping import choose_grasp, grasp_pose, place_hand_gap
+from policies.tamp.grounding import PlanGrounder
 from policies.tamp.knowledge import default_object_table
 from policies.tamp.planner import PlanStep
 from sim.types import ROBOT_STATE_DIM, ObjectPose, Observation

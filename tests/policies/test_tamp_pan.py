@@ -10,7 +10,7 @@ import pytest
 from policies import primitives as P
 from policies.runner import run_policy
 from policies.tamp import TampPolicy
-from policies.tamp.grounding import PlaceQuery, grasp_pose, place_hand_gap
+from policies.tamp.grasping import PlaceQuery, grasp_pose, place_hand_gap
 from policies.tamp.knowledge import default_object_table
 from sim.subtasks import Subtask
 from tests.policies.test_tamp_planning import observe, pose

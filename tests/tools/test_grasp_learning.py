@@ -58,7 +58,7 @@ def test_a_grasp_learned_in_the_objects_frame_follows_the_object_to_a_new_yaw(st
     np.testing.assert_allclose(spec["grasp"]["offset"], local, atol=1e-3)
     assert spec["grasp"]["yaw"] == pytest.approx(local_yaw, abs=1e-3)
 
-    from policies.tamp.grounding import grasp_pose
+    from policies.tamp.grasping import grasp_pose
 
     otype = ObjectType.model_validate({k: v for k, v in spec.items() if k != "learned_from"})
     here, new_yaw = np.array([0.1, 0.2, 0.9]), 1.1
@@ -130,7 +130,7 @@ KETCHUP_BOX = [[-0.028, -0.019, -0.072], [0.029, 0.018, 0.073]]  # lh05's ketchu
 
 
 def test_a_type_from_a_perceived_box_grasps_across_its_thin_side_near_the_top_and_turns_with_it():
-    from policies.tamp.grounding import grasp_pose
+    from policies.tamp.grasping import grasp_pose
     from tools.evolution.trigger import type_from_shape
 
     spec = type_from_shape("ketchup", KETCHUP_BOX, "ketchup_1")
@@ -148,7 +148,7 @@ def test_a_type_from_a_perceived_box_grasps_across_its_thin_side_near_the_top_an
 
 
 def test_a_box_wider_than_the_hand_both_ways_gives_no_grasp_unless_it_is_round():
-    from policies.tamp.grounding import grasp_pose
+    from policies.tamp.grasping import grasp_pose
     from tools.evolution.trigger import type_from_shape
 
     with pytest.raises(InvalidState, match="wider than the hand on both sides and not round"):
