@@ -1,7 +1,8 @@
 """The learned policies behind the policy port: a trained BCNet plus its input adapter.
 
 ``LearnedBCPolicy`` reads the session's Observation (robot state, perceived poses, perceived
-articulation) and the subtask's instruction; it never sees ground truth. It attempts whatever it is
+articulation) and the subtask's instruction (and its skill, for a net trained with the skill input);
+it never sees ground truth. It attempts whatever it is
 asked: a skill it has no data for fails because the network does the wrong thing, not because of a
 check. ``check`` refuses only what its input adapter cannot build (the object it must look at is not
 perceived). Its horizon is 1.5x its longest demonstration — a property of its data.
@@ -46,6 +47,7 @@ class LearnedBCPolicy:
         self._decay = ensemble_decay
         self._g: Grounding | None = None
         self._lang: Any = None
+        self._skill: Any = None
         self._t = 0
         self._pending: list[tuple[int, np.ndarray]] = []  # (step predicted at, chunk) for ensembling
 
@@ -60,6 +62,7 @@ class LearnedBCPolicy:
 
         self._g = ground(subtask, obs, needs_joint=subtask.skill in ARTICULATED_SKILLS)
         self._lang = torch.from_numpy(embed(instruction_of(subtask))).unsqueeze(0)
+        self._skill = self.net.skill_onehot([subtask.skill]) if self.net.cfg.skills else None
         self._t = 0
         self._pending = []
 
@@ -75,7 +78,7 @@ class LearnedBCPolicy:
             return None
         x = torch.from_numpy(state_features(obs, self._g)).unsqueeze(0)
         with torch.no_grad():
-            chunk = self.net(x, self._lang)[0].numpy().astype(np.float64)
+            chunk = self.net(x, self._lang, self._skill)[0].numpy().astype(np.float64)
         self._pending.append((self._t, chunk))
         self._pending = [(t0, c) for t0, c in self._pending if self._t - t0 < self.chunk]
         # ACT-style temporal ensemble: older predictions of this step weigh exp(-decay * age) more.

@@ -36,10 +36,17 @@ class TrainConfig:
     chunk: int = 1
     gripper_weight: float = 0.5
     state_noise: float = 0.0  # extra Gaussian noise on standardised inputs (regularises)
+    skill_input: bool = False  # also feed the subtask's skill, one-hot over sim.subtasks.SKILLS
+    gripper_lead: int = 0  # close-gripper labels start this many steps early (see chunk_labels)
 
 
-def chunk_labels(demos: Demos, chunk: int) -> np.ndarray:
-    """(N, chunk, 7): the next ``chunk`` expert actions of each sample's episode (last one repeated)."""
+def chunk_labels(demos: Demos, chunk: int, gripper_lead: int = 0) -> np.ndarray:
+    """(N, chunk, 7): the next ``chunk`` expert actions of each sample's episode (last one repeated).
+
+    ``gripper_lead``: a gripper label is closed (+1) when the expert closes within that many steps
+    after it. The expert closes at one step per episode, with the fingers still open, among many
+    open-fingered approach steps labelled open, so a clone arriving a few mm off waits there with
+    its hand open; releases are unchanged (a label already open stays open unless a close follows)."""
     n = len(demos.actions)
     out = np.empty((n, chunk, 7), dtype=np.float32)
     ends = np.zeros(n, dtype=int)
@@ -48,6 +55,9 @@ def chunk_labels(demos: Demos, chunk: int) -> np.ndarray:
         ends[idx] = idx[-1]
     for k in range(chunk):
         out[:, k] = demos.actions[np.minimum(np.arange(n) + k, ends)]
+        for j in range(1, gripper_lead + 1):
+            ahead = demos.actions[np.minimum(np.arange(n) + k + j, ends), 6]
+            out[:, k, 6] = np.maximum(out[:, k, 6], ahead)
     return out
 
 
@@ -57,6 +67,7 @@ def train(demos: Demos, cfg: TrainConfig, seed: int, log: Callable[[str], None] 
     import torch
 
     from policies.learned.model import BCNet, NetConfig
+    from sim.subtasks import SKILLS
 
     if len(demos.states) == 0:
         from core.errors import InvalidInput
@@ -68,9 +79,10 @@ def train(demos: Demos, cfg: TrainConfig, seed: int, log: Callable[[str], None] 
     states = torch.from_numpy(demos.states.astype(np.float32))
     lang_ep = torch.from_numpy(embed_many(demos.instructions))
     lang = lang_ep[torch.from_numpy(demos.episode.astype(np.int64))]
-    labels = torch.from_numpy(chunk_labels(demos, cfg.chunk))
+    labels = torch.from_numpy(chunk_labels(demos, cfg.chunk, cfg.gripper_lead))
     net = BCNet(NetConfig(state_dim=states.shape[1], lang_dim=LANG_DIM, hidden=cfg.hidden,
-                          layers=cfg.layers, chunk=cfg.chunk))
+                          layers=cfg.layers, chunk=cfg.chunk, skills=SKILLS if cfg.skill_input else ()))
+    skill = _sample_skills(net, demos)
     net.set_normalisation(states.mean(0), states.std(0))
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=max(1, cfg.steps))
@@ -87,7 +99,7 @@ def train(demos: Demos, cfg: TrainConfig, seed: int, log: Callable[[str], None] 
         x = states[idx]
         if cfg.state_noise > 0:
             x = x + torch.randn_like(x) * net.state_std * cfg.state_noise
-        pred = net(x, lang[idx])
+        pred = net(x, lang[idx], None if skill is None else skill[idx])
         loss = (((pred - labels[idx]) ** 2) * w).mean()
         opt.zero_grad()
         loss.backward()
@@ -104,13 +116,22 @@ def train(demos: Demos, cfg: TrainConfig, seed: int, log: Callable[[str], None] 
     return net, curve
 
 
+def _sample_skills(net: Any, demos: Demos) -> Any:
+    """(N, K) skill one-hot of each sample (its episode's skill), or None for a net without skill input."""
+    import torch
+
+    if not net.cfg.skills:
+        return None
+    return net.skill_onehot(demos.skills)[torch.from_numpy(demos.episode.astype(np.int64))]
+
+
 def evaluate_loss(net: Any, demos: Demos) -> float:
     """Mean loss of a net on a demo set (the same weighting as training)."""
     import torch
 
     with torch.no_grad():
         lang = torch.from_numpy(embed_many(demos.instructions))[torch.from_numpy(demos.episode.astype(np.int64))]
-        pred = net(torch.from_numpy(demos.states), lang)
+        pred = net(torch.from_numpy(demos.states), lang, _sample_skills(net, demos))
         labels = torch.from_numpy(chunk_labels(demos, net.cfg.chunk))
         return float(((pred - labels) ** 2).mean())
 
