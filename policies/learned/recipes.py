@@ -63,14 +63,17 @@ ABOVE_STOVE: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-
 ABOVE_MICROWAVE: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-0.08, -0.06, 0.25), (0.08, 0.06, 0.33))
 
 
-def lh_articulated_specs(n: int = 10) -> tuple[DemoSpec, ...]:
+def lh_articulated_specs(n: int = 10, n_drawer: int = 20) -> tuple[DemoSpec, ...]:
     """The articulated stages of the lh classes: open the top drawer (lh01), close it after the bowl
-    went in (lh05), turn the stove on (lh02, lh07), close the open microwave (lh04)."""
+    went in (lh05), turn the stove on (lh02, lh07), close the open microwave (lh04).
+
+    lh01's open and lh05's moved-arm close get ``n_drawer`` demos: with 10 the moved-arm close was 3/5,
+    and more top-drawer closes alone pulled lh01's open down (10/10 -> 6/10), so the open grows with it."""
     top, stove, mw = Subtask("open", _TOP), Subtask("turn_on", "flat_stove_1"), Subtask("close", "microwave_1")
     return (
-        DemoSpec(LH, "lh01_drawer_bowls", top, n, (LH_DRAWER_FREE_CLOSED,)),
+        DemoSpec(LH, "lh01_drawer_bowls", top, n_drawer, (LH_DRAWER_FREE_CLOSED,)),
         DemoSpec(LH, "lh05_drawer_ketchup", Subtask("close", _TOP), n),
-        DemoSpec(LH, "lh05_drawer_ketchup", Subtask("close", _TOP), n, arm_start=ABOVE_CABINET),
+        DemoSpec(LH, "lh05_drawer_ketchup", Subtask("close", _TOP), n_drawer, arm_start=ABOVE_CABINET),
         DemoSpec(LH, "lh02_pan_stove", stove, n),
         DemoSpec(LH, "lh02_pan_stove", stove, n, arm_start=ABOVE_STOVE),
         DemoSpec(LH, "lh07_stove_bowl_wine", stove, n, arm_start=ABOVE_STOVE),
@@ -81,13 +84,16 @@ def lh_articulated_specs(n: int = 10) -> tuple[DemoSpec, ...]:
 
 # Close demos per drawer level. With 6 per level the clone froze in front of the drawer (1/10 from the
 # default start): closing starts from a spread of drawer states (-0.16..-0.12 m) opening does not have.
-# The middle drawer stays at 6: the expert fails about half its middle closes, each to the 400-step cap
-# (6/12 in session 1), so 16 would cost ~40 min of collection on this machine; the lh05 close demos
-# (top drawer, another placement) add to the skill instead.
-CLOSE_PER_LEVEL = {"top": 16, "middle": 6}
+# The middle drawer had 6 demos from session 1's expert (3 cm approach, 6 kept of 12); the current
+# expert (8 cm approach) keeps 16 of 18 in about a minute, and the clone's middle close went 2/5 -> 5/5.
+# The top drawer has 32: from the most open starts (-0.15 and beyond) the hand catches on the open
+# drawer's side wall on its way round to the front and stays there pushing (the expert too, in some
+# demos: one sat there 240 steps before slipping free); 16 more demos did not change that row (3/5).
+CLOSE_PER_LEVEL = {"top": 32, "middle": 16}
 
 
-def articulated_specs(n: int = 15, per_drawer: int = 8, n_off: int = 15,
+# Open demos per drawer level (per_drawer) match the closes. Turning off: 15 demos 5/10, 30 7/10.
+def articulated_specs(n: int = 15, per_drawer: int = 16, n_off: int = 30,
                       n_lh: int = 10) -> tuple[DemoSpec, ...]:
     """libero_goal from the default start, then the lh stages."""
     return (
@@ -159,8 +165,14 @@ RECIPES: dict[str, Recipe] = {
     "bc_articulated": Recipe(
         specs=articulated_specs(),
         tiny_specs=(DemoSpec(*GOAL_SCENE, Subtask("open", "wooden_cabinet_1_middle_region"), 1),),
-        train=TrainConfig(steps=3000, chunk=1),
-        tiny_train=TrainConfig(steps=60, chunk=1, hidden=64, layers=2),
+        # Both measured on libero_goal, held-out seeds 1000.. (issue #4): the subtask's skill as input
+        # (open and close of a drawer share states; "open"/"close" embeddings are ~0.9 cosine-similar)
+        # and gripper labels leading closes by 3 steps (training.chunk_labels). Without the lead the
+        # clone's open stopped a few mm past the handle, hand open (open top 0, 0, 2 of 5 over three
+        # training seeds); without the skill input the middle open was 1/5. Both: opens 10/10 (20/20
+        # on seeds 2000..).
+        train=TrainConfig(steps=3000, chunk=1, skill_input=True, gripper_lead=3),
+        tiny_train=TrainConfig(steps=60, chunk=1, hidden=64, layers=2, skill_input=True, gripper_lead=3),
     ),
     "bc_pickplace": Recipe(
         specs=pickplace_specs(),

@@ -128,7 +128,7 @@ def test_shipped_articulated_policy_opens_a_drawer_in_libero(session: Any) -> No
     policy = ArticulatedBCPolicy()
     spec = DemoSpec(*GOAL_SCENE, Subtask("open", "wooden_cabinet_1_middle_region",
                                          instruction="open the middle drawer of the cabinet"), 0)
-    # An ~80% policy, not a script: most of three held-out episodes (measured 4/5, seed 1000 fails).
+    # An ~80% policy, not a script: most of three held-out episodes (measured 5/5 on seeds 1000..).
     results = [rollout(session, policy, spec, seed=1000 + i, init_state=session.n_init_states - 1 - i)
                for i in range(3)]
     assert sum(r["success"] for r in results) >= 2, results
