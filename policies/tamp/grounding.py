@@ -294,8 +294,25 @@ class PlanGrounder:
                 for v in np.linspace(-hy, hy, 5):
                     if u or v:
                         candidates.append(np.asarray(xy, float) + np.array([c * u - s_ * v, s_ * u + c * v]))
-        exclude = (target,) if action == "stack" else ()
+        exclude = ((target,) if action == "stack" else ()) + self._riding(ctx, obj)
         return PlaceQuery(tuple(candidates), float(z), tuple(self._obstacles(ctx, obj, exclude)))
+
+    def _riding(self, ctx: P.MotionContext, obj: str) -> tuple[str, ...]:
+        """What lies in a carrier (a pan's contents) travels with it: not an obstacle on its way. Counted
+        as obstacles, lh02's butter and pudding (outside the set: 30 cm tall as far as TAMP knows) sent
+        the carried pan up to the arm's highest transport height, and the pudding fell over on the way."""
+        spec = self.table.objects.get(self.table.object_type(obj) or "")
+        base = ctx.obs.perception.get(obj)
+        if spec is None or not spec.carrier or base is None:
+            return ()
+        at = np.asarray(base.position, float)
+        out = []
+        for name, pose in ctx.obs.perception.items():
+            p = np.asarray(pose.position, float)
+            if name != obj and float(np.linalg.norm(p[:2] - at[:2])) < spec.footprint_radius \
+                    and 0.0 < float(p[2] - at[2]) < 0.15:
+                out.append(name)
+        return tuple(out)
 
     def _target_surface(self, scene: SceneModel, ctx: P.MotionContext, obj: str, target: str,
                         action: str) -> tuple[np.ndarray, float] | None:

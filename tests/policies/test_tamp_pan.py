@@ -105,3 +105,18 @@ def test_tamp_carries_the_filled_pan_onto_the_stove(arm: str | None) -> None:
             assert rollout.safety["by_reason"].get("joint_limit", 0) == 0
     finally:
         session.close()
+
+
+def test_what_lies_in_the_pan_is_no_obstacle_to_carrying_it() -> None:
+    from policies.tamp.grounding import PlanGrounder
+    from policies.tamp.planner import PlanStep
+
+    scene = lh02(butter_1=(0.058, -0.155, 0.92), cream_cheese_1=(-0.2, -0.2, 0.909))
+    g = PlanGrounder([PlanStep("pick-laden", ("chefmate_8_frypan_1", "main_table_table")),
+                      PlanStep("place-on", ("chefmate_8_frypan_1", "flat_stove_1_cook_region"))],
+                     default_object_table())
+    ctx = P.MotionContext(observe(scene))
+    assert g._riding(ctx, "chefmate_8_frypan_1") == ("butter_1",)  # in the basin; the cream cheese is not
+    query = g._next_place(ctx, "chefmate_8_frypan_1")
+    labels = {o.label for o in query.obstacles}
+    assert "butter_1" not in labels and "cream_cheese_1" in labels
