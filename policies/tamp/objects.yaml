@@ -88,8 +88,8 @@ objects:
       lift_height: 0.10
     place:
       rest_height: 0.003
-      # the handle swings 20 cm with the pan's yaw: turned so the hand stays in reach (kept as it was
-      # the stove's centre puts the handle at y ~0.40, past the arm's comfortable reach)
+      # the handle swings 20 cm with the pan's yaw, so the pan may be turned where it is set down:
+      # kept as lh02 starts it, the stove puts the handle at y ~0.40, past the arm's comfortable reach
       spins: [0.0, -1.5708, 1.5708, 3.1416]
 
 # Fixtures: not graspable; their named regions are place targets, addressed as
