@@ -110,6 +110,21 @@ def test_a_domain_extension_that_never_succeeds_is_rejected_not_kept_as_a_tie(st
     assert "ketchup" not in apply_overlay({"objects": {}}, stores.overlay.state)["objects"]
 
 
+def test_a_grasp_change_whose_validation_shows_no_failure_is_not_kept(stores, tmp_path):
+    """Every validation run succeeds before and after: the set says nothing about the change, and kept
+    ties let a shared home's grasp offsets drift (session 8, lh07's cream cheese)."""
+
+    def all_succeed(vs, apply, revert, progress=None, cancelled=None):
+        apply()
+        return PairedResult(vs.seeds, (True,) * len(vs.seeds), (True,) * len(vs.seeds)), []
+
+    m = EvolutionManager(stores, tmp_path / "log.json", validate=all_succeed)
+    before = stores.params.get("tamp.grasp_z_offset.cream_cheese")
+    entry = m.adapt_grasp("cream_cheese", "z", "decrease", "grasp slipped once", VS)
+    assert entry["status"] == "rejected" and "some 'before' run failed" in entry["validation"]["rule"]
+    assert stores.params.get("tamp.grasp_z_offset.cream_cheese") == before
+
+
 def test_metadata_update_versions_the_card_and_rollback_restores_it(stores, tmp_path):
     m = EvolutionManager(stores, tmp_path / "log.json")
     v0 = stores.cards.get("tamp")

@@ -17,6 +17,8 @@ def test_keep_only_if_not_worse_on_paired_seeds():
     assert not worse.keep(allow_ties=True)
     tie = PairedResult((0, 1), (True, False), (False, True))
     assert not tie.keep() and tie.keep(allow_ties=True)
+    nothing_shown = PairedResult((0, 1), (True, True), (True, True))  # every run succeeds both ways
+    assert nothing_shown.keep(allow_ties=True) and not nothing_shown.keep(allow_ties=True, tie_needs_failure=True)
     assert better.to_dict()["test"].startswith("exact McNemar")
 
 

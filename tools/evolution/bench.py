@@ -58,7 +58,8 @@ def report_from(result: dict[str, Any]) -> BenchReport:
     return BenchReport("evolution", figures, rows, notes=[
         "curve: mean stage progress per pass (simulator's BDDL stage predicates, read after each episode)",
         "agent library: TAMP only (the bad settings are TAMP's; learned policies fail the lh layouts)",
-        "paired test: exact McNemar on the agent's validation seeds; kept iff improved pairs >= worsened pairs",
+        "paired test: exact McNemar on the agent's validation seeds; kept iff improved pairs >= worsened pairs "
+        "(for parameters and grasps a tie only where some 'before' run failed)",
         "negative gap: evolution on ends above the shipped configuration (it learned a type the shipped one lacks)",
         "full episode success needs every stage; the stove knob (lh07) is outside TAMP"])
 

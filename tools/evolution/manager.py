@@ -75,7 +75,7 @@ class EvolutionManager:
                    stage: Callable[[], Any], unstage: Callable[[], None], keep: Callable[[], int],
                    validation: ValidationSet | None, progress: Progress | None,
                    cancelled: Callable[[], bool] | None, describe: Callable[[], dict[str, Any]],
-                   allow_ties: bool = True) -> dict[str, Any]:
+                   allow_ties: bool = True, tie_needs_failure: bool = False) -> dict[str, Any]:
         """``stage`` makes the update what this process reads (other processes never see an unvalidated
         update); after the paired runs it is unstaged, and committed with ``keep`` (→ the store's version
         just before its commit) only if the rule says so. Nothing is written for a rejected update."""
@@ -86,15 +86,16 @@ class EvolutionManager:
             result, details = self._validate(validation, stage, unstage, progress=progress, cancelled=cancelled)
         finally:
             unstage()
-        kept = result.keep(allow_ties=allow_ties)
+        kept = result.keep(allow_ties=allow_ties, tie_needs_failure=tie_needs_failure)
         change = describe()
         before_version = keep() if kept else self._version_of(store)
         entry = {"mechanism": mechanism, "target": target, "reason": reason, "evidence": evidence,
                  "store": store, "store_version_before": before_version,
                  "status": "kept" if kept else "rejected", "validation": {**result.to_dict(),
                  "set": validation.to_dict(), "runs": details,
-                 "rule": ("kept iff improved pairs >= worsened pairs (success on the paired set not reduced)"
-                          if allow_ties else "kept iff improved pairs > worsened pairs (strictly better)")},
+                 "rule": ("kept iff improved pairs > worsened pairs (strictly better)" if not allow_ties else
+                          "kept iff improved pairs >= worsened pairs (success on the paired set not reduced)"
+                          + (", a tie only where some 'before' run failed" if tie_needs_failure else ""))},
                  "change": change}
         return self._record(entry)
 
@@ -117,7 +118,8 @@ class EvolutionManager:
                                lambda: params.stage({name: move.new}), params.unstage,
                                lambda: params.set(name, move.new, reason).version - 1 if move.new != move.old
                                else params.version, validation, progress, cancelled,
-                               lambda: {"name": name, "from": old, "to": move.new, "move": moved})
+                               lambda: {"name": name, "from": old, "to": move.new, "move": moved},
+                               tie_needs_failure=True)
 
     def adapt_grasp(self, obj_type: str, axis: str, direction: str, reason: str, validation: ValidationSet | None,
                     progress: Progress | None = None, cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:

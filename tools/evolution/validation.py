@@ -60,10 +60,15 @@ class PairedResult:
     def p_value(self) -> float:
         return mcnemar_exact(self.improved, self.worsened)
 
-    def keep(self, allow_ties: bool = False) -> bool:
+    def keep(self, allow_ties: bool = False, tie_needs_failure: bool = False) -> bool:
+        """Improved pairs beat worsened ones; with ``allow_ties``, equal counts do too. With
+        ``tie_needs_failure`` a tie counts only where some 'before' run failed: with every run a success
+        both ways the set shows nothing about the change. (Keeping those let a shared eval home's
+        cream-cheese grasp drift three steps on 1.0 -> 1.0 ties, after which TAMP's cream cheese
+        failed: lh07, session 8.)"""
         if self.improved > self.worsened:
             return True
-        return allow_ties and self.improved == self.worsened
+        return allow_ties and self.improved == self.worsened and not (tie_needs_failure and all(self.before))
 
     def to_dict(self) -> dict[str, object]:
         return {
