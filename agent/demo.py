@@ -12,6 +12,23 @@ DEFAULT_SUITE = "roboharness_lh"
 DEFAULT_TASK = "lh09_side_center_bowls"
 
 
+def resolve_task(task: str | None) -> str:
+    """The roboharness_lh task a name means: the default, an exact name, or a unique prefix ("lh07");
+    SystemExit naming the tasks otherwise."""
+    from sim.suites import list_tasks
+
+    if task is None:
+        return DEFAULT_TASK
+    names = [t.name for t in list_tasks(DEFAULT_SUITE)]
+    if task in names:
+        return task
+    matches = [n for n in names if n.startswith(task)]
+    if len(matches) == 1:
+        return matches[0]
+    what = f"matches {len(matches)} tasks ({', '.join(matches)})" if matches else "matches no task"
+    raise SystemExit(f"--task {task!r} {what} of {DEFAULT_SUITE}: {', '.join(names)}")
+
+
 def run_demo(task: str | None = None, seed: int = 0, out_dir: str = "runs/demo", transport: str = "memory") -> int:
     from agent.episode import run_episode
 
@@ -30,8 +47,7 @@ def run_demo(task: str | None = None, seed: int = 0, out_dir: str = "runs/demo",
         frac = f"{done:.0f}/{total:.0f}" if total else f"{done:.0f}"
         print(f"           {tool}: {frac} {message or ''}", flush=True)
 
-    if task is None:
-        task = DEFAULT_TASK
+    task = resolve_task(task)
     out = Path(out_dir) / f"{task}-seed{seed}"
     log(f"RoboHarness demo: {DEFAULT_SUITE}/{task}, seed {seed}, MCP transport '{transport}'")
     report = run_episode(DEFAULT_SUITE, task, seed, transport=transport, out_dir=out, record_video=True,

@@ -117,7 +117,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_serve)
 
     d = sub.add_parser("demo", help="run one scripted-agent episode end to end; saves video, trace, report")
-    d.add_argument("--task", default=None, help="roboharness_lh task name (default: lh09_side_center_bowls)")
+    d.add_argument("--task", default=None,
+                   help="roboharness_lh task name or a unique prefix such as lh07 (default: lh09_side_center_bowls)")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--out", default="runs/demo", help="output folder")
     d.add_argument("--transport", choices=["memory", "stdio", "http"], default="memory",
