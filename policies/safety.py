@@ -44,6 +44,12 @@ FLANGE_TO_GRIP_SITE = 0.20
 EMERGENCY_STOP = threading.Event()
 
 
+def joint_motion(J: np.ndarray, twist: np.ndarray, damping: float = 1e-3) -> np.ndarray:
+    """The joint motion (7,) that a grip-site twist (6,: linear, angular) implies, by damped least squares
+    on the Jacobian ``J`` (6, 7): what the guard below and the TAMP wrist choices predict with."""
+    return J.T @ np.linalg.solve(J @ J.T + damping * np.eye(6), np.asarray(twist, float))
+
+
 def panda_jacobian(q: np.ndarray, tool: float = FLANGE_TO_GRIP_SITE) -> np.ndarray:
     """6x7 geometric Jacobian (linear; angular) of a point ``tool`` m past joint 7 along its axis,
     in the robot base frame. The robosuite Panda base is not rotated w.r.t. the world, so this is
@@ -164,8 +170,7 @@ class SafetyFilter:
             return a, False
         J = panda_jacobian(q)
         twist = np.concatenate([a[:3] * POS_SCALE, a[3:6] * ROT_SCALE])
-        lam = 1e-2
-        dq = J.T @ np.linalg.solve(J @ J.T + lam * np.eye(6), twist)
+        dq = joint_motion(J, twist, damping=1e-2)
         bad = (near_lo & (dq < 0)) | (near_hi & (dq > 0))
         if not bad.any():
             return a, False

@@ -139,16 +139,14 @@ def wrist_turn(joint_pos: np.ndarray, current: P.Pose, yaw: float, margin: float
 
     ``then``: a world rotation (rotation vector) the hand makes after the turn — laying a bottle rolls
     it 51 deg, which runs joint 7 a long way too — counted into the joint's predicted end value."""
-    from policies.safety import PANDA_JOINT_HI, PANDA_JOINT_LO, panda_jacobian
+    from policies.safety import PANDA_JOINT_HI, PANDA_JOINT_LO, joint_motion, panda_jacobian
 
     q = np.asarray(joint_pos, float)
     J = panda_jacobian(q)
     # Joint motion for a pure turn about world z (position held), damped least squares.
     twist = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-    dq = J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), twist)
-    after = np.zeros(7)
-    if then is not None:
-        after = J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), np.concatenate([np.zeros(3), then]))
+    dq = joint_motion(J, twist)
+    after = np.zeros(7) if then is None else joint_motion(J, np.concatenate([np.zeros(3), then]))
     now = float(np.arctan2(*(current.rotation.apply([1.0, 0.0, 0.0])[[1, 0]])))  # site x axis heading
     base = float(np.arctan2(np.sin(yaw + np.pi / 2 - now), np.cos(yaw + np.pi / 2 - now)))
     best_turn, best_key = base, None
@@ -180,7 +178,7 @@ def home_yaw(joint_pos: np.ndarray, current: P.Pose, probe: float = 0.3, margin:
     the shortest rotation to the default one may run a twisted wrist further into its stop (lh02:
     bc_articulated left joints 5 and 7 at their stops with the hand 128 deg from vertical, and every
     move toward the usual home was clipped to nothing for 400 steps)."""
-    from policies.safety import PANDA_JOINT_HI, PANDA_JOINT_LO, panda_jacobian
+    from policies.safety import PANDA_JOINT_HI, PANDA_JOINT_LO, joint_motion, panda_jacobian
 
     q = np.asarray(joint_pos, float)
     J = panda_jacobian(q)
@@ -188,7 +186,7 @@ def home_yaw(joint_pos: np.ndarray, current: P.Pose, probe: float = 0.3, margin:
     for yaw in np.radians(np.arange(-180.0, 180.0, 15.0)):
         err = P.rotation_error(current.quat, P.top_down_quat(float(yaw)))
         size = float(np.linalg.norm(err))
-        dq = J.T @ np.linalg.solve(J @ J.T + 1e-3 * np.eye(6), np.concatenate([np.zeros(3), err]))
+        dq = joint_motion(J, np.concatenate([np.zeros(3), err]))
         q_next = q + dq * (probe / max(size, 1e-6))
         room = float(np.min(np.minimum(q_next - PANDA_JOINT_LO, PANDA_JOINT_HI - q_next)))
         key = (room >= margin, -size if room >= margin else room)

@@ -218,6 +218,12 @@ def apply_overlay(table: dict[str, Any], overlay: dict[str, Any]) -> dict[str, A
     return out
 
 
+def shipped_with(overlay: dict[str, Any]) -> ObjectTable:
+    """The shipped table plus an overlay's added types (no parameter offsets): a table for measuring what
+    a domain extension gives, without writing it to the data home."""
+    return ObjectTable.model_validate(apply_overlay(yaml.safe_load(OBJECTS_FILE.read_text()), overlay))
+
+
 def evolved_object_table(params: Any = None) -> ObjectTable:
     """What the TAMP policy knows now: objects.yaml + evolved object types + per-type grasp offsets
     from the parameter store (tamp.grasp_x_offset.<type>, tamp.grasp_z_offset.<type>, SIMPACT-like

@@ -231,10 +231,8 @@ def _fill(session: Any, container: str, items: tuple[tuple[str, tuple[float, flo
 
 def _policy(session: Any, case: LhCase) -> Any:
     """TAMP with the shipped table, plus the case's ``shape_types`` from their perceived shapes."""
-    import yaml
-
     from policies.tamp import TampPolicy
-    from policies.tamp.knowledge import OBJECTS_FILE, ObjectTable, apply_overlay, instance_type
+    from policies.tamp.knowledge import instance_type, shipped_with
     from tools.evolution.trigger import type_from_shape
 
     if not case.shape_types:
@@ -245,8 +243,7 @@ def _policy(session: Any, case: LhCase) -> Any:
         spec = type_from_shape(instance_type(inst), seen[inst].box, inst)
         spec.pop("learned_from", None)
         added[instance_type(inst)] = spec
-    table = apply_overlay(yaml.safe_load(OBJECTS_FILE.read_text()), {"objects": added})
-    return TampPolicy(table=ObjectTable.model_validate(table))
+    return TampPolicy(table=shipped_with({"objects": added}))
 
 
 def run_case(session: Any, case: LhCase, seed: int) -> tuple[bool, str | None, int]:

@@ -14,9 +14,9 @@ from policies.tamp import TampPolicy
 from policies.tamp.knowledge import (
     OBJECTS_FILE,
     ObjectTable,
-    apply_overlay,
     default_object_table,
     load_object_table,
+    shipped_with,
 )
 from policies.tamp.lay import bay_positions, lay_geometry
 from policies.tamp.problem import build_scene
@@ -33,8 +33,7 @@ BOTTLE_BOX = np.array([[-0.0207, -0.022, 0.0011], [0.0219, 0.0222, 0.158]])
 def with_bottle(box: np.ndarray = BOTTLE_BOX) -> ObjectTable:
     spec = type_from_shape("wine_bottle", box, "wine_bottle_1")
     spec.pop("learned_from")
-    return ObjectTable.model_validate(apply_overlay(yaml.safe_load(OBJECTS_FILE.read_text()),
-                                                    {"objects": {"wine_bottle": spec}}))
+    return shipped_with({"objects": {"wine_bottle": spec}})
 
 
 def test_a_bottle_is_laid_in_the_rack_and_a_bowl_is_not() -> None:
