@@ -25,6 +25,10 @@ async def run_episode_async(suite: str, task: str, seed: int, *, config: AgentCo
                             on_progress: Callable[[str, float, float | None, str | None], None] | None = None,
                             server: Any = None) -> EpisodeReport:
     config = config or AgentConfig()
+    if transport == "memory" and server is None:
+        from server.main import build_mcp
+
+        server = build_mcp()
     trace = Trace(seed=seed, meta={"suite": suite, "task": task, "perturbation": perturbation,
                                    "config": config.__dict__, "transport": transport})
     async with connect(transport, url=url, server=server) as mcp_client:
@@ -32,6 +36,8 @@ async def run_episode_async(suite: str, task: str, seed: int, *, config: AgentCo
         agent = ScriptedAgent(client, config, log=log)
         report = await agent.run_episode(suite, task, seed, perturbation, record_video=record_video)
         if report.session_id is not None:
+            if transport == "memory":
+                report.final_predicates = final_predicates(server, report.session_id)
             ended = await client.call("end_session", {"session_id": report.session_id},
                                       note="free the simulator; collect the recording")
             if out_dir is not None and record_video and ended.get("video_uri"):
@@ -44,6 +50,14 @@ async def run_episode_async(suite: str, task: str, seed: int, *, config: AgentCo
         (out_dir / "report.md").write_text(render_report(report))
         report.artifacts["report"] = str(out_dir / "report.md")
     return report
+
+
+def final_predicates(server: Any, session_id: str) -> list[dict[str, Any]]:
+    """The evaluator's view of the end state: each goal predicate's truth, read from the in-process
+    server's session (not through a tool: the goal conditions are hidden from the agent)."""
+    with server.context.service("sessions").use(session_id, "evaluation") as live:
+        status = live.sim.goal_status()
+    return [{"predicate": p.predicate, "satisfied": bool(p.satisfied)} for p in status.predicates]
 
 
 async def _save_resource(client: HarnessClient, uri: str, path: Path) -> Path:
@@ -68,6 +82,9 @@ def render_report(r: EpisodeReport) -> str:
     lines = [f"# Episode {r.suite}/{r.task} (seed {r.seed})", "", f"**Instruction:** {r.instruction}", "",
              f"**Result:** {'success' if r.success else 'failure'} — progress {r.progress or 0:.2f} "
              f"(from the simulator's goal predicates)", ""]
+    unmet = [p["predicate"] for p in r.final_predicates if not p["satisfied"]]
+    if unmet:
+        lines += [f"**Not holding at the end:** {', '.join(unmet)} (the evaluator's check; the agent does not see it)", ""]
     if r.error:
         lines += [f"**Planning error:** {r.error}", ""]
     lines += ["| # | subtask | policy | handoff / bridge | attempts | result |", "|---|---|---|---|---|---|"]

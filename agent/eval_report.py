@@ -138,9 +138,22 @@ def summarize(results: list[dict[str, Any]]) -> dict[str, Any]:
         usage_rows.append({"ablation": ablation, "context": group,
                            **{p: round(c / total, 3) for p, c in sorted(counts.items())}})
     errors = [{"key": r.get("key"), "error": r["error"]} for r in results if r.get("error")]
-    return {"per_class": rows, "overall": overall, "policy_usage": usage_rows,
+    return {"failures": unmet_goals(results), "per_class": rows, "overall": overall, "policy_usage": usage_rows,
             "ablation_costs": ablation_costs(results), "invocation_vs_standalone": invocation_vs_standalone(results),
             "full_vs_best_single": full_vs_best_single(results), "errors": errors}
+
+
+def unmet_goals(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each failed episode with the goal predicates that did not hold at its end (recorded by the
+    evaluation harness, not seen by the agent), so a failure analysis starts from what broke."""
+    rows = []
+    for r in results:
+        if r.get("success") or r.get("error"):
+            continue
+        unmet = [p["predicate"] for p in r.get("final_predicates") or [] if not p.get("satisfied")]
+        rows.append({"ablation": r["ablation"], "key": r.get("key"), "progress": round(float(r.get("progress") or 0), 3),
+                     "not holding at the end": "; ".join(unmet) or "(not recorded)"})
+    return rows
 
 
 def write_outputs(out: Path, summary: dict[str, Any]) -> None:
@@ -161,6 +174,9 @@ def write_outputs(out: Path, summary: dict[str, Any]) -> None:
     if summary.get("full_vs_best_single"):
         md += ["## Full system vs the best single policy, per context", "",
                markdown_table(summary["full_vs_best_single"]), ""]
+    if summary.get("failures"):
+        md += [f"## Failed episodes: the goal predicates not holding at the end ({len(summary['failures'])})", "",
+               markdown_table(summary["failures"]), ""]
     if summary.get("errors"):
         md += [f"## Episodes that ended in an error ({len(summary['errors'])})", "",
                markdown_table(summary["errors"]), ""]

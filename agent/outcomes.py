@@ -63,6 +63,10 @@ class EpisodeReport:
     session_id: str | None = None
     artifacts: dict[str, str] = field(default_factory=dict)
     repairs: list[SubtaskOutcome] = field(default_factory=list)  # subtasks redone after the end-of-plan check
+    # The simulator's final goal predicates ({predicate, satisfied}), read by the evaluation harness from
+    # the in-process server after the agent is done: which one broke is what a failure analysis needs.
+    # No tool reveals them, so the agent never sees them.
+    final_predicates: list[dict[str, Any]] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -70,6 +74,7 @@ class EpisodeReport:
             "success": self.success, "progress": self.progress, "error": self.error,
             "session_id": self.session_id, "artifacts": self.artifacts,
             "subtasks": [s.__dict__ for s in self.subtasks], "repairs": [s.__dict__ for s in self.repairs],
+            "final_predicates": self.final_predicates,
         }
 
 

@@ -28,6 +28,17 @@ def test_the_agent_solves_a_libero_pick_and_place_through_mcp(episode):
     assert report.subtasks[0].obj.startswith("akita_black_bowl") and report.subtasks[0].target.startswith("plate")
 
 
+def test_the_evaluator_records_the_final_goal_predicates_and_the_agent_never_sees_them(episode):
+    report, out, _ = episode
+    (goal,) = report.final_predicates
+    assert goal == {"predicate": f"(On {report.subtasks[0].obj} {report.subtasks[0].target})", "satisfied": True}
+    assert json.loads((out / "report.json").read_text())["final_predicates"] == [goal]
+    # the goal status the agent read says whether, not which: the predicates came from the evaluator
+    calls = json.loads((out / "trace.json").read_text())["calls"]
+    (status,) = [c["result"] for c in calls if c["tool"] == "get_goal_status"]
+    assert "predicates" not in status and "final_predicates" not in json.dumps(calls)
+
+
 def test_the_trace_records_every_call_and_the_routing_reasons(episode):
     report, out, _ = episode
     trace = json.loads((out / "trace.json").read_text())

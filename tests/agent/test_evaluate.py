@@ -22,16 +22,21 @@ def test_summary_tables_and_plot(tmp_path):
     results = [
         {"ablation": "full", "task": "lh01", "success": True, "progress": 1.0,
          "subtasks": [{"attempts": [{"policy": "tamp"}, {"policy": "bc_articulated"}]}]},
-        {"ablation": "full", "task": "lh01", "success": False, "progress": 0.5, "subtasks": []},
+        {"ablation": "full", "task": "lh01", "key": "lh01/1", "success": False, "progress": 0.5, "subtasks": [],
+         "final_predicates": [{"predicate": "(Open drawer_1)", "satisfied": True},
+                              {"predicate": "(In bowl_1 drawer_1)", "satisfied": False}]},
         {"ablation": "no_bridge", "task": "lh01", "success": False, "progress": 0.25, "subtasks": []},
     ]
     s = summarize(results)
     full = next(r for r in s["overall"] if r["ablation"] == "full")
     assert full["n"] == 2 and full["success"] == 0.5 and abs(full["progress"] - 0.75) < 1e-9
     assert s["policy_usage"][0]["tamp"] == 0.5
+    assert [(f["key"], f["not holding at the end"]) for f in s["failures"] if f["ablation"] == "full"] == \
+        [("lh01/1", "(In bowl_1 drawer_1)")]
     write_outputs(tmp_path, s)
     assert json.loads((tmp_path / "summary.json").read_text())["overall"]
     assert "| ablation |" in (tmp_path / "tables.md").read_text()
+    assert "(In bowl_1 drawer_1)" in (tmp_path / "tables.md").read_text()
     assert (tmp_path / "success_per_class.png").stat().st_size > 1000
 
 
