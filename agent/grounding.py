@@ -44,8 +44,9 @@ class Region:
     owner: str  # the object it belongs to ("" for a table region)
     kind: str  # drawer | surface | container | table
     level: str | None = None
-    state: str | None = None  # open / closed for drawers
+    state: str | None = None  # open / partly_open / closed for drawers, by the fixture's model
     position: np.ndarray | None = None
+    leaning: str | None = None  # open / partly_open / closed, coarse: what "the open drawer" means
 
 
 @dataclass
@@ -103,7 +104,8 @@ class Grounder:
         self.scene = scene
         self.mentioned: list[str] = []
         self.last_drawer: str | None = None
-        self.drawer_state = {r.name: r.state for r in scene.regions.values() if r.kind == "drawer"}
+        # "the open drawer" is the one pulled out, even where its model still calls it partly open
+        self.drawer_state = {r.name: r.leaning or r.state for r in scene.regions.values() if r.kind == "drawer"}
 
     # ----- objects ----------------------------------------------------------------------------
     def objects(self, np_: NounPhrase) -> list[str]:
@@ -333,7 +335,8 @@ def scene_from_description(desc: dict[str, Any]) -> Scene:
     for r in desc.get("regions", []):
         kind, level = region_kind(r["name"])
         regions[r["name"]] = Region(r["name"], r.get("owner") or "", r.get("kind") or kind, r.get("level") or level,
-                                    r.get("state"), np.asarray(r["position"]) if r.get("position") else None)
+                                    r.get("state"), np.asarray(r["position"]) if r.get("position") else None,
+                                    leaning=r.get("leaning"))
     return Scene(objects, regions, {k: v for k, v in desc.get("articulated", {}).items()})
 
 

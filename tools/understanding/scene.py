@@ -15,7 +15,7 @@ drawer" need.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -66,12 +66,17 @@ class Articulated:
     kind: str  # drawer | door | knob | joint
     level: str | None
     value: float
-    state: str  # open | partly_open | closed | on | off | unknown
+    state: str  # open | partly_open | closed | on | partly_on | off | unknown
     region: str | None = None
+    # a drawer's coarse state for referring expressions (open past open_threshold of travel, closed
+    # within 1 cm): "the open drawer" is the one pulled out, even where perception noise or a push
+    # leaves it short of what its model calls open
+    leaning: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {"joint": self.joint, "owner": self.owner, "kind": self.kind, "level": self.level,
-                "value": round(self.value, 4), "state": self.state, "region": self.region}
+                "value": round(self.value, 4), "state": self.state, "region": self.region,
+                **({"leaning": self.leaning} if self.leaning else {})}
 
 
 @dataclass
@@ -89,21 +94,45 @@ class SceneDescription:
         return {o.noun for o in self.objects.values()}
 
 
-def _articulated(joint: str, value: float, open_threshold: float) -> Articulated:
+# A fixture model's pair of ranges -> the label at each end and the one between them.
+_MODEL_LABELS = {("open", "close"): ("open", "closed", "partly_open"),
+                 ("turnon", "turnoff"): ("on", "off", "partly_on")}
+
+
+def model_state(value: float, model: Mapping[str, Sequence[float]]) -> str | None:
+    """The state a fixture's own model gives a joint value (LIBERO's open/close or turn-on/turn-off
+    ranges: a drawer is open past 14 cm of travel, a microwave door past 1.3 rad, a knob on from
+    0.5), inclusive at the range edges; the label between the two ranges says neither holds. None
+    when the model has neither pair."""
+    for (hi_key, lo_key), (at_hi, at_lo, between) in _MODEL_LABELS.items():
+        if hi_key in model and lo_key in model:
+            far, rest = model[hi_key], model[lo_key]
+            if float(np.mean(far)) < float(np.mean(rest)):  # the joint opens toward negative values
+                return at_hi if value <= max(far) else at_lo if value >= min(rest) else between
+            return at_hi if value >= min(far) else at_lo if value <= max(rest) else between
+    return None
+
+
+def _articulated(joint: str, value: float, open_threshold: float,
+                 model: Mapping[str, Sequence[float]] | None = None) -> Articulated:
+    """One part, labelled by its fixture's model where the simulator gives one, else by a heuristic
+    (a drawer open past ``open_threshold`` of travel, a door past 0.3 rad, a knob on from 0.5)."""
     j = joint.lower()
+    known = model_state(value, model) if model else None
     for level in ("top", "middle", "bottom"):
         if j.endswith(f"_{level}_level"):
             owner = joint[: -len(f"_{level}_level")]
             travel = abs(value)
-            state = "open" if travel >= open_threshold else ("closed" if travel < 0.01 else "partly_open")
-            return Articulated(joint, owner, "drawer", level, value, state, f"{owner}_{level}_region")
+            leaning = "open" if travel >= open_threshold else ("closed" if travel < 0.01 else "partly_open")
+            return Articulated(joint, owner, "drawer", level, value, known or leaning, f"{owner}_{level}_region",
+                               leaning=leaning)
     if "button" in j or "knob" in j:
         owner = joint.rsplit("_", 1)[0]
-        return Articulated(joint, owner, "knob", None, value, "on" if value >= 0.5 else "off")
-    if "door" in j or "hinge" in j:
+        return Articulated(joint, owner, "knob", None, value, known or ("on" if value >= 0.5 else "off"))
+    if "door" in j or "hinge" in j or known in ("open", "closed", "partly_open"):
         owner = joint.rsplit("_", 1)[0]
-        return Articulated(joint, owner, "door", None, value, "open" if abs(value) >= 0.3 else "closed")
-    return Articulated(joint, joint.rsplit("_", 1)[0], "joint", None, value, "unknown")
+        return Articulated(joint, owner, "door", None, value, known or ("open" if abs(value) >= 0.3 else "closed"))
+    return Articulated(joint, joint.rsplit("_", 1)[0], "joint", None, value, known or "unknown")
 
 
 def _label(values: np.ndarray, tol: float, names: tuple[str, str, str]) -> list[str | None]:
@@ -154,11 +183,13 @@ def _region_relations(objects: dict[str, SceneObject], fixtures: set[str], place
 def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[str, float] | None = None,
                    region_names: Iterable[str] = (), *, middle_tolerance: float = 0.03,
                    open_threshold: float = 0.1,
-                   region_positions: Mapping[str, Any] | None = None) -> SceneDescription:
+                   region_positions: Mapping[str, Any] | None = None,
+                   articulation_model: Mapping[str, Mapping[str, Sequence[float]]] | None = None) -> SceneDescription:
     """Objects with poses, per-category ordinal labels, on/in support relations, articulated parts."""
     if not perception:
         raise InvalidInput("perception reported no objects: nothing to describe", field="session_id")
-    arts = [_articulated(j, float(v), open_threshold) for j, v in sorted((articulation or {}).items())]
+    model = articulation_model or {}
+    arts = [_articulated(j, float(v), open_threshold, model.get(j)) for j, v in sorted((articulation or {}).items())]
     fixtures = {a.owner for a in arts}
     objects = {n: SceneObject(n, category_of(n), noun_of(category_of(n)), np.asarray(p.position, float),
                               np.asarray(p.quaternion, float)) for n, p in sorted(perception.items())}
@@ -213,7 +244,8 @@ def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[s
         else:
             where = [round(float(v), 4) for v in objects[owner].position] if owner in objects else None
         regions.append({"name": r, "owner": owner, "kind": art.kind if art else None,
-                        "level": art.level if art else None, "state": art.state if art else None, "position": where})
+                        "level": art.level if art else None, "state": art.state if art else None,
+                        **({"leaning": art.leaning} if art and art.leaning else {}), "position": where})
     return SceneDescription(objects, arts, regions, relations)
 
 
@@ -236,7 +268,7 @@ def resolve(scene: SceneDescription, expression: str, exclude: Iterable[str] = (
         drawers = [a for a in scene.articulated if a.kind == "drawer"]
         for state in ("open", "closed"):
             if state in words:
-                drawers = [a for a in drawers if a.state == state]
+                drawers = [a for a in drawers if (a.leaning or a.state) == state]
         for level in ("top", "middle", "bottom"):
             if level in words:
                 drawers = [a for a in drawers if a.level == level]

@@ -314,7 +314,8 @@ class DescribeSceneResult(BaseModel):
     objects: list[dict[str, Any]] = Field(description="name, category, noun, position, quaternion, lateral "
                                                       "(left/middle/right), depth (front/middle/behind), on, inside")
     regions: list[dict[str, Any]] = Field(description="named regions: name, owner, kind, level, state, position")
-    articulated: dict[str, str] = Field(description="drawer region or fixture -> open/partly_open/closed/on/off")
+    articulated: dict[str, str] = Field(description="drawer region or fixture -> open/partly_open/closed/on/"
+                                                    "partly_on/off, by the fixture's own model of its states")
     parts: list[dict[str, Any]] = Field(description="articulated joints with raw values and states")
     relations: list[list[str]] = Field(description="[subject, relation, object]: on, in, left_of, in_front_of")
     conventions: str = Field(description="how spatial words are meant")
@@ -334,8 +335,9 @@ def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResul
         obs = live.sim.observe()
         regions = live.sim.region_names() if hasattr(live.sim, "region_names") else []
         places = live.sim.region_positions() if hasattr(live.sim, "region_positions") else None
+        model = live.sim.articulation_model() if hasattr(live.sim, "articulation_model") else None
     desc = sc.describe_scene(obs.perception, obs.articulation, regions, region_positions=places,
-                             middle_tolerance=float(params.get("understanding.scene.middle_tolerance")),
+                             articulation_model=model, middle_tolerance=float(params.get("understanding.scene.middle_tolerance")),
                              open_threshold=float(params.get("understanding.scene.open_threshold")))
     articulated = {(a.region or a.owner): a.state for a in desc.articulated}
     return DescribeSceneResult(

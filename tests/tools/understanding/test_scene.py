@@ -83,3 +83,35 @@ def test_unknown_expression_and_empty_perception_are_errors() -> None:
         resolve(_three_bowls_scene(), "the purple elephant")
     with pytest.raises(InvalidInput):
         describe_scene({})
+
+
+# LIBERO's own fixture models: a wooden cabinet drawer, a microwave door, the flat stove's knob.
+_DRAWER = {"open": [-0.16, -0.14], "close": [0.0, 0.005]}
+_DOOR = {"open": [-2.094, -1.3], "close": [-0.005, 0.0]}
+_KNOB = {"turnon": [0.5, 2.1], "turnoff": [-0.005, 0.0]}
+
+
+@pytest.mark.parametrize(("model", "value", "state"), [
+    (_DRAWER, -0.16, "open"), (_DRAWER, -0.1367, "partly_open"), (_DRAWER, 0.0015, "closed"),
+    (_DOOR, -1.33, "open"), (_DOOR, -0.4, "partly_open"), (_DOOR, -0.01, "partly_open"), (_DOOR, -0.002, "closed"),
+    (_KNOB, 0.7, "on"), (_KNOB, 0.3, "partly_on"), (_KNOB, -0.01, "off"),
+])
+def test_a_part_is_labelled_by_its_fixtures_model(model, value, state) -> None:
+    joint = {id(_DRAWER): "wooden_cabinet_1_top_level", id(_DOOR): "microwave_1_microjoint",
+             id(_KNOB): "flat_stove_1_button"}[id(model)]
+    scene = describe_scene(dict([_p("akita_black_bowl_1", 0, 0)]), {joint: value}, articulation_model={joint: model})
+    (part,) = scene.articulated
+    assert part.state == state
+
+
+def test_a_drawer_pushed_short_of_open_still_reads_as_the_open_drawer() -> None:
+    """lh01: a drawer opened to 16 cm and pushed back to 13.7 cm is not Open to LIBERO (past 14 cm), so
+    the description says partly_open (the end-of-plan check redoes the opening); "the open drawer"
+    still names it."""
+    joint = "wooden_cabinet_1_top_level"
+    scene = describe_scene(dict([_p("akita_black_bowl_1", 0, 0), _p("wooden_cabinet_1", 0.3, 0.3, 0.95)]),
+                           {joint: -0.1367, "wooden_cabinet_1_middle_level": 0.0},
+                           articulation_model={joint: _DRAWER, "wooden_cabinet_1_middle_level": _DRAWER})
+    top = next(r for r in scene.regions if r["name"] == "wooden_cabinet_1_top_region")
+    assert (top["state"], top["leaning"]) == ("partly_open", "open")
+    assert resolve(scene, "the open drawer").names == ["wooden_cabinet_1_top_region"]
