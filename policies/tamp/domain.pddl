@@ -9,6 +9,7 @@
   (:types
     entity - object
     movable location - entity   ; movable: a known graspable object; location: a fixture surface or region
+    spot - object               ; a place in a carrier where one content sits beside another
   )
   (:predicates
     (on ?a - movable ?b - entity)       ; a rests on b (another movable or a surface location)
@@ -25,6 +26,13 @@
     (cradle ?l - location)              ; l is a tilted rest an object is laid along (a wine rack's shelf)
     (elongated ?a - movable)            ; a is tall and slender (a bottle): it can be laid in a cradle
     (carrier ?a - movable)              ; what rests in a travels with it (a pan): a may be picked up laden
+    (in-carrier ?a - movable ?b - movable) ; a lies in carrier b (a carrier with spots: instead of on)
+    (spot-of ?s - spot ?b - movable)    ; s is one of carrier b's spots
+    (free ?s - spot)                    ; nothing sits at s
+    (uses ?a - movable ?s - spot)       ; a, lying in a carrier, takes up spot s
+    (spotless ?a - movable)             ; a lies in a carrier at no spot (it blocks none)
+    (single ?a - movable)               ; a takes up one spot
+    (double ?a - movable)               ; a takes up two (set at the centre, between them)
   )
 
   (:action pick
@@ -66,4 +74,29 @@
     :parameters (?a - movable ?b - movable)
     :precondition (and (holding ?a) (stackable ?b) (clear ?b))
     :effect (and (on ?a ?b) (handempty) (not (holding ?a)) (not (clear ?b))))
+
+  ; A carrier with spots (a pan): contents are set side by side, so something set at its centre
+  ; takes up both spots and must be moved to one of them to make room for a second.
+  (:action load
+    :parameters (?a - movable ?b - movable ?s - spot)
+    :precondition (and (holding ?a) (carrier ?b) (spot-of ?s ?b) (free ?s))
+    :effect (and (in-carrier ?a ?b) (uses ?a ?s) (single ?a) (not (free ?s)) (handempty) (not (holding ?a))))
+
+  (:action unload-0
+    :parameters (?a - movable ?b - movable)
+    :precondition (and (graspable ?a) (clear ?a) (handempty) (in-carrier ?a ?b) (spotless ?a))
+    :effect (and (holding ?a) (not (in-carrier ?a ?b)) (not (spotless ?a)) (not (handempty))))
+
+  (:action unload-1
+    :parameters (?a - movable ?b - movable ?s - spot)
+    :precondition (and (graspable ?a) (clear ?a) (handempty) (in-carrier ?a ?b) (uses ?a ?s) (single ?a))
+    :effect (and (holding ?a) (free ?s) (not (uses ?a ?s)) (not (single ?a)) (not (in-carrier ?a ?b))
+                 (not (handempty))))
+
+  (:action unload-2
+    :parameters (?a - movable ?b - movable ?s - spot ?t - spot)
+    :precondition (and (graspable ?a) (clear ?a) (handempty) (in-carrier ?a ?b) (uses ?a ?s) (uses ?a ?t)
+                       (double ?a))
+    :effect (and (holding ?a) (free ?s) (free ?t) (not (uses ?a ?s)) (not (uses ?a ?t)) (not (double ?a))
+                 (not (in-carrier ?a ?b)) (not (handempty))))
 )

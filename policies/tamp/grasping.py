@@ -20,7 +20,7 @@ from policies.tamp.knowledge import HandModel, ObjectType
 from policies.tamp.problem import yaw_of
 
 
-def _wrap_half_pi(a: float) -> float:
+def wrap_half_pi(a: float) -> float:
     """A parallel gripper is symmetric: yaw and yaw + pi are the same grasp; keep |yaw| <= pi/2."""
     return float((a + np.pi / 2) % np.pi - np.pi / 2)
 
@@ -44,7 +44,7 @@ def grasp_pose(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray, t
     c, s = np.cos(spin), np.sin(spin)
     off = np.asarray(g.offset, float)
     off = np.array([c * off[0] - s * off[1], s * off[0] + c * off[1], off[2]])
-    return P.top_down_pose(np.asarray(position, float) + off, _wrap_half_pi(yaw))
+    return P.top_down_pose(np.asarray(position, float) + off, wrap_half_pi(yaw))
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,10 @@ class PlaceQuery:
     candidates: tuple[np.ndarray, ...]
     z: float
     obstacles: tuple[Obstacle, ...] = ()
+    spins: tuple[float, ...] | None = None  # turns to try there (None: the type's own place spins)
+
+    def turns(self, otype: ObjectType) -> tuple[float, ...]:
+        return self.spins if self.spins is not None else otype.place.spins
 
 
 @dataclass(frozen=True)
@@ -112,7 +116,7 @@ def choose_grasp(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray,
             gap = hand_clearance(pose, obstacles, hand)
             reach = reachable(pose.pos, hand, far)
             if place is not None:
-                there = place_hand_gap(pose, position, place, hand, far, otype.place.spins)
+                there = place_hand_gap(pose, position, place, hand, far, place.turns(otype))
                 reach = reach and there.reachable
                 gap = min(gap, there.clearance)
             if reach and gap >= hand.min_gap:

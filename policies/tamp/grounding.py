@@ -10,7 +10,7 @@ the lift, so a grasp that slipped a little is still placed where the object (not
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -29,6 +29,7 @@ from policies.tamp.grasping import (
     choose_grasp,
     finger_heading,
     place_hand_gap,
+    wrap_half_pi,
 )
 from policies.tamp.knowledge import ObjectTable
 from policies.tamp.lay import lay_motion
@@ -45,8 +46,9 @@ MAX_CARRY_Z = 1.24  # the grip site's highest transport height: above ~1.25 the 
 UNFOLD_MARGIN = 0.05
 MAX_START_TILT = 0.3  # rad: a start tilted more than this goes home first
 WEDGED_HOME_STAGES = 6  # homing a wedged arm: this many 40-step legs, each toward a freshly chosen yaw
-_PICKS = ("pick", "pick-from", "pick-laden")
-_PLACES = ("place-on", "place-on-roomy", "place-in", "stack", "lay-on")
+_PICKS = ("pick", "pick-from", "pick-laden", "unload-0", "unload-1", "unload-2")
+_PLACES = ("place-on", "place-on-roomy", "place-in", "stack", "lay-on", "load")
+FINGERTIP_CLEAR = 0.004  # loading beside another content: the fingertips pass this far above its top
 
 
 @dataclass
@@ -145,8 +147,8 @@ class PlanGrounder:
         high = max(clearance.safe_z, float(ctx.eef.pos[2]), min(top, MAX_CARRY_Z))
         now_yaw = finger_heading(ctx.eef) - np.pi / 2
         # The place may turn the object (a pan's handle kept in reach): joint 7 must have room for that too.
-        spin = place_hand_gap(grasp, pose.position, place, self.table.hand, spins=spec.place.spins).spin \
-            if place is not None and len(spec.place.spins) > 1 else 0.0
+        spin = place_hand_gap(grasp, pose.position, place, self.table.hand, spins=place.turns(spec)).spin \
+            if place is not None and place.turns(spec) != (0.0,) else 0.0
         yaw = wrist_turn(ctx.obs.robot_state[:7], ctx.eef, finger_heading(grasp) - np.pi / 2,
                          then=np.array([0.0, 0.0, spin]) if spin else None)
         grasp = P.top_down_pose(grasp.pos, yaw)
@@ -180,7 +182,7 @@ class PlanGrounder:
             if step.action == "lay-on" and step.args[0] == obj:
                 return None  # laid with the wrist turned square to its roll (lay.py), whatever the grasp's yaw
             if step.action in _PLACES and step.args[0] == obj:
-                return self._place_query(self._scene(ctx), ctx, obj, step.args[1], step.action)
+                return self._place_query(self._scene(ctx), ctx, obj, step.args[1], step.action, step.args[2:])
         return None
 
     def _obstacles(self, ctx: P.MotionContext, obj: str, exclude: tuple[str, ...] = ()) -> list[Obstacle]:
@@ -223,14 +225,16 @@ class PlanGrounder:
             return False
         if step.action == "lay-on":
             return (yield from self._lay(ctx, obj, target))
-        query = self._place_query(self._scene(ctx), ctx, obj, target, step.action)
+        query = self._place_query(self._scene(ctx), ctx, obj, target, step.action, step.args[2:])
         if query is None:
             self.log.reason = f"target {target} is no longer perceived"
             return False
+        if step.action == "load":
+            query = self._over_neighbours(query, obj)
         hand_now = P.Pose(ctx.eef.pos, self._grasp_quat)
         obj_now = ctx.eef.pos + self._in_hand  # where the held object's origin is, from perception after the lift
         spec = self.table.objects[self.table.object_type(obj) or ""]
-        there = place_hand_gap(hand_now, obj_now, query, self.table.hand, spins=spec.place.spins)
+        there = place_hand_gap(hand_now, obj_now, query, self.table.hand, spins=query.turns(spec))
         obj_goal = np.array([there.xy[0], there.xy[1], query.z])
         hand = there.hand
         carry = self._carry_clearance(obj, obj_now, obj_goal, query.obstacles)
@@ -274,9 +278,12 @@ class PlanGrounder:
                            release=self.clearance.release)
 
     def _place_query(self, scene: SceneModel, ctx: P.MotionContext, obj: str, target: str,
-                     action: str) -> PlaceQuery | None:
+                     action: str, more: Sequence[str] = ()) -> PlaceQuery | None:
         """Candidate resting positions of ``obj``'s origin on / in ``target`` (best first) with the
-        obstacles around them; None when the target is not perceived."""
+        obstacles around them; None when the target is not perceived. ``more``: the action's further
+        arguments (a load's spot)."""
+        if action == "load":
+            return self._load_query(scene, ctx, obj, target, more[0])
         found = self._target_surface(scene, ctx, obj, target, action)
         if found is None:
             return None
@@ -296,6 +303,34 @@ class PlanGrounder:
                         candidates.append(np.asarray(xy, float) + np.array([c * u - s_ * v, s_ * u + c * v]))
         exclude = ((target,) if action == "stack" else ()) + self._riding(ctx, obj)
         return PlaceQuery(tuple(candidates), float(z), tuple(self._obstacles(ctx, obj, exclude)))
+
+    def _load_query(self, scene: SceneModel, ctx: P.MotionContext, obj: str, carrier: str,
+                    spot: str) -> PlaceQuery | None:
+        """Set ``obj`` at one of a carrier's spots, its long axis along the carrier's x (so two lie side
+        by side): turned by whichever of the two aligning turns is smaller."""
+        pose, here = ctx.obs.perception.get(carrier), ctx.obs.perception.get(obj)
+        ctype, otype = self.table.object_type(carrier), self.table.object_type(obj)
+        if pose is None or here is None or ctype is None or otype is None or spot not in scene.spots:
+            return None
+        surface_z = float(pose.position[2]) + self.table.objects[ctype].support_height
+        z = surface_z + self.table.objects[otype].place.rest_height + PLACE_MARGIN
+        align = wrap_half_pi(scene.yaws[carrier] - yaw_of(np.asarray(here.quaternion, float)))
+        spins = (align, align - np.pi if align > 0 else align + np.pi)
+        obstacles = self._obstacles(ctx, obj, (carrier,) + self._riding(ctx, obj))
+        return PlaceQuery((scene.spots[spot][1].copy(),), float(z), tuple(obstacles), spins)
+
+    def _over_neighbours(self, query: PlaceQuery, obj: str) -> PlaceQuery:
+        """Loading beside another content: release high enough that the fingertips (one of them comes
+        down between the two) pass over its top. The pudding, 2.7 cm tall, drops ~1 cm beside the
+        1.7 cm butter; set lower, the finger lands on the butter."""
+        assert self._in_hand is not None
+        spot = query.candidates[0]
+        tops = [o.top for o in query.obstacles
+                if float(np.linalg.norm(o.centre[:2] - spot)) < o.radius + 0.03 and o.label != obj]
+        if not tops:
+            return query
+        need = max(tops) + FINGERTIP_CLEAR - self.table.hand.finger_bottom + float(self._in_hand[2])
+        return replace(query, z=max(query.z, need))
 
     def _riding(self, ctx: P.MotionContext, obj: str) -> tuple[str, ...]:
         """What lies in a carrier (a pan's contents) travels with it: not an obstacle on its way. Counted

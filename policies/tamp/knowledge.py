@@ -53,6 +53,10 @@ class ObjectType(BaseModel):
     description: str = Field("", description="what the object is, for people")
     stackable: bool = Field(False, description="other objects may be placed on it")
     carrier: bool = Field(False, description="what rests in it travels with it (a pan): it may be picked up laden")
+    load_spots: tuple[tuple[float, float], ...] = Field(
+        (), description="carrier: where its contents are set side by side (xy in its frame, m), each with its long "
+                        "axis along the carrier's x; a content is loaded at a free spot and may be moved between "
+                        "spots to make room")
     support_height: float = Field(0.0, description="top of what it carries above its body origin, m")
     support_radius: float = Field(0.04, gt=0.0, description="xy radius for 'resting on it', m")
     footprint_radius: float = Field(0.04, gt=0.0, description="xy radius of the object as an obstacle, m")
@@ -61,6 +65,12 @@ class ObjectType(BaseModel):
         None, description="how it is picked up; None: a support the planner places things on but never "
                           "picks up (wider than the hand)")
     place: PlaceModel
+
+    @model_validator(mode="after")
+    def _spots_need_a_carrier(self) -> ObjectType:
+        if self.load_spots and not self.carrier:
+            raise ValueError("load_spots are for a carrier (carrier: true)")
+        return self
 
     @property
     def layable(self) -> bool:

@@ -3,7 +3,7 @@
 # grasp parameters per type without touching code. Lengths in metres, angles in radians.
 # Measured on LIBERO's meshes (libero_goal scene, collision-geom boxes and downward rays).
 # Bump `version` on every change (the card's historical statistics refer to it).
-version: 3
+version: 4
 
 # The arm as obstacle footprints when choosing among grasp candidates (policies/tamp/geometry.py):
 # fingers, palm and wrist, each with its bottom height relative to the grip site; measured on the
@@ -67,6 +67,40 @@ objects:
       lift_height: 0.12
     place:
       rest_height: 0.009
+  butter:
+    description: butter block, 7.6 x 4.0 x 1.7 cm (LIBERO's mesh); grasped across its 4.0 cm side
+    stackable: false
+    support_height: 0.0087
+    support_radius: 0.03
+    footprint_radius: 0.043
+    height: 0.0087
+    grasp:
+      offset: [0.0, 0.0, 0.0]
+      yaw: 0.0                      # fingers along its short (local y) axis
+      align_to_object: true
+      turns: [0.0]
+      approach_height: 0.08
+      lift_height: 0.12
+    place:
+      rest_height: 0.0087
+  chocolate_pudding:
+    description: >-
+      chocolate-pudding box, 8.0 x 4.6 x 2.7 cm (LIBERO's mesh); grasped across its 4.6 cm side, 6 mm above
+      its centre, so that set beside something lower (butter in a pan) the fingertips pass over it
+    stackable: false
+    support_height: 0.0143
+    support_radius: 0.03
+    footprint_radius: 0.046
+    height: 0.0143
+    grasp:
+      offset: [0.0, 0.0, 0.006]
+      yaw: 0.0
+      align_to_object: true
+      turns: [0.0]
+      approach_height: 0.08
+      lift_height: 0.12
+    place:
+      rest_height: 0.0131
   chefmate_8_frypan:
     description: >-
       frying pan, a 20.6 cm basin (walls 4.2 cm) with a 13 cm handle along its local +x (2.6 cm wide,
@@ -75,6 +109,10 @@ objects:
       butter and pudding in it, 3 of 3 placements kept On)
     stackable: true
     carrier: true                  # picked up with what lies in it
+    # LIBERO's On(item, pan) wants the item within 3 cm of the pan's origin and touching it: butter
+    # (4.0 cm wide) and pudding (4.6 cm) fit side by side across the basin, long axes along the handle,
+    # at these two spots; an item set at the centre leaves room for nothing else.
+    load_spots: [[0.0, -0.023], [0.0, 0.023]]
     support_height: 0.013          # the basin's floor above the body origin
     support_radius: 0.03           # LIBERO's On(item, pan): within 3 cm of the basin centre
     footprint_radius: 0.105

@@ -27,6 +27,9 @@ TABLE_TOP_Z = 0.895  # LIBERO tabletop scenes: the table surface height in world
 _CLOSED_FINGER = 0.03  # finger qpos below this (0.04 = fully open) means the gripper is closing on something
 _HOLD_RADIUS = 0.06  # an object origin this close to the grip site while closed is being held
 _ON_DZ = (0.005, 0.15)  # a rests on b when a is this much above b (metres)
+# A content of a carrier takes up a spot when its origin is this close to it. Spots are 4.6 cm apart: an
+# item set at the centre (2.3 cm from each) takes up both, one set at a spot only that one.
+SPOT_TAKEN = 0.035
 # A named zone of the table from the scene's map (LIBERO's table regions, e.g. the place an object
 # started in): a small surface. 6 x 6 cm is the size LIBERO's init regions have; the map gives only
 # the centre, so the zone is taken no larger than that.
@@ -59,6 +62,8 @@ class SceneModel:
     unknown: list[str] = field(default_factory=list)
     poses: dict[str, np.ndarray] = field(default_factory=dict)  # perceived positions
     facts: list[tuple[str, ...]] = field(default_factory=list)
+    spots: dict[str, tuple[str, np.ndarray]] = field(default_factory=dict)  # carrier spot -> (carrier, world xy)
+    yaws: dict[str, float] = field(default_factory=dict)  # perceived yaw of each carrier with spots
 
 
 def yaw_of(quat_xyzw: np.ndarray) -> float:
@@ -134,6 +139,7 @@ def build_scene(perception: dict[str, ObjectPose], articulation: dict[str, float
     held = _holding(robot_state, {n: scene.poses[n] for n in scene.movables})
     facts.append(("holding", held) if held else ("handempty",))
     covered: set[str] = set()
+    contents: dict[str, list[str]] = {}
     for name, p in scene.poses.items():
         if name == held:
             continue
@@ -142,8 +148,15 @@ def build_scene(perception: dict[str, ObjectPose], articulation: dict[str, float
             continue
         kind, target = support
         covered.add(target)
+        if target in scene.movables and table.objects[scene.movables[target]].load_spots:
+            contents.setdefault(target, []).append(name)
+            kind = "in-carrier"
         if name in scene.movables:
             facts.append((kind, name, target))
+    for carrier, otype in scene.movables.items():
+        if table.objects[otype].load_spots and carrier != held:
+            facts += _spot_facts(scene, carrier, perception[carrier], table.objects[otype].load_spots,
+                                 contents.get(carrier, []))
     for name, otype in scene.movables.items():
         if table.objects[otype].grasp is not None:
             facts.append(("graspable", name))
@@ -171,6 +184,34 @@ def build_scene(perception: dict[str, ObjectPose], articulation: dict[str, float
                     facts.append(("is-open", rname))
     scene.facts = [f for f in facts if f]
     return scene
+
+
+def _spot_facts(scene: SceneModel, carrier: str, pose: ObjectPose, spots: tuple[tuple[float, float], ...],
+                contents: list[str]) -> list[tuple[str, ...]]:
+    """A carrier's spots (in the world, from its perceived pose) and which content takes up which.
+    A content outside the set takes up spots as well: the planner cannot move it, so they stay taken."""
+    yaw = yaw_of(np.asarray(pose.quaternion, float))
+    scene.yaws[carrier] = yaw
+    c, s_ = math.cos(yaw), math.sin(yaw)
+    origin = np.asarray(pose.position, float)[:2]
+    facts: list[tuple[str, ...]] = []
+    taken: dict[str, list[str]] = {n: [] for n in contents}
+    for k, (u, v) in enumerate(spots):
+        name = f"{carrier}__spot{k}"
+        xy = origin + np.array([c * u - s_ * v, s_ * u + c * v])
+        scene.spots[name] = (carrier, xy)
+        facts.append(("spot-of", name, carrier))
+        by = [n for n in contents if float(np.linalg.norm(scene.poses[n][:2] - xy)) < SPOT_TAKEN]
+        for n in by:
+            taken[n].append(name)
+        if not by:
+            facts.append(("free", name))
+    for n, where in taken.items():
+        if n not in scene.movables:
+            continue
+        facts += [("uses", n, w) for w in where]
+        facts.append(("spotless", n) if not where else ("single", n) if len(where) == 1 else ("double", n))
+    return facts
 
 
 def _support_of(name: str, p: np.ndarray, scene: SceneModel,
@@ -222,6 +263,11 @@ def goal_for(subtask: Subtask, scene: SceneModel) -> list[tuple[str, ...]]:
                 f"TAMP knows {obj!r} ({scene.movables[obj]}) only as a support to place things on: its type has "
                 "no grasp (it is wider than the hand)", details={"reason": "support_only", "object": obj})
         if subtask.skill == "pick_place_on":
+            if any(f[0] == "spot-of" and f[2] == target for f in scene.facts):
+                # into a carrier with spots; what lies in it now must still lie in it after (the planner
+                # may move it to another spot to make room, never out)
+                return [("in-carrier", obj, target)] + [f for f in scene.facts
+                                                        if f[0] == "in-carrier" and f[2] == target and f[1] != obj]
             if target in scene.movables or (target in scene.regions
                                             and scene.regions[target].spec.kind in ("surface", "cradle")):
                 return [("on", obj, target)]
@@ -251,6 +297,7 @@ def problem_pddl(scene: SceneModel, goal: list[tuple[str, ...]], name: str = "pe
     """The PDDL problem text for pyperplan."""
     objs = [f"{_sym(n)} - movable" for n in sorted(scene.movables)]
     objs += [f"{_sym(n)} - location" for n in sorted(scene.regions)]
+    objs += [f"{_sym(n)} - spot" for n in sorted(scene.spots)]
     init = "\n    ".join("(" + " ".join(_sym(t) for t in f) + ")" for f in scene.facts)
     goals = " ".join("(" + " ".join(_sym(t) for t in g) + ")" for g in goal)
     return (f"(define (problem {name})\n  (:domain roboharness-tabletop)\n"

@@ -212,3 +212,36 @@ def test_putting_into_a_closed_drawer_lists_its_state_as_the_blocker() -> None:
         TampPolicy().check(Subtask("pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region"),
                            observe(kitchen()))
     assert err.value.details["blocked_by"] == [["is-open", "wooden_cabinet_1_top_region"]]
+
+
+def _pan_scene(**at: tuple[float, float, float]) -> dict[str, ObjectPose]:
+    """lh02 as perceived: the pan (basin floor 1.3 cm above its origin) and what lies in or beside it."""
+    scene = {n: pose(n, *p) for n, p in at.items()}
+    scene["chefmate_8_frypan_1"] = pose("chefmate_8_frypan_1", -0.10, 0.05, 0.90)
+    scene["flat_stove_1"] = pose("flat_stove_1", -0.404, 0.202, 0.905)
+    return scene
+
+
+def test_loading_a_pan_moves_what_lies_at_its_centre_to_one_spot_to_make_room() -> None:
+    """Butter set at the pan's centre takes up both spots: the pudding fits only once the butter is moved
+    to one side, and the butter must still lie in the pan after (LIBERO's On wants both within 3 cm)."""
+    obs = observe(_pan_scene(butter_1=(-0.10, 0.05, 0.922), chocolate_pudding_1=(0.05, -0.15, 0.908)))
+    got = steps(Subtask("pick_place_on", "chocolate_pudding_1", "chefmate_8_frypan_1"), obs)
+    assert got[0].startswith("(unload-2 butter_1 chefmate_8_frypan_1")
+    assert got[1].startswith("(load butter_1 chefmate_8_frypan_1 chefmate_8_frypan_1__spot")
+    assert got[2:4] == ["(pick chocolate_pudding_1 main_table_table)",
+                        f"(load chocolate_pudding_1 chefmate_8_frypan_1 {got[1].split()[-1][:-2]}"
+                        f"{1 - int(got[1].split()[-1][-2])})"]
+
+
+def test_loading_a_pan_with_a_free_spot_leaves_its_content_alone() -> None:
+    obs = observe(_pan_scene(butter_1=(-0.10, 0.027, 0.922), chocolate_pudding_1=(0.05, -0.15, 0.908)))
+    assert steps(Subtask("pick_place_on", "chocolate_pudding_1", "chefmate_8_frypan_1"), obs) == [
+        "(pick chocolate_pudding_1 main_table_table)",
+        "(load chocolate_pudding_1 chefmate_8_frypan_1 chefmate_8_frypan_1__spot1)"]
+
+
+def test_a_pan_whose_spots_an_unknown_object_takes_up_has_no_room() -> None:
+    obs = observe(_pan_scene(ketchup_1=(-0.10, 0.05, 0.93), chocolate_pudding_1=(0.05, -0.15, 0.908)))
+    with pytest.raises(OutOfCompetence):
+        steps(Subtask("pick_place_on", "chocolate_pudding_1", "chefmate_8_frypan_1"), obs)
