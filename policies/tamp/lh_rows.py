@@ -88,6 +88,16 @@ LH_CASES: tuple[LhCase, ...] = (
            ("(On akita_black_bowl_1 flat_stove_1_cook_region)",)),
     LhCase("lh07_s4_wine_on_rack", "lh07_stove_bowl_wine",
            (_on("wine_bottle_1", "wine_rack_1_top_region", "place the wine on the rack"),), shape_types=("wine_bottle_1",)),
+    # lh02's first stage, both ways it arises: TAMP loads both; or bc_pickplace has set the butter at
+    # the pan's centre (where its demonstrations put it, measured 4 mm from the origin), and the pudding
+    # fits only once TAMP has moved the butter to one side.
+    LhCase("lh02_s1_butter_and_pudding_in_pan", "lh02_pan_stove",
+           (_on("butter_1", "chefmate_8_frypan_1", "place the butter in the pan"),
+            _on("chocolate_pudding_1", "chefmate_8_frypan_1", "place the chocolate pudding in the pan"))),
+    LhCase("lh02_s1_pudding_beside_centred_butter", "lh02_pan_stove",
+           (_on("chocolate_pudding_1", "chefmate_8_frypan_1", "place the chocolate pudding in the pan"),),
+           (("fill", ("chefmate_8_frypan_1", (("butter_1", (0.004, 0.0, 0.03)),))),),
+           ("(On butter_1 chefmate_8_frypan_1)",)),
     # lh02's last stage: the pan as bc_pickplace leaves it (butter and pudding side by side in it), the
     # stove turned on by the privileged expert; carried by its handle with both still in it.
     LhCase("lh02_s3_filled_pan_on_stove", "lh02_pan_stove",

@@ -46,7 +46,8 @@ def test_the_cards_measured_rows_are_the_lh_cases_subtasks() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["lh06_s2_bowl_from_open_drawer_to_plate", "lh03_s2_bowl_from_stove_to_plate",
                                   "lh09_s1_side_bowl_on_cabinet", "lh03_bowl_from_cabinet_to_plate",
-                                  "lh07_s4_wine_on_rack", "lh02_s3_filled_pan_on_stove"])
+                                  "lh07_s4_wine_on_rack", "lh02_s3_filled_pan_on_stove",
+                                  "lh02_s1_pudding_beside_centred_butter"])
 def test_tamp_solves_an_lh_stage_on_one_placement(name: str) -> None:
     case = next(c for c in LH_CASES if c.name == name)
     row = lh_rows(range(1), (case,))[0]
