@@ -227,8 +227,10 @@ def _support_of(name: str, p: np.ndarray, scene: SceneModel,
         radius = table.objects[otype].support_radius
         dxy = float(np.linalg.norm(p[:2] - q[:2]))
         dz = float(p[2] - q[2])
-        if dxy < radius and _ON_DZ[0] < dz < _ON_DZ[1] and (best is None or dxy < best[0]):
-            best = (dxy, other)
+        # what it rests on is the nearest support below it: the pudding bc_pickplace left lying on the
+        # butter in the pan rests on the butter, though it is nearer the pan's centre
+        if dxy < radius and _ON_DZ[0] < dz < _ON_DZ[1] and (best is None or dz < best[0]):
+            best = (dz, other)
     if best is not None:
         return ("on", best[1])
     for rname, ref in scene.regions.items():

@@ -245,3 +245,13 @@ def test_a_pan_whose_spots_an_unknown_object_takes_up_has_no_room() -> None:
     obs = observe(_pan_scene(ketchup_1=(-0.10, 0.05, 0.93), chocolate_pudding_1=(0.05, -0.15, 0.908)))
     with pytest.raises(OutOfCompetence):
         steps(Subtask("pick_place_on", "chocolate_pudding_1", "chefmate_8_frypan_1"), obs)
+
+
+def test_what_lies_on_a_content_rests_on_it_not_on_the_carrier() -> None:
+    """lh02 after bc_pickplace's failed tries: the pudding lies on the butter, near the pan's centre. It
+    rests on the butter (the support right below it), so the pudding is not yet in the pan."""
+    obs = observe(_pan_scene(butter_1=(-0.10, 0.05, 0.922), chocolate_pudding_1=(-0.095, 0.052, 0.944)))
+    got = steps(Subtask("pick_place_on", "chocolate_pudding_1", "chefmate_8_frypan_1"), obs)
+    assert got[0] == "(pick chocolate_pudding_1 butter_1)"
+    assert got[-1].startswith("(load chocolate_pudding_1 chefmate_8_frypan_1")
+    assert any(g.startswith("(load butter_1") for g in got)
