@@ -25,6 +25,7 @@ class PolicyInfo:
     refuses_first: bool = False
     # the card's benchmark rows: (scene, skill, object, target) -> (successes, failures)
     measured: dict[tuple[str, str, str, str | None], tuple[int, int]] = field(default_factory=dict)
+    packs: tuple[str, ...] = ()  # target types the card says it fills with several objects side by side
 
 
 @dataclass
@@ -46,6 +47,8 @@ class Evidence:
     pose_uncertainty_ok: bool = True
     excluded: dict[str, str] = field(default_factory=dict)  # policy -> why (failed, out of competence)
     rules: list[dict[str, Any]] = field(default_factory=list)  # harness routing rules (evolution)
+    target_category: str = ""
+    shared_target: int = 1  # how many of the plan's subtasks put an object on / in this subtask's target
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,7 @@ def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
         type=str(fm.get("type", "")),
         skills=tuple(caps.get("skills", []) or fm.get("skills", []) or ()),
         objects=tuple(caps.get("objects", []) or ()),
+        packs=tuple(caps.get("packs", []) or ()),
         uses_images=any("image" in k or "rgb" in k for k in keys),
         uses_poses=any("pose" in k or "perception" in k for k in keys) or fm.get("type") == "tamp",
     )
@@ -89,6 +93,10 @@ def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
 # What an object outside a policy's card costs its score: a policy that would act on it may fail and
 # disturb the scene (0.5); one that refuses before moving loses only the time of asking.
 REFUSAL_COST = 0.1
+# A target the plan fills with several objects (butter and pudding in the pan): a policy whose card says it
+# sets them side by side gains this, one that sets each where its data put it (the centre) loses it — the
+# first object set there leaves no room for the next, however well it does each one alone.
+PACK_WEIGHT = 2.0
 PROBE_MARGIN = 0.5  # the weight of one "not among its measured subtasks"
 
 
@@ -118,6 +126,15 @@ def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool =
             else:
                 score -= 0.5
                 reasons.append(f"{ev.obj_category} not among the card's objects")
+        if ev.shared_target > 1 and any(ev.target_category in q.packs for q in policies if q.name not in ev.excluded):
+            if ev.target_category in p.packs:
+                score += PACK_WEIGHT
+                reasons.append(f"card: sets several objects side by side in {ev.target_category} "
+                               f"(the plan puts {ev.shared_target} there)")
+            else:
+                score -= PACK_WEIGHT
+                reasons.append(f"the plan puts {ev.shared_target} objects in {ev.target_category}; its card does "
+                               "not say it sets them side by side (one set in the middle leaves no room)")
         if p.name in ev.unmeasured:
             score -= 0.5
             reasons.append("not among the subtasks its card's benchmark measured (its training tasks)")

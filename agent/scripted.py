@@ -9,6 +9,7 @@ after the episode, for the report only.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
@@ -52,6 +53,7 @@ class ScriptedAgent:
         self.perturbation: str | None = None
         self.task: str = ""
         self.suite: str = ""
+        self.fills: Counter[str] = Counter()  # objects the plan puts on / in each target
         self.scene_objects: list[str] = []  # perceived names from the planning scene description
         self.evolver = Evolver(client, lambda: self.tools, self.log, threshold=self.cfg.failures_before_evolution,
                                validation_seeds=self.cfg.validation_seeds, grasp_steps=self.cfg.grasp_steps,
@@ -84,6 +86,8 @@ class ScriptedAgent:
             if "list_routing_rules" in self.tools:
                 self.rules = (await self.c.call("list_routing_rules", {}, note="harness rules in force"))["rules"]
             plan = await self._plan(sid, instruction)
+            # how many objects the plan puts on / in each target (a pan filled with two needs a packer)
+            self.fills = Counter(t for skill, _, t, _ in plan if t and skill in ("pick_place_on", "pick_place_in"))
             self.log(f"plan: {len(plan)} subtasks")
             previous: str | None = None
             for k, (skill, obj, target, text) in enumerate(plan):
@@ -279,7 +283,9 @@ class ScriptedAgent:
 
     async def _evidence(self, sid: str, skill: str, obj: str, target: str | None, text: str) -> Evidence:
         ev = Evidence(skill=skill, obj_category=category_of(obj), rules=self.rules, excluded=dict(self.unavailable),
-                      objects=",".join(sorted(x for x in (obj, target) if x)))
+                      objects=",".join(sorted(x for x in (obj, target) if x)),
+                      target_category=category_of(target) if target else "",
+                      shared_target=self.fills.get(target, 1) if target else 1)
         # a card's benchmark rows name a scene as suite/task, or the suite alone where its tasks share one scene
         keys = [(scene, skill, obj, target) for scene in (f"{self.suite}/{self.task}", self.suite)]
         for p in self.policies:

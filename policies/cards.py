@@ -48,6 +48,9 @@ class Capabilities(_Strict):
     skills: list[str] = Field(description="subtask skills it attempts (sim.subtasks.SKILLS names)")
     objects: list[str] = Field(default_factory=list, description="object types it is known to handle")
     scenes: list[str] = Field(default_factory=list, description="scenes / suites it was built or trained for")
+    packs: list[str] = Field(default_factory=list, description=(
+        "target types it sets several objects in side by side (a pan's spots), making room where one lies in "
+        "the middle; a policy without it sets each object where its data or model put it, whatever is there"))
 
 
 class ActionChunking(_Strict):

@@ -217,3 +217,27 @@ def test_a_planner_that_refuses_first_is_asked_before_a_close_learned_policy_act
     bc_in = PolicyInfo("bc_pickplace", "learned", ("pick_place_in",), ("cookies",))
     tamp_in = PolicyInfo("tamp", "tamp", ("pick_place_in",), ("akita_black_bowl",), refuses_first=True)
     assert route([tamp_in, bc_in], failing).policy == "tamp"  # lh06's cookies: bc's rows for it are 0/5
+
+
+def test_a_target_the_plan_fills_with_two_objects_goes_to_the_policy_whose_card_packs_it():
+    """lh02: butter then pudding into the pan. bc_pickplace's record on the butter alone is perfect, but it
+    sets the butter at the pan's centre, where the pudding then has no room; TAMP's card says it sets
+    contents side by side. With one object for the pan the record decides, as before."""
+    packer = PolicyInfo("tamp", "tamp", ("pick_place_on",), ("butter", "chefmate_8_frypan"), packs=("chefmate_8_frypan",))
+    record = {"bc_pickplace": (9, 0), "tamp": (0, 0)}
+    alone = Evidence("pick_place_on", "butter", stats=record, scene_stats={"bc_pickplace": (3, 0)},
+                     target_category="chefmate_8_frypan")
+    assert route([packer, BC], alone).policy == "bc_pickplace"
+    two = Evidence("pick_place_on", "butter", stats=record, scene_stats={"bc_pickplace": (3, 0)},
+                   target_category="chefmate_8_frypan", shared_target=2)
+    choice = route([packer, BC], two)
+    assert choice.policy == "tamp" and any("side by side" in r for r in choice.reasons)
+    # the packer out of the running (it failed here): the others are not held back by its card
+    two.excluded = {"tamp": "timeout"}
+    assert route([packer, BC], two).policy == "bc_pickplace"
+
+
+def test_a_card_that_packs_a_target_type_says_so_in_its_capabilities():
+    card = {"front_matter": {"name": "tamp", "type": "tamp", "capabilities": {
+        "skills": ["pick_place_on"], "packs": ["chefmate_8_frypan"]}}}
+    assert policy_info_from_card(card).packs == ("chefmate_8_frypan",)
