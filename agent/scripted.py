@@ -54,6 +54,7 @@ class ScriptedAgent:
         self.task: str = ""
         self.suite: str = ""
         self.fills: Counter[str] = Counter()  # objects the plan puts on / in each target
+        self.damaged: dict[str, str] = {}  # subtask predicates a later run undid -> by what
         self.scene_objects: list[str] = []  # perceived names from the planning scene description
         self.evolver = Evolver(client, lambda: self.tools, self.log, threshold=self.cfg.failures_before_evolution,
                                validation_seeds=self.cfg.validation_seeds, grasp_steps=self.cfg.grasp_steps,
@@ -88,6 +89,7 @@ class ScriptedAgent:
             plan = await self._plan(sid, instruction)
             # how many objects the plan puts on / in each target (a pan filled with two needs a packer)
             self.fills = Counter(t for skill, _, t, _ in plan if t and skill in ("pick_place_on", "pick_place_in"))
+            self.damaged = {}
             self.log(f"plan: {len(plan)} subtasks")
             previous: str | None = None
             for k, (skill, obj, target, text) in enumerate(plan):
@@ -109,10 +111,28 @@ class ScriptedAgent:
             report.progress = float(status.get("progress", 0.0))
         return report
 
+    def _note_undone(self, result: dict[str, Any], obj: str, policy: str, text: str) -> None:
+        """Keep the earlier subtasks a run says it undid (run_policy's ``undid``), except the deliberate
+        ones: this subtask's own object moved again, or its own part closed after being opened."""
+        if result.get("success"):
+            self.damaged.pop(str(result.get("predicate")), None)
+        for pred in result.get("undid") or []:
+            if obj not in pred.strip("()").split()[1:2]:
+                self.damaged[pred] = f"undone by {policy} on '{text}'"
+                self.c.trace.decisions.append({"kind": "undone", "predicate": pred, "by": policy, "subtask": text})
+                self.log(f"    that run undid {pred}")
+
     async def _repair(self, sid: str, report: EpisodeReport, previous: str | None) -> str | None:
         """One pass: re-describe the scene and redo, in plan order, each finished subtask that perception
-        shows undone (agent/verify.py says which relations count)."""
+        shows undone (agent/verify.py says which relations count) or that a later run said it undid."""
         todo = undone(report.subtasks, await self._scene(sid))
+        seen = {k for k, _ in todo}
+        for k, s in enumerate(report.subtasks):
+            preds = {a.get("predicate") for a in s.attempts if a.get("success")}
+            hit = next((p for p in preds if p in self.damaged), None)
+            if s.success and k not in seen and hit is not None:
+                todo.append((k, f"{hit} was {self.damaged[hit]}"))
+        todo.sort()
         self.c.trace.decisions.append({"kind": "verify", "undone": [{"subtask": report.subtasks[k].instruction,
                                                                      "why": why} for k, why in todo]})
         for k, why in todo:
@@ -174,7 +194,8 @@ class ScriptedAgent:
                 if result.get("steps"):
                     previous = choice.policy
                 out.attempts.append({"policy": choice.policy, **{k: result.get(k) for k in
-                                     ("success", "steps", "failure_reason", "clipped_actions")}})
+                                     ("success", "steps", "failure_reason", "clipped_actions", "predicate")}})
+                self._note_undone(result, obj, choice.policy, text)
                 if result.get("success"):
                     out.success = True
                     return out

@@ -74,6 +74,11 @@ class RunPolicyResult(BaseModel):
     trajectory_id: int | None = Field(description="id of the recorded rollout in the memory store, if stored")
     memory_note: str = Field(description="whether and why the rollout was (not) stored in memory")
     duration_s: float = Field(ge=0, description="wall-clock seconds the run took")
+    undid: list[str] = Field(
+        default_factory=list, description="earlier subtasks' predicates that run_policy reported achieved in this "
+        "session and that no longer hold after this run: what this rollout undid (butter pushed out of the pan "
+        "while the pudding was set in it). Deliberate ones are among them too (closing the drawer an earlier "
+        "subtask opened, moving an object again)")
 
 
 def _policy(ctx: ToolContext, name: str) -> Any:
@@ -135,6 +140,7 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
         rollout = run(live.sim, policy, subtask, inp.max_steps, progress=progress, cancelled=cancelled,
                       record_images_every=inp.record_images_every, finish_steps=inp.finish_steps)
         live.steps += rollout.steps
+        undid = _undone(live, subtask.predicate, rollout.success)
     notify = getattr(sessions, "notify", None)
     if callable(notify):
         notify(inp.session_id, "stepped")
@@ -146,7 +152,17 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
         steps=rollout.steps, failure_reason=rollout.failure_reason, message=rollout.message,
         blocked_by=rollout.blocked_by, terminal_robot_state=RobotState(**state), clipped_actions=rollout.clipped_actions,
         safety=rollout.safety, trajectory_id=trajectory_id, memory_note=note,
-        duration_s=round(rollout.duration_s, 3))
+        duration_s=round(rollout.duration_s, 3), undid=undid)
+
+
+def _undone(live: Any, predicate: str, success: bool) -> list[str]:
+    """Which of the session's achieved subtask predicates this run undid (checked by the simulator, as
+    success is); the ledger then keeps what still holds, plus this subtask's predicate if it succeeded."""
+    earlier = [p for p in live.achieved if p != predicate]
+    held = [s.satisfied for s in live.sim.evaluate(earlier)] if earlier else []
+    undid = [p for p, ok in zip(earlier, held, strict=True) if not ok]
+    live.achieved = [p for p, ok in zip(earlier, held, strict=True) if ok] + ([predicate] if success else [])
+    return undid
 
 
 TOOLS = [run_policy]

@@ -80,6 +80,9 @@ class LiveSession:
     busy_with: str | None = None
     frames: int = 0  # images stored as resources so far
     steps: int = 0  # simulator steps taken through tools
+    # subtask predicates run_policy reported achieved, in order, while they still hold (what a later
+    # rollout can undo: run_policy says so)
+    achieved: list[str] = field(default_factory=list)
 
     def info(self) -> dict[str, Any]:
         return {

@@ -162,3 +162,29 @@ def test_bad_input_names_the_field(setup):
 
 def test_run_policy_is_in_the_catalog():
     assert "run_policy" in build_registry().names()
+
+
+class _Truths:
+    """A simulator whose predicates hold as listed (the ledger's own logic, without a rollout)."""
+
+    def __init__(self, true: set[str]) -> None:
+        self.true = true
+
+    def evaluate(self, predicates: list[str]) -> list[Any]:
+        from sim.types import PredicateStatus
+
+        return [PredicateStatus(p, p in self.true) for p in predicates]
+
+
+@pytest.mark.parametrize("success", [True, False])
+def test_a_run_reports_the_earlier_successes_it_undid_and_the_ledger_keeps_what_holds(success):
+    from types import SimpleNamespace
+
+    from tools.policy_tools import _undone
+
+    butter, pudding, stove = "(On butter_1 pan_1)", "(On pudding_1 pan_1)", "(TurnOn flat_stove_1)"
+    live = SimpleNamespace(achieved=[butter, stove], sim=_Truths({stove} | ({pudding} if success else set())))
+    assert _undone(live, pudding, success) == [butter]  # the pudding pushed the butter out
+    assert live.achieved == [stove] + ([pudding] if success else [])
+    live.sim.true.add(butter)  # a later run puts the butter back: nothing more undone, both tracked again
+    assert _undone(live, butter, True) == [] and live.achieved[-1] == butter
