@@ -10,10 +10,11 @@ from typing import Any
 
 import anyio
 
-from agent.client import ToolCallError, Trace
 from agent.grounding import opener_of, scene_from_description
 from agent.routing import PolicyInfo
 from agent.scripted import AgentConfig, ScriptedAgent
+
+from .tool_fakes import FakeTools
 
 TOP = "wooden_cabinet_1_top_region"
 SCENE = {"objects": [{"name": "akita_black_bowl_1", "position": [0.0, -0.2, 1.06], "inside": TOP},
@@ -30,24 +31,8 @@ POLICIES = [PolicyInfo("tamp", "tamp", ("pick_place_on", "pick_place_in"), start
             PolicyInfo("bc_articulated", "learned", ("open", "close"))]
 
 
-class Tools:
-    def __init__(self, runs: list[Any]):
-        self.runs = list(runs)
-        self.calls: list[tuple[str, dict[str, Any]]] = []
-        self.trace = Trace(seed=0)
-
-    async def call(self, tool: str, args: dict[str, Any], note: str = "") -> dict[str, Any]:
-        self.calls.append((tool, args))
-        if tool == "describe_scene":
-            return SCENE
-        answer = self.runs.pop(0)
-        if isinstance(answer, ToolCallError):
-            raise answer
-        return answer
-
-
-def episode(runs: list[Any]) -> tuple[Any, Tools]:
-    tools = Tools(runs)
+def episode(runs: list[Any]) -> tuple[Any, FakeTools]:
+    tools = FakeTools(runs, SCENE)
     agent = ScriptedAgent(tools, AgentConfig(use_bridge=False, use_evolution=False, use_understanding=False,
                                              verify_at_end=False))  # type: ignore[arg-type]
     agent.policies = list(POLICIES)
@@ -59,7 +44,7 @@ def episode(runs: list[Any]) -> tuple[Any, Tools]:
     return anyio.run(main), tools
 
 
-def ran(tools: Tools) -> list[tuple[str, str]]:
+def ran(tools: FakeTools) -> list[tuple[str, str]]:
     return [(a["policy"], a["subtask"]["skill"]) for t, a in tools.calls if t == "run_policy"]
 
 

@@ -10,10 +10,11 @@ from typing import Any
 
 import anyio
 
-from agent.client import Trace
 from agent.outcomes import EpisodeReport
 from agent.routing import PolicyInfo
 from agent.scripted import AgentConfig, ScriptedAgent
+
+from .tool_fakes import FakeTools
 
 PAN, TOP = "chefmate_8_frypan_1", "wooden_cabinet_1_top_region"
 BUTTER, PUDDING = f"(On butter_1 {PAN})", f"(On chocolate_pudding_1 {PAN})"
@@ -29,19 +30,8 @@ def ok(predicate: str, undid: list[str] = ()) -> dict[str, Any]:
             "undid": list(undid)}
 
 
-class Tools:
-    def __init__(self, runs: list[Any]):
-        self.runs = list(runs)
-        self.calls: list[tuple[str, dict[str, Any]]] = []
-        self.trace = Trace(seed=0)
-
-    async def call(self, tool: str, args: dict[str, Any], note: str = "") -> dict[str, Any]:
-        self.calls.append((tool, args))
-        return SCENE if tool == "describe_scene" else self.runs.pop(0)
-
-
-def run(steps: list[tuple[str, str, str | None, str]], runs: list[Any]) -> tuple[EpisodeReport, Tools]:
-    tools = Tools(runs)
+def run(steps: list[tuple[str, str, str | None, str]], runs: list[Any]) -> tuple[EpisodeReport, FakeTools]:
+    tools = FakeTools(runs, SCENE)
     agent = ScriptedAgent(tools, AgentConfig(use_bridge=False, use_evolution=False, use_understanding=False))  # type: ignore[arg-type]
     agent.policies = [PolicyInfo("tamp", "tamp", ("pick_place_on", "open", "close"), starts_anywhere=True)]
     report = EpisodeReport("s", "t", 0, "", [])
@@ -55,7 +45,7 @@ def run(steps: list[tuple[str, str, str | None, str]], runs: list[Any]) -> tuple
     return report, tools
 
 
-def ran(tools: Tools) -> list[str]:
+def ran(tools: FakeTools) -> list[str]:
     return [a["subtask"]["obj"] for t, a in tools.calls if t == "run_policy"]
 
 
