@@ -27,6 +27,8 @@ def undone(subtasks: Sequence[Any], scene: Scene) -> list[tuple[int, str]]:
     for k, s in enumerate(subtasks):
         if not s.success:
             continue
+        if any(later.success and later.obj == s.obj for later in subtasks[k + 1:]):
+            continue  # a later subtask acted on the same thing (closed the drawer this one opened): its effect counts
         want = _STATE_AFTER.get(s.skill)
         if want is not None:
             now = scene.articulated.get(s.obj)

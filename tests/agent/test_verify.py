@@ -40,3 +40,10 @@ def test_failed_subtasks_and_on_relations_are_never_redone():
     failed = [SubtaskOutcome(s.skill, s.obj, s.target, s.instruction, s.policy, False) for s in PLAN]
     assert undone(failed, scene("closed", None, stove="off")) == []
     assert undone(PLAN[3:], scene("open", TOP)) == []  # the plate's 'on' is not checked
+
+
+def test_a_part_a_later_subtask_closed_again_is_not_reopened():
+    """Open the drawer, put the bowl in, close it: the closed drawer is the plan's outcome, not an undoing."""
+    plan = PLAN[:2] + [SubtaskOutcome("close", TOP, None, "close the drawer", "bc_articulated", True)]
+    assert undone(plan, scene("closed", TOP)) == []
+    assert [k for k, _ in undone(plan, scene("open", TOP))] == [2]  # pulled open again after it was closed
