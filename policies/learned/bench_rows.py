@@ -64,14 +64,19 @@ def trained_specs(name: str) -> tuple[DemoSpec, ...]:
     return tuple(s for s in RECIPES[name].specs if s.key in have)
 
 
+def _skill_group(s: DemoSpec) -> str:
+    """The skill a spec's episodes count toward: drawer levels share one, a named start is its own."""
+    return s.subtask.skill + (":drawer" if "cabinet" in s.subtask.obj else "") + (f"+{s.variant}" if s.variant else "")
+
+
 def _per_skill_episodes(specs: tuple[DemoSpec, ...], per_skill: int) -> dict[str, int]:
-    """Episodes per spec so that each *skill* gets at least ``per_skill`` (drawer levels share it)."""
+    """Episodes per spec so that each *skill* gets at least ``per_skill`` (drawer levels share it; a
+    spec with a named start, ``DemoSpec.variant``, counts as its own skill, so adding one leaves the
+    other rows' episode counts as they were)."""
     count: dict[str, int] = {}
     for s in specs:
-        count[s.subtask.skill + (":drawer" if "cabinet" in s.subtask.obj else "")] = \
-            count.get(s.subtask.skill + (":drawer" if "cabinet" in s.subtask.obj else ""), 0) + 1
-    return {s.key: -(-per_skill // count[s.subtask.skill + (":drawer" if "cabinet" in s.subtask.obj else "")])
-            for s in specs}
+        count[_skill_group(s)] = count.get(_skill_group(s), 0) + 1
+    return {s.key: -(-per_skill // count[_skill_group(s)]) for s in specs}
 
 
 def in_distribution(name: str, per_skill: int = 10, suite: str | None = None) -> list[EvalCase]:

@@ -48,19 +48,25 @@ class DemoSpec:
     # episode starts the arm is driven (unrecorded) to a top-down pose at a uniform point of that box,
     # so the demos start where another policy may have left the hand, not only at LIBERO's default.
     arm_start: ArmBox | None = None
+    # Names a start that makes this spec its own data set beside another of the same subtask and
+    # scene (e.g. "partly_open": an open from a drawer pushed part way shut, beside the open from
+    # closed); it is part of the key, so the two keep separate cache entries, training_specs and rows.
+    variant: str = ""
 
     @property
     def key(self) -> str:
         tgt = f"->{self.subtask.target}" if self.subtask.target else ""
         arm = "+arm_start" if self.arm_start else ""
-        return f"{self.subtask.skill}:{self.subtask.obj}{tgt}@{self.suite}/{self.task}{arm}"
+        var = f"+{self.variant}" if self.variant else ""
+        return f"{self.subtask.skill}:{self.subtask.obj}{tgt}@{self.suite}/{self.task}{arm}{var}"
 
     def __repr__(self) -> str:
-        # Written out so a spec without an arm start keeps the repr (hence the demo-cache digest,
-        # training.demo_cache_path) it had before the field existed.
+        # Written out so a spec without an arm start or variant keeps the repr (hence the demo-cache
+        # digest, training.demo_cache_path) it had before those fields existed.
         arm = f", arm_start={self.arm_start!r}" if self.arm_start else ""
+        var = f", variant={self.variant!r}" if self.variant else ""
         return (f"DemoSpec(suite={self.suite!r}, task={self.task!r}, subtask={self.subtask!r}, n={self.n!r}, "
-                f"set_joints={self.set_joints!r}, max_steps={self.max_steps!r}{arm})")
+                f"set_joints={self.set_joints!r}, max_steps={self.max_steps!r}{arm}{var})")
 
 
 @dataclass

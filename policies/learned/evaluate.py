@@ -9,7 +9,8 @@ Start conditions:
 * ``default`` — LIBERO's default robot configuration (what the demos had);
 * ``robot_init`` — the session's robot-initialisation perturbation (joint offsets) at a severity;
 * any other perturbation category of ``sim.types.PERTURBATION_CATEGORIES`` likewise;
-* ``+arm_start`` appended when the spec first moves the arm near the part (``DemoSpec.arm_start``).
+* ``+arm_start`` appended when the spec first moves the arm near the part (``DemoSpec.arm_start``),
+  then ``+<variant>`` when the spec names its start (``DemoSpec.variant``, e.g. ``+partly_open``).
 """
 
 from __future__ import annotations
@@ -91,7 +92,8 @@ def evaluate_cases(policy_factory: Callable[[], Any], cases: Sequence[EvalCase],
                     "scene": f"{suite}/{task_name}",
                     # a spec whose arm is first moved near the part (DemoSpec.arm_start) is its own condition
                     "condition": (condition if condition == "default" else f"{condition}@{severity:g}")
-                    + ("+arm_start" if case.spec.arm_start else ""),
+                    + ("+arm_start" if case.spec.arm_start else "")
+                    + (f"+{case.spec.variant}" if case.spec.variant else ""),
                     "distribution": case.label,
                     "episodes": n_case,
                     "successes": succ,

@@ -5,7 +5,8 @@ competence:
 
 * ``bc_articulated`` — contact-rich skills (open/close each drawer of the libero_goal cabinet,
   turn the stove on/off, open/close the LIBERO-90 kitchen microwave) plus one pick-and-place
-  (bowl -> plate), all from LIBERO's default robot start. Single-step actions.
+  (bowl -> plate), from LIBERO's default robot start, and the lh classes' articulated stages, some
+  from a moved arm; drawers are opened from closed and from part way open. Single-step actions.
 * ``bc_pickplace`` — pick-and-place only, over more objects and targets of the libero_goal scene,
   with 4-step action chunks executed with temporal ensembling.
 
@@ -40,10 +41,19 @@ class Recipe:
     noise_levels: tuple[float, ...] = (0.0, 0.1, 0.2)
 
 
-def _drawer(skill: str, level: str, n: int) -> DemoSpec:
+# Re-opening: a later policy's work (lh01's bowl placements) pushes an opened drawer back part way,
+# to -0.137 m in lh01 seed 0, just short of Open (< -0.14). The opens from closed (0.0) did not cover
+# that: the clone timed out there (400 steps). These demos start the drawer pushed part way shut.
+PARTLY_OPEN_RANGE = (-0.13, -0.04)
+PARTLY_OPEN = "partly_open"
+
+
+def _drawer(skill: str, level: str, n: int, variant: str = "") -> DemoSpec:
     joint = f"wooden_cabinet_1_{level}_level"
-    start = ((joint, *DRAWER_OPEN_RANGE),) if skill == "close" else ()
-    return DemoSpec(*GOAL_SCENE, Subtask(skill, f"wooden_cabinet_1_{level}_region"), n, start)
+    ranges = {"close": DRAWER_OPEN_RANGE, PARTLY_OPEN: PARTLY_OPEN_RANGE}
+    rng = ranges.get(variant or skill)
+    start = ((joint, *rng),) if rng else ()
+    return DemoSpec(*GOAL_SCENE, Subtask(skill, f"wooden_cabinet_1_{level}_region"), n, start, variant=variant)
 
 
 # roboharness_lh scenes (sim/lh_suite.py) put the cabinet, stove and microwave elsewhere than
@@ -57,21 +67,29 @@ _TOP = "wooden_cabinet_1_top_region"
 # 1-2 mm into the cabinet's base (measured contact g6/g11) and neither the expert's pull nor a pull
 # with a 4 cm upward aim frees it: the grasp slips. The open demos start it at a free closed value.
 LH_DRAWER_FREE_CLOSED = ("wooden_cabinet_1_top_level", 0.0, 0.0015)
+LH_DRAWER_PARTLY_OPEN = ("wooden_cabinet_1_top_level", *PARTLY_OPEN_RANGE)
 # Where TAMP's place leaves the hand: above the placed object, after its 10 cm retreat.
 ABOVE_CABINET: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-0.08, 0.0, 0.22), (0.08, 0.2, 0.33))
 ABOVE_STOVE: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-0.1, -0.1, 0.15), (0.1, 0.1, 0.28))
 ABOVE_MICROWAVE: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-0.08, -0.06, 0.25), (0.08, 0.06, 0.33))
 
 
-def lh_articulated_specs(n: int = 10, n_drawer: int = 20) -> tuple[DemoSpec, ...]:
+def lh_articulated_specs(n: int = 10, n_drawer: int = 20, n_reopen: int = 16) -> tuple[DemoSpec, ...]:
     """The articulated stages of the lh classes: open the top drawer (lh01), close it after the bowl
     went in (lh05), turn the stove on (lh02, lh07), close the open microwave (lh04).
 
     lh01's open and lh05's moved-arm close get ``n_drawer`` demos: with 10 the moved-arm close was 3/5,
-    and more top-drawer closes alone pulled lh01's open down (10/10 -> 6/10), so the open grows with it."""
+    and more top-drawer closes alone pulled lh01's open down (10/10 -> 6/10), so the open grows with it.
+    lh01's re-open (the drawer pushed part way shut by the bowl placements) gets ``n_reopen`` from the
+    default start and as many from a hand above the cabinet (where the bridge or TAMP leaves it). The
+    drawer is empty in these demos (a spec sets joints, not objects); the policy's input does not see
+    what lies in the drawer, only its joint value and the cabinet's pose."""
     top, stove, mw = Subtask("open", _TOP), Subtask("turn_on", "flat_stove_1"), Subtask("close", "microwave_1")
     return (
         DemoSpec(LH, "lh01_drawer_bowls", top, n_drawer, (LH_DRAWER_FREE_CLOSED,)),
+        DemoSpec(LH, "lh01_drawer_bowls", top, n_reopen, (LH_DRAWER_PARTLY_OPEN,), variant=PARTLY_OPEN),
+        DemoSpec(LH, "lh01_drawer_bowls", top, n_reopen, (LH_DRAWER_PARTLY_OPEN,), arm_start=ABOVE_CABINET,
+                 variant=PARTLY_OPEN),
         DemoSpec(LH, "lh05_drawer_ketchup", Subtask("close", _TOP), n),
         DemoSpec(LH, "lh05_drawer_ketchup", Subtask("close", _TOP), n_drawer, arm_start=ABOVE_CABINET),
         DemoSpec(LH, "lh02_pan_stove", stove, n),
@@ -92,12 +110,19 @@ def lh_articulated_specs(n: int = 10, n_drawer: int = 20) -> tuple[DemoSpec, ...
 CLOSE_PER_LEVEL = {"top": 32, "middle": 16}
 
 
+# Re-open demos per drawer level (the drawer at -0.13..-0.04 m). With 16 each and 3000 training
+# steps the clone re-opened top 4/10, middle 1/10 (seeds 1000..), stalling in front of the handle;
+# 10000 steps on the same data: 9/10, 5/10. The middle got 16 more (see the training steps below).
+REOPEN_PER_LEVEL = {"top": 16, "middle": 32}
+
+
 # Open demos per drawer level (per_drawer) match the closes. Turning off: 15 demos 5/10, 30 7/10.
 def articulated_specs(n: int = 15, per_drawer: int = 16, n_off: int = 30,
                       n_lh: int = 10) -> tuple[DemoSpec, ...]:
     """libero_goal from the default start, then the lh stages."""
     return (
         *(_drawer("open", lv, per_drawer) for lv in DRAWER_LEVELS),
+        *(_drawer("open", lv, REOPEN_PER_LEVEL[lv], PARTLY_OPEN) for lv in DRAWER_LEVELS),
         *(_drawer("close", lv, CLOSE_PER_LEVEL[lv]) for lv in DRAWER_LEVELS),
         DemoSpec(*GOAL_SCENE, Subtask("turn_on", "flat_stove_1"), n),
         DemoSpec(*GOAL_SCENE, Subtask("turn_off", "flat_stove_1"), n_off,
@@ -171,7 +196,12 @@ RECIPES: dict[str, Recipe] = {
         # clone's open stopped a few mm past the handle, hand open (open top 0, 0, 2 of 5 over three
         # training seeds); without the skill input the middle open was 1/5. Both: opens 10/10 (20/20
         # on seeds 2000..).
-        train=TrainConfig(steps=3000, chunk=1, skill_input=True, gripper_lead=3),
+        # 10000 steps since the re-open demos (issue 4/9). Measured on seeds 1000.. as re-opens (libero_goal
+        # top, middle, lh01 default, lh01 moved arm; 10 each), the other libero_goal rows (50) and lh rows
+        # (42): 16 middle re-open demos, 3000 steps 17/40 (4, 1, 2, 10; loss 0.0122), 6000 31/40, 10000
+        # 34/40; 32 middle demos, 6000 steps 34/40, 47/50 but lh04's microwave close 0/10; 8000 31/40
+        # (lh01 moved arm 7/10), 46/50, 42/42; 10000 35/40 (9, 6, 10, 10), 44/50, 42/42.
+        train=TrainConfig(steps=10000, chunk=1, skill_input=True, gripper_lead=3),
         tiny_train=TrainConfig(steps=60, chunk=1, hidden=64, layers=2, skill_input=True, gripper_lead=3),
     ),
     "bc_pickplace": Recipe(

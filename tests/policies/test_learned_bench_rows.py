@@ -64,3 +64,19 @@ def test_case_filter_keeps_the_named_specs() -> None:
     assert [c.spec.key for c in kept] == [
         "pick_place_on:akita_black_bowl_1->plate_1@libero_goal/put_the_bowl_on_the_plate",
         "pick_place_in:cookies_1->wooden_tray_1_contain_region@roboharness_lh/lh08_tray_collect"]
+
+
+def test_a_named_start_is_measured_as_its_own_skill() -> None:
+    from policies.learned.bench_rows import _per_skill_episodes
+    from policies.learned.dataset import DemoSpec
+    from sim.subtasks import Subtask
+
+    def drawer(level: str, variant: str = "") -> DemoSpec:
+        return DemoSpec("libero_goal", "put_the_bowl_on_the_plate",
+                        Subtask("open", f"wooden_cabinet_1_{level}_region"), 0, variant=variant)
+
+    before = (drawer("top"), drawer("middle"))
+    after = (*before, drawer("top", "partly_open"), drawer("middle", "partly_open"))
+    n_before, n_after = _per_skill_episodes(before, 10), _per_skill_episodes(after, 10)
+    assert all(n_after[s.key] == n_before[s.key] == 5 for s in before)  # the open-from-closed rows keep 5 each
+    assert n_after[after[2].key] == n_after[after[3].key] == 5
