@@ -200,7 +200,8 @@ RECIPES: dict[str, Recipe] = {
         # top, middle, lh01 default, lh01 moved arm; 10 each), the other libero_goal rows (50) and lh rows
         # (42): 16 middle re-open demos, 3000 steps 17/40 (4, 1, 2, 10; loss 0.0122), 6000 31/40, 10000
         # 34/40; 32 middle demos, 6000 steps 34/40, 47/50 but lh04's microwave close 0/10; 8000 31/40
-        # (lh01 moved arm 7/10), 46/50, 42/42; 10000 35/40 (9, 6, 10, 10), 44/50, 42/42.
+        # (lh01 moved arm 7/10), 46/50, 42/42; 10000 35/40 (9, 6, 10, 10), 44/50, 42/42. Without the
+        # libero_goal re-opens (lh01's only), 10000 steps: 31/40 (8, 8, 6, 9), 42/50.
         train=TrainConfig(steps=10000, chunk=1, skill_input=True, gripper_lead=3),
         tiny_train=TrainConfig(steps=60, chunk=1, hidden=64, layers=2, skill_input=True, gripper_lead=3),
     ),
