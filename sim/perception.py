@@ -10,6 +10,9 @@ frame in which a top-down grasp is described, so a consumer can turn the box wit
 
 from __future__ import annotations
 
+from collections.abc import Container, Iterable
+from typing import Any
+
 import numpy as np
 
 COLLISION_GROUP = 0  # LIBERO puts collision geoms in group 0, visual meshes in group 1
@@ -32,6 +35,22 @@ def small_rotation_xyzw(q_xyzw: np.ndarray, rot_std: float, rng: np.random.Gener
         dw * w - dx * x - dy * y - dz * z,
     ])
     return out / np.linalg.norm(out)
+
+
+def state_ranges(objects: Iterable[Any], joints: Container[str]) -> dict[str, dict[str, list[float]]]:
+    """Each of ``joints``' state ranges from its object's own model: LIBERO's ``default_open_ranges`` /
+    ``default_close_ranges`` or ``default_turnon_ranges`` / ``default_turnoff_ranges``, keyed open, close,
+    turnon, turnoff. A fixture's definition of its states (a drawer is open past 14 cm of travel), as a
+    state classifier would be trained to it."""
+    out: dict[str, dict[str, list[float]]] = {}
+    for obj in objects:
+        ranges = (getattr(obj, "object_properties", None) or {}).get("articulation") or {}
+        spec = {k[len("default_"):-len("_ranges")]: [float(x) for x in v] for k, v in ranges.items()
+                if k.startswith("default_") and k.endswith("_ranges") and len(v) == 2}
+        for j in getattr(obj, "joints", []):
+            if j in joints and spec:
+                out[j] = spec
+    return out
 
 
 def heading(R: np.ndarray) -> float:

@@ -24,7 +24,7 @@ from core.paths import validate_name
 from sim import goals, perturbations
 from sim.frame import base_offset
 from sim.libero_setup import ensure_libero
-from sim.perception import ShapeSensor, small_rotation_xyzw
+from sim.perception import ShapeSensor, small_rotation_xyzw, state_ranges
 from sim.port import ACTION_DIM
 from sim.rendering import CAMERA_ALIASES, FastRenderer, validate_size
 from sim.soft_reset import restore_fixture_frames, seat_closed_drawers
@@ -207,19 +207,9 @@ class LiberoSession:
         return list(self._env.object_sites_dict)
 
     def articulation_model(self) -> dict[str, dict[str, list[float]]]:
-        """Each articulated joint's state ranges from its fixture's own model (LIBERO's
-        ``default_open_ranges`` / ``default_close_ranges``, or ``default_turnon_ranges`` /
-        ``default_turnoff_ranges``): what "open" or "on" means for that drawer, door or knob. It is the
-        fixture's definition, the same for every task, not any task's goal."""
-        out: dict[str, dict[str, list[float]]] = {}
-        for obj in {**self._env.objects_dict, **self._env.fixtures_dict}.values():
-            ranges = (getattr(obj, "object_properties", None) or {}).get("articulation") or {}
-            spec = {k[len("default_"):-len("_ranges")]: [float(x) for x in v] for k, v in ranges.items()
-                    if k.startswith("default_") and k.endswith("_ranges") and len(v) == 2}
-            for j in getattr(obj, "joints", []):
-                if j in self._articulated and spec:
-                    out[j] = spec
-        return out
+        """Each articulated joint's state ranges from its fixture's own model (perception.state_ranges):
+        what "open" or "on" means for that drawer, door or knob — the same for every task, not a goal."""
+        return state_ranges({**self._env.objects_dict, **self._env.fixtures_dict}.values(), self._articulated)
 
     def region_positions(self) -> dict[str, np.ndarray]:
         """Where each named region is (its site centre, reported frame): the scene's map of named places,

@@ -64,6 +64,13 @@ def test_observation_has_robot_state_perception_and_articulation(fresh: LiberoSe
         np.testing.assert_array_equal(pose.position, gt[name].position)
 
 
+def test_each_part_has_its_fixtures_own_state_ranges(fresh: LiberoSession):
+    model = fresh.articulation_model()
+    assert model[DRAWER_JOINT] == {"open": [-0.16, -0.14], "close": [0.0, 0.005]}  # LIBERO's WoodenCabinet
+    assert model["flat_stove_1_button"] == {"turnon": [0.5, 2.1], "turnoff": [-0.005, 0.0]}
+    assert set(model) <= set(fresh.observe().articulation)
+
+
 def test_eef_quaternion_is_the_grip_site_frame_not_the_hand_body(fresh: LiberoSession):
     import mujoco
 
