@@ -46,6 +46,8 @@ MAX_CARRY_Z = 1.24  # the grip site's highest transport height: above ~1.25 the 
 UNFOLD_MARGIN = 0.05
 MAX_START_TILT = 0.3  # rad: a start tilted more than this goes home first
 WEDGED_HOME_STAGES = 6  # homing a wedged arm: this many 40-step legs, each toward a freshly chosen yaw
+ELBOW = 4  # the Panda's elbow joint (1-based)
+ELBOW_UNFOLD = (0.10, 0.0, 0.03)  # m: away from the base (and a little up), which unfolds a folded elbow
 _PICKS = ("pick", "pick-from", "pick-laden", "unload-0", "unload-1", "unload-2")
 _PLACES = ("place-on", "place-on-roomy", "place-in", "stack", "lay-on", "load")
 FINGERTIP_CLEAR = 0.004  # loading beside another content: the fingertips pass this far above its top
@@ -111,6 +113,13 @@ class PlanGrounder:
         if not stuck:
             yield from P.go_home(ctx, backoff=(0.0, 0.0, 0.03))
             return True
+        if ELBOW in stuck and folded:
+            # The elbow folded to its stop with the hand near the base (bc_articulated's stove-knob turn, lh07
+            # seed 1): any turn of the hand from there runs it further in (137 of 400 actions clipped), but a
+            # move straight away from the base unfolds it. Move out first, the hand kept as it is.
+            yield from P.move_to(ctx, ctx.eef.at(ctx.eef.pos + np.array(ELBOW_UNFOLD)), pos_tol=0.02, rot_tol=3.2,
+                                 max_steps=40)
+            self.log.events.append(f"unfold: elbow out to {np.round(ctx.eef.pos, 3).tolist()} first")
         # Wedged: head home toward whichever top-down yaw the wrist can turn to, re-chosen as it goes.
         for _ in range(WEDGED_HOME_STAGES):
             yaw = home_yaw(ctx.obs.robot_state[:7], ctx.eef)

@@ -7,8 +7,9 @@ from __future__ import annotations
 import pytest
 
 from policies.tamp.knowledge import default_object_table
-from policies.tamp.lh_rows import LH_CASES, LH_REFUSALS, lh_rows, refusal_rows
+from policies.tamp.lh_rows import _B, LH_CASES, LH_REFUSALS, _on, lh_rows, refusal_rows
 from sim.lh_suite import lh_tasks
+from sim.subtasks import Subtask
 
 
 def test_every_lh_case_moves_only_objects_of_the_tamp_set() -> None:
@@ -58,3 +59,28 @@ def test_tamp_solves_an_lh_stage_on_one_placement(name: str) -> None:
 def test_tamp_refuses_the_out_of_set_lh_stages_before_acting() -> None:
     rows = refusal_rows(range(1))
     assert all(r["refused_before_acting"] == 1 for r in rows), [r for r in rows if not r["refused_before_acting"]]
+
+
+@pytest.mark.slow
+def test_tamp_unfolds_an_elbow_the_stove_knob_turn_left_at_its_stop() -> None:
+    """lh07 seed 1 with the shipped bc_articulated: its knob turn ends with the elbow (joint 4) at its stop
+    and the hand 24 cm from the base. Homing from there had 137 of 400 actions clipped at the joints and
+    the cream cheese timed out; moving the hand straight out first unfolds the elbow."""
+    from policies.registry import load_policy
+    from policies.runner import run_policy
+    from policies.tamp import TampPolicy
+    from sim.session import create_session
+    from sim.suites import get_task
+
+    session = create_session(get_task("roboharness_lh", "lh07_stove_bowl_wine"), seed=1)
+    try:
+        steps = [(TampPolicy(), _on(_B + "1", "flat_stove_1_cook_region", "put the bowl on the stove")),
+                 (load_policy("bc_articulated"), Subtask("turn_on", "flat_stove_1", None, "turn on the stove"))]
+        for policy, subtask in steps:
+            assert run_policy(session, policy, subtask, 400, record=False, finish_steps=60).success
+        tamp = TampPolicy()
+        r = run_policy(session, tamp, _on("cream_cheese_1", _B + "1", "put the cream cheese in the bowl"), 400,
+                       record=False, finish_steps=60)
+        assert r.success, (r.failure_reason, r.safety, tamp.report()["events"][:3])
+    finally:
+        session.close()
