@@ -109,19 +109,20 @@ def test_the_report_flags_a_kept_update_that_lowered_validated_success():
 def test_with_evolution_on_the_agent_recovers_the_bowl_and_the_cream_cheese_in_real_episodes():
     """The quick stream (lh07 seed 0) twice with evolution on, in MuJoCo through MCP: the mis-set grasp
     is adapted and cream cheese put back in TAMP's domain, each kept only after paired validation;
-    the wine bottle stays out (its shape-derived type fails validation: TAMP does not know the rack). About 3-4 minutes. Since an unknown-type
+    the wine bottle's type, derived from its perceived shape, is kept too (TAMP lays it along the rack). About 3-4 minutes. Since an unknown-type
     refusal proposes the extension at once and the grasp misses twice in one episode (a retry), both
-    updates can land in the first pass: the curve must reach 2 of 4 stages and never go down (the off
+    updates can land in the first pass: the curve must reach 3 of 4 stages and never go down (the off
     arm, same bad settings without evolution, stays at 0: `roboharness bench evolution`)."""
     from tools.evolution.stream import run_stream
 
     r = run_stream(quick=True, arms=("on",), passes=2, log=lambda m: None)
     progress = r["curves"]["on"]["progress"]
-    assert progress == sorted(progress) and progress[-1] == pytest.approx(0.5)  # 2 of 4 stages: bowl, cheese
+    # 3 of 4 stages: the bowl, the cheese and the wine (since TAMP lays a bottle along the rack, the type
+    # derived from its perceived shape passes validation)
+    assert progress == sorted(progress) and progress[-1] == pytest.approx(0.75)
     kept = [c for c in r["arms"]["on"]["changes"] if c["status"] == "kept"]
     assert {c["mechanism"] for c in kept} >= {"policy_adaptation.grasp", "policy_adaptation.domain"}
     assert all(c["validation"]["success_after"] >= c["validation"]["success_before"] for c in kept)
-    # the wine bottle's type from its perceived shape is proposed, and validation rejects it (TAMP has no rack)
+    # the wine bottle's type from its perceived shape is proposed and kept on validation
     wine = [c for c in r["arms"]["on"]["changes"] if "wine_bottle" in str(c.get("target"))]
-    assert wine and all(c["status"] == "rejected" for c in wine) or \
-        any("wine_bottle" in str(d["args"]) for d in r["arms"]["on"]["declined"])
+    assert any(c["status"] == "kept" for c in wine), wine
