@@ -107,6 +107,8 @@ def beta_mean(s: int, f: int) -> float:
 def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool = True) -> Choice:
     """Score every admissible policy; highest wins, ties by name. Raises LookupError when none is left."""
     ranking: list[tuple[str, float, list[str]]] = []
+    # a target the plan fills with several objects, and some policy still in the running packs it
+    packed = ev.shared_target > 1 and any(ev.target_category in q.packs for q in policies if q.name not in ev.excluded)
     for p in sorted(policies, key=lambda p: p.name):
         if p.name in ev.excluded:
             continue
@@ -126,7 +128,7 @@ def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool =
             else:
                 score -= 0.5
                 reasons.append(f"{ev.obj_category} not among the card's objects")
-        if ev.shared_target > 1 and any(ev.target_category in q.packs for q in policies if q.name not in ev.excluded):
+        if packed:
             if ev.target_category in p.packs:
                 score += PACK_WEIGHT
                 reasons.append(f"card: sets several objects side by side in {ev.target_category} "

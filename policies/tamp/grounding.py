@@ -239,7 +239,7 @@ class PlanGrounder:
             self.log.reason = f"target {target} is no longer perceived"
             return False
         if step.action == "load":
-            query = self._over_neighbours(query, obj)
+            query = self._over_neighbours(query)
         hand_now = P.Pose(ctx.eef.pos, self._grasp_quat)
         obj_now = ctx.eef.pos + self._in_hand  # where the held object's origin is, from perception after the lift
         spec = self.table.objects[self.table.object_type(obj) or ""]
@@ -325,17 +325,17 @@ class PlanGrounder:
         z = surface_z + self.table.objects[otype].place.rest_height + PLACE_MARGIN
         align = wrap_half_pi(scene.yaws[carrier] - yaw_of(np.asarray(here.quaternion, float)))
         spins = (align, align - np.pi if align > 0 else align + np.pi)
-        obstacles = self._obstacles(ctx, obj, (carrier,) + self._riding(ctx, obj))
+        obstacles = self._obstacles(ctx, obj, (carrier,))
         return PlaceQuery((scene.spots[spot][1].copy(),), float(z), tuple(obstacles), spins)
 
-    def _over_neighbours(self, query: PlaceQuery, obj: str) -> PlaceQuery:
+    def _over_neighbours(self, query: PlaceQuery) -> PlaceQuery:
         """Loading beside another content: release high enough that the fingertips (one of them comes
         down between the two) pass over its top. The pudding, 2.7 cm tall, drops ~1 cm beside the
         1.7 cm butter; set lower, the finger lands on the butter."""
         assert self._in_hand is not None
         spot = query.candidates[0]
         tops = [o.top for o in query.obstacles
-                if float(np.linalg.norm(o.centre[:2] - spot)) < o.radius + 0.03 and o.label != obj]
+                if float(np.linalg.norm(o.centre[:2] - spot)) < o.radius + 0.03]
         if not tops:
             return query
         need = max(tops) + FINGERTIP_CLEAR - self.table.hand.finger_bottom + float(self._in_hand[2])

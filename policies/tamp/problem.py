@@ -265,7 +265,7 @@ def goal_for(subtask: Subtask, scene: SceneModel) -> list[tuple[str, ...]]:
                 f"TAMP knows {obj!r} ({scene.movables[obj]}) only as a support to place things on: its type has "
                 "no grasp (it is wider than the hand)", details={"reason": "support_only", "object": obj})
         if subtask.skill == "pick_place_on":
-            if any(f[0] == "spot-of" and f[2] == target for f in scene.facts):
+            if any(carrier == target for carrier, _ in scene.spots.values()):
                 # into a carrier with spots; what lies in it now must still lie in it after (the planner
                 # may move it to another spot to make room, never out)
                 return [("in-carrier", obj, target)] + [f for f in scene.facts
