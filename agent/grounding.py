@@ -9,10 +9,17 @@ from across the table (and the roboharness_lh task files): "left" is −y, "righ
 the camera (+x: LIBERO's stove_front_region lies +x of the stove), "back" or "behind" toward the robot
 (−x); "near" and "far" are said of the robot (near: −x). A placement beside something ("to the right of
 the plate") goes to a free zone of the table's map on that side of it.
+
+Without the scene-description tool (the "no understanding" ablation) the agent has only the object names
+start_session returns: ``blind_scene`` builds a Scene of names, with the fixtures' parts guessed from
+LIBERO's naming convention and no positions, relations or states. A referring expression the instruction
+alone does not settle ("the middle bowl" among three) is then a guess, uniform over the candidates and
+seeded by the episode; placing beside something, which needs positions, cannot be grounded at all.
 """
 
 from __future__ import annotations
 
+import random
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -54,6 +61,7 @@ class Scene:
     objects: dict[str, SceneObject]
     regions: dict[str, Region] = field(default_factory=dict)
     articulated: dict[str, str] = field(default_factory=dict)  # object -> "open"/"closed"/"on"/"off"
+    blind: bool = False  # names only (no scene description): no positions, relations or part states
 
 
 STACKABLE = ("akita_black_bowl", "white_bowl", "plate")
@@ -100,12 +108,15 @@ class GroundedStep:
 class Grounder:
     """Resolves phrases step by step, remembering what was mentioned ("remaining", "the drawer")."""
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, guess: random.Random | None = None):
         self.scene = scene
+        self.guess = guess or random.Random(0)  # a blind scene's guesses
         self.mentioned: list[str] = []
         self.last_drawer: str | None = None
-        # "the open drawer" is the one pulled out, even where its model still calls it partly open
-        self.drawer_state = {r.name: r.leaning or r.state for r in scene.regions.values() if r.kind == "drawer"}
+        # "the open drawer" is the one pulled out, even where its model still calls it partly open. A blind
+        # scene knows no state: nothing is inserted before putting into a drawer.
+        self.drawer_state = {} if scene.blind else {
+            r.name: r.leaning or r.state for r in scene.regions.values() if r.kind == "drawer"}
 
     # ----- objects ----------------------------------------------------------------------------
     def objects(self, np_: NounPhrase) -> list[str]:
@@ -121,6 +132,8 @@ class Grounder:
             cands = [o for o in self.scene.objects.values() if word in o.category.split("_")]
         if not cands:
             raise GroundingError(f"no {np_.text!r} in the scene (objects: {', '.join(sorted(self.scene.objects))})")
+        if self.scene.blind:
+            return self._blind_choice(np_, sorted(cands, key=lambda o: o.name))
         for rel, where in np_.constraints:
             cands = self._filter_by_relation(cands, rel, where)
             if not cands:
@@ -158,6 +171,24 @@ class Grounder:
         self.mentioned += [c for c in chosen if c not in self.mentioned]
         return chosen
 
+    def _blind_choice(self, np_: NounPhrase, cands: list[SceneObject]) -> list[str]:
+        """Without positions or relations: all of a plural, the not yet mentioned for "remaining"/"other",
+        else one guessed among the not yet mentioned (a relation or a spatial word cannot be checked)."""
+        fresh = [o.name for o in cands if o.name not in self.mentioned]
+        mods = set(np_.modifiers)
+        if "remaining" in mods or "other" in mods:
+            chosen = fresh
+        elif np_.plural or np_.count:
+            chosen = [o.name for o in cands][: np_.count or None]
+            if np_.count and len(chosen) < np_.count:
+                raise GroundingError(f"{np_.text!r} needs {np_.count}, the scene has {len(chosen)}")
+        else:
+            chosen = [self.guess.choice(fresh or [o.name for o in cands])]
+        if not chosen:
+            raise GroundingError(f"nothing left for {np_.text!r}")
+        self.mentioned += [c for c in chosen if c not in self.mentioned]
+        return chosen
+
     def _middle(self, cands: list[SceneObject]) -> str:
         if len(cands) >= 3:
             order = sorted(cands, key=lambda o: o.position[1])
@@ -189,6 +220,8 @@ class Grounder:
             drawers = [r for r in all_drawers if _is_a(category_of(r.owner), head)]
         if np_.part in ("top", "middle", "bottom"):
             hits = [r for r in drawers if r.level == np_.part]
+        elif np_.state is not None and self.scene.blind:
+            hits = [r for r in drawers if r.name == self.last_drawer] or ([self.guess.choice(drawers)] if drawers else [])
         elif np_.state is not None:
             hits = [r for r in drawers if self.drawer_state.get(r.name) == np_.state]
             if self.last_drawer and any(r.name == self.last_drawer for r in hits):
@@ -232,6 +265,9 @@ class Grounder:
     def beside(self, relation: str, np_: NounPhrase, moving: str) -> str:
         """The table zone of the scene map where "``relation`` the phrase's object" is: free (no other object
         on it), on that side of the reference (within ~45 degrees) and, among those, the nearest to it."""
+        if self.scene.blind:
+            raise GroundingError(f"placing {relation.replace('_', ' ')} {np_.text!r} needs where things are: "
+                                 "no scene description")
         refs = [o for o in self.objects(np_) if o != moving]
         self.mentioned = [m for m in self.mentioned if m not in refs]
         if not refs:
@@ -265,10 +301,11 @@ class Grounder:
         return self.objects(np_)[0]
 
 
-def ground(steps: list[Step], scene: Scene) -> list[GroundedStep]:
+def ground(steps: list[Step], scene: Scene, guess: random.Random | None = None) -> list[GroundedStep]:
     """Steps → grounded subtasks in order, with the prerequisite steps the scene demands inserted
-    (a closed drawer is opened before something is put into it)."""
-    g = Grounder(scene)
+    (a closed drawer is opened before something is put into it). ``guess`` settles a blind scene's
+    ambiguous references."""
+    g = Grounder(scene, guess)
     out: list[GroundedStep] = []
     for step in steps:
         if step.action in ("open", "close", "turn_on", "turn_off"):
@@ -338,6 +375,20 @@ def scene_from_description(desc: dict[str, Any]) -> Scene:
                                     r.get("state"), np.asarray(r["position"]) if r.get("position") else None,
                                     leaning=r.get("leaning"))
     return Scene(objects, regions, {k: v for k, v in desc.get("articulated", {}).items()})
+
+
+def blind_scene(names: list[str]) -> Scene:
+    """What an agent without the scene-description tool knows: start_session's object names, and each
+    fixture's parts by LIBERO's naming convention. No positions (NaN), relations or states."""
+    objects = {n: SceneObject(n, category_of(n), np.full(3, np.nan)) for n in names}
+    regions: dict[str, Region] = {}
+    for n in names:
+        for suffix in lx.FIXTURE_PARTS.get(category_of(n), ()):
+            name = f"{n}_{suffix}"
+            kind, level = region_kind(name)
+            regions[name] = Region(name, n, kind, level)
+    doors = {n: "unknown" for n in names if category_of(n) in lx.DOORED_FIXTURES}
+    return Scene(objects, regions, doors, blind=True)
 
 
 def opener_of(region: str, scene: Scene) -> str | None:

@@ -114,3 +114,19 @@ SPATIAL_PREPS: dict[str, str] = {
 # object itself: LIBERO's microwave top_side site floats 1.2 cm above its real top, so an
 # On(bowl, microwave_1_top_side) check can never hold for a bowl resting there.
 SURFACE_REGION_FIXTURES = ("wooden_cabinet", "flat_stove", "wine_rack", "white_cabinet", "wooden_shelf")
+
+# The named parts LIBERO gives each fixture (its region sites, <fixture>_<n>_<suffix>). Only an agent
+# without a scene description needs them: it knows the fixtures' names from start_session and guesses
+# their parts from this convention (agent/grounding.py: blind_scene).
+FIXTURE_PARTS: dict[str, tuple[str, ...]] = {
+    "wooden_cabinet": ("top_region", "middle_region", "bottom_region", "top_side"),
+    "white_cabinet": ("top_region", "middle_region", "bottom_region", "top_side"),
+    "flat_stove": ("cook_region",),
+    "microwave": ("heating_region", "top_side"),
+    "wooden_tray": ("contain_region",),
+    "basket": ("contain_region",),
+    "wine_rack": ("top_region",),
+    "wooden_shelf": ("top_side",),
+}
+# Fixtures with a door the agent opens as the object itself ("open the microwave").
+DOORED_FIXTURES = ("microwave",)

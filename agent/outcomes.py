@@ -9,7 +9,8 @@ from typing import Any
 
 @dataclass(frozen=True)
 class AgentConfig:
-    use_understanding: bool = True
+    use_understanding: bool = True  # the routing checks: semantic, visual, input quality, pose uncertainty
+    use_scene_understanding: bool = True  # describe_scene: grounding, prerequisites, the end-of-plan check
     use_bridge: bool = True
     use_evolution: bool = True
     only_policy: str | None = None  # single-policy ablation: every subtask to this policy
@@ -24,7 +25,9 @@ class AgentConfig:
     def ablation(name: str) -> AgentConfig:
         if name == "full":
             return AgentConfig()
-        if name == "no_understanding":
+        if name == "no_understanding":  # the paper's ablation: no tool of the understanding group at all
+            return AgentConfig(use_understanding=False, use_scene_understanding=False)
+        if name == "no_routing_checks":  # the scene is described; routing without the four checks
             return AgentConfig(use_understanding=False)
         if name == "no_bridge":
             return AgentConfig(use_bridge=False)
@@ -32,7 +35,8 @@ class AgentConfig:
             return AgentConfig(use_evolution=False)
         if name.startswith("only:"):
             return AgentConfig(only_policy=name.split(":", 1)[1], use_bridge=False)
-        raise ValueError(f"unknown ablation {name!r}: full, no_understanding, no_bridge, no_evolution, only:<policy>")
+        raise ValueError(f"unknown ablation {name!r}: full, no_understanding, no_routing_checks, no_bridge, "
+                         "no_evolution, only:<policy>")
 
 
 @dataclass

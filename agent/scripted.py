@@ -9,6 +9,7 @@ after the episode, for the report only.
 
 from __future__ import annotations
 
+import random
 from collections import Counter
 from collections.abc import Callable
 from typing import Any
@@ -18,6 +19,7 @@ from agent.evolve import Evolver
 from agent.grounding import (
     GroundingError,
     Scene,
+    blind_scene,
     category_of,
     ground,
     opener_of,
@@ -56,6 +58,8 @@ class ScriptedAgent:
         self.fills: Counter[str] = Counter()  # objects the plan puts on / in each target
         self.damaged: dict[str, str] = {}  # subtask predicates a later run undid -> by what
         self.scene_objects: list[str] = []  # perceived names from the planning scene description
+        self.names: list[str] = []  # start_session's object names: all a blind agent knows of the scene
+        self.seed = 0
         self.evolver = Evolver(client, lambda: self.tools, self.log, threshold=self.cfg.failures_before_evolution,
                                validation_seeds=self.cfg.validation_seeds, grasp_steps=self.cfg.grasp_steps,
                                max_steps=self.cfg.max_steps)
@@ -75,6 +79,7 @@ class ScriptedAgent:
             args["record"] = True
         started = await self.c.call("start_session", args, note="start the episode")
         sid = started["session_id"]
+        self.names, self.seed = list(started.get("objects") or []), seed
         instruction = started.get("instruction") or started.get("task", {}).get("instruction", "")
         report = EpisodeReport(suite, task, seed, instruction, [], session_id=sid)
         self.log(f"instruction: {instruction}")
@@ -125,7 +130,8 @@ class ScriptedAgent:
     async def _repair(self, sid: str, report: EpisodeReport, previous: str | None) -> str | None:
         """One pass: re-describe the scene and redo, in plan order, each finished subtask that perception
         shows undone (agent/verify.py says which relations count) or that a later run said it undid."""
-        todo = undone(report.subtasks, await self._scene(sid))
+        # perception's view of what is undone; a blind agent has only what run_policy said it undid
+        todo = [] if not self.cfg.use_scene_understanding else undone(report.subtasks, await self._scene(sid))
         seen = {k for k, _ in todo}
         for k, s in enumerate(report.subtasks):
             preds = {a.get("predicate") for a in s.attempts if a.get("success")}
@@ -154,7 +160,9 @@ class ScriptedAgent:
             if not self.policies:
                 raise ValueError(f"no policy {self.cfg.only_policy!r} in the library")
 
-    async def _scene(self, sid: str) -> Any:
+    async def _scene(self, sid: str) -> Scene:
+        if not self.cfg.use_scene_understanding:
+            return blind_scene(self.names)  # no understanding tool: the names start_session gave
         desc = await self.c.call("describe_scene", {"session_id": sid}, note="ground referring expressions")
         return scene_from_description(desc)
 
@@ -163,7 +171,7 @@ class ScriptedAgent:
         scene = await self._scene(sid)
         self.scene_objects = list(scene.objects)
         steps = expand_swaps(steps, scene)
-        grounded = ground(steps, scene)
+        grounded = ground(steps, scene, random.Random(f"guess:{self.seed}"))
         self.c.trace.decisions.append({"kind": "plan", "instruction": instruction,
                                        "subtasks": [g.__dict__ for g in grounded]})
         return [(g.skill, g.obj, g.target, g.instruction) for g in grounded]

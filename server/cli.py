@@ -150,7 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="perturbation suite: only this category (repeatable; robot_init, language, layout, "
                         "background, lighting, camera, sensor_noise)")
     e.add_argument("--ablation", action="append", default=None,
-                   help="full, no_understanding, no_bridge, no_evolution, only:<policy> (repeatable)")
+                   help="full, no_understanding, no_routing_checks, no_bridge, no_evolution, only:<policy> (repeatable)")
     e.add_argument("--workers", type=int, default=1, help="parallel episode processes (each builds its own server)")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--out", default="runs/eval", help="results.jsonl (resumable), summary.json, tables.md, PNGs")

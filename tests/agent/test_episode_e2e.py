@@ -74,3 +74,19 @@ def test_a_memory_read_that_differs_at_replay_is_reported_not_a_failure(tmp_path
     out = replay(path)
     assert out["calls"] == 2
     assert all(m["tool"] != "retrieve_memory" for m in out["mismatches"])
+
+
+def test_without_understanding_the_agent_calls_no_understanding_tool_and_still_plans_from_names(tmp_path):
+    """The paper's ablation removes the understanding group: the agent grounds from start_session's names
+    (agent/grounding.py: blind_scene). An unambiguous instruction still succeeds."""
+    from agent.episode import run_episode
+    from agent.outcomes import AgentConfig
+    from tools.catalog import build_registry
+
+    understanding = {t.name for t in build_registry() if t.group == "understanding"}
+    assert {"describe_scene", "check_semantic_context"} <= understanding
+    report = run_episode("libero_goal", "put_the_bowl_on_the_plate", 0, out_dir=tmp_path,
+                         config=AgentConfig.ablation("no_understanding"))
+    calls = [c["tool"] for c in json.loads((tmp_path / "trace.json").read_text())["calls"]]
+    assert "run_policy" in calls and not understanding & set(calls)
+    assert report.error is None and report.success is True
