@@ -30,11 +30,19 @@ class Job:
     ablation: str
     perturbation: tuple[str, float] | None = None
     home: str | None = None  # the ablation's own data home (memory, parameters, cards); not part of the key
+    episodes_dir: str | None = None  # where each episode's trace and report go (None: not kept); not in the key
 
     @property
     def key(self) -> str:
         p = f"{self.perturbation[0]}@{self.perturbation[1]}" if self.perturbation else "nominal"
         return f"{self.ablation}|{self.suite}|{self.task}|{self.seed}|{p}"
+
+    def episode_dir(self) -> Path | None:
+        """<episodes_dir>/<ablation>/<task>/seed<k>[_<category>]: trace.json (replayable), report.json/.md."""
+        if self.episodes_dir is None:
+            return None
+        tail = f"_{self.perturbation[0]}" if self.perturbation else ""
+        return Path(self.episodes_dir) / self.ablation.replace(":", "_") / self.task / f"seed{self.seed}{tail}"
 
 
 def make_jobs(suite: str, episodes: int, ablations: list[str], seed: int,
@@ -84,7 +92,7 @@ def run_job(job: Job) -> dict[str, Any]:
     perturbation = {"category": job.perturbation[0], "severity": job.perturbation[1]} if job.perturbation else None
     try:
         report = run_episode(job.suite, job.task, job.seed, config=AgentConfig.ablation(job.ablation),
-                             perturbation=perturbation)
+                             perturbation=perturbation, out_dir=job.episode_dir())
         rec = report.to_dict()
     except Exception as exc:  # one broken episode must not end the evaluation; it is recorded as such
         rec = {"success": False, "progress": 0.0, "error": describe_error(exc), "subtasks": []}
@@ -136,9 +144,10 @@ def main(args: argparse.Namespace) -> int:
         raise SystemExit("--category selects categories of the perturbation suite: use --suite perturbation")
     jobs = make_jobs(args.suite, args.episodes, ablations, args.seed, getattr(args, "task", None),
                      getattr(args, "category", None))
-    if not getattr(args, "shared_home", False):
-        homes = {a: str(ablation_home(out, a)) for a in ablations}
-        jobs = [Job(j.suite, j.task, j.seed, j.ablation, j.perturbation, homes[j.ablation]) for j in jobs]
+    homes = {a: None for a in ablations} if getattr(args, "shared_home", False) else {
+        a: str(ablation_home(out, a)) for a in ablations}
+    episodes_dir = None if getattr(args, "no_traces", False) else str(out / "episodes")
+    jobs = [Job(j.suite, j.task, j.seed, j.ablation, j.perturbation, homes[j.ablation], episodes_dir) for j in jobs]
     results_path = out / "results.jsonl"
     done: dict[str, dict[str, Any]] = {}
     if results_path.exists():

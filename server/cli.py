@@ -157,6 +157,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--shared-home", action="store_true",
                    help="run every ablation in the current data home instead of a private copy per ablation "
                         "(they then learn from each other's rollouts and evolution)")
+    e.add_argument("--no-traces", action="store_true",
+                   help="do not keep each episode's trace.json and report under --out/episodes/<ablation>/<task>/"
+                        "seed<k>/ (kept by default: `roboharness replay` re-runs one)")
     e.set_defaults(func=_cmd_eval)
 
     tr = sub.add_parser("train", help="regenerate a shipped policy weight file with a fixed seed")
