@@ -47,6 +47,8 @@ def expand_swaps(steps: list[Step], scene: Scene) -> list[Step]:
             out.append(step)
             continue
         assert step.obj2 is not None
+        if scene.blind:
+            raise GroundingError("a swap needs the table region each object stands in: no scene description")
         a = g.objects(step.obj)[0]
         b = g.objects(step.obj2)[0]
         ra, rb = _region_of(scene, a), _region_of(scene, b)

@@ -63,5 +63,5 @@ def test_a_relation_cannot_be_checked_so_a_bowl_on_the_stove_is_a_guess_too():
 def test_what_needs_positions_cannot_be_grounded():
     with pytest.raises(GroundingError, match="no scene description"):
         plan("put the bowl to the right of the plate", names=["akita_black_bowl_1", "plate_1"])
-    with pytest.raises(GroundingError):
+    with pytest.raises(GroundingError, match="no scene description"):
         plan("switch the position of the left bowl and the plate")
