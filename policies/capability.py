@@ -205,7 +205,7 @@ def measure_cell(session: Any, library: Policies, policy: str, cell: Cell, start
     from policies.runner import run_policy
 
     t0 = time.monotonic()
-    ok = trials = refused = unavailable = no_motion = prep_failed = 0
+    ok = trials = refused = unavailable = no_motion = prep_failed = held = 0
     steps: list[int] = []
     reasons: dict[str, int] = {}
     prior_ok = 0
@@ -232,6 +232,10 @@ def measure_cell(session: Any, library: Policies, policy: str, cell: Cell, start
                 episodes.append({"seed": seed, "init_state": init, "outcome": "prior_no_motion",
                                  "prior_reason": r0.failure_reason})
                 continue
+        if session.evaluate([cell.subtask.predicate])[0].satisfied:
+            held += 1  # the prior (or the set-up) already did it: the runner would not ask the policy
+            episodes.append({"seed": seed, "init_state": init, "outcome": "goal_already_held"})
+            continue
         r = run_policy(session, library.get(policy), _told(cell.subtask, perturbation, severity, seed),
                        cell.max_steps, record=False)
         trials += 1
@@ -251,7 +255,7 @@ def measure_cell(session: Any, library: Policies, policy: str, cell: Cell, start
         "successes": ok, "trials": trials, "success_rate": (ok / trials) if trials else None,
         "ci95_lo": round(lo, 3), "ci95_hi": round(hi, 3),
         "refused_before_acting": refused, "unavailable": unavailable, "prior_no_motion": no_motion,
-        "prior_successes": prior_ok, "preparation_failed": prep_failed,
+        "prior_successes": prior_ok, "preparation_failed": prep_failed, "goal_already_held": held,
         "median_steps": float(np.median(steps)) if steps else None,
         "failures": ", ".join(f"{k}:{v}" for k, v in sorted(reasons.items())) or "-",
         "seeds_asked": seeds, "episodes": episodes, "wall_s": round(time.monotonic() - t0, 1),

@@ -184,6 +184,12 @@ def run_policy(
         """Render what this policy reads: image policies get their cameras each step, others none."""
         return session.observe(cameras=cameras, size=image_size) if cameras else o
 
+    if session.evaluate([subtask.predicate])[0].satisfied:
+        # nothing to do (a redo of a subtask whose effect came back by itself, a goal reached earlier):
+        # no policy is asked, no step taken
+        return Rollout(name, subtask, True, 0, None, f"{subtask.predicate} already held before the policy acted: "
+                       "nothing done", np.asarray(obs.robot_state, float).copy(), 0, safety.report.to_dict(),
+                       time.monotonic() - t0, None)
     obs = seen(obs)
     bind_map = getattr(policy, "bind_scene_map", None)  # a planner that places things in named table zones
     places = getattr(session, "region_positions", None)

@@ -69,7 +69,15 @@ class TampPolicy:
         scene = build_scene(obs.perception, obs.articulation, obs.robot_state, self.table, self._zones(obs))
         goal = goal_for(subtask, scene)
         problem = problem_pddl(scene, goal)
-        return PlannedSubtask(subtask, problem, tuple(plan(problem)))
+        steps = tuple(plan(problem))
+        if not steps:
+            # the runner asks a policy only while the simulator's predicate does not hold: the planner's
+            # geometry cannot see what is missing, and a second try would plan nothing again
+            raise OutOfCompetence(
+                f"nothing to plan: in the TAMP model of the perceived scene {subtask.predicate} already holds "
+                "(what the simulator's check still misses is finer than its geometry: an object resting on "
+                "another inside the target, or on its rim)", details={"reason": "goal_holds_in_model"})
+        return PlannedSubtask(subtask, problem, steps)
 
     def _check_workspace(self, obs: Observation) -> None:
         if not obs.perception:

@@ -142,9 +142,11 @@ def test_a_start_after_another_policy_begins_where_it_ended(fake_policies, tmp_p
     after_refuser = _row(rows, "mover", "after:refuser")
     assert (after_refuser["trials"], after_refuser["prior_no_motion"]) == (0, 2)
     assert after_refuser["success_rate"] is None and (after_refuser["ci95_lo"], after_refuser["ci95_hi"]) == (0, 1)
-    # After the mover put the cube on the plate, the refuser is asked from that state: still a refusal.
+    # After the mover put the cube on the plate (this test's prior is the cell's own subtask), the goal
+    # already holds: nothing is asked of the refuser and those seeds are not counted.
     after_mover = _row(rows, "refuser", "after:mover")
-    assert after_mover["prior_successes"] == 2 and after_mover["refused_before_acting"] == 2
+    assert after_mover["prior_successes"] == 2 and after_mover["goal_already_held"] == 2
+    assert after_mover["trials"] == 0 and after_mover["refused_before_acting"] == 0
 
 
 def test_a_rerun_skips_finished_cells_and_a_changed_policy_is_measured_again(

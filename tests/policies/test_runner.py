@@ -98,3 +98,17 @@ def test_a_policy_whose_motion_ends_by_itself_may_ask_for_a_longer_wrap_up(fresh
 
     r = run_policy(fresh, FinishingExpert(fresh), BOWL_ON_PLATE, max_steps=400, record=False, finish_steps=1)
     assert r.success and finger_opening(r.terminal_robot_state) > 0.06
+
+
+def test_a_goal_that_already_holds_asks_no_policy_and_takes_no_step(fresh):
+    assert run_policy(fresh, PrivilegedExpert(fresh), BOWL_ON_PLATE, max_steps=400, record=False,
+                      finish_steps=80).success
+    before = fresh.observe().step
+
+    class Untouchable(HoldPolicy):
+        def check(self, subtask, obs):
+            raise AssertionError("a policy was asked although the goal already held")
+
+    r = run_policy(fresh, Untouchable(), BOWL_ON_PLATE, max_steps=50)
+    assert (r.success, r.steps, r.failure_reason) == (True, 0, None) and "already held" in r.message
+    assert fresh.observe().step == before and r.trajectory is None

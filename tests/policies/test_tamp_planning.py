@@ -255,3 +255,13 @@ def test_what_lies_on_a_content_rests_on_it_not_on_the_carrier() -> None:
     assert got[0] == "(pick chocolate_pudding_1 butter_1)"
     assert got[-1].startswith("(load chocolate_pudding_1 chefmate_8_frypan_1")
     assert any(g.startswith("(load butter_1") for g in got)
+
+
+def test_a_goal_that_holds_in_the_planners_model_is_refused_before_acting() -> None:
+    """The runner asks a policy only while the simulator's predicate does not hold; when the perceived
+    scene already satisfies the goal in TAMP's model, it says so instead of planning nothing (and a retry
+    would plan nothing again)."""
+    scene = kitchen(akita_black_bowl_1=(0.063, -0.008, 0.925))  # perceived resting on the plate
+    with pytest.raises(OutOfCompetence, match="already holds") as err:
+        TampPolicy().check(Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), observe(scene))
+    assert err.value.details["reason"] == "goal_holds_in_model"
