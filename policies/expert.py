@@ -30,6 +30,12 @@ from sim.subtasks import Subtask
 from sim.types import Observation
 
 EXPERT_NAME = "privileged_expert"
+CLOSED_MARGIN = 0.001  # m past the closed end; LIBERO's Close is joint > 0.0
+SIDEWAYS = 0.1  # m: about half the cabinet drawer's front (22 cm wide)
+# Bumped when a skill's scripted motion changes, so that demos cached from the old motion are not
+# reused (policies.learned.training.demo_cache_path). close 2: a drawer close comes out along the
+# opening before crossing to the front, and ends once the drawer is closed.
+MOTION_REVISIONS: dict[str, int] = {"close": 2}
 
 
 class PrivilegedExpert:
@@ -135,17 +141,49 @@ class PrivilegedExpert:
                 travel = max(0.0, art.open_travel - 0.0)
                 ok = yield from P.pull_handle(ctx, handle, art.open_dir, travel)
             else:
-                # Push on the drawer front at handle height, from outside, back to its closed place.
-                contact = handle.at(art.handle_pos - art.open_dir * 0.005)
-                closed_travel = art.closed_travel + 0.02
-                # Arrive 8 cm over the start point: at 3 cm the clone, a centimetre low, caught the open
-                # drawer's side wall on the way in (libero_goal close: 0/10 with 22 demos).
-                ok = yield from P.push_from(ctx, contact, -art.open_dir, closed_travel, above=0.08)
+                return (yield from self._close_drawer(ctx, art, handle))
             yield from P.lift_to(ctx, max(ctx.eef.pos[2], 1.1))
             return ok
         if art.kind == "door":
             return (yield from self._door(ctx, art, opening))
         raise OutOfCompetence(f"no motion for articulation kind {art.kind!r}")
+
+    def _close_drawer(self, ctx: P.MotionContext, art: Articulation, handle: P.Pose,
+                      standoff: float = 0.06, above: float = 0.08) -> P.Motion:
+        """Push the drawer front at handle height, from outside, back to its closed place; stop once
+        it is closed (the demo ends there, as a run does at success).
+
+        A hand that starts off to the side of the drawer (more than ``SIDEWAYS``) first moves out along
+        the opening direction, at its height, until level with the push start; then it goes to 8 cm
+        over the start and down to it. Going straight there from LIBERO's default start (beside the
+        open libero_goal drawer's front) the hand caught the front's edge and pushed there; the clone
+        did so from the most open starts (close top 3/5). A hand in line with the drawer (lh05) goes
+        straight: moving out first, it came down on the ketchup standing in front (clone 8/10, was
+        10/10). At 3 cm over the start the clone, a centimetre low, caught the side wall (0/10).
+        Ending at the close instead of pushing on to the step cap, backing off and lifting keeps
+        lift labels out of the push: the clone lifted mid-push where the states resembled the
+        backed-off hand of those demos (close middle 3/5)."""
+        d = -art.open_dir / np.linalg.norm(art.open_dir)
+        contact = handle.at(art.handle_pos - art.open_dir * 0.005)
+        start = contact.at(contact.pos - d * standoff)
+        hand = ctx.eef.pos
+        out = float(np.dot(start.pos - hand, -d))  # how far the start lies out along the opening
+        side = start.pos - hand - (-d) * out
+        path = [start.at(start.pos + [0, 0, above]), start]
+        if out > 0.02 and float(np.linalg.norm(side[:2])) > SIDEWAYS:
+            path.insert(0, contact.at(hand - d * out + [0, 0, max(0.0, start.pos[2] + above - hand[2])]))
+        yield from P.set_gripper(ctx, close=True, steps=6)
+        yield from P.move_through(ctx, path, max_steps_each=150)
+        end = contact.at(contact.pos + d * (art.closed_travel + 0.02))
+        for _ in range(120):
+            if self._joint(art.joint) > CLOSED_MARGIN:
+                return True
+            yield ctx.action(end, 0.6)
+        return self._joint(art.joint) > CLOSED_MARGIN
+
+    def _joint(self, name: str) -> float:
+        truth = self._truth()
+        return float(truth.data.qpos[truth.model.joint(name).qposadr[0]])
 
     def _door(self, ctx: P.MotionContext, art: Articulation, opening: bool) -> P.Motion:
         """Swing a hinged door (LIBERO's microwave) by pushing its plate round the hinge.

@@ -104,9 +104,11 @@ def lh_articulated_specs(n: int = 10, n_drawer: int = 20, n_reopen: int = 16) ->
 # default start): closing starts from a spread of drawer states (-0.16..-0.12 m) opening does not have.
 # The middle drawer had 6 demos from session 1's expert (3 cm approach, 6 kept of 12); the current
 # expert (8 cm approach) keeps 16 of 18 in about a minute, and the clone's middle close went 2/5 -> 5/5.
-# The top drawer has 32: from the most open starts (-0.15 and beyond) the hand catches on the open
-# drawer's side wall on its way round to the front and stays there pushing (the expert too, in some
-# demos: one sat there 240 steps before slipping free); 16 more demos did not change that row (3/5).
+# The top drawer has 32: from the most open starts (-0.15 and beyond) the hand caught on the open
+# drawer's front edge on its way round to it and stayed there pushing (the expert too, in some demos:
+# one sat there 240 steps before slipping free); 16 more demos did not change that row (3/5). The
+# expert's close now comes out along the opening first and ends at the close (policies/expert.py,
+# _close_drawer): top and middle 10/10 each (were 4/10, 6/10 on the same seeds).
 CLOSE_PER_LEVEL = {"top": 32, "middle": 16}
 
 
@@ -116,15 +118,18 @@ CLOSE_PER_LEVEL = {"top": 32, "middle": 16}
 REOPEN_PER_LEVEL = {"top": 16, "middle": 32}
 
 
-# Open demos per drawer level (per_drawer) match the closes. Turning off: 15 demos 5/10, 30 7/10.
-def articulated_specs(n: int = 15, per_drawer: int = 16, n_off: int = 30,
+# Open demos per drawer level (per_drawer) match the closes. Turning off: 15 demos 5/10, 30 7/10. With
+# the revised drawer closes (shorter demos) the stove rows fell: 15 on, 30 off gave on 7/10 and 7/10,
+# off 8/10 and 8/10 on seeds 1000.. and 2000.. (the weights before: on 8, 8; off 10, 9); 30 on: on 9, 9,
+# off 9, 9; 30 on and 45 off: on 9, 9, off 10, 9.
+def articulated_specs(n: int = 15, per_drawer: int = 16, n_off: int = 45, n_on: int = 30,
                       n_lh: int = 10) -> tuple[DemoSpec, ...]:
     """libero_goal from the default start, then the lh stages."""
     return (
         *(_drawer("open", lv, per_drawer) for lv in DRAWER_LEVELS),
         *(_drawer("open", lv, REOPEN_PER_LEVEL[lv], PARTLY_OPEN) for lv in DRAWER_LEVELS),
         *(_drawer("close", lv, CLOSE_PER_LEVEL[lv]) for lv in DRAWER_LEVELS),
-        DemoSpec(*GOAL_SCENE, Subtask("turn_on", "flat_stove_1"), n),
+        DemoSpec(*GOAL_SCENE, Subtask("turn_on", "flat_stove_1"), n_on),
         DemoSpec(*GOAL_SCENE, Subtask("turn_off", "flat_stove_1"), n_off,
                  (("flat_stove_1_button", *STOVE_ON_RANGE),)),
         DemoSpec(*GOAL_SCENE, Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), n),

@@ -137,8 +137,13 @@ def evaluate_loss(net: Any, demos: Demos) -> float:
 
 
 def demo_cache_path(spec: DemoSpec, seed: int, noise_levels: tuple[float, ...]) -> Path:
-    """Where one spec's demos are cached: named by a digest of everything that shapes them."""
-    digest = hashlib.sha1(repr((spec, seed, noise_levels)).encode()).hexdigest()[:12]
+    """Where one spec's demos are cached: named by a digest of everything that shapes them (the
+    spec, seed, noise and, once a skill's scripted motion has changed, its revision)."""
+    from policies.expert import MOTION_REVISIONS
+
+    rev = MOTION_REVISIONS.get(spec.subtask.skill, 1)
+    key = repr((spec, seed, noise_levels)) + (f"|motion r{rev}" if rev > 1 else "")
+    digest = hashlib.sha1(key.encode()).hexdigest()[:12]
     return data_home() / "demos" / f"{digest}.npz"
 
 

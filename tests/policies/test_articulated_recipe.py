@@ -140,3 +140,19 @@ def test_a_partly_open_start_puts_the_drawer_in_its_range():
         values.append(scene.joint())
     assert all(lo <= v <= hi for v in values), values
     assert max(values) - min(values) > 0.3 * (hi - lo)  # spread over the range, not one value
+
+
+def test_a_revised_motion_gives_its_skill_new_demo_cache_entries(monkeypatch):
+    # Demos cached from the expert's old drawer close (straight in, pushing on to the step cap, then a
+    # lift) must not be reused once the motion changed; other skills keep their entries.
+    import hashlib
+
+    from policies import expert
+
+    close = DemoSpec("libero_goal", "put_the_bowl_on_the_plate", Subtask("close", "wooden_cabinet_1_top_region"), 32)
+    turn_on = DemoSpec("libero_goal", "put_the_bowl_on_the_plate", Subtask("turn_on", "flat_stove_1"), 15)
+    revised = demo_cache_path(close, 0, (0.0,))
+    unchanged = hashlib.sha1(repr((turn_on, 0, (0.0,))).encode()).hexdigest()[:12]
+    assert demo_cache_path(turn_on, 0, (0.0,)).stem == unchanged
+    monkeypatch.setitem(expert.MOTION_REVISIONS, "close", 1)
+    assert demo_cache_path(close, 0, (0.0,)) != revised

@@ -39,6 +39,32 @@ def test_expert_closes_what_it_opened(fresh):
 
 
 @pytest.mark.sim
+def test_expert_closes_a_wide_open_drawer_without_catching_its_front(fresh):
+    # From LIBERO's default start the hand stands beside the open drawer's front: going straight to
+    # the push start it caught the front's edge and pushed the drawer onto its open stop, for minutes.
+    import numpy as np
+
+    from policies.learned.dataset import set_joints
+
+    joint = "wooden_cabinet_1_top_level"
+    set_joints(fresh, ((joint, -0.155, -0.155),), np.random.default_rng(0))
+    expert = PrivilegedExpert(fresh)
+    seen: list[float] = []
+
+    class Watched:
+        name, check, reset = expert.name, expert.check, expert.reset
+
+        def act(self, obs):  # type: ignore[no-untyped-def]
+            gt = fresh.ground_truth()
+            seen.append(float(gt["data"].qpos[gt["model"].joint(joint).qposadr[0]]))
+            return expert.act(obs)
+
+    rollout = run_policy(fresh, Watched(), Subtask("close", "wooden_cabinet_1_top_region"), 300, record=False)
+    assert rollout.success, rollout.policy_log
+    assert min(seen) > -0.158 and rollout.steps < 130, (min(seen), rollout.steps)
+
+
+@pytest.mark.sim
 def test_expert_refuses_objects_that_are_not_in_the_scene(fresh):
     rollout = run_policy(fresh, PrivilegedExpert(fresh), Subtask("pick_place_on", "ketchup_1", "plate_1"), 100)
     assert rollout.failure_reason == "out_of_competence" and rollout.steps == 0
