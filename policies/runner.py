@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from core.errors import OutOfCompetence, PolicyUnavailable, SimulationError
+from core.errors import NotFound, OutOfCompetence, PolicyUnavailable, SimulationError
 from memory_store.records import NodeRecord, TrajectoryRecord
 from policies.port import Policy
 from policies.safety import SafetyFilter
@@ -84,6 +84,15 @@ def _context(session: SimSession, subtask: Subtask) -> dict[str, Any]:
         "perturbation": pert.category if pert is not None else "none",
         "seed": getattr(session, "seed", None),
     }
+
+
+def _already_holds(session: SimSession, subtask: Subtask) -> bool:
+    """Whether the subtask's goal predicate holds now; False when it names something the scene lacks
+    (the policy's own check then says so)."""
+    try:
+        return bool(session.evaluate([subtask.predicate])[0].satisfied)
+    except NotFound:
+        return False
 
 
 def run_policy(
@@ -184,7 +193,7 @@ def run_policy(
         """Render what this policy reads: image policies get their cameras each step, others none."""
         return session.observe(cameras=cameras, size=image_size) if cameras else o
 
-    if session.evaluate([subtask.predicate])[0].satisfied:
+    if _already_holds(session, subtask):
         # nothing to do (a redo of a subtask whose effect came back by itself, a goal reached earlier):
         # no policy is asked, no step taken
         return Rollout(name, subtask, True, 0, None, f"{subtask.predicate} already held before the policy acted: "

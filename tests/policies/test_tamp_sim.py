@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import pytest
 
 from policies.runner import run_policy
@@ -47,11 +48,12 @@ def test_tamp_puts_the_bowl_on_the_plate(fresh: SimSession) -> None:
     (Subtask("pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region"), "is-open"),
 ])
 def test_tamp_refuses_outside_its_competence_before_acting(fresh: SimSession, subtask: Subtask, reason: str) -> None:
-    start = fresh.observe().robot_state.copy()
+    start, step = fresh.observe().robot_state.copy(), fresh.observe().step
     rollout = run_policy(fresh, TampPolicy(), subtask, max_steps=50, record=False)
     assert rollout.failure_reason == "out_of_competence" and rollout.steps == 0
     assert reason in rollout.message
-    assert (fresh.observe().robot_state == start).all()
+    # not a step taken; the goal check's forward pass refreshes derived quantities (~5e-6)
+    assert fresh.observe().step == step and np.allclose(fresh.observe().robot_state, start, atol=1e-5)
 
 
 @pytest.mark.slow
