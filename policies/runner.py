@@ -234,9 +234,11 @@ def run_policy(
             return finish(False, steps, "policy_error", f"{type(exc).__name__}: {exc}")
         if action is None:
             ok = session.evaluate([subtask.predicate])[0].satisfied
+            own = None if ok else getattr(policy, "failure_reason", None)  # e.g. TAMP: which step failed, and how
             return finish(ok, steps, None if ok else "policy_done_without_success",
                           "goal predicate holds" if ok else
-                          f"the policy finished after {steps} steps but {subtask.predicate} does not hold")
+                          f"the policy finished after {steps} steps but {subtask.predicate} does not hold"
+                          + (f" ({name}: {own})" if own else ""))
         safe = safety.filter(action, obs.robot_state)
         try:
             obs = session.step(safe)

@@ -37,6 +37,12 @@ def test_policy_that_stops_without_the_goal_is_reported_as_such(fresh):
     r = run_policy(fresh, GiveUpPolicy(), BOWL_ON_PLATE, max_steps=50)
     assert (r.success, r.steps, r.failure_reason) == (False, 0, "policy_done_without_success")
 
+    class Explains(GiveUpPolicy):  # a policy that knows why it stopped (TAMP: the failed plan step)
+        failure_reason = "(pick akita_black_bowl_1 table) failed: the hand closed on nothing"
+
+    r = run_policy(fresh, Explains(), BOWL_ON_PLATE, max_steps=50)
+    assert r.failure_reason == "policy_done_without_success" and "the hand closed on nothing" in r.message
+
 
 def test_cancellation_is_checked_every_step(fresh):
     calls = {"n": 0}
