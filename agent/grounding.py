@@ -11,7 +11,7 @@ the camera (+x: LIBERO's stove_front_region lies +x of the stove), "back" or "be
 the plate") goes to a free zone of the table's map on that side of it.
 
 Without the scene-description tool (the "no understanding" ablation) the agent has only the object names
-start_session returns: ``blind_scene`` builds a Scene of names, with the fixtures' parts guessed from
+start_session returns: ``agent.blind.blind_scene`` builds a Scene of names, with the fixtures' parts guessed from
 LIBERO's naming convention and no positions, relations or states. A referring expression the instruction
 alone does not settle ("the middle bowl" among three) is then a guess, uniform over the candidates and
 seeded by the episode; placing beside something, which needs positions, cannot be grounded at all.
@@ -375,20 +375,6 @@ def scene_from_description(desc: dict[str, Any]) -> Scene:
                                     r.get("state"), np.asarray(r["position"]) if r.get("position") else None,
                                     leaning=r.get("leaning"))
     return Scene(objects, regions, {k: v for k, v in desc.get("articulated", {}).items()})
-
-
-def blind_scene(names: list[str]) -> Scene:
-    """What an agent without the scene-description tool knows: start_session's object names, and each
-    fixture's parts by LIBERO's naming convention. No positions (NaN), relations or states."""
-    objects = {n: SceneObject(n, category_of(n), np.full(3, np.nan)) for n in names}
-    regions: dict[str, Region] = {}
-    for n in names:
-        for suffix in lx.FIXTURE_PARTS.get(category_of(n), ()):
-            name = f"{n}_{suffix}"
-            kind, level = region_kind(name)
-            regions[name] = Region(name, n, kind, level)
-    doors = {n: "unknown" for n in names if category_of(n) in lx.DOORED_FIXTURES}
-    return Scene(objects, regions, doors, blind=True)
 
 
 def opener_of(region: str, scene: Scene) -> str | None:

@@ -14,12 +14,12 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
+from agent.blind import blind_scene
 from agent.client import HarnessClient, ToolCallError
 from agent.evolve import Evolver
 from agent.grounding import (
     GroundingError,
     Scene,
-    blind_scene,
     category_of,
     ground,
     opener_of,

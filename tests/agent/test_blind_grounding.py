@@ -7,7 +7,8 @@ import random
 import numpy as np
 import pytest
 
-from agent.grounding import GroundingError, blind_scene, ground, opener_of
+from agent.blind import blind_scene
+from agent.grounding import GroundingError, ground, opener_of
 from agent.parsing import parse
 from agent.planning import expand_swaps
 
