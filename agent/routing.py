@@ -6,6 +6,7 @@ reasons are printed into the trace.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,6 +35,7 @@ class Evidence:
 
     skill: str
     obj_category: str
+    obj: str = ""  # the subtask's object itself (a drawer region, a fixture): matched against card parts
     objects: str = ""  # the subtask's object and target as memory keys a rollout: sorted, comma-joined
     stats: dict[str, tuple[int, int]] = field(default_factory=dict)  # policy -> (successes, failures)
     scene_stats: dict[str, tuple[int, int]] = field(default_factory=dict)  # the same, in this scene only
@@ -57,6 +59,36 @@ class Choice:
     score: float
     reasons: tuple[str, ...]
     ranking: tuple[tuple[str, float], ...]
+
+
+_LEVELED_PART = re.compile(r"^(?P<owner>.+?)_\d+_(?P<level>top|middle|bottom)_region$")
+_ONLY = re.compile(r"\((?P<verb>\w+) only\)")
+_VERB_SKILL = {"opening": "open", "closing": "close", "turning on": "turn_on", "turning off": "turn_off"}
+
+
+def lists_object(objects: tuple[str, ...], name: str, skill: str) -> bool:
+    """Whether a card's ``objects`` list covers ``name`` for ``skill``. An entry is an object category
+    (``akita_black_bowl``) or a fixture category with the parts it covers (``wooden_cabinet top and middle
+    drawers``, ``flat_stove knob``, ``microwave door (closing only)``): a drawer region is covered when
+    its fixture's entry names its level, a fixture when an entry starts with its category and any
+    "(… only)" admits the skill."""
+    head, _, tail = name.rpartition("_")
+    category = head if tail.isdigit() else name
+    if category in objects:
+        return True
+    m = _LEVELED_PART.match(name)
+    owner, level = (m["owner"], m["level"]) if m else (category, None)
+    for entry in objects:
+        first, _, rest = entry.partition(" ")
+        if first != owner or not rest:
+            continue
+        if level is not None and level not in rest.replace(",", " ").split():
+            continue
+        only = _ONLY.search(rest)
+        if only and _VERB_SKILL.get(only["verb"]) not in (None, skill):
+            continue
+        return True
+    return False
 
 
 def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
@@ -118,7 +150,7 @@ def route(policies: list[PolicyInfo], ev: Evidence, *, use_understanding: bool =
         score = 1.0
         reasons.append(f"card lists skill {ev.skill}")
         if p.objects:
-            if ev.obj_category in p.objects:
+            if lists_object(p.objects, ev.obj or ev.obj_category, ev.skill):
                 score += 0.3
                 reasons.append(f"card lists object {ev.obj_category}")
             elif p.refuses_first:

@@ -29,7 +29,7 @@ from agent.grounding import (
 from agent.outcomes import AgentConfig, EpisodeReport, SubtaskOutcome, last_mover
 from agent.parsing import ParseError, parse
 from agent.planning import expand_swaps
-from agent.routing import Evidence, PolicyInfo, policy_info_from_card, route
+from agent.routing import Evidence, PolicyInfo, lists_object, policy_info_from_card, route
 from agent.verify import undone
 
 __all__ = ["AgentConfig", "EpisodeReport", "ScriptedAgent", "SubtaskOutcome"]
@@ -292,7 +292,8 @@ class ScriptedAgent:
         subtasks its card's benchmark measured, is a last resort: one try, no retry (a failing rollout
         also moves things about for the next policy)."""
         info = self._info(policy)
-        if info is not None and info.objects and category_of(obj) not in info.objects:
+        skill = ev.skill if ev is not None else ""
+        if info is not None and info.objects and not lists_object(info.objects, obj, skill):
             return 1
         if ev is not None and policy in ev.unmeasured:
             return 1
@@ -311,7 +312,8 @@ class ScriptedAgent:
                     "blocked_by": (exc.envelope.get("details") or {}).get("blocked_by") or []}
 
     async def _evidence(self, sid: str, skill: str, obj: str, target: str | None, text: str) -> Evidence:
-        ev = Evidence(skill=skill, obj_category=category_of(obj), rules=self.rules, excluded=dict(self.unavailable),
+        ev = Evidence(skill=skill, obj_category=category_of(obj), obj=obj, rules=self.rules,
+                      excluded=dict(self.unavailable),
                       objects=",".join(sorted(x for x in (obj, target) if x)),
                       target_category=category_of(target) if target else "",
                       shared_target=self.fills.get(target, 1) if target else 1)

@@ -241,3 +241,18 @@ def test_a_card_that_packs_a_target_type_says_so_in_its_capabilities():
     card = {"front_matter": {"name": "tamp", "type": "tamp", "capabilities": {
         "skills": ["pick_place_on"], "packs": ["chefmate_8_frypan"]}}}
     assert policy_info_from_card(card).packs == ("chefmate_8_frypan",)
+
+
+def test_a_cards_fixture_entries_cover_the_parts_they_name_and_only_those():
+    from agent.routing import lists_object
+
+    card = ("wooden_cabinet top and middle drawers", "flat_stove knob", "microwave door (closing only)",
+            "akita_black_bowl", "plate")
+    assert lists_object(card, "wooden_cabinet_1_top_region", "open")
+    assert lists_object(card, "wooden_cabinet_1_middle_region", "close")
+    assert not lists_object(card, "wooden_cabinet_1_bottom_region", "open")  # not in its data
+    assert not lists_object(card, "white_cabinet_1_top_region", "open")  # another cabinet
+    assert lists_object(card, "flat_stove_1", "turn_on")
+    assert lists_object(card, "microwave_1", "close") and not lists_object(card, "microwave_1", "open")
+    assert lists_object(card, "akita_black_bowl_2", "pick_place_on")
+    assert not lists_object(card, "wine_bottle_1", "pick_place_on")
