@@ -198,6 +198,20 @@ def _told(subtask: Subtask, perturbation: str, severity: float, seed: int) -> Su
     return Subtask(subtask.skill, subtask.obj, subtask.target, paraphrase(subtask.instruction, severity, seed))
 
 
+def _unreachable(policy: Any) -> str | None:
+    """Why a remote policy's server cannot be reached now (None: reachable, or not a remote policy)."""
+    from core.errors import PolicyUnavailable
+
+    connect = getattr(policy, "connect", None)
+    if not callable(connect):
+        return None
+    try:
+        connect()
+    except PolicyUnavailable as exc:
+        return exc.message
+    return None
+
+
 def measure_cell(session: Any, library: Policies, policy: str, cell: Cell, start: str, perturbation: str,
                  seeds: int, severity: float) -> dict[str, Any]:
     """Run one cell's episodes in ``session`` (its perturbation already set) and return its row."""
@@ -221,6 +235,13 @@ def measure_cell(session: Any, library: Policies, policy: str, cell: Cell, start
         if not prepared:
             prep_failed += 1
             episodes.append({"seed": seed, "init_state": init, "outcome": "preparation_failed"})
+            continue
+        if start != "default" and (why := _unreachable(library.get(policy))):
+            trials += 1  # counted as the runner would count it, without spending Q's rollout first
+            unavailable += 1
+            reasons["unavailable"] = reasons.get("unavailable", 0) + 1
+            episodes.append({"seed": seed, "init_state": init, "success": False, "steps": 0,
+                             "reason": "unavailable", "message": why})
             continue
         if start != "default":
             q = start.split(":", 1)[1]

@@ -149,6 +149,16 @@ def test_a_start_after_another_policy_begins_where_it_ended(fake_policies, tmp_p
     assert after_mover["trials"] == 0 and after_mover["refused_before_acting"] == 0
 
 
+def test_an_unreachable_remote_policy_costs_no_prior_rollout(fake_policies, tmp_path: Path) -> None:
+    plan = cap.Plan(("mover", "remote_down"), (CELL,), perturbations=("nominal",), seeds=2)
+    rows = _run(plan, tmp_path / "cells.jsonl")
+    after_mover = _row(rows, "remote_down", "after:mover")
+    assert CALLS["mover"] == 2  # its own default-start cell only: no prior run for the dead server's cell
+    assert (after_mover["trials"], after_mover["unavailable"], after_mover["prior_successes"]) == (2, 2, 0)
+    assert after_mover["failures"] == "unavailable:2"
+    assert all("unreachable" in e["message"] for e in after_mover["episodes"])
+
+
 def test_a_rerun_skips_finished_cells_and_a_changed_policy_is_measured_again(
         fake_policies, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     path = tmp_path / "cells.jsonl"
