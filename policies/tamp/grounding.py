@@ -40,6 +40,7 @@ PLACE_MARGIN = 0.01  # release the object this much above where it would rest
 CARRY_MARGIN = 0.03  # a carried object passes this far above (and beside) what it must clear
 WIDE_TURN = 1.8  # wrist turns wider than this (rad) are split in two so the controller takes that way
 MAX_CARRY_Z = 1.24  # the grip site's highest transport height: above ~1.25 the arm stalls at its reach
+RISE_FRACTION = 0.4  # a lifted object must rise this share of the lift (perception noise: std 1 cm at severity 0.5)
 # A start this close to (or behind) the near reach limit goes home first. 2 cm was not enough: on lh02
 # seed 1 the stove-knob turn left the hand at x = -0.375, 5 mm inside, and the lift from there ran
 # joint 5 into its stop (TAMP timed out with 356 of 400 actions clipped); going home first, it succeeds.
@@ -179,6 +180,11 @@ class PlanGrounder:
             self.log.reason = f"{obj} slipped out of the hand while lifting"
             return False
         now = ctx.obs.perception.get(obj)
+        if now is not None and float(now.position[2]) - float(pose.position[2]) < RISE_FRACTION * clearance.lift:
+            # the fingers stopped on something, but not on it (a drawer's front, a neighbour's rim)
+            self.log.reason = (f"{obj} did not rise with the hand (up {float(now.position[2] - pose.position[2]):.3f} m "
+                               f"of {clearance.lift:.2f}): the grasp closed on something else")
+            return False
         self._held = obj
         self._grasp_quat = grasp.quat
         lifted = np.asarray(now.position if now is not None else pose.position, float)

@@ -56,6 +56,22 @@ def test_tamp_refuses_outside_its_competence_before_acting(fresh: SimSession, su
     assert fresh.observe().step == step and np.allclose(fresh.observe().robot_state, start, atol=1e-5)
 
 
+def test_a_grasp_blocked_by_an_open_drawer_is_a_failure_with_its_reason(fresh: SimSession) -> None:
+    """libero_goal with the middle drawer open: the fingers come down on the drawer beside the bowl
+    and close there. TAMP must not go on to 'place' an empty hand: it stops and says why (the
+    capability matrix's TAMP-after-bc_articulated cell)."""
+    from policies.expert import PrivilegedExpert
+
+    opened = run_policy(fresh, PrivilegedExpert(fresh), Subtask("open", "wooden_cabinet_1_middle_region"), 300,
+                        record=False, finish_steps=60)
+    assert opened.success
+    policy = TampPolicy()
+    rollout = run_policy(fresh, policy, Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), 400, record=False)
+    assert not rollout.success and rollout.steps > 0
+    assert "did not rise with the hand" in rollout.message, (rollout.message, policy.report())
+    assert not any(e.startswith("place ") for e in policy.report()["events"])  # no place of an empty hand
+
+
 @pytest.mark.slow
 def test_tamp_known_object_pick_place_rate_over_ten_initial_states(goal_session: SimSession) -> None:
     cases = tuple(c for c in TAMP_CASES if c.name == "bowl_on_plate" and c.perturbation is None)
