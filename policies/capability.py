@@ -226,6 +226,13 @@ def measure_cell(session: Any, library: Policies, policy: str, cell: Cell, start
     episodes: list[dict[str, Any]] = []
     for i in range(seeds):
         seed, init = SEED0 + i, N_INIT_STATES - 1 - (i % N_INIT_STATES)
+        if why := _unreachable(library.get(policy)):
+            trials += 1  # counted as the runner would count it, without spending a set-up or Q's rollout first
+            unavailable += 1
+            reasons["unavailable"] = reasons.get("unavailable", 0) + 1
+            episodes.append({"seed": seed, "init_state": init, "success": False, "steps": 0,
+                             "reason": "unavailable", "message": why})
+            continue
         session.reset(seed=seed, init_state=init)
         prepared = True
         for prep in cell.prepare:  # scene set-up by the privileged expert, not part of the measurement
@@ -235,13 +242,6 @@ def measure_cell(session: Any, library: Policies, policy: str, cell: Cell, start
         if not prepared:
             prep_failed += 1
             episodes.append({"seed": seed, "init_state": init, "outcome": "preparation_failed"})
-            continue
-        if start != "default" and (why := _unreachable(library.get(policy))):
-            trials += 1  # counted as the runner would count it, without spending Q's rollout first
-            unavailable += 1
-            reasons["unavailable"] = reasons.get("unavailable", 0) + 1
-            episodes.append({"seed": seed, "init_state": init, "success": False, "steps": 0,
-                             "reason": "unavailable", "message": why})
             continue
         if start != "default":
             q = start.split(":", 1)[1]
@@ -268,7 +268,7 @@ def measure_cell(session: Any, library: Policies, policy: str, cell: Cell, start
         refused += int(r.failure_reason == "out_of_competence" and r.steps == 0)
         unavailable += int(r.failure_reason == "unavailable")
         episodes.append({"seed": seed, "init_state": init, "success": bool(r.success), "steps": r.steps,
-                         "reason": r.failure_reason})
+                         "reason": r.failure_reason, **({} if r.success else {"message": r.message[:400]})})
     lo, hi = wilson(ok, trials)
     return {
         "policy": policy, "skill_type": cell.skill_type, "case": cell.case, "start": start,

@@ -129,6 +129,7 @@ def test_cells_count_successes_refusals_and_unavailability_apart(fake_policies, 
     assert (refuser["successes"], refuser["refused_before_acting"], refuser["unavailable"]) == (0, 3, 0)
     assert (remote["successes"], remote["refused_before_acting"], remote["unavailable"]) == (0, 0, 3)
     assert remote["failures"] == "unavailable:3" and refuser["failures"] == "out_of_competence:3"
+    assert "no model of cube_1" in refuser["episodes"][0]["message"] and "message" not in mover["episodes"][0]
     lo, hi = wilson(3, 3)
     assert (mover["ci95_lo"], mover["ci95_hi"]) == (round(lo, 3), round(hi, 3))
     assert [e["init_state"] for e in mover["episodes"]] == [49, 48, 47]  # held out from the demos' first states
@@ -149,7 +150,7 @@ def test_a_start_after_another_policy_begins_where_it_ended(fake_policies, tmp_p
     assert after_mover["trials"] == 0 and after_mover["refused_before_acting"] == 0
 
 
-def test_an_unreachable_remote_policy_costs_no_prior_rollout(fake_policies, tmp_path: Path) -> None:
+def test_an_unreachable_remote_policy_costs_no_set_up_or_prior_rollout(fake_policies, tmp_path: Path) -> None:
     plan = cap.Plan(("mover", "remote_down"), (CELL,), perturbations=("nominal",), seeds=2)
     rows = _run(plan, tmp_path / "cells.jsonl")
     after_mover = _row(rows, "remote_down", "after:mover")
@@ -157,6 +158,8 @@ def test_an_unreachable_remote_policy_costs_no_prior_rollout(fake_policies, tmp_
     assert (after_mover["trials"], after_mover["unavailable"], after_mover["prior_successes"]) == (2, 2, 0)
     assert after_mover["failures"] == "unavailable:2"
     assert all("unreachable" in e["message"] for e in after_mover["episodes"])
+    failed = _row(rows, "mover", "after:remote_down")  # the dead prior did not move: default start again
+    assert failed["prior_no_motion"] == 2
 
 
 def test_a_rerun_skips_finished_cells_and_a_changed_policy_is_measured_again(
