@@ -18,8 +18,10 @@ done
 if ((${#need[@]})); then
   echo "[setup] installing Debian packages: ${need[*]}"
   SUDO=""; [[ $(id -u) -ne 0 ]] && SUDO="sudo"
-  $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${need[@]}"
+  # wait for another apt/dpkg (an unattended upgrade, a second setup) instead of failing on its lock
+  LOCK=(-o DPkg::Lock::Timeout=600)
+  $SUDO apt-get "${LOCK[@]}" update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get "${LOCK[@]}" install -y -qq --no-install-recommends "${need[@]}"
 fi
 
 # 1b. The independent Node MCP clients for the `node` tests (pinned, into .node/; never fails the setup).
