@@ -94,7 +94,9 @@ def render_report(r: EpisodeReport) -> str:
         if s.bridge is None:
             handoff = "—" if prev in (None, s.policy) else "handoff, no bridge"
         elif s.bridge.get("built"):
-            handoff = f"bridge to {s.policy}"
+            ex, tries = s.bridge.get("executed") or {}, s.bridge.get("tries", 1)
+            handoff = (f"bridge to {s.policy}{'' if ex.get('reached', True) else ' (stopped short)'}"
+                       f"{f', {tries} bridges' if tries > 1 else ''}")
         else:
             handoff = f"handoff ({s.bridge.get('reason', 'no bridge')})"
         tried = ", ".join(f"{a['policy']}:{'ok' if a.get('success') else a.get('failure_reason') or 'fail'}"

@@ -36,9 +36,8 @@ __all__ = ["AgentConfig", "EpisodeReport", "ScriptedAgent", "SubtaskOutcome"]
 
 
 Log = Callable[[str], None]
-
-
 RETRYABLE = ("timeout", "policy_done_without_success", "")  # a second try may succeed; others will not
+BRIDGE_TRIES = 2  # bridges per handoff: a second from where a first stopped short of its target
 
 
 class ScriptedAgent:
@@ -380,11 +379,21 @@ class ScriptedAgent:
             return {"built": False, "reason": "compatibility check unavailable"}
         if score.get("compatible"):
             return {"built": False, "reason": "state already in the next policy's support", "score": score}
-        try:
-            bridge = await self.c.call("build_bridge", {"session_id": sid, "policy": policy, "instruction": text},
-                                       note="Memory Bridge to the next policy's in-distribution region")
-        except ToolCallError as exc:
-            return {"built": False, "reason": str(exc)}
-        executed = await self.c.call("execute_bridge", {"session_id": sid, "bridge_id": bridge["bridge_id"]},
-                                     note="move to the handoff state")
-        return {"built": True, "bridge": bridge, "executed": executed}
+        out: dict[str, Any] = {"built": False}
+        for k in range(BRIDGE_TRIES):
+            # A bridge the executor could not finish (a joint limit, a contact on the way) leaves the arm
+            # elsewhere, usually still outside the support: plan once more from there (another sampling seed).
+            if k and (out["executed"].get("reached") or out["executed"].get("in_support") or (await self._optional(
+                    "score_state", {"session_id": sid, "policy": policy, "instruction": text},
+                    "compatibility after a bridge that stopped short") or {"compatible": True}).get("compatible")):
+                break
+            try:
+                bridge = await self.c.call("build_bridge", {"session_id": sid, "policy": policy, "instruction": text,
+                                                            "seed": k}, note="Memory Bridge to the next policy's "
+                                           "in-distribution region" + (", from where the last stopped" if k else ""))
+            except ToolCallError as exc:
+                return out if k else {**out, "reason": str(exc)}
+            executed = await self.c.call("execute_bridge", {"session_id": sid, "bridge_id": bridge["bridge_id"]},
+                                         note="move to the handoff state")
+            out = {"built": True, "bridge": bridge, "executed": executed, "tries": k + 1}
+        return out

@@ -256,3 +256,46 @@ def test_a_cards_fixture_entries_cover_the_parts_they_name_and_only_those():
     assert lists_object(card, "microwave_1", "close") and not lists_object(card, "microwave_1", "open")
     assert lists_object(card, "akita_black_bowl_2", "pick_place_on")
     assert not lists_object(card, "wine_bottle_1", "pick_place_on")
+
+
+class _ScriptedClient:
+    """Answers each tool from a queue of canned results and records what was asked (the agent's
+    handoff logic alone; the bridge itself is tested against the real store and simulator)."""
+
+    def __init__(self, answers: dict[str, list[dict]]):
+        self.answers, self.asked = answers, []
+
+    async def call(self, tool: str, args: dict, note: str = "") -> dict:
+        self.asked.append((tool, args.get("seed")))
+        return self.answers[tool].pop(0)
+
+
+def _bridging_agent(executions: list[dict], second_score: dict):
+    from agent.scripted import AgentConfig, ScriptedAgent
+
+    client = _ScriptedClient({
+        "score_state": [{"compatible": False}, second_score],
+        "build_bridge": [{"bridge_id": "b0"}, {"bridge_id": "b1"}],
+        "execute_bridge": executions,
+    })
+    agent = ScriptedAgent(client=client, config=AgentConfig())  # type: ignore[arg-type]
+    agent.policies = [PolicyInfo("bc_articulated", "learned", ("turn_on",))]
+    agent.tools = {"score_state", "build_bridge", "execute_bridge"}
+    return agent, client
+
+
+def test_a_bridge_that_stopped_short_is_planned_once_more_from_where_it_stopped():
+    import anyio
+
+    short = {"reached": False, "in_support": False, "steps": 148}
+    agent, client = _bridging_agent([short, {"reached": True, "in_support": True, "steps": 60}], {"compatible": False})
+    out = anyio.run(agent._handoff, "s1", "bc_articulated", "turn_on", "flat_stove_1", None, "turn on the stove")
+    assert client.asked == [("score_state", None), ("build_bridge", 0), ("execute_bridge", None),
+                            ("score_state", None), ("build_bridge", 1), ("execute_bridge", None)]
+    assert out["built"] and out["tries"] == 2 and out["bridge"]["bridge_id"] == "b1"
+    # reached at once, or back in the support after stopping short: one bridge
+    agent, client = _bridging_agent([{"reached": True, "in_support": True}], {})
+    assert anyio.run(agent._handoff, "s1", "bc_articulated", "turn_on", "flat_stove_1", None, "x")["tries"] == 1
+    agent, client = _bridging_agent([short], {"compatible": True})
+    assert anyio.run(agent._handoff, "s1", "bc_articulated", "turn_on", "flat_stove_1", None, "x")["tries"] == 1
+    assert [t for t, _ in client.asked].count("build_bridge") == 1
