@@ -233,6 +233,10 @@ def measure_cell(session: Any, library: Policies, policy: str, cell: Cell, start
             episodes.append({"seed": seed, "init_state": init, "success": False, "steps": 0,
                              "reason": "unavailable", "message": why})
             continue
+        if start != "default" and (why := _unreachable(library.get(start.split(":", 1)[1]))):
+            no_motion += 1  # the prior cannot move the robot: no set-up spent on it
+            episodes.append({"seed": seed, "init_state": init, "outcome": "prior_no_motion", "prior_reason": "unavailable"})
+            continue
         session.reset(seed=seed, init_state=init)
         prepared = True
         for prep in cell.prepare:  # scene set-up by the privileged expert, not part of the measurement

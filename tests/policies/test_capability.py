@@ -159,7 +159,7 @@ def test_an_unreachable_remote_policy_costs_no_set_up_or_prior_rollout(fake_poli
     assert after_mover["failures"] == "unavailable:2"
     assert all("unreachable" in e["message"] for e in after_mover["episodes"])
     failed = _row(rows, "mover", "after:remote_down")  # the dead prior did not move: default start again
-    assert failed["prior_no_motion"] == 2
+    assert failed["prior_no_motion"] == 2 and {e["prior_reason"] for e in failed["episodes"]} == {"unavailable"}
 
 
 def test_a_rerun_skips_finished_cells_and_a_changed_policy_is_measured_again(
