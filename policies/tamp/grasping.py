@@ -57,6 +57,15 @@ class PlaceQuery:
     z: float
     obstacles: tuple[Obstacle, ...] = ()
     spins: tuple[float, ...] | None = None  # turns to try there (None: the type's own place spins)
+    # what already stands inside a container and the held object's footprint: a candidate where the
+    # object would come down on one of them ranks after every free one (four things into lh08's tray
+    # were all released at its centre, each on the one before, the last resting above the tray)
+    contents: tuple[Obstacle, ...] = ()
+    held_radius: float = 0.0
+
+    def room(self, xy: np.ndarray) -> float:
+        """How far the held object at ``xy`` stays from the nearest content (capped at 0: free)."""
+        return min(0.0, min((ob.distance(xy) for ob in self.contents), default=np.inf) - self.held_radius)
 
     def turns(self, otype: ObjectType) -> tuple[float, ...]:
         return self.spins if self.spins is not None else otype.place.spins
@@ -92,10 +101,10 @@ def place_hand_gap(grasp: P.Pose, position: np.ndarray, query: PlaceQuery, hand:
         for xy in query.candidates:
             obj = np.array([xy[0], xy[1], query.z])
             pose = spun(P.Pose(obj + grip_minus_obj, grasp.quat), obj, spin)
-            score = (reachable(pose.pos, hand, far), hand_clearance(pose, query.obstacles, hand))
+            score = (reachable(pose.pos, hand, far), query.room(xy), hand_clearance(pose, query.obstacles, hand))
             if best is None or score > best[0]:
-                best = (score, PlaceChoice(score[0], score[1], np.asarray(xy, float), float(spin), pose))
-        if best is not None and best[0][0] and best[0][1] >= hand.min_gap:
+                best = (score, PlaceChoice(score[0], score[2], np.asarray(xy, float), float(spin), pose))
+        if best is not None and best[0][0] and best[0][1] == 0.0 and best[0][2] >= hand.min_gap:
             break
     assert best is not None
     return best[1]

@@ -317,7 +317,10 @@ class PlanGrounder:
                     if u or v:
                         candidates.append(np.asarray(xy, float) + np.array([c * u - s_ * v, s_ * u + c * v]))
         exclude = ((target,) if action == "stack" else ()) + self._riding(ctx, obj)
-        return PlaceQuery(tuple(candidates), float(z), tuple(self._obstacles(ctx, obj, exclude)))
+        obstacles = tuple(self._obstacles(ctx, obj, exclude))
+        contents = tuple(ob for ob in obstacles if ob.half_size is None and ref.contains_xy(ob.centre)  # type: ignore[union-attr]
+                         and surface_z - 0.15 < float(ob.centre[2]) < surface_z + 0.03) if len(candidates) > 1 else ()
+        return PlaceQuery(tuple(candidates), float(z), obstacles, contents=contents, held_radius=otype.footprint_radius)
 
     def _load_query(self, scene: SceneModel, ctx: P.MotionContext, obj: str, carrier: str,
                     spot: str) -> PlaceQuery | None:

@@ -128,3 +128,33 @@ def test_a_bowl_goes_into_the_drawer_off_centre_where_the_hand_fits() -> None:
     # keeps off the near wall: more room than at the centre
     centred = type(query)(query.candidates[:1], query.z, query.obstacles)
     assert xy[0] > centre[0] and gap > place_hand_gap(grasp, obs.perception[BOWL].position, centred, table.hand).clearance + 0.005
+
+
+def test_a_place_in_comes_down_beside_what_is_already_inside_not_onto_it() -> None:
+    """lh08's tray took four things, each released at its centre onto the one before: a place-in
+    candidate where the held object would come down on a content ranks after the free ones."""
+    from policies.tamp.geometry import Obstacle
+    from policies.tamp.grasping import PlaceQuery
+
+    table = default_object_table()
+    obs = _obs((0.014, -0.06, 0.898), -0.141)
+    g = _grounder(PlanStep("pick", (BOWL, "main_table_table")), PlanStep("place-in", (BOWL, TOP)))
+    centre = g._scene(P.MotionContext(obs)).regions[TOP].centre
+    inside = "akita_black_bowl_2"  # the grounder sees what stands in the drawer as its contents
+    obs = _obs((0.014, -0.06, 0.898), -0.141, **{inside: (float(centre[0]), float(centre[1]), float(centre[2]) - 0.01)})
+    ctx = P.MotionContext(obs)
+    query = g._place_query(g._scene(ctx), ctx, BOWL, TOP, "place-in")
+    assert query is not None and [ob.label for ob in query.contents] == [inside]
+    assert query.room(query.candidates[0]) < 0 and query.held_radius == table.objects["akita_black_bowl"].footprint_radius
+    # a tray-sized box (0.19 m x 0.06 m of origins) with a box of cookies at its centre
+    tray = np.array([-0.07, 0.18])
+    grid = [tray] + [tray + np.array([u, v]) for u in np.linspace(-0.094, 0.094, 5)
+                     for v in np.linspace(-0.028, 0.028, 5) if u or v]
+    cookies = Obstacle(np.array([-0.065, 0.18, 0.917]), 0.04, 0.96, label="cookies_1")
+    held = np.array([-0.2, -0.04, 0.94])
+    grasp = P.top_down_pose(held + np.array([0.0, 0.0, 0.01]), 0.0)
+    seen = PlaceQuery(tuple(grid), 1.03, (cookies,), contents=(cookies,), held_radius=0.04)
+    unseen = PlaceQuery(tuple(grid), 1.03, (cookies,))
+    assert np.allclose(place_hand_gap(grasp, held, unseen, table.hand).xy, tray)  # before: onto the cookies
+    chosen = place_hand_gap(grasp, held, seen, table.hand).xy
+    assert seen.room(chosen) == 0.0 and np.linalg.norm(chosen - cookies.centre[:2]) >= 0.08
