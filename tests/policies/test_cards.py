@@ -159,3 +159,14 @@ def test_an_evolved_card_without_a_recorded_base_is_not_trusted(tmp_path: Path) 
     assert repo.get("demo").summary == "A demonstration card."
     write(evolved, "only_here", GOOD.replace("name: demo", "name: only_here"))
     assert repo.get("only_here").name == "only_here"  # nothing shipped to be out of date with
+
+
+def test_every_shipped_card_validates() -> None:
+    """A card edit that breaks its YAML (an unquoted ': ' in a constraint) fails here, not in an episode."""
+    from core.paths import POLICY_CARDS_DIR
+
+    names = sorted(p.stem for p in POLICY_CARDS_DIR.glob("*.md"))
+    assert {"tamp", "bc_articulated", "bc_pickplace"} <= set(names)
+    for name in names:
+        card = load_card(POLICY_CARDS_DIR / f"{name}.md")
+        assert card.name == name and all(isinstance(c, str) for c in card.front_matter()["constraints"])
