@@ -37,7 +37,6 @@ __all__ = ["AgentConfig", "EpisodeReport", "ScriptedAgent", "SubtaskOutcome"]
 
 Log = Callable[[str], None]
 RETRYABLE = ("timeout", "policy_done_without_success", "")  # a second try may succeed; others will not
-BRIDGE_TRIES = 2  # bridges per handoff: a second from where a first stopped short of its target
 
 
 class ScriptedAgent:
@@ -291,8 +290,7 @@ class ScriptedAgent:
         subtasks its card's benchmark measured, is a last resort: one try, no retry (a failing rollout
         also moves things about for the next policy)."""
         info = self._info(policy)
-        skill = ev.skill if ev is not None else ""
-        if info is not None and info.objects and not lists_object(info.objects, obj, skill):
+        if info is not None and info.objects and not lists_object(info.objects, obj, ev.skill if ev else ""):
             return 1
         if ev is not None and policy in ev.unmeasured:
             return 1
@@ -373,27 +371,30 @@ class ScriptedAgent:
         info = self._info(policy)
         if info is not None and info.starts_anywhere:
             return {"built": False, "reason": "the next policy plans from any start state (its card's assumption)"}
-        score = await self._optional("score_state", {"session_id": sid, "policy": policy, "instruction": text},
-                                     "state–policy compatibility at a handoff")
+        score_args = {"session_id": sid, "policy": policy, "instruction": text}
+        score = await self._optional("score_state", score_args, "state–policy compatibility at a handoff")
         if score is None:
             return {"built": False, "reason": "compatibility check unavailable"}
         if score.get("compatible"):
             return {"built": False, "reason": "state already in the next policy's support", "score": score}
-        out: dict[str, Any] = {"built": False}
-        for k in range(BRIDGE_TRIES):
-            # A bridge the executor could not finish (a joint limit, a contact on the way) leaves the arm
-            # elsewhere, usually still outside the support: plan once more from there (another sampling seed).
-            if k and (out["executed"].get("reached") or out["executed"].get("in_support") or (await self._optional(
-                    "score_state", {"session_id": sid, "policy": policy, "instruction": text},
-                    "compatibility after a bridge that stopped short") or {"compatible": True}).get("compatible")):
-                break
-            try:
-                bridge = await self.c.call("build_bridge", {"session_id": sid, "policy": policy, "instruction": text,
-                                                            "seed": k}, note="Memory Bridge to the next policy's "
-                                           "in-distribution region" + (", from where the last stopped" if k else ""))
-            except ToolCallError as exc:
-                return out if k else {**out, "reason": str(exc)}
-            executed = await self.c.call("execute_bridge", {"session_id": sid, "bridge_id": bridge["bridge_id"]},
-                                         note="move to the handoff state")
-            out = {"built": True, "bridge": bridge, "executed": executed, "tries": k + 1}
-        return out
+        try:
+            out = await self._bridge(sid, policy, text, seed=0)
+        except ToolCallError as exc:
+            return {"built": False, "reason": str(exc)}
+        # stopped short (a joint limit, a contact) and still outside the support: once more from there
+        if out["executed"].get("reached") or out["executed"].get("in_support"):
+            return out
+        again = await self._optional("score_state", score_args, "compatibility after a bridge that stopped short")
+        if again is None or again.get("compatible"):
+            return out
+        try:
+            return {**await self._bridge(sid, policy, text, seed=1), "tries": 2}
+        except ToolCallError:
+            return out
+
+    async def _bridge(self, sid: str, policy: str, text: str, seed: int) -> dict[str, Any]:
+        args = {"session_id": sid, "policy": policy, "instruction": text, "seed": seed}
+        bridge = await self.c.call("build_bridge", args, note="Memory Bridge to the next policy's in-distribution region")
+        executed = await self.c.call("execute_bridge", {"session_id": sid, "bridge_id": bridge["bridge_id"]},
+                                     note="move to the handoff state")
+        return {"built": True, "bridge": bridge, "executed": executed, "tries": 1}

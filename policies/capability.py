@@ -224,16 +224,19 @@ def measure_cell(session: Any, library: Policies, policy: str, cell: Cell, start
     reasons: dict[str, int] = {}
     prior_ok = 0
     episodes: list[dict[str, Any]] = []
+    # one probe per cell (not per seed) of a remote policy's server, and of a remote prior's
+    down = _unreachable(library.get(policy))
+    prior_down = _unreachable(library.get(start.split(":", 1)[1])) if start != "default" and not down else None
     for i in range(seeds):
         seed, init = SEED0 + i, N_INIT_STATES - 1 - (i % N_INIT_STATES)
-        if why := _unreachable(library.get(policy)):
+        if down:
             trials += 1  # counted as the runner would count it, without spending a set-up or Q's rollout first
             unavailable += 1
             reasons["unavailable"] = reasons.get("unavailable", 0) + 1
             episodes.append({"seed": seed, "init_state": init, "success": False, "steps": 0,
-                             "reason": "unavailable", "message": why})
+                             "reason": "unavailable", "message": down})
             continue
-        if start != "default" and (why := _unreachable(library.get(start.split(":", 1)[1]))):
+        if prior_down:
             no_motion += 1  # the prior cannot move the robot: no set-up spent on it
             episodes.append({"seed": seed, "init_state": init, "outcome": "prior_no_motion", "prior_reason": "unavailable"})
             continue
