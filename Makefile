@@ -9,7 +9,7 @@ export HF_HUB_OFFLINE := 1
 export TRANSFORMERS_OFFLINE := 1
 export TOKENIZERS_PARALLELISM := false
 
-.PHONY: setup demo test test-slow lint bench-quick clean lock
+.PHONY: setup demo test test-slow check lint bench-quick clean lock
 setup:
 	@bash scripts/setup.sh
 
@@ -18,14 +18,18 @@ demo: setup
 	$(VENV)/bin/roboharness memory seed
 	$(VENV)/bin/roboharness demo
 
-test: setup
+# The checks run first: they take seconds, and a broken layer or type fails before the long suites.
+test: setup check
 	$(PY) -m pytest -m "not slow" $(PYTEST_ARGS)
 
 test-slow: setup
 	$(PY) -m pytest -m slow $(PYTEST_ARGS)
 
-lint: setup
+check: setup
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/lint-imports --no-cache
+
+lint: check
 
 bench-quick: setup
 	for b in $$($(VENV)/bin/roboharness bench --list); do $(VENV)/bin/roboharness bench $$b --quick || exit 1; done

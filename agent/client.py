@@ -145,17 +145,15 @@ async def connect(transport: str = "memory", *, url: str | None = None, env: dic
     from mcp import Client
 
     if transport == "memory":
-        if server is None:
-            from server.main import build_mcp
-
-            server = build_mcp()
+        if server is None:  # the agent imports nothing of the server: its caller builds one and hands it in
+            raise ValueError("transport 'memory' needs server= (an MCP server object to connect to in-process)")
         target: Any = server
     elif transport == "stdio":
         import os
 
         from mcp import StdioServerParameters
 
-        target = StdioServerParameters(command=sys.executable, args=["-m", "server.cli", "serve", "--stdio"],
+        target = StdioServerParameters(command=sys.executable, args=["-m", "cli.main", "serve", "--stdio"],
                                        env={**os.environ, **(env or {})})
     elif transport == "http":
         if not url:

@@ -40,6 +40,7 @@ from core.param_specs import (
     UnknownParameter,
     Value,
 )
+from core.paths import data_home
 
 __all__ = ["DEFAULT_SPECS", "Change", "Direction", "MoveResult", "ParamSpec", "ParamStore", "UnknownParameter",
            "Value", "open_default_params"]
@@ -291,7 +292,6 @@ class ParamStore:
 def open_default_params(path: Path | None = None) -> ParamStore:
     """The store the server uses (``ToolContext.service('params')``): ``data_home()/params.json``."""
     if path is None:
-        from core.paths import data_home
 
         path = data_home() / "params.json"
     return ParamStore(path)

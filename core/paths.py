@@ -12,6 +12,7 @@ PROJECT_ROOT = Path(__file__).resolve().parent.parent
 POLICY_CARDS_DIR = PROJECT_ROOT / "policy_cards"
 AGENT_PROMPTS_DIR = PROJECT_ROOT / "agent_prompts"
 WEIGHTS_DIR = PROJECT_ROOT / "policies" / "weights"
+VISUAL_ENCODER_WEIGHTS = PROJECT_ROOT / "memory_store" / "weights" / "visual_cnn.pt"
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,127}$")
 

@@ -10,13 +10,16 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from core.paths import data_home
+from memory_store.db import MemoryStore
+from memory_store.encoders import default_visual_encoder, shared_text_encoder
+
 if TYPE_CHECKING:
     from memory_store.db import MemoryStore
 
 
 def default_path() -> Path:
     """$ROBOHARNESS_MEMORY_DB, else $ROBOHARNESS_HOME/memory.sqlite."""
-    from core.paths import data_home
 
     override = os.environ.get("ROBOHARNESS_MEMORY_DB")
     return Path(override) if override else data_home() / "memory.sqlite"
@@ -25,7 +28,5 @@ def default_path() -> Path:
 def open_default_store(path: str | Path | None = None, *, reembed: bool = False) -> MemoryStore:
     """Open (creating if absent) the memory bank with the default encoders: MiniLM text, and the
     shipped CNN or the SigLIP2+DINOv2 plugin (ROBOHARNESS_VISUAL_ENCODER=foundation) for images."""
-    from memory_store.db import MemoryStore
-    from memory_store.encoders import default_visual_encoder, shared_text_encoder
 
     return MemoryStore(path or default_path(), shared_text_encoder(), default_visual_encoder(), reembed=reembed)

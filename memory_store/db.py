@@ -29,6 +29,7 @@ from memory_store.encoders import Encoder, identity, normalize_rows
 from memory_store.images import decode_png, encode_png
 from memory_store.index import InstructionIndex, NodeCache
 from memory_store.records import TrajectoryRecord
+from memory_store.retrieval import retrieve
 from memory_store.rows import (  # noqa: F401 (Node and the errors are part of this module's API)
     _NODE_SQL,
     Node,
@@ -343,7 +344,6 @@ class MemoryStore(EncoderBookkeeping):
 
     # ---- retrieval (memory_store.retrieval holds the algorithm) ----------------------------
     def retrieve(self, instruction: str, image: np.ndarray | None = None, **kwargs: Any) -> list[Any]:
-        from memory_store.retrieval import retrieve
 
         return retrieve(self, instruction, image, **kwargs)
 

@@ -24,6 +24,8 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from core.errors import InvalidInput, InvalidState, StoreError
+from core.paths import VISUAL_ENCODER_WEIGHTS as WEIGHTS_PATH
+from memory_store.visual_cnn import EMBED_DIM, build_network, preprocess
 
 
 @runtime_checkable
@@ -96,8 +98,6 @@ class SceneCNNEncoder:
     name = "roboharness-scene-cnn"
 
     def __init__(self, weights: str | Path | None = None) -> None:
-        from memory_store.visual_cnn import EMBED_DIM
-        from memory_store.visual_training import WEIGHTS_PATH
 
         self.path = Path(weights) if weights else WEIGHTS_PATH
         if not self.path.is_file():
@@ -112,7 +112,6 @@ class SceneCNNEncoder:
         if self._net is None:
             import torch
 
-            from memory_store.visual_cnn import build_network
 
             blob = torch.load(self.path, map_location="cpu", weights_only=True)
             net = build_network()
@@ -126,7 +125,6 @@ class SceneCNNEncoder:
             return np.zeros((0, self.dim), dtype=np.float32)
         import torch
 
-        from memory_store.visual_cnn import preprocess
 
         with self._lock:
             net = self._load()

@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from core.errors import StoreError
+
 HNSW_THRESHOLD = 50_000
 SAVE_EVERY_S = 5.0
 
@@ -104,7 +106,6 @@ class InstructionIndex:
         ids = np.asarray([r[0] for r in rows], dtype=np.int64)
         vecs = np.stack([np.frombuffer(r[1], dtype=np.float32) for r in rows])
         if vecs.shape[1] != self.dim:
-            from core.errors import StoreError
 
             raise StoreError(f"instruction embeddings have dimension {vecs.shape[1]}, index expects {self.dim}")
         self._index.add_with_ids(np.ascontiguousarray(vecs), ids)

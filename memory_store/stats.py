@@ -13,6 +13,8 @@ import time
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from core.errors import InvalidInput
+
 GROUP_COLUMNS: tuple[str, ...] = ("policy", "skill", "scene", "objects", "perturbation")
 
 
@@ -62,7 +64,6 @@ def query(conn: sqlite3.Connection, filters: dict[str, str | None],
     """Sum the cells matching ``filters`` (None = any), grouped by ``group_by`` columns."""
     for col in (*filters, *group_by):
         if col not in GROUP_COLUMNS:
-            from core.errors import InvalidInput
 
             raise InvalidInput(f"unknown statistics column {col!r}; one of {GROUP_COLUMNS}", field="group_by")
     where = [f"{c} = :{c}" for c, v in filters.items() if v is not None]

@@ -4,7 +4,7 @@ To offer a policy to the agent, add one line to ``POLICIES`` ("name": "module:Cl
 ``register(name, factory)`` at run time (tests register small real fakes this way). Factories are
 imported only when a policy is loaded, so listing policies never pays for torch.
 
-The privileged scripted expert (``policies.expert``) reads the simulator's true state and must never
+The privileged scripted expert (``lab.expert.expert``) reads the simulator's true state and must never
 be offered to the agent: ``register`` refuses it, whatever name it is given.
 """
 
@@ -26,7 +26,7 @@ POLICIES: dict[str, str] = {
     "bc_pickplace": "policies.learned.policy:PickPlaceBCPolicy",
 }
 
-_FORBIDDEN_MODULES = ("policies.expert", "policies.expert_scene", "policies.expert_grasps")
+_FORBIDDEN_MODULES = ("lab.expert",)
 _runtime: dict[str, Callable[..., Policy]] = {}
 _lock = threading.Lock()
 

@@ -35,6 +35,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from core.errors import InvalidInput, OutOfCompetence, PolicyUnavailable
+from policies.cards import CardRepository
 from sim.subtasks import Subtask
 from sim.types import ROBOT_STATE_LAYOUT, Observation
 
@@ -78,7 +79,6 @@ class RemotePolicy:
                  cameras: tuple[str, ...] | None = None):
         spec = None
         if url is None or execute_steps is None or image_size is None:
-            from policies.cards import CardRepository
 
             spec = CardRepository().get(card)
         if url is None:

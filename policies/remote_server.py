@@ -31,7 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from core.errors import InvalidInput, OutOfCompetence
+from core.errors import InvalidInput, OutOfCompetence, UnknownPolicy
+from policies.registry import list_policies, load_policy
 from sim.subtasks import Subtask
 from sim.types import ObjectPose, Observation
 
@@ -191,10 +192,8 @@ class PolicyServer:
 def local_policy_server(name: str, host: str = "127.0.0.1", port: int = 8000,
                         token: str | None = None) -> PolicyServer:
     """A server for the registered policy ``name``: each connection gets a fresh policy instance."""
-    from policies.registry import list_policies, load_policy
 
     if name not in list_policies():
-        from core.errors import UnknownPolicy
 
         raise UnknownPolicy(name, list_policies(), field="name")
     meta: dict[str, Any] = {"roboharness": {"protocol": PROTOCOL, "policy": name}}

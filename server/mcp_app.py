@@ -48,6 +48,7 @@ from mcp_types import Tool as MCPTool
 from core.errors import InvalidInput, RoboHarnessError, UnknownResource
 from server.encoding import EncodingCache
 from server.errors import envelope, error_text
+from server.stdio import loop_pipes, native_stdio_possible
 from tools.context import ToolContext
 from tools.registry import Tool, ToolRegistry
 from tools.resources import ResourceRef, ResourceStore
@@ -192,7 +193,6 @@ class RoboHarnessMCP(MCPServer):
         SDK's thread-based transport; the SDK's stdio_server() frames the messages either way."""
         from mcp.server.stdio import stdio_server
 
-        from server.stdio import loop_pipes, native_stdio_possible
 
         low = self._lowlevel_server
         if not native_stdio_possible():

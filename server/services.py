@@ -13,8 +13,10 @@ from typing import Any
 
 from core.paths import data_home
 from server.settings import Settings
+from sim.fake import SUITE, FakeBackend
 from tools.context import ToolContext
 from tools.resources import STATUS_PATTERN, ResourceRef, ResourceStore, status_uri
+from tools.session_tools import session_status
 from tools.sessions import SessionManager
 
 # name -> "module:function" (called with no arguments). Owners of those modules: keep the name stable.
@@ -37,7 +39,6 @@ def _import_factory(spec: str) -> Callable[[], Any]:
 def make_sessions(settings: Settings) -> SessionManager:
     mgr = SessionManager(settings.max_sessions, settings.idle_timeout_s, busy_wait_s=settings.busy_wait_s)
     if settings.fake_sim:
-        from tools.fake_sim import SUITE, FakeBackend
 
         mgr.register_backend(SUITE, FakeBackend())
     return mgr
@@ -63,7 +64,6 @@ def wire(ctx: ToolContext) -> None:
     """Connect sessions to resources: a live status resource per session, updated on every change."""
     sessions: SessionManager = ctx.service("sessions")
     resources: ResourceStore = ctx.service("resources")
-    from tools.session_tools import session_status
 
     def listing() -> list[ResourceRef]:
         return [ResourceRef(uri=status_uri(sid), mime_type="application/json", name=f"{sid} status", size_bytes=0,

@@ -1,6 +1,6 @@
 """Memory Bridge tools: build a bridge, execute it, score a state against a policy's region.
 
-The maths is ``memory_store.bridge``; these handlers fetch the session's current state and
+The maths is ``bridge.targets``; these handlers fetch the session's current state and
 observation, retrieve the next policy's anchors from memory, read the parameters from the tunable
 store, and keep built plans (by ``bridge_id``) until they are executed.
 """
@@ -16,9 +16,11 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, Field
 
+from bridge.anchors import anchors_from_store
+from bridge.execution import execute_plan
+from bridge.targets import BridgeConfig, BridgePlan, SpatialDistribution, build_distribution, score_state
+from bridge.targets import select_target as _select_target
 from core.errors import InvalidInput, InvalidState, NotFound
-from memory_store.bridge import BridgeConfig, BridgePlan, SpatialDistribution, build_distribution, score_state
-from memory_store.bridge import select_target as _select_target
 from tools.registry import tool
 
 _MAX_PLANS = 64
@@ -63,7 +65,6 @@ def distribution_for(ctx: Any, session_id: str, policy: str, instruction: str, *
                      success_only: bool = True) -> tuple[SpatialDistribution, np.ndarray, BridgeConfig]:
     """Anchors from ``policy``'s bank for (instruction, current observation) -> fitted distribution.
     Returns it with the session's current robot state and the config read from the parameter store."""
-    from memory_store.bridge_memory import anchors_from_store
 
     params = ctx.service("params")
     config = BridgeConfig.from_params(params)
@@ -189,7 +190,6 @@ def execute_bridge_tool(inp: ExecuteBridgeInput, ctx: Any) -> ExecuteBridgeResul
     and whether the final state lies inside the next policy's support region; the executed handoff
     is stored in memory as a bridge trajectory unless store_in_memory is false.
     """
-    from memory_store.bridge_exec import execute_plan
 
     entry = _recall(inp.bridge_id)
     if entry.session_id != inp.session_id:

@@ -11,6 +11,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, Field
 
 from core.errors import Cancelled, InvalidInput, RoboHarnessError
+from policies.runner import run_policy as run
 from sim.subtasks import SKILLS, Subtask
 from sim.types import ROBOT_STATE_LAYOUT
 from tools.context import ToolContext
@@ -117,7 +118,6 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
     (workspace box, step size, joint limits); clipped actions are counted. Progress is reported while it
     runs and the call can be cancelled. Success comes from the simulator's goal check, never from the
     policy. Compare policies with their cards (get_policy_card) before choosing one."""
-    from policies.runner import run_policy as run
 
     try:
         subtask = Subtask(inp.subtask.skill, inp.subtask.obj, inp.subtask.target, inp.subtask.instruction)

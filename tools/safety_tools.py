@@ -7,6 +7,7 @@ from typing import Any
 
 from pydantic import BaseModel, Field
 
+from policies.safety import EMERGENCY_STOP
 from tools.registry import tool
 
 
@@ -26,7 +27,6 @@ def emergency_stop(inp: StopInput, ctx: Any) -> StopResult:
     It takes no session lock, so it works while a long tool is running."""
     import logging
 
-    from policies.safety import EMERGENCY_STOP
 
     EMERGENCY_STOP.set()
     logging.getLogger("roboharness.safety").warning("emergency stop engaged: %s", inp.reason or "(no reason)")
@@ -36,7 +36,6 @@ def emergency_stop(inp: StopInput, ctx: Any) -> StopResult:
 @tool("release_emergency_stop", "safety", StopInput, StopResult, idempotent=True)
 def release_emergency_stop(inp: StopInput, ctx: Any) -> StopResult:
     """Release the emergency stop so policies can act again. Check the scene first (describe_scene)."""
-    from policies.safety import EMERGENCY_STOP
 
     EMERGENCY_STOP.clear()
     return StopResult(stopped=False, message="emergency stop released")

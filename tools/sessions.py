@@ -19,6 +19,8 @@ from typing import Any, Protocol
 
 from core.errors import CapacityExceeded, InvalidInput, InvalidState, UnknownSession, UnknownSuite
 from sim.port import SimSession
+from sim.session import create_session
+from sim.suites import get_task, list_tasks
 from sim.types import PERTURBATION_CATEGORIES, Perturbation, TaskSpec
 
 
@@ -46,18 +48,15 @@ class LiberoBackend:
         return list(list_suites())
 
     def list_tasks(self, suite: str) -> list[TaskSpec]:
-        from sim.suites import list_tasks
 
         return list(list_tasks(suite))
 
     def get_task(self, suite: str, name_or_index: str | int) -> TaskSpec:
-        from sim.suites import get_task
 
         return get_task(suite, name_or_index)
 
     def create(self, task: TaskSpec, seed: int, init_state: int | None, perturbation: Perturbation | None,
                session_id: str) -> SimSession:
-        from sim.session import create_session
 
         return create_session(task, seed=seed, init_state=init_state, perturbation=perturbation,
                               session_id=session_id)

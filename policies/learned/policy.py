@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from core.errors import InvalidState
 from core.paths import WEIGHTS_DIR
 from policies.learned.features import Grounding, ground, state_features
 from policies.learned.instructions import instruction_of
@@ -71,7 +72,6 @@ class LearnedBCPolicy:
         import torch
 
         if self._g is None:
-            from core.errors import InvalidState
 
             raise InvalidState(f"{self.name}: act() before reset()")
         if self._t >= self.horizon:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from policies import primitives as P
+from policies.safety import PANDA_JOINT_HI, PANDA_JOINT_LO, joint_motion, panda_jacobian
 from policies.tamp.knowledge import HandModel
 
 
@@ -139,7 +140,6 @@ def wrist_turn(joint_pos: np.ndarray, current: P.Pose, yaw: float, margin: float
 
     ``then``: a world rotation (rotation vector) the hand makes after the turn — laying a bottle rolls
     it 51 deg, which runs joint 7 a long way too — counted into the joint's predicted end value."""
-    from policies.safety import PANDA_JOINT_HI, PANDA_JOINT_LO, joint_motion, panda_jacobian
 
     q = np.asarray(joint_pos, float)
     J = panda_jacobian(q)
@@ -164,7 +164,6 @@ WEDGE_MARGIN = 0.1  # rad: a joint this close to a stop makes the arm "wedged" f
 
 def wedged_joints(joint_pos: np.ndarray, margin: float = WEDGE_MARGIN) -> list[int]:
     """The joints (1-based) within ``margin`` of a stop: another policy left the arm twisted there."""
-    from policies.safety import PANDA_JOINT_HI, PANDA_JOINT_LO
 
     q = np.asarray(joint_pos, float)
     room = np.minimum(q - PANDA_JOINT_LO, PANDA_JOINT_HI - q)
@@ -178,7 +177,6 @@ def home_yaw(joint_pos: np.ndarray, current: P.Pose, probe: float = 0.3, margin:
     the shortest rotation to the default one may run a twisted wrist further into its stop (lh02:
     bc_articulated left joints 5 and 7 at their stops with the hand 128 deg from vertical, and every
     move toward the usual home was clipped to nothing for 400 steps)."""
-    from policies.safety import PANDA_JOINT_HI, PANDA_JOINT_LO, joint_motion, panda_jacobian
 
     q = np.asarray(joint_pos, float)
     J = panda_jacobian(q)

@@ -18,6 +18,9 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from core.errors import InvalidInput
+from core.params import open_default_params
+from core.paths import data_home
+from core.versioned import VersionedDoc
 
 OBJECTS_FILE = Path(__file__).with_name("objects.yaml")
 _INSTANCE = re.compile(r"^(?P<type>[a-z][a-z0-9_]*?)_(?P<index>\d+)$")
@@ -207,7 +210,6 @@ def default_object_table() -> ObjectTable:
 
 def overlay_path() -> Path:
     """Object types added by evolution (PDDLLM-like domain extension): a versioned overlay."""
-    from core.paths import data_home
 
     return data_home() / "tamp_overlay.json"
 
@@ -238,8 +240,6 @@ def evolved_object_table(params: Any = None) -> ObjectTable:
     """What the TAMP policy knows now: objects.yaml + evolved object types + per-type grasp offsets
     from the parameter store (tamp.grasp_x_offset.<type>, tamp.grasp_z_offset.<type>, SIMPACT-like
     adaptation). With no evolution on disk this is exactly the shipped table."""
-    from core.params import open_default_params
-    from core.versioned import VersionedDoc
 
     raw = yaml.safe_load(OBJECTS_FILE.read_text())
     path = overlay_path()  # read even before the file exists: a type under validation is staged, not written

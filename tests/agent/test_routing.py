@@ -149,7 +149,7 @@ def test_a_learned_policy_off_its_measured_subtasks_loses_priority_and_its_retry
         ev = anyio.run(agent._evidence, "s1", "pick_place_in", obj, "wooden_cabinet_1_top_region", "bowl in the drawer")
         assert ("bc_pickplace" in ev.unmeasured) is not measured
         assert ("bc_pickplace" in ev.card_subtask_stats) is measured
-        assert ev.card_subtask_stats["tamp"] == (10, 0)  # the planner's card measured both (policies/tamp/lh_rows.py)
+        assert ev.card_subtask_stats["tamp"] == (10, 0)  # the planner's card measured both (lab/bench/tamp_lh.py)
         assert agent._attempt_budget("bc_pickplace", obj, ev) == (2 if measured else 1)
         if not measured:
             assert route(agent.policies, ev).policy == "tamp"

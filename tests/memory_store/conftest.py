@@ -1,25 +1,13 @@
-"""Shared fixtures: the real MiniLM (loaded once per process) and the shipped visual CNN."""
+"""Helpers for the memory tests: synthetic trajectory records and encoders of known dimension."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
-import pytest
 
-from memory_store.encoders import PrecomputedEncoder, SceneCNNEncoder, shared_text_encoder
+from memory_store.encoders import PrecomputedEncoder
 from memory_store.records import NodeRecord, TrajectoryRecord
-
-
-@pytest.fixture(scope="session")
-def text_encoder():
-    return shared_text_encoder()
-
-
-@pytest.fixture(scope="session")
-def visual_encoder():
-    return SceneCNNEncoder()
-
 
 SYN_TEXT = PrecomputedEncoder("text", "synthetic-text", "t1", 32)
 SYN_VIS = PrecomputedEncoder("visual", "synthetic-vis", "v1", 16)

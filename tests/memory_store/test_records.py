@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from lab.seed import import_recordings
 from memory_store.db import MemoryStore
 from memory_store.records import load_recording, save_recording
-from memory_store.seed import import_recordings
 from tests.memory_store.conftest import make_record
 
 

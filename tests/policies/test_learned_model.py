@@ -10,9 +10,9 @@ import pytest
 import torch
 
 from core.errors import InvalidInput
-from policies.learned.dataset import Demos
+from lab.train.bc import chunk_labels
+from lab.train.dataset import Demos
 from policies.learned.model import PLAIN_FORMAT, SKILL_FORMAT, BCNet, NetConfig, load_weights, save_weights
-from policies.learned.training import chunk_labels
 from sim.subtasks import SKILLS
 
 SMALL: dict[str, int] = {"state_dim": 4, "lang_dim": 6, "lang_proj": 3, "hidden": 8, "layers": 1}

@@ -13,10 +13,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from policies.learned.dataset import Demos, DemoSpec, _collect_spec, default_expert
-from policies.learned.evaluate import rollout
-from policies.learned.recipes import GOAL_SCENE
-from policies.learned.training import TrainConfig, chunk_labels, evaluate_loss, train
+from lab.train.bc import TrainConfig, chunk_labels, evaluate_loss, train
+from lab.train.dataset import Demos, DemoSpec, _collect_spec, default_expert
+from lab.train.evaluate import rollout
+from lab.train.recipes import GOAL_SCENE
 from sim.subtasks import Subtask
 
 pytestmark = pytest.mark.sim
@@ -149,8 +149,8 @@ def test_the_instruction_alone_selects_which_drawer_to_reach(session: Any) -> No
 
 @pytest.mark.slow
 def test_tiny_trainer_writes_a_loadable_weight_file(tmp_path: Path) -> None:
+    from lab.train.trainers import train_articulated
     from policies.learned.model import load_weights
-    from policies.learned.training import train_articulated
 
     out = tmp_path / "tiny.pt"
     assert train_articulated(tiny=True, seed=0, out=str(out)) == 0

@@ -18,9 +18,9 @@ from core.errors import InvalidInput, OutOfCompetence, PolicyUnavailable
 from policies import registry
 from policies.remote import RemotePolicy, openpi_image, openpi_state
 from policies.remote_server import LocalPolicyEndpoint, PolicyServer, local_policy_server
+from sim.fake import FakeSession, get_task
 from sim.subtasks import Subtask
 from sim.types import ObjectPose, Observation
-from tools.fake_sim import FakeSession, get_task
 
 REACH = Subtask("pick_place_on", "cube_1", "plate_1", "put the cube on the plate")
 
@@ -338,7 +338,7 @@ def test_roboharness_serve_policy_command_serves_tamp() -> None:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    proc = subprocess.Popen([sys.executable, "-m", "server.cli", "serve-policy", "tamp", "--port", str(port)],
+    proc = subprocess.Popen([sys.executable, "-m", "cli.main", "serve-policy", "tamp", "--port", str(port)],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                             env=dict(os.environ, PYTHONUNBUFFERED="1"))
     try:

@@ -7,7 +7,7 @@ import threading
 import numpy as np
 import pytest
 
-from policies.expert import PrivilegedExpert
+from lab.expert.expert import PrivilegedExpert
 from policies.runner import run_policy
 from policies.safety import SafetyFilter
 from sim.subtasks import Subtask

@@ -8,9 +8,9 @@ from typing import Any
 import numpy as np
 import pytest
 
+from lab.bench.tamp import TAMP_CASES, tamp_rows
 from policies.runner import run_policy
 from policies.tamp import TampPolicy
-from policies.tamp.bench_rows import TAMP_CASES, tamp_rows
 from sim.port import SimSession
 from sim.subtasks import Subtask
 
@@ -60,7 +60,7 @@ def test_a_grasp_blocked_by_an_open_drawer_is_a_failure_with_its_reason(fresh: S
     """libero_goal with the middle drawer open: the fingers come down on the drawer beside the bowl
     and close there. TAMP must not go on to 'place' an empty hand: it stops and says why (the
     capability matrix's TAMP-after-bc_articulated cell)."""
-    from policies.expert import PrivilegedExpert
+    from lab.expert.expert import PrivilegedExpert
 
     opened = run_policy(fresh, PrivilegedExpert(fresh), Subtask("open", "wooden_cabinet_1_middle_region"), 300,
                         record=False, finish_steps=60)

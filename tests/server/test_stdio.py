@@ -93,7 +93,7 @@ def test_a_server_whose_stdin_is_a_file_falls_back_to_the_sdk_transport(tmp_path
     env = {**os.environ, "PYTHONPATH": str(ROOT), "ROBOHARNESS_HOME": str(tmp_path / "home"),
            "ROBOHARNESS_FAKE_SIM": "1", "PYTHONHASHSEED": "0"}
     with requests.open("rb") as f:
-        served = subprocess.run([sys.executable, "-m", "server.cli", "serve", "--stdio"], stdin=f,
+        served = subprocess.run([sys.executable, "-m", "cli.main", "serve", "--stdio"], stdin=f,
                                 capture_output=True, cwd=ROOT, timeout=120, env=env)
     assert served.returncode == 0, served.stderr.decode()[-2000:]
     assert b'"serverInfo"' in served.stdout and b'"roboharness"' in served.stdout

@@ -301,7 +301,7 @@ def test_positions_are_reported_in_the_robot_base_frame_of_the_kitchen_scenes(fr
     """LIBERO's living room mounts the robot 49 cm lower and 15 cm further forward than its kitchen and
     tabletop scenes (sim/frame.py): reported in the base frame, the arm starts at the same grip-site
     position, the table stands at kitchen height, and the scene's map moves with the objects."""
-    from policies.expert_scene import SceneTruth
+    from lab.expert.scene import SceneTruth
 
     kitchen = fresh.observe()
     assert np.allclose(fresh.ground_truth()["frame_offset"], 0.0)  # nothing changes where the base is the reference

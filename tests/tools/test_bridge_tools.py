@@ -10,7 +10,7 @@ import pytest
 
 from core.errors import NoAdmissibleTarget, UnknownPolicy, UnknownSession
 from core.params import ParamStore
-from memory_store.bridge_synthetic import make_bank
+from lab.bench.synthetic_banks import make_bank
 from memory_store.records import NodeRecord, TrajectoryRecord
 from tools.context import ToolContext
 
@@ -30,7 +30,7 @@ def _fake_like(states: np.ndarray) -> np.ndarray:
 def services(tmp_path_factory: pytest.TempPathFactory):
     from memory_store.db import MemoryStore
     from memory_store.encoders import SceneCNNEncoder, shared_text_encoder
-    from tools.fake_sim import SUITE, FakeBackend
+    from sim.fake import SUITE, FakeBackend
     from tools.sessions import SessionManager
 
     root: Path = tmp_path_factory.mktemp("bridge_tools")

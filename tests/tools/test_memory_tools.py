@@ -14,7 +14,7 @@ from tools.context import ToolContext
 def env(tmp_path_factory):
     from memory_store.db import MemoryStore
     from memory_store.encoders import SceneCNNEncoder, shared_text_encoder
-    from tools.fake_sim import SUITE, FakeBackend
+    from sim.fake import SUITE, FakeBackend
     from tools.resources import ResourceStore
     from tools.sessions import SessionManager
 

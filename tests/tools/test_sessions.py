@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from core.errors import CapacityExceeded, InvalidState, UnknownSession, UnknownSuite, UnknownTask
-from tools.fake_sim import SUITE, FakeBackend
+from sim.fake import SUITE, FakeBackend
 from tools.sessions import SessionManager
 
 

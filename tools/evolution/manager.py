@@ -17,7 +17,10 @@ from typing import Any
 from core.errors import InvalidInput, InvalidState
 from core.paths import data_home
 from core.versioned import VersionedDoc
+from policies.cards import HistoricalStatistics, SkillStatistics
 from tools.evolution.paired import ValidationSet, paired_validation
+from tools.evolution.rules import with_rule
+from tools.evolution.tamp_overlay import with_object_type
 
 Progress = Callable[[float, float | None, str | None], None]
 
@@ -139,7 +142,6 @@ class EvolutionManager:
         """PDDLLM-like: add an object type to TAMP's domain. Kept only if validation is strictly better: before
         the update TAMP refuses the type without moving (harmless); after it, TAMP acts — and a type that never
         succeeds on the paired seeds would only make it act, fail and disturb the scene, so a tie is a reject."""
-        from tools.evolution.tamp_overlay import with_object_type
 
         ov = self.s.overlay
 
@@ -153,7 +155,6 @@ class EvolutionManager:
 
     def add_rule(self, rule: Any, reason: str, validation: ValidationSet | None,
                  progress: Progress | None = None, cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
-        from tools.evolution.rules import with_rule
 
         doc = self.s.rules.doc
 
@@ -169,7 +170,6 @@ class EvolutionManager:
         """Revise a card's statistics and capability boundaries from recorded outcomes. It changes what
         the card says, not what the policy does, so it is validated by recomputation from memory (the
         numbers are the memory's own) rather than by rerunning episodes."""
-        from policies.cards import HistoricalStatistics, SkillStatistics
 
         card = self.s.cards.get(policy)
         before_version = card.version

@@ -11,7 +11,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from core.errors import Cancelled
+from policies.registry import load_policy
+from policies.runner import run_policy
+from sim.session import create_session
 from sim.subtasks import Subtask
+from sim.suites import get_task
 from sim.types import Perturbation
 from tools.evolution.validation import PairedResult
 
@@ -46,8 +51,6 @@ class Runner:
     details: list[dict[str, Any]] = field(default_factory=list)
 
     def __enter__(self) -> Runner:
-        from sim.session import create_session
-        from sim.suites import get_task
 
         task = get_task(self.vs.suite, self.vs.task)
         self._session = create_session(task, seed=self.vs.seeds[0], perturbation=self.vs.perturbation)
@@ -58,9 +61,6 @@ class Runner:
             self._session.close()
 
     def run(self, policy_name: str, seed: int, phase: str) -> bool:
-        from core.errors import Cancelled
-        from policies.registry import load_policy
-        from policies.runner import run_policy
 
         if self.cancelled is not None and self.cancelled():
             raise Cancelled("validation cancelled")

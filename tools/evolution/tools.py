@@ -8,10 +8,21 @@ from typing import Any, Literal
 from pydantic import BaseModel, Field
 
 from core.errors import InvalidInput, InvalidState
+from policies.registry import list_policies
 from sim.subtasks import Subtask
 from sim.types import PERTURBATION_CATEGORIES, Perturbation
 from tools.evolution.manager import EvolutionManager, Stores
 from tools.evolution.paired import ValidationSet
+from tools.evolution.rules import RuleStore, parse_rule
+from tools.evolution.tamp_overlay import open_overlay
+from tools.evolution.trigger import (
+    category_of,
+    failure_report,
+    is_round,
+    learn_grasp_from_memory,
+    receptacle_from_shape,
+    type_from_shape,
+)
 from tools.registry import tool
 
 SkillName = Literal["pick_place_on", "pick_place_in", "open", "close", "turn_on", "turn_off"]
@@ -57,8 +68,6 @@ class ChangeResult(BaseModel):
 
 
 def _manager(ctx: Any) -> EvolutionManager:
-    from tools.evolution.rules import RuleStore
-    from tools.evolution.tamp_overlay import open_overlay
 
     return EvolutionManager(Stores(ctx.service("params"), RuleStore(), open_overlay(), ctx.service("cards")))
 
@@ -88,7 +97,6 @@ class FailureResult(BaseModel):
 def report_persistent_failure(inp: FailureInput, ctx: Any) -> FailureResult:
     """Whether a subtask keeps failing in the same context (N failures since its last success), with the
     failure history from memory. Evolution should be triggered only when this says persistent."""
-    from tools.evolution.trigger import failure_report
 
     r = failure_report(ctx.service("memory"), inp.policy, inp.skill, inp.object_category, inp.perturbation,
                        inp.threshold or 3)
@@ -154,7 +162,6 @@ class AdaptInput(BaseModel):
 
 def _perceived(inp: AdaptInput, ctx: Any) -> Any:
     """The perceived pose (with its box) of ``inp.instance`` in session ``inp.session_id``."""
-    from tools.evolution.trigger import category_of
 
     assert inp.instance is not None and inp.session_id is not None
     if category_of(inp.instance) != inp.object_type:
@@ -171,12 +178,6 @@ def _perceived(inp: AdaptInput, ctx: Any) -> Any:
 def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str, Any]]:
     """The new type's model and its provenance: from other policies' successful rollouts (observed
     interactions), else from the perceived shape of an instance (a geometric prior)."""
-    from tools.evolution.trigger import (
-        is_round,
-        learn_grasp_from_memory,
-        receptacle_from_shape,
-        type_from_shape,
-    )
 
     shape_only = inp.role != "object"  # a support or a container: never learned from rollouts
     if shape_only and (inp.session_id is None or inp.instance is None):
@@ -249,8 +250,6 @@ class RuleInput(BaseModel):
 def propose_routing_rule(inp: RuleInput, ctx: Any) -> ChangeResult:
     """Harness refinement: add a declarative routing rule (e.g. under camera perturbation prefer tamp for
     pick-and-place). Validated on paired seeds (rule's policy vs the baseline) before it is kept."""
-    from policies.registry import list_policies
-    from tools.evolution.rules import parse_rule
 
     rule = parse_rule(inp.rule, list_policies())
     if rule.prefer and inp.validation.policy != rule.prefer:
@@ -270,7 +269,6 @@ class RulesResult(BaseModel):
 @tool("list_routing_rules", "evolution", ParamsInput, RulesResult, read_only=True, idempotent=True)
 def list_routing_rules(inp: ParamsInput, ctx: Any) -> RulesResult:
     """The routing rules in force (harness refinement results)."""
-    from tools.evolution.rules import RuleStore
 
     store = RuleStore()
     return RulesResult(rules=[r for r in store.rules() if r["id"].startswith(inp.prefix)], version=store.doc.version)

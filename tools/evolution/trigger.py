@@ -13,6 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from core.errors import InvalidState
+from policies.tamp.problem import yaw_of
+from policies.top_grasp import HAND_SPAN, top_grasp_depth
+
 
 def category_of(name: str) -> str:
     head, _, tail = name.rpartition("_")
@@ -92,7 +96,6 @@ def _spread(samples: list[tuple[np.ndarray, float]]) -> float:
 
 def is_round(box: Any) -> bool:
     """A perceived box wider than the hand both ways whose horizontal sides are about equal: a bowl, a ramekin."""
-    from policies.top_grasp import HAND_SPAN
 
     ext = np.asarray(box[1], float) - np.asarray(box[0], float)
     return bool(min(ext[0], ext[1]) > HAND_SPAN and abs(float(ext[0] - ext[1])) < ROUND)
@@ -113,8 +116,6 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
     without the yaw, in the world frame, which holds only for objects placed the way they were. The grasp
     yaw follows TAMP's convention (0 = fingers along world y, i.e. finger-axis heading - pi/2).
     """
-    from core.errors import InvalidState
-    from policies.tamp.problem import yaw_of  # heading of a frame's x axis: object yaw, grip-site finger axis
 
     world: list[tuple[np.ndarray, float]] = []
     framed: list[tuple[np.ndarray, float]] = []
@@ -168,7 +169,6 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
 
 def _box(box: Any, instance: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(lowest corner, highest corner, extent) of a perceived box; InvalidState when it is degenerate."""
-    from core.errors import InvalidState
 
     lo, hi = (np.asarray(c, float) for c in box)
     ext = hi - lo
@@ -209,8 +209,6 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
     is stackable, carries at its top within half its narrower side, and when it is wider than the
     hand both ways it gets no grasp (the planner never picks it up) instead of being refused.
     """
-    from core.errors import InvalidState
-    from policies.top_grasp import HAND_SPAN, top_grasp_depth
 
     lo, hi, ext = _box(box, instance)
     too_wide = min(ext[0], ext[1]) > HAND_SPAN
@@ -252,7 +250,6 @@ def receptacle_from_shape(obj_type: str, box: Any, instance: str, region: str) -
     between) and lets it drop in; any origin within the interior less a 4 cm object radius will do.
     The container itself is never picked up. Whether this works is for the paired validation to say.
     """
-    from core.errors import InvalidState
 
     lo, hi, ext = _box(box, instance)
     half = 0.5 * ext[:2] - RIM_WALL

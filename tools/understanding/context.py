@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.errors import InvalidInput
+from memory_store.encoders import combine_embeddings
 
 
 @dataclass(frozen=True)
@@ -68,7 +69,6 @@ def similarity_by_policy(query: np.ndarray, references: Mapping[str, tuple[np.nd
 
 def visual_vectors(cnn: np.ndarray, layout: np.ndarray, w_layout: float) -> np.ndarray:
     """Per row, one unit vector whose inner products are (1 − w)·cos_cnn + w·cos_layout."""
-    from memory_store.encoders import combine_embeddings
 
     if not 0.0 <= w_layout <= 1.0:
         raise InvalidInput(f"w_layout must be in [0, 1], got {w_layout}", field="w_layout")

@@ -19,8 +19,10 @@ from typing import Any
 
 import numpy as np
 
+from core.errors import UnknownPolicy
 from memory_store.encoders_layout import LayoutEncoder
 from tools.understanding import quality as qa
+from tools.understanding.context import visual_vectors
 
 MEMORY_CAMERA = "agentview"  # the camera whose frames memory nodes carry (policies.runner.IMAGE_CAMERA)
 MAX_TRAJECTORIES = 500  # newest trajectories scanned for a scene's nominal frames
@@ -104,7 +106,6 @@ def clear_caches() -> None:
 def policy_nodes(store: Any, policies: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Per policy (all in memory if ``policies`` is empty): (CNN embeddings (n, d), node ids (n,))
     of its nodes that have a visual embedding. Unknown policies raise UnknownPolicy."""
-    from core.errors import UnknownPolicy
 
     store.sync_indices()
     cache = store.node_cache
@@ -144,7 +145,6 @@ def shortlist(q_cnn: np.ndarray, ref_cnn: np.ndarray, m: int) -> np.ndarray:
 def combined_references(store: Any, nodes: dict[str, tuple[np.ndarray, np.ndarray]], q_cnn: np.ndarray,
                         w_layout: float, candidates: int) -> dict[str, tuple[np.ndarray, list[str]]]:
     """Per policy: (combined CNN + layout vectors of its shortlisted nodes, their node ids)."""
-    from tools.understanding.context import visual_vectors
 
     out = {}
     for name, (cnn, ids) in nodes.items():

@@ -8,7 +8,10 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, Field
 
-from core.errors import InvalidInput, InvalidState, UnknownPolicy
+from bridge.targets import score_state
+from core.errors import InvalidInput, InvalidState, NoAdmissibleTarget, NotFound, UnknownPolicy
+from memory_store.encoders import shared_text_encoder
+from tools.bridge_tools import distribution_for
 from tools.registry import tool
 from tools.understanding import context as cx
 from tools.understanding import pose as ps
@@ -147,7 +150,6 @@ def check_pose_uncertainty(inp: PoseUncertaintyInput, ctx: Any) -> PoseUncertain
     if inp.objects:
         missing = [o for o in inp.objects if o not in stats]
         if missing:
-            from core.errors import NotFound
 
             raise NotFound(missing[0], stats, field="objects")
         stats = {k: stats[k] for k in inp.objects}
@@ -232,7 +234,6 @@ def check_semantic_context(inp: SemanticContextInput, ctx: Any) -> ContextResult
     A 'match' says the policy was built or trained for tasks described like this one; paraphrases
     score close to the original, out-of-competence requests score low for every policy.
     """
-    from memory_store.encoders import shared_text_encoder
 
     cards = ctx.service("cards")
     names = cards.names()
@@ -283,9 +284,6 @@ def check_state_compatibility(inp: CompatibilityInput, ctx: Any) -> Compatibilit
     for the instruction and scores the current joint configuration and end-effector pose against it.
     out_of_distribution means: bridge first (build_bridge) or pick another policy.
     """
-    from core.errors import NoAdmissibleTarget
-    from memory_store.bridge import score_state
-    from tools.bridge_tools import distribution_for
 
     params = ctx.service("params")
     rows = []

@@ -120,7 +120,7 @@ def test_similarity_by_policy_ranks_closest_reference_first() -> None:
 
 
 def test_auroc_of_separated_tied_and_reversed_scores() -> None:
-    from tools.understanding.bench import auroc
+    from lab.bench.understanding import auroc
 
     assert auroc([0.0, 0.1], [0.5, 0.6]) == 1.0
     assert auroc([0.5, 0.5], [0.5, 0.5]) == 0.5

@@ -14,7 +14,7 @@ from tools.understanding import tools as ut
 @pytest.fixture(scope="module")
 def ctx(tmp_path_factory: pytest.TempPathFactory):
     from policies.cards import CardRepository
-    from tools.fake_sim import SUITE, FakeBackend
+    from sim.fake import SUITE, FakeBackend
     from tools.sessions import SessionManager
 
     sessions = SessionManager(max_sessions=3)

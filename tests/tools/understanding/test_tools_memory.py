@@ -21,7 +21,7 @@ INSTR = "put the cube on the plate"
 def services(tmp_path: Path):
     from memory_store.db import MemoryStore
     from memory_store.encoders import SceneCNNEncoder, shared_text_encoder
-    from tools.fake_sim import SUITE, FakeBackend
+    from sim.fake import SUITE, FakeBackend
     from tools.sessions import SessionManager
 
     rf.clear_caches()

@@ -1,0 +1,182 @@
+"""`roboharness eval`: suites × ablations × seeds through the scripted agent, resumable and parallel.
+
+Every episode runs through its own MCP client session (in-process server per worker process).
+Results are appended to ``results.jsonl`` as they finish, so an interrupted run resumes where it
+stopped; ``summary.json``, ``tables.md`` and PNG plots are written from all results at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from agent.scripted import AgentConfig
+from core.paths import data_home
+from lab.eval.report import summarize, write_outputs
+from lab.report import markdown_table
+from sim.suites import list_tasks
+
+PERTURBATION_BASE_SUITE = "libero_goal"
+PERTURBATION_SEVERITY = 0.6
+CATEGORIES = ("robot_init", "language", "layout", "background", "lighting", "camera", "sensor_noise")
+
+
+@dataclass(frozen=True)
+class Job:
+    suite: str
+    task: str
+    seed: int
+    ablation: str
+    perturbation: tuple[str, float] | None = None
+    home: str | None = None  # the ablation's own data home (memory, parameters, cards); not part of the key
+    episodes_dir: str | None = None  # where each episode's trace and report go (None: not kept); not in the key
+
+    @property
+    def key(self) -> str:
+        p = f"{self.perturbation[0]}@{self.perturbation[1]}" if self.perturbation else "nominal"
+        return f"{self.ablation}|{self.suite}|{self.task}|{self.seed}|{p}"
+
+    def episode_dir(self) -> Path | None:
+        """<episodes_dir>/<ablation>/<task>/seed<k>[_<category>]: trace.json (replayable), report.json/.md."""
+        if self.episodes_dir is None:
+            return None
+        tail = f"_{self.perturbation[0]}" if self.perturbation else ""
+        return Path(self.episodes_dir) / self.ablation.replace(":", "_") / self.task / f"seed{self.seed}{tail}"
+
+
+def make_jobs(suite: str, episodes: int, ablations: list[str], seed: int,
+              tasks_filter: list[str] | None = None, categories: list[str] | None = None) -> list[Job]:
+
+    def chosen(suite_name: str) -> list[Any]:
+        tasks = list_tasks(suite_name)
+        if not tasks_filter:
+            return tasks
+        picked = [t for t in tasks if t.name in tasks_filter]
+        unknown = sorted(set(tasks_filter) - {t.name for t in picked})
+        if unknown:
+            raise SystemExit(f"unknown task(s) for suite {suite_name}: {', '.join(unknown)}; "
+                             f"`roboharness tasks --suite {suite_name}` lists them")
+        return picked
+
+    jobs: list[Job] = []
+    if suite == "perturbation":
+        tasks = chosen(PERTURBATION_BASE_SUITE)
+        unknown_cats = sorted(set(categories or ()) - set(CATEGORIES))
+        if unknown_cats:
+            raise SystemExit(f"unknown perturbation categor{'y' if len(unknown_cats) == 1 else 'ies'} "
+                             f"{', '.join(unknown_cats)}: {', '.join(CATEGORIES)}")
+        for ablation in ablations:
+            for cat in (c for c in CATEGORIES if not categories or c in categories):
+                for k in range(episodes):
+                    t = tasks[k % len(tasks)]
+                    jobs.append(Job(PERTURBATION_BASE_SUITE, t.name, seed + k, ablation, (cat, PERTURBATION_SEVERITY)))
+        return jobs
+    for ablation in ablations:
+        for t in chosen(suite):
+            for k in range(episodes):
+                jobs.append(Job(suite, t.name, seed + k, ablation))
+    return jobs
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """One episode in this process (the worker entry point)."""
+    import os
+
+    from lab.eval.episode import run_episode
+
+    if job.home is not None:  # each server this process builds reads the home when it starts
+        os.environ["ROBOHARNESS_HOME"] = job.home
+    perturbation = {"category": job.perturbation[0], "severity": job.perturbation[1]} if job.perturbation else None
+    try:
+        report = run_episode(job.suite, job.task, job.seed, config=AgentConfig.ablation(job.ablation),
+                             perturbation=perturbation, out_dir=job.episode_dir())
+        rec = report.to_dict()
+    except Exception as exc:  # one broken episode must not end the evaluation; it is recorded as such
+        rec = {"success": False, "progress": 0.0, "error": describe_error(exc), "subtasks": []}
+    rec.update({"key": job.key, "ablation": job.ablation, "suite": job.suite, "task": job.task, "seed": job.seed,
+                "perturbation": job.perturbation[0] if job.perturbation else None})
+    return rec
+
+
+def describe_error(exc: BaseException) -> str:
+    """``Type: message`` of what went wrong, through the task groups the MCP client runs in ("unhandled
+    errors in a TaskGroup" says nothing) down to the first exception that is not a group, with the
+    place it was raised."""
+    import traceback
+
+    while isinstance(exc, BaseExceptionGroup) and exc.exceptions:
+        exc = exc.exceptions[0]
+    where = traceback.extract_tb(exc.__traceback__)[-1:] if exc.__traceback__ else []
+    at = f" (at {Path(where[0].filename).name}:{where[0].lineno})" if where else ""
+    return f"{type(exc).__name__}: {exc}{at}"
+
+
+def ablation_home(out: Path, ablation: str) -> Path:
+    """The ablation's private data home under ``out``: a copy of the current one, made once.
+
+    Rollouts are stored, statistics and cards revised, parameters evolved as episodes run; with one
+    shared home the ablations would learn from each other (and change the user's own memory). Each
+    starts from the same copy of the current home and keeps it when the run resumes.
+    """
+    import shutil
+
+
+    home = out / "homes" / ablation.replace(":", "_")
+    if not home.exists():
+        tmp = home.with_name(home.name + ".partial")
+        shutil.rmtree(tmp, ignore_errors=True)
+        shutil.copytree(data_home(), tmp, ignore=shutil.ignore_patterns("resources", "recordings", "*.partial"))
+        tmp.rename(home)
+    return home
+
+
+def main(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    ablations = args.ablation or ["full"]
+    if getattr(args, "category", None) and args.suite != "perturbation":
+        raise SystemExit("--category selects categories of the perturbation suite: use --suite perturbation")
+    jobs = make_jobs(args.suite, args.episodes, ablations, args.seed, getattr(args, "task", None),
+                     getattr(args, "category", None))
+    homes = {a: None for a in ablations} if getattr(args, "shared_home", False) else {
+        a: str(ablation_home(out, a)) for a in ablations}
+    episodes_dir = None if getattr(args, "no_traces", False) else str(out / "episodes")
+    jobs = [Job(j.suite, j.task, j.seed, j.ablation, j.perturbation, homes[j.ablation], episodes_dir) for j in jobs]
+    results_path = out / "results.jsonl"
+    done: dict[str, dict[str, Any]] = {}
+    if results_path.exists():
+        for line in results_path.read_text().splitlines():
+            if line.strip():
+                rec = json.loads(line)
+                done[rec["key"]] = rec
+    todo = [j for j in jobs if j.key not in done]
+    print(f"{len(jobs)} episodes ({len(done)} already done, {len(todo)} to run) with {args.workers} worker(s)")
+    with results_path.open("a") as sink, tqdm(total=len(todo), unit="episode") as bar:
+        def keep(rec: dict[str, Any]) -> None:
+            done[rec["key"]] = rec
+            sink.write(json.dumps(rec, default=str) + "\n")
+            sink.flush()
+            bar.update(1)
+            bar.set_postfix(success=f"{sum(1 for r in done.values() if r.get('success'))}/{len(done)}")
+
+        if args.workers <= 1:
+            for job in todo:
+                keep(run_job(job))
+        else:
+            import multiprocessing as mp
+
+            with ProcessPoolExecutor(max_workers=args.workers, mp_context=mp.get_context("spawn")) as pool:
+                futures = [pool.submit(run_job, j) for j in todo]
+                for fut in as_completed(futures):
+                    keep(fut.result())
+    summary = summarize([done[j.key] for j in jobs if j.key in done])
+    write_outputs(out, summary)
+    print(markdown_table(summary["overall"]))
+    print(f"\nfull tables: {out / 'tables.md'}")
+    return 0

@@ -1,0 +1,122 @@
+"""Trainers behind `roboharness train NAME`: each regenerates one shipped weight file with a fixed seed.
+
+A trainer is called as fn(tiny: bool, seed: int, out: str | None) -> int. The BC trainers collect the
+recipe's demonstrations (or reuse the per-spec cache), train and write the weights with a record.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from core.errors import NotFound
+from core.paths import WEIGHTS_DIR, data_home
+from lab.expert.expert import MOTION_REVISIONS
+from lab.train import recipes, visual_encoder
+from lab.train.bc import train
+from lab.train.dataset import Demos, DemoSpec, collect
+
+
+def demo_cache_path(spec: DemoSpec, seed: int, noise_levels: tuple[float, ...]) -> Path:
+    """Where one spec's demos are cached: named by a digest of everything that shapes them (the
+    spec, seed, noise and, once a skill's scripted motion has changed, its revision)."""
+    rev = MOTION_REVISIONS.get(spec.subtask.skill, 1)
+    key = repr((spec, seed, noise_levels)) + (f"|motion r{rev}" if rev > 1 else "")
+    digest = hashlib.sha1(key.encode()).hexdigest()[:12]
+    return data_home() / "demos" / f"{digest}.npz"
+
+
+def gather_demos(specs: tuple[DemoSpec, ...], seed: int, noise_levels: tuple[float, ...],
+                 reuse: bool) -> Demos:
+    """The demos of every spec: from the per-spec cache when ``reuse``, else collected afresh."""
+    parts: dict[str, Demos] = {}
+    todo = []
+    for spec in specs:
+        path = demo_cache_path(spec, seed, noise_levels)
+        if reuse and path.exists():
+            parts[spec.key] = Demos.load(path)
+            print(f"[demos] {spec.key}: reusing {parts[spec.key].n_episodes} cached episodes")
+        else:
+            todo.append(spec)
+    if todo:
+        def save(spec: DemoSpec, d: Demos) -> None:
+            d.save(demo_cache_path(spec, seed, noise_levels))
+
+        fresh = collect(todo, seed=seed, noise_levels=noise_levels, on_spec=save)
+        parts.update(fresh)
+    return Demos.concat([parts[s.key] for s in specs])
+
+
+def run_trainer(name: str, tiny: bool, seed: int, out: str | None, *, reuse_demos: bool | None = None) -> int:
+    """Collect demos (or reuse the cached ones), train, write the weight file and a training record.
+
+    ``ROBOHARNESS_REUSE_DEMOS=1`` reuses the per-spec demo cache (same spec, seed, noise) and
+    only trains; without it everything is regenerated from the simulator.
+    """
+    from policies.learned.model import save_weights
+
+    recipe = recipes.RECIPES[name]
+    specs = recipe.tiny_specs if tiny else recipe.specs
+    cfg = recipe.tiny_train if tiny else recipe.train
+    if reuse_demos is None:
+        reuse_demos = os.environ.get("ROBOHARNESS_REUSE_DEMOS", "") == "1"
+    t0 = time.monotonic()
+    demos = gather_demos(specs, seed, tuple(recipe.noise_levels), reuse_demos)
+    t_demo = time.monotonic() - t0
+    net, curve = train(demos, cfg, seed)
+    # A tiny run never overwrites the shipped weights unless told to.
+    default = data_home() / "weights" / f"{name}-tiny.pt" if tiny else WEIGHTS_DIR / f"{name}.pt"
+    target = Path(out) if out else default
+    meta = {
+        "policy": name,
+        "seed": seed,
+        "tiny": tiny,
+        "train_config": asdict(cfg),
+        "noise_levels": list(recipe.noise_levels),
+        "episodes": demos.n_episodes,
+        "samples": int(len(demos.states)),
+        "skills": sorted(set(demos.skills)),
+        "training_specs": sorted(set(demos.spec_keys)),
+        "instructions": sorted(set(demos.instructions)),
+        "max_demo_steps": int(max(np.bincount(demos.episode))) if len(demos.episode) else 0,
+        "loss_first": curve[0],
+        "loss_last": curve[-1],
+        "demo_stats": demos.info.get("stats", {}),
+        "demo_seconds": round(t_demo, 1),
+        "train_seconds": round(time.monotonic() - t0 - t_demo, 1),
+    }
+    path = save_weights(net, target, meta)
+    print(json.dumps({k: meta[k] for k in ("policy", "episodes", "samples", "loss_first", "loss_last",
+                                          "demo_seconds", "train_seconds")}))
+    print(f"[train] wrote {path} ({path.stat().st_size / 1024:.0f} KiB)")
+    return 0
+
+
+def train_articulated(tiny: bool = False, seed: int = 0, out: str | None = None) -> int:
+    """`roboharness train bc_articulated`: the language-conditioned articulated + pick-place clone."""
+    return run_trainer("bc_articulated", tiny, seed, out)
+
+
+def train_pickplace(tiny: bool = False, seed: int = 0, out: str | None = None) -> int:
+    """`roboharness train bc_pickplace`: the pick-and-place-focused, action-chunked clone."""
+    return run_trainer("bc_pickplace", tiny, seed, out)
+
+
+TRAINERS: dict[str, Callable[..., int]] = {
+    "visual_encoder": visual_encoder.train,
+    "bc_articulated": train_articulated,
+    "bc_pickplace": train_pickplace,
+}
+
+
+def load_trainer(name: str) -> Callable[..., int]:
+    if name not in TRAINERS:
+        raise NotFound(name, TRAINERS)
+    return TRAINERS[name]

@@ -1,0 +1,82 @@
+"""The privileged expert on real MuJoCo: one rollout per single skill, and its exclusion from the registry.
+
+The ≥10-seed success sweep per skill is the benchmark (`roboharness bench policies`), not this file.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from core.errors import InvalidInput, UnknownPolicy
+from lab.expert.expert import PrivilegedExpert
+from policies import registry
+from policies.runner import run_policy
+from sim.subtasks import Subtask
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("subtask", [
+    Subtask("pick_place_on", "akita_black_bowl_1", "plate_1", "put the bowl on the plate"),
+    Subtask("open", "wooden_cabinet_1_middle_region", None, "open the middle drawer of the cabinet"),
+    Subtask("turn_on", "flat_stove_1", None, "turn on the stove"),
+], ids=lambda s: s.skill)
+def test_expert_solves_single_skill_from_initial_state(fresh, subtask):
+    assert not fresh.evaluate([subtask.predicate])[0].satisfied
+    rollout = run_policy(fresh, PrivilegedExpert(fresh), subtask, max_steps=400, record=False)
+    assert rollout.success, (rollout.message, rollout.policy_log)
+    assert fresh.evaluate([subtask.predicate])[0].satisfied
+    assert 40 < rollout.steps < 300
+
+
+@pytest.mark.sim
+def test_expert_closes_what_it_opened(fresh):
+    open_ = Subtask("open", "wooden_cabinet_1_top_region")
+    close = Subtask("close", "wooden_cabinet_1_top_region")
+    assert run_policy(fresh, PrivilegedExpert(fresh), open_, 300, record=False).success
+    assert not fresh.evaluate([close.predicate])[0].satisfied
+    rollout = run_policy(fresh, PrivilegedExpert(fresh), close, 300, record=False)
+    assert rollout.success, rollout.policy_log
+
+
+@pytest.mark.sim
+def test_expert_closes_a_wide_open_drawer_without_catching_its_front(fresh):
+    # From LIBERO's default start the hand stands beside the open drawer's front: going straight to
+    # the push start it caught the front's edge and pushed the drawer onto its open stop, for minutes.
+    import numpy as np
+
+    from lab.train.dataset import set_joints
+
+    joint = "wooden_cabinet_1_top_level"
+    set_joints(fresh, ((joint, -0.155, -0.155),), np.random.default_rng(0))
+    expert = PrivilegedExpert(fresh)
+    seen: list[float] = []
+
+    class Watched:
+        name, check, reset = expert.name, expert.check, expert.reset
+
+        def act(self, obs):  # type: ignore[no-untyped-def]
+            gt = fresh.ground_truth()
+            seen.append(float(gt["data"].qpos[gt["model"].joint(joint).qposadr[0]]))
+            return expert.act(obs)
+
+    rollout = run_policy(fresh, Watched(), Subtask("close", "wooden_cabinet_1_top_region"), 300, record=False)
+    assert rollout.success, rollout.policy_log
+    assert min(seen) > -0.158 and rollout.steps < 130, (min(seen), rollout.steps)
+
+
+@pytest.mark.sim
+def test_expert_refuses_objects_that_are_not_in_the_scene(fresh):
+    rollout = run_policy(fresh, PrivilegedExpert(fresh), Subtask("pick_place_on", "ketchup_1", "plate_1"), 100)
+    assert rollout.failure_reason == "out_of_competence" and rollout.steps == 0
+    assert "ketchup_1" in rollout.message
+
+
+def test_expert_is_not_an_agent_facing_policy():
+    assert "privileged_expert" not in registry.list_policies()
+    with pytest.raises(UnknownPolicy):
+        registry.load_policy("privileged_expert")
+    with pytest.raises(InvalidInput):
+        registry.register("helpful", "lab.expert.expert:PrivilegedExpert")
+    with pytest.raises(InvalidInput):
+        registry.register("helpful", PrivilegedExpert)  # type: ignore[arg-type]
+    assert "helpful" not in registry.list_policies()
