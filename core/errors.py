@@ -16,18 +16,25 @@
     └── SimulationError       "simulation_error"   500  the simulator failed (asset missing, MuJoCo error)
 
 Only the transport adapters (``server/``) map these to MCP ``isError`` results or HTTP envelopes.
+``ErrorCode`` is the closed set of codes above: every class's ``code`` is typed with it (a new class with a
+code outside it fails type checking), and :func:`tree_codes` reads the codes back from the tree itself.
 """
 
 from __future__ import annotations
 
 import difflib
 from collections.abc import Iterable
-from typing import Any
+from typing import Any, ClassVar, Literal, get_args
+
+ErrorCode = Literal["internal", "invalid_input", "not_found", "capacity_exceeded", "invalid_state",
+                    "out_of_competence", "policy_unavailable", "no_admissible_target", "store_error",
+                    "store_corrupt", "cancelled", "simulation_error"]
+ERROR_CODES: tuple[ErrorCode, ...] = get_args(ErrorCode)
 
 
 class RoboHarnessError(Exception):
-    code = "internal"
-    http_status = 500
+    code: ClassVar[ErrorCode] = "internal"
+    http_status: ClassVar[int] = 500
 
     def __init__(self, message: str, *, field: str | None = None, details: dict[str, Any] | None = None):
         super().__init__(message)
@@ -45,12 +52,12 @@ class RoboHarnessError(Exception):
 
 
 class InvalidInput(RoboHarnessError):
-    code = "invalid_input"
+    code: ClassVar[ErrorCode] = "invalid_input"
     http_status = 422
 
 
 class NotFound(RoboHarnessError):
-    code = "not_found"
+    code: ClassVar[ErrorCode] = "not_found"
     http_status = 404
     kind = "name"
 
@@ -94,17 +101,17 @@ class UnknownResource(NotFound):
 
 
 class CapacityExceeded(RoboHarnessError):
-    code = "capacity_exceeded"
+    code: ClassVar[ErrorCode] = "capacity_exceeded"
     http_status = 429
 
 
 class InvalidState(RoboHarnessError):
-    code = "invalid_state"
+    code: ClassVar[ErrorCode] = "invalid_state"
     http_status = 409
 
 
 class OutOfCompetence(RoboHarnessError):
-    code = "out_of_competence"
+    code: ClassVar[ErrorCode] = "out_of_competence"
     http_status = 409
 
 
@@ -116,29 +123,45 @@ class PolicyUnavailable(RoboHarnessError):
     around it for now, do not count it against the policy, try again later.
     """
 
-    code = "policy_unavailable"
+    code: ClassVar[ErrorCode] = "policy_unavailable"
     http_status = 503
 
 
 class NoAdmissibleTarget(RoboHarnessError):
-    code = "no_admissible_target"
+    code: ClassVar[ErrorCode] = "no_admissible_target"
     http_status = 409
 
 
 class StoreError(RoboHarnessError):
-    code = "store_error"
+    code: ClassVar[ErrorCode] = "store_error"
     http_status = 500
 
 
 class CorruptStore(StoreError):
-    code = "store_corrupt"
+    code: ClassVar[ErrorCode] = "store_corrupt"
 
 
 class Cancelled(RoboHarnessError):
-    code = "cancelled"
+    code: ClassVar[ErrorCode] = "cancelled"
     http_status = 499
 
 
 class SimulationError(RoboHarnessError):
-    code = "simulation_error"
+    code: ClassVar[ErrorCode] = "simulation_error"
     http_status = 500
+
+
+def tree_codes() -> set[str]:
+    """The codes the exception tree uses, from the root down through every subclass defined so far
+    (tools may add subclasses of their own: import them first)."""
+    codes: set[str] = set()
+    todo: list[type[RoboHarnessError]] = [RoboHarnessError]
+    while todo:
+        cls = todo.pop()
+        codes.add(cls.code)
+        todo.extend(cls.__subclasses__())
+    return codes
+
+
+if tree_codes() != set(ERROR_CODES):  # the Literal is the tree's codes, no more and no fewer
+    raise AssertionError(f"ErrorCode {sorted(ERROR_CODES)} differs from the tree's codes {sorted(tree_codes())}")

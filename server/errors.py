@@ -4,7 +4,8 @@
                "details": {...}}}
 
 Only RoboHarnessError text reaches a client; anything else becomes a generic "internal" envelope
-(the traceback stays in the server log).
+(the traceback stays in the server log). :class:`ErrorBody` is its schema: MCP clients find it in every
+tool's ``_meta`` (``roboharness/errorSchema``), so the codes an error can carry are an ``enum`` there.
 """
 
 from __future__ import annotations
@@ -12,11 +13,26 @@ from __future__ import annotations
 import logging
 from typing import Any
 
-from core.errors import RoboHarnessError
+from pydantic import BaseModel, Field
+
+from core.errors import ErrorCode, RoboHarnessError
 
 log = logging.getLogger("roboharness.server")
 
 INTERNAL_MESSAGE = "internal server error (details are in the server log)"
+ERROR_SCHEMA_META_KEY = "roboharness/errorSchema"
+
+
+class ErrorBody(BaseModel):
+    """What a failed tool call carries instead of its result (MCP: ``_meta["roboharness/error"]``)."""
+
+    code: ErrorCode = Field(description="stable error code, one per class of the exception tree (core/errors.py)")
+    message: str = Field(description="what went wrong, for the agent to read")
+    field: str | None = Field(None, description="the argument at fault (dotted path), if one is")
+    details: dict[str, Any] = Field(default_factory=dict, description="structured context, e.g. suggestions")
+
+
+ERROR_SCHEMA: dict[str, Any] = ErrorBody.model_json_schema()
 
 
 def envelope(exc: BaseException) -> tuple[dict[str, Any], int]:

@@ -47,7 +47,7 @@ from mcp_types import Tool as MCPTool
 
 from core.errors import InvalidInput, RoboHarnessError, UnknownResource
 from server.encoding import EncodingCache
-from server.errors import envelope, error_text
+from server.errors import ERROR_SCHEMA, ERROR_SCHEMA_META_KEY, envelope, error_text
 from server.stdio import loop_pipes, native_stdio_possible
 from tools.context import ToolContext
 from tools.registry import Tool, ToolRegistry
@@ -124,7 +124,8 @@ def mcp_tool(t: Tool) -> MCPTool:
         annotations=ToolAnnotations(title=a["title"], read_only_hint=a["readOnlyHint"],
                                     destructive_hint=a["destructiveHint"], idempotent_hint=a["idempotentHint"],
                                     open_world_hint=a["openWorldHint"]),
-        _meta={"roboharness/group": t.group, "roboharness/longRunning": t.long_running},
+        _meta={"roboharness/group": t.group, "roboharness/longRunning": t.long_running,
+               ERROR_SCHEMA_META_KEY: ERROR_SCHEMA},
     )
 
 

@@ -21,3 +21,15 @@ def test_names_that_become_paths_reject_traversal(bad):
 
 def test_valid_name_passes():
     assert validate_name("lh_task-01.v2") == "lh_task-01.v2"
+
+
+def test_the_error_code_literal_is_exactly_the_codes_of_the_exception_tree_product_wide():
+    from typing import get_args
+
+    from core.errors import ERROR_CODES, ErrorCode, tree_codes
+    from tools.catalog import build_registry
+
+    build_registry()  # every tool module: they define subclasses of their own (UnknownBridge, ...)
+    assert ERROR_CODES == get_args(ErrorCode)
+    assert tree_codes() == set(ERROR_CODES)
+    assert len(set(ERROR_CODES)) == len(ERROR_CODES)
