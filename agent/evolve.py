@@ -44,7 +44,7 @@ UNKNOWN_TARGET_MARK = "of the TAMP object set"  # its refusal when the place tar
 SUPPORT_ONLY_MARK = "only as a support"  # its refusal to pick up a type it was taught only to place things on
 _INSTANCE = re.compile(r"^[a-z][a-z0-9_]*_\d+$")  # an object instance (bowl_1), not a region (tray_1_contain_region)
 _REGION_OF = re.compile(r"^(?P<instance>[a-z][a-z0-9_]*_\d+)_(?P<region>[a-z][a-z0-9_]*)$")  # a region of an object
-MISSED_GRASP_MARK = "grasp missed"  # report_persistent_failure's suggestion when the hand closed on nothing
+GRASP_ADAPTATION = "policy_adaptation.grasp"  # report_persistent_failure's mechanism when the hand closed on nothing
 
 
 class Evolver:
@@ -145,7 +145,7 @@ class Evolver:
             return False
         changed = False
         if planner and (policy, obj_category) not in self.exhausted and any(
-                MISSED_GRASP_MARK in s for s in report.get("suggestions", [])):
+                s["mechanism"] == GRASP_ADAPTATION for s in report.get("suggestions", [])):
             changed = await self._adapt_grasp(suite, task, perturbation, policy, obj_category, subtask,
                                               report["failures_since_success"])
             if not changed:

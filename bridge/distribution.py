@@ -19,7 +19,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -204,6 +204,9 @@ def build_distribution(anchors: Iterable[AnchorWindow] | Callable[[], Iterable[A
     return SpatialDistribution(s, y, g, is_anchor, est, config.epsilon, used, fit_ms, ref, kin)
 
 
+SupportVerdict = Literal["in_distribution", "out_of_distribution"]
+
+
 @dataclass(frozen=True)
 class Compatibility:
     """How well a robot state fits a policy's in-distribution region (the compatibility check)."""
@@ -214,7 +217,7 @@ class Compatibility:
     progress_score: float
     normalised: float  # exp(−d/ε) ∈ (0, 1]: 1 on a memory state, 0.37 at the support boundary
     in_support: bool
-    verdict: str  # "in_distribution" | "out_of_distribution"
+    verdict: SupportVerdict  # in_distribution: within accept_support · ε of a memory state
     nearest_state: np.ndarray
     n_memory_states: int
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
 
@@ -26,8 +26,9 @@ from sim.port import SimSession
 from sim.subtasks import Subtask
 from sim.types import Observation
 
-FAILURE_REASONS = ("timeout", "out_of_competence", "unavailable", "policy_done_without_success", "cancelled",
-                   "emergency_stop", "policy_error", "simulation_error")
+FailureReason = Literal["timeout", "out_of_competence", "unavailable", "policy_done_without_success", "cancelled",
+                        "emergency_stop", "policy_error", "simulation_error"]
+FAILURE_REASONS: tuple[FailureReason, ...] = get_args(FailureReason)
 IMAGE_CAMERA = "agentview"
 IMAGE_SIZE = 64
 

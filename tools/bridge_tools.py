@@ -17,6 +17,7 @@ import numpy as np
 from pydantic import BaseModel, Field
 
 from bridge.anchors import anchors_from_store
+from bridge.distribution import SupportVerdict
 from bridge.execution import execute_plan
 from bridge.targets import BridgeConfig, BridgePlan, SpatialDistribution, build_distribution, score_state
 from bridge.targets import select_target as _select_target
@@ -225,7 +226,8 @@ class ScoreStateInput(BaseModel):
 class ScoreStateResult(BaseModel):
     policy: str = Field(description="the policy scored against")
     compatible: bool = Field(description="true if the state is inside the policy's region (no bridge needed)")
-    verdict: str = Field(description="in_distribution | out_of_distribution")
+    verdict: SupportVerdict = Field(description="in_distribution: within the threshold of the policy's memory "
+                                                "states (compatible); else out_of_distribution")
     support_distance: float = Field(description="distance to the nearest retrieved memory state of that policy")
     threshold: float = Field(description="support distance accepted as in distribution (accept_support · ε)")
     epsilon: float = Field(description="support radius ε")

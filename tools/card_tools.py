@@ -7,11 +7,9 @@ is also a resource (``roboharness://cards/{name}``), so MCP clients can read or 
 
 from __future__ import annotations
 
-from typing import Any
-
 from pydantic import BaseModel, Field
 
-from policies.cards import CardRepository, PolicyCard
+from policies.cards import CardRepository, FrontMatter, PolicyCard, PolicyType
 from tools.context import ToolContext
 from tools.registry import Tool, tool
 
@@ -32,7 +30,7 @@ class ListPoliciesInput(BaseModel):
 
 class PolicySummary(BaseModel):
     name: str = Field(description="policy name; pass it as `policy` to run_policy and `name` to get_policy_card")
-    type: str = Field(description="tamp | learned | remote | scripted")
+    type: PolicyType = Field(description="what kind of policy it is: a planner (tamp), learned, remote or scripted")
     version: int = Field(description="card version (bumped on every change)")
     summary: str = Field(description="what the policy is, in one or two sentences")
     skills: list[str] = Field(description="skills the card claims (check the historical statistics too)")
@@ -69,7 +67,7 @@ class GetPolicyCardInput(BaseModel):
 class GetPolicyCardResult(BaseModel):
     name: str = Field(description="policy name")
     version: int = Field(description="card version")
-    front_matter: dict[str, Any] = Field(
+    front_matter: FrontMatter = Field(
         description="the card's machine-readable metadata: type, capabilities, interface, constraints, "
                     "assumptions, training_tasks, historical_statistics, endpoint")
     body: str = Field(description="the card's Markdown body: what it is, when to use it, failure modes")
@@ -77,8 +75,9 @@ class GetPolicyCardResult(BaseModel):
 
 
 def _card_result(card: PolicyCard) -> GetPolicyCardResult:
-    return GetPolicyCardResult(name=card.name, version=card.version, front_matter=card.front_matter(),
-                               body=card.body, card_uri=CARD_URI.format(name=card.name))
+    return GetPolicyCardResult(name=card.name, version=card.version,
+                               front_matter=FrontMatter.model_validate(card.front_matter()), body=card.body,
+                               card_uri=CARD_URI.format(name=card.name))
 
 
 # card name -> (the cached card, its answer). The fast path hands the *same* result instance back while

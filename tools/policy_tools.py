@@ -11,6 +11,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, Field
 
 from core.errors import Cancelled, InvalidInput, RoboHarnessError
+from policies.runner import FailureReason
 from policies.runner import run_policy as run
 from sim.subtasks import SKILLS, Subtask
 from sim.types import ROBOT_STATE_LAYOUT
@@ -59,11 +60,12 @@ class RunPolicyResult(BaseModel):
     predicate: str = Field(description="the goal predicate that decided success, e.g. (On bowl plate)")
     success: bool = Field(description="whether the subtask's goal predicate holds at the end")
     steps: int = Field(ge=0, description="simulator steps the policy took")
-    failure_reason: str | None = Field(
-        description="None on success; else timeout, out_of_competence (the policy refused before acting), "
+    failure_reason: FailureReason | None = Field(
+        description="null on success; else why not: out_of_competence (the policy refused before acting), "
                     "unavailable (the policy could not be reached, e.g. its remote server is down: route around "
-                    "it, this says nothing about its competence), policy_done_without_success, cancelled, "
-                    "emergency_stop, policy_error or simulation_error")
+                    "it, this says nothing about its competence), timeout (the step budget ran out), "
+                    "policy_done_without_success (it stopped by itself short of the goal), cancelled, "
+                    "emergency_stop, policy_error (the policy itself failed) or simulation_error")
     message: str = Field(description="what happened, in a sentence")
     blocked_by: list[list[str]] = Field(
         default_factory=list, description="with out_of_competence: perceived states the policy needs and cannot "

@@ -51,9 +51,9 @@ def change(cid: int, status: str, before: float, after: float, mechanism: str = 
 
 
 def persistent(yes: bool = True, missed: bool = True) -> dict[str, Any]:
-    sugg = ["gripper closed on nothing at the end: the grasp missed — adapt the grasp"] if missed else []
+    sugg = [{"mechanism": "policy_adaptation.grasp", "text": "the grasp missed — adapt the grasp"}] if missed else []
     return {"persistent": yes, "failures_since_success": 2, "threshold": 2, "history": [],
-            "suggestions": sugg + ["tune a parameter by direction"]}
+            "suggestions": sugg + [{"mechanism": "parameter_tuning", "text": "tune a parameter by direction"}]}
 
 
 def run(client: ScriptedTools, result: dict[str, Any], failures: int, subtask: dict[str, Any] = SUBTASK,

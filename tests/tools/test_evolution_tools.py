@@ -68,8 +68,8 @@ def test_metadata_update_writes_a_new_card_version_outside_the_shipped_folder_an
     assert (cards.evolved_dir / "tamp.md").is_file()
     assert cards.directory.joinpath("tamp.md").read_text() == shipped_text  # the shipped card is untouched
     changes = _call(reg, ctx, "list_evolution_changes").changes
-    assert changes[-1]["mechanism"] == "metadata_update"
-    _call(reg, ctx, "rollback_change", change_id=changes[-1]["id"], reason="undo")
+    assert changes[-1].mechanism == "metadata_update"
+    _call(reg, ctx, "rollback_change", change_id=changes[-1].id, reason="undo")
     assert cards.get("tamp").constraints == before.constraints
 
 

@@ -18,7 +18,8 @@ from tools.catalog import TOOL_MODULES, build_registry
 from tools.registry import ToolRegistry, tool
 
 SNAPSHOTS = Path(__file__).parent / "snapshots"
-SNAPSHOT_MODULES = ("tools.session_tools",)
+SNAPSHOT_MODULES = ("tools.session_tools", "tools.policy_tools", "tools.card_tools", "tools.evolution.tools",
+                    "tools.memory_tools", "tools.safety_tools")
 
 
 class EchoInput(BaseModel):

@@ -12,7 +12,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from core.errors import InvalidInput, InvalidState
 from core.paths import data_home
@@ -23,6 +23,10 @@ from tools.evolution.rules import with_rule
 from tools.evolution.tamp_overlay import with_object_type
 
 Progress = Callable[[float, float | None, str | None], None]
+Mechanism = Literal["parameter_tuning", "policy_adaptation.grasp", "policy_adaptation.domain", "harness_refinement",
+                    "metadata_update"]
+ChangeStatus = Literal["kept", "rejected", "rolled_back"]
+StoreName = Literal["params", "tamp_overlay", "routing_rules", "cards"]
 
 
 @dataclass
@@ -70,11 +74,11 @@ class EvolutionManager:
         self.log.update(edit, f"change {change_id}: {what}")
         return out
 
-    def _set_status(self, change_id: int, status: str, extra: dict[str, Any]) -> dict[str, Any]:
+    def _set_status(self, change_id: int, status: ChangeStatus, extra: dict[str, Any]) -> dict[str, Any]:
         return self._edit(change_id, {"status": status, **extra}, status)
 
     # ----- the one validate-or-roll-back path -----------------------------------------------
-    def _validated(self, mechanism: str, target: str, reason: str, evidence: dict[str, Any], store: str,
+    def _validated(self, mechanism: Mechanism, target: str, reason: str, evidence: dict[str, Any], store: StoreName,
                    stage: Callable[[], Any], unstage: Callable[[], None], keep: Callable[[], int],
                    validation: ValidationSet | None, progress: Progress | None,
                    cancelled: Callable[[], bool] | None, describe: Callable[[], dict[str, Any]],
@@ -102,7 +106,7 @@ class EvolutionManager:
                  "change": change}
         return self._record(entry)
 
-    def _version_of(self, store: str) -> int:
+    def _version_of(self, store: StoreName) -> int:
         doc = {"params": self.s.params, "tamp_overlay": self.s.overlay, "routing_rules": self.s.rules.doc}[store]
         return int(doc.version)
 
@@ -133,7 +137,7 @@ class EvolutionManager:
                                     progress, cancelled)
         return self._relabel(entry["id"], "policy_adaptation.grasp")
 
-    def _relabel(self, change_id: int, mechanism: str) -> dict[str, Any]:
+    def _relabel(self, change_id: int, mechanism: Mechanism) -> dict[str, Any]:
         return self._edit(change_id, {"mechanism": mechanism}, f"is {mechanism}")
 
     def extend_domain(self, obj_type: str, spec: dict[str, Any], reason: str, validation: ValidationSet | None,

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, ConfigDict, Field
 
 from core.errors import InvalidInput, InvalidState
 from policies.registry import list_policies
 from sim.subtasks import Subtask
 from sim.types import PERTURBATION_CATEGORIES, Perturbation
-from tools.evolution.manager import EvolutionManager, Stores
+from tools.evolution.manager import ChangeStatus, EvolutionManager, Mechanism, StoreName, Stores
 from tools.evolution.paired import ValidationSet
 from tools.evolution.rules import RuleStore, parse_rule
 from tools.evolution.tamp_overlay import open_overlay
@@ -61,9 +61,28 @@ class ValidationSpec(BaseModel):
                              self.max_steps, pert, self.baseline_policy)
 
 
+class ChangeEntry(BaseModel):
+    """One entry of the evolution log; a rolled-back entry also says why (rollback_reason or
+    rolled_back_because) and which later changes went with it (also_undone)."""
+
+    model_config = ConfigDict(extra="allow")
+    id: int = Field(ge=1, description="change id (pass it to rollback_change)")
+    time: float = Field(description="when it was logged, Unix seconds")
+    mechanism: Mechanism = Field(description="which evolution mechanism proposed it")
+    target: str = Field(description="what it changed: a parameter, an object type, a rule id or a policy")
+    reason: str = Field(description="why it was proposed, from the failure evidence")
+    evidence: dict[str, Any] = Field(description="what the update was derived from")
+    store: StoreName = Field(description="the versioned store it changed")
+    store_version_before: int = Field(description="that store's version before the change (rollback returns to it)")
+    status: ChangeStatus = Field(description="kept: in force; rejected: validation said no, nothing was written; "
+                                             "rolled_back: undone later")
+    validation: dict[str, Any] | None = Field(description="the paired test (seeds, success before and after, "
+                                                          "p-value), or how a metadata change was checked")
+    change: dict[str, Any] = Field(description="the change itself (old and new values)")
+
+
 class ChangeResult(BaseModel):
-    change: dict[str, Any] = Field(description="the logged change: id, mechanism, target, status "
-                                                "(kept | rejected | rolled_back), validation with the paired test")
+    change: ChangeEntry = Field(description="the logged change")
     kept: bool = Field(description="whether the update is in force now")
 
 
@@ -73,7 +92,7 @@ def _manager(ctx: Any) -> EvolutionManager:
 
 
 def _result(entry: dict[str, Any]) -> ChangeResult:
-    return ChangeResult(change=entry, kept=entry["status"] == "kept")
+    return ChangeResult(change=ChangeEntry.model_validate(entry), kept=entry["status"] == "kept")
 
 
 # ---- trigger ------------------------------------------------------------------------------------
@@ -85,12 +104,17 @@ class FailureInput(BaseModel):
     threshold: int | None = Field(None, ge=1, le=50, description="failures that count as persistent (default 3)")
 
 
+class Suggestion(BaseModel):
+    mechanism: Mechanism = Field(description="an evolution mechanism that fits this failure")
+    text: str = Field(description="why it fits, and which tool proposes it")
+
+
 class FailureResult(BaseModel):
     persistent: bool = Field(description="true: evolution is warranted; false: keep retrying/rerouting")
     failures_since_success: int = Field(description="failures in this context since its last success")
     threshold: int = Field(description="N used")
     history: list[dict[str, Any]] = Field(description="the failed trajectories from memory, newest first")
-    suggestions: list[str] = Field(description="which mechanisms fit this failure")
+    suggestions: list[Suggestion] = Field(description="which mechanisms fit this failure (empty unless persistent)")
 
 
 @tool("report_persistent_failure", "evolution", FailureInput, FailureResult, read_only=True, idempotent=True)
@@ -101,7 +125,8 @@ def report_persistent_failure(inp: FailureInput, ctx: Any) -> FailureResult:
     r = failure_report(ctx.service("memory"), inp.policy, inp.skill, inp.object_category, inp.perturbation,
                        inp.threshold or 3)
     return FailureResult(persistent=r.persistent, failures_since_success=r.failures_since_success,
-                         threshold=r.threshold, history=r.history, suggestions=r.suggestions)
+                         threshold=r.threshold, history=r.history,
+                         suggestions=[Suggestion(mechanism=m, text=t) for m, t in r.suggestions])
 
 
 # ---- parameter tuning ---------------------------------------------------------------------------
@@ -301,7 +326,7 @@ def update_policy_metadata(inp: MetadataInput, ctx: Any) -> ChangeResult:
 
 # ---- history and rollback -----------------------------------------------------------------------
 class ChangesResult(BaseModel):
-    changes: list[dict[str, Any]] = Field(description="every evolution change, oldest first")
+    changes: list[ChangeEntry] = Field(description="every evolution change, oldest first")
 
 
 class EmptyInput(BaseModel):
@@ -311,7 +336,7 @@ class EmptyInput(BaseModel):
 @tool("list_evolution_changes", "evolution", EmptyInput, ChangesResult, read_only=True, idempotent=True)
 def list_evolution_changes(inp: EmptyInput, ctx: Any) -> ChangesResult:
     """The full evolution history: each proposed update, its validation and whether it was kept."""
-    return ChangesResult(changes=_manager(ctx).changes())
+    return ChangesResult(changes=[ChangeEntry.model_validate(c) for c in _manager(ctx).changes()])
 
 
 class RollbackInput(BaseModel):
@@ -324,7 +349,7 @@ def rollback_change(inp: RollbackInput, ctx: Any) -> ChangeResult:
     """Undo a kept change exactly (its store returns to the version before it; later changes to the
     same store are undone too and marked so)."""
     entry = _manager(ctx).rollback(inp.change_id, inp.reason)
-    return ChangeResult(change=entry, kept=False)
+    return ChangeResult(change=ChangeEntry.model_validate(entry), kept=False)
 
 
 TOOLS = [report_persistent_failure, tune_parameter, list_parameters, adapt_policy, propose_routing_rule,

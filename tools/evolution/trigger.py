@@ -16,6 +16,7 @@ import numpy as np
 from core.errors import InvalidState
 from policies.tamp.problem import yaw_of
 from policies.top_grasp import HAND_SPAN, top_grasp_depth
+from tools.evolution.manager import Mechanism
 
 
 def category_of(name: str) -> str:
@@ -29,7 +30,7 @@ class FailureReport:
     failures_since_success: int
     threshold: int
     history: list[dict[str, Any]]
-    suggestions: list[str]
+    suggestions: list[tuple[Mechanism, str]]  # (mechanism that fits, why and with which tool)
 
 
 def _matches(traj: Any, obj_category: str | None, perturbation: str | None) -> bool:
@@ -60,15 +61,18 @@ def failure_report(memory: Any, policy: str, skill: str, obj_category: str | Non
                         "steps": t.n_nodes, "duration_s": t.duration_s,
                         "final_gripper_width": float(np.sum(final[14:16])) if final is not None else None,
                         "final_eef_position": [round(float(v), 4) for v in final[7:10]] if final is not None else None})
-    suggestions = []
+    suggestions: list[tuple[Mechanism, str]] = []
     if len(streak) >= threshold:
         widths = [h["final_gripper_width"] for h in history if h["final_gripper_width"] is not None]
         if widths and max(widths) < 0.004:
-            suggestions.append("gripper closed on nothing at the end: the grasp missed — adapt the grasp "
-                               "(adapt_policy kind=grasp) or reroute")
-        suggestions.append("tune a parameter by direction (tune_parameter) if a threshold or offset is involved")
-        suggestions.append("add a routing rule preferring another policy in this context (propose_routing_rule)")
-        suggestions.append("update the card's metadata so routing knows this boundary (update_policy_metadata)")
+            suggestions.append(("policy_adaptation.grasp", "gripper closed on nothing at the end: the grasp missed "
+                                "— adapt the grasp (adapt_policy kind=grasp) or reroute"))
+        suggestions.append(("parameter_tuning", "tune a parameter by direction (tune_parameter) if a threshold or "
+                            "offset is involved"))
+        suggestions.append(("harness_refinement", "add a routing rule preferring another policy in this context "
+                            "(propose_routing_rule)"))
+        suggestions.append(("metadata_update", "update the card's metadata so routing knows this boundary "
+                            "(update_policy_metadata)"))
     return FailureReport(len(streak) >= threshold, len(streak), threshold, history, suggestions)
 
 

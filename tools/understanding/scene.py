@@ -17,12 +17,24 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 
 from core.errors import InvalidInput
 from sim.types import ObjectPose
+
+Lateral = Literal["left", "middle", "right"]
+Depth = Literal["behind", "middle", "front"]
+Level = Literal["top", "middle", "bottom"]
+PartKind = Literal["drawer", "door", "knob", "joint"]
+# by the fixture's own model where the simulator gives one; "unknown" for a joint no rule labels
+PartState = Literal["open", "partly_open", "closed", "on", "partly_on", "off", "unknown"]
+Leaning = Literal["open", "partly_open", "closed"]
+Relation = Literal["on", "in", "left_of", "in_front_of"]
+_LATERAL: tuple[Lateral, Lateral, Lateral] = ("left", "middle", "right")  # low y, between, high y
+_DEPTH: tuple[Depth, Depth, Depth] = ("behind", "middle", "front")  # low x, between, high x
+_Label = TypeVar("_Label", bound=str)
 
 _CONTAINERS = ("basket", "bowl", "caddy", "box", "tray", "drawer", "pot", "mug")
 _RADIUS = {"plate": 0.09, "tray": 0.14, "basket": 0.11, "bowl": 0.07, "caddy": 0.12, "stove": 0.12,
@@ -47,8 +59,8 @@ class SceneObject:
     noun: str
     position: np.ndarray
     quaternion: np.ndarray
-    lateral: str | None = None  # left | middle | right within its category (None if alone)
-    depth: str | None = None  # front | middle | behind within its category
+    lateral: Lateral | None = None  # within its category (None if alone)
+    depth: Depth | None = None  # within its category
     on: str | None = None
     inside: str | None = None
 
@@ -63,15 +75,15 @@ class SceneObject:
 class Articulated:
     joint: str
     owner: str
-    kind: str  # drawer | door | knob | joint
-    level: str | None
+    kind: PartKind
+    level: Level | None
     value: float
-    state: str  # open | partly_open | closed | on | partly_on | off | unknown
+    state: PartState
     region: str | None = None
     # a drawer's coarse state for referring expressions (open past open_threshold of travel, closed
     # within 1 cm): "the open drawer" is the one pulled out, even where perception noise or a push
     # leaves it short of what its model calls open
-    leaning: str | None = None
+    leaning: Leaning | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {"joint": self.joint, "owner": self.owner, "kind": self.kind, "level": self.level,
@@ -84,7 +96,7 @@ class SceneDescription:
     objects: dict[str, SceneObject]
     articulated: list[Articulated]
     regions: list[dict[str, Any]]
-    relations: list[tuple[str, str, str]] = field(default_factory=list)  # (subject, relation, object)
+    relations: list[tuple[str, Relation, str]] = field(default_factory=list)  # (subject, relation, object)
 
     def by_noun(self, noun: str) -> list[SceneObject]:
         noun = noun.lower().rstrip("s") if noun.lower() not in self._nouns() else noun.lower()
@@ -95,11 +107,11 @@ class SceneDescription:
 
 
 # A fixture model's pair of ranges -> the label at each end and the one between them.
-_MODEL_LABELS = {("open", "close"): ("open", "closed", "partly_open"),
-                 ("turnon", "turnoff"): ("on", "off", "partly_on")}
+_MODEL_LABELS: dict[tuple[str, str], tuple[PartState, PartState, PartState]] = {
+    ("open", "close"): ("open", "closed", "partly_open"), ("turnon", "turnoff"): ("on", "off", "partly_on")}
 
 
-def model_state(value: float, model: Mapping[str, Sequence[float]]) -> str | None:
+def model_state(value: float, model: Mapping[str, Sequence[float]]) -> PartState | None:
     """The state a fixture's own model gives a joint value (LIBERO's open/close or turn-on/turn-off
     ranges: a drawer is open past 14 cm of travel, a microwave door past 1.3 rad, a knob on from
     0.5), inclusive at the range edges; the label between the two ranges says neither holds. None
@@ -119,11 +131,12 @@ def _articulated(joint: str, value: float, open_threshold: float,
     (a drawer open past ``open_threshold`` of travel, a door past 0.3 rad, a knob on from 0.5)."""
     j = joint.lower()
     known = model_state(value, model) if model else None
-    for level in ("top", "middle", "bottom"):
+    levels: tuple[Level, ...] = ("top", "middle", "bottom")
+    for level in levels:
         if j.endswith(f"_{level}_level"):
             owner = joint[: -len(f"_{level}_level")]
             travel = abs(value)
-            leaning = "open" if travel >= open_threshold else ("closed" if travel < 0.01 else "partly_open")
+            leaning: Leaning = "open" if travel >= open_threshold else ("closed" if travel < 0.01 else "partly_open")
             return Articulated(joint, owner, "drawer", level, value, known or leaning, f"{owner}_{level}_region",
                                leaning=leaning)
     if "button" in j or "knob" in j:
@@ -135,13 +148,13 @@ def _articulated(joint: str, value: float, open_threshold: float,
     return Articulated(joint, joint.rsplit("_", 1)[0], "joint", None, value, known or "unknown")
 
 
-def _label(values: np.ndarray, tol: float, names: tuple[str, str, str]) -> list[str | None]:
+def _label(values: np.ndarray, tol: float, names: tuple[_Label, _Label, _Label]) -> list[_Label | None]:
     """Ordinal labels along one axis: low / middle / high, or None where the spread is within tol."""
     n = len(values)
     if n < 2 or float(values.max() - values.min()) <= tol:
         return [None] * n
     order = np.argsort(values, kind="stable")
-    out: list[str | None] = [names[1]] * n
+    out: list[_Label | None] = [names[1]] * n
     lo, hi = values[order[0]], values[order[-1]]
     for i in range(n):
         if values[i] - lo <= tol and (n == 2 or values[i] < hi - tol):
@@ -157,7 +170,7 @@ _INTERIORS = (("_heating_region", 0.12, (-0.08, 0.10)), ("_contain_region", 0.10
 
 
 def _region_relations(objects: dict[str, SceneObject], fixtures: set[str], places: Mapping[str, Any],
-                      relations: list[tuple[str, str, str]]) -> None:
+                      relations: list[tuple[str, Relation, str]]) -> None:
     """Support by named regions (a fixture's top, a burner, a drawer, a tray) from region positions:
     a bowl on top of the cabinet is 'on wooden_cabinet_1_top_side', a bowl in the open drawer
     'inside wooden_cabinet_1_top_region'. Object-on-object relations found before are kept."""
@@ -200,11 +213,11 @@ def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[s
             groups.setdefault(o.noun, []).append(o)
     for members in groups.values():
         pos = np.array([m.position for m in members])
-        for m, lat in zip(members, _label(pos[:, 1], middle_tolerance, ("left", "middle", "right")), strict=True):
+        for m, lat in zip(members, _label(pos[:, 1], middle_tolerance, _LATERAL), strict=True):
             m.lateral = lat
-        for m, dep in zip(members, _label(pos[:, 0], middle_tolerance, ("behind", "middle", "front")), strict=True):
+        for m, dep in zip(members, _label(pos[:, 0], middle_tolerance, _DEPTH), strict=True):
             m.depth = dep
-    relations: list[tuple[str, str, str]] = []
+    relations: list[tuple[str, Relation, str]] = []
     for a in objects.values():
         best: tuple[float, SceneObject] | None = None
         for b in objects.values():

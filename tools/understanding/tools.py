@@ -3,11 +3,12 @@ with the threshold used (read from the parameter store) and its evidence."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, Field
 
+from bridge.distribution import SupportVerdict
 from bridge.targets import score_state
 from core.errors import InvalidInput, InvalidState, NoAdmissibleTarget, NotFound, UnknownPolicy
 from memory_store.encoders import shared_text_encoder
@@ -20,6 +21,11 @@ from tools.understanding import references as rf
 from tools.understanding import scene as sc
 
 _CAMERAS = ("agentview", "wrist")
+ImageVerdict = Literal["ok", "poor"]
+PoseVerdict = Literal["stable", "uncertain"]
+VisualVerdict = Literal["in_distribution", "unfamiliar"]
+SemanticVerdict = Literal["match", "mismatch"]
+CompatibilityVerdict = Literal[SupportVerdict, Literal["no_memory"]]
 
 
 def _observe(ctx: Any, session_id: str, cameras: tuple[str, ...] = (), size: int = 128) -> Any:
@@ -56,7 +62,7 @@ class InputQualityResult(BaseModel):
     weights: dict[str, float] = Field(description="weights of the components in the score")
     score: float = Field(description="weighted quality score in [0, 1]")
     threshold: float = Field(description="score below which the image is judged unreliable")
-    verdict: str = Field(description="ok | poor")
+    verdict: ImageVerdict = Field(description="ok: the score is at or above the threshold; poor: below it")
     reference: str = Field("none", description="what the frame was compared with: 'memory: N nominal frames of "
                                                 "<suite>/<task> (M trajectories)' or 'none' (absolute metrics only)")
 
@@ -122,7 +128,7 @@ class ObjectUncertainty(BaseModel):
     rotation_std: float = Field(description="RMS angle of the estimates from their mean orientation, rad")
     drift: float = Field(description="distance between the means of the window halves, m (motion, not noise)")
     score: float = Field(description="stability in [0, 1]: 1 still, 0.5 at the threshold")
-    verdict: str = Field(description="stable | uncertain")
+    verdict: PoseVerdict = Field(description="stable: position std at or below the threshold; else uncertain")
 
 
 class PoseUncertaintyResult(BaseModel):
@@ -130,7 +136,7 @@ class PoseUncertaintyResult(BaseModel):
     threshold: float = Field(description="position std (m) above which an estimate is 'uncertain'")
     window: int = Field(description="perception outputs used")
     score: float = Field(description="the least stable object's score")
-    verdict: str = Field(description="stable if every object is stable, else uncertain")
+    verdict: PoseVerdict = Field(description="stable if every object is stable, else uncertain")
 
 
 @tool("check_pose_uncertainty", "understanding", PoseUncertaintyInput, PoseUncertaintyResult, read_only=True)
@@ -173,24 +179,28 @@ class VisualContextInput(BaseModel):
     top_k: int = Field(5, ge=1, le=100, description="a policy's similarity is the mean of its top-k node cosines")
 
 
-class PolicyContext(BaseModel):
+class PolicySimilarity(BaseModel):
     policy: str = Field(description="policy name")
     score: float = Field(description="similarity (mean of top-k cosines)")
     best: float = Field(description="highest single cosine")
     n_reference: int = Field(description="reference items: the policy's memory nodes with images (visual: the "
                                          "layout stage compares the understanding.visual.layout_candidates "
                                          "nearest of them by scene-CNN cosine) or its card texts (semantic)")
-    verdict: str = Field(description="in_distribution | unfamiliar (visual); match | mismatch (semantic)")
-    evidence: list[dict[str, Any]] = Field(description="nearest memory nodes / best-matching texts with cosines")
 
 
-class ContextResult(BaseModel):
-    per_policy: list[PolicyContext] = Field(description="policies, most similar first")
-    threshold: float = Field(description="similarity at or above which the verdict is positive")
+class VisualContext(PolicySimilarity):
+    verdict: VisualVerdict = Field(description="in_distribution: score at or above the threshold; else unfamiliar")
+    evidence: list[dict[str, Any]] = Field(description="nearest memory nodes with cosines")
 
 
-@tool("check_visual_context", "understanding", VisualContextInput, ContextResult, read_only=True, idempotent=True)
-def check_visual_context(inp: VisualContextInput, ctx: Any) -> ContextResult:
+class VisualContextResult(BaseModel):
+    per_policy: list[VisualContext] = Field(description="policies, most similar first")
+    threshold: float = Field(description="similarity at or above which the verdict is in_distribution")
+
+
+@tool("check_visual_context", "understanding", VisualContextInput, VisualContextResult, read_only=True,
+      idempotent=True)
+def check_visual_context(inp: VisualContextInput, ctx: Any) -> VisualContextResult:
     """Does the current scene look like what each policy has seen? Camera image vs each policy's memory.
 
     Compares the image with the nodes of each policy's training/rollout trajectories on two things:
@@ -213,11 +223,11 @@ def check_visual_context(inp: VisualContextInput, ctx: Any) -> ContextResult:
     refs = rf.combined_references(store, nodes, q_cnn[0], w_layout,
                                   int(params.get("understanding.visual.layout_candidates")))
     thr = float(params.get("understanding.visual_threshold"))
-    rows = [PolicyContext(policy=s.policy, score=s.similarity, best=s.best, n_reference=len(nodes[s.policy][1]),
+    rows = [VisualContext(policy=s.policy, score=s.similarity, best=s.best, n_reference=len(nodes[s.policy][1]),
                           verdict="in_distribution" if s.similarity >= thr else "unfamiliar",
                           evidence=[{"node_id": nid, "cosine": c} for nid, c in s.nearest])
             for s in cx.similarity_by_policy(q, refs, top_k=inp.top_k)]
-    return ContextResult(per_policy=rows, threshold=thr)
+    return VisualContextResult(per_policy=rows, threshold=thr)
 
 
 # ---- semantic context ---------------------------------------------------------------------------
@@ -227,8 +237,19 @@ class SemanticContextInput(BaseModel):
     policies: list[str] = Field(default_factory=list, description="policies to compare (default: every card)")
 
 
-@tool("check_semantic_context", "understanding", SemanticContextInput, ContextResult, read_only=True, idempotent=True)
-def check_semantic_context(inp: SemanticContextInput, ctx: Any) -> ContextResult:
+class SemanticContext(PolicySimilarity):
+    verdict: SemanticVerdict = Field(description="match: score at or above the threshold; else mismatch")
+    evidence: list[dict[str, Any]] = Field(description="best-matching card texts with cosines")
+
+
+class SemanticContextResult(BaseModel):
+    per_policy: list[SemanticContext] = Field(description="policies, most similar first")
+    threshold: float = Field(description="similarity at or above which the verdict is match")
+
+
+@tool("check_semantic_context", "understanding", SemanticContextInput, SemanticContextResult, read_only=True,
+      idempotent=True)
+def check_semantic_context(inp: SemanticContextInput, ctx: Any) -> SemanticContextResult:
     """Which policy's language fits this instruction? Text embedding vs each card's summary, skills and training tasks.
 
     A 'match' says the policy was built or trained for tasks described like this one; paraphrases
@@ -248,11 +269,11 @@ def check_semantic_context(inp: SemanticContextInput, ctx: Any) -> ContextResult
         refs[name] = (enc.encode(texts) if texts else np.zeros((0, enc.dim)), texts)
     q = enc.encode([inp.instruction, *inp.subtasks])
     thr = float(ctx.service("params").get("understanding.semantic_threshold"))
-    rows = [PolicyContext(policy=s.policy, score=s.similarity, best=s.best, n_reference=s.n_reference,
-                          verdict="match" if s.similarity >= thr else "mismatch",
-                          evidence=[{"text": t, "cosine": c} for t, c in s.nearest])
+    rows = [SemanticContext(policy=s.policy, score=s.similarity, best=s.best, n_reference=s.n_reference,
+                            verdict="match" if s.similarity >= thr else "mismatch",
+                            evidence=[{"text": t, "cosine": c} for t, c in s.nearest])
             for s in cx.similarity_by_policy(q, refs, top_k=2)]
-    return ContextResult(per_policy=rows, threshold=thr)
+    return SemanticContextResult(per_policy=rows, threshold=thr)
 
 
 # ---- state–policy compatibility -----------------------------------------------------------------
@@ -267,7 +288,9 @@ class PolicyCompatibility(BaseModel):
     score: float = Field(description="exp(−d/ε) in (0, 1]; 0.37 at the support boundary")
     support_distance: float = Field(description="distance of the robot state to the policy's nearest memory state")
     progress_score: float = Field(description="f_score of the state relative to the retrieved anchors")
-    verdict: str = Field(description="in_distribution | out_of_distribution | no_memory")
+    verdict: CompatibilityVerdict = Field(description="in_distribution: within the threshold of the policy's memory "
+                                                      "states; out_of_distribution: farther; no_memory: no region "
+                                                      "could be built (detail says why)")
     threshold: float = Field(description="accepted support distance (accept_support · ε)")
     detail: str = Field("", description="why no region could be built, if so")
 
@@ -308,14 +331,47 @@ class DescribeSceneInput(BaseModel):
     session_id: str = Field(description="episode session to describe (from perception only)")
 
 
+class SceneObjectOut(BaseModel):
+    name: str = Field(description="object name, as subtasks name it")
+    category: str = Field(description="the name without its index, e.g. akita_black_bowl")
+    noun: str = Field(description="the head noun referring expressions use, e.g. bowl")
+    position: list[float] = Field(description="estimated position x y z, metres (perception noise included)")
+    quaternion: list[float] = Field(description="estimated orientation x y z w")
+    lateral: sc.Lateral | None = Field(description="left / middle / right within its category (null if alone)")
+    depth: sc.Depth | None = Field(description="behind / middle / front within its category (null if alone)")
+    on: str | None = Field(description="the object or region it rests on, if any")
+    inside: str | None = Field(description="the object or region it is inside, if any")
+
+
+class RegionOut(BaseModel):
+    name: str = Field(description="region name, e.g. wooden_cabinet_1_top_region")
+    owner: str = Field(description="the fixture or object it belongs to ('' for a table zone)")
+    kind: sc.PartKind | None = Field(description="the articulated part behind it (drawer, door, knob), if any")
+    level: sc.Level | None = Field(description="a drawer's level")
+    state: sc.PartState | None = Field(description="the part's state by its fixture's own model, if it has a part")
+    leaning: sc.Leaning | None = Field(None, description="a drawer's coarse state by travel (open past the "
+                                                         "open threshold, closed within 1 cm)")
+    position: list[float] | None = Field(description="where it is, metres (null if unknown)")
+
+
+class PartOut(BaseModel):
+    joint: str = Field(description="the joint's name in the simulator")
+    owner: str = Field(description="the fixture the joint belongs to")
+    kind: sc.PartKind = Field(description="drawer, door, knob or another joint")
+    level: sc.Level | None = Field(description="a drawer's level")
+    value: float = Field(description="the joint's estimated value (m for a slide, rad for a hinge)")
+    state: sc.PartState = Field(description="open/closed/on/off by the fixture's own model, partly_* between")
+    region: str | None = Field(description="the region it opens or closes (drawers)")
+    leaning: sc.Leaning | None = Field(None, description="a drawer's coarse state by travel")
+
+
 class DescribeSceneResult(BaseModel):
-    objects: list[dict[str, Any]] = Field(description="name, category, noun, position, quaternion, lateral "
-                                                      "(left/middle/right), depth (front/middle/behind), on, inside")
-    regions: list[dict[str, Any]] = Field(description="named regions: name, owner, kind, level, state, position")
-    articulated: dict[str, str] = Field(description="drawer region or fixture -> open/partly_open/closed/on/"
-                                                    "partly_on/off, by the fixture's own model of its states")
-    parts: list[dict[str, Any]] = Field(description="articulated joints with raw values and states")
-    relations: list[list[str]] = Field(description="[subject, relation, object]: on, in, left_of, in_front_of")
+    objects: list[SceneObjectOut] = Field(description="perceived objects with their labels and support relations")
+    regions: list[RegionOut] = Field(description="named regions with the state of the part behind them")
+    articulated: dict[str, sc.PartState] = Field(description="drawer region or fixture -> its state, by the "
+                                                             "fixture's own model of its states")
+    parts: list[PartOut] = Field(description="articulated joints with raw values and states")
+    relations: list[tuple[str, sc.Relation, str]] = Field(description="[subject, relation, object]")
     conventions: str = Field(description="how spatial words are meant")
 
 
@@ -339,8 +395,9 @@ def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResul
                              open_threshold=float(params.get("understanding.scene.open_threshold")))
     articulated = {(a.region or a.owner): a.state for a in desc.articulated}
     return DescribeSceneResult(
-        objects=[o.to_dict() for o in desc.objects.values()], regions=desc.regions, articulated=articulated,
-        parts=[a.to_dict() for a in desc.articulated], relations=[list(r) for r in desc.relations],
+        objects=[SceneObjectOut(**o.to_dict()) for o in desc.objects.values()],
+        regions=[RegionOut(**r) for r in desc.regions], articulated=articulated,
+        parts=[PartOut(**a.to_dict()) for a in desc.articulated], relations=desc.relations,
         conventions="LIBERO's convention (its agentview camera faces the robot across the table): left = −y, "
                     "right = +y, front = toward the camera (+x), behind = toward the robot (−x)")
 

@@ -50,7 +50,7 @@ def test_pose_uncertainty_separates_nominal_from_noisy_perception(ctx) -> None:
 def test_describe_scene_and_resolve(ctx) -> None:
     sid = ctx.service("sessions").live_ids()[0]
     d = ut.describe_scene_tool.handler(ut.DescribeSceneInput(session_id=sid), ctx)
-    assert {o["name"] for o in d.objects} == {"cube_1", "plate_1"}
+    assert {o.name for o in d.objects} == {"cube_1", "plate_1"}
     r = ut.resolve_reference.handler(ut.ResolveInput(session_id=sid, expression="the cube"), ctx)
     assert r.names == ["cube_1"] and not r.ambiguous
 
