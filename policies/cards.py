@@ -113,21 +113,20 @@ class Endpoint(_Strict):
         return v
 
 
-class FrontMatter(_Strict):
-    """The card's YAML front matter: everything but the Markdown body (what get_policy_card returns as data)."""
-
+class PolicyCard(_Strict):
     name: str = Field(description="registry name of the policy; also the card's file stem")
     type: PolicyType = Field(description="kind of policy: tamp | learned | remote | scripted")
     version: int = Field(ge=1, description="card version, bumped on every change (reversible)")
     summary: str = Field(min_length=1, description="one or two sentences for the agent")
-    capabilities: Capabilities = Field(description="what it can do: skills, objects, scenes")
-    interface: Interface = Field(description="how to talk to it: observations, actions, control rate")
+    capabilities: Capabilities
+    interface: Interface
     constraints: list[str] = Field(default_factory=list, description="hard limits: where it must not be used")
     assumptions: list[str] = Field(default_factory=list, description="what it assumes about the scene or start")
     training_tasks: list[str] = Field(default_factory=list, description="tasks/data it was trained or built on")
-    historical_statistics: HistoricalStatistics = Field(description="how it has done so far, measured")
+    historical_statistics: HistoricalStatistics
     endpoint: Endpoint | None = Field(None, description="where a remote policy is served (type remote only)")
     adapter: str | None = Field(None, description="'module:Class' of the adapter, for people")
+    body: str = Field("", description="the Markdown body of the card")
 
     @field_validator("name")
     @classmethod
@@ -136,14 +135,10 @@ class FrontMatter(_Strict):
         return v
 
     @model_validator(mode="after")
-    def _remote_needs_endpoint(self) -> FrontMatter:
+    def _remote_needs_endpoint(self) -> PolicyCard:
         if self.type == "remote" and self.endpoint is None:
             raise ValueError("a card of type remote needs an endpoint")
         return self
-
-
-class PolicyCard(FrontMatter):
-    body: str = Field("", description="the Markdown body of the card")
 
     def front_matter(self) -> dict[str, Any]:
         return self.model_dump(mode="json", exclude={"body"}, exclude_none=True)

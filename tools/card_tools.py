@@ -7,9 +7,11 @@ is also a resource (``roboharness://cards/{name}``), so MCP clients can read or 
 
 from __future__ import annotations
 
+from typing import Any
+
 from pydantic import BaseModel, Field
 
-from policies.cards import CardRepository, FrontMatter, PolicyCard, PolicyType
+from policies.cards import CardRepository, PolicyCard, PolicyType
 from tools.context import ToolContext
 from tools.registry import Tool, tool
 
@@ -67,7 +69,10 @@ class GetPolicyCardInput(BaseModel):
 class GetPolicyCardResult(BaseModel):
     name: str = Field(description="policy name")
     version: int = Field(description="card version")
-    front_matter: FrontMatter = Field(
+    type: PolicyType = Field(description="what kind of policy it is (front_matter.type)")
+    # Untyped on purpose: an MCP client validates every result against its outputSchema, and the SDK's
+    # jsonschema took 13-21 ms per call on the full card's schema (0.3 ms on this one).
+    front_matter: dict[str, Any] = Field(
         description="the card's machine-readable metadata: type, capabilities, interface, constraints, "
                     "assumptions, training_tasks, historical_statistics, endpoint")
     body: str = Field(description="the card's Markdown body: what it is, when to use it, failure modes")
@@ -75,8 +80,8 @@ class GetPolicyCardResult(BaseModel):
 
 
 def _card_result(card: PolicyCard) -> GetPolicyCardResult:
-    return GetPolicyCardResult(name=card.name, version=card.version,
-                               front_matter=FrontMatter.model_validate(card.front_matter()), body=card.body,
+    return GetPolicyCardResult(name=card.name, version=card.version, type=card.type,
+                               front_matter=card.front_matter(), body=card.body,
                                card_uri=CARD_URI.format(name=card.name))
 
 

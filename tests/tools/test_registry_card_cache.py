@@ -79,7 +79,7 @@ def test_a_saved_card_is_served_at_its_new_version(setup) -> None:
     card = repo.get("tamp")
     repo.save(card.model_copy(update={"summary": "revised summary"}), reason="test")
     after = call()
-    assert after.version == before.version + 1 and after.front_matter.summary == "revised summary"
+    assert after.version == before.version + 1 and after.front_matter["summary"] == "revised summary"
 
 
 def test_an_unknown_or_deleted_card_is_an_unknown_policy(setup) -> None:

@@ -70,7 +70,7 @@ def test_the_enums_of_every_tool_result_match_their_snapshot():
                         ("check_state_compatibility", "per_policy.verdict"), ("run_policy", "failure_reason"),
                         ("adapt_policy", "change.status"), ("list_evolution_changes", "changes.mechanism"),
                         ("report_persistent_failure", "suggestions.mechanism"),
-                        ("get_policy_card", "front_matter.type"), ("list_policies", "policies.type"),
+                        ("get_policy_card", "type"), ("list_policies", "policies.type"),
                         ("describe_scene", "articulated.*")):
         assert field in table.get(tool, {}), (tool, field)
 
