@@ -186,16 +186,25 @@ class PolicySimilarity(BaseModel):
     n_reference: int = Field(description="reference items: the policy's memory nodes with images (visual: the "
                                          "layout stage compares the understanding.visual.layout_candidates "
                                          "nearest of them by scene-CNN cosine) or its card texts (semantic)")
+    evidence: list[dict[str, Any]] = Field(description="nearest memory nodes / best-matching texts with cosines")
 
 
 class VisualContext(PolicySimilarity):
     verdict: VisualVerdict = Field(description="in_distribution: score at or above the threshold; else unfamiliar")
-    evidence: list[dict[str, Any]] = Field(description="nearest memory nodes with cosines")
+
+
+class SemanticContext(PolicySimilarity):
+    verdict: SemanticVerdict = Field(description="match: score at or above the threshold; else mismatch")
 
 
 class VisualContextResult(BaseModel):
     per_policy: list[VisualContext] = Field(description="policies, most similar first")
     threshold: float = Field(description="similarity at or above which the verdict is in_distribution")
+
+
+class SemanticContextResult(BaseModel):
+    per_policy: list[SemanticContext] = Field(description="policies, most similar first")
+    threshold: float = Field(description="similarity at or above which the verdict is match")
 
 
 @tool("check_visual_context", "understanding", VisualContextInput, VisualContextResult, read_only=True,
@@ -235,16 +244,6 @@ class SemanticContextInput(BaseModel):
     instruction: str = Field(min_length=1, description="the task instruction or the subtask to route")
     subtasks: list[str] = Field(default_factory=list, description="candidate subtasks; each counts by its best match")
     policies: list[str] = Field(default_factory=list, description="policies to compare (default: every card)")
-
-
-class SemanticContext(PolicySimilarity):
-    verdict: SemanticVerdict = Field(description="match: score at or above the threshold; else mismatch")
-    evidence: list[dict[str, Any]] = Field(description="best-matching card texts with cosines")
-
-
-class SemanticContextResult(BaseModel):
-    per_policy: list[SemanticContext] = Field(description="policies, most similar first")
-    threshold: float = Field(description="similarity at or above which the verdict is match")
 
 
 @tool("check_semantic_context", "understanding", SemanticContextInput, SemanticContextResult, read_only=True,
