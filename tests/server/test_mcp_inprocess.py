@@ -5,10 +5,13 @@ from __future__ import annotations
 import json
 
 import anyio
+import jsonschema
 import pytest
 from mcp import Client
 from mcp.shared.exceptions import MCPError
 
+from core.errors import ERROR_CODES
+from server.errors import ERROR_SCHEMA_META_KEY
 from tests.server import scenarios
 from tests.server.helpers import build_test_mcp
 from tests.server.scenarios import error_of
@@ -118,3 +121,24 @@ def test_listed_schemas_are_self_contained():
     recursive = {"$ref": "#/$defs/N", "$defs": {"N": {"type": "object", "properties": {"next": {"$ref": "#/$defs/N"}}}}}
     kept = inline_refs(recursive)
     assert kept["properties"]["next"] == {"$ref": "#/$defs/N"} and "N" in kept["$defs"]
+
+
+def test_every_listed_tool_carries_the_error_schema_and_error_envelopes_conform_to_it(server):
+    async def main() -> None:
+        async with Client(server) as client:
+            tools = {t.name: t for t in (await client.list_tools()).tools}
+            schemas = {name: (t.meta or {}).get(ERROR_SCHEMA_META_KEY) for name, t in tools.items()}
+            assert all(schemas.values()), [name for name, s in schemas.items() if not s]
+            for schema in schemas.values():
+                assert tuple(schema["properties"]["code"]["enum"]) == ERROR_CODES
+                assert schema["required"] == ["code", "message"]
+            bad = {"start_session": {"suite": "fake", "task": 0, "seed": "three"},  # invalid_input
+                   "get_goal_status": {"session_id": "no-such-session"},  # not_found
+                   "rollback_change": {"change_id": 999, "reason": "no such change"}}  # invalid_input
+            for name, args in bad.items():
+                envelope = error_of(await client.call_tool(name, args))
+                jsonschema.validate(envelope, schemas[name])
+            with pytest.raises(jsonschema.ValidationError, match="'not_a_code' is not one of"):
+                jsonschema.validate({"code": "not_a_code", "message": "m"}, schemas["start_session"])
+
+    anyio.run(main)
