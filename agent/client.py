@@ -3,6 +3,8 @@
 ``connect()`` opens an in-process session (no socket), a stdio session (spawns ``roboharness serve
 --stdio``) or a streamable-HTTP session. ``HarnessClient.call`` returns the tool's structured
 content, or raises :class:`ToolCallError` carrying the server's error envelope (code, message, field).
+Both are checked against the tool's schemas from tools/list (agent/seam.py): a result or envelope they do
+not allow raises :class:`~agent.seam.ResultSchemaError` instead.
 """
 
 from __future__ import annotations
@@ -16,13 +18,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from jsonschema.exceptions import ValidationError
+
+from agent.seam import ResultSchemaError, Seam
+
 ERROR_META_KEY = "roboharness/error"  # where the server puts its error envelope (code, message, field)
 
 
 class ToolCallError(RuntimeError):
     def __init__(self, tool: str, envelope: dict[str, Any]):
         self.tool = tool
-        self.code = str(envelope.get("code", "error"))
+        self.code = str(envelope.get("code", ""))  # one of the error schema's enum (checked before raising)
         self.field = envelope.get("field")
         self.envelope = envelope
         super().__init__(f"{tool}: [{self.code}] {envelope.get('message', envelope)}")
@@ -59,7 +65,8 @@ class Trace:
 
     @staticmethod
     def load(path: Path) -> dict[str, Any]:
-        return json.loads(Path(path).read_text())
+        loaded: dict[str, Any] = json.loads(Path(path).read_text())
+        return loaded
 
 
 def _jsonable(v: Any) -> Any:
@@ -92,18 +99,39 @@ class HarnessClient:
         self._client = client
         self.trace = trace
         self._on_progress = on_progress
+        self._seam: Seam | None = None
+
+    async def seam(self) -> Seam:
+        """The tools' schemas, read from tools/list once per session."""
+        if self._seam is None:
+            self._seam = Seam((await self._client.list_tools()).tools)
+        return self._seam
+
+    def _record(self, tool: str, arguments: dict[str, Any], result: dict[str, Any] | None,
+                error: dict[str, Any] | None, seconds: float, note: str) -> None:
+        entry = TraceEntry(len(self.trace.entries), tool, arguments, result, error, seconds, note)
+        self.trace.entries.append(entry)
 
     async def call(self, tool: str, arguments: dict[str, Any] | None = None, *, note: str = "",
                    timeout_s: float | None = 900.0) -> dict[str, Any]:
         arguments = dict(arguments or {})
+        seam = await self.seam()
         t0 = time.perf_counter()
 
         async def progress(done: float, total: float | None, message: str | None) -> None:
             if self._on_progress is not None:
                 self._on_progress(tool, done, total, message)
 
-        result = await self._client.call_tool(tool, arguments, read_timeout_seconds=timeout_s,
-                                              progress_callback=progress)
+        try:
+            result = await self._client.call_tool(tool, arguments, read_timeout_seconds=timeout_s,
+                                                  progress_callback=progress)
+        except RuntimeError as exc:
+            # the MCP SDK checks structured content against the same listed schema before we see it
+            if not isinstance(exc.__cause__, ValidationError):
+                raise
+            violation = ResultSchemaError.from_validation(tool, exc.__cause__)
+            self._record(tool, arguments, None, violation.to_dict(), time.perf_counter() - t0, note)
+            raise violation from exc
         dt = time.perf_counter() - t0
         structured = getattr(result, "structured_content", None)
         if getattr(result, "is_error", False):
@@ -116,9 +144,10 @@ class HarnessClient:
                 try:
                     envelope = json.loads(text)
                 except (json.JSONDecodeError, TypeError):
-                    envelope = {"code": "error", "message": text}
+                    envelope = {"message": text}  # no envelope: the error schema check below says so
             envelope = envelope.get("error", envelope) if isinstance(envelope, dict) else {"message": str(envelope)}
-            self.trace.entries.append(TraceEntry(len(self.trace.entries), tool, arguments, None, envelope, dt, note))
+            self._record(tool, arguments, None, envelope, dt, note)
+            seam.check_error(tool, envelope)
             raise ToolCallError(tool, envelope)
         if structured is None:
             text = _content_text(result)
@@ -126,7 +155,8 @@ class HarnessClient:
                 structured = json.loads(text)
             except (json.JSONDecodeError, TypeError):
                 structured = {"text": text}
-        self.trace.entries.append(TraceEntry(len(self.trace.entries), tool, arguments, structured, None, dt, note))
+        self._record(tool, arguments, structured, None, dt, note)
+        seam.check(tool, structured)
         return structured
 
     async def read_resource(self, uri: str) -> list[Any]:
@@ -134,8 +164,7 @@ class HarnessClient:
         return list(result.contents)
 
     async def list_tools(self) -> list[str]:
-        result = await self._client.list_tools()
-        return [t.name for t in result.tools]
+        return (await self.seam()).names
 
 
 @contextlib.asynccontextmanager

@@ -38,13 +38,13 @@ from typing import Any
 
 from agent.client import HarnessClient, ToolCallError
 from agent.grounding import category_of
+from agent.vocabulary import BAD_CALL, GRASP_ADAPTATION, PLANNER, REFUSED
 
 UNKNOWN_TYPE_MARK = "not in the known object set"  # TAMP's refusal when the object's type has no grasp model
 UNKNOWN_TARGET_MARK = "of the TAMP object set"  # its refusal when the place target is not a known surface
 SUPPORT_ONLY_MARK = "only as a support"  # its refusal to pick up a type it was taught only to place things on
 _INSTANCE = re.compile(r"^[a-z][a-z0-9_]*_\d+$")  # an object instance (bowl_1), not a region (tray_1_contain_region)
 _REGION_OF = re.compile(r"^(?P<instance>[a-z][a-z0-9_]*_\d+)_(?P<region>[a-z][a-z0-9_]*)$")  # a region of an object
-GRASP_ADAPTATION = "policy_adaptation.grasp"  # report_persistent_failure's mechanism when the hand closed on nothing
 
 
 class Evolver:
@@ -91,7 +91,7 @@ class Evolver:
         try:
             return await self.c.call(tool, args, note=note)
         except ToolCallError as exc:
-            if exc.code == "invalid_input":
+            if exc.code == BAD_CALL:
                 raise  # the agent built a bad call: a bug to see
             self.declined.append({"tool": tool, "args": {k: v for k, v in args.items() if k != "validation"},
                                   "reason": f"{exc.code}: {exc.envelope.get('message')}"})
@@ -100,15 +100,15 @@ class Evolver:
 
     async def on_failure(self, *, suite: str, task: str, perturbation: str | None, policy: str, skill: str,
                          obj_category: str, subtask: dict[str, Any], result: dict[str, Any],
-                         failures: int, policy_type: str = "tamp", session_id: str | None = None,
+                         failures: int, policy_type: str = PLANNER, session_id: str | None = None,
                          stand_in: str | None = None) -> bool:
         """Called after a failed run. Returns True when a behavioural update is now in force (kept after
         validation), i.e. another attempt is worth making. Grasp adaptation and domain extension act on a
         planner's model (the card's ``type: tamp``); a learned policy's persistent failure revises its card.
         ``stand_in``: an object the planner already knows, perceived in the scene, to validate a new
         container with when the subtask's own object is outside the domain as well."""
-        planner = policy_type == "tamp"
-        refused = result.get("failure_reason") == "out_of_competence" and not result.get("steps")
+        planner = policy_type == PLANNER
+        refused = result.get("failure_reason") == REFUSED and not result.get("steps")
         if refused:
             if not planner:
                 return False
@@ -145,7 +145,7 @@ class Evolver:
             return False
         changed = False
         if planner and (policy, obj_category) not in self.exhausted and any(
-                s["mechanism"] == GRASP_ADAPTATION for s in report.get("suggestions", [])):
+                s["mechanism"] == GRASP_ADAPTATION for s in report["suggestions"]):
             changed = await self._adapt_grasp(suite, task, perturbation, policy, obj_category, subtask,
                                               report["failures_since_success"])
             if not changed:

@@ -10,6 +10,8 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
+from agent.vocabulary import PLANNER
+
 
 @dataclass
 class PolicyInfo:
@@ -92,7 +94,9 @@ def lists_object(objects: tuple[str, ...], name: str, skill: str) -> bool:
 
 
 def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
+    """From get_policy_card's result (or a card's front matter alone, which carries its type too)."""
     fm = card.get("front_matter", card)
+    kind = str(card.get("type", fm.get("type", "")))
     caps = fm.get("capabilities", {}) or {}
     interface = fm.get("interface", {}) or {}
     keys = [str(k) for k in (interface.get("observation_keys") or [])]
@@ -113,12 +117,12 @@ def policy_info_from_card(card: dict[str, Any]) -> PolicyInfo:
         starts_anywhere=any(a.startswith("starts from any") for a in assumptions),
         refuses_first=any(a.startswith("refuses before moving") for a in assumptions),
         observed_failures=tuple(dict.fromkeys(observed)),  # each boundary once, in the card's order
-        type=str(fm.get("type", "")),
+        type=kind,
         skills=tuple(caps.get("skills", []) or fm.get("skills", []) or ()),
         objects=tuple(caps.get("objects", []) or ()),
         packs=tuple(caps.get("packs", []) or ()),
         uses_images=any("image" in k or "rgb" in k for k in keys),
-        uses_poses=any("pose" in k or "perception" in k for k in keys) or fm.get("type") == "tamp",
+        uses_poses=any("pose" in k or "perception" in k for k in keys) or kind == PLANNER,
     )
 
 

@@ -31,12 +31,21 @@ from agent.parsing import ParseError, parse
 from agent.planning import expand_swaps
 from agent.routing import Evidence, PolicyInfo, lists_object, policy_info_from_card, route
 from agent.verify import undone
+from agent.vocabulary import (
+    BAD_CALL,
+    IMAGE_OK,
+    LEARNED,
+    POLICY_DOWN,
+    POSES_STABLE,
+    RETRYABLE,
+    TERMS,
+    UNREACHABLE,
+)
 
 __all__ = ["AgentConfig", "EpisodeReport", "ScriptedAgent", "SubtaskOutcome"]
 
 
 Log = Callable[[str], None]
-RETRYABLE = ("timeout", "policy_done_without_success", "")  # a second try may succeed; others will not
 
 
 class ScriptedAgent:
@@ -70,6 +79,9 @@ class ScriptedAgent:
     # ----- the episode ------------------------------------------------------------------------
     async def run_episode(self, suite: str, task: str, seed: int, perturbation: dict[str, Any] | None = None,
                           record_video: bool = False) -> EpisodeReport:
+        seam = await self.c.seam()
+        seam.require(TERMS)  # a value the agent compares with that no tool can return fails here, loudly
+        self.tools = set(seam.names)
         args: dict[str, Any] = {"suite": suite, "task": task, "seed": seed}
         if perturbation:
             args["perturbation"] = perturbation
@@ -82,7 +94,6 @@ class ScriptedAgent:
         report = EpisodeReport(suite, task, seed, instruction, [], session_id=sid)
         self.log(f"instruction: {instruction}")
         try:
-            self.tools = set(await self.c.list_tools())
             self.perturbation = (perturbation or {}).get("category")
             self.task = task
             self.suite = suite
@@ -200,12 +211,13 @@ class ScriptedAgent:
                 if result.get("steps"):
                     previous = choice.policy
                 out.attempts.append({"policy": choice.policy, **{k: result.get(k) for k in
-                                     ("success", "steps", "failure_reason", "clipped_actions", "predicate")}})
+                                     ("success", "steps", "failure_reason", "clipped_actions", "predicate")},
+                                     **({"error": _error_text(result["error"])} if "error" in result else {})})
                 self._note_undone(result, obj, choice.policy, text)
                 if result.get("success"):
                     out.success = True
                     return out
-                reason = str(result.get("failure_reason") or "")
+                reason, error = result.get("failure_reason"), (result.get("error") or {}).get("code")
                 pre = None if out.prerequisites else await self._establish(sid, out, result.get("blocked_by"), previous)
                 if pre is not None:
                     previous = last_mover(pre, previous)
@@ -220,8 +232,8 @@ class ScriptedAgent:
                         sid, choice.policy, skill, obj, target, text, result, self.failures[key]):
                     evolved, attempts = evolved + 1, attempts + 1
                     continue
-                if reason.split(":")[0] not in RETRYABLE:
-                    break  # it said it cannot (out of competence, unavailable, error): retrying is pointless
+                if error is not None or reason not in RETRYABLE:
+                    break  # it said it cannot (out of competence, unavailable, an error): retrying is pointless
                 if 2 * int(result.get("clipped_actions") or 0) > int(result.get("steps") or 0):
                     # most of its actions pushed out of the workspace or the joint limits: it is outside what it
                     # knows, not unlucky, and a second such rollout moves the scene further (lh03: a bowl
@@ -229,9 +241,10 @@ class ScriptedAgent:
                     self.log(f"    attempt {attempt} failed with most actions clipped by the safety filter: no retry")
                     break
                 self.log(f"    attempt {attempt} failed ({reason or 'goal not reached'})")
-            ev.excluded[choice.policy] = out.attempts[-1].get("failure_reason") or "failed"
-            if reason.split(":")[0] in ("unavailable", "policy_unavailable"):
-                self.unavailable[choice.policy] = reason
+            last = out.attempts[-1]
+            ev.excluded[choice.policy] = last.get("failure_reason") or last.get("error") or "failed"
+            if reason == UNREACHABLE or error == POLICY_DOWN:
+                self.unavailable[choice.policy] = ev.excluded[choice.policy]
 
     async def _establish(self, sid: str, out: SubtaskOutcome, blocked_by: Any,
                          previous: str | None) -> SubtaskOutcome | None:
@@ -302,10 +315,11 @@ class ScriptedAgent:
             return await self.c.call("run_policy", {"session_id": sid, "policy": policy, "subtask": subtask,
                                                     "max_steps": self.cfg.max_steps}, note=f"execute with {policy}")
         except ToolCallError as exc:
-            if exc.code == "invalid_input":
+            if exc.code == BAD_CALL:
                 raise  # the agent built a bad call: a bug to see, not a robot failure
-            # out of competence, policy unavailable (unknown, remote server down), simulator error …
-            return {"success": False, "failure_reason": f"{exc.code}: {exc.envelope.get('message')}",
+            # no run happened (an unknown policy, a remote server down, a simulator error …): no failure_reason
+            # of run_policy's, the error instead
+            return {"success": False, "steps": 0, "failure_reason": None, "error": exc.envelope,
                     "blocked_by": (exc.envelope.get("details") or {}).get("blocked_by") or []}
 
     async def _evidence(self, sid: str, skill: str, obj: str, target: str | None, text: str) -> Evidence:
@@ -320,7 +334,7 @@ class ScriptedAgent:
             rows = [p.measured[k] for k in keys if k in p.measured]
             if rows:
                 ev.card_subtask_stats[p.name] = rows[0]
-            elif p.measured and p.type == "learned":  # rows of a clone are its training tasks; a planner's, samples
+            elif p.measured and p.type == LEARNED:  # rows of a clone are its training tasks; a planner's, samples
                 ev.unmeasured.add(p.name)
         if "policy_statistics" in self.tools:
             ev.stats = await self._stats({"skill": skill}, "execution history for routing")
@@ -337,12 +351,12 @@ class ScriptedAgent:
             ev.semantic = {r["policy"]: float(r["score"]) for r in sem.get("per_policy", [])}
         quality = await self._optional("check_input_quality", {"session_id": sid}, "is the camera image usable")
         if quality:
-            ev.input_quality_ok = quality.get("verdict", "ok") in ("ok", "good", "pass", "usable", True)
+            ev.input_quality_ok = quality["verdict"] == IMAGE_OK
         if skill.startswith("pick"):  # a fixture part (drawer, knob) is not a perceived object
             poses = await self._optional("check_pose_uncertainty", {"session_id": sid, "objects": [obj]},
                                          "is the object's pose estimate stable enough to plan on")
-            if poses and poses.get("objects"):
-                ev.pose_uncertainty_ok = poses.get("verdict") == "stable"
+            if poses and poses["objects"]:
+                ev.pose_uncertainty_ok = poses["verdict"] == POSES_STABLE
         visual = await self._optional("check_visual_context", {"session_id": sid},
                                       "does this view resemble each policy's experience")
         if visual:
@@ -361,7 +375,7 @@ class ScriptedAgent:
         try:
             return await self.c.call(tool, args, note=note)
         except ToolCallError as exc:
-            if exc.code == "invalid_input":
+            if exc.code == BAD_CALL:
                 raise
             self.log(f"    ({tool} unavailable: {exc})")
             return None
@@ -398,3 +412,7 @@ class ScriptedAgent:
         executed = await self.c.call("execute_bridge", {"session_id": sid, "bridge_id": bridge["bridge_id"]},
                                      note="move to the handoff state")
         return {"built": True, "bridge": bridge, "executed": executed, "tries": 1}
+
+
+def _error_text(envelope: dict[str, Any]) -> str:
+    return f"{envelope.get('code')}: {envelope.get('message')}"

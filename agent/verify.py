@@ -15,8 +15,9 @@ from collections.abc import Sequence
 from typing import Any
 
 from agent.grounding import Scene
+from agent.vocabulary import CLOSED, OFF, ON, OPEN, REGION_CLOSED
 
-_STATE_AFTER = {"open": "open", "close": "closed", "turn_on": "on", "turn_off": "off"}
+_STATE_AFTER = {"open": OPEN, "close": CLOSED, "turn_on": ON, "turn_off": OFF}  # skill -> the state it leaves
 
 
 def undone(subtasks: Sequence[Any], scene: Scene) -> list[tuple[int, str]]:
@@ -36,7 +37,7 @@ def undone(subtasks: Sequence[Any], scene: Scene) -> list[tuple[int, str]]:
                 out.append((k, f"{s.obj} is {now} again"))
         elif s.skill == "pick_place_in" and s.target:
             obj, region = scene.objects.get(s.obj), scene.regions.get(s.target)
-            if region is not None and region.state == "closed":
+            if region is not None and region.state == REGION_CLOSED:
                 continue  # closed on purpose later in the plan (or not): nothing to redo through a shut drawer
             if obj is not None and obj.inside != s.target:
                 out.append((k, f"{s.obj} is no longer inside {s.target} ({obj.inside or 'outside any region'})"))

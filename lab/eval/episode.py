@@ -98,7 +98,8 @@ def render_report(r: EpisodeReport) -> str:
                        f"{f', {tries} bridges' if tries > 1 else ''}")
         else:
             handoff = f"handoff ({s.bridge.get('reason', 'no bridge')})"
-        tried = ", ".join(f"{a['policy']}:{'ok' if a.get('success') else a.get('failure_reason') or 'fail'}"
+        tried = ", ".join(f"{a['policy']}:"
+                          f"{'ok' if a.get('success') else a.get('failure_reason') or a.get('error') or 'fail'}"
                           for a in s.attempts)
         lines.append(f"| {k} | {s.instruction} | {s.policy or '—'} | {handoff} | {tried} | "
                      f"{'✓' if s.success else '✗'} |")

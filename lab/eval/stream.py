@@ -143,7 +143,7 @@ async def _run_arm(arm: str, stream: tuple[StreamEpisode, ...], passes: int, log
                 if report.session_id is not None:
                     await client.call("end_session", {"session_id": report.session_id}, note="free the simulator")
                 subtasks = [{"instruction": s.instruction, "policy": s.policy, "success": s.success,
-                             "attempts": [a.get("failure_reason") or "ok" for a in s.attempts]}
+                             "attempts": [a.get("failure_reason") or a.get("error") or "ok" for a in s.attempts]}
                             for s in report.subtasks]
                 episodes.append({"arm": arm, "pass": k + 1, "task": ep.task, "seed": ep.seed,
                                  "success": bool(report.success), "progress": float(report.progress or 0.0),
