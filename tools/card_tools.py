@@ -11,7 +11,7 @@ from typing import Any
 
 from pydantic import BaseModel, Field
 
-from policies.cards import CardRepository, PolicyCard
+from policies.cards import CardRepository, PolicyCard, PolicyType
 from tools.context import ToolContext
 from tools.registry import Tool, tool
 
@@ -32,7 +32,7 @@ class ListPoliciesInput(BaseModel):
 
 class PolicySummary(BaseModel):
     name: str = Field(description="policy name; pass it as `policy` to run_policy and `name` to get_policy_card")
-    type: str = Field(description="tamp | learned | remote | scripted")
+    type: PolicyType = Field(description="what kind of policy it is: a planner (tamp), learned, remote or scripted")
     version: int = Field(description="card version (bumped on every change)")
     summary: str = Field(description="what the policy is, in one or two sentences")
     skills: list[str] = Field(description="skills the card claims (check the historical statistics too)")
@@ -69,6 +69,9 @@ class GetPolicyCardInput(BaseModel):
 class GetPolicyCardResult(BaseModel):
     name: str = Field(description="policy name")
     version: int = Field(description="card version")
+    type: PolicyType = Field(description="what kind of policy it is (front_matter.type)")
+    # Untyped on purpose: an MCP client validates every result against its outputSchema, and the SDK's
+    # jsonschema took 13-21 ms per call on the full card's schema (0.3 ms on this one).
     front_matter: dict[str, Any] = Field(
         description="the card's machine-readable metadata: type, capabilities, interface, constraints, "
                     "assumptions, training_tasks, historical_statistics, endpoint")
@@ -77,8 +80,9 @@ class GetPolicyCardResult(BaseModel):
 
 
 def _card_result(card: PolicyCard) -> GetPolicyCardResult:
-    return GetPolicyCardResult(name=card.name, version=card.version, front_matter=card.front_matter(),
-                               body=card.body, card_uri=CARD_URI.format(name=card.name))
+    return GetPolicyCardResult(name=card.name, version=card.version, type=card.type,
+                               front_matter=card.front_matter(), body=card.body,
+                               card_uri=CARD_URI.format(name=card.name))
 
 
 # card name -> (the cached card, its answer). The fast path hands the *same* result instance back while
