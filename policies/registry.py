@@ -85,7 +85,8 @@ def load_policy(name: str, **kwargs: Any) -> Policy:
         raise InvalidInput("the privileged expert cannot be loaded as an agent-facing policy", field="policy")
     policy = fn(**kwargs)
     if not isinstance(policy, Policy):
-        raise InvalidInput(f"policy {name!r} does not implement check/reset/act", field="policy")
+        raise InvalidInput(f"policy {name!r} is not a policies.port.Policy (its factory returned a "
+                           f"{type(policy).__name__})", field="policy")
     return policy
 
 

@@ -36,6 +36,7 @@ from scipy.spatial.transform import Rotation
 
 from core.errors import InvalidInput, OutOfCompetence, PolicyUnavailable
 from policies.cards import CardRepository
+from policies.port import Policy
 from sim.subtasks import Subtask
 from sim.types import ROBOT_STATE_LAYOUT, Observation
 
@@ -70,8 +71,10 @@ def perception_array(obs: Observation) -> dict[str, np.ndarray]:
     return {n: np.concatenate([p.position, p.quaternion]).astype(np.float64) for n, p in obs.perception.items()}
 
 
-class RemotePolicy:
+class RemotePolicy(Policy):
     """The Policy port over a websocket connection to an openpi-protocol server."""
+
+    name = "remote"  # the card's name, when it is built from a card
 
     def __init__(self, url: str | None = None, *, card: str = "pi05_libero", execute_steps: int | None = None,
                  image_size: int | None = None, api_key: str | None = None, connect_timeout_s: float = 10.0,

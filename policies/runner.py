@@ -4,37 +4,38 @@
     rollout.success, rollout.steps, rollout.failure_reason, rollout.trajectory
 
 Success comes only from the simulator's goal predicate (``session.evaluate([subtask.predicate])``),
-checked after every step. Every action passes the safety filter. The rollout is recorded as
-``memory_store.records.TrajectoryRecord`` nodes (instruction, robot state, an image every k steps
-rendered on demand at a small size, time) so the memory store can take it as is.
+checked after every step. The runner drives the policy through two wrappers: every action passes
+the safety filter (``policies.safety.SafePolicy``), and the rollout is recorded as
+``memory_store.records.TrajectoryRecord`` nodes (``policies.recording.RecordingPolicy``) so the
+memory store can take it as is. What the policy reads (its cameras), how long it may finish its
+motion, its own failure reason and its log are what it declares on ``policies.port.Policy``.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
-from core.errors import NotFound, OutOfCompetence, PolicyUnavailable, SimulationError
-from memory_store.records import NodeRecord, TrajectoryRecord
+from core.errors import NotFound, OutOfCompetence, PolicyUnavailable, RoboHarnessError, SimulationError
+from memory_store.records import TrajectoryRecord
 from policies.port import Policy
-from policies.safety import SafetyFilter
+from policies.recording import RecordingPolicy
+from policies.safety import SafePolicy, SafetyFilter
 from sim.port import SimSession
 from sim.subtasks import Subtask
 from sim.types import Observation
 
 FAILURE_REASONS = ("timeout", "out_of_competence", "unavailable", "policy_done_without_success", "cancelled",
                    "emergency_stop", "policy_error", "simulation_error")
-IMAGE_CAMERA = "agentview"
-IMAGE_SIZE = 64
-
 ProgressFn = Callable[[int, int, str], None]
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Rollout:
     """The outcome of one policy run. ``failure_reason`` is None on success, else one of FAILURE_REASONS."""
 
@@ -44,7 +45,7 @@ class Rollout:
     steps: int
     failure_reason: str | None
     message: str
-    terminal_robot_state: np.ndarray
+    terminal_robot_state: NDArray[np.float64]
     clipped_actions: int
     safety: dict[str, Any]
     duration_s: float
@@ -69,21 +70,8 @@ class Rollout:
         }
 
 
-def _blockers(exc: Exception) -> list[list[str]]:
-    return [[str(x) for x in f] for f in (getattr(exc, "details", {}) or {}).get("blocked_by", [])]
-
-
-def _context(session: SimSession, subtask: Subtask) -> dict[str, Any]:
-    task = getattr(session, "task", None)
-    pert = getattr(session, "perturbation", None)
-    objects = [o for o in (subtask.obj, subtask.target) if o]
-    return {
-        "scene": getattr(task, "name", "unknown"),
-        "suite": getattr(task, "suite", "unknown"),
-        "objects": objects,
-        "perturbation": pert.category if pert is not None else "none",
-        "seed": getattr(session, "seed", None),
-    }
+def _blockers(exc: RoboHarnessError) -> list[list[str]]:
+    return [[str(x) for x in f] for f in exc.details.get("blocked_by", [])]
 
 
 def _already_holds(session: SimSession, subtask: Subtask) -> bool:
@@ -121,64 +109,58 @@ def run_policy(
     to that many more steps, so the next policy does not start with the hand closed on something;
     success is then re-checked at the end, so a release that undoes the goal is reported as failure.
     A policy whose motion ends by itself (``act`` returns None) may raise that bound with its own
-    ``finish_steps`` attribute.
+    ``Policy.finish_steps``.
     """
     if max_steps < 1:
         raise ValueError("max_steps must be >= 1")
     safety = safety or SafetyFilter()
-    instruction = subtask.instruction or subtask.predicate
-    name = getattr(policy, "name", type(policy).__name__)
     t0 = time.monotonic()
-    nodes: list[NodeRecord] = []
+    name = policy.name
+    safe = SafePolicy(policy, safety)
+    recorder = RecordingPolicy(safe, session, record_images_every=record_images_every, t0=t0) if record else None
+    acting: Policy = safe if recorder is None else recorder  # the runner drives only this
     obs = session.observe()
 
-    def node(o: Observation, step: int, action: np.ndarray | None) -> None:
-        if not record:
-            return
-        image = None
-        if record_images_every and step % record_images_every == 0:
-            image = session.observe(cameras=(IMAGE_CAMERA,), size=IMAGE_SIZE).images.get(IMAGE_CAMERA)
-        extra: dict[str, Any] = {"step": step}
-        if step == 0 and subtask.obj in o.perception:
-            # where the moved object was perceived at the start: what grasp learning from this rollout needs
-            extra["obj_pos"] = [round(float(v), 5) for v in o.perception[subtask.obj].position]
-            extra["obj_quat"] = [round(float(v), 5) for v in o.perception[subtask.obj].quaternion]  # x y z w
-        if action is not None:
-            extra["action"] = [round(float(v), 5) for v in action]
-        nodes.append(NodeRecord(instruction=instruction, robot_state=np.asarray(o.robot_state, float).copy(),
-                                image=image, t=time.monotonic() - t0, extra=extra))
+    def unmoved(success: bool, reason: str | None, message: str, blocked_by: list[list[str]]) -> Rollout:
+        """The outcome of a run that took no step and asked for no action."""
+        return Rollout(policy=name, subtask=subtask, success=success, steps=0, failure_reason=reason,
+                       message=message, terminal_robot_state=np.asarray(obs.robot_state, float).copy(),
+                       clipped_actions=0, safety=safety.report.to_dict(), duration_s=time.monotonic() - t0,
+                       blocked_by=blocked_by)
 
-    def finish(success: bool, steps: int, reason: str | None, message: str) -> Rollout:
-        traj = None
-        if record and nodes:
-            traj = TrajectoryRecord(policy=name, instruction=instruction, skill=subtask.skill, nodes=nodes,
-                                    success=success, context=_context(session, subtask),
-                                    duration_s=time.monotonic() - t0)
-        log = list(getattr(getattr(policy, "ctx", None), "log", []) or [])
-        return Rollout(name, subtask, success, steps, reason, message,
-                       np.asarray(session.observe().robot_state, float).copy(), safety.report.clipped,
-                       safety.report.to_dict(), time.monotonic() - t0, traj, log)
+    def finish(success: bool, steps: int, reason: str | None, message: str,
+               blocked_by: list[list[str]] | None = None) -> Rollout:
+        trajectory = recorder.trajectory(success) if recorder is not None else None
+        log = list(policy.log)
+        return Rollout(policy=name, subtask=subtask, success=success, steps=steps, failure_reason=reason,
+                       message=message,
+                       terminal_robot_state=np.asarray(session.observe().robot_state, float).copy(),
+                       clipped_actions=safety.report.clipped, safety=safety.report.to_dict(),
+                       duration_s=time.monotonic() - t0, trajectory=trajectory, policy_log=log,
+                       blocked_by=blocked_by or [])
 
-    def _finish_motion(steps: int) -> Rollout:
+    def stepped(o: Observation) -> None:
+        if recorder is not None:
+            recorder.stepped(o)
+
+    def finish_motion(steps: int) -> Rollout:
         nonlocal obs
         reached_at = steps
-        # a policy whose motion ends by itself may ask for a longer wrap-up (policies/tamp/policy.py)
-        for _ in range(max(finish_steps, int(getattr(policy, "finish_steps", 0)))):
+        for _ in range(max(finish_steps, policy.finish_steps)):
             if safety.stopped or (cancelled is not None and cancelled()):
                 break
             try:
-                action = policy.act(obs)
+                action = acting.act(obs)
             except Exception:  # the goal was reached; a failing wrap-up must not hide that
                 break
             if action is None:
                 break
-            safe = safety.filter(action, obs.robot_state)
             try:
-                obs = session.step(safe)
+                obs = session.step(action)
             except SimulationError:
                 break
             steps += 1
-            node(obs, steps, safe)
+            stepped(obs)
         ok = session.evaluate([subtask.predicate])[0].satisfied
         if ok:
             return finish(True, steps, None, f"goal predicate holds (reached at step {reached_at}, then "
@@ -186,38 +168,28 @@ def run_policy(
         return finish(False, steps, "policy_done_without_success",
                       f"the goal held at step {reached_at} but no longer after the policy's release")
 
-    cameras = tuple(getattr(policy, "cameras", ()) or ())
-    image_size = int(getattr(policy, "image_size", 128) or 128)
-
     def seen(o: Observation) -> Observation:
         """Render what this policy reads: image policies get their cameras each step, others none."""
-        return session.observe(cameras=cameras, size=image_size) if cameras else o
+        return session.observe(cameras=policy.cameras, size=policy.image_size) if policy.cameras else o
 
     if _already_holds(session, subtask):
         # nothing to do (a redo of a subtask whose effect came back by itself, a goal reached earlier):
         # no policy is asked, no step taken
-        return Rollout(name, subtask, True, 0, None, f"{subtask.predicate} already held before the policy acted: "
-                       "nothing done", np.asarray(obs.robot_state, float).copy(), 0, safety.report.to_dict(),
-                       time.monotonic() - t0, None)
+        return unmoved(True, None, f"{subtask.predicate} already held before the policy acted: nothing done",
+                       [])
     obs = seen(obs)
-    bind_map = getattr(policy, "bind_scene_map", None)  # a planner that places things in named table zones
-    places = getattr(session, "region_positions", None)
-    if callable(bind_map) and callable(places):
-        bind_map(places())
+    acting.bind_scene_map(session.region_positions())
     try:
-        policy.check(subtask, obs)
+        acting.check(subtask, obs)
     except (OutOfCompetence, PolicyUnavailable) as exc:
         reason = "unavailable" if isinstance(exc, PolicyUnavailable) else "out_of_competence"
-        return Rollout(name, subtask, False, 0, reason, exc.message,
-                       np.asarray(obs.robot_state, float).copy(), 0, safety.report.to_dict(),
-                       time.monotonic() - t0, None, blocked_by=_blockers(exc))
+        return unmoved(False, reason, exc.message, _blockers(exc))
     try:
-        policy.reset(subtask, obs)
+        acting.reset(subtask, obs)
     except OutOfCompetence as exc:
-        return replace(finish(False, 0, "out_of_competence", exc.message), blocked_by=_blockers(exc))
+        return finish(False, 0, "out_of_competence", exc.message, _blockers(exc))
     except PolicyUnavailable as exc:
         return finish(False, 0, "unavailable", exc.message)
-    node(obs, 0, None)
     steps = 0
     while steps < max_steps:
         if cancelled is not None and cancelled():
@@ -225,7 +197,7 @@ def run_policy(
         if safety.stopped:
             return finish(False, steps, "emergency_stop", "the emergency stop is set")
         try:
-            action = policy.act(obs)
+            action = acting.act(obs)
         except OutOfCompetence as exc:
             return finish(False, steps, "out_of_competence", exc.message)
         except PolicyUnavailable as exc:  # e.g. a remote server that went away mid-run
@@ -234,25 +206,24 @@ def run_policy(
             return finish(False, steps, "policy_error", f"{type(exc).__name__}: {exc}")
         if action is None:
             ok = session.evaluate([subtask.predicate])[0].satisfied
-            own = None if ok else getattr(policy, "failure_reason", None)  # e.g. TAMP: which step failed, and how
+            own = None if ok else policy.failure_reason
             return finish(ok, steps, None if ok else "policy_done_without_success",
                           "goal predicate holds" if ok else
                           f"the policy finished after {steps} steps but {subtask.predicate} does not hold"
                           + (f" ({name}: {own})" if own else ""))
-        safe = safety.filter(action, obs.robot_state)
         try:
-            obs = session.step(safe)
+            obs = session.step(action)
         except SimulationError as exc:
             return finish(False, steps, "simulation_error", exc.message)
         steps += 1
-        node(obs, steps, safe)
+        stepped(obs)  # before anything renders or refreshes the simulator (policies.recording)
         obs = seen(obs)
         if progress is not None and (steps % progress_every == 0 or steps == max_steps):
             progress(steps, max_steps, f"{name}: step {steps}/{max_steps}")
         if stop_on_success and session.evaluate([subtask.predicate])[0].satisfied:
             if finish_steps <= 0:
                 return finish(True, steps, None, "goal predicate holds")
-            return _finish_motion(steps)
+            return finish_motion(steps)
     ok = session.evaluate([subtask.predicate])[0].satisfied
     return finish(ok, steps, None if ok else "timeout",
                   "goal predicate holds" if ok else f"step budget of {max_steps} ran out")

@@ -13,6 +13,8 @@ Checks, in order, on an OSC_POSE delta action (sim.port) and the observation it 
    (the runner ends the rollout with reason ``emergency_stop``).
 
 Each modified action is counted by reason, so outcomes can report how often a policy was clipped.
+:class:`SafePolicy` wraps a policy so that every action it returns has passed the filter, checked
+against the observation the action was chosen on.
 """
 
 from __future__ import annotations
@@ -22,9 +24,11 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import NDArray
 
+from policies.port import Policy, PolicyWrapper
 from sim.port import ACTION_DIM
-from sim.types import ROBOT_STATE_LAYOUT
+from sim.types import ROBOT_STATE_LAYOUT, Observation
 
 POS_SCALE = 0.05  # m per action unit (OSC_POSE)
 ROT_SCALE = 0.5  # rad per action unit
@@ -184,3 +188,15 @@ class SafetyFilter:
         a = a.copy()
         a[:6] *= scale
         return a, True
+
+
+class SafePolicy(PolicyWrapper):
+    """A policy whose every action has passed ``safety`` (``stopped`` and ``report`` are the filter's)."""
+
+    def __init__(self, inner: Policy, safety: SafetyFilter) -> None:
+        super().__init__(inner)
+        self.safety = safety
+
+    def act(self, obs: Observation) -> NDArray[np.float64] | None:
+        action = self.inner.act(obs)
+        return None if action is None else self.safety.filter(action, obs.robot_state)

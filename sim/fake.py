@@ -190,6 +190,11 @@ class FakeSession:
     def object_names(self) -> list[str]:
         return ["cube_1", "plate_1"]
 
+    def region_positions(self) -> dict[str, np.ndarray]:
+        """The kinematic table has no named regions, only its two objects."""
+        self._check_open()
+        return {}
+
     def ground_truth(self) -> dict[str, Any]:
         return {"cube_1": self._cube.tolist(), "plate_1": self._plate.tolist(), "eef": self._eef.tolist(),
                 "held": self._held}

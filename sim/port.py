@@ -41,6 +41,10 @@ class SimSession(Protocol):
 
     def object_names(self) -> list[str]: ...
 
+    def region_positions(self) -> dict[str, np.ndarray]:
+        """Where each named region of the scene is (table zones, drawer interiors, fixture tops): the
+        scene's map of named places, as a semantic map would give it."""
+
     def ground_truth(self) -> dict[str, Any]:
         """Privileged simulator state (true poses, joint values). For the demo expert and tests only:
         no tool returns it."""

@@ -17,7 +17,7 @@ state-compatibility region. Scores are oriented so that a higher value means "lo
 | semantic context | 1 − best card similarity | out-of-competence instructions vs LIBERO instructions and their paraphrases |
 
 Frames are rendered at 128 px (the tools' default, for the absolute quality metrics) and at memory's
-frame size (``policies.runner.IMAGE_SIZE``, for whatever is compared with memory), as the tools do.
+frame size (``policies.recording.IMAGE_SIZE``, for whatever is compared with memory), as the tools do.
 The input-quality and visual-context scores are computed by the same functions the tools call (``quality.assess`` with a ``PhotometricReference`` built from the bank;
 ``context.visual_vectors`` with the configured layout weight; the banks are smaller than the tool's
 ``layout_candidates`` shortlist, so every bank frame is compared on layout); their parameters are
@@ -40,7 +40,7 @@ from core.params import DEFAULT_SPECS
 from lab.report import BenchReport
 from memory_store.encoders import SceneCNNEncoder, shared_text_encoder
 from policies.cards import CardRepository
-from policies.runner import IMAGE_SIZE
+from policies.recording import IMAGE_SIZE
 from sim.paraphrase import paraphrase
 from sim.session import create_session
 from sim.suites import get_task, list_tasks

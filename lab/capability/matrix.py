@@ -62,6 +62,7 @@ from lab.capability.plan import (
 from lab.capability.report import report
 from lab.expert.expert import PrivilegedExpert
 from lab.report import BenchReport, write_report
+from policies.port import Policy
 from policies.registry import POLICIES, list_policies, load_policy
 from policies.runner import run_policy
 from sim.paraphrase import paraphrase
@@ -127,19 +128,16 @@ class Policies:
     """One instance per policy for the whole run (BC policies load torch weights and a text encoder)."""
 
     def __init__(self) -> None:
-        self._cache: dict[str, Any] = {}
+        self._cache: dict[str, Policy] = {}
 
-    def get(self, name: str) -> Any:
+    def get(self, name: str) -> Policy:
         if name not in self._cache:
-
             self._cache[name] = load_policy(name)
         return self._cache[name]
 
     def close(self) -> None:
         for p in self._cache.values():
-            close = getattr(p, "close", None)
-            if callable(close):
-                close()
+            p.close()
 
 
 def _told(subtask: Subtask, perturbation: str, severity: float, seed: int) -> Subtask:
@@ -150,14 +148,10 @@ def _told(subtask: Subtask, perturbation: str, severity: float, seed: int) -> Su
     return Subtask(subtask.skill, subtask.obj, subtask.target, paraphrase(subtask.instruction, severity, seed))
 
 
-def _unreachable(policy: Any) -> str | None:
-    """Why a remote policy's server cannot be reached now (None: reachable, or not a remote policy)."""
-
-    connect = getattr(policy, "connect", None)
-    if not callable(connect):
-        return None
+def _unreachable(policy: Policy) -> str | None:
+    """Why a remote policy's server cannot be reached now (None: reachable, or a local policy)."""
     try:
-        connect()
+        policy.connect()
     except PolicyUnavailable as exc:
         return exc.message
     return None

@@ -18,7 +18,7 @@ Pulling a closed door open is not scripted: ``check`` says so (OutOfCompetence) 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -26,6 +26,7 @@ from core.errors import OutOfCompetence
 from lab.expert.grasps import carry_height, escape_shift, grasp_for
 from lab.expert.scene import Articulation, SceneTruth
 from policies import primitives as P
+from policies.port import Policy
 from policies.primitives_door import swing_door
 from sim.port import SimSession
 from sim.subtasks import Subtask
@@ -40,7 +41,7 @@ SIDEWAYS = 0.1  # m: about half the cabinet drawer's front (22 cm wide)
 MOTION_REVISIONS: dict[str, int] = {"close": 2}
 
 
-class PrivilegedExpert:
+class PrivilegedExpert(Policy):
     """Scripted expert over ground truth. Implements the Policy port but is never registered."""
 
     name = EXPERT_NAME
@@ -92,6 +93,10 @@ class PrivilegedExpert:
         if self._exec is None:
             raise RuntimeError("reset() the expert before act()")
         return self._exec.act(obs)
+
+    @property
+    def log(self) -> Sequence[str]:
+        return self.ctx.log if self.ctx else ()
 
     # ----- skills ---------------------------------------------------------------------------------
 

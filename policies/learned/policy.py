@@ -20,11 +20,12 @@ from core.paths import WEIGHTS_DIR
 from policies.learned.features import Grounding, ground, state_features
 from policies.learned.instructions import instruction_of
 from policies.learned.language import embed
+from policies.port import Policy
 from sim.subtasks import ARTICULATED_SKILLS, Subtask
 from sim.types import Observation
 
 
-class LearnedBCPolicy:
+class LearnedBCPolicy(Policy):
     """A behaviour-cloned, language-conditioned policy loaded from a weight file."""
 
     name = "learned_bc"
@@ -44,7 +45,7 @@ class LearnedBCPolicy:
         self.weights_path = path
         self.net, self.meta = load_weights(path)
         self.chunk = int(self.net.cfg.chunk)
-        self.horizon = max(100, int(1.5 * int(self.meta.get("max_demo_steps", 300))))
+        self.horizon: int = max(100, int(1.5 * int(self.meta.get("max_demo_steps", 300))))
         self._decay = ensemble_decay
         self._g: Grounding | None = None
         self._lang: Any = None

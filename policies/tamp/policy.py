@@ -9,7 +9,7 @@ steps it and returns None when the plan has been executed.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,6 +18,7 @@ import numpy as np
 
 from core.errors import OutOfCompetence
 from policies import primitives as P
+from policies.port import Policy
 from policies.tamp.grounding import PlanGrounder
 from policies.tamp.knowledge import ObjectTable, evolved_object_table, load_object_table
 from policies.tamp.planner import PlanStep, plan
@@ -33,7 +34,7 @@ class PlannedSubtask:
     plan: tuple[PlanStep, ...]
 
 
-class TampPolicy:
+class TampPolicy(Policy):
     """Task-and-motion planning over the known object set (policies/tamp/objects.yaml)."""
 
     name = "tamp"
@@ -103,12 +104,17 @@ class TampPolicy:
         """Why execution stopped early (a missed grasp, an object no longer perceived), if it did."""
         return self._grounder.log.reason if self._grounder and self._grounder.log.failed_step else None
 
+    @property
+    def log(self) -> Sequence[str]:
+        """The motion log of the plan being executed."""
+        return self._exec.ctx.log if self._exec else ()
+
     def report(self) -> dict[str, object]:
         """The plan and what happened to each step, for the run's record."""
         return {
             "plan": [str(s) for s in self.planned.plan] if self.planned else [],
             "events": list(self._grounder.log.events) if self._grounder else [],
             "failure_reason": self.failure_reason,
-            "motion_log": list(self._exec.ctx.log) if self._exec else [],
+            "motion_log": list(self.log),
             "object_table_version": self.table.version,
         }

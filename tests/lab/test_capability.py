@@ -17,6 +17,7 @@ from core.errors import OutOfCompetence
 from core.stats import wilson
 from lab.capability import matrix as cap
 from policies import registry
+from policies.port import Policy
 from policies.remote import RemotePolicy
 from sim.fake import FakeSession, get_task
 from sim.subtasks import Subtask
@@ -40,7 +41,7 @@ class PerturbableFake(FakeSession):
         return s
 
 
-class Mover:
+class Mover(Policy):
     """A real (small) pick-and-place controller over perceived poses: above the cube, down, close,
     up, above the plate, down, open. It succeeds or fails by the fake's physics."""
 
@@ -75,7 +76,7 @@ class Mover:
         return None
 
 
-class Refuser:
+class Refuser(Policy):
     """Knows no object at all: refuses before acting."""
 
     name = "refuser"

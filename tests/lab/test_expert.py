@@ -10,6 +10,7 @@ import pytest
 from core.errors import InvalidInput, UnknownPolicy
 from lab.expert.expert import PrivilegedExpert
 from policies import registry
+from policies.port import PolicyWrapper
 from policies.runner import run_policy
 from sim.subtasks import Subtask
 
@@ -51,15 +52,13 @@ def test_expert_closes_a_wide_open_drawer_without_catching_its_front(fresh):
     expert = PrivilegedExpert(fresh)
     seen: list[float] = []
 
-    class Watched:
-        name, check, reset = expert.name, expert.check, expert.reset
-
+    class Watched(PolicyWrapper):
         def act(self, obs):  # type: ignore[no-untyped-def]
             gt = fresh.ground_truth()
             seen.append(float(gt["data"].qpos[gt["model"].joint(joint).qposadr[0]]))
-            return expert.act(obs)
+            return self.inner.act(obs)
 
-    rollout = run_policy(fresh, Watched(), Subtask("close", "wooden_cabinet_1_top_region"), 300, record=False)
+    rollout = run_policy(fresh, Watched(expert), Subtask("close", "wooden_cabinet_1_top_region"), 300, record=False)
     assert rollout.success, rollout.policy_log
     assert min(seen) > -0.158 and rollout.steps < 130, (min(seen), rollout.steps)
 

@@ -1,4 +1,8 @@
-"""Small real policies for the tests (fakes, not mocks): each acts only on the Observation it gets."""
+"""Small real policies for the tests (fakes, not mocks): each acts only on the Observation it gets.
+
+``HoldPolicy`` and its children declare nothing optional (the base's defaults: no competence check,
+no cameras, no wrap-up); ``PickPlaceOnlyPolicy`` checks its competence before acting. ``ArmAtHome``
+is the kinematic fake scene for runner tests that need no MuJoCo."""
 
 from __future__ import annotations
 
@@ -6,20 +10,32 @@ import numpy as np
 
 from core.errors import OutOfCompetence
 from policies import primitives as P
+from policies.port import Policy
+from sim.fake import FakeSession, get_task
 from sim.subtasks import Subtask
-from sim.types import Observation
+from sim.types import Observation, Perturbation
+
+PANDA_HOME = np.array([0.0, 0.18, 0.0, -2.44, 0.0, 2.62, 0.79])  # LIBERO's default arm configuration
 
 
-class HoldPolicy:
+class ArmAtHome(FakeSession):
+    """The kinematic fake scene (cube and plate) with the arm's joints where the safety filter's
+    joint-limit guard lets the hand move, and no wall time charged per step."""
+
+    def __init__(self, seed: int = 0, perturbation: Perturbation | None = None) -> None:
+        super().__init__(get_task("put_the_cube_on_the_plate"), seed=seed, perturbation=perturbation,
+                         step_cost_s=0.0)
+
+    def _robot_state(self) -> np.ndarray:
+        s = super()._robot_state()
+        s[0:7] = PANDA_HOME
+        return s
+
+
+class HoldPolicy(Policy):
     """Keeps the hand where it is, forever (a policy that never finishes)."""
 
     name = "hold"
-
-    def check(self, subtask: Subtask, obs: Observation) -> None:
-        pass
-
-    def reset(self, subtask: Subtask, obs: Observation) -> None:
-        pass
 
     def act(self, obs: Observation) -> np.ndarray | None:
         return np.array([0, 0, 0, 0, 0, 0, -1.0])
@@ -43,7 +59,7 @@ class GiveUpPolicy(HoldPolicy):
         return None
 
 
-class PickPlaceOnlyPolicy:
+class PickPlaceOnlyPolicy(Policy):
     """Pick-and-place of a bowl from *perceived* poses with the shared primitives; refuses other skills
     before acting (the shape of a planner's competence check)."""
 

@@ -16,6 +16,7 @@ import pytest
 
 from core.errors import InvalidInput, OutOfCompetence, PolicyUnavailable
 from policies import registry
+from policies.port import Policy
 from policies.remote import RemotePolicy, openpi_image, openpi_state
 from policies.remote_server import LocalPolicyEndpoint, PolicyServer, local_policy_server
 from sim.fake import FakeSession, get_task
@@ -25,7 +26,7 @@ from sim.types import ObjectPose, Observation
 REACH = Subtask("pick_place_on", "cube_1", "plate_1", "put the cube on the plate")
 
 
-class ReachPolicy:
+class ReachPolicy(Policy):
     """A small real policy: servo the hand to above the perceived object, then stop. It refuses
     objects it does not perceive (before acting)."""
 

@@ -11,14 +11,15 @@ from policies.runner import run_policy
 from policies.safety import (
     PANDA_JOINT_HI,
     PANDA_JOINT_LO,
+    SafePolicy,
     SafetyFilter,
     SafetyLimits,
     panda_jacobian,
 )
 from sim.subtasks import Subtask
-from sim.types import ROBOT_STATE_DIM
+from sim.types import ROBOT_STATE_DIM, Observation
 
-from .fakes import PushDownPolicy
+from .fakes import ArmAtHome, GiveUpPolicy, HoldPolicy, PushDownPolicy
 
 HOME_Q = np.array([0.0, -0.17, 0.0, -2.44, 0.0, 2.22, 0.79])
 
@@ -96,6 +97,41 @@ def test_joint_guard_stops_motion_into_a_joint_limit_but_not_away_from_it():
     assert np.allclose(f.filter(away, _state(q=q)), away)
     assert f.report.clipped == 1
     assert np.all(PANDA_JOINT_LO < PANDA_JOINT_HI)
+
+
+def test_the_safe_wrapper_clips_each_action_as_the_filter_does():
+    lo = SafetyLimits().workspace_lo
+    policy = SafePolicy(PushDownPolicy(), _filter())
+    reference = _filter()
+    for z in (lo[2] + 0.08, lo[2] + 0.01, lo[2]):  # a free step, then ever nearer the floor of the box
+        obs = Observation(0, _state(eef=(-0.2, 0.0, z)), {})
+        assert np.array_equal(policy.act(obs), reference.filter(PushDownPolicy().act(obs), obs.robot_state))
+    assert policy.safety.report.to_dict() == reference.report.to_dict()
+    assert policy.safety.report.by_reason["workspace"] == 2 and policy.name == "push_down"
+
+
+def test_a_finished_policy_passes_the_safe_wrapper_uncounted():
+    policy = SafePolicy(GiveUpPolicy(), _filter())
+    assert policy.act(Observation(0, _state(), {})) is None and policy.safety.report.actions == 0
+
+
+def test_the_safe_wrapper_holds_the_arm_under_the_emergency_stop():
+    stop = threading.Event()
+    policy = SafePolicy(PushDownPolicy(), SafetyFilter(estop=stop))
+    stop.set()
+    out = policy.act(Observation(0, _state(), {}))
+    assert out is not None and np.allclose(out[:6], 0) and out[6] == -1.0
+
+
+def test_a_malformed_action_is_reported_as_the_policys_error():
+    class FiveFloats(HoldPolicy):
+        def act(self, obs):
+            return np.zeros(5)
+
+    cube = Subtask("pick_place_on", "cube_1", "plate_1")
+    rollout = run_policy(ArmAtHome(), FiveFloats(), cube, max_steps=10)
+    assert (rollout.failure_reason, rollout.steps) == ("policy_error", 0)
+    assert "ValueError" in rollout.message and "7 components" in rollout.message
 
 
 @pytest.mark.sim

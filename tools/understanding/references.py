@@ -7,7 +7,7 @@
   trajectories, next to the CNN embeddings the memory already stores (``context`` module).
 
 Both are cached per store generation and node count, so repeated checks decode each stored PNG
-once. Memory stores agentview frames (``policies.runner.IMAGE_CAMERA``) at its own size; the
+once. Memory stores agentview frames (``policies.recording.IMAGE_CAMERA``) at its own size; the
 checks render the current frame at that size so that like is compared with like.
 """
 
@@ -24,7 +24,7 @@ from memory_store.encoders_layout import LayoutEncoder
 from tools.understanding import quality as qa
 from tools.understanding.context import visual_vectors
 
-MEMORY_CAMERA = "agentview"  # the camera whose frames memory nodes carry (policies.runner.IMAGE_CAMERA)
+MEMORY_CAMERA = "agentview"  # the camera whose frames memory nodes carry (policies.recording.IMAGE_CAMERA)
 MAX_TRAJECTORIES = 500  # newest trajectories scanned for a scene's nominal frames
 _lock = threading.Lock()
 _photometric: dict[tuple[Any, ...], PhotometricMatch | None] = {}

@@ -24,7 +24,7 @@ INSTR = "put the bowl on the plate"
 def test_relit_scene_and_moved_camera_are_flagged_against_nominal_memory(tmp_path: Path) -> None:
     from memory_store.db import MemoryStore
     from memory_store.encoders import SceneCNNEncoder, shared_text_encoder
-    from policies.runner import IMAGE_SIZE
+    from policies.recording import IMAGE_SIZE
     from tools.sessions import SessionManager
 
     rf.clear_caches()
