@@ -53,7 +53,7 @@ _G = slice(*ROBOT_STATE_LAYOUT["gripper"])
 BRIDGE_POLICY = "memory_bridge"
 
 
-@dataclass
+@dataclass(kw_only=True)
 class BridgeExecution:
     steps: int
     reached: bool  # grip site within pos_tol of the target and the hand in the target's open/closed state
@@ -117,7 +117,8 @@ def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_polic
                  posture: bool = True, settle_steps: int = 40, joint_tol: float = 0.05, retreat: float = 0.06,
                  lift: float = 0.08, min_lateral: float = 0.05,
                  progress: Callable[[float, float | None, str | None], None] | None = None,
-                 cancelled: Callable[[], bool] | None = None, safety: Any | None = None) -> BridgeExecution:
+                 cancelled: Callable[[], bool] | None = None,
+                 safety: SafetyFilter | None = None) -> BridgeExecution:
     """Drive ``session`` (sim.port.SimSession) from its current state to ``plan.target_state``."""
 
     safety = safety or SafetyFilter()
@@ -199,4 +200,6 @@ def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_polic
         is_bridge=True, duration_s=time.perf_counter() - t0)
     joint_err = float(np.linalg.norm(final_state[_Q] - q_target))
     record.context["joint_error"] = joint_err
-    return BridgeExecution(steps, reached, final_state, err, record, list(ctx.log), joint_err, ctrl is not None)
+    return BridgeExecution(steps=steps, reached=reached, final_state=final_state, position_error=err,
+                           record=record, log=list(ctx.log), joint_error=joint_err,
+                           posture_controlled=ctrl is not None)
