@@ -65,7 +65,7 @@ def _check(args: argparse.Namespace) -> int:
     with _open(args) as store:
         report = store.integrity()
         rebuilt = store.text_index.rebuilt
-        print(f"{store.path}: schema v{report['schema_version']}, {report['trajectories']} trajectories, "
+        print(f"{store.location}: schema v{report['schema_version']}, {report['trajectories']} trajectories, "
               f"{report['nodes']} nodes, {report['instructions']} instructions; faiss index "
               f"{'rebuilt' if rebuilt else 'verified'} ({len(store.text_index)} entries)")
         for problem in report["problems"]:

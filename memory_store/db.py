@@ -1,4 +1,10 @@
-"""MemoryStore: the linked-node trajectory memory M over SQLite (the embedded default backend).
+"""MemoryStore: the linked-node trajectory memory M over SQLite (the embedded default) or PostgreSQL.
+
+The location picks the backend (memory_store/backends.py): a file path is SQLite, a
+``postgresql://`` URL a bank shared by many processes on many machines. Both hold the same tables
+(memory_store/schema.py) and behave the same; the faiss instruction index and the node cache live
+in each process, caught up from the tables (saved beside a SQLite file, rebuilt from the table on
+opening a PostgreSQL bank).
 
 A trajectory is written in one transaction together with its nodes (prev/next links set at insert),
 its new unique instructions and its statistics cell; a crash at any point leaves either all of it or
@@ -12,7 +18,6 @@ Policy banks M_i are views by policy: ``store.bank("tamp")`` or ``policy=`` on e
 from __future__ import annotations
 
 import json
-import sqlite3
 import threading
 import time
 from collections.abc import Iterator, Sequence
@@ -22,8 +27,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from core.errors import InvalidInput
+from core.errors import InvalidInput, StoreError
 from memory_store import schema, stats
+from memory_store.backends import open_backend
 from memory_store.db_encoders import EncoderBookkeeping
 from memory_store.encoders import Encoder, identity, normalize_rows
 from memory_store.images import decode_png, encode_png
@@ -44,29 +50,38 @@ ImageMode = Literal["blob", "file", "none"]
 
 
 class MemoryStore(EncoderBookkeeping):
-    """The memory bank. Thread-safe within a process; several processes may open the same file."""
+    """The memory bank. Thread-safe within a process; several processes may open the same bank.
 
-    def __init__(self, path: str | Path, text_encoder: Encoder, visual_encoder: Encoder, *,
+    ``location``: a SQLite file path, or a ``postgresql://`` URL (memory_store/postgres.py)."""
+
+    def __init__(self, location: str | Path, text_encoder: Encoder, visual_encoder: Encoder, *,
                  image_mode: ImageMode = "blob", reembed: bool = False) -> None:
-        self.path = Path(path)
         self.text_encoder = text_encoder
         self.visual_encoder = visual_encoder
         if image_mode not in ("blob", "file", "none"):
             raise InvalidInput(f"image_mode must be blob, file or none, got {image_mode!r}", field="image_mode")
         self.image_mode = image_mode
-        self.images_dir = self.path.with_name(self.path.name + ".images")
         self._lock = threading.RLock()
-        self._conn = schema.connect(self.path)
+        self._db = open_backend(location)
+        self.location = self._db.location  # what to show a person: the file, or the URL without password
+        self.path = self._db.local_path  # None for a server: nothing is kept in files beside it
+        self._conn = self._db.conn
+        if self.path is None and image_mode == "file":
+            self._db.close()
+            raise InvalidInput("image_mode='file' keeps images in files beside a SQLite database; a PostgreSQL "
+                               "bank is shared by many machines, so it stores them in the table (blob)",
+                               field="image_mode")
+        self.images_dir = self.path.with_name(self.path.name + ".images") if self.path is not None else None
         try:
             self._text_enc_id = self._encoder_id(text_encoder)
             self._vis_enc_id = self._encoder_id(visual_encoder)
             self._check_encoders(reembed)
             self.text_index = InstructionIndex(self.path, text_encoder.dim, identity(text_encoder))
             self.node_cache = NodeCache(visual_encoder.dim)
-            self._data_version: int | None = None
+            self._data_version: object = None
             self.sync_indices(force=True)
         except BaseException:
-            self._conn.close()
+            self._db.close()
             raise
 
     # ---- lifecycle -------------------------------------------------------------------------
@@ -75,7 +90,7 @@ class MemoryStore(EncoderBookkeeping):
             try:
                 self.text_index.flush()
             finally:
-                self._conn.close()
+                self._db.close()
 
     def __enter__(self) -> MemoryStore:
         return self
@@ -84,16 +99,10 @@ class MemoryStore(EncoderBookkeeping):
         self.close()
 
     @contextmanager
-    def _write(self) -> Iterator[sqlite3.Connection]:
-        """One IMMEDIATE transaction: the write lock is taken up front, so no deadlock on upgrade."""
-        with self._lock:
-            self._conn.execute("BEGIN IMMEDIATE")
-            try:
-                yield self._conn
-            except BaseException:
-                self._conn.execute("ROLLBACK")
-                raise
-            self._conn.execute("COMMIT")
+    def _write(self) -> Iterator[Any]:
+        """One transaction holding the bank's write lock, taken up front (the backend's ``write``)."""
+        with self._lock, self._db.write() as conn:
+            yield conn
 
     def _meta(self, key: str) -> str | None:
         row = self._conn.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
@@ -106,7 +115,8 @@ class MemoryStore(EncoderBookkeeping):
 
     def set_meta(self, key: str, value: str) -> None:
         with self._write() as c:
-            c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES (?, ?)", (f"user:{key}", str(value)))
+            c.execute("INSERT INTO meta(key, value) VALUES (?, ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value",
+                      (f"user:{key}", str(value)))
 
     def generation(self) -> str:
         """Changes whenever stored rows change other than by appending (re-embedding)."""
@@ -115,10 +125,10 @@ class MemoryStore(EncoderBookkeeping):
     def sync_indices(self, force: bool = False) -> None:
         """Bring the faiss instruction index and the node cache in line with the database.
 
-        ``PRAGMA data_version`` changes only when *another* connection commits, so an unchanged
+        The backend's change token changes when another connection commits, so an unchanged
         value (and no write of our own since) means there is nothing to catch up on."""
         with self._lock:
-            version = self._conn.execute("PRAGMA data_version").fetchone()[0]
+            version = self._db.change_token()
             if not force and version == self._data_version:
                 return
             self._data_version = version
@@ -157,17 +167,17 @@ class MemoryStore(EncoderBookkeeping):
         with self._write() as c:
             for t, v in zip(new_texts, new_vecs if new_vecs is not None else [], strict=True):
                 # Another process may have added it since we looked: keep theirs (same encoder).
-                c.execute("INSERT OR IGNORE INTO instructions(text, encoder_id, embedding) VALUES (?, ?, ?)",
-                          (t, self._text_enc_id, v.tobytes()))
+                c.execute("INSERT INTO instructions(text, encoder_id, embedding) VALUES (?, ?, ?) "
+                          "ON CONFLICT(text) DO NOTHING", (t, self._text_enc_id, v.tobytes()))
             ids = {r[0]: r[1] for r in c.execute(
                 f"SELECT text, id FROM instructions WHERE text IN ({','.join('?' * len(texts))})", texts)}
-            cur = c.execute(
+            traj_id = int(c.execute(
                 """INSERT INTO trajectories(policy, instruction, skill, success, scene, objects, perturbation,
-                   context_json, is_bridge, duration_s, n_nodes, created_at) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)""",
+                   context_json, is_bridge, duration_s, n_nodes, created_at) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)
+                   RETURNING id""",
                 (record.policy, record.instruction, record.skill, int(record.success), ctx["scene"],
                  ctx["objects"], ctx["perturbation"], json.dumps(record.context, sort_keys=True, default=str),
-                 int(record.is_bridge), record.duration_s, n, now))
-            traj_id = int(cur.lastrowid or 0)
+                 int(record.is_bridge), record.duration_s, n, now)).fetchone()[0])
             # The write lock is held, so node ids base+1 … base+n are ours: links can be set on insert.
             base = c.execute("SELECT COALESCE(MAX(id), 0) FROM nodes").fetchone()[0]
             rows = []
@@ -210,11 +220,16 @@ class MemoryStore(EncoderBookkeeping):
         return out
 
     def _write_image_file(self, traj_id: int, step: int, png: bytes) -> str:
-        folder = self.images_dir / f"{traj_id:08d}"
+        folder = self._image_file(f"{traj_id:08d}")
         folder.mkdir(parents=True, exist_ok=True)
         path = folder / f"{step:05d}.png"
         path.write_bytes(png)
-        return str(path.relative_to(self.images_dir))
+        return str(path.relative_to(folder.parent))
+
+    def _image_file(self, relative: str) -> Path:
+        if self.images_dir is None:  # only a SQLite bank in image_mode='file' writes image paths
+            raise StoreError(f"{self.location} keeps no image files", details={"path": relative})
+        return self.images_dir / relative
 
     # ---- reading ---------------------------------------------------------------------------
     def get_node(self, node_id: int, window: int = 0) -> NodeWindow:
@@ -246,14 +261,14 @@ class MemoryStore(EncoderBookkeeping):
         if row[0] is not None:
             return bytes(row[0])
         if row[1] is not None:
-            return (self.images_dir / row[1]).read_bytes()
+            return self._image_file(row[1]).read_bytes()
         return None
 
     def _load_image(self, png: bytes | None, path: str | None) -> np.ndarray | None:
         if png is not None:
             return decode_png(png)
         if path is not None:
-            return decode_png((self.images_dir / path).read_bytes())
+            return decode_png(self._image_file(path).read_bytes())
         return None
 
     def get_trajectory_info(self, trajectory_id: int) -> Trajectory:
@@ -320,11 +335,11 @@ class MemoryStore(EncoderBookkeeping):
                                             "objects": objects, "perturbation": perturbation}, tuple(group_by))
 
     def integrity(self) -> dict[str, Any]:
-        """Full SQLite integrity and foreign-key check plus the memory's own invariants."""
+        """The engine's own integrity check (SQLite's full check and foreign keys) plus the memory's
+        own invariants."""
         with self._lock:
             c = self._conn
-            problems: list[str] = [r[0] for r in c.execute("PRAGMA integrity_check") if r[0] != "ok"]
-            problems += [f"foreign key: {tuple(r)}" for r in c.execute("PRAGMA foreign_key_check")]
+            problems: list[str] = self._db.engine_problems()
             bad_count = c.execute("""SELECT COUNT(*) FROM trajectories t WHERE n_nodes !=
                                      (SELECT COUNT(*) FROM nodes n WHERE n.trajectory_id = t.id)""").fetchone()[0]
             if bad_count:

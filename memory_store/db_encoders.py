@@ -8,11 +8,11 @@ keeping memory_store/db.py to what is stored and read.
 
 from __future__ import annotations
 
-import sqlite3
 import uuid
 from collections.abc import Callable
 from contextlib import AbstractContextManager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -21,15 +21,16 @@ from memory_store.encoders import Encoder, identity
 
 
 class EncoderBookkeeping:
-    path: Path
+    path: Path | None
+    location: str
     text_encoder: Encoder
     visual_encoder: Encoder
-    _conn: sqlite3.Connection
+    _conn: Any  # the backend's connection (memory_store/backends.py)
     _text_enc_id: int
     _vis_enc_id: int
 
     # Provided by the store this mixin is part of (memory_store.db.MemoryStore).
-    _write: Callable[[], AbstractContextManager[sqlite3.Connection]]
+    _write: Callable[[], AbstractContextManager[Any]]
     _meta: Callable[[str], str | None]
     _load_image: Callable[[bytes | None, str | None], np.ndarray | None]
 
@@ -39,7 +40,7 @@ class EncoderBookkeeping:
         row = self._conn.execute(sql, (enc.kind, enc.name, enc.version)).fetchone()
         if row is None:
             with self._write() as c:
-                c.execute("INSERT OR IGNORE INTO encoders(kind, name, version, dim) VALUES (?, ?, ?, ?)",
+                c.execute("INSERT INTO encoders(kind, name, version, dim) VALUES (?, ?, ?, ?) ON CONFLICT DO NOTHING",
                           (enc.kind, enc.name, enc.version, enc.dim))
                 row = c.execute(sql, (enc.kind, enc.name, enc.version)).fetchone()
         if row[1] != enc.dim:
@@ -51,13 +52,13 @@ class EncoderBookkeeping:
             stored = self._meta(f"{kind}_encoder")
             if stored is None:
                 with self._write() as c:
-                    c.execute("INSERT OR IGNORE INTO meta(key, value) VALUES (?, ?)",
+                    c.execute("INSERT INTO meta(key, value) VALUES (?, ?) ON CONFLICT DO NOTHING",
                               (f"{kind}_encoder", identity(enc)))
                 stored = self._meta(f"{kind}_encoder")
             if stored != identity(enc):
                 if not reembed:
                     raise StoreError(
-                        f"{self.path} holds {kind} embeddings from {stored}; this store was opened with "
+                        f"{self.location} holds {kind} embeddings from {stored}; this store was opened with "
                         f"{identity(enc)}. Mixing encoder versions is refused: open it with the same "
                         "encoder, or with reembed=True to re-embed everything stored.",
                         details={"stored": stored, "requested": identity(enc), "kind": kind},
@@ -82,6 +83,7 @@ class EncoderBookkeeping:
         enc = self.text_encoder if kind == "text" else self.visual_encoder
         with self._write() as c:
             c.executemany(sql, updates)
-            c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES (?, ?)", (f"{kind}_encoder", identity(enc)))
-            c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES ('generation', ?)", (uuid.uuid4().hex,))
+            for key, value in ((f"{kind}_encoder", identity(enc)), ("generation", uuid.uuid4().hex)):
+                c.execute("INSERT INTO meta(key, value) VALUES (?, ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value",
+                          (key, value))
 

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import os
-import sqlite3
 import threading
 import time
 from pathlib import Path
@@ -71,7 +70,7 @@ class InstructionIndex:
             base = faiss.IndexFlatIP(self.dim)
         return faiss.IndexIDMap2(base)
 
-    def sync(self, conn: sqlite3.Connection, generation: str) -> None:
+    def sync(self, conn: Any, generation: str) -> None:
         """Make the index equal to the database's instructions: load, verify, catch up or rebuild."""
         with self._lock:
             db_max, db_count = conn.execute("SELECT COALESCE(MAX(id), 0), COUNT(*) FROM instructions").fetchone()
@@ -209,7 +208,7 @@ class NodeCache:
     vis = property(lambda self: self._vis.view)
     has_vis = property(lambda self: self._has_vis.view)
 
-    def sync(self, conn: sqlite3.Connection, generation: str) -> None:
+    def sync(self, conn: Any, generation: str) -> None:
         with self._lock:
             if generation != self.generation:
                 self._reset(generation)

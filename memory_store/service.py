@@ -11,6 +11,6 @@ if TYPE_CHECKING:
 
 
 def open_default_memory() -> MemoryStore:
-    """The memory bank at $ROBOHARNESS_MEMORY_DB or $ROBOHARNESS_HOME/memory.sqlite."""
+    """The memory bank at $ROBOHARNESS_MEMORY_URL, $ROBOHARNESS_MEMORY_DB or $ROBOHARNESS_HOME/memory.sqlite."""
 
     return open_default_store()

@@ -1,14 +1,14 @@
 """Execution statistics: per policy x task type x context, with a Beta posterior on success.
 
 Counts live in the ``stats`` table, updated inside the same transaction that records a trajectory
-(so counts and trajectories never disagree). Queries sum the matching cells and then form the
+(so counts and trajectories never disagree) by one upsert that adds to the stored cell, so
+concurrent writers never lose an increment. Queries sum the matching cells and then form the
 posterior Beta(1 + s, 1 + f) — a uniform prior — with its mean and equal-tailed 95% interval.
 """
 
 from __future__ import annotations
 
 import math
-import sqlite3
 import time
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -43,7 +43,7 @@ def beta_posterior(successes: int, failures: int, level: float = 0.95) -> tuple[
     return a / (a + b), float(beta.ppf(tail, a, b)), float(beta.ppf(1.0 - tail, a, b))
 
 
-def record(conn: sqlite3.Connection, key: dict[str, str], success: bool, duration_s: float | None) -> None:
+def record(conn: Any, key: dict[str, str], success: bool, duration_s: float | None) -> None:
     """Add one outcome to its cell. Call inside the trajectory's transaction."""
     d = float(duration_s) if duration_s is not None else None
     conn.execute(
@@ -51,15 +51,16 @@ def record(conn: sqlite3.Connection, key: dict[str, str], success: bool, duratio
                              duration_n, duration_sum, duration_sq_sum, updated_at)
            VALUES (:policy, :skill, :scene, :objects, :perturbation, :s, :f, :dn, :d, :d2, :now)
            ON CONFLICT(policy, skill, scene, objects, perturbation) DO UPDATE SET
-             successes = successes + excluded.successes, failures = failures + excluded.failures,
-             duration_n = duration_n + excluded.duration_n, duration_sum = duration_sum + excluded.duration_sum,
-             duration_sq_sum = duration_sq_sum + excluded.duration_sq_sum, updated_at = excluded.updated_at""",
+             successes = stats.successes + excluded.successes, failures = stats.failures + excluded.failures,
+             duration_n = stats.duration_n + excluded.duration_n,
+             duration_sum = stats.duration_sum + excluded.duration_sum,
+             duration_sq_sum = stats.duration_sq_sum + excluded.duration_sq_sum, updated_at = excluded.updated_at""",
         {**key, "s": int(success), "f": int(not success), "dn": int(d is not None), "d": d or 0.0,
          "d2": (d or 0.0) ** 2, "now": time.time()},
     )
 
 
-def query(conn: sqlite3.Connection, filters: dict[str, str | None],
+def query(conn: Any, filters: dict[str, str | None],
           group_by: tuple[str, ...] = ("policy", "skill")) -> list[PolicyStat]:
     """Sum the cells matching ``filters`` (None = any), grouped by ``group_by`` columns."""
     for col in (*filters, *group_by):
@@ -71,7 +72,7 @@ def query(conn: sqlite3.Connection, filters: dict[str, str | None],
     sql = (f"SELECT {cols + ', ' if group_by else ''}SUM(successes), SUM(failures), SUM(duration_n), "
            f"SUM(duration_sum), SUM(duration_sq_sum) FROM stats "
            f"{'WHERE ' + ' AND '.join(where) if where else ''} "
-           f"{'GROUP BY ' + cols if group_by else ''} ORDER BY {cols}")
+           f"{'GROUP BY ' + cols + ' ORDER BY ' + cols if group_by else ''}")
     out = []
     for row in conn.execute(sql, {c: v for c, v in filters.items() if v is not None}):
         g = dict(zip(group_by, row[: len(group_by)], strict=True))

@@ -5,6 +5,9 @@ The whole run uses a data home of its own (ROBOHARNESS_HOME in a temporary folde
 or writes the memory, parameters or evolved cards of the user's home, and test order cannot leak
 rollouts from one test into another through it.
 
+One throw-away PostgreSQL cluster (lab/pg_cluster.py) serves the whole run, started on first use:
+the memory store's suite runs against it as well as against SQLite.
+
 The LIBERO env costs seconds and ~2 GB to build, and every libero_goal task has the same scene, so
 the tests that need one pick their subtasks freely and reset between rollouts.
 """
@@ -19,6 +22,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
+from lab.pg_cluster import ThrowawayCluster
 from memory_store.encoders import SceneCNNEncoder, shared_text_encoder
 from sim.port import SimSession
 
@@ -28,10 +32,17 @@ _HOME = tempfile.mkdtemp(prefix="roboharness-tests-")
 def pytest_configure(config: pytest.Config) -> None:
     os.environ["ROBOHARNESS_HOME"] = _HOME
     os.environ.pop("ROBOHARNESS_MEMORY_DB", None)
+    os.environ.pop("ROBOHARNESS_MEMORY_URL", None)
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
     shutil.rmtree(_HOME, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def pg_cluster() -> Iterator[ThrowawayCluster]:
+    with ThrowawayCluster() as cluster:
+        yield cluster
 
 
 @pytest.fixture(scope="session")

@@ -72,10 +72,11 @@ Log = Callable[[str], None]
 
 @contextmanager
 def private_home(home: Path) -> Iterator[Path]:
-    """ROBOHARNESS_HOME = ``home`` inside the block (memory DB override removed), restored after."""
-    saved = {k: os.environ.get(k) for k in ("ROBOHARNESS_HOME", "ROBOHARNESS_MEMORY_DB")}
+    """ROBOHARNESS_HOME = ``home`` inside the block (memory overrides removed), restored after."""
+    saved = {k: os.environ.get(k) for k in ("ROBOHARNESS_HOME", "ROBOHARNESS_MEMORY_DB", "ROBOHARNESS_MEMORY_URL")}
     os.environ["ROBOHARNESS_HOME"] = str(home)
     os.environ.pop("ROBOHARNESS_MEMORY_DB", None)
+    os.environ.pop("ROBOHARNESS_MEMORY_URL", None)
     try:
         yield home
     finally:

@@ -1,10 +1,13 @@
-"""Helpers for the memory tests: synthetic trajectory records and encoders of known dimension."""
+"""Helpers for the memory tests: synthetic trajectory records, encoders of known dimension, and the
+``bank`` fixture that runs a test once on a SQLite file and once on a PostgreSQL bank (a fresh schema
+of the session's throw-away cluster)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from memory_store.encoders import PrecomputedEncoder
 from memory_store.records import NodeRecord, TrajectoryRecord
@@ -24,3 +27,11 @@ def make_record(rng: np.random.Generator, policy: str = "tamp", instruction: str
 
 def db_files(path: Path) -> list[Path]:
     return [Path(f"{path}{s}") for s in ("", "-wal", "-shm", ".text.faiss", ".text.json")]
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def bank(request: pytest.FixtureRequest, tmp_path: Path) -> str:
+    """Where a test's memory bank lives: a SQLite path or a PostgreSQL URL (as a string, like the CLI's)."""
+    if request.param == "sqlite":
+        return str(tmp_path / "m.sqlite")
+    return request.getfixturevalue("pg_cluster").new_bank_url("test")

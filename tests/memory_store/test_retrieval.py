@@ -1,4 +1,5 @@
-"""Hierarchical retrieval: agreement with exhaustive search, filters, the persisted faiss index."""
+"""Hierarchical retrieval on both backends: agreement with exhaustive search, filters, the faiss index
+(persisted beside a SQLite file, rebuilt from the table of a PostgreSQL bank)."""
 
 from __future__ import annotations
 
@@ -33,9 +34,9 @@ def _synthetic_store(path, rng, n_instr=12, trajs_per=3, nodes_per=15):
     return store, np.stack([text[n] for n in names]), np.asarray(instr_all), np.concatenate(vis_all)
 
 
-def test_hierarchical_retrieval_equals_exhaustive_node_level_search(tmp_path):
+def test_hierarchical_retrieval_equals_exhaustive_node_level_search(bank):
     rng = np.random.default_rng(0)
-    store, text_emb, node_instr, vis = _synthetic_store(tmp_path / "m.sqlite", rng)
+    store, text_emb, node_instr, vis = _synthetic_store(bank, rng)
     for q in range(20):
         q_text = normalize_rows(text_emb[q % len(text_emb)] + 0.3 * rng.normal(size=SYN_TEXT.dim))
         q_vis = normalize_rows(vis[rng.integers(len(vis))] + 0.2 * rng.normal(size=SYN_VIS.dim))
@@ -47,9 +48,9 @@ def test_hierarchical_retrieval_equals_exhaustive_node_level_search(tmp_path):
     store.close()
 
 
-def test_filters_restrict_to_one_policy_and_successful_trajectories(tmp_path):
+def test_filters_restrict_to_one_policy_and_successful_trajectories(bank):
     rng = np.random.default_rng(1)
-    store, text_emb, _, vis = _synthetic_store(tmp_path / "m.sqlite", rng)
+    store, text_emb, _, vis = _synthetic_store(bank, rng)
     hits = store.retrieve("", text_embedding=text_emb[0], visual_embedding=vis[0], k_text=40, k_vis=40,
                           policy="tamp", success_only=True)
     assert len(hits) == 40
@@ -107,10 +108,10 @@ def test_inconsistent_index_files_are_rebuilt_from_the_database(tmp_path, damage
         assert hits[0].instruction == "instruction 2"
 
 
-def test_real_minilm_finds_the_paraphrased_subtask_and_the_visually_closest_step(tmp_path, text_encoder,
+def test_real_minilm_finds_the_paraphrased_subtask_and_the_visually_closest_step(bank, text_encoder,
                                                                                    visual_encoder):
     rng = np.random.default_rng(4)
-    with MemoryStore(tmp_path / "m.sqlite", text_encoder, visual_encoder) as store:
+    with MemoryStore(bank, text_encoder, visual_encoder) as store:
         frames = {}
         for instr in ("put the black bowl on the plate", "open the top drawer of the cabinet",
                       "turn on the stove"):
@@ -128,9 +129,9 @@ def test_real_minilm_finds_the_paraphrased_subtask_and_the_visually_closest_step
         assert hits[0].node_id == nodes[6].id
 
 
-def test_bridge_trajectories_can_be_left_out_and_weak_matches_dropped(tmp_path):
+def test_bridge_trajectories_can_be_left_out_and_weak_matches_dropped(bank):
     rng = np.random.default_rng(5)
-    with MemoryStore(tmp_path / "m.sqlite", SYN_TEXT, SYN_VIS) as store:
+    with MemoryStore(bank, SYN_TEXT, SYN_VIS) as store:
         a, b = normalize_rows(rng.normal(size=(2, SYN_TEXT.dim)))
         plain = make_record(rng, instruction="reach the bowl", n=4)
         bridge = make_record(rng, instruction="reach the bowl", n=4)
@@ -143,3 +144,19 @@ def test_bridge_trajectories_can_be_left_out_and_weak_matches_dropped(tmp_path):
         assert {h.trajectory_id for h in hits} == {1, 3}
         hits = store.retrieve("", text_embedding=a, k_text=100, k_vis=100, min_text_score=0.9)
         assert {h.trajectory_id for h in hits} == {1, 2}
+
+
+def test_a_postgresql_bank_rebuilds_its_index_from_the_table_and_catches_up_with_other_writers(pg_cluster):
+    rng = np.random.default_rng(6)
+    url = pg_cluster.new_bank_url()
+    store, text_emb, _, _ = _synthetic_store(url, rng, n_instr=4, trajs_per=1)
+    with MemoryStore(url, SYN_TEXT, SYN_VIS) as other:  # a second machine's process, say
+        assert other.text_index.rebuilt and len(other.text_index) == 4
+        rec = make_record(rng, instruction="a brand new instruction", n=3)
+        new_vec = normalize_rows(rng.normal(size=SYN_TEXT.dim))
+        other.add_trajectory(rec, text_embeddings={rec.instruction: new_vec},
+                             visual_embeddings=rng.normal(size=(3, SYN_VIS.dim)))
+    [hit] = store.retrieve("", text_embedding=new_vec, k_vis=1)  # the first process sees it on its next query
+    assert hit.instruction == "a brand new instruction" and hit.text_score == pytest.approx(1.0, abs=1e-5)
+    assert len(store.text_index) == 5 and store.node_cache.hwm == store.counts()["nodes"]
+    store.close()

@@ -1,4 +1,4 @@
-"""MemoryStore on real SQLite with the real MiniLM and the shipped CNN."""
+"""MemoryStore on real SQLite and on a real PostgreSQL server, with the real MiniLM and the shipped CNN."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from tests.memory_store.conftest import make_record
 
 
 @pytest.fixture()
-def store(tmp_path, text_encoder, visual_encoder):
-    with MemoryStore(tmp_path / "m.sqlite", text_encoder, visual_encoder) as s:
+def store(bank, text_encoder, visual_encoder):
+    with MemoryStore(bank, text_encoder, visual_encoder) as s:
         yield s
 
 
@@ -87,8 +87,8 @@ def test_failure_inside_the_transaction_rolls_everything_back(store, monkeypatch
     assert store.integrity()["ok"]
 
 
-def test_mixing_encoder_versions_is_refused_unless_reembedding(tmp_path, text_encoder, visual_encoder):
-    path = tmp_path / "m.sqlite"
+def test_mixing_encoder_versions_is_refused_unless_reembedding(bank, text_encoder, visual_encoder):
+    path = bank
     rng = np.random.default_rng(6)
     with MemoryStore(path, text_encoder, visual_encoder) as s:
         s.add_trajectory(make_record(rng, n=3, image=True))
@@ -119,6 +119,12 @@ def test_images_can_live_in_files_beside_the_database(tmp_path, text_encoder, vi
         _, nodes = s.get_trajectory(tid)
         np.testing.assert_array_equal(s.get_image(nodes[1].id), rec.nodes[1].image)
     assert len(list((tmp_path / "m.sqlite.images").rglob("*.png"))) == 2
+
+
+def test_a_postgresql_bank_refuses_image_files_it_could_not_share(pg_cluster, text_encoder, visual_encoder):
+    with pytest.raises(InvalidInput, match="image_mode='file'") as info:
+        MemoryStore(pg_cluster.new_bank_url(), text_encoder, visual_encoder, image_mode="file")
+    assert info.value.field == "image_mode"
 
 
 def test_policy_bank_is_a_view_restricted_to_one_policy(store):

@@ -41,7 +41,7 @@ class PhotometricMatch:
 
 def _store_key(store: Any) -> tuple[Any, ...]:
     counts = store.counts()
-    return (str(store.path), store.generation(), counts["trajectories"], counts["nodes"])
+    return (store.location, store.generation(), counts["trajectories"], counts["nodes"])
 
 
 def nominal_scene_reference(store: Any, suite: str, task: str, max_frames: int) -> PhotometricMatch | None:
@@ -78,7 +78,7 @@ def node_layouts(store: Any, node_ids: np.ndarray) -> tuple[np.ndarray, int | No
     evidence: its layout cosine is 0)."""
     out = np.zeros((len(node_ids), LAYOUT.dim), dtype=np.float32)
     size: int | None = None
-    gen = (str(store.path), store.generation())
+    gen = (store.location, store.generation())
     for i, nid in enumerate(node_ids):
         key = (*gen, int(nid))
         with _lock:
