@@ -1,4 +1,5 @@
-"""Crash safety and concurrency with a real second process: SIGKILL mid-write, readers during writes."""
+"""Crash safety and concurrency with real other processes, on both backends: SIGKILL mid-write, readers
+during writes, several writers adding to the same statistics cells at once."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from memory_store.backends import is_postgres_url
 from memory_store.db import MemoryStore
 from tests.memory_store.conftest import SYN_TEXT, SYN_VIS
 
@@ -41,7 +43,7 @@ def _kill(proc: subprocess.Popen) -> None:
     proc.stdin.close()
 
 
-def _assert_intact(path: Path, committed: list[int]) -> MemoryStore:
+def _assert_intact(path: str, committed: list[int]) -> MemoryStore:
     store = MemoryStore(path, SYN_TEXT, SYN_VIS)
     report = store.integrity()
     assert report["ok"], report["problems"]
@@ -57,13 +59,14 @@ def _assert_intact(path: Path, committed: list[int]) -> MemoryStore:
     return store
 
 
-def test_sigkill_inside_the_transaction_leaves_only_committed_trajectories(tmp_path):
-    path = tmp_path / "m.sqlite"
-    proc = _spawn("pause", str(path), "5")
+def test_sigkill_inside_the_transaction_leaves_only_committed_trajectories(bank):
+    path = bank
+    proc = _spawn("pause", path, "5")
     committed = _read_until(proc, "mid")
     assert committed == [1, 2, 3, 4, 5]
     _kill(proc)
-    assert Path(f"{path}-wal").exists()  # the kill left the WAL behind, as a crash does
+    if not is_postgres_url(path):
+        assert Path(f"{path}-wal").exists()  # the kill left the WAL behind, as a crash does
     store = _assert_intact(path, committed)
     assert [t.id for t in store.list_trajectories()] == [5, 4, 3, 2, 1]
     assert sum(s.trials for s in store.statistics()) == 5
@@ -73,17 +76,17 @@ def test_sigkill_inside_the_transaction_leaves_only_committed_trajectories(tmp_p
 
 
 @pytest.mark.parametrize("after", [3, 11])
-def test_sigkill_at_an_arbitrary_point_of_a_write_loop(tmp_path, after):
-    path = tmp_path / "m.sqlite"
-    proc = _spawn("loop", str(path))
+def test_sigkill_at_an_arbitrary_point_of_a_write_loop(bank, after):
+    path = bank
+    proc = _spawn("loop", path)
     committed = _read_until(proc, str(after))
     _kill(proc)
     _assert_intact(path, committed).close()
 
 
-def test_readers_keep_working_while_a_writer_holds_its_transaction(tmp_path):
-    path = tmp_path / "m.sqlite"
-    proc = _spawn("pause", str(path), "3")
+def test_readers_keep_working_while_a_writer_holds_its_transaction(bank):
+    path = bank
+    proc = _spawn("pause", path, "3")
     try:
         committed = _read_until(proc, "mid")
         # The writer now holds the write lock with uncommitted nodes; a new reader opens and reads.
@@ -105,3 +108,40 @@ def test_readers_keep_working_while_a_writer_holds_its_transaction(tmp_path):
         else:
             proc.stdout.close()
             proc.stdin.close()
+
+
+def test_concurrent_writers_lose_no_trajectory_and_no_statistics_increment(bank):
+    """Four processes add 50 trajectories each into the same two statistics cells, all at once."""
+    import json
+
+    MemoryStore(bank, SYN_TEXT, SYN_VIS).close()  # the bank exists: the writers race on rows, not on creating it
+    procs = [_spawn("count", bank, "50", str(k)) for k in range(4)]
+    try:
+        for proc in procs:
+            assert proc.stdout.readline().strip() == "ready"
+        for proc in procs:
+            proc.stdin.write("go\n")
+            proc.stdin.flush()
+        committed, tally = [], {}
+        for proc in procs:
+            for line in proc.stdout:  # bounded: each writer prints 50 commits and then "done"
+                if line.startswith("committed "):
+                    committed.append(int(line.split()[1]))
+                elif line.startswith("done "):
+                    for key, n in json.loads(line[5:]).items():
+                        tally[key] = tally.get(key, 0) + n
+                    break
+            assert proc.wait(timeout=120) == 0
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                _kill(proc)
+    assert sorted(committed) == list(range(1, 201))  # every commit got its own id; none lost
+    with MemoryStore(bank, SYN_TEXT, SYN_VIS) as store:
+        assert store.integrity()["ok"] and store.counts()["trajectories"] == 200
+        assert store.counts()["instructions"] == 1
+        cells = {s.group["scene"]: s for s in store.statistics(group_by=("scene",))}
+        for scene in ("scene0", "scene1"):
+            assert cells[scene].successes == tally.get(f"{scene}|1", 0)
+            assert cells[scene].failures == tally.get(f"{scene}|0", 0)
+        assert sum(s.trials for s in cells.values()) == 200

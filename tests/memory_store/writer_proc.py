@@ -3,11 +3,18 @@
     loop DB        add trajectories forever, printing "committed <id>" after each commit
     pause DB N     commit N trajectories, then stop inside the next one's transaction (after its nodes
                    are inserted, before it commits), print "mid", and wait on stdin
+    count DB N K   print "ready", wait for a line on stdin (so several writers start together), add N
+                   trajectories of writer K into two shared statistics cells, then print
+                   "done <JSON tally of (scene, success) -> count>"
+
+DB is a SQLite path or a PostgreSQL URL.
 """
 
 from __future__ import annotations
 
+import json
 import sys
+from collections import Counter
 
 import numpy as np
 
@@ -30,6 +37,8 @@ def main(argv: list[str]) -> None:
         return store.add_trajectory(rec, text_embeddings={instr: emb[instr]},
                                     visual_embeddings=rng.normal(size=(n, SYN_VIS.dim)))
 
+    if mode == "count":
+        return write_counted(store, int(argv[2]), int(argv[3]))
     if mode == "loop":
         while True:
             tid = add()
@@ -48,6 +57,24 @@ def main(argv: list[str]) -> None:
     stats_mod.record = hold
     add()
     print("committed-late", flush=True)
+
+
+def write_counted(store: MemoryStore, n: int, writer: int) -> None:
+    rng = np.random.default_rng(100 + writer)
+    vec = np.ones(SYN_TEXT.dim)  # every writer's instruction is the same row: they race on inserting it
+    tally: Counter[str] = Counter()
+    print("ready", flush=True)
+    sys.stdin.readline()
+    for _ in range(n):
+        scene, success = f"scene{int(rng.integers(2))}", bool(rng.integers(2))
+        k = int(rng.integers(3, 12))
+        rec = make_record(rng, instruction="shared task", n=k, success=success, scene=scene)
+        tid = store.add_trajectory(rec, text_embeddings={"shared task": vec},
+                                   visual_embeddings=rng.normal(size=(k, SYN_VIS.dim)))
+        tally[f"{scene}|{int(success)}"] += 1
+        print(f"committed {tid}", flush=True)
+    store.close()
+    print("done " + json.dumps(tally), flush=True)
 
 
 if __name__ == "__main__":
