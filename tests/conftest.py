@@ -6,7 +6,8 @@ or writes the memory, parameters or evolved cards of the user's home, and test o
 rollouts from one test into another through it.
 
 One throw-away PostgreSQL cluster (lab/pg_cluster.py) serves the whole run, started on first use:
-the memory store's suite runs against it as well as against SQLite.
+the memory store's suite runs against it as well as against SQLite. Likewise one local Ray cluster
+(2 CPUs; a start costs seconds) serves every test that runs work on Ray.
 
 The LIBERO env costs seconds and ~2 GB to build, and every libero_goal task has the same scene, so
 the tests that need one pick their subtasks freely and reset between rollouts.
@@ -43,6 +44,15 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 def pg_cluster() -> Iterator[ThrowawayCluster]:
     with ThrowawayCluster() as cluster:
         yield cluster
+
+
+@pytest.fixture(scope="session")
+def ray_cluster() -> Iterator[None]:
+    from lab.executor import RayExecutor
+
+    owner = RayExecutor(workers=2)  # starts the local cluster; later RayExecutors in the run join it
+    yield
+    owner.close()
 
 
 @pytest.fixture(scope="session")

@@ -1,0 +1,320 @@
+"""Where independent units of work run: in this process, a local process pool, or a Ray cluster.
+
+One interface for everything the lab runs by the hundred — evaluation episodes (lab/eval/run.py),
+seed rollouts (lab/seed.py), demonstrations for training — so a run moves from a laptop to a
+cluster by a flag, not a rewrite::
+
+    from lab.executor import Resources, make_executor
+
+    def make_demo(spec):             # module level, so the workers can import it
+        ...                          # build a session, run the expert, return a TrajectoryRecord
+
+    with make_executor("ray", address="auto", resources=Resources(cpus=1, memory_gb=3)) as ex:
+        for out in ex.map(make_demo, specs, ordered=True):   # ordered: in the order of ``specs``
+            store.add_trajectory(out.unwrap())               # unwrap raises TaskFailed on an error
+
+- ``serial``: this process, one item after another (what ``--workers 1`` always was);
+- ``pool``: a local pool of spawned processes (the embedded default for ``--workers N``);
+- ``ray``: each item a Ray task with its resource request (CPUs, memory) stated, on the cluster at
+  ``address`` ("auto", "ray://HOST:PORT") or on a local one started with ``workers`` CPUs.
+
+Results stream back as they finish (or in submission order with ``ordered=True``). A worker process
+that dies (killed, out of memory, its node gone) is retried once; if it dies again the item comes back
+as an :class:`Outcome` with ``lost=True`` and the reasons, never dropped. An exception raised by the
+function itself is not retried (it would raise again): it comes back as the outcome's ``error``.
+Leaving the ``with`` block early — Ctrl-C included — cancels everything still queued or running.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from typing import Any
+
+from core.errors import InvalidInput, RoboHarnessError
+
+KINDS = ("serial", "pool", "ray")
+MAX_ATTEMPTS = 2  # a lost worker is retried once
+# What a Ray worker must see as the driver does: hash seeds fix TAMP's plans, the rest where data lives.
+FORWARDED_ENV = ("PYTHONHASHSEED", "MUJOCO_GL", "PYOPENGL_PLATFORM", "HF_HUB_OFFLINE", "TRANSFORMERS_OFFLINE",
+                 "TOKENIZERS_PARALLELISM")
+
+
+class TaskFailed(RoboHarnessError):
+    code = "task_failed"
+
+
+@dataclass(frozen=True)
+class Resources:
+    """What one item needs. The memory default is one LIBERO environment with cameras (2.4-3.3 GB)."""
+
+    cpus: float = 1.0
+    memory_gb: float = 3.0
+
+
+@dataclass
+class Outcome:
+    index: int  # position of the item in what was submitted
+    item: Any
+    value: Any = None
+    error: str | None = None  # the function raised, or (with lost) why every attempt's worker died
+    lost: bool = False
+    attempts: int = 1
+    first_loss: str | None = None  # why the first attempt's worker died, when the item was retried
+    run_s: float = 0.0  # seconds inside the function, measured in the worker
+    wall_s: float = 0.0  # seconds from (the last) submission to the result's arrival
+
+    def unwrap(self) -> Any:
+        if self.error is not None:
+            raise TaskFailed(f"item {self.index} {'was lost' if self.lost else 'failed'}: {self.error}",
+                             details={"index": self.index, "attempts": self.attempts, "lost": self.lost})
+        return self.value
+
+
+def timed_call(fn: Callable[[Any], Any], item: Any) -> tuple[Any, float]:
+    """What a worker runs: the function and the seconds it took (the executor's overhead is the rest)."""
+    t0 = time.perf_counter()
+    return fn(item), time.perf_counter() - t0
+
+
+def describe(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}".strip()[:2000]
+
+
+class Executor:
+    kind = "abstract"
+    workers = 1
+
+    def map(self, fn: Callable[[Any], Any], items: Iterable[Any], *, ordered: bool = False) -> Iterator[Outcome]:
+        """Run ``fn`` on every item; yield one :class:`Outcome` per item."""
+        items = list(items)
+        outcomes = self._run(fn, items)
+        if not ordered:
+            yield from outcomes
+            return
+        held: dict[int, Outcome] = {}
+        nxt = 0
+        for out in outcomes:
+            held[out.index] = out
+            while nxt in held:
+                yield held.pop(nxt)
+                nxt += 1
+
+    def _run(self, fn: Callable[[Any], Any], items: list[Any]) -> Iterator[Outcome]:
+        raise NotImplementedError
+
+    def cancel(self) -> None:
+        """Stop everything still queued or running (called when the block is left early)."""
+
+    def close(self) -> None:
+        self.cancel()
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class SerialExecutor(Executor):
+    kind = "serial"
+
+    def _run(self, fn: Callable[[Any], Any], items: list[Any]) -> Iterator[Outcome]:
+        for i, item in enumerate(items):
+            t0 = time.perf_counter()
+            try:
+                value, run_s = timed_call(fn, item)
+            except Exception as exc:
+                yield Outcome(i, item, error=describe(exc), wall_s=time.perf_counter() - t0)
+                continue
+            yield Outcome(i, item, value, run_s=run_s, wall_s=time.perf_counter() - t0)
+
+
+class PoolExecutor(Executor):
+    """Spawned worker processes (a fresh interpreter each: no state forked from the driver).
+
+    When a worker dies the pool fails everything in flight, and which item killed it is unknown: each
+    item that was running is charged an attempt and retried *alone* (nothing else in flight), so a
+    second death is that item's own and the others are not lost with it."""
+
+    kind = "pool"
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        import multiprocessing as mp
+
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
+        return self._pool
+
+    def _run(self, fn: Callable[[Any], Any], items: list[Any]) -> Iterator[Outcome]:
+        pool = self._pool or self._new_pool()
+        queue = list(range(len(items)))[::-1]
+        retry: list[int] = []
+        attempts = [0] * len(items)
+        first_loss: dict[int, str] = {}
+        running: dict[Future[Any], tuple[int, float]] = {}
+        while queue or retry or running:
+            if retry and not running:
+                batch = [retry.pop()]
+            elif retry:
+                batch = []  # let the others finish: a retried item runs alone
+            else:
+                batch = [queue.pop() for _ in range(min(len(queue), self.workers - len(running)))]
+            for i in batch:
+                attempts[i] += 1
+                running[pool.submit(timed_call, fn, items[i])] = (i, time.perf_counter())
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            broken = False
+            for fut in done:
+                i, t0 = running.pop(fut)
+                try:
+                    value, run_s = fut.result()
+                except BrokenProcessPool as exc:
+                    broken = True
+                    why = f"worker process died ({describe(exc)})"
+                    if attempts[i] < MAX_ATTEMPTS:
+                        first_loss[i] = why
+                        retry.append(i)
+                    else:
+                        yield Outcome(i, items[i], error=f"{first_loss.get(i)}; then {why}", lost=True,
+                                      attempts=attempts[i], first_loss=first_loss.get(i),
+                                      wall_s=time.perf_counter() - t0)
+                    continue
+                except Exception as exc:
+                    yield Outcome(i, items[i], error=describe(exc), attempts=attempts[i],
+                                  first_loss=first_loss.get(i), wall_s=time.perf_counter() - t0)
+                    continue
+                yield Outcome(i, items[i], value, attempts=attempts[i], first_loss=first_loss.get(i),
+                              run_s=run_s, wall_s=time.perf_counter() - t0)
+            if broken:  # everything else in flight died with the pool: charged and retried alone too
+                for fut in list(running):
+                    i, _ = running.pop(fut)
+                    if attempts[i] < MAX_ATTEMPTS:
+                        first_loss[i] = "worker process died (the pool broke while it ran)"
+                        retry.append(i)
+                    else:
+                        yield Outcome(i, items[i], error=f"{first_loss.get(i)}; then the pool broke again",
+                                      lost=True, attempts=attempts[i], first_loss=first_loss.get(i))
+                self._terminate()
+                pool = self._new_pool()
+
+    def _terminate(self) -> None:
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        # ProcessPoolExecutor has no public way to stop a running call: end its processes.
+        processes = list((pool._processes or {}).values())  # noqa: SLF001
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in processes:
+            if p.is_alive():
+                p.terminate()
+        for p in processes:
+            p.join(timeout=30)
+
+    def cancel(self) -> None:
+        self._terminate()
+
+
+class RayExecutor(Executor):
+    """Each item a Ray task requesting ``resources``; at most as many in flight as the cluster has
+    room for, so the difference between a task's wall time and its run time is the executor's own cost."""
+
+    kind = "ray"
+
+    def __init__(self, address: str | None = None, *, workers: int = 2, resources: Resources | None = None,
+                 max_in_flight: int | None = None) -> None:
+        import ray
+
+        self.resources = resources or Resources()
+        self.started = not ray.is_initialized()
+        if self.started:
+            kwargs: dict[str, Any] = {"log_to_driver": False, "include_dashboard": False}
+            if address:  # other machines' workers get the driver's settings through the job's runtime env
+                env = {k: os.environ[k] for k in os.environ if k in FORWARDED_ENV or k.startswith("ROBOHARNESS_")}
+                ray.init(address=address, runtime_env={"env_vars": env}, **kwargs)
+            else:  # a local cluster of this machine, sized like the pool; its workers inherit this environment
+                ray.init(num_cpus=workers, object_store_memory=512 * 2**20, **kwargs)
+        cpus = float(ray.cluster_resources().get("CPU", workers))
+        self.workers = max(1, int(cpus // max(self.resources.cpus, 1e-9)))
+        self.max_in_flight = max_in_flight or self.workers
+        self._pending: dict[Any, tuple[int, float]] = {}
+
+    def _run(self, fn: Callable[[Any], Any], items: list[Any]) -> Iterator[Outcome]:
+        import ray
+        from ray import exceptions as rx
+
+        lost_kinds = (rx.WorkerCrashedError, rx.NodeDiedError, rx.OutOfMemoryError, rx.LocalRayletDiedError,
+                      rx.ObjectLostError)
+        task = ray.remote(timed_call).options(num_cpus=self.resources.cpus, max_retries=0,
+                                              memory=int(self.resources.memory_gb * 2**30))
+        queue = list(range(len(items)))[::-1]
+        attempts = [0] * len(items)
+        first_loss: dict[int, str] = {}
+        while queue or self._pending:
+            while queue and len(self._pending) < self.max_in_flight:
+                i = queue.pop()
+                attempts[i] += 1
+                self._pending[task.remote(fn, items[i])] = (i, time.perf_counter())
+            ready, _ = ray.wait(list(self._pending), num_returns=1, timeout=1.0)
+            for ref in ready:
+                i, t0 = self._pending.pop(ref)
+                try:
+                    value, run_s = ray.get(ref)
+                except lost_kinds as exc:
+                    why = f"worker lost ({describe(exc)})"
+                    if attempts[i] < MAX_ATTEMPTS:
+                        first_loss[i] = why
+                        queue.append(i)
+                    else:
+                        yield Outcome(i, items[i], error=f"{first_loss.get(i)}; then {why}", lost=True,
+                                      attempts=attempts[i], first_loss=first_loss.get(i),
+                                      wall_s=time.perf_counter() - t0)
+                    continue
+                except rx.RayTaskError as exc:
+                    cause = exc.cause if isinstance(exc.cause, BaseException) else exc
+                    yield Outcome(i, items[i], error=describe(cause), attempts=attempts[i],
+                                  first_loss=first_loss.get(i), wall_s=time.perf_counter() - t0)
+                    continue
+                except rx.RayError as exc:  # cannot be scheduled, runtime env failed: not the worker's death
+                    yield Outcome(i, items[i], error=describe(exc), attempts=attempts[i],
+                                  first_loss=first_loss.get(i), wall_s=time.perf_counter() - t0)
+                    continue
+                yield Outcome(i, items[i], value, attempts=attempts[i], first_loss=first_loss.get(i),
+                              run_s=run_s, wall_s=time.perf_counter() - t0)
+
+    def cancel(self) -> None:
+        import ray
+
+        refs, self._pending = list(self._pending), {}
+        for ref in refs:
+            ray.cancel(ref, force=True)
+
+    def close(self) -> None:
+        import ray
+
+        self.cancel()
+        if self.started and ray.is_initialized():
+            ray.shutdown()
+
+
+def make_executor(kind: str = "pool", *, workers: int = 1, address: str | None = None,
+                  resources: Resources | None = None) -> Executor:
+    """``pool`` with one worker runs in this process, as ``--workers 1`` always has."""
+    if kind not in KINDS:
+        raise InvalidInput(f"executor must be one of {', '.join(KINDS)}, got {kind!r}", field="executor")
+    if workers < 1:
+        raise InvalidInput("workers must be >= 1", field="workers")
+    if address is not None and kind != "ray":
+        raise InvalidInput("--address names a Ray cluster: use it with --executor ray", field="address")
+    if kind == "ray":
+        return RayExecutor(address, workers=workers, resources=resources)
+    if kind == "pool" and workers > 1:
+        return PoolExecutor(workers)
+    return SerialExecutor()

@@ -1,0 +1,94 @@
+"""The executors (serial, process pool, local Ray cluster): every item comes back, a worker that dies
+is retried once and then recorded as lost, a raising function is not retried, leaving early cancels."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+from core.errors import InvalidInput
+from lab.executor import PoolExecutor, RayExecutor, SerialExecutor, TaskFailed, make_executor
+from tests.lab import executor_tasks as tasks
+
+
+def _executor(kind: str, request: pytest.FixtureRequest):
+    if kind == "ray":
+        request.getfixturevalue("ray_cluster")
+        return RayExecutor(workers=2)
+    return PoolExecutor(2) if kind == "pool" else SerialExecutor()
+
+
+@pytest.mark.parametrize("kind", ["serial", "pool", "ray"])
+def test_every_item_comes_back_in_order_when_asked(kind, request):
+    with _executor(kind, request) as ex:
+        outs = list(ex.map(tasks.square, range(7), ordered=True))
+        assert [o.value for o in outs] == [i * i for i in range(7)] and [o.index for o in outs] == list(range(7))
+        assert all(o.attempts == 1 and o.error is None and o.wall_s >= o.run_s >= 0 for o in outs)
+        assert sorted(o.value for o in ex.map(tasks.square, range(5))) == [0, 1, 4, 9, 16]
+
+
+@pytest.mark.parametrize("kind", ["serial", "pool", "ray"])
+def test_a_raising_function_is_reported_not_retried(kind, request):
+    with _executor(kind, request) as ex:
+        outs = {o.index: o for o in ex.map(tasks.fail_on_three, range(5))}
+    assert "three is not allowed" in outs[3].error and outs[3].attempts == 1 and not outs[3].lost
+    with pytest.raises(TaskFailed, match="three is not allowed"):
+        outs[3].unwrap()
+    assert [outs[i].unwrap() for i in (0, 1, 2, 4)] == [0, 1, 2, 4]
+
+
+@pytest.mark.parametrize("kind", ["pool", "ray"])
+def test_a_worker_that_dies_is_retried_once_then_recorded_as_lost(kind, request, tmp_path):
+    with _executor(kind, request) as ex:
+        [once, beside] = sorted(ex.map(tasks.die_once, [str(tmp_path / "a"), None]), key=lambda o: o.index)
+        assert once.attempts == 2 and once.error is None and once.value > 0
+        assert "died" in once.first_loss or "lost" in once.first_loss
+        assert beside.error is None and beside.value > 0  # in flight beside it, maybe retried, never lost
+        [dead, fine] = sorted(ex.map(tasks.dies_on_zero, [0, 1]), key=lambda o: o.index)
+    assert dead.lost and dead.attempts == 2 and dead.value is None and "then" in dead.error
+    assert fine.error is None and fine.value == 1  # the one beside it is not lost with it
+
+
+def _gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+@pytest.mark.parametrize("kind", ["pool", "ray"])
+def test_leaving_early_cancels_what_is_still_running(kind, request, tmp_path):
+    pid_file = tmp_path / "1.pid"
+    deadline = time.monotonic() + 60
+    ex = _executor(kind, request)
+    with ex:
+        for out in ex.map(tasks.block, [(str(tmp_path), k) for k in range(2)]):
+            assert out.value == 0
+            while not pid_file.exists() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            break  # item 1 is running, blocked, when we leave: as on Ctrl-C
+    pid = int(pid_file.read_text())
+    while not _gone(pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _gone(pid), "the blocked worker still runs after the executor was left"
+    (Path(tmp_path) / "release").write_text("")
+
+
+def test_ray_workers_see_the_drivers_hash_seed(ray_cluster):
+    with RayExecutor(workers=2) as ex:
+        [out] = list(ex.map(tasks.environment, [None]))
+    assert out.value == (os.environ.get("PYTHONHASHSEED"), hash("roboharness"))
+
+
+def test_bad_executor_settings_are_field_errors():
+    with pytest.raises(InvalidInput) as info:
+        make_executor("threads")
+    assert info.value.field == "executor"
+    with pytest.raises(InvalidInput) as info:
+        make_executor("pool", workers=2, address="auto")
+    assert info.value.field == "address"
+    assert make_executor("pool", workers=1).kind == "serial" and make_executor("pool", workers=3).kind == "pool"
