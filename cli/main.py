@@ -152,7 +152,17 @@ def build_parser() -> argparse.ArgumentParser:
                         "background, lighting, camera, sensor_noise)")
     e.add_argument("--ablation", action="append", default=None,
                    help="full, no_understanding, no_routing_checks, no_bridge, no_evolution, only:<policy> (repeatable)")
-    e.add_argument("--workers", type=int, default=1, help="parallel episode processes (each builds its own server)")
+    e.add_argument("--workers", type=int, default=1,
+                   help="parallel episode processes (each builds its own server); with --executor ray and no "
+                        "--address, the CPUs of the local Ray cluster started for the run")
+    e.add_argument("--executor", choices=["pool", "ray"], default="pool",
+                   help="pool: a local process pool (default); ray: each episode a Ray task")
+    e.add_argument("--address", default=None,
+                   help="the Ray cluster to run on: auto (a cluster started here with `ray start`, or "
+                        "RAY_ADDRESS) or ray://HOST:PORT; default: a local cluster for this run")
+    e.add_argument("--episode-cpus", type=float, default=1.0, help="CPUs a Ray task requests for one episode")
+    e.add_argument("--episode-memory-gb", type=float, default=3.0,
+                   help="memory a Ray task requests for one episode (a LIBERO env with cameras: 2.4-3.3 GB)")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--out", default="runs/eval", help="results.jsonl (resumable), summary.json, tables.md, PNGs")
     e.add_argument("--shared-home", action="store_true",
@@ -176,10 +186,16 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--port", type=int, default=8000)
     sp.set_defaults(func=_cmd_serve_policy)
 
-    m = sub.add_parser("memory", help="memory bank: seed, stats, check")
-    m.add_argument("action", choices=["seed", "stats", "check"])
-    m.add_argument("--db", default=None, help="database path (default: $ROBOHARNESS_HOME/memory.sqlite)")
+    m = sub.add_parser("memory", help="memory bank: seed, stats, check, copy")
+    m.add_argument("action", choices=["seed", "stats", "check", "copy"])
+    m.add_argument("--db", default=None,
+                   help="a SQLite path or a postgresql:// URL (default: $ROBOHARNESS_MEMORY_URL, "
+                        "$ROBOHARNESS_MEMORY_DB, $ROBOHARNESS_HOME/memory.sqlite)")
+    m.add_argument("--to", default=None, help="copy: the empty bank to copy into (a path or a postgresql:// URL)")
     m.add_argument("--quick", action="store_true")
+    m.add_argument("--executor", choices=["pool", "ray"], default="pool", help="seed: where the rollouts run")
+    m.add_argument("--workers", type=int, default=1, help="seed: parallel rollout processes (or local Ray CPUs)")
+    m.add_argument("--address", default=None, help="seed with --executor ray: auto or ray://HOST:PORT")
     m.set_defaults(func=_cmd_memory)
     return p
 

@@ -1,7 +1,9 @@
 """`roboharness memory seed|stats|check` (wired in cli/main.py).
 
     seed   import $ROBOHARNESS_HOME/recordings/*.npz, then run and record the seed rollouts in LIBERO
-           (--quick: one task, one initial state). Idempotent: a plan already run is skipped.
+           (--quick: one task, one initial state), each plan item a task of the executor (--executor
+           pool --workers N, or --executor ray [--address ...]). Idempotent: a plan already run is skipped.
+    copy   copy the bank (--db, or the default one) into an empty one (--to PATH or postgresql://...)
     stats  counts and the per-policy x task-type statistics with their Beta posteriors
     check  open (refusing foreign or damaged files), verify integrity and bring the faiss index in line
 """
@@ -24,10 +26,13 @@ def memory_main(args: argparse.Namespace) -> int:
         return _seed(args)
     if args.action == "stats":
         return _stats(args)
+    if args.action == "copy":
+        return _copy(args)
     return _check(args)
 
 
 def _seed(args: argparse.Namespace) -> int:
+    from lab.executor import make_executor
     from lab.seed import (
         SEED_PLAN,
         available_seed_policies,
@@ -35,7 +40,9 @@ def _seed(args: argparse.Namespace) -> int:
         run_seed_rollouts,
     )
 
-    with _open(args) as store:
+    executor = make_executor(getattr(args, "executor", "pool"), workers=getattr(args, "workers", 1),
+                             address=getattr(args, "address", None))
+    with _open(args) as store, executor:
         imported = import_recordings(store)
         print(f"imported {imported} new recording(s)")
         plan = SEED_PLAN[:1] if args.quick else SEED_PLAN
@@ -43,7 +50,7 @@ def _seed(args: argparse.Namespace) -> int:
         policies = available_seed_policies()
         print(f"seed plan: {len(plan)} subtask(s) x {len(inits)} initial state(s), privileged expert + "
               f"{', '.join(policies) or 'no registered local policy'}")
-        counts = run_seed_rollouts(store, plan=plan, init_states=inits, policies=policies)
+        counts = run_seed_rollouts(store, plan=plan, init_states=inits, policies=policies, executor=executor)
         print(f"stored {counts['stored']} new rollouts ({counts['successes']} successful); "
               f"{counts['already_done']} already in memory, {counts['out_of_competence']} refused by the policy")
         print(store.counts())
@@ -72,3 +79,17 @@ def _check(args: argparse.Namespace) -> int:
             print(f"  problem: {problem}")
         print("ok" if report["ok"] else "NOT OK")
         return 0 if report["ok"] else 1
+
+
+def _copy(args: argparse.Namespace) -> int:
+    from memory_store import default_location
+    from memory_store.copy import copy_bank
+    from memory_store.postgres import redact
+
+    if not args.to:
+        raise SystemExit("memory copy needs --to PATH or --to postgresql://...")
+    source = args.db or default_location()
+    n = copy_bank(source, args.to)
+    print(f"copied {n} trajectories from {redact(str(source))} to {redact(args.to)}" if n else
+          f"{redact(args.to)} already holds this copy: nothing copied")
+    return 0

@@ -3,7 +3,8 @@
 Two sources, both deterministic for a given seed:
 - recordings on disk (``$ROBOHARNESS_HOME/recordings/*.npz``, written by
   :func:`memory_store.records.save_recording`), imported as they are;
-- rollouts run now: for each (task, subtask) of :data:`SEED_PLAN`, the privileged scripted expert
+- rollouts run now (on any executor of lab/executor.py: this process, a pool, a Ray cluster): for
+  each (task, subtask) of :data:`SEED_PLAN`, the privileged scripted expert
   (demonstrations, what the learned policies are trained on) and every registered local policy that
   accepts the subtask, from several LIBERO initial states, recorded through ``policies.runner`` with
   an image every few steps. Success is LIBERO's own goal predicate; failures are stored too (they
@@ -13,8 +14,8 @@ Two sources, both deterministic for a given seed:
 from __future__ import annotations
 
 import hashlib
-import time
 from collections.abc import Callable, Iterable
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from core.paths import data_home
+from lab.executor import Executor, SerialExecutor
 from lab.expert.expert import PrivilegedExpert
 from memory_store.records import TrajectoryRecord, load_recording
 from policies.registry import list_policies, load_policy
@@ -110,55 +112,100 @@ def import_recordings(store: Any, folder: Path | None = None) -> int:
     return n
 
 
+@dataclass(frozen=True)
+class SeedWork:
+    """One plan item's rollouts still to run: what one executor task does, in one simulator session."""
+
+    item: SeedItem
+    runs: tuple[tuple[int, int | None, str, str], ...]  # (k, initial state, policy name, done key)
+    seed: int
+    image_every: int
+
+
+@dataclass
+class SeedRollout:
+    done_key: str
+    name: str
+    init: int | None
+    record: TrajectoryRecord | None  # None: the policy refused the subtask (out of its competence)
+    success: bool
+    steps: int
+    failure_reason: str | None
+    message: str
+
+
+def run_seed_work(work: SeedWork) -> list[SeedRollout]:
+    """Run one item's rollouts in a session of its own (the executor's entry point; stores nothing)."""
+    item = work.item
+    task = get_task(item.suite, item.task)
+    subtask = Subtask(item.skill, item.obj, item.target, item.instruction)
+    fixed = task.suite != "roboharness_lh"  # lh layouts are drawn by seed, not stored states
+    session = create_session(task, seed=work.seed, init_state=work.runs[0][1] if fixed else None)
+    out = []
+    try:
+        for k, init, name, done_key in work.runs:
+            session.reset(seed=work.seed + k, init_state=init if fixed else None)
+            if item.set_joints:
+                from lab.train.dataset import set_joints
+
+                set_joints(session, item.set_joints, np.random.default_rng([work.seed, k]))
+            policy = PrivilegedExpert(session) if name == "privileged_expert" else load_policy(name)
+            rollout = run_policy(session, policy, subtask, item.max_steps, record_images_every=work.image_every)
+            refused = rollout.failure_reason == "out_of_competence" or rollout.trajectory is None
+            out.append(SeedRollout(done_key, name, init, None if refused else rollout.trajectory,
+                                   bool(rollout.success), int(rollout.steps), rollout.failure_reason,
+                                   rollout.message))
+    finally:
+        session.close()
+    return out
+
+
 def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_states: Iterable[int] = (0, 1, 2),
                       policies: Iterable[str] = SEED_POLICIES, include_expert: bool = True, seed: int = 0,
-                      image_every: int = 10, log: Callable[[str], None] = print) -> dict[str, int]:
+                      image_every: int = 10, log: Callable[[str], None] = print,
+                      executor: Executor | None = None) -> dict[str, int]:
     """Run and record the seed rollouts; returns counts. Each (subtask, initial state, policy, seed) done
-    is noted in the database, so a rerun only adds what is missing (e.g. a newly registered policy)."""
+    is noted in the database, so a rerun only adds what is missing (e.g. a newly registered policy).
+
+    Each plan item is one task of ``executor`` (default: this process); the rollouts come back to this
+    process and are stored in plan order, so the bank is the same whichever executor ran them."""
 
     available = set(list_policies())
     wanted = [p for p in policies if p in available]
     counts = {"stored": 0, "successes": 0, "out_of_competence": 0, "already_done": 0}
     init_states = tuple(init_states)
+    works = []
     for item in plan:
-        task = get_task(item.suite, item.task)
-        subtask = Subtask(item.skill, item.obj, item.target, item.instruction)
-        t0 = time.monotonic()
-        fixed = task.suite != "roboharness_lh"  # lh layouts are drawn by seed, not stored states
-        session = create_session(task, seed=seed, init_state=init_states[0] if fixed else None)
+        fixed = item.suite != "roboharness_lh"
         item_policies = [p for p in wanted if item.policies is None or p in item.policies]
-        try:
-            for k, init in enumerate(init_states):
-                names = (["privileged_expert"] if include_expert else []) + item_policies
-                for name in names:
-                    done_key = f"seed-rollout:{item.suite}/{item.task}:{init}:{name}:{seed}"
-                    if not fixed:  # several subtasks of one lh class may be seeded: name the subtask
-                        done_key += f":{item.skill}:{item.obj}"
-                    if store.get_meta(done_key) is not None:
-                        counts["already_done"] += 1
-                        continue
-                    session.reset(seed=seed + k, init_state=init if fixed else None)
-                    if item.set_joints:
-                        from lab.train.dataset import set_joints
-
-                        set_joints(session, item.set_joints, np.random.default_rng([seed, k]))
-                    policy = PrivilegedExpert(session) if name == "privileged_expert" else load_policy(name)
-                    rollout = run_policy(session, policy, subtask, item.max_steps, record_images_every=image_every)
-                    if rollout.failure_reason == "out_of_competence" or rollout.trajectory is None:
-                        store.set_meta(done_key, "out_of_competence")
-                        counts["out_of_competence"] += 1
-                        log(f"  {name:18s} {item.task} init {init}: not attempted ({rollout.message})")
-                        continue
-                    record: TrajectoryRecord = rollout.trajectory
-                    record.context.setdefault("source", "demonstration" if name == "privileged_expert" else "rollout")
-                    record.context["init_state"] = init
-                    tid = store.add_trajectory(record)
-                    store.set_meta(done_key, str(tid))
-                    counts["stored"] += 1
-                    counts["successes"] += int(rollout.success)
-                    log(f"  {name:18s} {item.task} init {init}: {'success' if rollout.success else 'failure (' + str(rollout.failure_reason) + ': ' + rollout.message + ')'} "
-                        f"in {rollout.steps} steps ({len(record.nodes)} nodes)")
-        finally:
-            session.close()
-        log(f"{item.task}: {time.monotonic() - t0:.0f} s")
+        runs = []
+        for k, init in enumerate(init_states):
+            for name in (["privileged_expert"] if include_expert else []) + item_policies:
+                done_key = f"seed-rollout:{item.suite}/{item.task}:{init}:{name}:{seed}"
+                if not fixed:  # several subtasks of one lh class may be seeded: name the subtask
+                    done_key += f":{item.skill}:{item.obj}"
+                if store.get_meta(done_key) is not None:
+                    counts["already_done"] += 1
+                else:
+                    runs.append((k, init, name, done_key))
+        if runs:
+            works.append(SeedWork(item, tuple(runs), seed, image_every))
+    with nullcontext(executor) if executor else SerialExecutor() as ex:  # the caller's is the caller's to close
+        for outcome in ex.map(run_seed_work, works, ordered=True):
+            item = outcome.item.item
+            for r in outcome.unwrap():
+                if r.record is None:
+                    store.set_meta(r.done_key, "out_of_competence")
+                    counts["out_of_competence"] += 1
+                    log(f"  {r.name:18s} {item.task} init {r.init}: not attempted ({r.message})")
+                    continue
+                r.record.context.setdefault("source", "demonstration" if r.name == "privileged_expert" else "rollout")
+                r.record.context["init_state"] = r.init
+                tid = store.add_trajectory(r.record)
+                store.set_meta(r.done_key, str(tid))
+                counts["stored"] += 1
+                counts["successes"] += int(r.success)
+                result = "success" if r.success else f"failure ({r.failure_reason}: {r.message})"
+                log(f"  {r.name:18s} {item.task} init {r.init}: {result} in {r.steps} steps ({len(r.record.nodes)} nodes)")
+            log(f"{item.task}: {outcome.run_s:.0f} s")
     return counts

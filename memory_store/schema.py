@@ -92,6 +92,8 @@ INSERT INTO stats(policy, skill, scene, objects, perturbation, successes, failur
 
 MIGRATIONS: tuple[str, ...] = (_V1, _V2)
 SCHEMA_VERSION = len(MIGRATIONS)
+# Every table, each after the tables it references: the order a bank is copied in (memory_store/copy.py).
+TABLES: tuple[str, ...] = ("meta", "encoders", "instructions", "trajectories", "nodes", "stats")
 
 Dialect = Literal["sqlite", "postgresql"]
 

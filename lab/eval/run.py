@@ -1,15 +1,22 @@
 """`roboharness eval`: suites × ablations × seeds through the scripted agent, resumable and parallel.
 
-Every episode runs through its own MCP client session (in-process server per worker process).
-Results are appended to ``results.jsonl`` as they finish, so an interrupted run resumes where it
-stopped; ``summary.json``, ``tables.md`` and PNG plots are written from all results at the end.
+Every episode runs through its own MCP client session (in-process server per worker process), on the
+executor chosen (lab/executor.py): this process, a local process pool (``--workers N``), or Ray tasks
+(``--executor ray [--address auto|ray://HOST:PORT]``). Results are appended to ``results.jsonl`` as
+they finish, so an interrupted run resumes where it stopped; an episode whose worker died twice is
+recorded as lost (``"lost": true``), left out of the tables and run again on resume.
+``summary.json``, ``tables.md`` and PNG plots are written from all results at the end.
+
+Each ablation learns in a private copy of the data home; with ``ROBOHARNESS_MEMORY_URL`` set, also in
+a private copy of that PostgreSQL bank (a schema of the same database, named for the run and ablation).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,7 +24,10 @@ from typing import Any
 from agent.scripted import AgentConfig
 from core.paths import data_home
 from lab.eval.report import summarize, write_outputs
+from lab.executor import Outcome, Resources, make_executor
 from lab.report import markdown_table
+from memory_store.copy import copy_bank
+from memory_store.postgres import split_url, with_schema
 from sim.suites import list_tasks
 
 PERTURBATION_BASE_SUITE = "libero_goal"
@@ -34,6 +44,7 @@ class Job:
     perturbation: tuple[str, float] | None = None
     home: str | None = None  # the ablation's own data home (memory, parameters, cards); not part of the key
     episodes_dir: str | None = None  # where each episode's trace and report go (None: not kept); not in the key
+    memory: str | None = None  # the ablation's own PostgreSQL bank (None: the home's SQLite file); not in the key
 
     @property
     def key(self) -> str:
@@ -84,12 +95,12 @@ def make_jobs(suite: str, episodes: int, ablations: list[str], seed: int,
 
 def run_job(job: Job) -> dict[str, Any]:
     """One episode in this process (the worker entry point)."""
-    import os
-
     from lab.eval.episode import run_episode
 
     if job.home is not None:  # each server this process builds reads the home when it starts
         os.environ["ROBOHARNESS_HOME"] = job.home
+    if job.memory is not None:
+        os.environ["ROBOHARNESS_MEMORY_URL"] = job.memory
     perturbation = {"category": job.perturbation[0], "severity": job.perturbation[1]} if job.perturbation else None
     try:
         report = run_episode(job.suite, job.task, job.seed, config=AgentConfig.ablation(job.ablation),
@@ -97,8 +108,26 @@ def run_job(job: Job) -> dict[str, Any]:
         rec = report.to_dict()
     except Exception as exc:  # one broken episode must not end the evaluation; it is recorded as such
         rec = {"success": False, "progress": 0.0, "error": describe_error(exc), "subtasks": []}
-    rec.update({"key": job.key, "ablation": job.ablation, "suite": job.suite, "task": job.task, "seed": job.seed,
-                "perturbation": job.perturbation[0] if job.perturbation else None})
+    rec.update(_identity(job))
+    return rec
+
+
+def _identity(job: Job) -> dict[str, Any]:
+    return {"key": job.key, "ablation": job.ablation, "suite": job.suite, "task": job.task, "seed": job.seed,
+            "perturbation": job.perturbation[0] if job.perturbation else None}
+
+
+def record_of(out: Outcome) -> dict[str, Any]:
+    """The results.jsonl line of one executor outcome. run_job records an episode's own failures, so an
+    outcome with an error is the infrastructure's (a worker that died twice, a task Ray could not place):
+    recorded as lost, with why, and run again when the evaluation resumes."""
+    if out.error is not None:
+        return {**_identity(out.item), "success": False, "progress": 0.0, "subtasks": [], "lost": True,
+                "error": out.error, "attempts": out.attempts}
+    rec = dict(out.value)
+    rec["attempts"] = out.attempts
+    if out.first_loss:
+        rec["first_loss"] = out.first_loss
     return rec
 
 
@@ -134,6 +163,32 @@ def ablation_home(out: Path, ablation: str) -> Path:
     return home
 
 
+def ablation_bank(out: Path, ablation: str) -> str | None:
+    """With $ROBOHARNESS_MEMORY_URL set, the ablation's own bank: a copy of that one, made once, in a
+    schema of the same database named for this run (its --out) and the ablation."""
+    url = os.environ.get("ROBOHARNESS_MEMORY_URL")
+    if not url:
+        return None
+    run = hashlib.sha1(str(out.resolve()).encode()).hexdigest()[:8]
+    name = f"{split_url(url)[1]}_{ablation.replace(':', '_').lower()}_{run}"[-63:].lstrip("0123456789")
+    bank = with_schema(url, name)
+    copy_bank(url, bank)
+    return bank
+
+
+def read_results(path: Path) -> dict[str, dict[str, Any]]:
+    """The episodes results.jsonl holds, by key (the last line of a key wins). A lost episode says
+    nothing about the agent: it is left out, so a resumed run plays it again."""
+    done: dict[str, dict[str, Any]] = {}
+    if path.exists():
+        for line in path.read_text().splitlines():
+            if line.strip():
+                rec = json.loads(line)
+                if not rec.get("lost"):
+                    done[rec["key"]] = rec
+    return done
+
+
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -144,37 +199,35 @@ def main(args: argparse.Namespace) -> int:
         raise SystemExit("--category selects categories of the perturbation suite: use --suite perturbation")
     jobs = make_jobs(args.suite, args.episodes, ablations, args.seed, getattr(args, "task", None),
                      getattr(args, "category", None))
-    homes = {a: None for a in ablations} if getattr(args, "shared_home", False) else {
-        a: str(ablation_home(out, a)) for a in ablations}
+    shared = getattr(args, "shared_home", False)
+    homes = {a: None if shared else str(ablation_home(out, a)) for a in ablations}
+    banks = {a: None if shared else ablation_bank(out, a) for a in ablations}
     episodes_dir = None if getattr(args, "no_traces", False) else str(out / "episodes")
-    jobs = [Job(j.suite, j.task, j.seed, j.ablation, j.perturbation, homes[j.ablation], episodes_dir) for j in jobs]
+    jobs = [Job(j.suite, j.task, j.seed, j.ablation, j.perturbation, homes[j.ablation], episodes_dir,
+                banks[j.ablation]) for j in jobs]
     results_path = out / "results.jsonl"
-    done: dict[str, dict[str, Any]] = {}
-    if results_path.exists():
-        for line in results_path.read_text().splitlines():
-            if line.strip():
-                rec = json.loads(line)
-                done[rec["key"]] = rec
+    done = read_results(results_path)
     todo = [j for j in jobs if j.key not in done]
-    print(f"{len(jobs)} episodes ({len(done)} already done, {len(todo)} to run) with {args.workers} worker(s)")
-    with results_path.open("a") as sink, tqdm(total=len(todo), unit="episode") as bar:
-        def keep(rec: dict[str, Any]) -> None:
-            done[rec["key"]] = rec
+    executor = make_executor(getattr(args, "executor", "pool"), workers=args.workers,
+                             address=getattr(args, "address", None),
+                             resources=Resources(getattr(args, "episode_cpus", 1.0),
+                                                 getattr(args, "episode_memory_gb", 3.0)))
+    print(f"{len(jobs)} episodes ({len(done)} already done, {len(todo)} to run) on the {executor.kind} executor "
+          f"with {executor.workers} worker(s)")
+    lost: list[dict[str, Any]] = []
+    with results_path.open("a") as sink, tqdm(total=len(todo), unit="episode") as bar, executor:
+        for outcome in executor.map(run_job, todo):
+            rec = record_of(outcome)
             sink.write(json.dumps(rec, default=str) + "\n")
             sink.flush()
             bar.update(1)
+            if rec.get("lost"):
+                lost.append(rec)
+            else:
+                done[rec["key"]] = rec
             bar.set_postfix(success=f"{sum(1 for r in done.values() if r.get('success'))}/{len(done)}")
-
-        if args.workers <= 1:
-            for job in todo:
-                keep(run_job(job))
-        else:
-            import multiprocessing as mp
-
-            with ProcessPoolExecutor(max_workers=args.workers, mp_context=mp.get_context("spawn")) as pool:
-                futures = [pool.submit(run_job, j) for j in todo]
-                for fut in as_completed(futures):
-                    keep(fut.result())
+    for rec in lost:
+        print(f"lost (not counted; rerun the command to run it again): {rec['key']}: {rec['error']}")
     summary = summarize([done[j.key] for j in jobs if j.key in done])
     write_outputs(out, summary)
     print(markdown_table(summary["overall"]))

@@ -74,3 +74,16 @@ def test_quick_seed_records_real_libero_rollouts_once(tmp_path, capsys, monkeypa
     assert main(["memory", "seed", "--quick", "--db", str(db)]) == 0
     out = capsys.readouterr().out
     assert "stored 0 new rollouts" in out and "already in memory" in out
+
+
+def test_copy_moves_a_seeded_file_into_a_postgresql_bank_the_other_commands_then_read(db, pg_cluster, capsys):
+    url = pg_cluster.new_bank_url()
+    assert main(["memory", "copy", "--db", str(db), "--to", url]) == 0
+    assert "copied 3 trajectories" in capsys.readouterr().out
+    assert main(["memory", "copy", "--db", str(db), "--to", url]) == 0
+    assert "nothing copied" in capsys.readouterr().out
+    assert main(["memory", "check", "--db", url]) == 0
+    out = capsys.readouterr().out
+    assert "3 trajectories" in out and "faiss index rebuilt" in out and out.strip().endswith("ok")
+    assert main(["memory", "stats", "--db", url]) == 0
+    assert "| tamp | pick_place | none | 2 | 1 | 0.6" in capsys.readouterr().out
