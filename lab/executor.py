@@ -240,6 +240,9 @@ class RayExecutor(Executor):
                 env = {k: os.environ[k] for k in os.environ if k in FORWARDED_ENV or k.startswith("ROBOHARNESS_")}
                 ray.init(address=address, runtime_env={"env_vars": env}, **kwargs)
             else:  # a local cluster of this machine, sized like the pool; its workers inherit this environment
+                # Ray starts workers at nice 15, below everything else here: on a shared machine an episode
+                # would then wait for every other process. The pool's workers run at normal priority.
+                os.environ.setdefault("RAY_worker_niceness", "0")
                 ray.init(num_cpus=workers, object_store_memory=512 * 2**20, **kwargs)
         cpus = float(ray.cluster_resources().get("CPU", workers))
         self.workers = max(1, int(cpus // max(self.resources.cpus, 1e-9)))

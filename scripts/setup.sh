@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# One-time (idempotent) setup of a fresh machine: system packages for headless rendering, a .venv with
+# One-time (idempotent) setup of a fresh machine: system packages (headless rendering, PostgreSQL), a .venv with
 # pinned dependencies in a fixed order, LIBERO's assets made visible and its config written.
 # A second run compares a stamp of the requirement files and returns in seconds.
 set -euo pipefail
@@ -10,9 +10,10 @@ PY=${PYTHON:-python3}
 STAMP=$VENV/.roboharness-setup
 want=$(cat requirements/*.txt pyproject.toml scripts/setup.sh | sha256sum | cut -d' ' -f1)
 
-# 1. Debian packages that MuJoCo's headless renderers (EGL, OSMesa) need.
+# 1. Debian packages that MuJoCo's headless renderers (EGL, OSMesa) need, and PostgreSQL's server, which
+#    the memory store's tests and `roboharness bench scale` run throw-away clusters of (lab/pg_cluster.py).
 need=()
-for p in libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 libglvnd0; do
+for p in libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 libglvnd0 postgresql; do
   dpkg -s "$p" >/dev/null 2>&1 || need+=("$p")
 done
 if ((${#need[@]})); then

@@ -39,7 +39,10 @@ def _rss_mb() -> float:
     return float("nan")
 
 
-def _build(path: Path, n_nodes: int, rng: np.random.Generator, nodes_per_instruction: int = 300) -> dict[str, Any]:
+def build_bank(path: Path | str, n_nodes: int, rng: np.random.Generator,
+               nodes_per_instruction: int = 300) -> dict[str, Any]:
+    """A synthetic bank of ``n_nodes`` at ``path`` (a SQLite path or a PostgreSQL URL), its ground truth
+    and the seconds its inserts took."""
     text_enc = PrecomputedEncoder("text", "bench-text", "1", TEXT_DIM)
     vis_enc = PrecomputedEncoder("visual", "bench-vis", "1", VIS_DIM)
     n_instr = max(4, n_nodes // nodes_per_instruction)
@@ -73,7 +76,7 @@ def _build(path: Path, n_nodes: int, rng: np.random.Generator, nodes_per_instruc
 def _measure(n_nodes: int, n_queries: int, rng: np.random.Generator, workdir: Path) -> dict[str, Any]:
     path = workdir / f"bench_{n_nodes}.sqlite"
     rss0 = _rss_mb()
-    built = _build(path, n_nodes, rng)
+    built = build_bank(path, n_nodes, rng)
     store: MemoryStore = built["store"]
     store.sync_indices()
     rss1 = _rss_mb()
