@@ -214,6 +214,9 @@ def main(args: argparse.Namespace) -> int:
                                                  getattr(args, "episode_memory_gb", 3.0)))
     print(f"{len(jobs)} episodes ({len(done)} already done, {len(todo)} to run) on the {executor.kind} executor "
           f"with {executor.workers} worker(s)")
+    if getattr(args, "address", None) and not os.environ.get("ROBOHARNESS_MEMORY_URL"):
+        print("note: the memory is a SQLite file under --out, safe on one machine only; on a cluster of several "
+              "set ROBOHARNESS_MEMORY_URL=postgresql://... (README, 'Running on a cluster')")
     lost: list[dict[str, Any]] = []
     with results_path.open("a") as sink, tqdm(total=len(todo), unit="episode") as bar, executor:
         for outcome in executor.map(run_job, todo):
