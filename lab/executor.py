@@ -33,6 +33,7 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 from core.errors import InvalidInput, RoboHarnessError
@@ -83,6 +84,46 @@ def timed_call(fn: Callable[[Any], Any], item: Any) -> tuple[Any, float]:
 
 def describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}".strip()[:2000]
+
+
+class _Ledger:
+    """One map call's attempts and first losses, and the outcomes both parallel executors build from them."""
+
+    def __init__(self, items: list[Any]) -> None:
+        self.items = items
+        self.attempts = [0] * len(items)
+        self.first_loss: dict[int, str] = {}
+
+    def start(self, i: int) -> None:
+        self.attempts[i] += 1
+
+    def lost(self, i: int, why: str, t0: float | None = None) -> Outcome | None:
+        """None when the item gets another attempt (the caller resubmits it); else its lost outcome."""
+        if self.attempts[i] < MAX_ATTEMPTS:
+            self.first_loss[i] = why
+            return None
+        return self._outcome(i, t0, error=f"{self.first_loss.get(i)}; then {why}", lost=True)
+
+    def failed(self, i: int, error: str, t0: float) -> Outcome:
+        return self._outcome(i, t0, error=error)
+
+    def done(self, i: int, value: Any, run_s: float, t0: float) -> Outcome:
+        return self._outcome(i, t0, value=value, run_s=run_s)
+
+    def collect(self, i: int, t0: float, result: Callable[[], tuple[Any, float]],
+                lost_kinds: tuple[type[BaseException], ...], why: str) -> Outcome | None:
+        """Item ``i``'s outcome from ``result()`` (what a worker's :func:`timed_call` returned, or raised)."""
+        try:
+            value, run_s = result()
+        except lost_kinds as exc:
+            return self.lost(i, f"{why} ({describe(exc)})", t0)
+        except Exception as exc:
+            return self.failed(i, describe(exc), t0)
+        return self.done(i, value, run_s, t0)
+
+    def _outcome(self, i: int, t0: float | None, **fields: Any) -> Outcome:
+        return Outcome(i, self.items[i], attempts=self.attempts[i], first_loss=self.first_loss.get(i),
+                       wall_s=0.0 if t0 is None else time.perf_counter() - t0, **fields)
 
 
 class Executor:
@@ -155,10 +196,9 @@ class PoolExecutor(Executor):
 
     def _run(self, fn: Callable[[Any], Any], items: list[Any]) -> Iterator[Outcome]:
         pool = self._pool or self._new_pool()
+        ledger = _Ledger(items)
         queue = list(range(len(items)))[::-1]
         retry: list[int] = []
-        attempts = [0] * len(items)
-        first_loss: dict[int, str] = {}
         running: dict[Future[Any], tuple[int, float]] = {}
         while queue or retry or running:
             if retry and not running:
@@ -168,40 +208,25 @@ class PoolExecutor(Executor):
             else:
                 batch = [queue.pop() for _ in range(min(len(queue), self.workers - len(running)))]
             for i in batch:
-                attempts[i] += 1
+                ledger.start(i)
                 running[pool.submit(timed_call, fn, items[i])] = (i, time.perf_counter())
             done, _ = wait(running, return_when=FIRST_COMPLETED)
-            broken = False
+            broken = any(isinstance(fut.exception(), BrokenProcessPool) for fut in done)
             for fut in done:
                 i, t0 = running.pop(fut)
-                try:
-                    value, run_s = fut.result()
-                except BrokenProcessPool as exc:
-                    broken = True
-                    why = f"worker process died ({describe(exc)})"
-                    if attempts[i] < MAX_ATTEMPTS:
-                        first_loss[i] = why
-                        retry.append(i)
-                    else:
-                        yield Outcome(i, items[i], error=f"{first_loss.get(i)}; then {why}", lost=True,
-                                      attempts=attempts[i], first_loss=first_loss.get(i),
-                                      wall_s=time.perf_counter() - t0)
-                    continue
-                except Exception as exc:
-                    yield Outcome(i, items[i], error=describe(exc), attempts=attempts[i],
-                                  first_loss=first_loss.get(i), wall_s=time.perf_counter() - t0)
-                    continue
-                yield Outcome(i, items[i], value, attempts=attempts[i], first_loss=first_loss.get(i),
-                              run_s=run_s, wall_s=time.perf_counter() - t0)
+                out = ledger.collect(i, t0, fut.result, (BrokenProcessPool,), "worker process died")
+                if out is None:
+                    retry.append(i)
+                else:
+                    yield out
             if broken:  # everything else in flight died with the pool: charged and retried alone too
                 for fut in list(running):
-                    i, _ = running.pop(fut)
-                    if attempts[i] < MAX_ATTEMPTS:
-                        first_loss[i] = "worker process died (the pool broke while it ran)"
+                    i, t0 = running.pop(fut)
+                    out = ledger.lost(i, "worker process died (the pool broke while it ran)", t0)
+                    if out is None:
                         retry.append(i)
                     else:
-                        yield Outcome(i, items[i], error=f"{first_loss.get(i)}; then the pool broke again",
-                                      lost=True, attempts=attempts[i], first_loss=first_loss.get(i))
+                        yield out
                 self._terminate()
                 pool = self._new_pool()
 
@@ -257,40 +282,21 @@ class RayExecutor(Executor):
                       rx.ObjectLostError)
         task = ray.remote(timed_call).options(num_cpus=self.resources.cpus, max_retries=0,
                                               memory=int(self.resources.memory_gb * 2**30))
+        ledger = _Ledger(items)
         queue = list(range(len(items)))[::-1]
-        attempts = [0] * len(items)
-        first_loss: dict[int, str] = {}
         while queue or self._pending:
             while queue and len(self._pending) < self.max_in_flight:
                 i = queue.pop()
-                attempts[i] += 1
+                ledger.start(i)
                 self._pending[task.remote(fn, items[i])] = (i, time.perf_counter())
             ready, _ = ray.wait(list(self._pending), num_returns=1, timeout=1.0)
             for ref in ready:
                 i, t0 = self._pending.pop(ref)
-                try:
-                    value, run_s = ray.get(ref)
-                except lost_kinds as exc:
-                    why = f"worker lost ({describe(exc)})"
-                    if attempts[i] < MAX_ATTEMPTS:
-                        first_loss[i] = why
-                        queue.append(i)
-                    else:
-                        yield Outcome(i, items[i], error=f"{first_loss.get(i)}; then {why}", lost=True,
-                                      attempts=attempts[i], first_loss=first_loss.get(i),
-                                      wall_s=time.perf_counter() - t0)
-                    continue
-                except rx.RayTaskError as exc:
-                    cause = exc.cause if isinstance(exc.cause, BaseException) else exc
-                    yield Outcome(i, items[i], error=describe(cause), attempts=attempts[i],
-                                  first_loss=first_loss.get(i), wall_s=time.perf_counter() - t0)
-                    continue
-                except rx.RayError as exc:  # cannot be scheduled, runtime env failed: not the worker's death
-                    yield Outcome(i, items[i], error=describe(exc), attempts=attempts[i],
-                                  first_loss=first_loss.get(i), wall_s=time.perf_counter() - t0)
-                    continue
-                yield Outcome(i, items[i], value, attempts=attempts[i], first_loss=first_loss.get(i),
-                              run_s=run_s, wall_s=time.perf_counter() - t0)
+                out = ledger.collect(i, t0, partial(_ray_result, ref), lost_kinds, "worker lost")
+                if out is None:
+                    queue.append(i)
+                else:
+                    yield out
 
     def cancel(self) -> None:
         import ray
@@ -305,6 +311,20 @@ class RayExecutor(Executor):
         self.cancel()
         if self.started and ray.is_initialized():
             ray.shutdown()
+
+
+def _ray_result(ref: Any) -> tuple[Any, float]:
+    """ray.get, with the function's own exception in place of Ray's wrapper around it. Any other Ray
+    error (the task could not be placed, its runtime environment failed) is no worker's death: reported."""
+    import ray
+    from ray import exceptions as rx
+
+    try:
+        return ray.get(ref)
+    except rx.RayTaskError as exc:
+        if isinstance(exc.cause, Exception):
+            raise exc.cause from None
+        raise
 
 
 def make_executor(kind: str = "pool", *, workers: int = 1, address: str | None = None,
