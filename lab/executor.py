@@ -201,17 +201,21 @@ class PoolExecutor(Executor):
         retry: list[int] = []
         running: dict[Future[Any], tuple[int, float]] = {}
         while queue or retry or running:
-            if retry and not running:
-                batch = [retry.pop()]
-            elif retry:
-                batch = []  # let the others finish: a retried item runs alone
+            source = retry if retry else queue
+            if retry:  # a retried item runs alone: wait for the others to finish first
+                batch = [] if running else [retry.pop()]
             else:
                 batch = [queue.pop() for _ in range(min(len(queue), self.workers - len(running)))]
+            unsent = []
             for i in batch:
-                ledger.start(i)
-                running[pool.submit(timed_call, fn, items[i])] = (i, time.perf_counter())
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
-            broken = any(isinstance(fut.exception(), BrokenProcessPool) for fut in done)
+                try:
+                    running[pool.submit(timed_call, fn, items[i])] = (i, time.perf_counter())
+                    ledger.start(i)
+                except BrokenProcessPool:  # it broke after the last results came: this item never ran
+                    unsent.append(i)
+            source.extend(unsent)
+            done, _ = wait(running, return_when=FIRST_COMPLETED) if running else (set(), set())
+            broken = bool(unsent) or any(isinstance(fut.exception(), BrokenProcessPool) for fut in done)
             for fut in done:
                 i, t0 = running.pop(fut)
                 out = ledger.collect(i, t0, fut.result, (BrokenProcessPool,), "worker process died")

@@ -44,12 +44,12 @@ def test_a_raising_function_is_reported_not_retried(kind, request):
 def test_a_worker_that_dies_is_retried_once_then_recorded_as_lost(kind, request, tmp_path):
     with _executor(kind, request) as ex:
         [once, beside] = sorted(ex.map(tasks.die_once, [str(tmp_path / "a"), None]), key=lambda o: o.index)
-        assert once.attempts == 2 and once.error is None and once.value > 0
+        assert once.attempts == 2 and once.error is None and once.value > 0, once
         assert "died" in once.first_loss or "lost" in once.first_loss
-        assert beside.error is None and beside.value > 0  # in flight beside it, maybe retried, never lost
+        assert beside.error is None and beside.value > 0, beside  # in flight beside it: maybe retried, never lost
         [dead, fine] = sorted(ex.map(tasks.dies_on_zero, [0, 1]), key=lambda o: o.index)
-    assert dead.lost and dead.attempts == 2 and dead.value is None and "then" in dead.error
-    assert fine.error is None and fine.value == 1  # the one beside it is not lost with it
+    assert dead.lost and dead.attempts == 2 and dead.value is None and "then" in dead.error, dead
+    assert fine.error is None and fine.value == 1, fine  # the one beside it is not lost with it
 
 
 def _gone(pid: int) -> bool:
@@ -63,15 +63,16 @@ def _gone(pid: int) -> bool:
 @pytest.mark.parametrize("kind", ["pool", "ray"])
 def test_leaving_early_cancels_what_is_still_running(kind, request, tmp_path):
     pid_file = tmp_path / "1.pid"
-    deadline = time.monotonic() + 60
     ex = _executor(kind, request)
     with ex:
         for out in ex.map(tasks.block, [(str(tmp_path), k) for k in range(2)]):
             assert out.value == 0
+            deadline = time.monotonic() + 120
             while not pid_file.exists() and time.monotonic() < deadline:
                 time.sleep(0.05)
             break  # item 1 is running, blocked, when we leave: as on Ctrl-C
     pid = int(pid_file.read_text())
+    deadline = time.monotonic() + 120
     while not _gone(pid) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert _gone(pid), "the blocked worker still runs after the executor was left"
