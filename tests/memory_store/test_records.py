@@ -26,12 +26,12 @@ def test_recording_round_trips_states_images_and_metadata(tmp_path):
             np.testing.assert_array_equal(a.image, b.image)
 
 
-def test_import_recordings_is_idempotent(tmp_path, text_encoder, visual_encoder):
+def test_import_recordings_is_idempotent(tmp_path, bank, text_encoder, visual_encoder):
     rng = np.random.default_rng(1)
     folder = tmp_path / "recordings"
     for i in range(3):
         save_recording(folder / f"{i:03d}.npz", make_record(rng, n=4, image=i == 0))
-    with MemoryStore(tmp_path / "m.sqlite", text_encoder, visual_encoder) as store:
+    with MemoryStore(bank, text_encoder, visual_encoder) as store:
         assert import_recordings(store, folder) == 3
         assert import_recordings(store, folder) == 0
         assert store.counts()["trajectories"] == 3
