@@ -93,3 +93,34 @@ def test_bad_executor_settings_are_field_errors():
         make_executor("pool", workers=2, address="auto")
     assert info.value.field == "address"
     assert make_executor("pool", workers=1).kind == "serial" and make_executor("pool", workers=3).kind == "pool"
+
+
+def test_ctrl_c_in_the_driver_cancels_the_pools_running_work(tmp_path):
+    """A real SIGINT to a driver process looping over a pool's results: it stops, and so do its workers."""
+    import signal
+    import subprocess
+    import sys
+
+    driver = ("import sys\nfrom lab.executor import PoolExecutor\nfrom tests.lab import executor_tasks as t\n"
+              "with PoolExecutor(2) as ex:\n"
+              "    for out in ex.map(t.block, [(sys.argv[1], k) for k in range(3)]):\n"
+              "        print('result', out.value, flush=True)\n")
+    proc = subprocess.Popen([sys.executable, "-c", driver, str(tmp_path)], stdout=subprocess.PIPE, text=True,
+                            cwd=Path(__file__).resolve().parents[2])
+    try:
+        assert proc.stdout.readline().strip() == "result 0"  # items 1 and 2 block; one of them is running
+        deadline = time.monotonic() + 120
+        while not list(tmp_path.glob("[12].pid")) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        pids = [int(p.read_text()) for p in tmp_path.glob("[12].pid")]
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=120) != 0  # KeyboardInterrupt ended it
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.stdout.close()
+    deadline = time.monotonic() + 120
+    while not all(_gone(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert pids and all(_gone(p) for p in pids), "a worker still runs after Ctrl-C"
+    (tmp_path / "release").write_text("")
