@@ -25,7 +25,8 @@ class BenchReport:
 def markdown_table(rows: Sequence[dict[str, Any]], columns: Sequence[str] | None = None) -> str:
     if not rows:
         return ""
-    cols = list(columns or rows[0].keys())
+    # Every key of every row, in first-seen order: rows of one table may report different figures.
+    cols = list(columns or dict.fromkeys(k for r in rows for k in r))
 
     def fmt(v: Any) -> str:
         if isinstance(v, float):

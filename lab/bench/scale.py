@@ -71,7 +71,7 @@ def _time_executor(ex: Executor, fn: Any, items: list[Any]) -> dict[str, Any]:
 
 def executor_overhead(quick: bool, workdir: Path) -> dict[str, Any]:
     if quick:
-        fn, items, what = fixed_work, [0.5] * 8, "8 synthetic tasks of 0.5 s CPU work"
+        fn, items, what = fixed_work, [0.5] * 6, "6 synthetic tasks of 0.5 s CPU work"
     else:
         jobs = make_jobs("libero_goal", 2, ["full"], 0, ["put_the_bowl_on_the_plate", "open_the_middle_drawer_of_the_cabinet"])
         fn, items, what = run_job, jobs, f"{len(jobs)} libero_goal episodes (seeds 0-1, dev), scripted agent, full"
@@ -223,6 +223,10 @@ def kill_mid_transaction(location_of: Any, kills: tuple[int, ...]) -> dict[str, 
 
 
 # ---- the benchmark ----------------------------------------------------------------------------
+def _row(figure: str, measured: str, target: str = "") -> dict[str, str]:
+    return {"figure": figure, "measured": measured, "target": target}
+
+
 def run(quick: bool = False) -> BenchReport:
     workdir = Path(tempfile.mkdtemp(prefix="rh-scale-"))
     saved_home = os.environ.get("ROBOHARNESS_HOME")
@@ -236,29 +240,33 @@ def run(quick: bool = False) -> BenchReport:
                 for n in sizes:
                     r = memory_latency(new(), n, 100 if quick else 300, seed=n)
                     figures[f"memory_{backend}_{n}"] = r
-                    rows.append({"figure": f"{backend} {n:.0e} nodes", "write nodes/s": round(r["write_nodes_per_s"]),
-                                 "retrieve p50 ms": r["retrieve_p50_ms"], "retrieve p95 ms": r["retrieve_p95_ms"],
-                                 "open s": r["open_s"]})
-                    print(rows[-1], flush=True)
-                c = concurrent_writers(new(), per_writer=20 if quick else 50)
+                    rows += [_row(f"{backend} write, {n:.0e} nodes", f"{r['write_nodes_per_s']:.0f} nodes/s",
+                                  ">= 1,000 nodes/s"),
+                             _row(f"{backend} retrieve p50 / p95, {n:.0e} nodes",
+                                  f"{r['retrieve_p50_ms']:.2f} / {r['retrieve_p95_ms']:.2f} ms", "p50 <= 5 ms at 1e5"),
+                             _row(f"{backend} open a bank of {n:.0e} nodes (index and cache rebuilt)",
+                                  f"{r['open_s']:.2f} s")]
+                    print(rows[-3:], flush=True)
+                c = concurrent_writers(new(), per_writer=10 if quick else 50)
                 figures[f"concurrent_{backend}"] = c
-                rows.append({"figure": f"{backend} {c['writers']} writers x {c['per_writer']}", "lost": c["lost"],
-                             "statistics exact": c["statistics_exact"], "write nodes/s": round(c["nodes_per_s"])})
-                print(rows[-1], flush=True)
-                k = kill_mid_transaction(new, (1, 5) if quick else (1, 5, 20, 50))
+                rows.append(_row(f"{backend} {c['writers']} concurrent writers x {c['per_writer']} trajectories",
+                                 f"{c['lost']} lost, statistics {'exact' if c['statistics_exact'] else 'WRONG'}, "
+                                 f"{c['nodes_per_s']:.0f} nodes/s together", "0 lost, exact"))
+                k = kill_mid_transaction(new, (3,) if quick else (1, 5, 20, 50))
                 figures[f"kill9_{backend}"] = k
-                rows.append({"figure": f"{backend} kill -9 mid-transaction x{k['kills']}",
-                             "partial trajectories": k["partial_trajectories"], "banks intact": k["banks_intact"]})
-                print(rows[-1], flush=True)
+                rows.append(_row(f"{backend} kill -9 mid-transaction x{k['kills']}",
+                                 f"{k['partial_trajectories']} partial trajectories, {k['banks_intact']}/{k['kills']} "
+                                 "banks intact", "0 partial"))
+                print(rows[-2:], flush=True)
         ex = executor_overhead(quick, workdir)
         figures["executor"] = ex
         for kind in ("pool", "ray"):
             e = ex[kind]
-            rows.append({"figure": f"{kind} executor, {ex['work']}", "per item s": e["per_item_s"],
-                         "mean run s": e["mean_run_s"], "mean dispatch s": e["mean_dispatch_s"],
-                         "start s": e["start_s"], "failed": e["failed"]})
-        rows.append({"figure": "Ray overhead against the pool", "overhead %": ex["overhead_pct"],
-                     **({"same results": ex["same_results"]} if "same_results" in ex else {})})
+            rows.append(_row(f"{kind}: {ex['work']}, {ex['workers']} workers",
+                             f"{e['per_item_s']:.2f} s per item (run {e['mean_run_s']:.2f} s, dispatch "
+                             f"{e['mean_dispatch_s']:.3f} s), start {e['start_s']:.1f} s, {e['failed']} failed"))
+        same = f", same results: {ex['same_results']}" if "same_results" in ex else ""
+        rows.append(_row("Ray against the pool, per item", f"{ex['overhead_pct']:+.1f}%{same}", "<= 5%"))
     finally:
         if saved_home is None:
             os.environ.pop("ROBOHARNESS_HOME", None)
