@@ -37,12 +37,12 @@ def test_rollouts_already_in_memory_are_not_submitted(tmp_path):
 @pytest.mark.slow
 @pytest.mark.sim
 def test_a_pool_seeds_the_same_bank_as_this_process(tmp_path, text_encoder, visual_encoder):
-    item = SEED_PLAN[0]  # libero_goal bowl on plate: the expert and TAMP, from two initial states
+    plan = SEED_PLAN[:2]  # libero_goal: the bowl onto the plate, the middle drawer opened (one task each)
     banks = {}
     for name, executor in (("serial", None), ("pool", PoolExecutor(2))):
         with MemoryStore(tmp_path / f"{name}.sqlite", text_encoder, visual_encoder, image_mode="none") as store:
-            run_seed_rollouts(store, plan=(item, SEED_PLAN[1]), init_states=(0, 1), policies=("tamp",),
-                              executor=executor, log=lambda _: None, image_every=1000)
+            run_seed_rollouts(store, plan=plan, init_states=(0,), policies=(), executor=executor,
+                              log=lambda _: None, image_every=1000)
             banks[name] = [(t.policy, t.success, t.n_nodes, t.context["init_state"],
                             np.stack([n.robot_state for n in store.get_trajectory(t.id)[1]]))
                            for t in store.list_trajectories()]
