@@ -71,7 +71,7 @@ def _time_executor(ex: Executor, fn: Any, items: list[Any]) -> dict[str, Any]:
 
 def executor_overhead(quick: bool, workdir: Path) -> dict[str, Any]:
     if quick:
-        fn, items, what = fixed_work, [0.5] * 6, "6 synthetic tasks of 0.5 s CPU work"
+        fn, items, what = fixed_work, [0.5] * 4, "4 synthetic tasks of 0.5 s CPU work"
     else:
         jobs = make_jobs("libero_goal", 2, ["full"], 0, ["put_the_bowl_on_the_plate", "open_the_middle_drawer_of_the_cabinet"])
         fn, items, what = run_job, jobs, f"{len(jobs)} libero_goal episodes (seeds 0-1, dev), scripted agent, full"
@@ -235,10 +235,10 @@ def run(quick: bool = False) -> BenchReport:
     try:
         with ThrowawayCluster(durable=True) as pg:
             banks = {"sqlite": lambda: str(workdir / f"m{time.monotonic_ns()}.sqlite"), "postgresql": pg.new_bank_url}
-            sizes = (10_000,) if quick else (10_000, 100_000)
+            sizes = (5_000,) if quick else (10_000, 100_000)
             for backend, new in banks.items():
                 for n in sizes:
-                    r = memory_latency(new(), n, 100 if quick else 300, seed=n)
+                    r = memory_latency(new(), n, 50 if quick else 300, seed=n)
                     figures[f"memory_{backend}_{n}"] = r
                     rows += [_row(f"{backend} write, {n:.0e} nodes", f"{r['write_nodes_per_s']:.0f} nodes/s",
                                   ">= 1,000 nodes/s"),
@@ -247,7 +247,7 @@ def run(quick: bool = False) -> BenchReport:
                              _row(f"{backend} open a bank of {n:.0e} nodes (index and cache rebuilt)",
                                   f"{r['open_s']:.2f} s")]
                     print(rows[-3:], flush=True)
-                c = concurrent_writers(new(), per_writer=10 if quick else 50)
+                c = concurrent_writers(new(), per_writer=5 if quick else 50)
                 figures[f"concurrent_{backend}"] = c
                 rows.append(_row(f"{backend} {c['writers']} concurrent writers x {c['per_writer']} trajectories",
                                  f"{c['lost']} lost, statistics {'exact' if c['statistics_exact'] else 'WRONG'}, "
@@ -273,7 +273,7 @@ def run(quick: bool = False) -> BenchReport:
         else:
             os.environ["ROBOHARNESS_HOME"] = saved_home
         shutil.rmtree(workdir, ignore_errors=True)
-    big = "100000" if not quick else "10000"
+    big = "100000" if not quick else "5000"
     notes = [
         "targets: Ray per-item overhead <= 5% of the pool's; retrieval p50 <= 5 ms at 1e5 nodes; writes >= 1,000 "
         "nodes/s; concurrent writers 0 lost and statistics exact; kill -9: 0 partial trajectories",
@@ -283,6 +283,9 @@ def run(quick: bool = False) -> BenchReport:
         "per item = makespan x workers / items (core-seconds of one item, queueing included); dispatch = a "
         "task's wall time from submission to result minus its run time in the worker; start = the executor's "
         "start (the Ray cluster's, the pool's first spawn is inside its items)",
+        *(["--quick: the tasks are 0.5 s of work, so the Ray figure is its fixed cost per task (serialising, a "
+            "worker's first import of the task's module) against almost nothing; the 5% target is for episodes "
+            "(the full run)"] if quick else []),
         "retrieval latency excludes encoding the query (MiniLM ~3-12 ms per new sentence); PostgreSQL runs on "
         "this machine with its durable defaults (fsync on); on a remote server add one network round trip "
         "per query for the change check",

@@ -35,5 +35,5 @@ def test_the_quick_executor_comparison_runs_the_same_work_on_both(tmp_path, monk
     monkeypatch.setenv("ROBOHARNESS_HOME", str(tmp_path / "home"))
     r = scale.executor_overhead(True, tmp_path)
     for kind in ("pool", "ray"):
-        assert r[kind]["items"] == 6 and r[kind]["failed"] == 0 and r[kind]["mean_dispatch_s"] >= 0
+        assert r[kind]["items"] == 4 and r[kind]["failed"] == 0 and r[kind]["mean_dispatch_s"] >= 0
     assert isinstance(r["overhead_pct"], float)
