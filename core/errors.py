@@ -1,6 +1,7 @@
 """The one exception tree of RoboHarness, with stable codes.
 
     RoboHarnessError (code "internal", HTTP 500)
+    ├── InternalError         "internal"           500  a bug: the message is generic, the cause stays in the log
     ├── InvalidInput          "invalid_input"      422  a field failed validation (``field`` names it)
     ├── NotFound              "not_found"          404  unknown name; lists the choices, suggests the closest
     │   ├── UnknownSuite / UnknownTask / UnknownSession / UnknownPolicy / UnknownTool / UnknownResource
@@ -42,6 +43,17 @@ class RoboHarnessError(Exception):
         if self.details:
             out["details"] = self.details
         return out
+
+
+INTERNAL_MESSAGE = "internal server error (details are in the server log)"
+
+
+class InternalError(RoboHarnessError):
+    """What a crash becomes once it leaves a tool: nothing of the original exception reaches a client
+    (its text may hold arguments or paths); it is chained as ``__cause__`` for the server log."""
+
+    def __init__(self, message: str = INTERNAL_MESSAGE):
+        super().__init__(message)
 
 
 class InvalidInput(RoboHarnessError):

@@ -12,11 +12,16 @@ from __future__ import annotations
 import logging
 from typing import Any
 
-from core.errors import RoboHarnessError
+from core.errors import INTERNAL_MESSAGE, RoboHarnessError
 
 log = logging.getLogger("roboharness.server")
 
-INTERNAL_MESSAGE = "internal server error (details are in the server log)"
+
+class RequestTooLarge(RoboHarnessError):
+    """A request body beyond the server's limit (the HTTP guard counts it as it arrives)."""
+
+    code = "request_too_large"
+    http_status = 413
 
 
 def envelope(exc: BaseException) -> tuple[dict[str, Any], int]:

@@ -14,29 +14,31 @@ field path for invalid input). A guard in front of everything enforces DNS-rebin
 
 from __future__ import annotations
 
-import functools
 import hmac
 import inspect
-import threading
-from collections.abc import AsyncIterator
+import json
+from collections.abc import AsyncIterator, Callable, Coroutine
 from contextlib import asynccontextmanager
 from typing import Any
 
+import anyio
 import anyio.to_thread
 from fastapi import Body, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
+from fastapi.routing import APIRoute
 from mcp.server.transport_security import TransportSecuritySettings
 from pydantic import BaseModel
 from starlette.routing import Route
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from core.errors import InvalidInput, RoboHarnessError
-from server.errors import envelope
-from server.http_stream import stream_tool, wants_stream
+from core.errors import Cancelled, InvalidInput, RoboHarnessError
+from server.errors import RequestTooLarge, envelope
+from server.http_stream import cancel_on_disconnect, stream_tool, wants_stream
 from server.mcp_app import RoboHarnessMCP
 from server.settings import Settings, is_loopback
-from tools.registry import Tool, ToolRegistry
+from tools.context import ToolContext
+from tools.registry import Tool, ToolOutput, ToolRegistry
 
 MCP_PATH = "/mcp"
 
@@ -113,16 +115,14 @@ class Guard:
             await self._too_large(scope, receive, send)
             return
         received = 0
-        too_large = False
 
         async def limited() -> Message:
-            nonlocal received, too_large
+            nonlocal received
             message = await receive()
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
                 if received > self.max_bytes:
-                    too_large = True
-                    raise _BodyTooLarge()
+                    raise self._too_large_error()
             return message
 
         direct = self.direct.get(scope["path"])
@@ -131,7 +131,7 @@ class Guard:
             return
         try:
             await self.app(scope, limited, send)
-        except _BodyTooLarge:
+        except RequestTooLarge:
             await self._too_large(scope, receive, send)
 
     async def _direct(self, app: ASGIApp, scope: Scope, receive: Receive, limited: Receive, send: Send) -> None:
@@ -146,7 +146,7 @@ class Guard:
 
         try:
             await app(scope, limited, tracked)
-        except _BodyTooLarge:
+        except RequestTooLarge:
             if started:
                 raise
             await self._too_large(scope, receive, send)
@@ -156,12 +156,12 @@ class Guard:
             env, status = envelope(exc)
             await JSONResponse(env, status_code=status)(scope, receive, send)
 
+    def _too_large_error(self) -> RequestTooLarge:
+        return RequestTooLarge(f"request body exceeds {self.max_bytes} bytes")
+
     async def _too_large(self, scope: Scope, receive: Receive, send: Send) -> None:
-        await _error(413, "request_too_large", f"request body exceeds {self.max_bytes} bytes")(scope, receive, send)
-
-
-class _BodyTooLarge(Exception):
-    pass
+        env, status = envelope(self._too_large_error())
+        await JSONResponse(env, status_code=status)(scope, receive, send)
 
 
 class ToolInfo(BaseModel):
@@ -181,49 +181,81 @@ def _tool_info(t: Tool) -> ToolInfo:
                     long_running=t.long_running, input_schema=t.input_schema(), output_schema=t.output_schema())
 
 
-def _endpoint(t: Tool, mcp: RoboHarnessMCP) -> Any:
+class ToolRoute(APIRoute):
+    """``POST /tools/{name}``: FastAPI documents the tool's body and result models (OpenAPI), but the
+    request is served by Tool.run (tools/registry.py), so it is validated, run, cancelled and encoded
+    exactly as over MCP; FastAPI's own body validation never runs."""
+
+    def __init__(self, t: Tool, context: ToolContext):
+        self._serve = _tool_handler(t, context)
+        super().__init__(f"/tools/{t.name}", _documented(t), methods=["POST"], response_model=t.result_model,
+                         tags=[t.group], summary=t.description.splitlines()[0], description=t.description,
+                         name=t.name)
+
+    def get_route_handler(self) -> Callable[[Request], Coroutine[Any, Any, Response]]:
+        return self._serve
+
+
+def _documented(t: Tool) -> Callable[..., Any]:
+    """A stand-in endpoint whose signature tells FastAPI the body model (for the OpenAPI document only)."""
     optional = all(not f.is_required() for f in t.input_model.model_fields.values())
 
-    async def call(request: Request, body: Any) -> Any:
-        inp = body if body is not None else t.input_model()
-        cancel = threading.Event()
-        child = mcp.context.child(None, cancel.is_set)
-        run = functools.partial(t.handler, inp, child)
-        try:
-            if not t.long_running:
-                cached = t.fast(inp, child) if t.fast is not None else None  # see Tool.fast
-                return cached if cached is not None else await anyio.to_thread.run_sync(run)
-            if wants_stream(request):  # progress as JSON lines, then the result (server/http_stream.py)
-                return stream_tool(t, inp, mcp.context, request)
-            # A long tool stops when its HTTP client goes away (it checks cancel at each step).
-            async with anyio.create_task_group() as tg:
-                tg.start_soon(_watch_disconnect, request, cancel)
-                try:
-                    return await anyio.to_thread.run_sync(run)
-                finally:
-                    cancel.set()
-                    tg.cancel_scope.cancel()
-        except Exception as exc:  # noqa: BLE001 - mapped to the envelope; unexpected ones are logged there
-            env, status = envelope(exc)
-            return JSONResponse(env, status_code=status)
+    async def documented(body: Any) -> Any:  # never called: ToolRoute serves the request
+        raise NotImplementedError
 
-    # FastAPI reads the body model (and so the OpenAPI schema) from the signature.
     default = Body(default=None) if optional else Body()
     annotation = (t.input_model | None) if optional else t.input_model
-    params = [inspect.Parameter("request", inspect.Parameter.POSITIONAL_OR_KEYWORD, annotation=Request),
-              inspect.Parameter("body", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default,
-                                annotation=annotation)]
-    call.__signature__ = inspect.Signature(params)  # type: ignore[attr-defined]
-    call.__name__ = f"tool_{t.name}"
-    return call
+    documented.__signature__ = inspect.Signature(  # type: ignore[attr-defined]
+        [inspect.Parameter("body", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default, annotation=annotation)])
+    documented.__name__ = f"tool_{t.name}"
+    return documented
 
 
-async def _watch_disconnect(request: Request, cancel: threading.Event, every_s: float = 0.2) -> None:
-    while not cancel.is_set():
-        if await request.is_disconnected():
-            cancel.set()
-            return
-        await anyio.sleep(every_s)
+def _tool_handler(t: Tool, context: ToolContext) -> Callable[[Request], Coroutine[Any, Any, Response]]:
+    async def serve(request: Request) -> Response:
+        try:
+            arguments = await _arguments(request)
+            if t.long_running and wants_stream(request):  # progress as JSON lines, then the result
+                return stream_tool(t, arguments, context, request)
+            out = await (_until_disconnect(t, arguments, context, request) if t.long_running
+                         else t.run(arguments, context))
+        except RoboHarnessError as exc:
+            env, status = envelope(exc)
+            return JSONResponse(env, status_code=status)
+        return Response(out.text, media_type="application/json")
+
+    return serve
+
+
+async def _arguments(request: Request) -> dict[str, Any] | None:
+    """The JSON body as the tool's arguments (None for an empty body: every field takes its default)."""
+    body = await request.body()
+    if not body.strip():
+        return None
+    try:
+        return json.loads(body)  # type: ignore[no-any-return]  # not an object: the input model says so
+    except ValueError as exc:
+        raise InvalidInput(f"the request body is not valid JSON: {exc}", field="(root)") from None
+
+
+async def _until_disconnect(t: Tool, arguments: dict[str, Any] | None, context: ToolContext,
+                            request: Request) -> ToolOutput:
+    """Tool.run for a long tool, cancelled when its HTTP client goes away (the handler stops at its next
+    cancellation check and frees its session). Errors are caught inside the task group, so they leave it
+    as themselves, never wrapped in an ExceptionGroup."""
+    outcome: list[ToolOutput | RoboHarnessError] = []
+    async with anyio.create_task_group() as tg:
+        tg.start_soon(cancel_on_disconnect, request, tg.cancel_scope)
+        try:
+            outcome.append(await t.run(arguments, context))
+        except RoboHarnessError as exc:
+            outcome.append(exc)
+        tg.cancel_scope.cancel()
+    if not outcome:
+        raise Cancelled("the HTTP client went away")
+    if isinstance(outcome[0], RoboHarnessError):
+        raise outcome[0]
+    return outcome[0]
 
 
 def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1") -> ASGIApp:
@@ -279,9 +311,7 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
         return Response(content=content, media_type=mime)
 
     for t in registry:
-        app.add_api_route(f"/tools/{t.name}", _endpoint(t, mcp), methods=["POST"], response_model=t.result_model,
-                          tags=[t.group], summary=t.description.splitlines()[0], description=t.description,
-                          name=t.name)
+        app.router.routes.append(ToolRoute(t, mcp.context))
 
     @app.post("/tools/{name}", tags=["server"], include_in_schema=False)
     async def unknown_tool(name: str) -> JSONResponse:

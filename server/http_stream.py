@@ -14,18 +14,15 @@ its next cancellation check and releases its session), as for the non-streaming 
 
 from __future__ import annotations
 
-import functools
 import json
-import threading
 from collections.abc import AsyncIterator
 from typing import Any
 
 import anyio
-import anyio.from_thread
-import anyio.to_thread
 from fastapi import Request
 from fastapi.responses import StreamingResponse
 
+from core.errors import RoboHarnessError
 from server.errors import envelope
 from tools.context import ToolContext
 from tools.registry import Tool
@@ -38,28 +35,24 @@ def wants_stream(request: Request) -> bool:
     return NDJSON in request.headers.get("accept", "")
 
 
-def stream_tool(t: Tool, inp: Any, context: ToolContext, request: Request) -> StreamingResponse:
-    send, receive = anyio.create_memory_object_stream[dict[str, Any]](max_buffer_size=BUFFER)
-    cancel = threading.Event()
+def stream_tool(t: Tool, arguments: dict[str, Any] | None, context: ToolContext,
+                request: Request) -> StreamingResponse:
+    """Tool.run with its progress sent as lines; the client going away cancels it."""
+    send, receive = anyio.create_memory_object_stream[str](max_buffer_size=BUFFER)
 
-    def progress(done: float, total: float | None, message: str | None) -> None:  # called in the worker thread
-        line = {"progress": done, "total": total, "message": message}
+    async def progress(done: float, total: float | None, message: str | None) -> None:
         try:
-            anyio.from_thread.run_sync(send.send_nowait, line)
-        except (anyio.WouldBlock, anyio.ClosedResourceError, anyio.BrokenResourceError, RuntimeError):
+            send.send_nowait(_line({"progress": done, "total": total, "message": message}))
+        except (anyio.WouldBlock, anyio.ClosedResourceError, anyio.BrokenResourceError):
             pass  # a slow or departed reader loses progress lines, not the call
 
     async def work() -> None:
         try:
-            result = await anyio.to_thread.run_sync(functools.partial(t.handler, inp, context.child(
-                progress, cancel.is_set)), abandon_on_cancel=True)
-            last: dict[str, Any] = {"result": t.result_model.model_validate(result).model_dump(mode="json")}
-        except anyio.get_cancelled_exc_class():
-            cancel.set()  # the response is going away: the handler stops at its next check, freeing its session
-            raise
-        except Exception as exc:  # noqa: BLE001 - mapped to the envelope, as on the plain route
+            out = await t.run(arguments, context, progress=progress)
+            last = '{"result":' + out.text + "}\n"
+        except RoboHarnessError as exc:
             env, status = envelope(exc)
-            last = {**env, "status": status}
+            last = _line({**env, "status": status})
         try:
             await send.send(last)
         except (anyio.ClosedResourceError, anyio.BrokenResourceError):
@@ -67,43 +60,40 @@ def stream_tool(t: Tool, inp: Any, context: ToolContext, request: Request) -> St
         finally:
             send.close()
 
-    async def watch() -> None:
-        # Servers that drop writes to a departed client silently (uvicorn) never fail the stream: poll.
-        while not cancel.is_set():
-            if await request.is_disconnected():
-                cancel.set()
-                return
-            await anyio.sleep(0.2)
-
     async def lines() -> AsyncIterator[str]:
-        try:
-            async with anyio.create_task_group() as tg:
-                tg.start_soon(work)
-                tg.start_soon(watch)
-                async with receive:
-                    async for item in receive:
-                        yield json.dumps(item, separators=(",", ":")) + "\n"
-                cancel.set()  # done: stop the watcher
-        finally:
-            cancel.set()  # a client that went away stops the tool at its next check
+        # Closing this generator early (the client went away) cancels `work`, and with it the tool.
+        async with anyio.create_task_group() as tg:
+            tg.start_soon(work)
+            tg.start_soon(cancel_on_disconnect, request, tg.cancel_scope)
+            async with receive:
+                async for item in receive:
+                    yield item
+            tg.cancel_scope.cancel()  # done: stop the watcher
 
-    return _CancellingStream(lines(), cancel, media_type=NDJSON, headers={"Cache-Control": "no-store"})
+    return _ClosingStream(lines(), media_type=NDJSON, headers={"Cache-Control": "no-store"})
 
 
-class _CancellingStream(StreamingResponse):
-    """A StreamingResponse that cancels its tool however the response ends (done, client gone, error):
-    Starlette stops iterating a departed client's stream without closing the generator, so its
-    ``finally`` alone would run only at garbage collection."""
+async def cancel_on_disconnect(request: Request, scope: anyio.CancelScope, every_s: float = 0.2) -> None:
+    """Cancel ``scope`` once the HTTP client has gone away. Servers that drop writes to a departed client
+    silently (uvicorn) never fail the response, so the connection is polled."""
+    while not await request.is_disconnected():
+        await anyio.sleep(every_s)
+    scope.cancel()
 
-    def __init__(self, content: AsyncIterator[str], cancel: threading.Event, **kwargs: Any):
-        super().__init__(content, **kwargs)
-        self._cancel = cancel
+
+def _line(item: dict[str, Any]) -> str:
+    return json.dumps(item, separators=(",", ":")) + "\n"
+
+
+class _ClosingStream(StreamingResponse):
+    """A StreamingResponse that closes its generator however the response ends (done, client gone,
+    error), which cancels the tool: Starlette stops iterating a departed client's stream without
+    closing the generator, which would otherwise happen only at garbage collection."""
 
     async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
         try:
             await super().__call__(scope, receive, send)
         finally:
-            self._cancel.set()
             aclose = getattr(self.body_iterator, "aclose", None)
             if aclose is not None:
                 with anyio.CancelScope(shield=True):

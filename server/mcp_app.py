@@ -1,16 +1,14 @@
 """The MCP adapter: an `MCPServer` whose tools, resources and prompts come from the registry and the
 resource store. A short loop, not a second definition: list_tools maps each registry Tool to its MCP
-schema once; call_tool validates with the registry, runs the sync handler in a worker thread with a
-per-call ToolContext whose progress/cancel hooks are bridged to the MCP request, and maps
-core.errors exceptions to ``isError`` results carrying the error envelope.
+schema once; call_tool runs the registry's Tool (tools/registry.py: validation, the handler with the request's
+progress and cancellation, result validation) and maps core.errors exceptions to ``isError``
+results carrying the error envelope.
 """
 
 from __future__ import annotations
 
 import asyncio
-import functools
 import logging
-import threading
 import time
 import warnings
 import weakref
@@ -18,7 +16,6 @@ from collections.abc import Iterable
 from typing import Any
 
 import anyio
-import anyio.from_thread
 import anyio.to_thread
 from mcp.server.lowlevel.helper_types import ReadResourceContents
 from mcp.server.mcpserver import MCPServer
@@ -45,8 +42,7 @@ from mcp_types import Prompt as MCPPrompt
 from mcp_types import Resource as MCPResource
 from mcp_types import Tool as MCPTool
 
-from core.errors import InvalidInput, RoboHarnessError, UnknownResource
-from server.encoding import EncodingCache
+from core.errors import RoboHarnessError, UnknownResource
 from server.errors import envelope, error_text
 from server.stdio import loop_pipes, native_stdio_possible
 from tools.context import ToolContext
@@ -168,7 +164,6 @@ class RoboHarnessMCP(MCPServer):
         self._schemas = {t.name: dict(m.input_schema) for t, m in zip(registry, self._tools, strict=True)}
         # Only results whose schema can hold a ResourceRef are walked for resource links.
         self._has_links = {t.name: "ResourceRef" in t.output_schema().get("$defs", {}) for t in registry}
-        self._encodings = EncodingCache()
         self._subscribers: dict[str, weakref.WeakSet[Any]] = {}
         self._levels: weakref.WeakKeyDictionary[Any, int] = weakref.WeakKeyDictionary()
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -213,54 +208,21 @@ class RoboHarnessMCP(MCPServer):
                         ) -> CallToolResult:
         self._remember_loop()
         started = time.perf_counter()
-        try:
-            t = self.registry.get(name)
-            inp = self.registry.validate(name, arguments)
-        except (InvalidInput, RoboHarnessError) as exc:
-            return error_result(exc)
-        cancel = threading.Event()
         rctx = context._request_context if context is not None else None  # noqa: SLF001 - may be None in-process
-
-        def progress(done: float, total: float | None, message: str | None) -> None:
-            if context is None or rctx is None or cancel.is_set():
-                return
-            try:
-                anyio.from_thread.run(context.report_progress, done, total, message)
-            except Exception:  # a closed stream must not kill the handler; the result still matters
-                log.debug("progress notification dropped", exc_info=True)
-
-        child = self.context.child(progress if t.long_running else None, cancel.is_set)
+        progress = context.report_progress if context is not None and rctx is not None else None
         try:
-            # A cached answer (Tool.fast) is served on the loop: the worker-thread hop costs more than it.
-            result = t.fast(inp, child) if t.fast is not None else None
-            encoded = self._encodings.get(result) if result is not None else None
-            if encoded is not None:
-                data, text = encoded
-            else:
-                fast = result is not None
-                if result is None:
-                    result = await anyio.to_thread.run_sync(functools.partial(t.handler, inp, child),
-                                                            abandon_on_cancel=True)
-                model = t.result_model.model_validate(result)  # an instance of the model passes through as is
-                data = model.model_dump(mode="json")
-                # The text block carries the same JSON (the spec's backwards-compatible form). pydantic's own
-                # encoder writes it ~10x faster than json.dumps over the dumped dict (which escapes non-ASCII).
-                text = model.model_dump_json()
-                if fast:
-                    self._encodings.put(result, (data, text))
-        except anyio.get_cancelled_exc_class():
-            cancel.set()  # the worker stops at its next check_cancelled(); the session lock is released then
-            raise
-        except Exception as exc:  # noqa: BLE001 - mapped to an envelope; unexpected ones are logged there
+            out = await self.registry.call(name, arguments, self.context, progress=progress)
+        except RoboHarnessError as exc:
             failed = error_result(exc)
-            await self._log(context, "warning", {"tool": name, "error": (failed.meta or {})[ERROR_META_KEY]["code"]})
+            await self._log(context, "warning", {"tool": name, "error": exc.code})
             return failed
-        content: list[Any] = [TextContent(type="text", text=text)]
-        for ref in (_links(result) if self._has_links.get(name) else ()):
+        # The text block carries the same JSON (the spec's backwards-compatible form).
+        content: list[Any] = [TextContent(type="text", text=out.text)]
+        for ref in (_links(out.model) if self._has_links.get(name) else ()):
             content.append(ResourceLink(type="resource_link", uri=ref.uri, name=ref.name, mime_type=ref.mime_type,
                                         description=ref.description or None, size=ref.size_bytes))
         await self._log(context, "info", {"tool": name, "ms": round(1000 * (time.perf_counter() - started), 2)})
-        return CallToolResult(content=content, structured_content=data)
+        return CallToolResult(content=content, structured_content=out.data)
 
     # -- logging/setLevel ------------------------------------------------------------------------
     async def _set_level(self, ctx: Any, params: SetLevelRequestParams) -> EmptyResult:

@@ -2,20 +2,67 @@
 result models (their JSON schemas are the MCP input/output schemas and the OpenAPI bodies), a
 handler and MCP annotations. Transports (server/) are thin loops over this registry.
 
+A tool runs itself (:meth:`Tool.run`, as the MCP SDK's ``Tool.run`` does):
+
+    arguments ─▶ input model ─▶ handler(input, per-call context) ─▶ result model ─▶ ToolOutput
+         (InvalidInput, naming       (worker thread; progress and         (a crash becomes
+          the first bad field)        cancellation ride on the context)    InternalError)
+
+MCP, the HTTP API and its NDJSON stream all call it, so validation, progress, cancellation, the fast
+path and the encoding cache cannot differ between transports; only ``core.errors`` leaves it.
+
 Tool modules declare ``TOOLS: list[Tool]`` built with :func:`tool`; ``tools.catalog`` lists the modules.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+import functools
+import inspect
+import logging
+import threading
+from collections.abc import Callable, Coroutine, Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
-from pydantic import BaseModel
+import anyio
+import anyio.from_thread
+import anyio.to_thread
+from pydantic import BaseModel, ValidationError
 
-from core.errors import InvalidInput, UnknownTool
+from core.errors import InternalError, InvalidInput, RoboHarnessError, UnknownTool
+from tools.context import ToolContext
+from tools.encoding import EncodingCache
 
 GROUPS = ("session", "policies", "understanding", "memory", "bridge", "evolution", "safety")
+log = logging.getLogger("roboharness.tools")
+
+# (done, total, message), awaited on the caller's event loop: a transport's progress notification.
+Progress = Callable[[float, float | None, str | None], Coroutine[Any, Any, None]]
+
+
+class ToolOutput:
+    """A tool's validated result with its two JSON forms (the structured dict and the JSON text), each
+    made once and only when a transport asks for it: HTTP sends only the text, MCP both."""
+
+    __slots__ = ("model", "_data", "_text")
+
+    def __init__(self, model: BaseModel, data: dict[str, Any] | None = None, text: str | None = None):
+        self.model = model
+        self._data = data
+        self._text = text
+
+    @property
+    def data(self) -> dict[str, Any]:
+        if self._data is None:
+            self._data = self.model.model_dump(mode="json")
+        return self._data
+
+    @property
+    def text(self) -> str:
+        if self._text is None:
+            # pydantic's own encoder writes this ~10x faster than json.dumps over the dumped dict.
+            self._text = self.model.model_dump_json()
+        return self._text
 
 
 @dataclass(frozen=True)
@@ -32,10 +79,11 @@ class Tool:
     long_running: bool = False  # reports progress and honours cancellation
     title: str | None = None
     # Optional non-blocking attempt from caches: (input, ToolContext) -> result, or None when the answer
-    # is not at hand. Transports call it on their event loop and fall back to ``handler`` in a worker
+    # is not at hand. Tool.run calls it on the event loop and falls back to ``handler`` in a worker
     # thread on None. It must never do I/O beyond a stat, nor take a lock another thread may hold long.
     # Why: for a cached read (a policy card) the thread hop costs more than the work itself.
     fast: Callable[[Any, Any], BaseModel | None] | None = None
+    encodings: EncodingCache = field(default_factory=EncodingCache, compare=False, repr=False)
 
     def input_schema(self) -> dict[str, Any]:
         return self.input_model.model_json_schema()
@@ -51,6 +99,87 @@ class Tool:
             "idempotentHint": self.idempotent,
             "openWorldHint": False,
         }
+
+    def validate(self, arguments: Mapping[str, Any] | None) -> BaseModel:
+        """Arguments -> the tool's input model, or InvalidInput naming the first bad field."""
+        try:
+            return self.input_model.model_validate({} if arguments is None else arguments)
+        except ValidationError as exc:
+            errors = exc.errors(include_url=False)
+            first = errors[0]
+            path = ".".join(str(p) for p in first["loc"]) or "(root)"
+            raise InvalidInput(
+                f"invalid argument {path!r} for tool {self.name!r}: {first['msg']}",
+                field=path,
+                details={"errors": [{"field": ".".join(str(p) for p in e["loc"]), "message": e["msg"],
+                                     "type": e["type"]} for e in errors]},
+            ) from None
+
+    async def run(self, arguments: Mapping[str, Any] | None, context: ToolContext, *,
+                  progress: Progress | None = None) -> ToolOutput:
+        """Validate, call the handler with a per-call view of ``context``, validate its result.
+
+        Raises only core.errors exceptions (a crash is logged here and becomes InternalError) or the
+        event loop's cancellation. Cancelling the caller's scope sets the call's cancellation flag: the
+        handler stops at its next ``check_cancelled()`` (freeing its session) while the caller returns
+        at once. ``progress`` is awaited on the caller's loop for each report of a long tool; reports
+        made after a cancellation, or that fail to send, are dropped (the result still matters).
+        """
+        inp = self.validate(arguments)
+        cancel = threading.Event()
+        report = _reporter(progress, cancel) if progress is not None and self.long_running else None
+        call = context.child(report, cancel.is_set)
+        try:
+            if self.fast is not None:
+                cached = self.fast(inp, call)
+                if cached is not None:
+                    return self._encoded(cached)
+            result = await anyio.to_thread.run_sync(functools.partial(self.handler, inp, call),
+                                                    abandon_on_cancel=True)
+            return ToolOutput(self.result_model.model_validate(result))  # an instance passes through as is
+        except anyio.get_cancelled_exc_class():
+            cancel.set()
+            raise
+        except RoboHarnessError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - the one place a crash is turned into the error tree
+            known = _only_known(exc)
+            if known is not None:
+                raise known from None
+            log.error("tool %s failed with an unexpected %s", self.name, type(exc).__name__, exc_info=exc)
+            raise InternalError() from exc
+
+    def _encoded(self, result: BaseModel) -> ToolOutput:
+        """A fast path's answer: encoded once while the fast path keeps handing back the same instance."""
+        hit = self.encodings.get(result)
+        if hit is not None:
+            return ToolOutput(result, *hit)
+        out = ToolOutput(self.result_model.model_validate(result))
+        self.encodings.put(result, (out.data, out.text))
+        return out
+
+
+def _reporter(progress: Progress, cancel: threading.Event) -> Callable[[float, float | None, str | None], None]:
+    """The handler's ``report_progress`` (called in the worker thread) bridged to the caller's loop."""
+
+    def report(done: float, total: float | None, message: str | None) -> None:
+        if cancel.is_set():
+            return
+        try:
+            anyio.from_thread.run(progress, done, total, message)
+        except Exception:  # noqa: BLE001 - a closed stream must not kill the handler
+            log.debug("progress report dropped", exc_info=True)
+
+    return report
+
+
+def _only_known(exc: BaseException) -> RoboHarnessError | None:
+    """The one RoboHarnessError an exception group wraps (a library's task group around a known error)."""
+    if isinstance(exc, RoboHarnessError):
+        return exc
+    if isinstance(exc, BaseExceptionGroup) and len(exc.exceptions) == 1:
+        return _only_known(exc.exceptions[0])
+    return None
 
 
 def tool(
@@ -74,8 +203,6 @@ def tool(
             raise ValueError(f"tool {name!r} needs a docstring: it is the description an agent reads")
         if group not in GROUPS:
             raise ValueError(f"tool {name!r}: unknown group {group!r}; one of {GROUPS}")
-        import inspect
-
         if fast is not None and (long_running or not read_only):
             raise ValueError(f"tool {name!r}: only a read-only, short tool may have a fast path")
         return Tool(name, group, inspect.cleandoc(doc), input_model, result_model, handler,
@@ -101,7 +228,7 @@ class ToolRegistry:
         except KeyError:
             raise UnknownTool(name, self._tools, field="name") from None
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[Tool]:
         return iter(self._tools.values())
 
     def __len__(self) -> int:
@@ -110,20 +237,11 @@ class ToolRegistry:
     def names(self) -> list[str]:
         return list(self._tools)
 
-    def validate(self, name: str, arguments: dict[str, Any] | None) -> BaseModel:
-        """Arguments -> the tool's input model, or InvalidInput naming the first bad field."""
-        from pydantic import ValidationError
+    def validate(self, name: str, arguments: Mapping[str, Any] | None) -> BaseModel:
+        """Arguments -> the named tool's input model, or InvalidInput naming the first bad field."""
+        return self.get(name).validate(arguments)
 
-        t = self.get(name)
-        try:
-            return t.input_model.model_validate(arguments or {})
-        except ValidationError as exc:
-            errors = exc.errors(include_url=False)
-            first = errors[0]
-            path = ".".join(str(p) for p in first["loc"]) or "(root)"
-            raise InvalidInput(
-                f"invalid argument {path!r} for tool {name!r}: {first['msg']}",
-                field=path,
-                details={"errors": [{"field": ".".join(str(p) for p in e["loc"]), "message": e["msg"],
-                                     "type": e["type"]} for e in errors]},
-            ) from None
+    async def call(self, name: str, arguments: Mapping[str, Any] | None, context: ToolContext, *,
+                   progress: Progress | None = None) -> ToolOutput:
+        """Look the tool up and run it (UnknownTool suggests the closest names)."""
+        return await self.get(name).run(arguments, context, progress=progress)

@@ -173,17 +173,3 @@ def test_an_unchanged_card_is_encoded_once_and_an_edit_is_encoded_afresh(server,
     assert [o["version"] for o in out[4:]] == [44, 44, 44]
     assert out[4]["front_matter"]["summary"] == out[0]["front_matter"]["summary"]
     assert dumps["n"] == 4  # slow, first fast, slow after the edit, first fast after it
-
-
-def test_the_encoding_cache_goes_by_identity_and_keeps_the_most_recent() -> None:
-    from server.encoding import EncodingCache
-
-    cache = EncodingCache(size=2)
-    a, a_equal, b, c = _Out(n=1), _Out(n=1), _Out(n=2), _Out(n=3)
-    cache.put(a, ({"n": 1}, '{"n":1}'))
-    assert cache.get(a) == ({"n": 1}, '{"n":1}')
-    assert cache.get(a_equal) is None  # equal is not enough: only the very instance handed back again
-    cache.put(b, ({"n": 2}, '{"n":2}'))
-    cache.get(a)  # a is now the most recent
-    cache.put(c, ({"n": 3}, '{"n":3}'))
-    assert cache.get(b) is None and cache.get(a) is not None and cache.get(c) is not None

@@ -1,5 +1,5 @@
-"""The encoded forms of answers a tool's fast path hands back again, kept by identity (server/mcp_app.py
-uses it in call_tool)."""
+"""The encoded forms of answers a tool's fast path hands back again, kept by identity (Tool.run uses it,
+so every transport serves a cached answer without dumping it again)."""
 
 from __future__ import annotations
 
