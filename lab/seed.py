@@ -23,7 +23,7 @@ import numpy as np
 
 from core.paths import data_home
 from lab.expert.expert import PrivilegedExpert
-from memory_store.records import TrajectoryRecord, load_recording
+from memory_store.records import TrajectoryRecord, content_key, load_recording
 from policies.registry import list_policies, load_policy
 from policies.runner import run_policy
 from sim.session import create_session
@@ -98,14 +98,14 @@ def recordings_dir() -> Path:
 
 def import_recordings(store: Any, folder: Path | None = None) -> int:
     """Add every recording in ``folder`` not imported before (sorted by name: reproducible order).
-    Each file's sha256 is noted in the database, so importing twice adds nothing."""
+    A file's sha256 is its content key, stored with the rollout in one transaction: importing twice, or
+    again after a crash at any point, adds each recording once."""
     n = 0
     for path in sorted((folder or recordings_dir()).glob("*.npz")):
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
-        if store.get_meta(f"recording:{digest}") is not None:
-            continue
-        store.add_trajectory(load_recording(path))
-        store.set_meta(f"recording:{digest}", path.name)
+        key = content_key("recording", hashlib.sha256(path.read_bytes()).hexdigest())
+        if store.get_meta(key) is not None or store.trajectory_for_key(key) is not None:
+            continue  # a note of the marker this used to write (imports before content keys) counts too
+        store.add_trajectory(load_recording(path), key=key)
         n += 1
     return n
 
@@ -131,10 +131,11 @@ def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_
             for k, init in enumerate(init_states):
                 names = (["privileged_expert"] if include_expert else []) + item_policies
                 for name in names:
-                    done_key = f"seed-rollout:{item.suite}/{item.task}:{init}:{name}:{seed}"
+                    parts: tuple[object, ...] = (f"{item.suite}/{item.task}", init, name, seed)
                     if not fixed:  # several subtasks of one lh class may be seeded: name the subtask
-                        done_key += f":{item.skill}:{item.obj}"
-                    if store.get_meta(done_key) is not None:
+                        parts += (item.skill, item.obj)
+                    done_key = content_key("seed-rollout", *parts)
+                    if store.get_meta(done_key) is not None or store.trajectory_for_key(done_key) is not None:
                         counts["already_done"] += 1
                         continue
                     session.reset(seed=seed + k, init_state=init if fixed else None)
@@ -152,8 +153,7 @@ def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_
                     record: TrajectoryRecord = rollout.trajectory
                     record.context.setdefault("source", "demonstration" if name == "privileged_expert" else "rollout")
                     record.context["init_state"] = init
-                    tid = store.add_trajectory(record)
-                    store.set_meta(done_key, str(tid))
+                    store.add_trajectory(record, key=done_key)  # the key is the done-marker, in one transaction
                     counts["stored"] += 1
                     counts["successes"] += int(rollout.success)
                     log(f"  {name:18s} {item.task} init {init}: {'success' if rollout.success else 'failure (' + str(rollout.failure_reason) + ': ' + rollout.message + ')'} "

@@ -28,7 +28,7 @@ from memory_store.db_encoders import EncoderBookkeeping
 from memory_store.encoders import Encoder, identity, normalize_rows
 from memory_store.images import decode_png, encode_png
 from memory_store.index import InstructionIndex, NodeCache
-from memory_store.records import TrajectoryRecord
+from memory_store.records import DUPLICATE_COLUMNS, TrajectoryRecord
 from memory_store.retrieval import retrieve
 from memory_store.rows import (  # noqa: F401 (Node and the errors are part of this module's API)
     _NODE_SQL,
@@ -128,11 +128,16 @@ class MemoryStore(EncoderBookkeeping):
 
     # ---- writing ---------------------------------------------------------------------------
     def add_trajectory(self, record: TrajectoryRecord, *, text_embeddings: dict[str, np.ndarray] | None = None,
-                       visual_embeddings: np.ndarray | None = None) -> int:
+                       visual_embeddings: np.ndarray | None = None, key: str | None = None) -> int:
         """Validate, embed and insert one rollout atomically; returns the trajectory id.
 
-        ``text_embeddings`` (instruction -> vector) and ``visual_embeddings`` (one row per node, NaN
-        rows for none) may be supplied when computed elsewhere by the store's own encoders."""
+        ``key`` (records.content_key) makes the insert idempotent: a rollout already stored under it
+        is not stored again and its id is returned; the key is written in the same transaction as the
+        rollout, so a crash leaves either both or neither. ``text_embeddings`` (instruction -> vector)
+        and ``visual_embeddings`` (one row per node, NaN rows for none) may be supplied when computed
+        elsewhere by the store's own encoders."""
+        if key is not None and (known_id := self.trajectory_for_key(key)) is not None:
+            return known_id
         record.validate()
         n = len(record.nodes)
         texts = list(dict.fromkeys(nd.instruction for nd in record.nodes))
@@ -155,6 +160,10 @@ class MemoryStore(EncoderBookkeeping):
         ctx = record.context_key()
         now = time.time()
         with self._write() as c:
+            if key is not None:  # another process may have stored it since we looked
+                row = c.execute("SELECT id FROM trajectories WHERE content_key = ?", (key,)).fetchone()
+                if row is not None:
+                    return int(row[0])
             for t, v in zip(new_texts, new_vecs if new_vecs is not None else [], strict=True):
                 # Another process may have added it since we looked: keep theirs (same encoder).
                 c.execute("INSERT OR IGNORE INTO instructions(text, encoder_id, embedding) VALUES (?, ?, ?)",
@@ -163,10 +172,11 @@ class MemoryStore(EncoderBookkeeping):
                 f"SELECT text, id FROM instructions WHERE text IN ({','.join('?' * len(texts))})", texts)}
             cur = c.execute(
                 """INSERT INTO trajectories(policy, instruction, skill, success, scene, objects, perturbation,
-                   context_json, is_bridge, duration_s, n_nodes, created_at) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)""",
+                   context_json, is_bridge, duration_s, n_nodes, created_at, content_key)
+                   VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?)""",
                 (record.policy, record.instruction, record.skill, int(record.success), ctx["scene"],
                  ctx["objects"], ctx["perturbation"], json.dumps(record.context, sort_keys=True, default=str),
-                 int(record.is_bridge), record.duration_s, n, now))
+                 int(record.is_bridge), record.duration_s, n, now, key))
             traj_id = int(cur.lastrowid or 0)
             # The write lock is held, so node ids base+1 … base+n are ours: links can be set on insert.
             base = c.execute("SELECT COALESCE(MAX(id), 0) FROM nodes").fetchone()[0]
@@ -190,6 +200,12 @@ class MemoryStore(EncoderBookkeeping):
                          record.duration_s)
         self.sync_indices(force=True)
         return traj_id
+
+    def trajectory_for_key(self, key: str) -> int | None:
+        """The id of the rollout stored under a content key, None if there is none."""
+        with self._lock:
+            row = self._conn.execute("SELECT id FROM trajectories WHERE content_key = ?", (key,)).fetchone()
+        return None if row is None else int(row[0])
 
     def _visual_rows(self, record: TrajectoryRecord, given: np.ndarray | None) -> list[bytes | None]:
         n = len(record.nodes)
@@ -339,6 +355,16 @@ class MemoryStore(EncoderBookkeeping):
             t_tot = c.execute("SELECT COUNT(*) FROM trajectories").fetchone()[0]
             if s_tot != t_tot:
                 problems.append(f"statistics count {s_tot} outcomes but there are {t_tot} trajectories")
+            columns = ", ".join(DUPLICATE_COLUMNS)
+            first, last = ("(SELECT robot_state FROM nodes n WHERE n.trajectory_id = t.id AND n.step_index = "
+                           + at + ")" for at in ("0", "t.n_nodes - 1"))
+            copies = c.execute(f"""SELECT GROUP_CONCAT(id) FROM trajectories t
+                                   GROUP BY {columns}, {first}, {last} HAVING COUNT(*) > 1""").fetchall()
+            if copies:
+                ids = [sorted(int(i) for i in row[0].split(",")) for row in copies]
+                problems.append(f"{sum(len(g) - 1 for g in ids)} trajectories stored more than once (same "
+                                f"{columns} and first and last robot states): ids {ids[:10]}"
+                                + (" ..." if len(ids) > 10 else ""))
         return {"ok": not problems, "problems": problems, "schema_version": schema.SCHEMA_VERSION,
                 **self.counts()}
 

@@ -17,6 +17,19 @@ from sim.types import ROBOT_STATE_DIM
 
 # Context keys the statistics are grouped by; other keys are kept as free-form tags.
 CONTEXT_KEYS: tuple[str, ...] = ("scene", "objects", "perturbation")
+# What makes two stored trajectories the same rollout stored twice, for every backend's `memory check`
+# (rows imported before content keys existed have none to compare): these columns, and the robot
+# states at the first and the last node, all equal (a rerun differs at least in its wall-clock duration).
+DUPLICATE_COLUMNS: tuple[str, ...] = ("policy", "instruction", "skill", "success", "context_json", "is_bridge",
+                                      "n_nodes", "duration_s")
+
+
+def content_key(kind: str, *parts: object) -> str:
+    """The idempotency key of an imported rollout (``add_trajectory(..., key=...)``): one scheme for
+    every backend and importer, e.g. ``content_key("recording", sha256)``."""
+    if not kind or not parts:
+        raise InvalidInput("a content key needs a kind and at least one part", field="key")
+    return ":".join([kind, *(str(p) for p in parts)])
 
 
 @dataclass

@@ -81,7 +81,15 @@ INSERT INTO stats(policy, skill, scene, objects, perturbation, successes, failur
     FROM trajectories GROUP BY policy, skill, scene, objects, perturbation;
 """
 
-MIGRATIONS: tuple[str, ...] = (_V1, _V2)
+# v3: an idempotency key per imported rollout (a recording's content hash, a seed rollout's plan
+# entry), unique: the key is written in the trajectory's own transaction, so an import killed at any
+# point and run again adds each rollout once. Rollouts recorded live carry none (NULL: never unique).
+_V3 = """
+ALTER TABLE trajectories ADD COLUMN content_key TEXT;
+CREATE UNIQUE INDEX trajectories_content_key ON trajectories(content_key) WHERE content_key IS NOT NULL;
+"""
+
+MIGRATIONS: tuple[str, ...] = (_V1, _V2, _V3)
 SCHEMA_VERSION = len(MIGRATIONS)
 
 

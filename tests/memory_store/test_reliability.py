@@ -105,3 +105,46 @@ def test_readers_keep_working_while_a_writer_holds_its_transaction(tmp_path):
         else:
             proc.stdout.close()
             proc.stdin.close()
+
+
+def test_an_import_killed_between_a_commit_and_its_marker_stores_each_recording_once(tmp_path, text_encoder,
+                                                                                    visual_encoder):
+    """kill -9 right after a recording's rollout committed: the resumed import once stored it twice (31
+    trajectories for 30 recordings) because the done-marker was a second step. Now the content key is
+    part of the rollout's own transaction."""
+    from lab.seed import import_recordings
+    from memory_store.records import save_recording
+    from tests.memory_store.conftest import make_record
+
+    rng = np.random.default_rng(7)
+    folder = tmp_path / "recordings"
+    for i in range(6):
+        save_recording(folder / f"{i:03d}.npz", make_record(rng, instruction=f"task {i % 5}", n=int(rng.integers(3, 9))))
+    path = tmp_path / "m.sqlite"
+    proc = _spawn("import", str(path), str(folder), "3")
+    committed = _read_until(proc, "between")
+    assert len(committed) == 3
+    _kill(proc)
+    with MemoryStore(path, text_encoder, visual_encoder) as store:
+        assert import_recordings(store, folder) == 3  # the three not yet stored, and nothing twice
+        report = store.integrity()
+        assert report["ok"], report["problems"]
+        assert report["trajectories"] == 6
+        assert import_recordings(store, folder) == 0
+
+
+def test_memory_check_reports_a_rollout_stored_twice(tmp_path):
+    """Rows of an import from before content keys can hold copies; the check names them."""
+    from tests.memory_store.conftest import make_record
+
+    rec = make_record(np.random.default_rng(3), instruction="task 1", n=4)
+    emb = {"task 1": np.ones(SYN_TEXT.dim)}
+    with MemoryStore(tmp_path / "m.sqlite", SYN_TEXT, SYN_VIS) as store:
+        first = store.add_trajectory(rec, text_embeddings=emb)
+        assert store.integrity()["ok"]
+        second = store.add_trajectory(rec, text_embeddings=emb)
+        report = store.integrity()
+        assert not report["ok"] and any(f"ids [[{first}, {second}]]" in p for p in report["problems"])
+        keyed = store.add_trajectory(rec, text_embeddings=emb, key="recording:one")
+        assert store.add_trajectory(rec, text_embeddings=emb, key="recording:one") == keyed
+        assert store.trajectory_for_key("recording:one") == keyed and store.counts()["trajectories"] == 3

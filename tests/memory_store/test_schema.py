@@ -88,10 +88,28 @@ def test_v1_file_migrates_to_v2_with_statistics_backfilled(tmp_path):
                         VALUES ('tamp', 'g', 'pick', ?, 's', 'o', 'none', '{}', 0, ?, 1, 0)""", (success, duration))
     conn.commit()
     conn.close()
-    conn = schema.connect(path)
+    conn = schema.connect(path, migrate_to=2)
     assert conn.execute("PRAGMA user_version").fetchone()[0] == 2
     row = conn.execute("SELECT successes, failures, duration_n, duration_sum FROM stats").fetchone()
     assert tuple(row) == (2, 1, 2, 6.0)
+    conn.close()
+
+
+def test_v2_file_migrates_to_v3_with_a_unique_content_key(tmp_path):
+    """The rows a v2 file holds keep no key (NULL, never unique); a key given twice is refused."""
+    path = tmp_path / "m.sqlite"
+    schema.connect(path, migrate_to=2).close()
+    conn = schema.connect(path)
+    assert conn.execute("PRAGMA user_version").fetchone()[0] == 3 == schema.SCHEMA_VERSION
+    conn.execute("INSERT INTO encoders(kind, name, version, dim) VALUES ('text', 'x', '1', 2)")
+    row = """INSERT INTO trajectories(policy, instruction, skill, success, scene, objects, perturbation, context_json,
+             is_bridge, duration_s, n_nodes, created_at, content_key) VALUES ('p', 'g', 'k', 1, 's', 'o', 'none', '{}',
+             0, 1.0, 1, 0, ?)"""
+    conn.execute(row, (None,))
+    conn.execute(row, (None,))
+    conn.execute(row, ("recording:abc",))
+    with pytest.raises(sqlite3.IntegrityError):
+        conn.execute(row, ("recording:abc",))
     conn.close()
 
 
