@@ -25,6 +25,7 @@ from sim.types import (
     Observation,
     Perturbation,
     PredicateStatus,
+    SceneNames,
     TaskSpec,
 )
 
@@ -189,6 +190,9 @@ class FakeSession:
 
     def object_names(self) -> list[str]:
         return ["cube_1", "plate_1"]
+
+    def scene_names(self) -> SceneNames:
+        return SceneNames(("cube_1", "plate_1"))
 
     def ground_truth(self) -> dict[str, Any]:
         return {"cube_1": self._cube.tolist(), "plate_1": self._plate.tolist(), "eef": self._eef.tolist(),

@@ -11,7 +11,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from sim.types import GoalStatus, Observation, Perturbation, PredicateStatus, TaskSpec
+from sim.types import GoalStatus, Observation, Perturbation, PredicateStatus, SceneNames, TaskSpec
 
 ACTION_DIM = 7
 CONTROL_HZ = 20
@@ -40,6 +40,9 @@ class SimSession(Protocol):
         """Truth of arbitrary BDDL-style predicates, e.g. '(Open wooden_cabinet_1_top_region)'."""
 
     def object_names(self) -> list[str]: ...
+
+    def scene_names(self) -> SceneNames:
+        """What each name of the scene is (movable object, fixture, region; which are articulated)."""
 
     def ground_truth(self) -> dict[str, Any]:
         """Privileged simulator state (true poses, joint values). For the demo expert and tests only:

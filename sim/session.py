@@ -36,6 +36,7 @@ from sim.types import (
     Observation,
     Perturbation,
     PredicateStatus,
+    SceneNames,
     TaskSpec,
 )
 
@@ -201,6 +202,16 @@ class LiberoSession:
     def object_names(self) -> list[str]:
         """Movable objects and fixtures of the task (the names perception reports)."""
         return list(self._bodies)
+
+    def scene_names(self) -> SceneNames:
+        """What each name is: LIBERO's objects (movable), fixtures and sites (regions, with their parent),
+        and the objects and fixtures with a slide or hinge joint (articulated)."""
+        objects = {**self._env.objects_dict, **self._env.fixtures_dict}
+        articulated = frozenset(name for name, obj in objects.items()
+                                if any(j in self._articulated for j in getattr(obj, "joints", []) or []))
+        return SceneNames(tuple(self._env.objects_dict), tuple(self._env.fixtures_dict),
+                          {name: site.parent_name for name, site in self._env.object_sites_dict.items()},
+                          articulated)
 
     def region_names(self) -> list[str]:
         """Named regions/sites usable as predicate targets (e.g. wooden_cabinet_1_top_region)."""

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from core.errors import InvalidInput
+from sim.types import SceneNames
 
 Skill = Literal["pick_place_on", "pick_place_in", "open", "close", "turn_on", "turn_off"]
 SKILLS: tuple[str, ...] = ("pick_place_on", "pick_place_in", "open", "close", "turn_on", "turn_off")
@@ -52,3 +53,49 @@ class Subtask:
 
     def to_dict(self) -> dict[str, str | None]:
         return {"skill": self.skill, "obj": self.obj, "target": self.target, "instruction": self.instruction}
+
+
+def check_in_scene(subtask: Subtask, scene: SceneNames) -> None:
+    """Refuse, before any policy acts, a subtask whose names are not of the kind its skill needs:
+    pick-and-place moves a movable object onto an object, a fixture or a region (into a region); open,
+    close and turn act on an articulated object or fixture, or a region of one. (A drawer region as
+    the object to move, a misparse, once reached LIBERO's predicate code and came back as a KeyError.)
+    The error names the field and lists the names of the kind it needed."""
+    kind = scene.kind(subtask.obj)
+    if subtask.skill in PICK_PLACE_SKILLS:
+        if kind != "object":
+            raise InvalidInput(f"{subtask.skill} moves a movable object of the scene; {subtask.obj!r} is "
+                               f"{_what(kind)}. Movable objects: {', '.join(scene.objects) or 'none'}",
+                               field="obj", details={"choices": list(scene.objects)})
+        target = subtask.target or ""
+        into = subtask.skill == "pick_place_in"
+        places = [n for n in (insides(scene) if into else scene.all()) if n != subtask.obj]
+        if target not in places:
+            need = ("a region or something with an inside (a drawer, a basket)" if into
+                    else "another object, a fixture or a region")
+            said = "the object itself" if target == subtask.obj else _what(scene.kind(target))
+            raise InvalidInput(f"{subtask.skill} puts {subtask.obj} {'into' if into else 'onto'} {need}; "
+                               f"{target!r} is {said}", field="target", details={"choices": places})
+        return
+    parts = articulated_parts(scene)
+    if subtask.obj not in parts:
+        raise InvalidInput(f"{subtask.skill} acts on an articulated part (a drawer, a door, a knob); "
+                           f"{subtask.obj!r} is {_what(kind)}. Articulated: {', '.join(parts) or 'none'}",
+                           field="obj", details={"choices": parts})
+
+
+def insides(scene: SceneNames) -> list[str]:
+    """What something can be put into: the regions, and the objects and fixtures that own one."""
+    owners = set(scene.regions.values())
+    return [*scene.regions, *(n for n in (*scene.objects, *scene.fixtures) if n in owners)]
+
+
+def articulated_parts(scene: SceneNames) -> list[str]:
+    """The articulated objects and fixtures of a scene, and the regions that belong to one."""
+    return [*(n for n in (*scene.objects, *scene.fixtures) if n in scene.articulated),
+            *(r for r, parent in scene.regions.items() if parent in scene.articulated)]
+
+
+def _what(kind: str | None) -> str:
+    return {"object": "a movable object", "fixture": "a fixture", "region": "a region"}.get(kind or "",
+                                                                                              "not in this scene")

@@ -103,3 +103,27 @@ class GoalStatus:
             "stages_completed": self.stages_completed,
             "n_stages": self.n_stages,
         }
+
+
+@dataclass(frozen=True)
+class SceneNames:
+    """What each name of a scene is, as a scene graph would say it: the movable objects, the fixtures,
+    the named regions (each with the object or fixture it belongs to) and which objects or fixtures are
+    articulated (a drawer's cabinet, a door, a knob). What a subtask may name (sim.subtasks)."""
+
+    objects: tuple[str, ...]
+    fixtures: tuple[str, ...] = ()
+    regions: dict[str, str | None] = field(default_factory=dict)
+    articulated: frozenset[str] = frozenset()
+
+    def kind(self, name: str) -> str | None:
+        if name in self.objects:
+            return "object"
+        if name in self.fixtures:
+            return "fixture"
+        if name in self.regions:
+            return "region"
+        return None
+
+    def all(self) -> list[str]:
+        return [*self.objects, *self.fixtures, *self.regions]

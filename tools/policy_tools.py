@@ -12,7 +12,7 @@ from pydantic import BaseModel, Field
 
 from core.errors import Cancelled, InvalidInput, RoboHarnessError
 from policies.runner import run_policy as run
-from sim.subtasks import SKILLS, Subtask
+from sim.subtasks import SKILLS, Subtask, check_in_scene
 from sim.types import ROBOT_STATE_LAYOUT
 from tools.context import ToolContext
 from tools.registry import tool
@@ -137,6 +137,10 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
         ctx.report_progress(float(done), float(total), message)
 
     with sessions.use(inp.session_id, f"run_policy {inp.policy}") as live:
+        try:  # names of the wrong kind are refused before any policy acts
+            check_in_scene(subtask, live.sim.scene_names())
+        except InvalidInput as exc:
+            raise InvalidInput(exc.message, field=f"subtask.{exc.field}", details=exc.details) from None
         rollout = run(live.sim, policy, subtask, inp.max_steps, progress=progress, cancelled=cancelled,
                       record_images_every=inp.record_images_every, finish_steps=inp.finish_steps)
         live.steps += rollout.steps

@@ -160,6 +160,25 @@ def test_bad_input_names_the_field(setup):
     assert e3.value.field == "subtask.target"
 
 
+def test_a_subtask_naming_the_wrong_kind_is_refused_before_any_policy_acts(setup, goal_session):
+    """The misparse of a libero_spatial task: a drawer region as the object to move onto the plate. It
+    once reached LIBERO's predicate code and came back `internal` (KeyError) from every policy."""
+    sid, ctx, _, _ = setup
+    scene = goal_session.scene_names()
+    assert {"wooden_cabinet_1", "flat_stove_1"} <= scene.articulated and "plate_1" in scene.objects
+    assert scene.regions["wooden_cabinet_1_top_region"] == "wooden_cabinet_1"
+    for subtask, field in (({"skill": "pick_place_on", "obj": "wooden_cabinet_1_top_region", "target": "plate_1"},
+                            "subtask.obj"),
+                           ({"skill": "pick_place_in", "obj": "akita_black_bowl_1", "target": "plate_1"},
+                            "subtask.target"),
+                           ({"skill": "open", "obj": "plate_1"}, "subtask.obj")):
+        with pytest.raises(InvalidInput) as exc:
+            _call(ctx, {"session_id": sid, "policy": "test_bowl_mover", "subtask": subtask})
+        assert exc.value.field == field, exc.value.message
+    res = _call(ctx, {"session_id": sid, "policy": "test_hold", "subtask": BOWL, "max_steps": 2})
+    assert res.steps == 2  # the session is fine and no step was spent on the refused ones
+
+
 def test_run_policy_is_in_the_catalog():
     assert "run_policy" in build_registry().names()
 
