@@ -67,8 +67,9 @@ class Evolver:
 
     def _validation(self, suite: str, task: str, policy: str, subtask: dict[str, Any],
                     perturbation: str | None) -> dict[str, Any]:
+        # The server picks the paired seeds itself (its own dev-split seeds): a spec names none.
         spec: dict[str, Any] = {"suite": suite, "task": task, "policy": policy, "subtask": subtask,
-                                "seeds": list(self.validation_seeds), "max_steps": self.max_steps}
+                                "max_steps": self.max_steps}
         if perturbation:
             spec["perturbation"] = perturbation
         return spec

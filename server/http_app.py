@@ -14,9 +14,7 @@ field path for invalid input). A guard in front of everything enforces DNS-rebin
 
 from __future__ import annotations
 
-import hmac
 import inspect
-import json
 from collections.abc import AsyncIterator, Callable, Coroutine
 from contextlib import asynccontextmanager
 from typing import Any
@@ -27,141 +25,19 @@ from fastapi import Body, FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from fastapi.routing import APIRoute
-from mcp.server.transport_security import TransportSecuritySettings
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
+from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Route
-from starlette.types import ASGIApp, Message, Receive, Scope, Send
+from starlette.types import ASGIApp
 
-from core.errors import Cancelled, InvalidInput, RoboHarnessError
-from server.errors import RequestTooLarge, envelope
+from core.errors import Cancelled, InvalidInput, InvalidState, RoboHarnessError
+from server.errors import envelope
+from server.guard import MCP_PATH, Guard, principal_of, security_settings
 from server.http_stream import cancel_on_disconnect, stream_tool, wants_stream
 from server.mcp_app import RoboHarnessMCP
-from server.settings import Settings, is_loopback
-from tools.context import ToolContext
+from server.settings import Settings
+from tools.context import HTTP_PRINCIPAL, ToolContext
 from tools.registry import Tool, ToolOutput, ToolRegistry
-
-MCP_PATH = "/mcp"
-
-
-def security_settings(settings: Settings, host: str, port: int | None = None) -> TransportSecuritySettings:
-    """Allowed Host/Origin values: loopback names, plus the bound address and any configured extras."""
-    hosts = ["127.0.0.1:*", "localhost:*", "[::1]:*", "127.0.0.1", "localhost", "[::1]"]
-    origins = ["http://127.0.0.1:*", "http://localhost:*", "http://[::1]:*"]
-    if not is_loopback(host) and host not in ("0.0.0.0", "::"):
-        hosts += [f"{host}:*", host]
-        origins += [f"http://{host}:*", f"https://{host}:*"]
-    hosts += list(settings.allowed_hosts)
-    origins += list(settings.allowed_origins)
-    return TransportSecuritySettings(enable_dns_rebinding_protection=True, allowed_hosts=hosts,
-                                     allowed_origins=origins)
-
-
-def _error(status: int, code: str, message: str, **extra: Any) -> JSONResponse:
-    return JSONResponse({"error": {"code": code, "message": message, **extra}}, status_code=status)
-
-
-class Guard:
-    """ASGI middleware: rebinding protection, bearer token, body-size limit — before any route runs."""
-
-    OPEN_PATHS = ("/health",)
-
-    def __init__(self, app: ASGIApp, settings: Settings, security: TransportSecuritySettings,
-                 direct: dict[str, ASGIApp] | None = None):
-        self.app = app
-        self.token = settings.token.get_secret_value() if settings.token else None
-        self.max_bytes = settings.max_request_bytes
-        self.security = security
-        # Exact paths served by their ASGI app straight after the checks (the MCP endpoint): FastAPI's
-        # middleware stack and a match against every tool route cost ~80 µs a request, which is ~4% of
-        # an MCP round trip; the routes stay in the FastAPI app too, for anything else that reaches it.
-        self.direct = dict(direct or {})
-
-    def _host_ok(self, host: str | None) -> bool:
-        if not host:
-            return False
-        for allowed in self.security.allowed_hosts:
-            if host == allowed or (allowed.endswith(":*") and host.startswith(allowed[:-1])):
-                return True
-        return False
-
-    def _origin_ok(self, origin: str | None) -> bool:
-        if not origin:
-            return True
-        for allowed in self.security.allowed_origins:
-            if origin == allowed or (allowed.endswith(":*") and origin.startswith(allowed[:-1])):
-                return True
-        return False
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
-        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
-        if not self._host_ok(headers.get("host")):
-            await _error(421, "invalid_host", "Host header not allowed (DNS-rebinding protection)")(scope, receive, send)
-            return
-        if not self._origin_ok(headers.get("origin")):
-            await _error(403, "invalid_origin", "Origin not allowed (DNS-rebinding protection)")(scope, receive, send)
-            return
-        if self.token and scope["path"] not in self.OPEN_PATHS:
-            given = headers.get("authorization", "")
-            if not (given.startswith("Bearer ") and hmac.compare_digest(given[7:].encode(), self.token.encode())):
-                resp = _error(401, "unauthorized", "a valid bearer token is required (Authorization: Bearer …)")
-                resp.headers["WWW-Authenticate"] = "Bearer"
-                await resp(scope, receive, send)
-                return
-        declared = headers.get("content-length")
-        if declared is not None and declared.isdigit() and int(declared) > self.max_bytes:
-            await self._too_large(scope, receive, send)
-            return
-        received = 0
-
-        async def limited() -> Message:
-            nonlocal received
-            message = await receive()
-            if message["type"] == "http.request":
-                received += len(message.get("body", b""))
-                if received > self.max_bytes:
-                    raise self._too_large_error()
-            return message
-
-        direct = self.direct.get(scope["path"])
-        if direct is not None:
-            await self._direct(direct, scope, receive, limited, send)
-            return
-        try:
-            await self.app(scope, limited, send)
-        except RequestTooLarge:
-            await self._too_large(scope, receive, send)
-
-    async def _direct(self, app: ASGIApp, scope: Scope, receive: Receive, limited: Receive, send: Send) -> None:
-        """What the FastAPI app's handlers did for a route: 413 for an oversize body, the envelope (no
-        traceback; it goes to the log) for an unexpected error before the response started."""
-        started = False
-
-        async def tracked(message: Message) -> None:
-            nonlocal started
-            started = started or message["type"] == "http.response.start"
-            await send(message)
-
-        try:
-            await app(scope, limited, tracked)
-        except RequestTooLarge:
-            if started:
-                raise
-            await self._too_large(scope, receive, send)
-        except Exception as exc:
-            if started:
-                raise
-            env, status = envelope(exc)
-            await JSONResponse(env, status_code=status)(scope, receive, send)
-
-    def _too_large_error(self) -> RequestTooLarge:
-        return RequestTooLarge(f"request body exceeds {self.max_bytes} bytes")
-
-    async def _too_large(self, scope: Scope, receive: Receive, send: Send) -> None:
-        env, status = envelope(self._too_large_error())
-        await JSONResponse(env, status_code=status)(scope, receive, send)
 
 
 class ToolInfo(BaseModel):
@@ -190,7 +66,7 @@ class ToolRoute(APIRoute):
         self._serve = _tool_handler(t, context)
         super().__init__(f"/tools/{t.name}", _documented(t), methods=["POST"], response_model=t.result_model,
                          tags=[t.group], summary=t.description.splitlines()[0], description=t.description,
-                         name=t.name)
+                         name=t.name, responses=_errors(*TOOL_ERRORS))
 
     def get_route_handler(self) -> Callable[[Request], Coroutine[Any, Any, Response]]:
         return self._serve
@@ -213,12 +89,13 @@ def _documented(t: Tool) -> Callable[..., Any]:
 
 def _tool_handler(t: Tool, context: ToolContext) -> Callable[[Request], Coroutine[Any, Any, Response]]:
     async def serve(request: Request) -> Response:
+        who = _caller(request)
         try:
             arguments = await _arguments(request)
             if t.long_running and wants_stream(request):  # progress as JSON lines, then the result
-                return stream_tool(t, arguments, context, request)
-            out = await (_until_disconnect(t, arguments, context, request) if t.long_running
-                         else t.run(arguments, context))
+                return stream_tool(t, arguments, context, request, who)
+            out = await (_until_disconnect(t, arguments, context, request, who) if t.long_running
+                         else t.run(arguments, context, principal=who))
         except RoboHarnessError as exc:
             env, status = envelope(exc)
             return JSONResponse(env, status_code=status)
@@ -227,19 +104,17 @@ def _tool_handler(t: Tool, context: ToolContext) -> Callable[[Request], Coroutin
     return serve
 
 
-async def _arguments(request: Request) -> dict[str, Any] | None:
-    """The JSON body as the tool's arguments (None for an empty body: every field takes its default)."""
-    body = await request.body()
-    if not body.strip():
-        return None
-    try:
-        return json.loads(body)  # type: ignore[no-any-return]  # not an object: the input model says so
-    except ValueError as exc:
-        raise InvalidInput(f"the request body is not valid JSON: {exc}", field="(root)") from None
+async def _arguments(request: Request) -> bytes:
+    """The raw JSON body: Tool.run parses and validates it (an empty body means every default)."""
+    kind = request.headers.get("content-type", "application/json").split(";")[0].strip().lower()
+    if kind and kind != "application/json" and not kind.endswith("+json"):
+        raise InvalidInput(f"the request body must be JSON (content-type application/json), not {kind!r}",
+                           field="(root)")
+    return await request.body()
 
 
-async def _until_disconnect(t: Tool, arguments: dict[str, Any] | None, context: ToolContext,
-                            request: Request) -> ToolOutput:
+async def _until_disconnect(t: Tool, arguments: bytes, context: ToolContext, request: Request,
+                            who: str) -> ToolOutput:
     """Tool.run for a long tool, cancelled when its HTTP client goes away (the handler stops at its next
     cancellation check and frees its session). Errors are caught inside the task group, so they leave it
     as themselves, never wrapped in an ExceptionGroup."""
@@ -247,7 +122,7 @@ async def _until_disconnect(t: Tool, arguments: dict[str, Any] | None, context: 
     async with anyio.create_task_group() as tg:
         tg.start_soon(cancel_on_disconnect, request, tg.cancel_scope)
         try:
-            outcome.append(await t.run(arguments, context))
+            outcome.append(await t.run(arguments, context, principal=who))
         except RoboHarnessError as exc:
             outcome.append(exc)
         tg.cancel_scope.cancel()
@@ -256,6 +131,49 @@ async def _until_disconnect(t: Tool, arguments: dict[str, Any] | None, context: 
     if isinstance(outcome[0], RoboHarnessError):
         raise outcome[0]
     return outcome[0]
+
+
+class ErrorBody(BaseModel):
+    code: str = Field(description="stable error code (core/errors.py), e.g. not_found, invalid_input")
+    message: str = Field(description="what went wrong, for a person or an agent")
+    field: str | None = Field(default=None, description="the argument at fault, as a dotted path")
+    details: dict[str, Any] | None = Field(default=None, description="machine-readable specifics")
+
+
+class ErrorEnvelope(BaseModel):
+    """Every error the HTTP API returns, whatever the route and the status."""
+
+    error: ErrorBody
+
+
+def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    return {status: {"model": ErrorEnvelope, "description": ERROR_STATUSES[status]} for status in statuses}
+
+
+ERROR_STATUSES = {
+    401: "no valid bearer token", 403: "Origin not allowed (DNS-rebinding protection)",
+    404: "unknown name (session, suite, task, policy, resource, …): the choices and the closest ones",
+    405: "method not allowed", 409: "valid but not now: busy session, out of competence, no admissible target",
+    413: "request body too large", 421: "Host not allowed (DNS-rebinding protection)",
+    422: "invalid input: the field path and the reason", 429: "too many live sessions",
+    500: "internal, store or simulation error (no trace; details in the server log)",
+    503: "a remote policy could not be reached",
+}
+GUARD_ERRORS = (401, 403, 413, 421, 500)
+TOOL_ERRORS = (*GUARD_ERRORS, 404, 409, 422, 429, 503)
+
+
+class SessionListing(BaseModel):
+    owner: str = Field(description="the client that started the session")
+    session_id: str = Field(description="the session's id")
+    suite: str = Field(description="suite of its task")
+    task: str = Field(description="its task")
+    steps: int = Field(description="control steps taken through tools")
+    busy_with: str | None = Field(description="the call using it now, if any")
+
+
+def _caller(request: Request) -> str:
+    return principal_of(request.scope) or HTTP_PRINCIPAL
 
 
 def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1") -> ASGIApp:
@@ -280,12 +198,18 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
 
     @app.exception_handler(RequestValidationError)
     async def invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
-        errors = [{"field": ".".join(str(p) for p in e["loc"] if p != "body") or "(root)", "message": e["msg"],
-                   "type": e["type"]} for e in exc.errors()]
+        errors = [{"field": ".".join(str(p) for p in e["loc"] if p not in ("body", "query")) or "(root)",
+                   "message": e["msg"], "type": e["type"]} for e in exc.errors()]
         first = errors[0] if errors else {"field": "(root)", "message": "invalid request"}
         err = InvalidInput(f"invalid argument {first['field']!r}: {first['message']}", field=first["field"],
                            details={"errors": errors})
         return JSONResponse({"error": err.to_dict()}, status_code=422)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        code = {404: "not_found", 405: "method_not_allowed"}.get(exc.status_code, "invalid_request")
+        return JSONResponse({"error": {"code": code, "message": str(exc.detail)}}, status_code=exc.status_code,
+                            headers=exc.headers)
 
     @app.exception_handler(RoboHarnessError)
     async def known(request: Request, exc: RoboHarnessError) -> JSONResponse:
@@ -297,30 +221,37 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
         env, status = envelope(exc)
         return JSONResponse(env, status_code=status)
 
-    @app.get("/health", tags=["server"])
+    @app.get("/health", tags=["server"], responses=_errors(403, 421, 500))
     async def health() -> dict[str, Any]:
         return {"status": "ok", "tools": len(registry), "sessions": len(mcp.context.service("sessions"))}
 
-    @app.get("/tools", tags=["server"], response_model=list[ToolInfo])
+    @app.get("/tools", tags=["server"], response_model=list[ToolInfo], responses=_errors(*GUARD_ERRORS))
     async def list_tools() -> list[ToolInfo]:
         return [_tool_info(t) for t in registry]
 
-    @app.get("/resources", tags=["server"], responses={200: {"content": {"application/octet-stream": {}}}})
-    async def read_resource(uri: str = Query(description="roboharness:// URI")) -> Response:
-        content, mime = await anyio.to_thread.run_sync(mcp.context.service("resources").read, uri)
+    @app.get("/resources", tags=["server"], responses={200: {"content": {"application/octet-stream": {}}},
+                                                       **_errors(*GUARD_ERRORS, 404, 422)})
+    async def read_resource(request: Request, uri: str = Query(max_length=512, description="roboharness:// URI",
+                                                               )) -> Response:
+        content, mime = await anyio.to_thread.run_sync(mcp.context.service("resources").read, uri, _caller(request))
         return Response(content=content, media_type=mime)
+
+    if settings.admin_token is not None:
+        @app.get("/admin/sessions", tags=["admin"], response_model=list[SessionListing],
+                 responses=_errors(401, 403, 421, 500))
+        async def admin_sessions() -> list[SessionListing]:
+            """Every live session of every client (the admin token only; off unless ROBOHARNESS_ADMIN_TOKEN)."""
+            return [SessionListing(owner=owner, session_id=live.session_id, suite=live.task.suite,
+                                   task=live.task.name, steps=live.steps, busy_with=live.busy_with)
+                    for owner, live in mcp.context.service("sessions").sessions()]
 
     for t in registry:
         app.router.routes.append(ToolRoute(t, mcp.context))
 
     @app.post("/tools/{name}", tags=["server"], include_in_schema=False)
     async def unknown_tool(name: str) -> JSONResponse:
-        try:
-            registry.get(name)
-        except RoboHarnessError as exc:
-            env, status = envelope(exc)
-            return JSONResponse(env, status_code=status)
-        return _error(405, "invalid_state", "use the tool's own route")  # unreachable: real tools match first
+        registry.get(name)  # UnknownTool, with the closest names
+        raise InvalidState("use the tool's own route")  # unreachable: real tools match first
 
     app.router.routes.extend(mcp_app.routes)
     direct = {r.path: r.app for r in mcp_app.routes if isinstance(r, Route) and r.path == MCP_PATH}

@@ -35,8 +35,8 @@ def wants_stream(request: Request) -> bool:
     return NDJSON in request.headers.get("accept", "")
 
 
-def stream_tool(t: Tool, arguments: dict[str, Any] | None, context: ToolContext,
-                request: Request) -> StreamingResponse:
+def stream_tool(t: Tool, arguments: bytes, context: ToolContext, request: Request,
+                principal: str) -> StreamingResponse:
     """Tool.run with its progress sent as lines; the client going away cancels it."""
     send, receive = anyio.create_memory_object_stream[str](max_buffer_size=BUFFER)
 
@@ -48,7 +48,7 @@ def stream_tool(t: Tool, arguments: dict[str, Any] | None, context: ToolContext,
 
     async def work() -> None:
         try:
-            out = await t.run(arguments, context, progress=progress)
+            out = await t.run(arguments, context, progress=progress, principal=principal)
             last = '{"result":' + out.text + "}\n"
         except RoboHarnessError as exc:
             env, status = envelope(exc)

@@ -7,7 +7,7 @@ import sys
 
 from server.mcp_app import RoboHarnessMCP
 from server.services import build_context
-from server.settings import Settings, check_bind
+from server.settings import Settings, check_bind, load_settings
 from tools.catalog import build_registry
 
 
@@ -27,7 +27,7 @@ def build_http(settings: Settings | None = None, host: str | None = None):  # ->
 
 def serve(stdio: bool = False, http: bool = False, host: str | None = None, port: int | None = None) -> int:
     """`roboharness serve`: MCP over stdio (the default), or HTTP API + MCP at /mcp with --http."""
-    settings = Settings()
+    settings = load_settings()
     # stdout is the MCP channel under stdio: every log line goes to stderr.
     logging.basicConfig(stream=sys.stderr, level=settings.log_level.upper(),
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")

@@ -13,6 +13,7 @@ import time
 import warnings
 import weakref
 from collections.abc import Iterable
+from contextlib import AsyncExitStack
 from typing import Any
 
 import anyio
@@ -25,9 +26,13 @@ from mcp.shared.subscriptions import ResourceUpdated
 from mcp_types import (
     INVALID_PARAMS,
     CallToolResult,
+    CompleteRequestParams,
+    CompleteResult,
     Completion,
     EmptyResult,
     GetPromptResult,
+    ListResourcesResult,
+    PaginatedRequestParams,
     PromptArgument,
     PromptMessage,
     ResourceLink,
@@ -44,8 +49,9 @@ from mcp_types import Tool as MCPTool
 
 from core.errors import RoboHarnessError, UnknownResource
 from server.errors import envelope, error_text
-from server.stdio import loop_pipes, native_stdio_possible
-from tools.context import ToolContext
+from server.guard import principal_of
+from server.stdio import AnsweringMalformed, loop_pipes, native_stdio_possible
+from tools.context import HTTP_PRINCIPAL, LOCAL_PRINCIPAL, ToolContext
 from tools.registry import Tool, ToolRegistry
 from tools.resources import ResourceRef, ResourceStore
 from tools.sessions import SessionManager
@@ -172,7 +178,8 @@ class RoboHarnessMCP(MCPServer):
         low.add_request_handler("resources/subscribe", SubscribeRequestParams, self._subscribe)
         low.add_request_handler("resources/unsubscribe", UnsubscribeRequestParams, self._unsubscribe)
         low.add_request_handler("logging/setLevel", SetLevelRequestParams, self._set_level)
-        self.completion()(self._complete)
+        low.add_request_handler("resources/list", PaginatedRequestParams, self._list_resources)
+        low.add_request_handler("completion/complete", CompleteRequestParams, self._complete)
         self._resources().on_change(self._resource_changed)
 
     # -- services --------------------------------------------------------------------------------
@@ -185,17 +192,20 @@ class RoboHarnessMCP(MCPServer):
     # -- transports ------------------------------------------------------------------------------
     async def run_stdio_async(self) -> None:
         """stdio with the pipes driven by the event loop when they are pipes (server/stdio.py), else the
-        SDK's thread-based transport; the SDK's stdio_server() frames the messages either way."""
+        SDK's thread-based transport; the SDK's stdio_server() frames the messages either way, and a
+        malformed line gets its JSON-RPC error (AnsweringMalformed)."""
         from mcp.server.stdio import stdio_server
 
-
         low = self._lowlevel_server
-        if not native_stdio_possible():
-            await super().run_stdio_async()
-            return
-        async with loop_pipes() as (stdin, stdout), \
-                stdio_server(stdin=stdin, stdout=stdout) as (read_stream, write_stream):  # type: ignore[arg-type]
-            await low.run(read_stream, write_stream, low.create_initialization_options())
+        async with AsyncExitStack() as stack:
+            if native_stdio_possible():
+                stdin, stdout = await stack.enter_async_context(loop_pipes())
+                streams = stdio_server(stdin=stdin, stdout=stdout)  # type: ignore[arg-type]
+            else:
+                streams = stdio_server()
+            read_stream, write_stream = await stack.enter_async_context(streams)
+            await low.run(AnsweringMalformed(read_stream, write_stream), write_stream,  # type: ignore[arg-type]
+                          low.create_initialization_options())
 
     # -- tools -----------------------------------------------------------------------------------
     async def list_tools(self) -> list[MCPTool]:
@@ -211,7 +221,8 @@ class RoboHarnessMCP(MCPServer):
         rctx = context._request_context if context is not None else None  # noqa: SLF001 - may be None in-process
         progress = context.report_progress if context is not None and rctx is not None else None
         try:
-            out = await self.registry.call(name, arguments, self.context, progress=progress)
+            out = await self.registry.call(name, arguments, self.context, progress=progress,
+                                           principal=principal(rctx))
         except RoboHarnessError as exc:
             failed = error_result(exc)
             await self._log(context, "warning", {"tool": name, "error": exc.code})
@@ -243,16 +254,21 @@ class RoboHarnessMCP(MCPServer):
             log.debug("log notification dropped", exc_info=True)
 
     # -- resources -------------------------------------------------------------------------------
-    async def list_resources(self) -> list[MCPResource]:
+    async def list_resources(self, who: str = LOCAL_PRINCIPAL) -> list[MCPResource]:
+        """The resources ``who`` may see (the cards, the prompts, their own sessions' items)."""
         return [MCPResource(uri=r.uri, name=r.name, description=r.description or None, mime_type=r.mime_type,
-                            size=r.size_bytes or None) for r in self._resources().list()]
+                            size=r.size_bytes or None) for r in self._resources().list(who)]
+
+    async def _list_resources(self, ctx: Any, params: PaginatedRequestParams) -> ListResourcesResult:
+        return ListResourcesResult(resources=await self.list_resources(principal(ctx)))
 
     async def list_resource_templates(self) -> list[ResourceTemplate]:
         return [ResourceTemplate(uri_template=u, name=n, mime_type=m, description=d) for u, n, m, d in TEMPLATES]
 
     async def read_resource(self, uri: Any, context: Context[Any, Any] | None = None) -> list[ReadResourceContents]:
+        who = principal(context._request_context if context is not None else None)  # noqa: SLF001
         try:
-            content, mime = await anyio.to_thread.run_sync(self._resources().read, str(uri))
+            content, mime = await anyio.to_thread.run_sync(self._resources().read, str(uri), who)
         except UnknownResource as exc:
             raise MCPError(code=RESOURCE_NOT_FOUND, message=exc.message,
                            data={"uri": str(uri), "suggestions": exc.suggestions}) from None
@@ -317,22 +333,25 @@ class RoboHarnessMCP(MCPServer):
                                messages=[PromptMessage(role="user", content=TextContent(type="text", text=text))])
 
     # -- completion ------------------------------------------------------------------------------
-    async def _complete(self, ref: Any, argument: Any, context: Any) -> Completion | None:
-        return await anyio.to_thread.run_sync(self._completion_values, argument.name, argument.value or "",
-                                              dict(getattr(context, "arguments", None) or {}))
+    async def _complete(self, ctx: Any, params: CompleteRequestParams) -> CompleteResult:
+        resolved = dict(params.context.arguments or {}) if params.context is not None else {}
+        completion = await anyio.to_thread.run_sync(self._completion_values, params.argument.name,
+                                                    params.argument.value or "", resolved, principal(ctx))
+        return CompleteResult(completion=completion)
 
-    def _completion_values(self, name: str, prefix: str, resolved: dict[str, str]) -> Completion:
+    def _completion_values(self, name: str, prefix: str, resolved: dict[str, str],
+                           who: str = LOCAL_PRINCIPAL) -> Completion:
         try:
-            values = self._completion_choices(name, resolved)
+            values = self._completion_choices(name, resolved, who)
         except RoboHarnessError:  # e.g. an unknown suite typed so far: nothing to complete
             values = []
         matches = sorted(v for v in set(values) if v.startswith(prefix))
         return Completion(values=matches[:100], total=len(matches), has_more=len(matches) > 100)
 
-    def _completion_choices(self, name: str, resolved: dict[str, str]) -> list[str]:
+    def _completion_choices(self, name: str, resolved: dict[str, str], who: str) -> list[str]:
         values: list[str]
-        if name == "session_id":
-            values = self._sessions().live_ids()
+        if name == "session_id":  # only the caller's own: another client's ids are never shown
+            values = self._sessions().live_ids(who)
         elif name == "suite":
             values = self._sessions().list_suites()
         elif name == "task":
@@ -345,6 +364,15 @@ class RoboHarnessMCP(MCPServer):
         else:
             values = []
         return values
+
+
+def principal(rctx: Any) -> str:
+    """The client a request comes from (tools/context.py): the one the HTTP guard named, or the local
+    principal for stdio and in-process clients (requests without an HTTP request behind them)."""
+    request = rctx.request if rctx is not None else None
+    if request is None:
+        return LOCAL_PRINCIPAL
+    return principal_of(request.scope) or HTTP_PRINCIPAL
 
 
 def _connection(ctx: Any) -> Any:

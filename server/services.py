@@ -14,8 +14,9 @@ from typing import Any
 from core.paths import data_home
 from server.settings import Settings
 from sim.fake import SUITE, FakeBackend
+from sim.suites import default_suites, register_user_suites
 from tools.context import ToolContext
-from tools.resources import STATUS_PATTERN, ResourceRef, ResourceStore, status_uri
+from tools.resources import STATUS_PATTERN, ResourceRef, ResourceStore, session_of, status_uri
 from tools.session_tools import session_status
 from tools.sessions import SessionManager
 
@@ -37,9 +38,9 @@ def _import_factory(spec: str) -> Callable[[], Any]:
 
 
 def make_sessions(settings: Settings) -> SessionManager:
-    mgr = SessionManager(settings.max_sessions, settings.idle_timeout_s, busy_wait_s=settings.busy_wait_s)
+    mgr = SessionManager(settings.max_sessions, settings.idle_timeout_s, busy_wait_s=settings.busy_wait_s,
+                         suites=register_user_suites(default_suites()))
     if settings.fake_sim:
-
         mgr.register_backend(SUITE, FakeBackend())
     return mgr
 
@@ -55,20 +56,26 @@ def build_context(settings: Settings, overrides: dict[str, Callable[[], Any]] | 
     factories["sessions"] = lambda: make_sessions(settings)
     factories["resources"] = lambda: make_resources(settings)
     factories.update(overrides or {})
-    ctx = ToolContext(factories)
+    ctx = ToolContext(factories, views={"sessions": lambda mgr, principal: mgr.view(principal)})
     wire(ctx)
     return ctx
 
 
 def wire(ctx: ToolContext) -> None:
-    """Connect sessions to resources: a live status resource per session, updated on every change."""
+    """Connect sessions to resources: a live status resource per session, updated on every change, and
+    every session-scoped resource visible to the session's owner only."""
     sessions: SessionManager = ctx.service("sessions")
     resources: ResourceStore = ctx.service("resources")
 
-    def listing() -> list[ResourceRef]:
+    def listing(principal: str) -> list[ResourceRef]:
         return [ResourceRef(uri=status_uri(sid), mime_type="application/json", name=f"{sid} status", size_bytes=0,
                             description=f"live status of session {sid} (subscribe for updates)")
-                for sid in sessions.live_ids()]
+                for sid in sessions.live_ids(principal)]
+
+    def visible(principal: str, uri: str) -> bool:
+        sid = session_of(uri)
+        return sid is None or sessions.owner_of(sid) == principal
 
     resources.provide(STATUS_PATTERN, lambda m: session_status(sessions, m.group(1)), "application/json", listing)
+    resources.restrict(visible)
     sessions.on_change(lambda sid, event: resources.notify_changed(status_uri(sid)))

@@ -9,7 +9,9 @@ server), asyncio reads and writes them directly (non-blocking, with flow control
 terminal, a regular file) goes through the SDK's transport unchanged.
 
 The SDK's stdio_server() still does the framing (one JSON-RPC message per line, parse and encode):
-this module only supplies the two stream objects it accepts. Like the SDK, it claims fds 0 and 1 while
+this module only supplies the two stream objects it accepts, and (``AnsweringMalformed``) answers a
+line that is no JSON-RPC message with the JSON-RPC error the spec asks for, where the SDK would log it
+and leave the client waiting. Like the SDK, it claims fds 0 and 1 while
 serving — fd 0 reads the null device and fd 1 writes to stderr, so a stray ``print`` or a child
 process cannot corrupt the wire — and restores them (blocking again) on exit.
 """
@@ -23,6 +25,11 @@ import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager, suppress
 from typing import Any
+
+import anyio
+from mcp.shared.message import SessionMessage
+from mcp_types import INVALID_REQUEST, PARSE_ERROR, ErrorData, JSONRPCError
+from pydantic import ValidationError
 
 READ_CHUNK = 1 << 16
 
@@ -159,3 +166,54 @@ def native_stdio_possible() -> bool:
     except RuntimeError:  # another async backend (trio)
         return False
     return pipe_like(0) and pipe_like(1)
+
+
+class AnsweringMalformed:
+    """The read side of the stdio transport with every malformed line answered on the write side: a
+    line that is not JSON gets -32700 (Parse error, id null), JSON that is no JSON-RPC message gets
+    -32600 (Invalid Request, with its id when it has a usable one). Everything else passes through."""
+
+    def __init__(self, inner: Any, write_stream: Any):
+        self._inner = inner
+        self._write = write_stream
+
+    async def receive(self) -> Any:
+        while True:
+            item = await self._inner.receive()
+            if not isinstance(item, Exception):
+                return item
+            await self._write.send(SessionMessage(malformed_reply(item)))
+
+    def __aiter__(self) -> AnsweringMalformed:
+        return self
+
+    async def __anext__(self) -> Any:
+        try:
+            return await self.receive()
+        except (anyio.EndOfStream, anyio.ClosedResourceError):
+            raise StopAsyncIteration from None
+
+    def close(self) -> None:
+        self._inner.close()
+
+    async def aclose(self) -> None:
+        await self._inner.aclose()
+
+    async def __aenter__(self) -> AnsweringMalformed:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+
+def malformed_reply(exc: Exception) -> JSONRPCError:
+    errors = exc.errors(include_url=False) if isinstance(exc, ValidationError) else []
+    if not errors or any(e["type"] == "json_invalid" for e in errors):
+        return JSONRPCError(jsonrpc="2.0", id=None, error=ErrorData(code=PARSE_ERROR, message="Parse error"))
+    # Each branch of the message union reports its own errors; one of them carries the whole object.
+    whole = [e["input"] for e in errors if isinstance(e.get("input"), dict) and "id" in e["input"]]
+    request_id = whole[0]["id"] if whole else None
+    if isinstance(request_id, bool) or not isinstance(request_id, int | str):
+        request_id = None
+    return JSONRPCError(jsonrpc="2.0", id=request_id,
+                        error=ErrorData(code=INVALID_REQUEST, message="Invalid Request: not a JSON-RPC 2.0 message"))

@@ -1,9 +1,16 @@
-"""Task suites by name: LIBERO's five benchmark suites, our long-horizon ``roboharness_lh``, and
-tasks read straight from a BDDL file.
+"""Task suites by name, behind one registry: the only door through which a suite and a task named by
+a client become a TaskSpec (start_session and every evolution validation spec go through it).
 
-LIBERO is imported lazily (it is heavy and must be prepared by ``ensure_libero()`` first). The
-``roboharness_lh`` suite comes from ``sim.lh_suite.lh_tasks()``; while that module is missing the
-suite is simply not listed.
+    libero_goal, libero_10, libero_90, libero_spatial, libero_object   LIBERO's benchmark suites
+    roboharness_lh                                                      the paper's long-horizon classes
+    <user suites>                                                       BDDL files registered by the user
+
+A client names a suite and a task (name or index), never a file: a path given as a task is just an
+unknown task name, and no error says whether such a file exists. Files enter only through trusted
+code: the suites shipped here, and user suites read from the data home (``user_suites_dir()``, where
+the command line puts them) by :func:`register_user_suites` at server start-up.
+
+LIBERO is imported lazily (it is heavy and must be prepared by ``ensure_libero()`` first).
 """
 
 from __future__ import annotations
@@ -11,6 +18,9 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import threading
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -18,29 +28,94 @@ from typing import Any
 import numpy as np
 
 from core.errors import InvalidInput, UnknownSuite, UnknownTask
+from core.paths import data_home, validate_name
+from sim.lh_suite import LH_SUITE, lh_tasks
 from sim.libero_setup import ensure_libero
 from sim.types import TaskSpec
 
 LIBERO_SUITES: tuple[str, ...] = ("libero_goal", "libero_10", "libero_90", "libero_spatial", "libero_object")
-LH_SUITE = "roboharness_lh"
-BDDL_SUITE = "bddl"  # pseudo-suite: the task name is a path to a BDDL file
+SOURCES = ("libero", "roboharness", "user", "test")
 
 
-def _lh_tasks() -> list[TaskSpec] | None:
-    """The colleague-owned long-horizon suite, or None while it does not exist yet."""
-    try:
-        from sim.lh_suite import lh_tasks
-    except ImportError:
-        return None
-    return list(lh_tasks())
+@dataclass(frozen=True)
+class _Suite:
+    name: str
+    load: Callable[[], Iterable[TaskSpec]]
+    source: str
 
 
-def list_suites() -> list[str]:
-    """Names of the suites that can be listed here (``roboharness_lh`` only once it exists)."""
-    suites = list(LIBERO_SUITES)
-    if _lh_tasks() is not None:
-        suites.append(LH_SUITE)
-    return suites
+class SuiteRegistry:
+    """Suites by name, each a loader of its tasks (called once, on first use, then cached)."""
+
+    def __init__(self, suites: Iterable[_Suite] = ()):
+        self._suites: dict[str, _Suite] = {}
+        self._tasks: dict[str, tuple[TaskSpec, ...]] = {}
+        self._lock = threading.Lock()
+        for s in suites:
+            self._add(s)
+
+    def register(self, name: str, load: Callable[[], Iterable[TaskSpec]], *, source: str = "user") -> None:
+        """Add a suite; its tasks come from ``load()`` (trusted code: a loader may read files)."""
+        self._add(_Suite(validate_name(name, "suite"), load, source))
+
+    def extended(self, name: str, load: Callable[[], Iterable[TaskSpec]], *, source: str) -> SuiteRegistry:
+        """A new registry with one more suite (this one is left as it is: other servers share it)."""
+        out = SuiteRegistry(self._suites.values())
+        out.register(name, load, source=source)
+        return out
+
+    def _add(self, suite: _Suite) -> None:
+        if suite.source not in SOURCES:
+            raise ValueError(f"suite {suite.name!r}: unknown source {suite.source!r}; one of {SOURCES}")
+        if suite.name in self._suites:
+            raise ValueError(f"suite {suite.name!r} is already registered")
+        self._suites[suite.name] = suite
+
+    def names(self) -> list[str]:
+        return list(self._suites)
+
+    def source(self, suite: str) -> str:
+        return self._get(suite).source
+
+    def _get(self, suite: str) -> _Suite:
+        try:
+            return self._suites[suite]
+        except KeyError:
+            raise UnknownSuite(suite, self._suites, field="suite") from None
+
+    def tasks(self, suite: str) -> list[TaskSpec]:
+        """Every task of a suite, in the suite's own order (its ``index``)."""
+        entry = self._get(suite)
+        with self._lock:
+            cached = self._tasks.get(suite)
+        if cached is None:
+            cached = tuple(entry.load())
+            with self._lock:
+                self._tasks.setdefault(suite, cached)
+        return list(cached)
+
+    def cached_tasks(self, suite: str) -> list[TaskSpec] | None:
+        """The suite's tasks if already loaded, else None: never touches the disk (a tool's fast path)."""
+        with self._lock:
+            cached = self._tasks.get(suite)
+        return None if cached is None else list(cached)
+
+    def task(self, suite: str, name_or_index: str | int) -> TaskSpec:
+        """One task by name or index (a string of digits is an index)."""
+        tasks = self.tasks(suite)
+        if isinstance(name_or_index, bool):
+            raise InvalidInput("task must be a name or an index", field="task")
+        if isinstance(name_or_index, str) and name_or_index.isdigit():
+            name_or_index = int(name_or_index)
+        if isinstance(name_or_index, int):
+            if not 0 <= name_or_index < len(tasks):
+                raise InvalidInput(f"task index {name_or_index} out of range [0, {len(tasks)}) for {suite}",
+                                   field="task")
+            return tasks[name_or_index]
+        for t in tasks:
+            if t.name == name_or_index:
+                return t
+        raise UnknownTask(name_or_index, [t.name for t in tasks], field="task", hint=f"suite {suite}")
 
 
 @cache
@@ -67,40 +142,70 @@ def _libero_tasks(suite: str) -> tuple[TaskSpec, ...]:
     return tuple(out)
 
 
+def _libero_loader(suite: str) -> Callable[[], Iterable[TaskSpec]]:
+    return lambda: _libero_tasks(suite)
+
+
+@cache
+def default_suites() -> SuiteRegistry:
+    """The suites this installation ships: LIBERO's five and ``roboharness_lh``."""
+    registry = SuiteRegistry()
+    for suite in LIBERO_SUITES:
+        registry.register(suite, _libero_loader(suite), source="libero")
+    registry.register(LH_SUITE, lh_tasks, source="roboharness")
+    return registry
+
+
+def user_suites_dir() -> Path:
+    """Where user suites live: one folder per suite, one BDDL problem file per task."""
+    return data_home() / "suites"
+
+
+def register_user_suites(registry: SuiteRegistry, root: Path | None = None) -> SuiteRegistry:
+    """A registry with every user suite under ``root`` (default ``user_suites_dir()``) added; a folder whose
+    name clashes with a shipped suite, or is not a plain name, is skipped."""
+    root = root if root is not None else user_suites_dir()
+    if not root.is_dir():
+        return registry
+    out = registry
+    for folder in sorted(p for p in root.iterdir() if p.is_dir()):
+        name = folder.name
+        try:
+            validate_name(name, "suite")
+        except InvalidInput:
+            continue
+        if name in out.names():
+            continue
+        out = out.extended(name, _bddl_folder_loader(name, folder), source="user")
+    return out
+
+
+def _bddl_folder_loader(suite: str, folder: Path) -> Callable[[], Iterable[TaskSpec]]:
+    def load() -> list[TaskSpec]:
+        files = sorted(folder.glob("*.bddl"))
+        return [task_from_bddl(str(p), suite=suite, index=i) for i, p in enumerate(files)]
+
+    return load
+
+
+def list_suites() -> list[str]:
+    """Names of the shipped suites."""
+    return default_suites().names()
+
+
 def list_tasks(suite: str) -> list[TaskSpec]:
-    """Every task of a suite, in the suite's own order (its ``index``)."""
-    if suite in LIBERO_SUITES:
-        return list(_libero_tasks(suite))
-    if suite == LH_SUITE:
-        lh = _lh_tasks()
-        if lh is not None:
-            return lh
-    raise UnknownSuite(suite, list_suites(), field="suite")
+    """Every task of a shipped suite, in the suite's own order (its ``index``)."""
+    return default_suites().tasks(suite)
 
 
 def get_task(suite: str, name_or_index: str | int) -> TaskSpec:
-    """One task by name or index; ``suite="bddl"`` (or a name ending in .bddl) reads a BDDL file."""
-    if suite == BDDL_SUITE or (isinstance(name_or_index, str) and name_or_index.endswith(".bddl")
-                               and suite not in LIBERO_SUITES + (LH_SUITE,)):
-        return task_from_bddl(str(name_or_index))
-    tasks = list_tasks(suite)
-    if isinstance(name_or_index, bool):
-        raise InvalidInput("task must be a name or an index", field="task")
-    if isinstance(name_or_index, int):
-        if not 0 <= name_or_index < len(tasks):
-            raise InvalidInput(f"task index {name_or_index} out of range [0, {len(tasks)}) for {suite}",
-                               field="task")
-        return tasks[name_or_index]
-    for t in tasks:
-        if t.name == name_or_index:
-            return t
-    if name_or_index.isdigit():
-        return get_task(suite, int(name_or_index))
-    raise UnknownTask(name_or_index, [t.name for t in tasks], field="task", hint=f"suite {suite}")
+    """One task of a shipped suite by name or index."""
+    return default_suites().task(suite, name_or_index)
 
 
-def task_from_bddl(path: str) -> TaskSpec:
-    """A task from an arbitrary BDDL problem file (its instruction is the file's :language)."""
+def task_from_bddl(path: str, *, suite: str = "bddl", index: int = 0) -> TaskSpec:
+    """A task from a BDDL problem file (its instruction is the file's :language). Trusted callers only
+    (suite loaders, the lab): its errors name the path, which a client must never learn about."""
     p = Path(path).expanduser()
     if not p.is_file():
         raise InvalidInput(f"BDDL file {path!r} does not exist", field="bddl_path")
@@ -113,8 +218,8 @@ def task_from_bddl(path: str) -> TaskSpec:
         raise InvalidInput(f"cannot parse BDDL file {path!r}: {exc}", field="bddl_path") from exc
     if info["problem_name"] == "unknown":
         raise InvalidInput(f"{path!r} is not a BDDL problem (no (problem ...))", field="bddl_path")
-    return TaskSpec(suite=BDDL_SUITE, name=p.stem, instruction=info["language_instruction"],
-                    bddl_path=str(p.resolve()))
+    return TaskSpec(suite=suite, name=p.stem, instruction=info["language_instruction"],
+                    bddl_path=str(p.resolve()), index=index)
 
 
 def init_states(task: TaskSpec) -> np.ndarray | None:

@@ -7,8 +7,8 @@ store, and keep built plans (by ``bridge_id``) until they are executed.
 
 from __future__ import annotations
 
+import secrets
 import threading
-import uuid
 from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
@@ -20,7 +20,7 @@ from bridge.anchors import anchors_from_store
 from bridge.execution import execute_plan
 from bridge.targets import BridgeConfig, BridgePlan, SpatialDistribution, build_distribution, score_state
 from bridge.targets import select_target as _select_target
-from core.errors import InvalidInput, InvalidState, NotFound
+from core.errors import InvalidState, NotFound
 from tools.registry import tool
 
 _MAX_PLANS = 64
@@ -45,7 +45,7 @@ _PLANS_LOCK = threading.Lock()
 
 
 def _remember(entry: _Stored) -> str:
-    bid = f"br-{uuid.uuid4().hex[:10]}"
+    bid = f"br-{secrets.token_hex(16)}"  # unguessable: holding it is what lets a client execute the bridge
     with _PLANS_LOCK:
         _PLANS[bid] = entry
         while len(_PLANS) > _MAX_PLANS:
@@ -56,9 +56,14 @@ def _remember(entry: _Stored) -> str:
 def _recall(bridge_id: str) -> _Stored:
     with _PLANS_LOCK:
         if bridge_id not in _PLANS:
-            raise UnknownBridge(bridge_id, list(_PLANS), field="bridge_id",
-                                hint="bridge ids come from build_bridge and expire after 64 newer bridges")
+            raise _unknown_bridge(bridge_id)
         return _PLANS[bridge_id]
+
+
+def _unknown_bridge(bridge_id: str) -> UnknownBridge:
+    # No listing of the bridges there are: they belong to other clients' sessions too.
+    return UnknownBridge(bridge_id, (), field="bridge_id",
+                         hint="bridge ids come from build_bridge for that session and expire after 64 newer bridges")
 
 
 def distribution_for(ctx: Any, session_id: str, policy: str, instruction: str, *, use_image: bool = True,
@@ -79,13 +84,18 @@ def distribution_for(ctx: Any, session_id: str, policy: str, instruction: str, *
 
 # ---- build_bridge -------------------------------------------------------------------------------
 class BuildBridgeInput(BaseModel):
-    session_id: str = Field(description="the episode session whose robot needs a handoff")
-    policy: str = Field(description="the NEXT policy, the one that will take over after the bridge")
-    instruction: str = Field(min_length=1, description="the next subtask's instruction, as the next policy will get it")
-    from_policy: str = Field("", description="the policy that just finished (kept as context of the stored bridge)")
+    session_id: str = Field(min_length=1, max_length=128,
+                            description="the episode session whose robot needs a handoff")
+    policy: str = Field(min_length=1, max_length=128,
+                        description="the NEXT policy, the one that will take over after the bridge")
+    instruction: str = Field(min_length=1, max_length=500,
+                             description="the next subtask's instruction, as the next policy will get it")
+    from_policy: str = Field("", max_length=128,
+                             description="the policy that just finished (context of the stored bridge)")
     use_image: bool = Field(True, description="use the current camera image in retrieval (visual stage); "
                                               "false retrieves by instruction only")
-    seed: int = Field(0, ge=0, description="seed of candidate sampling (same seed, same target)")
+    seed: int = Field(0, ge=0, le=2**31 - 1,
+                      description="seed of candidate sampling (same seed, same target)")
 
 
 class AnchorOut(BaseModel):
@@ -159,10 +169,11 @@ def build_bridge_tool(inp: BuildBridgeInput, ctx: Any) -> BuildBridgeResult:
 
 # ---- execute_bridge -----------------------------------------------------------------------------
 class ExecuteBridgeInput(BaseModel):
-    session_id: str = Field(description="the session the bridge was built for")
-    bridge_id: str = Field(description="id returned by build_bridge")
+    session_id: str = Field(min_length=1, max_length=128, description="the session the bridge was built for")
+    bridge_id: str = Field(min_length=1, max_length=128, description="id returned by build_bridge")
     max_steps: int = Field(300, ge=1, le=2000, description="simulator steps allowed (20 per second)")
-    store_in_memory: bool = Field(True, description="record the executed handoff in memory (is_bridge) so later "
+    store_in_memory: bool = Field(True,
+                                  description="record the executed handoff in memory (is_bridge) so later "
                                                     "handoffs can retrieve it")
 
 
@@ -192,9 +203,8 @@ def execute_bridge_tool(inp: ExecuteBridgeInput, ctx: Any) -> ExecuteBridgeResul
     """
 
     entry = _recall(inp.bridge_id)
-    if entry.session_id != inp.session_id:
-        raise InvalidInput(f"bridge {inp.bridge_id} was built for session {entry.session_id}, not {inp.session_id}",
-                           field="bridge_id")
+    if entry.session_id != inp.session_id:  # built for another session: as if it did not exist
+        raise _unknown_bridge(inp.bridge_id)
     with ctx.service("sessions").use(inp.session_id, "execute_bridge") as live:
         current = entry.dist.canonical(live.sim.observe().robot_state)[0]  # same quaternion hemisphere as the plan
         if float(np.linalg.norm(current - entry.plan.current_state)) > 0.05:
@@ -216,9 +226,12 @@ def execute_bridge_tool(inp: ExecuteBridgeInput, ctx: Any) -> ExecuteBridgeResul
 
 # ---- score_state --------------------------------------------------------------------------------
 class ScoreStateInput(BaseModel):
-    session_id: str = Field(description="the session whose current robot state is scored")
-    policy: str = Field(description="the policy whose in-distribution region the state is scored against")
-    instruction: str = Field(min_length=1, description="the subtask that policy would run next")
+    session_id: str = Field(min_length=1, max_length=128,
+                            description="the session whose current robot state is scored")
+    policy: str = Field(min_length=1, max_length=128,
+                        description="the policy whose in-distribution region the state is scored against")
+    instruction: str = Field(min_length=1, max_length=500,
+                             description="the subtask that policy would run next")
     use_image: bool = Field(True, description="use the current camera image in retrieval")
 
 

@@ -26,8 +26,10 @@ def _cards(ctx: ToolContext) -> CardRepository:
 
 
 class ListPoliciesInput(BaseModel):
-    type: str | None = Field(default=None, description="only cards of this type: tamp, learned, remote, scripted")
-    skill: str | None = Field(default=None, description="only policies whose card lists this skill, e.g. 'open'")
+    type: str | None = Field(default=None, max_length=32,
+                             description="only cards of this type: tamp, learned, remote, scripted")
+    skill: str | None = Field(default=None, max_length=64,
+                              description="only policies whose card lists this skill, e.g. 'open'")
 
 
 class PolicySummary(BaseModel):

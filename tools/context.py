@@ -1,8 +1,16 @@
-"""What a handler gets besides its input: the services of the server, and progress/cancellation hooks.
+"""What a handler gets besides its input: the services of the server, progress/cancellation hooks, and
+the principal the call comes from.
 
 Handlers are synchronous and run in a worker thread; ``report_progress`` and ``check_cancelled`` are
 safe to call from there. Services are created lazily by the composition root (server/), so a light
 tool never pays for torch, LIBERO or faiss.
+
+A principal names a client as far as ownership goes (its sessions, its jobs): the bearer token an
+HTTP request carried (``token`` or ``token:<name>``), ``http`` on a server without tokens (loopback
+only), or ``local`` for stdio and in-process clients (whoever runs the server process). A per-call
+context with a principal hands out its *view* of a service where the composition root registered one
+(``views``): the session manager narrowed to that client's sessions. The root context has no principal
+and sees everything (the lab, the server's own bookkeeping).
 """
 
 from __future__ import annotations
@@ -13,6 +21,10 @@ from typing import Any
 
 from core.errors import Cancelled
 
+ANYONE = ""  # no principal: the server's own view (a client never gets it)
+LOCAL_PRINCIPAL = "local"
+HTTP_PRINCIPAL = "http"
+
 
 @dataclass
 class ToolContext:
@@ -21,6 +33,9 @@ class ToolContext:
     progress: Callable[[float, float | None, str | None], None] | None = None
     cancelled: Callable[[], bool] | None = None
     _instances: dict[str, Any] = field(default_factory=dict)
+    principal: str = ANYONE
+    # name -> (instance, principal) -> the instance as that principal may use it
+    views: dict[str, Callable[[Any, str], Any]] = field(default_factory=dict)
 
     def service(self, name: str) -> Any:
         """A shared service by name: 'sessions', 'memory', 'cards', 'params', 'resources', 'policies'."""
@@ -28,7 +43,9 @@ class ToolContext:
             if name not in self.factories:
                 raise KeyError(f"no service {name!r} configured; have {sorted(self.factories)}")
             self._instances[name] = self.factories[name]()
-        return self._instances[name]
+        instance = self._instances[name]
+        view = self.views.get(name) if self.principal != ANYONE else None
+        return instance if view is None else view(instance, self.principal)
 
     def report_progress(self, done: float, total: float | None = None, message: str | None = None) -> None:
         if self.progress is not None:
@@ -39,6 +56,8 @@ class ToolContext:
             raise Cancelled("the caller cancelled this tool call")
 
     def child(self, progress: Callable[[float, float | None, str | None], None] | None,
-              cancelled: Callable[[], bool] | None) -> ToolContext:
-        """A per-call view sharing the services but with its own progress/cancellation hooks."""
-        return ToolContext(self.factories, progress, cancelled, self._instances)
+              cancelled: Callable[[], bool] | None, principal: str | None = None) -> ToolContext:
+        """A per-call view sharing the services but with its own progress/cancellation hooks (and the
+        caller's principal; None keeps this context's)."""
+        return ToolContext(self.factories, progress, cancelled, self._instances,
+                           self.principal if principal is None else principal, self.views)

@@ -36,14 +36,17 @@ def _image_ref(ctx: ToolContext, memory: Any, node_id: int) -> ResourceRef | Non
 # ---- retrieve_memory ----------------------------------------------------------------------------
 class RetrieveMemoryInput(BaseModel):
     instruction: str = Field(min_length=1, max_length=500, description="the subtask instruction g to look up")
-    session_id: str | None = Field(None, description="an episode session whose current agentview frame is the "
+    session_id: str | None = Field(None, min_length=1, max_length=128,
+                                   description="an episode session whose current agentview frame is the "
                                                      "query observation o (visual stage); omit to rank by text only")
-    policy: str | None = Field(None, description="restrict to this policy's memory bank M_i")
+    policy: str | None = Field(None, max_length=128, description="restrict to this policy's memory bank M_i")
     success_only: bool = Field(True, description="only nodes of trajectories that reached their goal")
-    include_bridges: bool = Field(False, description="also return nodes of Memory Bridge handoff trajectories")
+    include_bridges: bool = Field(False,
+                                  description="also return nodes of Memory Bridge handoff trajectories")
     k_text: int = Field(256, ge=1, le=100_000, description="K_text: candidate nodes kept by the text stage")
     k_vis: int = Field(10, ge=1, le=100, description="K_vis: nodes returned after the visual stage")
-    min_text_score: float | None = Field(None, ge=-1, le=1, description="drop instructions with a lower cosine "
+    min_text_score: float | None = Field(None, ge=-1, le=1,
+                                         description="drop instructions with a lower cosine "
                                                                          "to the query (null = no threshold)")
     with_images: bool = Field(False, description="attach each node's stored observation as a resource link")
 
@@ -100,7 +103,7 @@ def retrieve_memory(inp: RetrieveMemoryInput, ctx: ToolContext) -> RetrieveMemor
 
 # ---- get_trajectory_window ----------------------------------------------------------------------
 class TrajectoryWindowInput(BaseModel):
-    node_id: int = Field(ge=1, description="a node id from retrieve_memory")
+    node_id: int = Field(ge=1, le=2**63 - 1, description="a node id from retrieve_memory")
     window: int = Field(5, ge=0, le=200, description="l: how many steps before and after the node to return")
     with_images: bool = Field(False, description="attach each node's stored observation as a resource link")
 
@@ -147,12 +150,16 @@ def get_trajectory_window(inp: TrajectoryWindowInput, ctx: ToolContext) -> Traje
 
 # ---- policy_statistics --------------------------------------------------------------------------
 class PolicyStatisticsInput(BaseModel):
-    policy: str | None = Field(None, description="only this policy (null = all)")
-    skill: str | None = Field(None, description="only this task type, e.g. pick_place, open_drawer")
-    scene: str | None = Field(None, description="only this scene")
-    objects: str | None = Field(None, description="only this object set (comma-separated, sorted)")
-    perturbation: str | None = Field(None, description="only this perturbation category ('none' = nominal)")
+    policy: str | None = Field(None, max_length=128, description="only this policy (null = all)")
+    skill: str | None = Field(None, max_length=64,
+                              description="only this task type, e.g. pick_place, open_drawer")
+    scene: str | None = Field(None, max_length=128, description="only this scene")
+    objects: str | None = Field(None, max_length=500,
+                                description="only this object set (comma-separated, sorted)")
+    perturbation: str | None = Field(None, max_length=32,
+                                     description="only this perturbation category ('none' = nominal)")
     group_by: list[str] = Field(default_factory=lambda: ["policy", "skill"],
+                                max_length=8,
                                 description="columns to group by: policy, skill, scene, objects, perturbation")
 
 

@@ -27,6 +27,7 @@ from typing import Any
 import anyio
 import anyio.from_thread
 import anyio.to_thread
+import pydantic_core
 from pydantic import BaseModel, ValidationError
 
 from core.errors import InternalError, InvalidInput, RoboHarnessError, UnknownTool
@@ -34,6 +35,9 @@ from tools.context import ToolContext
 from tools.encoding import EncodingCache
 
 GROUPS = ("session", "policies", "understanding", "memory", "bridge", "evolution", "safety")
+# Far above any honest call (the largest inputs are a routing rule and a few 500-character texts), far
+# below what would cost seconds to validate or embed; every transport gets the same bound.
+MAX_ARGUMENT_BYTES = 64 * 1024
 log = logging.getLogger("roboharness.tools")
 
 # (done, total, message), awaited on the caller's event loop: a transport's progress notification.
@@ -100,23 +104,33 @@ class Tool:
             "openWorldHint": False,
         }
 
-    def validate(self, arguments: Mapping[str, Any] | None) -> BaseModel:
-        """Arguments -> the tool's input model, or InvalidInput naming the first bad field."""
+    def validate(self, arguments: Mapping[str, Any] | bytes | None) -> BaseModel:
+        """Arguments (a JSON object, as parsed or as raw bytes) -> the tool's input model, or InvalidInput
+        naming the first bad field.
+
+        Validated as JSON, strictly: no type is coerced into another (``true`` is not task 1, ``"3"`` is not
+        seed 3), and whatever the transport, the arguments are at most MAX_ARGUMENT_BYTES long.
+        """
+        raw = _json_bytes(arguments)
+        if len(raw) > MAX_ARGUMENT_BYTES:
+            raise InvalidInput(f"the arguments of {self.name!r} are {len(raw)} bytes of JSON; at most "
+                               f"{MAX_ARGUMENT_BYTES} are accepted", field="(root)",
+                               details={"bytes": len(raw), "max_bytes": MAX_ARGUMENT_BYTES})
         try:
-            return self.input_model.model_validate({} if arguments is None else arguments)
+            return self.input_model.model_validate_json(raw, strict=True)
         except ValidationError as exc:
             errors = exc.errors(include_url=False)
             first = errors[0]
-            path = ".".join(str(p) for p in first["loc"]) or "(root)"
+            path = field_path(first["loc"])
             raise InvalidInput(
                 f"invalid argument {path!r} for tool {self.name!r}: {first['msg']}",
                 field=path,
-                details={"errors": [{"field": ".".join(str(p) for p in e["loc"]), "message": e["msg"],
-                                     "type": e["type"]} for e in errors]},
+                details={"errors": [{"field": field_path(e["loc"]), "message": e["msg"], "type": e["type"]}
+                                    for e in errors]},
             ) from None
 
-    async def run(self, arguments: Mapping[str, Any] | None, context: ToolContext, *,
-                  progress: Progress | None = None) -> ToolOutput:
+    async def run(self, arguments: Mapping[str, Any] | bytes | None, context: ToolContext, *,
+                  progress: Progress | None = None, principal: str | None = None) -> ToolOutput:
         """Validate, call the handler with a per-call view of ``context``, validate its result.
 
         Raises only core.errors exceptions (a crash is logged here and becomes InternalError) or the
@@ -124,11 +138,13 @@ class Tool:
         handler stops at its next ``check_cancelled()`` (freeing its session) while the caller returns
         at once. ``progress`` is awaited on the caller's loop for each report of a long tool; reports
         made after a cancellation, or that fail to send, are dropped (the result still matters).
+        ``principal`` is the client the call comes from (tools/context.py); the handler's services are
+        that client's views.
         """
         inp = self.validate(arguments)
         cancel = threading.Event()
         report = _reporter(progress, cancel) if progress is not None and self.long_running else None
-        call = context.child(report, cancel.is_set)
+        call = context.child(report, cancel.is_set, principal)
         try:
             if self.fast is not None:
                 cached = self.fast(inp, call)
@@ -157,6 +173,25 @@ class Tool:
         out = ToolOutput(self.result_model.model_validate(result))
         self.encodings.put(result, (out.data, out.text))
         return out
+
+
+_BRANCH_TAGS = frozenset({"str", "int", "float", "bool", "bytes", "none"})
+
+
+def field_path(loc: tuple[int | str, ...]) -> str:
+    """A validation error's location as the client's field path: ``task``, not ``task.constrained-str``
+    (pydantic names the branch of a union it tried; no field name holds '-' or '[')."""
+    parts = [str(p) for p in loc if not (isinstance(p, str) and (p in _BRANCH_TAGS or "-" in p or "[" in p))]
+    return ".".join(parts) or "(root)"
+
+
+def _json_bytes(arguments: Mapping[str, Any] | bytes | None) -> bytes:
+    if isinstance(arguments, bytes):
+        return arguments if arguments.strip() else b"{}"
+    try:
+        return pydantic_core.to_json({} if arguments is None else arguments)
+    except pydantic_core.PydanticSerializationError as exc:
+        raise InvalidInput(f"the arguments are not JSON: {exc}", field="(root)") from None
 
 
 def _reporter(progress: Progress, cancel: threading.Event) -> Callable[[float, float | None, str | None], None]:
@@ -237,11 +272,11 @@ class ToolRegistry:
     def names(self) -> list[str]:
         return list(self._tools)
 
-    def validate(self, name: str, arguments: Mapping[str, Any] | None) -> BaseModel:
+    def validate(self, name: str, arguments: Mapping[str, Any] | bytes | None) -> BaseModel:
         """Arguments -> the named tool's input model, or InvalidInput naming the first bad field."""
         return self.get(name).validate(arguments)
 
-    async def call(self, name: str, arguments: Mapping[str, Any] | None, context: ToolContext, *,
-                   progress: Progress | None = None) -> ToolOutput:
+    async def call(self, name: str, arguments: Mapping[str, Any] | bytes | None, context: ToolContext, *,
+                   progress: Progress | None = None, principal: str | None = None) -> ToolOutput:
         """Look the tool up and run it (UnknownTool suggests the closest names)."""
-        return await self.get(name).run(arguments, context, progress=progress)
+        return await self.get(name).run(arguments, context, progress=progress, principal=principal)

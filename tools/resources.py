@@ -32,6 +32,7 @@ from pydantic import BaseModel, Field
 
 from core.errors import InvalidInput, UnknownResource
 from core.paths import AGENT_PROMPTS_DIR, POLICY_CARDS_DIR, data_home, validate_name
+from tools.context import ANYONE
 
 SCHEME = "roboharness://"
 TEXT_MIMES = ("text/markdown", "text/plain", "application/json")
@@ -58,6 +59,13 @@ def frame_uri(session_id: str, n: int) -> str:
 
 
 STATUS_PATTERN = r"roboharness://sessions/([A-Za-z0-9][A-Za-z0-9_.-]{0,127})/status"
+SESSION_PATTERN = re.compile(r"roboharness://sessions/([^/]+)/")
+
+
+def session_of(uri: str) -> str | None:
+    """The session a session-scoped URI belongs to (frames, video, trajectories, status), else None."""
+    match = SESSION_PATTERN.match(uri)
+    return match.group(1) if match else None
 
 
 def status_uri(session_id: str) -> str:
@@ -95,8 +103,9 @@ class ResourceStore:
         self._cache_size = 0
         self._lock = threading.Lock()
         self._providers: list[tuple[re.Pattern[str], Callable[[re.Match[str]], Any], str,
-                                   Callable[[], list[ResourceRef]] | None]] = []
+                                   Callable[[str], list[ResourceRef]] | None]] = []
         self._listeners: list[Callable[[str], None]] = []
+        self._visible: Callable[[str, str], bool] = lambda principal, uri: True
 
     # -- writing ----------------------------------------------------------------------------------
     def put(self, relative: str, data: bytes, mime_type: str | None = None, description: str = "") -> ResourceRef:
@@ -155,10 +164,15 @@ class ResourceStore:
 
     # -- dynamic resources and change notification --------------------------------------------------
     def provide(self, pattern: str, reader: Callable[[re.Match[str]], Any], mime_type: str = "application/json",
-                listing: Callable[[], list[ResourceRef]] | None = None) -> None:
+                listing: Callable[[str], list[ResourceRef]] | None = None) -> None:
         """Serve URIs matching the regex ``pattern`` by calling ``reader(match)`` (a JSON-able value or
-        bytes); ``listing`` names the URIs that exist now, for resources/list."""
+        bytes); ``listing(principal)`` names the URIs that exist now for that client, for resources/list."""
         self._providers.append((re.compile(pattern), reader, mime_type, listing))
+
+    def restrict(self, visible: Callable[[str, str], bool]) -> None:
+        """``visible(principal, uri)``: whether a client may see a URI (another client's session's frames
+        and status are not there for it: not listed, not read, not suggested)."""
+        self._visible = visible
 
     def on_change(self, listener: Callable[[str], None]) -> None:
         self._listeners.append(listener)
@@ -168,10 +182,13 @@ class ResourceStore:
             listener(uri)
 
     # -- reading ----------------------------------------------------------------------------------
-    def read(self, uri: str) -> tuple[bytes | str, str]:
-        """(content, mime type): text for text types, bytes otherwise. UnknownResource lists near URIs."""
+    def read(self, uri: str, principal: str = ANYONE) -> tuple[bytes | str, str]:
+        """(content, mime type): text for text types, bytes otherwise. UnknownResource lists near URIs
+        (those ``principal`` may see)."""
         if not uri.startswith(SCHEME):
             raise InvalidInput(f"resource URIs start with {SCHEME!r}; got {uri!r}", field="uri")
+        if principal != ANYONE and not self._visible(principal, uri):
+            raise UnknownResource(uri, [r.uri for r in self.list(principal)], field="uri")
         rest = uri[len(SCHEME):]
         kind, _, name = rest.partition("/")
         if kind in ("cards", "prompts") and "/" not in name:
@@ -190,7 +207,7 @@ class ResourceStore:
             entry = self._entries.get(uri)
             data = self._cache.get(uri)
         if entry is None:
-            raise UnknownResource(uri, [r.uri for r in self.list()], field="uri")
+            raise UnknownResource(uri, [r.uri for r in self.list(principal)], field="uri")
         if data is None:
             data = entry.path.read_bytes()
         if entry.ref.mime_type in TEXT_MIMES:
@@ -212,7 +229,7 @@ class ResourceStore:
     def prompts(self) -> dict[str, Path]:
         return self._documents(self.prompts_dir)
 
-    def list(self) -> list[ResourceRef]:
+    def list(self, principal: str = ANYONE) -> list[ResourceRef]:
         out: list[ResourceRef] = []
         for kind, docs in (("cards", self.cards()), ("prompts", self.prompts())):
             what = "policy card" if kind == "cards" else "agent prompt"
@@ -221,10 +238,12 @@ class ResourceStore:
                                        size_bytes=path.stat().st_size, description=f"{what} {name}"))
         for _, _, _, listing in self._providers:
             if listing is not None:
-                out.extend(listing())
+                out.extend(listing(principal))
         with self._lock:
             out.extend(e.ref for e in self._entries.values())
-        return out
+        if principal == ANYONE:
+            return out
+        return [r for r in out if self._visible(principal, r.uri)]
 
 
 def _json_default(value: Any) -> Any:

@@ -8,7 +8,7 @@ images are stored as resources and returned as links with a tiny preview.
 from __future__ import annotations
 
 import base64
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, Field
@@ -20,6 +20,7 @@ from tools.resources import ResourceRef, ResourceStore, status_uri, thumbnail_pn
 from tools.sessions import SessionManager
 
 SessionId = Field(min_length=1, max_length=128, description="id returned by start_session")
+TaskRef = Annotated[str, Field(min_length=1, max_length=128)] | Annotated[int, Field(ge=0, le=10_000)]
 Camera = Literal["agentview", "wrist"]
 
 
@@ -101,7 +102,7 @@ class PerturbationInput(BaseModel):
 
 class StartSessionInput(BaseModel):
     suite: str = Field(min_length=1, max_length=128, description="suite name from list_suites")
-    task: str | int = Field(description="task name or index from list_tasks; its scene is loaded")
+    task: TaskRef = Field(description="task name or index from list_tasks; its scene is loaded")
     instruction: str | None = Field(default=None, min_length=1, max_length=500,
                                     description="optional free instruction to pursue in the task's scene; the "
                                                 "goal status still reports the task's own goal")

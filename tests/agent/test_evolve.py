@@ -83,7 +83,7 @@ def test_an_unknown_type_refusal_is_structural_and_proposes_a_validated_domain_e
     assert changed
     (tool, args), = client.calls
     assert tool == "adapt_policy" and args["kind"] == "add_object_type" and args["object_type"] == "cream_cheese"
-    assert args["validation"]["seeds"] == [1000, 1001] and args["validation"]["subtask"] == CC
+    assert "seeds" not in args["validation"] and args["validation"]["subtask"] == CC  # the server's own seeds
     assert [c["id"] for c in ev.changes] == [1]
     assert client.trace.decisions[-1]["kind"] == "evolve"
 

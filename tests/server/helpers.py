@@ -23,8 +23,8 @@ PROMPT = "# Tool-use guide\n\nCall list_suites first, then start_session.\n"
 
 
 def fake_settings(tmp: Path, **overrides: Any) -> Settings:
-    return Settings(fake_sim=True, resources_dir=tmp / "resources", max_sessions=2, busy_wait_s=10.0,
-                    **overrides)
+    return Settings(**{"fake_sim": True, "resources_dir": tmp / "resources", "max_sessions": 2, "busy_wait_s": 10.0,
+                       **overrides})
 
 
 def prompt_dir(tmp: Path) -> Path:

@@ -9,7 +9,8 @@ import httpx
 import pytest
 from starlette.types import Receive, Scope, Send
 
-from server.http_app import MCP_PATH, Guard, create_app, security_settings
+from server.guard import MCP_PATH, Guard, security_settings
+from server.http_app import create_app
 from tests.server.helpers import build_test_mcp, fake_settings
 
 
@@ -61,9 +62,9 @@ async def test_a_direct_path_keeps_the_size_limit_the_host_check_and_the_token(t
         assert big.status_code == 413 and big.json()["error"]["code"] == "request_too_large"
         assert (await http.post("/x", content=b"{}", headers={"host": "evil.example"})).status_code == 421
         assert (await http.post("/y", content=b"{}")).status_code == 299  # other paths: the wrapped app
-    async with _client(_echo_length, tmp_path, token="s3cret") as http:
+    async with _client(_echo_length, tmp_path, token="s3cret-token-of-16+") as http:
         assert (await http.post("/x", content=b"{}")).status_code == 401
-        ok = await http.post("/x", content=b"{}", headers={"authorization": "Bearer s3cret"})
+        ok = await http.post("/x", content=b"{}", headers={"authorization": "Bearer s3cret-token-of-16+"})
         assert ok.status_code == 200
 
 

@@ -97,19 +97,19 @@ def test_mcp_over_streamable_http(base_url):
 
 
 def test_bearer_token_guards_api_and_mcp(tmp_path):
-    settings = fake_settings(tmp_path, token="s3cret-token")
-    mcp = build_test_mcp(tmp_path, token="s3cret-token")
+    settings = fake_settings(tmp_path, token="s3cret-token-0123456789")
+    mcp = build_test_mcp(tmp_path, token="s3cret-token-0123456789")
     with live_uvicorn(create_app(mcp, settings)) as url:
         assert httpx.get(f"{url}/health").status_code == 200
         assert httpx.get(f"{url}/tools").status_code == 401
         assert httpx.get(f"{url}/tools", headers={"authorization": "Bearer wrong"}).status_code == 401
         assert httpx.post(f"{url}/mcp", json={}).status_code == 401
-        ok = httpx.get(f"{url}/tools", headers={"authorization": "Bearer s3cret-token"})
+        ok = httpx.get(f"{url}/tools", headers={"authorization": "Bearer s3cret-token-0123456789"})
         assert ok.status_code == 200
 
         async def main() -> None:
             with anyio.fail_after(60):
-                async with httpx2.AsyncClient(headers={"authorization": "Bearer s3cret-token"}) as h:
+                async with httpx2.AsyncClient(headers={"authorization": "Bearer s3cret-token-0123456789"}) as h:
                     async with Client(streamable_http_client(f"{url}/mcp", http_client=h)) as client:
                         r = await client.call_tool("list_tasks", {"suite": "fake"})
                         assert r.structured_content["total"] == 2
@@ -120,7 +120,7 @@ def test_bearer_token_guards_api_and_mcp(tmp_path):
 def test_non_loopback_bind_requires_a_token(tmp_path):
     with pytest.raises(InvalidInput, match="ROBOHARNESS_TOKEN"):
         check_bind(fake_settings(tmp_path), "0.0.0.0")
-    check_bind(fake_settings(tmp_path, token="t"), "0.0.0.0")
+    check_bind(fake_settings(tmp_path, token="t" * 16), "0.0.0.0")
     check_bind(fake_settings(tmp_path), "::1")
     proc = subprocess.run([roboharness_exe(), "serve", "--http", "--host", "0.0.0.0", "--port", "1"],
                           env=child_env(tmp_path), cwd=ROOT, capture_output=True, text=True, timeout=60)

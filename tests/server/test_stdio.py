@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import asyncio
+import json
 import os
 import subprocess
 import sys
 import tempfile
+
+import pytest
 
 from server.stdio import LineReader, pipe_like
 from tests.server.helpers import ROOT
@@ -97,3 +100,30 @@ def test_a_server_whose_stdin_is_a_file_falls_back_to_the_sdk_transport(tmp_path
                                 capture_output=True, cwd=ROOT, timeout=120, env=env)
     assert served.returncode == 0, served.stderr.decode()[-2000:]
     assert b'"serverInfo"' in served.stdout and b'"roboharness"' in served.stdout
+
+
+MALFORMED = (b'{not json\n'
+             b'{"jsonrpc":"2.0","id":7,"method":42}\n'
+             b'[1, 2\n'
+             b'{"jsonrpc":"2.0","id":1,"method":"initialize","params":{"protocolVersion":"2025-11-25",'
+             b'"capabilities":{},"clientInfo":{"name":"t","version":"1"}}}\n')
+
+
+@pytest.mark.parametrize("via", ["pipe", "file"])
+def test_a_malformed_line_gets_its_json_rpc_error_and_the_server_goes_on(via, tmp_path):
+    """Not JSON: -32700 with id null; JSON that is no JSON-RPC message: -32600 with its id. The next
+    line (an initialize) is still answered — over the loop-driven pipes and the SDK's file transport."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "ROBOHARNESS_HOME": str(tmp_path / "home"),
+           "ROBOHARNESS_FAKE_SIM": "1", "PYTHONHASHSEED": "0"}
+    cmd = [sys.executable, "-m", "cli.main", "serve", "--stdio"]
+    if via == "pipe":
+        served = subprocess.run(cmd, input=MALFORMED, capture_output=True, cwd=ROOT, timeout=120, env=env)
+    else:
+        requests = tmp_path / "requests.jsonl"
+        requests.write_bytes(MALFORMED)
+        with requests.open("rb") as f:
+            served = subprocess.run(cmd, stdin=f, capture_output=True, cwd=ROOT, timeout=120, env=env)
+    replies = [json.loads(line) for line in served.stdout.splitlines() if line.strip()]
+    errors = [(r.get("id"), r["error"]["code"]) for r in replies if "error" in r]
+    assert errors == [(None, -32700), (7, -32600), (None, -32700)], replies
+    assert any(r.get("id") == 1 and "serverInfo" in r.get("result", {}) for r in replies)

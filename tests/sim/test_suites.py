@@ -1,11 +1,22 @@
-"""Suites and tasks by name: LIBERO's benchmark suites, BDDL files, helpful errors."""
+"""Suites and tasks by name, through the one registry: LIBERO's benchmark suites, user suites of BDDL
+files, helpful errors — and no way for a client's suite or task name to reach a file."""
 
 from __future__ import annotations
 
 import pytest
 
 from core.errors import InvalidInput, UnknownSuite, UnknownTask
-from sim.suites import LIBERO_SUITES, get_task, init_states, list_suites, list_tasks, task_from_bddl
+from sim.suites import (
+    LIBERO_SUITES,
+    SuiteRegistry,
+    default_suites,
+    get_task,
+    init_states,
+    list_suites,
+    list_tasks,
+    register_user_suites,
+    task_from_bddl,
+)
 
 
 def test_libero_suites_are_listed_with_their_task_counts():
@@ -46,7 +57,41 @@ def test_a_task_from_a_bddl_file_reads_its_language():
     path = get_task("libero_10", 0).bddl_path
     t = task_from_bddl(path)
     assert t.suite == "bddl" and t.instruction == get_task("libero_10", 0).instruction
-    assert get_task("bddl", path) == t
+
+
+def test_no_suite_or_task_name_reaches_a_file():
+    """The pseudo-suite 'bddl' and a path as a task name are gone: a path is an unknown task, and the
+    message is the same whether or not the file exists."""
+    path = get_task("libero_10", 0).bddl_path
+    with pytest.raises(UnknownSuite):
+        get_task("bddl", path)
+    for name in (path, path + ".missing.bddl"):  # one file exists, the other does not: the same answer
+        with pytest.raises(UnknownTask) as exc:
+            get_task("libero_10", name)
+        said = exc.value.message.replace(name, "<name>")
+        assert said.startswith("unknown task '<name>'") and "exist" not in said and "BDDL" not in said
+
+
+def test_user_suites_are_registered_from_the_data_home_only(tmp_path):
+    source = get_task("libero_10", 0).bddl_path
+    folder = tmp_path / "suites" / "my_suite"
+    folder.mkdir(parents=True)
+    (folder / "kitchen_one.bddl").write_text(open(source).read())
+    (tmp_path / "suites" / "libero_10").mkdir()  # a shipped name is never shadowed
+    registry = register_user_suites(default_suites(), tmp_path / "suites")
+    assert "my_suite" in registry.names() and registry.source("my_suite") == "user"
+    task = registry.task("my_suite", "kitchen_one")
+    assert task.suite == "my_suite" and task.instruction == get_task("libero_10", 0).instruction
+    assert registry.source("libero_10") == "libero" and "my_suite" not in default_suites().names()
+
+
+def test_a_registry_refuses_a_second_suite_of_the_same_name_and_unsafe_names():
+    registry = SuiteRegistry()
+    registry.register("mine", lambda: [], source="user")
+    with pytest.raises(ValueError, match="already registered"):
+        registry.register("mine", lambda: [], source="user")
+    with pytest.raises(InvalidInput):
+        registry.register("../up", lambda: [], source="user")
 
 
 def test_missing_bddl_file_is_invalid_input(tmp_path):

@@ -146,3 +146,17 @@ def test_rules_are_validated_as_data(stores, tmp_path):
                        "prefer": "tamp"}, ["tamp", "bc_pickplace"])
     entry = m.add_rule(rule, "camera failures", VS)
     assert entry["status"] == "kept" and stores.rules.rules()[0]["id"] == "cam_tamp"
+
+
+def test_a_parameter_change_on_which_every_run_fails_is_rejected_and_logged_so(stores, tmp_path):
+    def all_fail(vs, apply, revert, progress=None, cancelled=None):
+        apply()
+        return PairedResult(vs.seeds, (False,) * len(vs.seeds), (False,) * len(vs.seeds)), []
+
+    m = EvolutionManager(stores, tmp_path / "log.json", validate=all_fail)
+    before = stores.params.get("bridge.epsilon")
+    entry = m.tune_parameter("bridge.epsilon", "increase", "forced through", VS)
+    assert entry["status"] == "rejected" and stores.params.get("bridge.epsilon") == before
+    assert entry["validation"]["decision"] == {"kept": False, "because": "tie_without_success",
+                                               "explanation": entry["validation"]["decision"]["explanation"]}
+    assert "at least one success" in entry["validation"]["rule"]

@@ -8,11 +8,12 @@ import shutil
 import numpy as np
 import pytest
 
-from core.errors import InvalidInput
+from core.errors import InvalidInput, NotFound
 from core.paths import POLICY_CARDS_DIR
 from memory_store.records import NodeRecord, TrajectoryRecord
 from tools.catalog import build_registry
 from tools.context import ToolContext
+from tools.sessions import SessionManager
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +37,7 @@ def env(tmp_path_factory):
                                                "perturbation": "none"}))
     cards = CardRepository(root / "shipped", root / "history", evolved_dir=root / "cards")
     ctx = ToolContext({"memory": lambda: store, "cards": lambda: cards,
-                       "params": lambda: ParamStore(root / "params.json")})
+                       "params": lambda: ParamStore(root / "params.json"), "sessions": SessionManager})
     yield build_registry(("tools.evolution.tools",)), ctx, cards
     store.close()
     mp.undo()
@@ -78,12 +79,11 @@ def test_metadata_update_writes_a_new_card_version_outside_the_shipped_folder_an
     ("tune_parameter", {"name": "bridge.epsilon", "direction": "increase", "reason": "no validation"}, "validation"),
     ("propose_routing_rule", {"rule": {"id": "r", "description": "d", "prefer": "tamp", "exec": "rm -rf /"},
                               "reason": "unsafe", "validation": {"suite": "libero_goal", "task": "t", "policy": "tamp",
-                              "subtask": {"skill": "open", "obj": "x"}, "seeds": [0, 1],
+                              "subtask": {"skill": "open", "obj": "x"},
                               "baseline_policy": "bc_articulated"}}, "rule.exec"),
     ("adapt_policy", {"policy": "bc_pickplace", "kind": "fine_tune", "object_type": "ketchup", "reason": "x y z",
-                      "validation": {"suite": "s", "task": "t", "policy": "p", "subtask": {"skill": "open", "obj": "x"},
-                                     "seeds": [0, 1]}}, "kind"),
-    ("rollback_change", {"change_id": 999, "reason": "no such"}, "change_id"),
+                      "validation": {"suite": "s", "task": "t", "policy": "p", "subtask": {"skill": "open", "obj": "x"}}},
+     "kind"),
 ])
 def test_malformed_or_unsafe_requests_get_field_level_errors_and_change_nothing(env, name, args, field):
     reg, ctx, _ = env
@@ -104,8 +104,7 @@ def test_a_type_with_no_rollouts_to_learn_from_asks_for_an_instance_and_checks_i
     n_before = len(_call(reg, ctx, "list_evolution_changes").changes)
     args = {"policy": "tamp", "kind": "add_object_type", "object_type": "ketchup", "reason": "refused ketchup",
             "validation": {"suite": "roboharness_lh", "task": "lh05_drawer_ketchup", "policy": "tamp",
-                           "subtask": {"skill": "pick_place_on", "obj": "ketchup_1", "target": "plate_1"},
-                           "seeds": [0, 1]}}
+                           "subtask": {"skill": "pick_place_on", "obj": "ketchup_1", "target": "plate_1"}}}
     with pytest.raises(InvalidState, match="session_id and instance"):
         _call(reg, ctx, "adapt_policy", **args)
     with pytest.raises(InvalidInput) as exc:
@@ -119,3 +118,49 @@ def test_a_type_with_no_rollouts_to_learn_from_asks_for_an_instance_and_checks_i
         _call(reg, ctx, "adapt_policy", **args, role="receptacle", session_id="s-1", instance="wooden_tray_1")
     assert exc.value.field == "region"
     assert len(_call(reg, ctx, "list_evolution_changes").changes) == n_before
+
+
+def test_an_unknown_change_is_not_found_and_lists_the_changes(env):
+    reg, ctx, _ = env
+    with pytest.raises(NotFound) as exc:
+        _call(reg, ctx, "rollback_change", change_id=999, reason="no such")
+    assert exc.value.http_status == 404 and exc.value.field == "change_id"
+
+
+SPEC = {"suite": "roboharness_lh", "task": "lh05_drawer_ketchup", "policy": "tamp",
+        "subtask": {"skill": "pick_place_on", "obj": "ketchup_1", "target": "plate_1"}}
+
+
+def _tune(reg, ctx, **validation):
+    return _call(reg, ctx, "tune_parameter", name="bridge.epsilon", direction="increase", reason="a test",
+                 validation={**SPEC, **validation})
+
+
+def test_a_validation_spec_names_a_registered_task_never_a_path(env, tmp_path):
+    """The side door: a BDDL file from anywhere as the validation task. It reads as an unknown task, and
+    the error is the same whether or not the file exists (it says nothing about the file system)."""
+    reg, ctx, _ = env
+    real = tmp_path / "mine.bddl"
+    real.write_text("(define (problem x))")
+    messages = []
+    for suite, task in (("bddl", str(real)), ("roboharness_lh", str(real)),
+                        ("roboharness_lh", str(tmp_path / "absent.bddl")), ("roboharness_lh", "../../etc/passwd")):
+        with pytest.raises(NotFound) as exc:
+            _tune(reg, ctx, suite=suite, task=task[:128])
+        assert exc.value.field == ("validation.suite" if suite == "bddl" else "validation.task")
+        messages.append(exc.value.message.replace(task[:128], "<task>"))
+    assert messages[1] == messages[2] == messages[3]  # a file that exists reads like one that does not
+    assert "exist" not in messages[1] and "bddl_path" not in messages[1]
+
+
+def test_the_seeds_and_a_short_budget_are_not_the_clients_to_choose(env):
+    reg, ctx, _ = env
+    with pytest.raises(InvalidInput, match="harness's own") as exc:
+        _tune(reg, ctx, seeds=[0, 1])
+    assert exc.value.field == "validation"
+    with pytest.raises(InvalidInput) as exc:  # max_steps 10 once let 0/2 vs 0/2 keep any change
+        _tune(reg, ctx, max_steps=10)
+    assert exc.value.field == "validation.max_steps"
+    vs = reg.validate("tune_parameter", {"name": "bridge.epsilon", "direction": "increase", "reason": "a test",
+                                         "validation": SPEC}).validation.to_set(ctx)
+    assert vs.seeds == (0, 1) and vs.max_steps == 400 and vs.task_spec.name == "lh05_drawer_ketchup"

@@ -101,3 +101,19 @@ def test_free_instruction_keeps_the_scene(mgr):
     live = mgr.create(SUITE, 0, instruction="push the cube towards the plate")
     assert live.instruction == "push the cube towards the plate"
     assert live.task.name == "put_the_cube_on_the_plate"
+
+
+def test_a_session_belongs_to_its_owner_and_is_unknown_to_everyone_else(mgr):
+    a = mgr.view("token:alice").create(SUITE, 0)
+    b = mgr.view("token:bob")
+    assert b.live_ids() == [] and mgr.live_ids() == [a.session_id] and mgr.owner_of(a.session_id) == "token:alice"
+    for call in (lambda: b.get(a.session_id), lambda: b.close(a.session_id)):
+        with pytest.raises(UnknownSession) as err:
+            call()
+        assert err.value.details["choices"] == [] and err.value.suggestions == []
+    with pytest.raises(UnknownSession):
+        with b.use(a.session_id):
+            pass
+    assert mgr.view("token:alice").get(a.session_id) is a  # untouched, still hers
+    other = mgr.create(SUITE, 0)
+    assert len(a.session_id) == 32 and a.session_id != other.session_id

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from core.errors import InvalidInput, InvalidState
+from core.errors import InvalidInput, InvalidState, NotFound
 from core.paths import data_home
 from core.versioned import VersionedDoc
 from policies.cards import HistoricalStatistics, SkillStatistics
@@ -23,6 +23,10 @@ from tools.evolution.rules import with_rule
 from tools.evolution.tamp_overlay import with_object_type
 
 Progress = Callable[[float, float | None, str | None], None]
+
+
+class UnknownChange(NotFound):
+    kind = "change"
 
 
 @dataclass
@@ -55,9 +59,13 @@ class EvolutionManager:
         self.log.update(append, f"{entry['mechanism']}: {entry['status']}")
         return out
 
+    def _unknown(self, change_id: int) -> UnknownChange:
+        return UnknownChange(str(change_id), [str(c["id"]) for c in self.changes()], field="change_id",
+                             hint="ids come from list_evolution_changes")
+
     def _edit(self, change_id: int, fields: dict[str, Any], what: str) -> dict[str, Any]:
         if not any(c["id"] == change_id for c in self.changes()):
-            raise InvalidInput(f"no change {change_id}", field="change_id")
+            raise self._unknown(change_id)
         out: dict[str, Any] = {}
 
         def edit(state: dict[str, Any]) -> dict[str, Any]:
@@ -89,15 +97,17 @@ class EvolutionManager:
             result, details = self._validate(validation, stage, unstage, progress=progress, cancelled=cancelled)
         finally:
             unstage()
-        kept = result.keep(allow_ties=allow_ties, tie_needs_failure=tie_needs_failure)
+        decision = result.decide(allow_ties=allow_ties, tie_needs_failure=tie_needs_failure)
+        kept = decision.kept
         change = describe()
         before_version = keep() if kept else self._version_of(store)
         entry = {"mechanism": mechanism, "target": target, "reason": reason, "evidence": evidence,
                  "store": store, "store_version_before": before_version,
                  "status": "kept" if kept else "rejected", "validation": {**result.to_dict(),
-                 "set": validation.to_dict(), "runs": details,
+                 "set": validation.to_dict(), "runs": details, "decision": decision.to_dict(),
                  "rule": ("kept iff improved pairs > worsened pairs (strictly better)" if not allow_ties else
-                          "kept iff improved pairs >= worsened pairs (success on the paired set not reduced)"
+                          "kept iff improved pairs > worsened pairs (strictly better), or equal with at least "
+                          "one success among the episodes"
                           + (", a tie only where some 'before' run failed" if tie_needs_failure else ""))},
                  "change": change}
         return self._record(entry)
@@ -192,7 +202,7 @@ class EvolutionManager:
     def rollback(self, change_id: int, reason: str) -> dict[str, Any]:
         change = next((c for c in self.changes() if c["id"] == change_id), None)
         if change is None:
-            raise InvalidInput(f"no change {change_id}; changes: 1…{len(self.changes())}", field="change_id")
+            raise self._unknown(change_id)
         if change["status"] != "kept":
             raise InvalidState(f"change {change_id} is {change['status']}: only a kept change can be rolled back")
         store, version = change["store"], int(change["store_version_before"])

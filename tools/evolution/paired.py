@@ -3,6 +3,9 @@ before and once after an update. The outcome of a run is the subtask's goal pred
 
 A validation set is (suite, task, policy, subtask, seeds). One simulator session serves all runs:
 ``reset(seed)`` gives bit-identical initial states, so a seed's two runs differ only by the update.
+The evolution tools build it from a client's spec with the task resolved through the server's suite
+registry (``task_spec``) and the server's way of building a scene for it (``open_sim``); the seeds are
+the harness's own.
 """
 
 from __future__ import annotations
@@ -11,13 +14,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from core.errors import Cancelled
+from core.errors import Cancelled, InvalidInput
 from policies.registry import load_policy
 from policies.runner import run_policy
 from sim.session import create_session
-from sim.subtasks import Subtask
+from sim.subtasks import Subtask, check_in_scene
 from sim.suites import get_task
-from sim.types import Perturbation
+from sim.types import Perturbation, TaskSpec
 from tools.evolution.validation import PairedResult
 
 
@@ -31,6 +34,8 @@ class ValidationSet:
     max_steps: int = 400
     perturbation: Perturbation | None = None
     baseline_policy: str | None = None  # for routing rules: compare `policy` (after) with this (before)
+    task_spec: TaskSpec | None = None  # resolved by the caller; None: the shipped suites' task of that name
+    open_sim: Callable[[TaskSpec, int, Perturbation | None], Any] | None = field(default=None, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         return {"suite": self.suite, "task": self.task, "policy": self.policy, "subtask": self.subtask.to_dict(),
@@ -51,9 +56,16 @@ class Runner:
     details: list[dict[str, Any]] = field(default_factory=list)
 
     def __enter__(self) -> Runner:
-
-        task = get_task(self.vs.suite, self.vs.task)
-        self._session = create_session(task, seed=self.vs.seeds[0], perturbation=self.vs.perturbation)
+        task = self.vs.task_spec or get_task(self.vs.suite, self.vs.task)
+        if self.vs.open_sim is not None:
+            self._session = self.vs.open_sim(task, self.vs.seeds[0], self.vs.perturbation)
+        else:
+            self._session = create_session(task, seed=self.vs.seeds[0], perturbation=self.vs.perturbation)
+        try:
+            check_in_scene(self.vs.subtask, self._session.scene_names())
+        except InvalidInput as exc:
+            self._session.close()
+            raise InvalidInput(exc.message, field=f"validation.subtask.{exc.field}", details=exc.details) from None
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -5,9 +5,10 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, model_validator
 
-from core.errors import InvalidInput, InvalidState
+from core.errors import InvalidInput, InvalidState, RoboHarnessError
+from core.split import sampled_seeds
 from policies.registry import list_policies
 from sim.subtasks import Subtask
 from sim.types import PERTURBATION_CATEGORIES, Perturbation
@@ -23,10 +24,11 @@ from tools.evolution.trigger import (
     receptacle_from_shape,
     type_from_shape,
 )
+from tools.policy_tools import DEFAULT_MAX_STEPS, MAX_STEPS_BOUND
 from tools.registry import tool
 
 SkillName = Literal["pick_place_on", "pick_place_in", "open", "close", "turn_on", "turn_off"]
-MAX_VALIDATION_SEEDS = 20
+DEFAULT_VALIDATION_EPISODES = 2
 
 
 class SubtaskSpec(BaseModel):
@@ -37,28 +39,55 @@ class SubtaskSpec(BaseModel):
 
 
 class ValidationSpec(BaseModel):
-    suite: str = Field(min_length=1, description="suite of the validation task (e.g. libero_goal)")
-    task: str = Field(min_length=1, description="task name in that suite")
-    policy: str = Field(min_length=1, description="the policy run on the subtask (after the update)")
-    subtask: SubtaskSpec = Field(description="the subtask whose goal predicate is the outcome")
-    seeds: list[int] = Field(min_length=2, max_length=MAX_VALIDATION_SEEDS,
-                             description="paired seeds: each is run before and after the update")
-    max_steps: int = Field(400, ge=10, le=1500, description="step budget of each run")
-    perturbation: str | None = Field(None, description="perturbation category in force during validation")
-    severity: float = Field(0.5, ge=0.0, le=1.0, description="perturbation severity")
-    baseline_policy: str | None = Field(None, description="routing rules: the policy the rule replaces (before)")
+    """What to validate on; how is the harness's: its own dev-split seeds, a step budget no shorter than
+    run_policy's default, and the keep rule of tools/evolution/validation.py."""
 
-    def to_set(self) -> ValidationSet:
+    suite: str = Field(min_length=1, max_length=128, description="suite of the validation task (e.g. libero_goal)")
+    task: str = Field(min_length=1, max_length=128, description="task name in that suite")
+    policy: str = Field(min_length=1, max_length=128,
+                        description="the policy run on the subtask (after the update)")
+    subtask: SubtaskSpec = Field(description="the subtask whose goal predicate is the outcome")
+    max_steps: int = Field(DEFAULT_MAX_STEPS, ge=DEFAULT_MAX_STEPS, le=MAX_STEPS_BOUND,
+                           description="step budget of each run (at least run_policy's default: a budget too "
+                                       "short for any run to succeed would show nothing about the update)")
+    perturbation: str | None = Field(None, max_length=32,
+                                     description="perturbation category in force during validation")
+    severity: float = Field(0.5, ge=0.0, le=1.0, description="perturbation severity")
+    baseline_policy: str | None = Field(None, max_length=128,
+                                        description="routing rules: the policy the rule replaces (before)")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _harness_seeds(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "seeds" in data:
+            raise ValueError("the validation seeds are the harness's own (the first dev-split seeds, the same "
+                             "for every proposal); remove 'seeds'")
+        return data
+
+    def to_set(self, ctx: Any) -> ValidationSet:
         if self.perturbation is not None and self.perturbation not in PERTURBATION_CATEGORIES:
             raise InvalidInput(f"unknown perturbation {self.perturbation!r}; one of "
                                f"{', '.join(PERTURBATION_CATEGORIES)}", field="validation.perturbation")
-        if any(s < 0 for s in self.seeds):
-            raise InvalidInput("seeds must be >= 0", field="validation.seeds")
+        sessions = ctx.service("sessions")
+        try:  # the one door for tasks: the server's suite registry, never a path
+            task = sessions.get_task(self.suite, self.task)
+        except RoboHarnessError as exc:
+            exc.field = f"validation.{exc.field or 'task'}"
+            raise
         st = self.subtask
         pert = Perturbation(self.perturbation, self.severity) if self.perturbation else None
-        return ValidationSet(self.suite, self.task, self.policy,
-                             Subtask(st.skill, st.obj, st.target, st.instruction), tuple(self.seeds),
-                             self.max_steps, pert, self.baseline_policy)
+        seeds = tuple(sampled_seeds("dev", validation_episodes(ctx)))
+        return ValidationSet(self.suite, task.name, self.policy, Subtask(st.skill, st.obj, st.target, st.instruction),
+                             seeds, self.max_steps, pert, self.baseline_policy, task_spec=task,
+                             open_sim=sessions.open_sim)
+
+
+def validation_episodes(ctx: Any) -> int:
+    """Paired episodes per validation: the server's setting (ROBOHARNESS_VALIDATION_EPISODES)."""
+    try:
+        return int(ctx.service("settings").validation_episodes)
+    except KeyError:  # a context without server settings (a test's): the default
+        return DEFAULT_VALIDATION_EPISODES
 
 
 class ChangeResult(BaseModel):
@@ -78,11 +107,14 @@ def _result(entry: dict[str, Any]) -> ChangeResult:
 
 # ---- trigger ------------------------------------------------------------------------------------
 class FailureInput(BaseModel):
-    policy: str = Field(min_length=1, description="the policy that keeps failing")
+    policy: str = Field(min_length=1, max_length=128, description="the policy that keeps failing")
     skill: SkillName = Field(description="the subtask's skill")
-    object_category: str | None = Field(None, description="object category (e.g. akita_black_bowl); null = any")
-    perturbation: str | None = Field(None, description="context: perturbation category; null = any")
-    threshold: int | None = Field(None, ge=1, le=50, description="failures that count as persistent (default 3)")
+    object_category: str | None = Field(None, max_length=128,
+                                        description="object category (e.g. akita_black_bowl); null = any")
+    perturbation: str | None = Field(None, max_length=32,
+                                     description="context: perturbation category; null = any")
+    threshold: int | None = Field(None, ge=1, le=50,
+                                  description="failures that count as persistent (default 3)")
 
 
 class FailureResult(BaseModel):
@@ -106,23 +138,25 @@ def report_persistent_failure(inp: FailureInput, ctx: Any) -> FailureResult:
 
 # ---- parameter tuning ---------------------------------------------------------------------------
 class TuneInput(BaseModel):
-    name: str = Field(min_length=1, description="parameter name (see list_parameters), e.g. bridge.epsilon")
+    name: str = Field(min_length=1, max_length=128,
+                      description="parameter name (see list_parameters), e.g. bridge.epsilon")
     direction: Literal["increase", "decrease", "keep"] = Field(description="move one bin on the parameter's grid")
     reason: str = Field(min_length=3, max_length=500, description="why, from the failure evidence")
-    validation: ValidationSpec | None = Field(None, description="paired-seed validation set (required unless keep)")
+    validation: ValidationSpec | None = Field(None,
+                                              description="paired-seed validation set (required unless keep)")
 
 
 @tool("tune_parameter", "evolution", TuneInput, ChangeResult, long_running=True)
 def tune_parameter(inp: TuneInput, ctx: Any) -> ChangeResult:
     """Parameter tuning by direction only: the parameter moves one bin up or down its grid; the change is
     validated on paired seeds and rolled back automatically if success drops."""
-    vs = inp.validation.to_set() if inp.validation else None
+    vs = inp.validation.to_set(ctx) if inp.validation else None
     return _result(_manager(ctx).tune_parameter(inp.name, inp.direction, inp.reason, vs,
                                                 ctx.report_progress, ctx.cancelled))
 
 
 class ParamsInput(BaseModel):
-    prefix: str = Field("", description="only parameters whose name starts with this")
+    prefix: str = Field("", max_length=128, description="only parameters whose name starts with this")
 
 
 class ParamsResult(BaseModel):
@@ -140,7 +174,8 @@ def list_parameters(inp: ParamsInput, ctx: Any) -> ParamsResult:
 
 # ---- policy adaptation --------------------------------------------------------------------------
 class AdaptInput(BaseModel):
-    policy: str = Field(min_length=1, description="the policy to adapt (TAMP supports grasp and add_object_type)")
+    policy: str = Field(min_length=1, max_length=128,
+                        description="the policy to adapt (TAMP supports grasp and add_object_type)")
     kind: Literal["grasp", "add_object_type", "fine_tune"] = Field(
         description="grasp: move a per-object grasp offset; add_object_type: extend the symbolic domain with a "
                     "type learned from other policies' successful rollouts, or, when there are none, from the "
@@ -150,8 +185,10 @@ class AdaptInput(BaseModel):
     direction: Literal["increase", "decrease"] = Field("decrease", description="grasp: which way on the grid")
     reason: str = Field(min_length=3, max_length=500, description="why, from the failure evidence")
     validation: ValidationSpec = Field(description="paired-seed validation set")
-    session_id: str | None = Field(None, description="add_object_type: a session in which an instance is perceived")
-    instance: str | None = Field(None, max_length=128, description="add_object_type: that instance, e.g. ketchup_1")
+    session_id: str | None = Field(None, min_length=1, max_length=128,
+                                   description="add_object_type: a session in which an instance is perceived")
+    instance: str | None = Field(None, max_length=128,
+                                 description="add_object_type: that instance, e.g. ketchup_1")
     role: Literal["object", "support", "receptacle"] = Field(
         "object", description="add_object_type: 'object' (something to pick up), 'support' (a refused place "
                               "target: something to put things on; from its perceived shape, no grasp if wider than the "
@@ -226,7 +263,7 @@ def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
     if inp.policy != "tamp":
         raise InvalidInput(f"{inp.kind} adaptation applies to the TAMP planner, not {inp.policy!r}", field="policy")
     m = _manager(ctx)
-    vs = inp.validation.to_set()
+    vs = inp.validation.to_set(ctx)
     if inp.kind == "grasp":
         return _result(m.adapt_grasp(inp.object_type, inp.axis, inp.direction, inp.reason, vs,
                                      ctx.report_progress, ctx.cancelled))
@@ -257,7 +294,7 @@ def propose_routing_rule(inp: RuleInput, ctx: Any) -> ChangeResult:
     if not inp.validation.baseline_policy:
         raise InvalidInput("validation.baseline_policy: the policy routing would pick without the rule",
                            field="validation.baseline_policy")
-    return _result(_manager(ctx).add_rule(rule, inp.reason, inp.validation.to_set(), ctx.report_progress,
+    return _result(_manager(ctx).add_rule(rule, inp.reason, inp.validation.to_set(ctx), ctx.report_progress,
                                           ctx.cancelled))
 
 
@@ -276,9 +313,10 @@ def list_routing_rules(inp: ParamsInput, ctx: Any) -> RulesResult:
 
 # ---- metadata update ----------------------------------------------------------------------------
 class MetadataInput(BaseModel):
-    policy: str = Field(min_length=1, description="the policy whose card is revised")
+    policy: str = Field(min_length=1, max_length=128, description="the policy whose card is revised")
     reason: str = Field(min_length=3, max_length=500, description="why now")
-    min_trials: int = Field(3, ge=1, le=100, description="contexts with fewer rollouts are not called boundaries")
+    min_trials: int = Field(3, ge=1, le=100,
+                            description="contexts with fewer rollouts are not called boundaries")
 
 
 @tool("update_policy_metadata", "evolution", MetadataInput, ChangeResult)
@@ -315,7 +353,7 @@ def list_evolution_changes(inp: EmptyInput, ctx: Any) -> ChangesResult:
 
 
 class RollbackInput(BaseModel):
-    change_id: int = Field(ge=1, description="id from list_evolution_changes")
+    change_id: int = Field(ge=1, le=2**31 - 1, description="id from list_evolution_changes")
     reason: str = Field(min_length=3, max_length=500, description="why")
 
 

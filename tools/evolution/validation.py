@@ -5,9 +5,11 @@ outcomes of a seed share everything but the update. Discordant pairs decide: b =
 under A and succeed under B, c = the reverse. The exact McNemar test (a two-sided binomial test on
 b of b + c discordant pairs with p = 1/2) says whether the difference is beyond chance.
 
-Rule (never worse): keep the update iff success under B ≥ success under A on the paired set, i.e.
-b ≥ c. A strictly better update is reported with its p-value; an equal one is kept (it is not worse)
-only when the caller allows ties (metadata changes, which alter no behaviour, always tie).
+Rule: keep the update iff it is strictly better on the paired set (b > c), or, where the caller
+allows ties, equal (b = c) with at least one success among the validation episodes: a tie in which
+every run failed shows nothing about the update (a step budget too short for any run to succeed would
+otherwise push any change through). A tie where every run succeeded both ways shows nothing either,
+for the mechanisms that ask for a failure to be fixed. The decision names which case applied.
 """
 
 from __future__ import annotations
@@ -24,6 +26,25 @@ def mcnemar_exact(b: int, c: int) -> float:
     k = min(b, c)
     tail = sum(comb(n, i) for i in range(0, k + 1)) / 2**n
     return min(1.0, 2 * tail)
+
+
+DECISIONS = {
+    "strictly_better": "kept: more episodes improved than worsened",
+    "equal_with_success": "kept: as many improved as worsened, with at least one success",
+    "worse": "rejected: more episodes worsened than improved",
+    "tie_not_allowed": "rejected: a tie, and this mechanism keeps only a strictly better update",
+    "tie_without_success": "rejected: a tie in which no episode succeeded shows nothing about the update",
+    "tie_without_failure": "rejected: a tie in which every episode succeeded both ways shows nothing to fix",
+}
+
+
+@dataclass(frozen=True)
+class Decision:
+    kept: bool
+    because: str  # a key of DECISIONS
+
+    def to_dict(self) -> dict[str, object]:
+        return {"kept": self.kept, "because": self.because, "explanation": DECISIONS[self.because]}
 
 
 @dataclass(frozen=True)
@@ -60,15 +81,25 @@ class PairedResult:
     def p_value(self) -> float:
         return mcnemar_exact(self.improved, self.worsened)
 
-    def keep(self, allow_ties: bool = False, tie_needs_failure: bool = False) -> bool:
-        """Improved pairs beat worsened ones; with ``allow_ties``, equal counts do too. With
-        ``tie_needs_failure`` a tie counts only where some 'before' run failed: with every run a success
-        both ways the set shows nothing about the change. (Keeping those let a shared eval home's
-        cream-cheese grasp drift three steps on 1.0 -> 1.0 ties, after which TAMP's cream cheese
-        failed: lh07, session 8.)"""
+    def decide(self, allow_ties: bool = False, tie_needs_failure: bool = False) -> Decision:
+        """Improved pairs beat worsened ones; with ``allow_ties``, equal counts do too, provided some
+        episode succeeded. With ``tie_needs_failure`` a tie counts only where some 'before' run failed:
+        with every run a success both ways the set shows nothing about the change (kept ties of that
+        kind let shared grasp offsets drift step by step until the grasp failed)."""
         if self.improved > self.worsened:
-            return True
-        return allow_ties and self.improved == self.worsened and not (tie_needs_failure and all(self.before))
+            return Decision(True, "strictly_better")
+        if self.improved < self.worsened:
+            return Decision(False, "worse")
+        if not allow_ties:
+            return Decision(False, "tie_not_allowed")
+        if not any(self.after):
+            return Decision(False, "tie_without_success")
+        if tie_needs_failure and all(self.before):
+            return Decision(False, "tie_without_failure")
+        return Decision(True, "equal_with_success")
+
+    def keep(self, allow_ties: bool = False, tie_needs_failure: bool = False) -> bool:
+        return self.decide(allow_ties, tie_needs_failure).kept
 
     def to_dict(self) -> dict[str, object]:
         return {

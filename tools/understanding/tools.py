@@ -42,8 +42,9 @@ def _camera(name: str) -> str:
 
 # ---- input quality ------------------------------------------------------------------------------
 class InputQualityInput(BaseModel):
-    session_id: str = Field(description="episode session whose current camera image is assessed")
-    camera: str = Field("agentview", description="camera: agentview (scene) or wrist")
+    session_id: str = Field(min_length=1, max_length=128,
+                            description="episode session whose current camera image is assessed")
+    camera: str = Field("agentview", max_length=32, description="camera: agentview (scene) or wrist")
 
 
 class InputQualityResult(BaseModel):
@@ -57,7 +58,8 @@ class InputQualityResult(BaseModel):
     score: float = Field(description="weighted quality score in [0, 1]")
     threshold: float = Field(description="score below which the image is judged unreliable")
     verdict: str = Field(description="ok | poor")
-    reference: str = Field("none", description="what the frame was compared with: 'memory: N nominal frames of "
+    reference: str = Field("none",
+                           description="what the frame was compared with: 'memory: N nominal frames of "
                                                 "<suite>/<task> (M trajectories)' or 'none' (absolute metrics only)")
 
 
@@ -107,10 +109,12 @@ def check_input_quality(inp: InputQualityInput, ctx: Any) -> InputQualityResult:
 
 # ---- pose uncertainty ---------------------------------------------------------------------------
 class PoseUncertaintyInput(BaseModel):
-    session_id: str = Field(description="episode session whose perception is sampled")
+    session_id: str = Field(min_length=1, max_length=128,
+                            description="episode session whose perception is sampled")
     window: int | None = Field(None, ge=2, le=100, description="perception outputs in the window "
                                                                "(default: parameter understanding.pose_window)")
-    objects: list[str] = Field(default_factory=list, description="objects to report (default: all perceived)")
+    objects: list[str] = Field(default_factory=list, max_length=64,
+                               description="objects to report (default: all perceived)")
 
 
 class ObjectUncertainty(BaseModel):
@@ -167,10 +171,13 @@ def check_pose_uncertainty(inp: PoseUncertaintyInput, ctx: Any) -> PoseUncertain
 
 # ---- visual context -----------------------------------------------------------------------------
 class VisualContextInput(BaseModel):
-    session_id: str = Field(description="episode session whose current camera image is compared")
-    camera: str = Field("agentview", description="camera: agentview or wrist")
-    policies: list[str] = Field(default_factory=list, description="policies to compare (default: all in memory)")
-    top_k: int = Field(5, ge=1, le=100, description="a policy's similarity is the mean of its top-k node cosines")
+    session_id: str = Field(min_length=1, max_length=128,
+                            description="episode session whose current camera image is compared")
+    camera: str = Field("agentview", max_length=32, description="camera: agentview or wrist")
+    policies: list[str] = Field(default_factory=list, max_length=32,
+                                description="policies to compare (default: all in memory)")
+    top_k: int = Field(5, ge=1, le=100,
+                       description="a policy's similarity is the mean of its top-k node cosines")
 
 
 class PolicyContext(BaseModel):
@@ -222,9 +229,12 @@ def check_visual_context(inp: VisualContextInput, ctx: Any) -> ContextResult:
 
 # ---- semantic context ---------------------------------------------------------------------------
 class SemanticContextInput(BaseModel):
-    instruction: str = Field(min_length=1, description="the task instruction or the subtask to route")
-    subtasks: list[str] = Field(default_factory=list, description="candidate subtasks; each counts by its best match")
-    policies: list[str] = Field(default_factory=list, description="policies to compare (default: every card)")
+    instruction: str = Field(min_length=1, max_length=500,
+                             description="the task instruction or the subtask to route")
+    subtasks: list[str] = Field(default_factory=list, max_length=32,
+                                description="candidate subtasks; each counts by its best match")
+    policies: list[str] = Field(default_factory=list, max_length=32,
+                                description="policies to compare (default: every card)")
 
 
 @tool("check_semantic_context", "understanding", SemanticContextInput, ContextResult, read_only=True, idempotent=True)
@@ -257,9 +267,12 @@ def check_semantic_context(inp: SemanticContextInput, ctx: Any) -> ContextResult
 
 # ---- state–policy compatibility -----------------------------------------------------------------
 class CompatibilityInput(BaseModel):
-    session_id: str = Field(description="episode session whose current robot state is scored")
-    instruction: str = Field(min_length=1, description="the subtask the candidate policies would run next")
-    policies: list[str] = Field(min_length=1, description="candidate policies to score the state against")
+    session_id: str = Field(min_length=1, max_length=128,
+                            description="episode session whose current robot state is scored")
+    instruction: str = Field(min_length=1, max_length=500,
+                             description="the subtask the candidate policies would run next")
+    policies: list[str] = Field(min_length=1, max_length=32,
+                                description="candidate policies to score the state against")
 
 
 class PolicyCompatibility(BaseModel):
@@ -305,7 +318,8 @@ def check_state_compatibility(inp: CompatibilityInput, ctx: Any) -> Compatibilit
 
 # ---- scene description --------------------------------------------------------------------------
 class DescribeSceneInput(BaseModel):
-    session_id: str = Field(description="episode session to describe (from perception only)")
+    session_id: str = Field(min_length=1, max_length=128,
+                            description="episode session to describe (from perception only)")
 
 
 class DescribeSceneResult(BaseModel):
@@ -346,9 +360,11 @@ def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResul
 
 
 class ResolveInput(BaseModel):
-    session_id: str = Field(description="episode session whose scene is used")
-    expression: str = Field(min_length=1, description="e.g. 'the middle bowl', 'the already-open drawer'")
-    exclude: list[str] = Field(default_factory=list, description="objects already handled ('remaining' leaves them out)")
+    session_id: str = Field(min_length=1, max_length=128, description="episode session whose scene is used")
+    expression: str = Field(min_length=1, max_length=500,
+                            description="e.g. 'the middle bowl', 'the already-open drawer'")
+    exclude: list[str] = Field(default_factory=list, max_length=64,
+                               description="objects already handled ('remaining' leaves them out)")
 
 
 class ResolveResult(BaseModel):
