@@ -1,7 +1,10 @@
 """The HTTP adapter: FastAPI routes generated from the same registry, with MCP mounted at /mcp.
 
     POST /tools/{name}     body = the tool's input model, response = its result model; a long tool
-                           streams progress lines first with Accept: application/x-ndjson
+                           streams progress lines first with Accept: application/x-ndjson, or runs as
+                           a job with Prefer: respond-async (202, Location: /jobs/{id})
+    GET  /jobs/{id}        a job's status, progress and, once done, its result or error envelope
+    DELETE /jobs/{id}      cancel a job (eventually consistent: a finished job keeps its result)
     GET  /tools            every tool with its input/output schemas and annotations
     GET  /resources?uri=…  a stored resource (frames, cards, prompts, session status)
     GET  /health           liveness; /openapi.json and /docs come from FastAPI
@@ -17,11 +20,11 @@ from __future__ import annotations
 import inspect
 from collections.abc import AsyncIterator, Callable, Coroutine
 from contextlib import asynccontextmanager
-from typing import Any
+from typing import Any, Literal
 
 import anyio
 import anyio.to_thread
-from fastapi import Body, FastAPI, Query, Request
+from fastapi import Body, FastAPI, Header, Path, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from fastapi.routing import APIRoute
@@ -32,8 +35,10 @@ from starlette.types import ASGIApp
 
 from core.errors import Cancelled, InvalidInput, InvalidState, RoboHarnessError
 from server.errors import envelope
+from server.events import RETRY_MS, BoundedEventStore
 from server.guard import MCP_PATH, Guard, principal_of, security_settings
 from server.http_stream import cancel_on_disconnect, stream_tool, wants_stream
+from server.jobs import Job, JobStore
 from server.mcp_app import RoboHarnessMCP
 from server.settings import Settings
 from tools.context import HTTP_PRINCIPAL, ToolContext
@@ -55,82 +60,6 @@ def _tool_info(t: Tool) -> ToolInfo:
     a = t.annotations()
     return ToolInfo(name=t.name, group=t.group, title=a["title"], description=t.description, annotations=a,
                     long_running=t.long_running, input_schema=t.input_schema(), output_schema=t.output_schema())
-
-
-class ToolRoute(APIRoute):
-    """``POST /tools/{name}``: FastAPI documents the tool's body and result models (OpenAPI), but the
-    request is served by Tool.run (tools/registry.py), so it is validated, run, cancelled and encoded
-    exactly as over MCP; FastAPI's own body validation never runs."""
-
-    def __init__(self, t: Tool, context: ToolContext):
-        self._serve = _tool_handler(t, context)
-        super().__init__(f"/tools/{t.name}", _documented(t), methods=["POST"], response_model=t.result_model,
-                         tags=[t.group], summary=t.description.splitlines()[0], description=t.description,
-                         name=t.name, responses=_errors(*TOOL_ERRORS))
-
-    def get_route_handler(self) -> Callable[[Request], Coroutine[Any, Any, Response]]:
-        return self._serve
-
-
-def _documented(t: Tool) -> Callable[..., Any]:
-    """A stand-in endpoint whose signature tells FastAPI the body model (for the OpenAPI document only)."""
-    optional = all(not f.is_required() for f in t.input_model.model_fields.values())
-
-    async def documented(body: Any) -> Any:  # never called: ToolRoute serves the request
-        raise NotImplementedError
-
-    default = Body(default=None) if optional else Body()
-    annotation = (t.input_model | None) if optional else t.input_model
-    documented.__signature__ = inspect.Signature(  # type: ignore[attr-defined]
-        [inspect.Parameter("body", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default, annotation=annotation)])
-    documented.__name__ = f"tool_{t.name}"
-    return documented
-
-
-def _tool_handler(t: Tool, context: ToolContext) -> Callable[[Request], Coroutine[Any, Any, Response]]:
-    async def serve(request: Request) -> Response:
-        who = _caller(request)
-        try:
-            arguments = await _arguments(request)
-            if t.long_running and wants_stream(request):  # progress as JSON lines, then the result
-                return stream_tool(t, arguments, context, request, who)
-            out = await (_until_disconnect(t, arguments, context, request, who) if t.long_running
-                         else t.run(arguments, context, principal=who))
-        except RoboHarnessError as exc:
-            env, status = envelope(exc)
-            return JSONResponse(env, status_code=status)
-        return Response(out.text, media_type="application/json")
-
-    return serve
-
-
-async def _arguments(request: Request) -> bytes:
-    """The raw JSON body: Tool.run parses and validates it (an empty body means every default)."""
-    kind = request.headers.get("content-type", "application/json").split(";")[0].strip().lower()
-    if kind and kind != "application/json" and not kind.endswith("+json"):
-        raise InvalidInput(f"the request body must be JSON (content-type application/json), not {kind!r}",
-                           field="(root)")
-    return await request.body()
-
-
-async def _until_disconnect(t: Tool, arguments: bytes, context: ToolContext, request: Request,
-                            who: str) -> ToolOutput:
-    """Tool.run for a long tool, cancelled when its HTTP client goes away (the handler stops at its next
-    cancellation check and frees its session). Errors are caught inside the task group, so they leave it
-    as themselves, never wrapped in an ExceptionGroup."""
-    outcome: list[ToolOutput | RoboHarnessError] = []
-    async with anyio.create_task_group() as tg:
-        tg.start_soon(cancel_on_disconnect, request, tg.cancel_scope)
-        try:
-            outcome.append(await t.run(arguments, context, principal=who))
-        except RoboHarnessError as exc:
-            outcome.append(exc)
-        tg.cancel_scope.cancel()
-    if not outcome:
-        raise Cancelled("the HTTP client went away")
-    if isinstance(outcome[0], RoboHarnessError):
-        raise outcome[0]
-    return outcome[0]
 
 
 class ErrorBody(BaseModel):
@@ -163,6 +92,131 @@ GUARD_ERRORS = (401, 403, 413, 421, 500)
 TOOL_ERRORS = (*GUARD_ERRORS, 404, 409, 422, 429, 503)
 
 
+class JobView(BaseModel):
+    """A background call (Prefer: respond-async): poll it every poll_interval_ms until it is done."""
+
+    job_id: str = Field(description="the job's id (GET or DELETE /jobs/{job_id})")
+    tool: str = Field(description="the tool it runs")
+    status: Literal["working", "completed", "failed", "cancelled"] = Field(
+        description="working until done; completed holds result or error (a tool error completes too)")
+    status_message: str | None = Field(default=None, description="the latest progress message")
+    progress: float | None = Field(default=None, description="progress so far (of total)")
+    total: float | None = Field(default=None, description="progress total, when known")
+    created_at: str = Field(description="ISO 8601 time the job was created")
+    last_updated_at: str = Field(description="ISO 8601 time of its latest change")
+    ttl_ms: int = Field(description="a finished job is forgotten this long after it ended")
+    poll_interval_ms: int = Field(description="how often to poll")
+    result: dict[str, Any] | None = Field(default=None, description="the tool's result, once completed")
+    error: ErrorBody | None = Field(default=None, description="the error envelope's body, if it failed")
+    error_status: int | None = Field(default=None, description="the HTTP status the error would have had")
+
+
+def job_view(job: Job) -> JobView:
+    out = JobView(**job.snapshot())
+    if job.output is not None:
+        out.result = job.output.data
+    elif job.error is not None:
+        env, status = envelope(job.error)
+        out.error, out.error_status = ErrorBody(**env["error"]), status
+    return out
+
+
+def _job_response(job: Job, status: int = 200) -> JSONResponse:
+    return JSONResponse(job_view(job).model_dump(mode="json"), status_code=status,
+                        headers={"Location": f"/jobs/{job.job_id}"})
+
+
+class ToolRoute(APIRoute):
+    """``POST /tools/{name}``: FastAPI documents the tool's body and result models (OpenAPI), but the
+    request is served by Tool.run (tools/registry.py), so it is validated, run, cancelled and encoded
+    exactly as over MCP; FastAPI's own body validation never runs."""
+
+    def __init__(self, t: Tool, context: ToolContext, jobs: JobStore):
+        self._serve = _tool_handler(t, context, jobs)
+        responses = _errors(*TOOL_ERRORS)
+        if t.long_running:
+            responses[202] = {"model": JobView, "description": "with Prefer: respond-async, the job running it"}
+        super().__init__(f"/tools/{t.name}", _documented(t), methods=["POST"], response_model=t.result_model,
+                         tags=[t.group], summary=t.description.splitlines()[0], description=t.description,
+                         name=t.name, responses=responses)
+
+    def get_route_handler(self) -> Callable[[Request], Coroutine[Any, Any, Response]]:
+        return self._serve
+
+
+def _documented(t: Tool) -> Callable[..., Any]:
+    """A stand-in endpoint whose signature tells FastAPI the body model (for the OpenAPI document only)."""
+    optional = all(not f.is_required() for f in t.input_model.model_fields.values())
+
+    async def documented(body: Any) -> Any:  # never called: ToolRoute serves the request
+        raise NotImplementedError
+
+    default = Body(default=None) if optional else Body()
+    annotation = (t.input_model | None) if optional else t.input_model
+    params = [inspect.Parameter("body", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default, annotation=annotation)]
+    if t.long_running:
+        params.append(inspect.Parameter("prefer", inspect.Parameter.KEYWORD_ONLY, annotation=str | None, default=Header(
+            default=None, max_length=64, description="respond-async: answer 202 with a job to poll (GET /jobs/{id}) "
+                                                      "or cancel (DELETE) instead of holding the request open")))
+    documented.__signature__ = inspect.Signature(params)  # type: ignore[attr-defined]
+    documented.__name__ = f"tool_{t.name}"
+    return documented
+
+
+def _tool_handler(t: Tool, context: ToolContext, jobs: JobStore) -> Callable[[Request], Coroutine[Any, Any, Response]]:
+    async def serve(request: Request) -> Response:
+        who = _caller(request)
+        try:
+            arguments = await _arguments(request)
+            if t.long_running and _respond_async(request):  # a job: 202 now, poll GET /jobs/{id}
+                return _job_response(jobs.submit(t, arguments, who), 202)
+            if t.long_running and wants_stream(request):  # progress as JSON lines, then the result
+                return stream_tool(t, arguments, context, request, who)
+            out = await (_until_disconnect(t, arguments, context, request, who) if t.long_running
+                         else t.run(arguments, context, principal=who))
+        except RoboHarnessError as exc:
+            env, status = envelope(exc)
+            return JSONResponse(env, status_code=status)
+        return Response(out.text, media_type="application/json")
+
+    return serve
+
+
+def _respond_async(request: Request) -> bool:
+    """RFC 7240's ``Prefer: respond-async`` (one of possibly several preferences)."""
+    prefer = request.headers.get("prefer", "")
+    return any(p.strip().split(";")[0].strip().lower() == "respond-async" for p in prefer.split(","))
+
+
+async def _arguments(request: Request) -> bytes:
+    """The raw JSON body: Tool.run parses and validates it (an empty body means every default)."""
+    kind = request.headers.get("content-type", "application/json").split(";")[0].strip().lower()
+    if kind and kind != "application/json" and not kind.endswith("+json"):
+        raise InvalidInput(f"the request body must be JSON (content-type application/json), not {kind!r}",
+                           field="(root)")
+    return await request.body()
+
+
+async def _until_disconnect(t: Tool, arguments: bytes, context: ToolContext, request: Request,
+                            who: str) -> ToolOutput:
+    """Tool.run for a long tool, cancelled when its HTTP client goes away (the handler stops at its next
+    cancellation check and frees its session). Errors are caught inside the task group, so they leave it
+    as themselves, never wrapped in an ExceptionGroup."""
+    outcome: list[ToolOutput | RoboHarnessError] = []
+    async with anyio.create_task_group() as tg:
+        tg.start_soon(cancel_on_disconnect, request, tg.cancel_scope)
+        try:
+            outcome.append(await t.run(arguments, context, principal=who))
+        except RoboHarnessError as exc:
+            outcome.append(exc)
+        tg.cancel_scope.cancel()
+    if not outcome:
+        raise Cancelled("the HTTP client went away")
+    if isinstance(outcome[0], RoboHarnessError):
+        raise outcome[0]
+    return outcome[0]
+
+
 class SessionListing(BaseModel):
     owner: str = Field(description="the client that started the session")
     session_id: str = Field(description="the session's id")
@@ -180,7 +234,8 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
     registry: ToolRegistry = mcp.registry
     security = security_settings(settings, host)
     mcp_app = mcp.streamable_http_app(streamable_http_path=MCP_PATH, transport_security=security,
-                                      max_request_body_size=settings.max_request_bytes, host=host)
+                                      max_request_body_size=settings.max_request_bytes, host=host,
+                                      event_store=BoundedEventStore(), retry_interval=RETRY_MS)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -190,6 +245,7 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
             async with mcp.session_manager.run():
                 yield
         finally:
+            mcp.close()
             sessions.close_all()
 
     app = FastAPI(title="RoboHarness", version="0.1.0", lifespan=lifespan,
@@ -245,8 +301,17 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
                                    task=live.task.name, steps=live.steps, busy_with=live.busy_with)
                     for owner, live in mcp.context.service("sessions").sessions()]
 
+    # One route for both methods, so a 405 here lists both in its Allow header.
+    @app.api_route("/jobs/{job_id}", methods=["GET", "DELETE"], tags=["server"], response_model=JobView,
+                   responses=_errors(*GUARD_ERRORS, 404, 405, 422))
+    async def job(request: Request, job_id: str = Path(max_length=128)) -> JSONResponse:
+        """GET: a background call's status, and once done its result (or error envelope). DELETE: ask it to
+        stop (at its next check; a call that finished meanwhile keeps its result)."""
+        who = _caller(request)
+        return _job_response(mcp.jobs.cancel(job_id, who) if request.method == "DELETE" else mcp.jobs.get(job_id, who))
+
     for t in registry:
-        app.router.routes.append(ToolRoute(t, mcp.context))
+        app.router.routes.append(ToolRoute(t, mcp.context, mcp.jobs))
 
     @app.post("/tools/{name}", tags=["server"], include_in_schema=False)
     async def unknown_tool(name: str) -> JSONResponse:

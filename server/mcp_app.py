@@ -12,15 +12,16 @@ import logging
 import time
 import warnings
 import weakref
-from collections.abc import Iterable
 from contextlib import AsyncExitStack
 from typing import Any
 
 import anyio
 import anyio.to_thread
 from mcp.server.lowlevel.helper_types import ReadResourceContents
+from mcp.server.lowlevel.server import NotificationOptions
 from mcp.server.mcpserver import MCPServer
 from mcp.server.mcpserver.context import Context
+from mcp.server.models import InitializationOptions
 from mcp.shared.exceptions import MCPDeprecationWarning, MCPError
 from mcp.shared.subscriptions import ResourceUpdated
 from mcp_types import (
@@ -29,14 +30,16 @@ from mcp_types import (
     CompleteRequestParams,
     CompleteResult,
     Completion,
+    DiscoverResult,
     EmptyResult,
     GetPromptResult,
     ListResourcesResult,
     PaginatedRequestParams,
     PromptArgument,
     PromptMessage,
-    ResourceLink,
+    RequestParams,
     ResourceTemplate,
+    ServerCapabilities,
     SetLevelRequestParams,
     SubscribeRequestParams,
     TextContent,
@@ -46,14 +49,16 @@ from mcp_types import (
 from mcp_types import Prompt as MCPPrompt
 from mcp_types import Resource as MCPResource
 from mcp_types import Tool as MCPTool
+from mcp_types.version import HANDSHAKE_PROTOCOL_VERSIONS, MODERN_PROTOCOL_VERSIONS
 
 from core.errors import RoboHarnessError, UnknownResource
-from server.errors import envelope, error_text
-from server.guard import principal_of
+from server.jobs import Job, JobStore
+from server.mcp_calls import error_result, principal, tool_result
+from server.mcp_tasks import TasksExtension
 from server.stdio import AnsweringMalformed, loop_pipes, native_stdio_possible
-from tools.context import HTTP_PRINCIPAL, LOCAL_PRINCIPAL, ToolContext
+from tools.context import LOCAL_PRINCIPAL, ToolContext
 from tools.registry import Tool, ToolRegistry
-from tools.resources import ResourceRef, ResourceStore
+from tools.resources import ResourceStore
 from tools.sessions import SessionManager
 
 log = logging.getLogger("roboharness.mcp")
@@ -130,46 +135,20 @@ def mcp_tool(t: Tool) -> MCPTool:
     )
 
 
-def _links(value: Any) -> Iterable[ResourceRef]:
-    """Every ResourceRef inside a result, so the MCP content can carry proper resource links."""
-    if isinstance(value, ResourceRef):
-        yield value
-    elif hasattr(value, "__pydantic_fields__") and not isinstance(value, type):
-        for name in type(value).model_fields:
-            yield from _links(getattr(value, name))
-    elif isinstance(value, list | tuple):
-        for v in value:
-            yield from _links(v)
-    elif isinstance(value, dict):
-        for v in value.values():
-            yield from _links(v)
-
-
-ERROR_META_KEY = "roboharness/error"
-
-
-def error_result(exc: BaseException) -> CallToolResult:
-    """An isError result: readable text for the agent, the envelope under ``_meta`` for programs.
-
-    No structuredContent: clients validate it against the tool's output schema, which describes success.
-    """
-    env, _ = envelope(exc)
-    return CallToolResult(content=[TextContent(type="text", text=error_text(env))], is_error=True,
-                          _meta={ERROR_META_KEY: env["error"]})
-
-
 class RoboHarnessMCP(MCPServer):
     """The registry served over MCP. Transports (stdio, streamable HTTP, in-process) all use this object."""
 
     def __init__(self, registry: ToolRegistry, context: ToolContext, *, log_level: str = "WARNING"):
+        # Only results whose schema can hold a ResourceRef are walked for resource links.
+        self._has_links = {t.name: "ResourceRef" in t.output_schema().get("$defs", {}) for t in registry}
+        self.jobs = JobStore(context)  # long calls run as tasks (MCP) or jobs (HTTP) live here
+        tasks = TasksExtension(registry, self.jobs, self.job_result)
         super().__init__(name="roboharness", title="RoboHarness", version="0.1.0", instructions=INSTRUCTIONS,
-                         log_level=log_level.upper())  # type: ignore[arg-type]
+                         log_level=log_level.upper(), extensions=[tasks])  # type: ignore[arg-type]
         self.registry = registry
         self.context = context
         self._tools = [mcp_tool(t) for t in registry]
         self._schemas = {t.name: dict(m.input_schema) for t, m in zip(registry, self._tools, strict=True)}
-        # Only results whose schema can hold a ResourceRef are walked for resource links.
-        self._has_links = {t.name: "ResourceRef" in t.output_schema().get("$defs", {}) for t in registry}
         self._subscribers: dict[str, weakref.WeakSet[Any]] = {}
         self._levels: weakref.WeakKeyDictionary[Any, int] = weakref.WeakKeyDictionary()
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -180,7 +159,37 @@ class RoboHarnessMCP(MCPServer):
         low.add_request_handler("logging/setLevel", SetLevelRequestParams, self._set_level)
         low.add_request_handler("resources/list", PaginatedRequestParams, self._list_resources)
         low.add_request_handler("completion/complete", CompleteRequestParams, self._complete)
+        low.add_request_handler("server/discover", RequestParams, self._discover)
         self._resources().on_change(self._resource_changed)
+
+    # -- capabilities ------------------------------------------------------------------------------
+    def capabilities(self) -> ServerCapabilities:
+        """What this server offers, the same for initialize (handshake era) and server/discover (2026-07-28).
+
+        listChanged is false for tools, prompts and resources: no such list changes while the server runs
+        except the live sessions' status resources, which a client learns of from start_session and
+        watches by subscribing (resources.subscribe: updates are sent on both eras' channels)."""
+        return self._lowlevel_server.get_capabilities(NotificationOptions())
+
+    def create_initialization_options(self) -> InitializationOptions:
+        return self._lowlevel_server.create_initialization_options(NotificationOptions())
+
+    async def _discover(self, ctx: Any, params: RequestParams) -> DiscoverResult:
+        # Every version served: the per-request era's, and the handshake versions initialize answers as
+        # asked (an initialize naming 2026-07-28, which has no handshake, gets the latest handshake version:
+        # the SDK's runner owns initialize and the spec's downward negotiation).
+        return DiscoverResult(supported_versions=[*MODERN_PROTOCOL_VERSIONS, *reversed(HANDSHAKE_PROTOCOL_VERSIONS)],
+                              capabilities=self.capabilities(), instructions=INSTRUCTIONS)
+
+    def job_result(self, job: Job) -> CallToolResult:
+        """A finished job's answer, exactly as the blocking call would have given it."""
+        if job.output is not None:
+            return tool_result(job.output, self._has_links.get(job.tool, False))
+        return error_result(job.error or RoboHarnessError("the job ended without a result"))
+
+    def close(self) -> None:
+        """Cancel background jobs and stop their loop (the server is shutting down)."""
+        self.jobs.close()
 
     # -- services --------------------------------------------------------------------------------
     def _resources(self) -> ResourceStore:
@@ -205,7 +214,7 @@ class RoboHarnessMCP(MCPServer):
                 streams = stdio_server()
             read_stream, write_stream = await stack.enter_async_context(streams)
             await low.run(AnsweringMalformed(read_stream, write_stream), write_stream,  # type: ignore[arg-type]
-                          low.create_initialization_options())
+                          self.create_initialization_options())
 
     # -- tools -----------------------------------------------------------------------------------
     async def list_tools(self) -> list[MCPTool]:
@@ -227,13 +236,8 @@ class RoboHarnessMCP(MCPServer):
             failed = error_result(exc)
             await self._log(context, "warning", {"tool": name, "error": exc.code})
             return failed
-        # The text block carries the same JSON (the spec's backwards-compatible form).
-        content: list[Any] = [TextContent(type="text", text=out.text)]
-        for ref in (_links(out.model) if self._has_links.get(name) else ()):
-            content.append(ResourceLink(type="resource_link", uri=ref.uri, name=ref.name, mime_type=ref.mime_type,
-                                        description=ref.description or None, size=ref.size_bytes))
         await self._log(context, "info", {"tool": name, "ms": round(1000 * (time.perf_counter() - started), 2)})
-        return CallToolResult(content=content, structured_content=out.data)
+        return tool_result(out, self._has_links.get(name, False))
 
     # -- logging/setLevel ------------------------------------------------------------------------
     async def _set_level(self, ctx: Any, params: SetLevelRequestParams) -> EmptyResult:
@@ -364,15 +368,6 @@ class RoboHarnessMCP(MCPServer):
         else:
             values = []
         return values
-
-
-def principal(rctx: Any) -> str:
-    """The client a request comes from (tools/context.py): the one the HTTP guard named, or the local
-    principal for stdio and in-process clients (requests without an HTTP request behind them)."""
-    request = rctx.request if rctx is not None else None
-    if request is None:
-        return LOCAL_PRINCIPAL
-    return principal_of(request.scope) or HTTP_PRINCIPAL
 
 
 def _connection(ctx: Any) -> Any:

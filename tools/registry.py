@@ -109,7 +109,8 @@ class Tool:
         naming the first bad field.
 
         Validated as JSON, strictly: no type is coerced into another (``true`` is not task 1, ``"3"`` is not
-        seed 3), and whatever the transport, the arguments are at most MAX_ARGUMENT_BYTES long.
+        seed 3; ``3.0`` is 3, as JSON Schema has it), and whatever the transport, the arguments are at most
+        MAX_ARGUMENT_BYTES long.
         """
         raw = _json_bytes(arguments)
         if len(raw) > MAX_ARGUMENT_BYTES:
@@ -186,12 +187,27 @@ def field_path(loc: tuple[int | str, ...]) -> str:
 
 
 def _json_bytes(arguments: Mapping[str, Any] | bytes | None) -> bytes:
-    if isinstance(arguments, bytes):
-        return arguments if arguments.strip() else b"{}"
+    """The arguments as JSON text, integral numbers written as integers: JSON Schema's ``integer`` is
+    any number without a fraction (``33.0`` is one), which strict validation alone would refuse. An
+    absent or ``null`` body means no arguments."""
     try:
-        return pydantic_core.to_json({} if arguments is None else arguments)
+        parsed = pydantic_core.from_json(arguments) if isinstance(arguments, bytes) and arguments.strip() else arguments
+    except ValueError as exc:
+        raise InvalidInput(f"the arguments are not valid JSON: {exc}", field="(root)") from None
+    try:
+        return pydantic_core.to_json({} if parsed is None or parsed == b"" else _integral(parsed))
     except pydantic_core.PydanticSerializationError as exc:
         raise InvalidInput(f"the arguments are not JSON: {exc}", field="(root)") from None
+
+
+def _integral(value: Any) -> Any:
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    if isinstance(value, dict):
+        return {k: _integral(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_integral(v) for v in value]
+    return value
 
 
 def _reporter(progress: Progress, cancel: threading.Event) -> Callable[[float, float | None, str | None], None]:

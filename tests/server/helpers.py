@@ -15,8 +15,11 @@ import uvicorn
 from server.mcp_app import RoboHarnessMCP
 from server.services import build_context, make_resources
 from server.settings import Settings
+from sim.fake import SUITE, FakeBackend
+from sim.suites import SuiteRegistry
 from tools.catalog import build_registry
 from tools.resources import ResourceStore
+from tools.sessions import SessionManager
 
 ROOT = Path(__file__).resolve().parents[2]
 PROMPT = "# Tool-use guide\n\nCall list_suites first, then start_session.\n"
@@ -45,6 +48,26 @@ def build_test_mcp(tmp: Path, **overrides: Any) -> RoboHarnessMCP:
         return store
 
     return RoboHarnessMCP(build_registry(), build_context(settings, {"resources": resources}))
+
+
+def fake_only_mcp(tmp: Path, **overrides: Any) -> RoboHarnessMCP:
+    """A server whose only suite is the kinematic fake one: whatever a fuzzer or a soak sends, no call can
+    build a LIBERO scene (start_session and every validation spec resolve through this registry)."""
+    settings = fake_settings(tmp, **overrides)
+    prompts = prompt_dir(tmp)
+
+    def sessions() -> SessionManager:
+        mgr = SessionManager(settings.max_sessions, settings.idle_timeout_s, busy_wait_s=settings.busy_wait_s,
+                             suites=SuiteRegistry())
+        mgr.register_backend(SUITE, FakeBackend())
+        return mgr
+
+    def resources() -> ResourceStore:
+        store = make_resources(settings)
+        store.prompts_dir = prompts
+        return store
+
+    return RoboHarnessMCP(build_registry(), build_context(settings, {"sessions": sessions, "resources": resources}))
 
 
 def child_env(tmp: Path) -> dict[str, str]:

@@ -85,7 +85,7 @@ def test_the_openapi_document_describes_every_error_status_with_the_envelope(htt
     envelope = {"$ref": "#/components/schemas/ErrorEnvelope"}
     for path, ops in spec["paths"].items():
         for method, op in ops.items():
-            statuses = {s for s in op["responses"] if s != "200"}
+            statuses = {s for s in op["responses"] if not s.startswith("2")}
             assert statuses, (path, method)
             for status in statuses:
                 assert op["responses"][status]["content"]["application/json"]["schema"] == envelope, (path, status)

@@ -3,7 +3,7 @@ with the threshold used (read from the parameter store) and its evidence."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, Field
@@ -44,7 +44,7 @@ def _camera(name: str) -> str:
 class InputQualityInput(BaseModel):
     session_id: str = Field(min_length=1, max_length=128,
                             description="episode session whose current camera image is assessed")
-    camera: str = Field("agentview", max_length=32, description="camera: agentview (scene) or wrist")
+    camera: Literal["agentview", "wrist"] = Field("agentview", description="camera: agentview (scene) or wrist")
 
 
 class InputQualityResult(BaseModel):
@@ -173,7 +173,7 @@ def check_pose_uncertainty(inp: PoseUncertaintyInput, ctx: Any) -> PoseUncertain
 class VisualContextInput(BaseModel):
     session_id: str = Field(min_length=1, max_length=128,
                             description="episode session whose current camera image is compared")
-    camera: str = Field("agentview", max_length=32, description="camera: agentview or wrist")
+    camera: Literal["agentview", "wrist"] = Field("agentview", description="camera: agentview or wrist")
     policies: list[str] = Field(default_factory=list, max_length=32,
                                 description="policies to compare (default: all in memory)")
     top_k: int = Field(5, ge=1, le=100,

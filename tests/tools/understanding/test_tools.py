@@ -31,8 +31,9 @@ def test_input_quality_reports_raw_metrics_score_and_threshold(ctx) -> None:
     assert set(r.raw) >= {"mean_grey", "laplacian_variance", "entropy_bits", "noise_sigma"}
     assert 0.0 <= r.score <= 1.0 and r.threshold == ctx.service("params").get("understanding.quality_threshold")
     assert r.verdict in ("ok", "poor")
-    with pytest.raises(InvalidInput):
-        ut.check_input_quality.handler(ut.InputQualityInput(session_id=sid, camera="top"), ctx)
+    with pytest.raises(InvalidInput) as exc:  # the schema names the cameras: refused before the handler
+        ut.check_input_quality.validate({"session_id": sid, "camera": "top"})
+    assert exc.value.field == "camera"
 
 
 def test_pose_uncertainty_separates_nominal_from_noisy_perception(ctx) -> None:
