@@ -117,12 +117,10 @@ class SceneNames:
     articulated: frozenset[str] = frozenset()
 
     def kind(self, name: str) -> str | None:
-        if name in self.objects:
-            return "object"
-        if name in self.fixtures:
-            return "fixture"
-        if name in self.regions:
-            return "region"
+        """"object", "fixture", "region", or None for a name not in the scene."""
+        for kind, names in (("object", self.objects), ("fixture", self.fixtures), ("region", self.regions)):
+            if name in names:
+                return kind
         return None
 
     def all(self) -> list[str]:

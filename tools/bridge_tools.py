@@ -82,14 +82,19 @@ def distribution_for(ctx: Any, session_id: str, policy: str, instruction: str, *
     return build_distribution(anchors, config), np.asarray(obs.robot_state, float), config
 
 
+def _name(description: str) -> Any:
+    return Field(min_length=1, max_length=128, description=description)
+
+
+def _instruction(description: str) -> Any:
+    return Field(min_length=1, max_length=500, description=description)
+
+
 # ---- build_bridge -------------------------------------------------------------------------------
 class BuildBridgeInput(BaseModel):
-    session_id: str = Field(min_length=1, max_length=128,
-                            description="the episode session whose robot needs a handoff")
-    policy: str = Field(min_length=1, max_length=128,
-                        description="the NEXT policy, the one that will take over after the bridge")
-    instruction: str = Field(min_length=1, max_length=500,
-                             description="the next subtask's instruction, as the next policy will get it")
+    session_id: str = _name("the episode session whose robot needs a handoff")
+    policy: str = _name("the NEXT policy, the one that will take over after the bridge")
+    instruction: str = _instruction("the next subtask's instruction, as the next policy will get it")
     from_policy: str = Field("", max_length=128,
                              description="the policy that just finished (context of the stored bridge)")
     use_image: bool = Field(True, description="use the current camera image in retrieval (visual stage); "
@@ -169,8 +174,8 @@ def build_bridge_tool(inp: BuildBridgeInput, ctx: Any) -> BuildBridgeResult:
 
 # ---- execute_bridge -----------------------------------------------------------------------------
 class ExecuteBridgeInput(BaseModel):
-    session_id: str = Field(min_length=1, max_length=128, description="the session the bridge was built for")
-    bridge_id: str = Field(min_length=1, max_length=128, description="id returned by build_bridge")
+    session_id: str = _name("the session the bridge was built for")
+    bridge_id: str = _name("id returned by build_bridge")
     max_steps: int = Field(300, ge=1, le=2000, description="simulator steps allowed (20 per second)")
     store_in_memory: bool = Field(True,
                                   description="record the executed handoff in memory (is_bridge) so later "
@@ -226,12 +231,9 @@ def execute_bridge_tool(inp: ExecuteBridgeInput, ctx: Any) -> ExecuteBridgeResul
 
 # ---- score_state --------------------------------------------------------------------------------
 class ScoreStateInput(BaseModel):
-    session_id: str = Field(min_length=1, max_length=128,
-                            description="the session whose current robot state is scored")
-    policy: str = Field(min_length=1, max_length=128,
-                        description="the policy whose in-distribution region the state is scored against")
-    instruction: str = Field(min_length=1, max_length=500,
-                             description="the subtask that policy would run next")
+    session_id: str = _name("the session whose current robot state is scored")
+    policy: str = _name("the policy whose in-distribution region the state is scored against")
+    instruction: str = _instruction("the subtask that policy would run next")
     use_image: bool = Field(True, description="use the current camera image in retrieval")
 
 

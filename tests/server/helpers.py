@@ -12,6 +12,7 @@ from typing import Any
 
 import uvicorn
 
+from server.http_app import create_app
 from server.mcp_app import RoboHarnessMCP
 from server.services import build_context, make_resources
 from server.settings import Settings
@@ -106,3 +107,10 @@ def live_uvicorn(app: Any, host: str = "127.0.0.1") -> Iterator[str]:
     finally:
         server.should_exit = True
         thread.join(15)
+
+
+@contextmanager
+def served(tmp: Path, **overrides: Any) -> Iterator[str]:
+    """A server over the fake suite (build_test_mcp) behind the HTTP app on loopback; yields its URL."""
+    with live_uvicorn(create_app(build_test_mcp(tmp, **overrides), fake_settings(tmp, **overrides))) as url:
+        yield url

@@ -277,3 +277,31 @@ async def cancel_rows(driver: Driver, sid: str) -> None:
     after = (await driver.call("get_goal_status", {"session_id": sid})).data["step"]  # type: ignore[index]
     assert 0 < after - before < 5000, (driver.name, before, after)
     assert (await driver.status(sid))["steps"] == after
+
+
+async def busy_rows(driver: Driver, sid: str) -> None:
+    """A call on a session another call is using waits busy_wait_s, then is invalid_state (409) naming
+    session_id, on every transport; the session serves again once the long call is abandoned."""
+    async with anyio.create_task_group() as tg:
+        scope = anyio.CancelScope()
+
+        async def long_call() -> None:
+            with scope:
+                await driver.call("hold_position", {"session_id": sid, "steps": 5000})
+
+        tg.start_soon(long_call)
+        with anyio.fail_after(30):
+            while (await driver.status(sid)).get("busy_with") != "hold_position":
+                await anyio.sleep(0.02)
+        for tool, arguments in (("get_goal_status", {"session_id": sid}),
+                                ("run_policy", {"session_id": sid, "policy": "tamp",
+                                                "subtask": {"skill": "pick_place_on", "obj": "cube_1",
+                                                            "target": "plate_1"}})):
+            got = await driver.call(tool, arguments)
+            assert not got.ok and (got.code, got.field) == ("invalid_state", "session_id"), (driver.name, tool, got)
+            if got.status is not None:
+                assert got.status == 409, (driver.name, got)
+        scope.cancel()
+    with anyio.fail_after(30):
+        while (await driver.status(sid)).get("busy_with") is not None:
+            await anyio.sleep(0.02)

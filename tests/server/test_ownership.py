@@ -17,7 +17,7 @@ from mcp.shared.exceptions import MCPError
 from mcp_types import ResourceTemplateReference
 
 from server.http_app import create_app
-from tests.server.helpers import build_test_mcp, fake_settings, live_uvicorn
+from tests.server.helpers import build_test_mcp, fake_settings, live_uvicorn, served
 
 ALICE, BOB, ADMIN = "alice-token-0123456789", "bob-token-0123456789ab", "admin-token-0123456789"
 TOKENS = {"tokens": {"alice": ALICE, "bob": BOB}, "admin_token": ADMIN, "max_sessions": 3}
@@ -25,9 +25,7 @@ TOKENS = {"tokens": {"alice": ALICE, "bob": BOB}, "admin_token": ADMIN, "max_ses
 
 @pytest.fixture(scope="module")
 def url(tmp_path_factory) -> Iterator[str]:
-    tmp = tmp_path_factory.mktemp("ownership")
-    mcp = build_test_mcp(tmp, **TOKENS)
-    with live_uvicorn(create_app(mcp, fake_settings(tmp, **TOKENS))) as base:
+    with served(tmp_path_factory.mktemp("ownership"), **TOKENS) as base:
         yield base
 
 

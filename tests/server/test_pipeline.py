@@ -54,7 +54,7 @@ def dict_result(inp: _In, ctx: Any) -> Any:
 
 
 def _server(tmp: Path) -> RoboHarnessMCP:
-    settings = fake_settings(tmp)
+    settings = fake_settings(tmp, busy_wait_s=0.3)
     registry = build_registry()
     for t in (crash, wrong_result, dict_result):
         registry.add(t)
@@ -65,7 +65,7 @@ def _server(tmp: Path) -> RoboHarnessMCP:
 def served(tmp_path_factory) -> Iterator[tuple[RoboHarnessMCP, str]]:
     tmp = tmp_path_factory.mktemp("pipeline")
     mcp = _server(tmp)
-    with live_uvicorn(create_app(mcp, fake_settings(tmp))) as url:
+    with live_uvicorn(create_app(mcp, fake_settings(tmp, busy_wait_s=0.3))) as url:
         yield mcp, url
     mcp.context.service("sessions").close_all()
 
@@ -98,19 +98,18 @@ def _with_session(kind: str, served: tuple[RoboHarnessMCP, str],
     anyio.run(main)
 
 
-@pytest.mark.parametrize("kind", TRANSPORTS)
-def test_every_error_row_reads_the_same_on_every_transport(kind, served) -> None:
-    _with_session(kind, served, scenarios.error_rows)
+SCENARIOS = {  # the behaviour each row of the table proves, whichever way the client connects
+    "every_error_row_reads_the_same": scenarios.error_rows,
+    "a_long_tool_reports_progress_and_its_result": scenarios.progress_rows,
+    "an_abandoned_long_call_stops_its_handler_and_frees_the_session": scenarios.cancel_rows,
+    "a_busy_session_is_invalid_state": scenarios.busy_rows,
+}
 
 
 @pytest.mark.parametrize("kind", TRANSPORTS)
-def test_progress_and_the_result_of_a_long_tool(kind, served) -> None:
-    _with_session(kind, served, scenarios.progress_rows)
-
-
-@pytest.mark.parametrize("kind", TRANSPORTS)
-def test_an_abandoned_long_call_stops_its_handler_and_frees_the_session(kind, served) -> None:
-    _with_session(kind, served, scenarios.cancel_rows)
+@pytest.mark.parametrize("scenario", list(SCENARIOS))
+def test_the_scenario_reads_the_same_on_every_transport(scenario, kind, served) -> None:
+    _with_session(kind, served, SCENARIOS[scenario])
 
 
 @pytest.mark.parametrize("kind", TRANSPORTS)

@@ -16,9 +16,8 @@ from mcp import Client
 from mcp.client.streamable_http import streamable_http_client
 from mcp.shared.exceptions import MCPError
 
-from server.http_app import create_app
 from server.mcp_app import RoboHarnessMCP
-from tests.server.helpers import build_test_mcp, fake_settings, live_uvicorn
+from tests.server.helpers import build_test_mcp, served
 from tests.server.tasks_client import TasksClient, cancel_task, get_task, wait_for
 
 ALICE, BOB = "alice-token-0123456789", "bob-token-0123456789ab"
@@ -110,9 +109,7 @@ def test_without_the_extension_calls_block_and_tasks_methods_are_refused(server)
 
 @pytest.fixture(scope="module")
 def url(tmp_path_factory) -> Iterator[str]:
-    tmp = tmp_path_factory.mktemp("tasks-http")
-    mcp = build_test_mcp(tmp, **TOKENS)
-    with live_uvicorn(create_app(mcp, fake_settings(tmp, **TOKENS))) as base:
+    with served(tmp_path_factory.mktemp("tasks-http"), **TOKENS) as base:
         yield base
 
 
