@@ -127,12 +127,15 @@ def configure_arm(home: Path, arm: str) -> dict[str, Any]:
 async def _run_arm(arm: str, stream: tuple[StreamEpisode, ...], passes: int, log: Log,
                    validation_seeds: tuple[int, ...]) -> dict[str, Any]:
     from server.main import build_mcp
+    from server.settings import Settings
 
     config = AgentConfig(only_policy="tamp", use_bridge=False, use_evolution=arm == "on", max_steps=300,
                          validation_seeds=validation_seeds)
     trace = Trace(seed=0, meta={"bench": "evolution stream", "arm": arm, "config": config.__dict__})
     episodes: list[dict[str, Any]] = []
-    async with connect("memory", server=build_mcp()) as mcp_client:
+    # The server picks its validation seeds (its dev split); the arm sets only how many.
+    server = build_mcp(Settings(validation_episodes=max(2, len(validation_seeds))))
+    async with connect("memory", server=server) as mcp_client:
         client = HarnessClient(mcp_client, trace)
         agent = ScriptedAgent(client, config, log=lambda m: log(f"  [{arm}] {m}"))
         for k in range(passes):
