@@ -38,6 +38,7 @@ def serve(stdio: bool = False, http: bool = False, host: str | None = None, port
         try:
             mcp.run("stdio")
         finally:
+            mcp.close()
             sessions.close_all()
         return 0
     import uvicorn
