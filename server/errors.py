@@ -11,15 +11,14 @@ tool's ``_meta`` (``roboharness/errorSchema``), so the codes an error can carry 
 from __future__ import annotations
 
 import logging
-from typing import Any
+from typing import Any, ClassVar
 
 from pydantic import BaseModel, Field
 
-from core.errors import ErrorCode, RoboHarnessError
+from core.errors import INTERNAL_MESSAGE, ErrorCode, RoboHarnessError
 
 log = logging.getLogger("roboharness.server")
 
-INTERNAL_MESSAGE = "internal server error (details are in the server log)"
 ERROR_SCHEMA_META_KEY = "roboharness/errorSchema"
 
 
@@ -33,6 +32,13 @@ class ErrorBody(BaseModel):
 
 
 ERROR_SCHEMA: dict[str, Any] = ErrorBody.model_json_schema()
+
+
+class RequestTooLarge(RoboHarnessError):
+    """A request body beyond the server's limit (the HTTP guard counts it as it arrives)."""
+
+    code: ClassVar[ErrorCode] = "request_too_large"
+    http_status = 413
 
 
 def envelope(exc: BaseException) -> tuple[dict[str, Any], int]:
