@@ -163,6 +163,13 @@ class SimulationError(RoboHarnessError):
     http_status = 500
 
 
+class RequestTooLarge(RoboHarnessError):
+    """A request body beyond the server's limit (the HTTP guard counts it as it arrives)."""
+
+    code: ClassVar[ErrorCode] = "request_too_large"
+    http_status = 413
+
+
 def tree_codes() -> set[str]:
     """The codes the exception tree uses, from the root down through every subclass defined so far
     (tools may add subclasses of their own: import them first)."""

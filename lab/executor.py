@@ -46,7 +46,8 @@ FORWARDED_ENV = ("PYTHONHASHSEED", "MUJOCO_GL", "PYOPENGL_PLATFORM", "HF_HUB_OFF
 
 
 class TaskFailed(RoboHarnessError):
-    code = "task_failed"
+    """An item of an executor failed or was lost; the code stays the root's (internal): it is the run's
+    own failure, never an answer a client acts on."""
 
 
 @dataclass(frozen=True)

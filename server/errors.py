@@ -11,7 +11,7 @@ tool's ``_meta`` (``roboharness/errorSchema``), so the codes an error can carry 
 from __future__ import annotations
 
 import logging
-from typing import Any, ClassVar
+from typing import Any
 
 from pydantic import BaseModel, Field
 
@@ -32,13 +32,6 @@ class ErrorBody(BaseModel):
 
 
 ERROR_SCHEMA: dict[str, Any] = ErrorBody.model_json_schema()
-
-
-class RequestTooLarge(RoboHarnessError):
-    """A request body beyond the server's limit (the HTTP guard counts it as it arrives)."""
-
-    code: ClassVar[ErrorCode] = "request_too_large"
-    http_status = 413
 
 
 def envelope(exc: BaseException) -> tuple[dict[str, Any], int]:

@@ -16,7 +16,8 @@ from fastapi.responses import JSONResponse
 from mcp.server.transport_security import TransportSecuritySettings
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from server.errors import RequestTooLarge, envelope
+from core.errors import RequestTooLarge
+from server.errors import envelope
 from server.settings import Settings, is_loopback
 from tools.context import HTTP_PRINCIPAL
 

@@ -58,7 +58,7 @@ def test_a_newer_schema_version_is_refused(pg_cluster):
         PostgresBackend(url)
 
 
-def test_a_v1_bank_migrates_to_v2_with_statistics_backfilled(pg_cluster):
+def test_a_v1_bank_migrates_to_the_current_version_with_statistics_backfilled(pg_cluster):
     url = pg_cluster.new_bank_url()
     PostgresBackend(url, migrate_to=1).close()
     with _raw(url) as conn:
@@ -69,7 +69,7 @@ def test_a_v1_bank_migrates_to_v2_with_statistics_backfilled(pg_cluster):
                             context_json, is_bridge, duration_s, n_nodes, created_at)
                             VALUES ('tamp', 'g', 'pick', %s, 's', 'o', 'none', '{}', 0, %s, 1, 0)""", (success, duration))
     backend = PostgresBackend(url)
-    assert backend.conn.execute("SELECT schema_version FROM roboharness_memory").fetchone()[0] == 2
+    assert backend.conn.execute("SELECT schema_version FROM roboharness_memory").fetchone()[0] == schema.SCHEMA_VERSION
     row = backend.conn.execute("SELECT successes, failures, duration_n, duration_sum FROM stats").fetchone()
     assert tuple(row) == (2, 1, 2, 6.0)
     backend.close()
