@@ -5,7 +5,19 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from core.errors import NotFound
-from lab.bench import bridge, evolution, grounding, memory, policies, scale, server, sim, tamp, understanding
+from lab.bench import (
+    bridge,
+    evolution,
+    fuzz,
+    grounding,
+    memory,
+    policies,
+    scale,
+    server,
+    sim,
+    tamp,
+    understanding,
+)
 from lab.capability import matrix
 from lab.report import BenchReport
 
@@ -22,6 +34,7 @@ BENCHMARKS: dict[str, Callable[..., BenchReport]] = {
     "tamp": tamp.run,
     "capability": matrix.run,
     "scale": scale.run,
+    "fuzz": fuzz.run,
 }
 
 

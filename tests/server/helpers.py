@@ -12,23 +12,20 @@ from typing import Any
 
 import uvicorn
 
+from lab.bench import fuzz as bench_fuzz
 from server.http_app import create_app
 from server.mcp_app import RoboHarnessMCP
 from server.services import build_context, make_resources
 from server.settings import Settings
-from sim.fake import SUITE, FakeBackend
-from sim.suites import SuiteRegistry
 from tools.catalog import build_registry
 from tools.resources import ResourceStore
-from tools.sessions import SessionManager
 
 ROOT = Path(__file__).resolve().parents[2]
 PROMPT = "# Tool-use guide\n\nCall list_suites first, then start_session.\n"
 
 
 def fake_settings(tmp: Path, **overrides: Any) -> Settings:
-    return Settings(**{"fake_sim": True, "resources_dir": tmp / "resources", "max_sessions": 2, "busy_wait_s": 10.0,
-                       **overrides})
+    return bench_fuzz.fake_only_settings(tmp, **overrides)
 
 
 def prompt_dir(tmp: Path) -> Path:
@@ -52,23 +49,8 @@ def build_test_mcp(tmp: Path, **overrides: Any) -> RoboHarnessMCP:
 
 
 def fake_only_mcp(tmp: Path, **overrides: Any) -> RoboHarnessMCP:
-    """A server whose only suite is the kinematic fake one: whatever a fuzzer or a soak sends, no call can
-    build a LIBERO scene (start_session and every validation spec resolve through this registry)."""
-    settings = fake_settings(tmp, **overrides)
-    prompts = prompt_dir(tmp)
-
-    def sessions() -> SessionManager:
-        mgr = SessionManager(settings.max_sessions, settings.idle_timeout_s, busy_wait_s=settings.busy_wait_s,
-                             suites=SuiteRegistry())
-        mgr.register_backend(SUITE, FakeBackend())
-        return mgr
-
-    def resources() -> ResourceStore:
-        store = make_resources(settings)
-        store.prompts_dir = prompts
-        return store
-
-    return RoboHarnessMCP(build_registry(), build_context(settings, {"sessions": sessions, "resources": resources}))
+    """A server whose only suite is the kinematic fake one (lab/bench/fuzz.py), with this test's prompt."""
+    return bench_fuzz.fake_only_mcp(fake_settings(tmp, **overrides), prompt_dir(tmp))
 
 
 def child_env(tmp: Path) -> dict[str, str]:
