@@ -1,7 +1,7 @@
 """Fuzzing in the default suite: schemathesis against the running HTTP app (every operation, bounded by
 examples and seconds; the only suite is the kinematic fake one, so no request can build a LIBERO scene),
-and hypothesis properties of every tool's input model. The >= 50,000-request run is outside the suite
-(see the issue notes); this one keeps the property from regressing."""
+and hypothesis properties of every tool's input model. The >= 50,000-request run is `roboharness bench
+fuzz` (lab/bench/fuzz.py), outside the suite; this one keeps the property from regressing."""
 
 from __future__ import annotations
 
@@ -17,15 +17,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from core.errors import InvalidInput
+from lab.bench.fuzz import CHECKS
 from server.http_app import create_app
 from tests.server.helpers import fake_only_mcp, fake_settings, live_uvicorn
 from tools.catalog import build_registry
 from tools.registry import MAX_ARGUMENT_BYTES
 
 REGISTRY = build_registry()
-CHECKS = ("not_a_server_error,status_code_conformance,content_type_conformance,response_headers_conformance,"
-          "response_schema_conformance,negative_data_rejection,missing_required_header,unsupported_method,"
-          "allow_header_conformance,use_after_free,ensure_resource_availability")
 
 
 @pytest.fixture(scope="module")
