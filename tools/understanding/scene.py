@@ -51,12 +51,16 @@ class SceneObject:
     depth: str | None = None  # front | middle | behind within its category
     on: str | None = None
     inside: str | None = None
+    box: np.ndarray | None = None  # (2, 3) perceived extent about the origin, upright frame (sim.types.ObjectPose)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "category": self.category, "noun": self.noun,
-                "position": [round(float(v), 4) for v in self.position],
-                "quaternion": [round(float(v), 4) for v in self.quaternion],
-                "lateral": self.lateral, "depth": self.depth, "on": self.on, "inside": self.inside}
+        out = {"name": self.name, "category": self.category, "noun": self.noun,
+               "position": [round(float(v), 4) for v in self.position],
+               "quaternion": [round(float(v), 4) for v in self.quaternion],
+               "lateral": self.lateral, "depth": self.depth, "on": self.on, "inside": self.inside}
+        if self.box is not None:
+            out["box"] = [[round(float(v), 4) for v in corner] for corner in self.box]
+        return out
 
 
 @dataclass
@@ -192,7 +196,9 @@ def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[s
     arts = [_articulated(j, float(v), open_threshold, model.get(j)) for j, v in sorted((articulation or {}).items())]
     fixtures = {a.owner for a in arts}
     objects = {n: SceneObject(n, category_of(n), noun_of(category_of(n)), np.asarray(p.position, float),
-                              np.asarray(p.quaternion, float)) for n, p in sorted(perception.items())}
+                              np.asarray(p.quaternion, float),
+                              box=None if p.box is None else np.asarray(p.box, float))
+               for n, p in sorted(perception.items())}
     # Ordinal labels within each category (fixtures such as cabinets and stoves are skipped).
     groups: dict[str, list[SceneObject]] = {}
     for o in objects.values():

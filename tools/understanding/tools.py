@@ -310,7 +310,9 @@ class DescribeSceneInput(BaseModel):
 
 class DescribeSceneResult(BaseModel):
     objects: list[dict[str, Any]] = Field(description="name, category, noun, position, quaternion, lateral "
-                                                      "(left/middle/right), depth (front/middle/behind), on, inside")
+                                                      "(left/middle/right), depth (front/middle/behind), on, inside, "
+                                                      "box (lowest and highest corner of its perceived extent about "
+                                                      "its position, m, upright frame; absent without a shape)")
     regions: list[dict[str, Any]] = Field(description="named regions: name, owner, kind, level, state, position")
     articulated: dict[str, str] = Field(description="drawer region or fixture -> open/partly_open/closed/on/"
                                                     "partly_on/off, by the fixture's own model of its states")

@@ -115,3 +115,11 @@ def test_a_drawer_pushed_short_of_open_still_reads_as_the_open_drawer() -> None:
     top = next(r for r in scene.regions if r["name"] == "wooden_cabinet_1_top_region")
     assert (top["state"], top["leaning"]) == ("partly_open", "open")
     assert resolve(scene, "the open drawer").names == ["wooden_cabinet_1_top_region"]
+
+
+def test_each_object_carries_its_perceived_box_where_perception_gives_one() -> None:
+    box = np.array([[-0.05, -0.05, -0.02], [0.05, 0.05, 0.04]])
+    bowl = ObjectPose("white_bowl_1", np.array([0.0, 0.1, 0.9]), np.array([0.0, 0.0, 0.0, 1.0]), box=box)
+    scene = describe_scene(dict([("white_bowl_1", bowl), _p("plate_1", 0.2, 0.0)]))
+    assert scene.objects["white_bowl_1"].to_dict()["box"] == box.tolist()
+    assert "box" not in scene.objects["plate_1"].to_dict()  # no shape perceived: no box claimed
