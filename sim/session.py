@@ -86,6 +86,8 @@ class LiberoSession:
         # every perceived body has a box, fixtures too: a support or container the planner has never
         # modelled (a microwave's top) is described by its shape like an unknown object
         self._shapes = ShapeSensor(self._model, self._bodies)
+        self._table = _table_body(self._model, getattr(self._env, "workspace_name", ""))
+        self._table_shape = ShapeSensor(self._model, {"table": self._table}) if self._table is not None else None
         self._offset = np.zeros(3)  # world -> the reported frame (sim/frame.py); set by every reset
         self._step = 0
         self._latched = 0
@@ -211,6 +213,20 @@ class LiberoSession:
         what "open" or "on" means for that drawer, door or knob — the same for every task, not a goal."""
         return state_ranges({**self._env.objects_dict, **self._env.fixtures_dict}.values(), self._articulated)
 
+    def table(self) -> ObjectPose | None:
+        """The table the scene is set on (LIBERO's workspace), as perception sees it: its origin and box,
+        with the session's pose noise. What "the centre of the table" is measured from."""
+        self._check_open()
+        if self._table is None or self._table_shape is None:
+            return None
+        pos_std, _, _ = perturbations.pose_noise(self.perturbation)
+        name = getattr(self._env, "workspace_name", "") or "table"
+        pose = ObjectPose(name, self._data.xpos[self._table] + self._offset, np.array([0.0, 0.0, 0.0, 1.0]))
+        if pos_std > 0:
+            pose.position = pose.position + self._rng_perception.normal(scale=pos_std, size=3)
+        pose.box = self._table_shape.read(self._data, "table", pos_std, self._rng_shape)
+        return pose
+
     def region_positions(self) -> dict[str, np.ndarray]:
         """Where each named region is (its site centre, reported frame): the scene's map of named places,
         as a semantic map would give it — table zones, drawer interiors, fixture tops."""
@@ -335,6 +351,17 @@ class LiberoSession:
                 v += float(self._rng_perception.normal(scale=joint_std))
             out[j] = v
         return out
+
+
+def _table_body(model: Any, workspace: str) -> int | None:
+    """The body of the scene's table: LIBERO names it after the workspace (living_room_table) or, in its
+    table arena, ``table``."""
+    for name in (workspace, "table"):
+        try:
+            return int(model.body(name).id) if name else None
+        except KeyError:
+            continue
+    return None
 
 
 def create_session(task: TaskSpec, seed: int = 0, init_state: int | None = None,

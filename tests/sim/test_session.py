@@ -71,6 +71,16 @@ def test_each_part_has_its_fixtures_own_state_ranges(fresh: LiberoSession):
     assert set(model) <= set(fresh.observe().articulation)
 
 
+def test_the_table_is_perceived_with_its_box_and_the_objects_stand_on_it(fresh: LiberoSession):
+    table = fresh.table()
+    assert table is not None and table.box is not None
+    top = table.position[2] + table.box[1][2]
+    plate = fresh.observe().perception["plate_1"]
+    assert abs(plate.position[2] - top) < 0.05  # the plate rests on its top
+    lo, hi = table.position[:2] + table.box[0][:2], table.position[:2] + table.box[1][:2]
+    assert (lo < plate.position[:2]).all() and (plate.position[:2] < hi).all()
+
+
 def test_eef_quaternion_is_the_grip_site_frame_not_the_hand_body(fresh: LiberoSession):
     import mujoco
 

@@ -318,6 +318,9 @@ class DescribeSceneResult(BaseModel):
                                                     "partly_on/off, by the fixture's own model of its states")
     parts: list[dict[str, Any]] = Field(description="articulated joints with raw values and states")
     relations: list[list[str]] = Field(description="[subject, relation, object]: on, in, left_of, in_front_of")
+    table: dict[str, Any] | None = Field(None, description="the table the scene is set on: name, position (its "
+                                                           "origin), box (its perceived extent about it); what "
+                                                           "'the centre of the table' is measured from")
     conventions: str = Field(description="how spatial words are meant")
 
 
@@ -336,6 +339,7 @@ def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResul
         regions = live.sim.region_names() if hasattr(live.sim, "region_names") else []
         places = live.sim.region_positions() if hasattr(live.sim, "region_positions") else None
         model = live.sim.articulation_model() if hasattr(live.sim, "articulation_model") else None
+        table = live.sim.table() if hasattr(live.sim, "table") else None
     desc = sc.describe_scene(obs.perception, obs.articulation, regions, region_positions=places,
                              articulation_model=model, middle_tolerance=float(params.get("understanding.scene.middle_tolerance")),
                              open_threshold=float(params.get("understanding.scene.open_threshold")))
@@ -343,6 +347,8 @@ def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResul
     return DescribeSceneResult(
         objects=[o.to_dict() for o in desc.objects.values()], regions=desc.regions, articulated=articulated,
         parts=[a.to_dict() for a in desc.articulated], relations=[list(r) for r in desc.relations],
+        table=None if table is None else {"name": table.name, **{k: v for k, v in table.to_dict().items()
+                                                                   if k in ("position", "box")}},
         conventions="LIBERO's convention (its agentview camera faces the robot across the table): left = −y, "
                     "right = +y, front = toward the camera (+x), behind = toward the robot (−x)")
 
