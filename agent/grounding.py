@@ -1,20 +1,29 @@
 """Ground parsed steps in the perceived scene: noun phrases → object and region names → Subtasks.
 
-The scene is what the scene-description tool returns (perception only): objects with estimated
-positions and relations, and the named regions and parts of fixtures with their state. The agent
-never sees the task's BDDL goal.
+The scene is what the scene-description tool returns (perception only): objects with estimated poses,
+boxes and support relations, the fixtures' named parts with their state, and the table. The agent never
+sees the task's BDDL goal.
 
 Spatial words follow LIBERO's convention, the view of its agentview camera, which faces the robot
-from across the table (and the roboharness_lh task files): "left" is −y, "right" +y, "front" is toward
-the camera (+x: LIBERO's stove_front_region lies +x of the stove), "back" or "behind" toward the robot
-(−x); "near" and "far" are said of the robot (near: −x). A placement beside something ("to the right of
-the plate") goes to a free zone of the table's map on that side of it.
+from across the table: "left" is −y, "right" +y, "front" is toward the camera (+x: LIBERO's
+stove_front_region lies +x of the stove), "back" or "behind" toward the robot (−x); "near" and "far" are
+said of the robot (near: −x). Among the candidates a phrase leaves, a position word picks the extreme
+along its axis; "middle" the one between the others along the axis they spread most (of two, the one
+nearer the table's centre); "side" the ones that are not the middle. Size words compare perceived
+boxes (footprint for big/small, height for tall/short). A part's position ("the top drawer", "the left
+compartment") is read from where the fixture's parts are, not from their names. Nothing is chosen by
+name order: a phrase that still fits several objects is an error naming them.
+
+A placement beside something ("to the right of the plate") goes to a free zone of the table's map on that
+side of it; "in/on" a fixture goes to the region its lexicon entry names (a stove's cook region, a
+cabinet's top, a basket's inside); several nesting things put on one object (both bowls on the
+microwave) are stacked, largest at the bottom.
 
 Without the scene-description tool (the "no understanding" ablation) the agent has only the object names
-start_session returns: ``agent.blind.blind_scene`` builds a Scene of names, with the fixtures' parts guessed from
-LIBERO's naming convention and no positions, relations or states. A referring expression the instruction
-alone does not settle ("the middle bowl" among three) is then a guess, uniform over the candidates and
-seeded by the episode; placing beside something, which needs positions, cannot be grounded at all.
+start_session returns: ``agent.blind.blind_scene`` builds a Scene of names, with the fixtures' parts from
+the lexicon and no positions, relations or states. A referring expression the instruction alone does not
+settle ("the middle bowl" among three) is then a guess, uniform over the candidates and seeded by the
+episode; placing beside something, which needs positions, cannot be grounded at all.
 """
 
 from __future__ import annotations
@@ -25,10 +34,10 @@ from typing import Any
 
 import numpy as np
 
-from agent import lexicon as lx
-from agent.parsing import NounPhrase, Step
+from agent.lexicon import Part, lexicon
+from agent.parsing import NounPhrase, Relation, Step
 
-# region-name suffix → kind. LIBERO names regions <object>_<n>_<suffix>.
+# region-name suffix → kind, for the LIBERO-style phrase a subtask is told in (see subtask_phrase)
 _REGION_KINDS = (
     ("_top_region", "drawer"), ("_middle_region", "drawer"), ("_bottom_region", "drawer"),
     ("_top_side", "surface"), ("_cook_region", "surface"), ("_heating_region", "container"),
@@ -43,6 +52,7 @@ class SceneObject:
     position: np.ndarray
     on: str | None = None  # object/region it rests on
     inside: str | None = None  # region it is inside
+    box: np.ndarray | None = None  # (2, 3) perceived extent about its position
 
 
 @dataclass
@@ -54,6 +64,7 @@ class Region:
     state: str | None = None  # open / partly_open / closed for drawers, by the fixture's model
     position: np.ndarray | None = None
     leaning: str | None = None  # open / partly_open / closed, coarse: what "the open drawer" means
+    part: Part | None = None  # what the owner's lexicon entry says this region is
 
 
 @dataclass
@@ -62,24 +73,23 @@ class Scene:
     regions: dict[str, Region] = field(default_factory=dict)
     articulated: dict[str, str] = field(default_factory=dict)  # object -> "open"/"closed"/"on"/"off"
     blind: bool = False  # names only (no scene description): no positions, relations or part states
+    table: np.ndarray | None = None  # where the table's origin is (xy), when perceived
 
 
-STACKABLE = ("akita_black_bowl", "white_bowl", "plate")
 # a placement beside a reference: the direction (world xy) the zone must lie in from it; None: any side
 SIDES: dict[str, tuple[float, float] | None] = {
     "right_of": (0.0, 1.0), "left_of": (0.0, -1.0), "front_of": (1.0, 0.0), "behind": (-1.0, 0.0), "next_to": None}
 BESIDE_MIN_COS = 0.7  # how squarely on that side a zone must be (within ~45 degrees)
 BESIDE_MAX_DIST = 0.45  # and how far from the reference it may be (m)
 FREE_RADIUS = 0.05  # a zone with another object this close to its centre is taken
+TIE = 0.01  # m: two candidates closer than this along a position word's axis cannot be told apart
+# axis and sign of each position word (x toward the camera, y to the right)
+_EXTREMES = {"left": (1, -1), "right": (1, 1), "front": (0, 1), "back": (0, -1), "near": (0, -1), "far": (0, 1),
+             "top": (2, 1), "bottom": (2, -1)}
 
 
 class GroundingError(ValueError):
-    """A phrase matches nothing in the scene (or too little); the message says which."""
-
-
-def _is_a(category: str, wanted: str | None) -> bool:
-    """'akita_black_bowl' is a 'bowl' (a generic head noun) and an 'akita_black_bowl'."""
-    return wanted is not None and (category == wanted or category.endswith("_" + wanted))
+    """A phrase matches nothing in the scene (or too little, or too much); the message says which."""
 
 
 def category_of(name: str) -> str:
@@ -87,14 +97,32 @@ def category_of(name: str) -> str:
     return head if tail.isdigit() else name
 
 
-def region_kind(name: str) -> tuple[str, str | None]:
-    for suffix, kind in _REGION_KINDS:
-        if name.endswith(suffix):
-            if kind == "drawer" and "cabinet" not in name:
-                return "surface", None  # e.g. wine_rack_1_top_region: a place on top, not a drawer
-            level = suffix.split("_")[1] if kind == "drawer" else None
-            return kind, level
+def region_part(name: str, owner: str) -> Part | None:
+    """What the owner's lexicon entry says a region is, by its name after the owner's."""
+    cat = lexicon().categories.get(category_of(owner)) if owner else None
+    if cat is None or not name.startswith(owner + "_"):
+        return None
+    return cat.part(name[len(owner) + 1:])
+
+
+def region_kind(name: str, owner: str | None = None) -> tuple[str, str | None]:
+    """(kind, level) of a region: a drawer, a surface one puts things on, a container, or a table zone."""
+    owner = owner if owner is not None else _owner_of(name)
+    part = region_part(name, owner) if owner else None
+    if part is not None:
+        if part.noun == "drawer":
+            return "drawer", part.level
+        return ("container" if part.holds_inside else "surface"), part.level
     return "table", None
+
+
+def _owner_of(name: str) -> str:
+    """The fixture instance a region name starts with ('wooden_cabinet_1_top_region' → 'wooden_cabinet_1')."""
+    parts = name.split("_")
+    for k in range(len(parts) - 1, 0, -1):
+        if parts[k - 1].isdigit() and "_".join(parts[:k - 1]) in lexicon().categories:
+            return "_".join(parts[:k])
+    return ""
 
 
 @dataclass(frozen=True)
@@ -110,78 +138,146 @@ class Grounder:
 
     def __init__(self, scene: Scene, guess: random.Random | None = None):
         self.scene = scene
+        self.lex = lexicon()
         self.guess = guess or random.Random(0)  # a blind scene's guesses
         self.mentioned: list[str] = []
-        self.last_drawer: str | None = None
+        self.last_part: dict[str, str] = {}  # part noun -> the region last named by it ("the drawer")
+        self.stacks: dict[str, str] = {}  # object -> the nesting object the plan put it on
         # "the open drawer" is the one pulled out, even where its model still calls it partly open. A blind
         # scene knows no state: nothing is inserted before putting into a drawer.
         self.drawer_state = {} if scene.blind else {
             r.name: r.leaning or r.state for r in scene.regions.values() if r.kind == "drawer"}
 
+    @property
+    def last_drawer(self) -> str | None:
+        return self.last_part.get("drawer")
+
     # ----- objects ----------------------------------------------------------------------------
+    def candidates(self, np_: NounPhrase) -> list[SceneObject]:
+        """The scene's objects of the categories the phrase allows; of several categories, those whose
+        usual noun the phrase used ("the cabinet" is the wooden cabinet before the shelf LIBERO also calls
+        a cabinet)."""
+        present = [o for o in self.scene.objects.values() if o.category in np_.categories]
+        if not present:
+            raise GroundingError(f"no {np_.text!r} in the scene (objects: {', '.join(sorted(self.scene.objects))})")
+        rank = {o.name: self.lex.noun_rank.get((np_.head or "", o.category), 99) for o in present}
+        best = min(rank.values())
+        return sorted((o for o in present if rank[o.name] == best), key=lambda o: o.name)
+
     def objects(self, np_: NounPhrase) -> list[str]:
         if np_.name is not None:
             if np_.name not in self.mentioned:
                 self.mentioned.append(np_.name)
             return [np_.name]
-        if np_.part is not None:
+        if np_.part is not None and np_.part != "door":
             return [self.part(np_)]
-        cands = [o for o in self.scene.objects.values() if _is_a(o.category, np_.category)]
-        if not cands and np_.category:
-            word = np_.category.split("_")[-1]
-            cands = [o for o in self.scene.objects.values() if word in o.category.split("_")]
-        if not cands:
-            raise GroundingError(f"no {np_.text!r} in the scene (objects: {', '.join(sorted(self.scene.objects))})")
+        if np_.part == "door":
+            return self.objects(np_.owner) if np_.owner is not None else self._doors(np_)
+        cands = self.candidates(np_)
         if self.scene.blind:
-            return self._blind_choice(np_, sorted(cands, key=lambda o: o.name))
-        for rel, where in np_.constraints:
-            cands = self._filter_by_relation(cands, rel, where)
-            if not cands:
-                raise GroundingError(f"nothing matches {np_.text!r}: no {np_.category} {rel} {where.text!r}")
-        mods = set(np_.modifiers)
-        ys = {o.name: float(o.position[1]) for o in cands}
-        if "remaining" in mods or "other" in mods:
-            chosen = [o.name for o in cands if o.name not in self.mentioned]
-        elif "middle" in mods:
-            chosen = [self._middle(cands)]
-        elif "side" in mods:
-            mid = self._middle(cands) if len(cands) > 1 else None
-            side = [o for o in cands if o.name != mid]
-            chosen = [max(side, key=lambda o: abs(o.position[1] - self._table_center_y())).name] if side else []
-        elif mods & {"left", "leftmost"}:
-            chosen = [min(cands, key=lambda o: ys[o.name]).name]
-        elif mods & {"right", "rightmost"}:
-            chosen = [max(cands, key=lambda o: ys[o.name]).name]
-        elif mods & {"back", "rear", "near"}:
-            chosen = [min(cands, key=lambda o: o.position[0]).name]
-        elif mods & {"front", "far"}:
-            chosen = [max(cands, key=lambda o: o.position[0]).name]
-        elif np_.plural or np_.count:
-            chosen = sorted(o.name for o in cands)
-            if np_.count and np_.count > 0:
-                if len(chosen) < np_.count:
-                    raise GroundingError(f"{np_.text!r} needs {np_.count}, the scene has {len(chosen)}")
-                chosen = chosen[: np_.count]
-        else:
-            # a definite singular: prefer one not yet used, nearest the robot if several
-            fresh = [o for o in cands if o.name not in self.mentioned] or cands
-            chosen = [sorted(fresh, key=lambda o: (o.position[0], o.name))[0].name]
-        if not chosen:
-            raise GroundingError(f"nothing left for {np_.text!r}")
+            return self._blind_choice(np_, cands)
+        for rel in np_.constraints:
+            cands = self._filter(cands, rel, np_)
+        if np_.table is not None:
+            cands = [self._table_pick(cands, np_.table)]
+        chosen = self._select(np_, cands)
         self.mentioned += [c for c in chosen if c not in self.mentioned]
         return chosen
+
+    def _doors(self, np_: NounPhrase) -> list[str]:
+        doors = [o.name for o in self.scene.objects.values()
+                 if (c := self.lex.categories.get(o.category)) is not None and c.door]
+        if len(doors) != 1:
+            raise GroundingError(f"{np_.text!r} matches {len(doors)} doors ({', '.join(doors) or 'none'})")
+        return doors
+
+    def _select(self, np_: NounPhrase, cands: list[SceneObject]) -> list[str]:
+        if np_.remaining:
+            cands = [o for o in cands if o.name not in self.mentioned]
+        for mod in np_.modifiers:
+            cands = self._by_word(cands, mod, np_)
+        if np_.plural or np_.count:
+            names = [o.name for o in cands]
+            if np_.count and np_.count > 0:
+                if len(names) != np_.count:
+                    raise GroundingError(f"{np_.text!r} needs {np_.count}, the scene has {len(names)}")
+            if not names:
+                raise GroundingError(f"nothing left for {np_.text!r}")
+            return names
+        if len(cands) > 1 and not np_.modifiers:
+            fresh = [o for o in cands if o.name not in self.mentioned]
+            cands = fresh if len(fresh) == 1 else cands
+        if len(cands) != 1:
+            raise GroundingError(f"{np_.text!r} matches {len(cands)} objects "
+                                 f"({', '.join(o.name for o in cands) or 'none'})")
+        return [cands[0].name]
+
+    def _by_word(self, cands: list[SceneObject], word: str, np_: NounPhrase) -> list[SceneObject]:
+        """The candidates a position or size word leaves."""
+        if len(cands) <= 1:
+            return cands
+        if word == "middle":
+            return [self._middle(cands)]
+        if word == "side":
+            mid = self._middle(cands)
+            side = [o for o in cands if o.name != mid.name]
+            if len(side) > 1 and not (np_.plural or np_.count):
+                centre = self._table_xy(cands)
+                side = [max(side, key=lambda o: float(np.linalg.norm(o.position[:2] - centre)))]
+            return side
+        if word in _EXTREMES:
+            axis, sign = _EXTREMES[word]
+            ordered = sorted(cands, key=lambda o: sign * float(o.position[axis]), reverse=True)
+            if abs(float(ordered[0].position[axis] - ordered[1].position[axis])) < TIE:
+                raise GroundingError(f"{np_.text!r}: {ordered[0].name} and {ordered[1].name} are as {word}")
+            return ordered[:1]
+        if word in ("large", "small", "tall", "short"):
+            sizes = {o.name: self._size(o, "height" if word in ("tall", "short") else "footprint") for o in cands}
+            ordered = sorted(cands, key=lambda o: sizes[o.name], reverse=word in ("large", "tall"))
+            if abs(sizes[ordered[0].name] - sizes[ordered[1].name]) < 1e-4:
+                raise GroundingError(f"{np_.text!r}: {ordered[0].name} and {ordered[1].name} are the same size")
+            return ordered[:1]
+        raise GroundingError(f"cannot ground {word!r} in {np_.text!r}")
+
+    def _size(self, o: SceneObject, measure: str) -> float:
+        if o.box is None:
+            raise GroundingError(f"{o.name} has no perceived size")
+        ext = np.asarray(o.box[1], float) - np.asarray(o.box[0], float)
+        return float(ext[2]) if measure == "height" else float(ext[0] * ext[1])
+
+    def _middle(self, cands: list[SceneObject]) -> SceneObject:
+        if len(cands) >= 3:
+            pos = np.array([o.position[:2] for o in cands])
+            axis = int(np.argmax(np.ptp(pos, axis=0)))
+            return sorted(cands, key=lambda o: float(o.position[axis]))[len(cands) // 2]
+        centre = self._table_xy(cands)
+        return min(cands, key=lambda o: float(np.linalg.norm(o.position[:2] - centre)))
+
+    def _table_xy(self, cands: list[SceneObject]) -> np.ndarray:
+        """The table's centre: its perceived origin; unperceived, a point on the robot's axis (LIBERO
+        centres every table on it) level with the candidates."""
+        if self.scene.table is not None:
+            return np.asarray(self.scene.table[:2], float)
+        return np.array([float(np.mean([o.position[0] for o in cands])), 0.0])
+
+    def _table_pick(self, cands: list[SceneObject], where: str) -> SceneObject:
+        if where != "middle":
+            raise GroundingError(f"cannot ground 'the {where} of the table'")
+        centre = self._table_xy(cands)
+        return min(cands, key=lambda o: float(np.linalg.norm(o.position[:2] - centre)))
 
     def _blind_choice(self, np_: NounPhrase, cands: list[SceneObject]) -> list[str]:
         """Without positions or relations: all of a plural, the not yet mentioned for "remaining"/"other",
         else one guessed among the not yet mentioned (a relation or a spatial word cannot be checked)."""
         fresh = [o.name for o in cands if o.name not in self.mentioned]
-        mods = set(np_.modifiers)
-        if "remaining" in mods or "other" in mods:
+        if np_.remaining:
             chosen = fresh
         elif np_.plural or np_.count:
-            chosen = [o.name for o in cands][: np_.count or None]
-            if np_.count and len(chosen) < np_.count:
+            chosen = [o.name for o in cands][: np_.count if np_.count and np_.count > 0 else None]
+            if np_.count and np_.count > 0 and len(chosen) < np_.count:
                 raise GroundingError(f"{np_.text!r} needs {np_.count}, the scene has {len(chosen)}")
+        elif len(cands) == 1:
+            chosen = [cands[0].name]
         else:
             chosen = [self.guess.choice(fresh or [o.name for o in cands])]
         if not chosen:
@@ -189,78 +285,204 @@ class Grounder:
         self.mentioned += [c for c in chosen if c not in self.mentioned]
         return chosen
 
-    def _middle(self, cands: list[SceneObject]) -> str:
-        if len(cands) >= 3:
-            order = sorted(cands, key=lambda o: o.position[1])
-            return order[len(order) // 2].name
-        return min(cands, key=lambda o: abs(o.position[1] - self._table_center_y())).name
+    # ----- relations that describe an object ----------------------------------------------------
+    def _places(self, ref: NounPhrase) -> tuple[set[str], list[np.ndarray]]:
+        """The names something on/in ``ref`` rests on, and where ``ref`` is."""
+        if ref.part is not None and ref.part != "door":
+            name = self.part(ref)
+            r = self.scene.regions[name]
+            return {name}, [r.position] if r.position is not None else []
+        owners = [o for o in self.candidates(ref)]
+        if ref.modifiers or ref.constraints or ref.table:
+            owners = [self.scene.objects[n] for n in self._quiet(ref)]
+        names = {o.name for o in owners} | {r.name for r in self.scene.regions.values()
+                                            if r.owner in {o.name for o in owners}}
+        return names, [o.position for o in owners]
 
-    def _table_center_y(self) -> float:
-        return 0.0
+    def _quiet(self, np_: NounPhrase) -> list[str]:
+        """Ground a reference object without counting it as mentioned ("the bowl next to the plate" does
+        not use up the plate)."""
+        saved = list(self.mentioned)
+        try:
+            return self.objects(np_)
+        finally:
+            self.mentioned = saved
 
-    def _filter_by_relation(self, cands: list[SceneObject], rel: str, where: NounPhrase) -> list[SceneObject]:
-        if where.part is not None:
-            place = {self.part(where)}
+    def _filter(self, cands: list[SceneObject], rel: Relation, np_: NounPhrase) -> list[SceneObject]:
+        if rel.rel == "between":
+            a, b = (self._positions(r) for r in rel.refs)
+            return [self._nearest_segment(cands, a, b, np_)]
+        names, where = self._places(rel.refs[0])
+        if rel.rel in ("on",):
+            out = [o for o in cands if o.on in names or o.inside in names]
+        elif rel.rel in ("in", "from"):
+            out = [o for o in cands if o.inside in names or o.on in names]
+        elif rel.rel in SIDES:
+            out = self._beside_ref(cands, rel.rel, names, where)
+        elif rel.rel == "under":
+            out = [o for o in cands if o.inside in names or o.on in names]
         else:
-            owners = {o.name for o in self.scene.objects.values() if _is_a(o.category, where.category)}
-            place = owners | {r.name for r in self.scene.regions.values() if r.owner in owners}
-        if rel == "on":
-            return [o for o in cands if o.on in place]
-        if rel in ("in", "from"):
-            return [o for o in cands if o.inside in place or o.on in place]
-        return cands
+            raise GroundingError(f"cannot ground {rel.rel.replace('_', ' ')!r} in {np_.text!r}")
+        if not out:
+            raise GroundingError(f"nothing matches {np_.text!r}: no {np_.head} "
+                                 f"{rel.rel.replace('_', ' ')} {rel.refs[0].text!r}")
+        return out
+
+    def _positions(self, ref: NounPhrase) -> np.ndarray:
+        _, where = self._places(ref)
+        if len(where) != 1:
+            raise GroundingError(f"{ref.text!r} matches {len(where)} objects")
+        return np.asarray(where[0][:2], float)
+
+    def _nearest_segment(self, cands: list[SceneObject], a: np.ndarray, b: np.ndarray,
+                         np_: NounPhrase) -> SceneObject:
+        ab = b - a
+
+        def dist(o: SceneObject) -> float:
+            t = float(np.clip(np.dot(o.position[:2] - a, ab) / max(float(np.dot(ab, ab)), 1e-9), 0.0, 1.0))
+            return float(np.linalg.norm(o.position[:2] - (a + t * ab)))
+
+        ordered = sorted(cands, key=dist)
+        if len(ordered) > 1 and dist(ordered[1]) - dist(ordered[0]) < TIE:
+            raise GroundingError(f"{np_.text!r}: {ordered[0].name} and {ordered[1].name} are as near")
+        return ordered[0]
+
+    def _beside_ref(self, cands: list[SceneObject], rel: str, names: set[str], where: list[np.ndarray]
+                    ) -> list[SceneObject]:
+        """The candidate nearest the reference (on the side said), not resting on or in it."""
+        if len(where) != 1:
+            raise GroundingError(f"a relation to {len(where)} objects at once")
+        ref = np.asarray(where[0][:2], float)
+        side = SIDES[rel]
+        ok = []
+        for o in cands:
+            if o.on in names or o.inside in names or o.name in names:
+                continue
+            d = o.position[:2] - ref
+            dist = float(np.linalg.norm(d))
+            if side is not None and (dist == 0 or float(np.dot(d, side)) / dist < BESIDE_MIN_COS):
+                continue
+            ok.append((dist, o))
+        ok.sort(key=lambda t: t[0])
+        if len(ok) > 1 and ok[1][0] - ok[0][0] < TIE:
+            raise GroundingError(f"{ok[0][1].name} and {ok[1][1].name} are as near")
+        return [o for _, o in ok[:1]]
 
     # ----- parts and destinations -----------------------------------------------------------
     def part(self, np_: NounPhrase) -> str:
-        all_drawers = [r for r in self.scene.regions.values() if r.kind == "drawer"]
-        drawers = [r for r in all_drawers if np_.category is None or category_of(r.owner) == np_.category]
-        if not drawers and np_.category is not None:
-            # "the cabinet" names the scene's cabinet, whatever it is made of (libero_10's white cabinet)
-            head = np_.category.rsplit("_", 1)[-1]
-            drawers = [r for r in all_drawers if _is_a(category_of(r.owner), head)]
-        if np_.part in ("top", "middle", "bottom"):
-            hits = [r for r in drawers if r.level == np_.part]
-        elif np_.state is not None and self.scene.blind:
-            hits = [r for r in drawers if r.name == self.last_drawer] or ([self.guess.choice(drawers)] if drawers else [])
-        elif np_.state is not None:
-            hits = [r for r in drawers if self.drawer_state.get(r.name) == np_.state]
-            if self.last_drawer and any(r.name == self.last_drawer for r in hits):
-                hits = [r for r in hits if r.name == self.last_drawer]
-        elif self.last_drawer is not None:
-            hits = [r for r in drawers if r.name == self.last_drawer]
+        """The region a part phrase names: "the top drawer of the cabinet", "the back compartment of the
+        caddy", "the cabinet shelf", "the open drawer", "the drawer" (the one last named)."""
+        if np_.owner is not None:
+            owners = set(self._quiet(np_.owner))
         else:
-            hits = drawers
+            owners = {o.name for o in self.scene.objects.values()}
+        regions = [r for r in self.scene.regions.values()
+                   if r.owner in owners and r.part is not None and r.part.noun == np_.part]
+        if not regions and np_.owner is not None:
+            raise GroundingError(f"{np_.owner.text!r} has no {np_.part}")
+        hits = regions
+        if np_.state is not None and not self.scene.blind:
+            hits = [r for r in hits if self.drawer_state.get(r.name, r.leaning or r.state) == np_.state]
+        if np_.level is not None:
+            hits = self._part_at(hits, np_.level)
+        if len(hits) > 1:
+            last = self.last_part.get(np_.part or "")
+            default = [r for r in hits if r.part is not None and r.part.default]
+            if last in {r.name for r in hits}:
+                hits = [r for r in hits if r.name == last]
+            elif len(default) == 1:
+                hits = default
+            elif self.scene.blind and np_.state is not None:
+                hits = [self.guess.choice(sorted(hits, key=lambda r: r.name))]
         if len(hits) != 1:
-            raise GroundingError(f"{np_.text!r} matches {len(hits)} drawers "
+            raise GroundingError(f"{np_.text!r} matches {len(hits)} {np_.part}s "
                                  f"({', '.join(r.name for r in hits) or 'none'})")
-        self.last_drawer = hits[0].name
+        self.last_part[np_.part or ""] = hits[0].name
         return hits[0].name
 
+    def _part_at(self, regions: list[Region], level: str) -> list[Region]:
+        """The parts at a position: from where they are when perceived, else from the lexicon's label."""
+        by_owner: dict[str, list[Region]] = {}
+        for r in regions:
+            by_owner.setdefault(r.owner, []).append(r)
+        out = []
+        for rs in by_owner.values():
+            if self.scene.blind or any(r.position is None for r in rs) or len(rs) < 2:
+                out += [r for r in rs if r.part is not None and level in (r.part.level, r.part.side)]
+                continue
+            if level == "middle":
+                if len(rs) >= 3:
+                    pos = np.array([r.position for r in rs])
+                    axis = int(np.argmax(np.ptp(pos, axis=0)))
+                    out.append(sorted(rs, key=lambda r: float(r.position[axis]))[len(rs) // 2])
+                continue
+            axis, sign = _EXTREMES[level]
+            ordered = sorted(rs, key=lambda r: sign * float(r.position[axis]), reverse=True)
+            if abs(float(ordered[0].position[axis] - ordered[1].position[axis])) >= TIE:
+                out.append(ordered[0])
+        return out
+
     def destination(self, relation: str, np_: NounPhrase, moving: str) -> tuple[str, str]:
-        """(skill, target) for putting something on/in the phrase's object, or beside it."""
-        if relation in SIDES:
+        """(skill, target) for putting ``moving`` in the relation to the phrase's object."""
+        if relation in SIDES or relation == "between":
             return "pick_place_on", self.beside(relation, np_, moving)
-        if np_.part is not None:
-            return "pick_place_in", self.part(np_)
-        if np_.name is not None and np_.name in self.scene.regions:
-            kind = self.scene.regions[np_.name].kind
-            return ("pick_place_in" if kind in ("drawer", "container") else "pick_place_on"), np_.name
+        if np_.name is not None:
+            if np_.name in self.scene.regions:
+                return self._region_skill(self.scene.regions[np_.name]), np_.name
+            return "pick_place_on", np_.name
+        if np_.part is not None and np_.part != "door":
+            region = self.scene.regions[self.part(np_)]
+            if relation == "under" or (relation in ("on_top",) and region.part is not None
+                                       and region.part.noun in ("drawer", "shelf")):
+                return self._fixture_region(region.owner, "under" if relation == "under" else "on_top", np_)
+            return self._region_skill(region), region.name
         owners = [o for o in self.objects(np_) if o != moving]
         self.mentioned = [m for m in self.mentioned if m not in owners]  # a destination is not "used up"
-        if not owners:
-            raise GroundingError(f"no destination {np_.text!r}")
-        owner = owners[0]
-        regions = [r for r in self.scene.regions.values() if r.owner == owner]
-        if relation == "in":
-            inner = [r for r in regions if r.kind == "container"]
-            if inner:
-                return "pick_place_in", inner[0].name
-            # no containment region (a pan, a bowl): "in" is resting on it, LIBERO's On(item, pan)
+        if len(owners) != 1:
+            raise GroundingError(f"the destination {np_.text!r} is {len(owners)} objects")
+        cat = self.lex.categories.get(category_of(owners[0]))
+        if cat is not None and relation in ("on", "to") and np_.head:
+            named = [p for p in cat.parts if p.noun == np_.head and p.default]
+            if named:  # "on the shelf" of a shelf unit is on its shelf
+                return self._fixture_region(owners[0], named[0].suffix, np_)
+        return self._fixture_region(owners[0], relation, np_)
+
+    def _fixture_region(self, owner: str, relation: str, np_: NounPhrase) -> tuple[str, str]:
+        """What putting something "on/in/on top of/under/to" ``owner`` targets, by its lexicon entry."""
+        cat = self.lex.categories.get(category_of(owner))
+        suffix: str | None
+        if cat is None:
+            suffix = None
+        elif relation == "under":
+            if cat.under is None:
+                raise GroundingError(f"nothing is under {np_.text!r} to put things in")
+            suffix = cat.under
+        elif relation == "on_top":
+            suffix = next((p.suffix for p in cat.parts if p.noun == "top"), None) or cat.on
+        elif relation == "in":
+            suffix = cat.inside
+            holding = [p for p in cat.parts if p.holds_inside]
+            if suffix is None and len(holding) > 1:
+                raise GroundingError(f"'in {np_.text}' could be any of its {len(holding)} "
+                                     f"{holding[0].noun}s: say which")
+        elif relation == "to":
+            suffix = cat.on or cat.inside
+        elif relation == "on":
+            suffix = cat.on
+        else:
+            suffix = relation if cat.part(relation) else None
+        if suffix is None:
             return "pick_place_on", owner
-        surface = [r for r in regions if r.kind == "surface"]
-        if surface and category_of(owner) in lx.SURFACE_REGION_FIXTURES:
-            return "pick_place_on", surface[0].name
-        return "pick_place_on", owner
+        name = f"{owner}_{suffix}"
+        if name not in self.scene.regions:
+            raise GroundingError(f"the scene lists no {suffix.replace('_', ' ')} of {owner}")
+        return self._region_skill(self.scene.regions[name]), name
+
+    @staticmethod
+    def _region_skill(region: Region) -> str:
+        if region.part is not None:
+            return "pick_place_in" if region.part.holds_inside else "pick_place_on"
+        return "pick_place_in" if region.kind in ("drawer", "container") else "pick_place_on"
 
     def beside(self, relation: str, np_: NounPhrase, moving: str) -> str:
         """The table zone of the scene map where "``relation`` the phrase's object" is: free (no other object
@@ -268,14 +490,17 @@ class Grounder:
         if self.scene.blind:
             raise GroundingError(f"placing {relation.replace('_', ' ')} {np_.text!r} needs where things are: "
                                  "no scene description")
+        others = [o.position[:2] for o in self.scene.objects.values() if o.name != moving]
+        if relation == "between":
+            return self._between_zone(np_, others)
         refs = [o for o in self.objects(np_) if o != moving]
         self.mentioned = [m for m in self.mentioned if m not in refs]
-        if not refs:
-            raise GroundingError(f"no {np_.text!r} to place beside")
-        ref = self.scene.objects[refs[0]].position[:2] if refs[0] in self.scene.objects else None
-        if ref is None:
+        if len(refs) != 1:
+            raise GroundingError(f"{len(refs)} objects to place beside for {np_.text!r}")
+        ref_obj = self.scene.objects.get(refs[0])
+        if ref_obj is None:
             raise GroundingError(f"{refs[0]!r} has no perceived position")
-        others = [o.position[:2] for o in self.scene.objects.values() if o.name != moving]
+        ref = ref_obj.position[:2]
         side = SIDES[relation]
         best: tuple[float, str] | None = None
         for r in self.scene.regions.values():
@@ -295,10 +520,55 @@ class Grounder:
             raise GroundingError(f"no free zone of the table's map {relation.replace('_', ' ')} {np_.text!r}")
         return best[1]
 
+    def _between_zone(self, np_: NounPhrase, others: list[np.ndarray]) -> str:
+        """The free table zone nearest the midpoint of the two things said, nearer to it than to either."""
+        a, b = (self._positions(r) for r in np_.constraints[0].refs)
+        mid, half = (a + b) / 2.0, float(np.linalg.norm(b - a)) / 2.0
+        best: tuple[float, str] | None = None
+        for r in self.scene.regions.values():
+            if r.kind != "table" or r.position is None:
+                continue
+            at = np.asarray(r.position[:2], float)
+            d = float(np.linalg.norm(at - mid))
+            if d >= half or any(np.linalg.norm(at - p) < FREE_RADIUS for p in others):
+                continue
+            if best is None or d < best[0]:
+                best = (d, r.name)
+        if best is None:
+            raise GroundingError(f"no free zone of the table's map {np_.text!r}")
+        return best[1]
+
     def articulated(self, action: str, np_: NounPhrase) -> str:
         if np_.part is not None and np_.part != "door":
             return self.part(np_)
-        return self.objects(np_)[0]
+        names = self.objects(np_)
+        if len(names) != 1:
+            raise GroundingError(f"{np_.text!r} is {len(names)} objects to {action.replace('_', ' ')}")
+        cat = self.lex.categories.get(category_of(names[0]))
+        if cat is not None and action in ("open", "close") and not cat.door:
+            drawers = [p for p in cat.parts if p.noun == "drawer"]
+            if drawers:
+                raise GroundingError(f"{action} which drawer of {np_.text!r}? it has {len(drawers)}")
+        return names[0]
+
+    def movers(self, np_: NounPhrase) -> list[str]:
+        """What a placement moves: the phrase's objects, a stack by its bottom object ("them" after
+        stacking, "the two bowls" that are one stack now)."""
+        names = self.objects(np_)
+        if len(names) == 2:
+            a, b = names
+            if self.stacks.get(a) == b:
+                return [b]
+            if self.stacks.get(b) == a:
+                return [a]
+        return names
+
+    def size(self, name: str) -> float:
+        o = self.scene.objects.get(name)
+        if o is None or o.box is None:
+            return 0.0
+        ext = np.asarray(o.box[1], float) - np.asarray(o.box[0], float)
+        return float(ext[0] * ext[1])
 
 
 def ground(steps: list[Step], scene: Scene, guess: random.Random | None = None) -> list[GroundedStep]:
@@ -306,6 +576,7 @@ def ground(steps: list[Step], scene: Scene, guess: random.Random | None = None) 
     (a closed drawer is opened before something is put into it). ``guess`` settles a blind scene's
     ambiguous references."""
     g = Grounder(scene, guess)
+    lex = lexicon()
     out: list[GroundedStep] = []
     for step in steps:
         if step.action in ("open", "close", "turn_on", "turn_off"):
@@ -317,14 +588,20 @@ def ground(steps: list[Step], scene: Scene, guess: random.Random | None = None) 
         if step.action == "swap":
             raise GroundingError("swap steps are expanded by the planner (agent.planning), not grounded here")
         assert step.dest is not None and step.relation is not None
-        movers = g.objects(step.obj)
+        movers = g.movers(step.obj)
+        nesting = [m for m in movers if (c := lex.categories.get(category_of(m))) is not None and c.nests]
+        if len(movers) > 1 and len(nesting) == len(movers):
+            # stacked on one place, the largest at the bottom: the only stable stack of two bowls
+            movers = sorted(movers, key=lambda m: -g.size(m))
         previous: str | None = None
         for obj in movers:
             skill, target = g.destination(step.relation, step.dest, obj)
-            if (previous is not None and target in scene.objects and category_of(obj) in STACKABLE
-                    and category_of(previous) in STACKABLE):
+            if previous is not None and target in scene.objects and obj in nesting and previous in nesting:
                 target = previous  # two bowls do not both fit flat on one plate: stack the second
             previous = obj
+            tcat = lex.categories.get(category_of(target)) if target in scene.objects else None
+            if tcat is not None and tcat.nests:
+                g.stacks[obj] = target
             if target in g.drawer_state and g.drawer_state[target] != "open":
                 out.append(GroundedStep("open", target, None, subtask_phrase("open", target)))
                 g.drawer_state[target] = "open"
@@ -339,7 +616,7 @@ def _pretty(name: str) -> str:
             kind = region_kind(name)[0]  # a wine rack's top_region is a place on top, not a drawer
             owner = category_of(name[: -len(suffix)])
             word = {"drawer": f"{suffix.split('_')[1]} drawer of the", "surface": "top of the",
-                    "container": "inside of the"}[kind]
+                    "container": "inside of the", "table": "top of the"}[kind]
             if suffix == "_cook_region":
                 return "the " + owner.replace("flat_", "").replace("_", " ")
             return f"the {word} {owner.replace('wooden_', '').replace('_', ' ')}"
@@ -367,14 +644,18 @@ def scene_from_description(desc: dict[str, Any]) -> Scene:
     for o in desc.get("objects", []):
         objects[o["name"]] = SceneObject(
             name=o["name"], category=o.get("category") or category_of(o["name"]),
-            position=np.asarray(o["position"], dtype=float), on=o.get("on"), inside=o.get("inside"))
+            position=np.asarray(o["position"], dtype=float), on=o.get("on"), inside=o.get("inside"),
+            box=np.asarray(o["box"], dtype=float) if o.get("box") is not None else None)
     regions: dict[str, Region] = {}
     for r in desc.get("regions", []):
-        kind, level = region_kind(r["name"])
-        regions[r["name"]] = Region(r["name"], r.get("owner") or "", r.get("kind") or kind, r.get("level") or level,
+        owner = r.get("owner") or ""
+        kind, level = region_kind(r["name"], owner)
+        regions[r["name"]] = Region(r["name"], owner, r.get("kind") or kind, r.get("level") or level,
                                     r.get("state"), np.asarray(r["position"]) if r.get("position") else None,
-                                    leaning=r.get("leaning"))
-    return Scene(objects, regions, {k: v for k, v in desc.get("articulated", {}).items()})
+                                    leaning=r.get("leaning"), part=region_part(r["name"], owner))
+    table = desc.get("table")
+    return Scene(objects, regions, {k: v for k, v in desc.get("articulated", {}).items()},
+                 table=np.asarray(table["position"], float) if table and table.get("position") else None)
 
 
 def opener_of(region: str, scene: Scene) -> str | None:

@@ -1,132 +1,151 @@
-"""Words the scripted agent understands: object nouns, verbs, spatial modifiers.
+"""The words the scripted agent understands, read from ``lexicon.yaml`` (one data file, next to this module).
 
 Object categories are LIBERO's object class names (``akita_black_bowl``, ``flat_stove`` …): the scene
-description names objects ``<category>_<n>``, so a category is what grounding matches against.
-Longer phrases come first so that "wine rack" wins over "wine" and "cream cheese" over "cheese".
+description names objects ``<category>_<n>``, so a category is what grounding matches against. This module
+turns the file into the tables the parser and the grounder look words up in; it decides nothing itself.
 """
 
 from __future__ import annotations
 
-NOUNS: dict[str, str] = {
-    "akita black bowl": "akita_black_bowl",
-    "black bowl": "akita_black_bowl",
-    "white bowl": "white_bowl",
-    "bowl": "bowl",  # any bowl: grounding matches every category whose head noun is bowl
-    "plate": "plate",
-    "dish": "plate",
-    "flat stove": "flat_stove",
-    "stove top": "flat_stove",
-    "stovetop": "flat_stove",
-    "stove": "flat_stove",
-    "cooktop": "flat_stove",
-    "burner": "flat_stove",
-    "frying pan": "chefmate_8_frypan",
-    "frypan": "chefmate_8_frypan",
-    "skillet": "chefmate_8_frypan",
-    "pan": "chefmate_8_frypan",
-    "butter": "butter",
-    "chocolate pudding": "chocolate_pudding",
-    "pudding": "chocolate_pudding",
-    "ramekin": "glazed_rim_porcelain_ramekin",
-    "cookie box": "cookies",
-    "cookies": "cookies",
-    "cookie": "cookies",
-    "microwave oven": "microwave",
-    "microwave": "microwave",
-    "ketchup": "ketchup",
-    "cream cheese": "cream_cheese",
-    "wine rack": "wine_rack",
-    "rack": "wine_rack",
-    "wine bottle": "wine_bottle",
-    "bottle of wine": "wine_bottle",
-    "wine": "wine_bottle",
-    "alphabet soup": "alphabet_soup",
-    "soup": "alphabet_soup",
-    "tray": "wooden_tray",
-    "popcorn": "popcorn",
-    "wooden cabinet": "wooden_cabinet",
-    "cabinet": "wooden_cabinet",
-    "cupboard": "wooden_cabinet",
-    "basket": "basket",
-    "bin": "basket",
-    "tomato sauce": "tomato_sauce",
-    "bbq sauce": "bbq_sauce",
-    "salad dressing": "salad_dressing",
-    "orange juice": "orange_juice",
-    "milk": "milk",
-    "yellow and white mug": "white_yellow_mug",
-    "white and yellow mug": "white_yellow_mug",
-    "red coffee mug": "red_coffee_mug",
-    "red mug": "red_coffee_mug",
-    "coffee mug": "red_coffee_mug",
-    "white mug": "porcelain_mug",
-    "mug": "porcelain_mug",
-    "black book": "black_book",
-    "book": "black_book",
-    "desk caddy": "desk_caddy",
-    "caddy": "desk_caddy",
-    "moka pot": "moka_pot",
-    "macaroni and cheese": "macaroni_and_cheese",
-    "mayo": "mayo",
-}
-PLURALS: dict[str, str] = {"bowls": "bowl", "plates": "plate", "pans": "pan", "mugs": "mug", "trays": "tray",
-                           "pots": "pot"}
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any
 
-# Fixtures with openable parts addressed by level: "the top drawer" → part "top" of a cabinet.
-DRAWER_LEVELS = ("top", "middle", "bottom")
+import yaml
 
-MODIFIERS = ("left", "right", "middle", "center", "centre", "side", "remaining", "other", "front", "back",
-             "rear", "leftmost", "rightmost", "open", "opened", "closed", "empty", "far", "near", "first",
-             "second", "last")
-QUANTIFIERS = {"both": 2, "all": -1, "two": 2, "three": 3, "all the": -1, "each": -1}
+LEXICON_FILE = Path(__file__).with_name("lexicon.yaml")
 
-PLACE_VERBS = ("place", "put", "set", "move", "stack", "drop", "transfer", "bring", "relocate", "lay", "position",
-               "return", "load", "insert", "deposit", "store", "carry", "push", "slide", "shift")
-FETCH_VERBS = ("retrieve", "take", "grab", "get", "fetch", "pick up", "pick", "lift up", "lift", "remove", "collect",
-               "gather")
-OPEN_VERBS = ("open up", "pull open", "slide open", "swing open", "open")
-CLOSE_VERBS = ("push shut", "push closed", "slide shut", "slide closed", "swing shut", "shut", "close")
-ON_VERBS = ("turn on", "switch on", "power on", "activate", "ignite", "light", "start", "heat up")
-OFF_VERBS = ("turn off", "switch off", "power off", "deactivate", "extinguish", "stop")
-SWAP_VERBS = ("switch the position of", "switch the positions of", "swap the positions of", "swap the position of",
-              "exchange the positions of", "exchange the position of", "swap", "switch places of", "exchange")
 
-# Gerunds used after "after"/"before" ("after opening the drawer").
-GERUNDS = {"placing": "place", "putting": "put", "opening": "open", "closing": "close", "turning": "turn",
-           "switching": "switch", "moving": "move", "stacking": "stack", "setting": "set", "taking": "take",
-           "retrieving": "retrieve", "collecting": "collect", "shutting": "shut", "activating": "activate"}
+@dataclass(frozen=True)
+class Part:
+    """A named region of a fixture, as its lexicon entry describes it."""
+    suffix: str  # the region's name after the fixture's instance name ("top_region")
+    noun: str  # drawer | shelf | compartment | top | burner | inside | side | slot
+    level: str | None = None  # top / middle / bottom (drawers, shelves)
+    side: str | None = None  # front / back / left / right (compartments)
+    default: bool = False  # the one meant when no position is said
 
-IN_PREPS = ("inside of", "inside", "into", "in")
-ON_PREPS = ("on top of", "onto", "on", "atop", "over", "to")
-# Placements beside a reference ("put the pudding to the right of the plate"): phrase -> relation. Sides are
-# LIBERO's, as seen in its agentview image (agent/grounding.py: SIDES).
-SPATIAL_PREPS: dict[str, str] = {
-    "to the right of": "right_of", "on the right of": "right_of", "right of": "right_of",
-    "to the right side of": "right_of", "on the right side of": "right_of",
-    "to the left of": "left_of", "on the left of": "left_of", "left of": "left_of",
-    "to the left side of": "left_of", "on the left side of": "left_of",
-    "in front of": "front_of", "to the front of": "front_of", "at the front of": "front_of",
-    "behind": "behind", "in back of": "behind", "to the back of": "behind", "at the back of": "behind",
-    "next to": "next_to", "beside": "next_to", "alongside": "next_to",
-}
+    @property
+    def holds_inside(self) -> bool:
+        """Whether a thing put there is *in* it (LIBERO's In) rather than *on* it (On)."""
+        return self.noun in ("drawer", "shelf", "compartment", "inside", "slot")
 
-# Fixtures whose named top region is where things are put "on" them. Others are addressed by the
-# object itself: LIBERO's microwave top_side site floats 1.2 cm above its real top, so an
-# On(bowl, microwave_1_top_side) check can never hold for a bowl resting there.
-SURFACE_REGION_FIXTURES = ("wooden_cabinet", "flat_stove", "wine_rack", "white_cabinet", "wooden_shelf")
 
-# The named parts LIBERO gives each fixture (its region sites, <fixture>_<n>_<suffix>). Only an agent
-# without a scene description needs them: it knows the fixtures' names from start_session and guesses
-# their parts from this convention (agent/grounding.py: blind_scene).
-FIXTURE_PARTS: dict[str, tuple[str, ...]] = {
-    "wooden_cabinet": ("top_region", "middle_region", "bottom_region", "top_side"),
-    "white_cabinet": ("top_region", "middle_region", "bottom_region", "top_side"),
-    "flat_stove": ("cook_region",),
-    "microwave": ("heating_region", "top_side"),
-    "wooden_tray": ("contain_region",),
-    "basket": ("contain_region",),
-    "wine_rack": ("top_region",),
-    "wooden_shelf": ("top_side",),
-}
-# Fixtures with a door the agent opens as the object itself ("open the microwave").
-DOORED_FIXTURES = ("microwave",)
+@dataclass(frozen=True)
+class Category:
+    name: str
+    nouns: tuple[str, ...]
+    colours: frozenset[str] = frozenset()
+    adjectives: frozenset[str] = frozenset()
+    on: str | None = None  # region suffix that "on it" targets (None: the object itself)
+    inside: str | None = None  # region suffix that "in it" targets (None: the object itself, or ambiguous)
+    under: str | None = None
+    door: bool = False
+    nests: bool = False  # two of these put on one place are stacked (bowls, plates)
+    switch: bool = False  # turned on and off (a stove's knob)
+    parts: tuple[Part, ...] = field(default_factory=tuple)
+
+    def part(self, suffix: str) -> Part | None:
+        return next((p for p in self.parts if p.suffix == suffix), None)
+
+    @property
+    def openable(self) -> bool:
+        return self.door or any(p.noun == "drawer" for p in self.parts)
+
+
+@dataclass(frozen=True)
+class Lexicon:
+    categories: dict[str, Category]
+    nouns: dict[str, tuple[str, ...]]  # noun phrase -> categories it names, in the order of their lists
+    noun_rank: dict[tuple[str, str], int]  # (noun, category) -> position of the noun in that category's list
+    part_nouns: dict[str, str]
+    packaging: frozenset[str]
+    plurals: dict[str, str]
+    verbs: dict[str, str]  # verb phrase (base form) -> action class
+    inflections: dict[str, str]
+    particles: dict[str, frozenset[str]]
+    prepositions: dict[str, str]  # phrase -> relation
+    positions: dict[str, str]  # word -> position key
+    sizes: dict[str, str]
+    states: dict[str, str]
+    ordinals: dict[str, int]
+    numbers: dict[str, int]
+    quantifiers: dict[str, int]
+    fillers: frozenset[str]
+    directional_particles: frozenset[str]
+    frame_heads: tuple[tuple[str, ...], ...]  # longest first
+    frame_tails: tuple[tuple[str, ...], ...]
+    separators: tuple[tuple[str, ...], ...]
+    after_words: frozenset[str]
+    before_words: frozenset[str]
+    colours: frozenset[str]
+    adjectives: frozenset[str]
+
+    def categories_of(self, noun: str) -> tuple[str, ...]:
+        return self.nouns.get(noun, ())
+
+
+def _words(phrases: list[str]) -> tuple[tuple[str, ...], ...]:
+    return tuple(sorted((tuple(p.split()) for p in phrases), key=len, reverse=True))
+
+
+def _check_words(data: Any, where: str = "lexicon") -> None:
+    """Every word of the file is a string: YAML reads a bare on/off/yes/no as a boolean."""
+    if isinstance(data, dict):
+        for k, v in data.items():
+            if not isinstance(k, str):
+                raise ValueError(f"{where}: key {k!r} is not a word (quote it in {LEXICON_FILE.name})")
+            if k not in ("door", "nests", "switch", "default"):
+                _check_words(v, f"{where}/{k}")
+    elif isinstance(data, list):
+        for v in data:
+            _check_words(v, where)
+    elif not isinstance(data, (str, int)) or isinstance(data, bool):
+        raise ValueError(f"{where}: {data!r} is not a word (quote it in {LEXICON_FILE.name})")
+
+
+def build(data: dict[str, Any]) -> Lexicon:
+    _check_words(data)
+    cats: dict[str, Category] = {}
+    nouns: dict[str, list[str]] = {}
+    rank: dict[tuple[str, str], int] = {}
+    for name, entry in data["categories"].items():
+        parts = tuple(Part(suffix, p["part"], p.get("level"), p.get("side"), bool(p.get("default")))
+                      for suffix, p in (entry.get("parts") or {}).items())
+        cat = Category(name, tuple(entry["nouns"]), frozenset(entry.get("colours", ())),
+                       frozenset(entry.get("adjectives", ())), entry.get("on"), entry.get("in"), entry.get("under"),
+                       bool(entry.get("door")), bool(entry.get("nests")), bool(entry.get("switch")), parts)
+        cats[name] = cat
+        for i, n in enumerate(cat.nouns):
+            nouns.setdefault(n, []).append(name)
+            rank[(n, name)] = i
+    verbs = {phrase: action for action, phrases in data["verbs"].items() for phrase in phrases}
+    preps = {phrase: rel for rel, phrases in data["prepositions"].items() for phrase in phrases}
+    positions = {w: key for key, words in data["positions"].items() for w in words}
+    sizes = {w: key for key, words in data["sizes"].items() for w in words}
+    states = {w: key for key, words in data["states"].items() for w in words}
+    seq = data["sequence"]
+    return Lexicon(
+        categories=cats, nouns={k: tuple(v) for k, v in nouns.items()}, noun_rank=rank,
+        part_nouns=dict(data["part_nouns"]), packaging=frozenset(data["packaging"]), plurals=dict(data["plurals"]),
+        verbs=verbs, inflections=dict(data["inflections"]),
+        particles={p: frozenset(v) for p, v in data["particles"].items()}, prepositions=preps,
+        positions=positions, sizes=sizes, states=states, ordinals=dict(data["ordinals"]),
+        numbers=dict(data["numbers"]), quantifiers=dict(data["quantifiers"]), fillers=frozenset(data["fillers"]),
+        directional_particles=frozenset(data["directional_particles"]),
+        frame_heads=_words(data["frames"]["head"]), frame_tails=_words(data["frames"]["tail"]),
+        separators=_words(seq["separators"]), after_words=frozenset(seq["after"]),
+        before_words=frozenset(seq["before"]),
+        colours=frozenset(c for cat in cats.values() for c in cat.colours),
+        adjectives=frozenset(a for cat in cats.values() for a in cat.adjectives))
+
+
+@cache
+def lexicon() -> Lexicon:
+    """The agent's lexicon, read once from ``lexicon.yaml``."""
+    return build(yaml.safe_load(LEXICON_FILE.read_text()))
+
+
+def category(name: str) -> Category | None:
+    return lexicon().categories.get(name)
