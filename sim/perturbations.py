@@ -5,8 +5,9 @@ Three kinds of effect, applied by the session at every reset:
 * model edits (``background``, ``lighting``, ``camera``): MuJoCo model arrays, restored from a
   snapshot before each application so that perturbations never accumulate;
 * state edits after the scene is placed (``robot_init``, ``layout``): joint and object positions;
-* sensing (``language``, ``sensor_noise``): what the agent is told and how noisy its images and
-  pose estimates are.
+* sensing (``language``, ``sensor_noise``): what the agent is told (a hand-written paraphrase of the
+  instruction, from the test half of sim/human_paraphrases.yaml) and how noisy its images and pose
+  estimates are.
 
 Every random choice comes from a generator seeded by the episode seed, so a perturbed episode is
 as repeatable as an unperturbed one. Severity 0 is exactly no change.
@@ -20,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from core.errors import InvalidInput
+from sim.human_paraphrases import perturbed
 from sim.paraphrase import paraphrase
 from sim.types import PERTURBATION_CATEGORIES, Perturbation
 
@@ -200,5 +202,10 @@ def pose_noise(perturbation: Perturbation | None, base_pos: float = 0.0, base_ro
 
 
 def instruction_for(instruction: str, perturbation: Perturbation | None, seed: int) -> str:
+    """The instruction as the agent is told it: under a language perturbation, one of the hand-written
+    ``test`` paraphrases of it (sim/human_paraphrases.yaml); an instruction the file does not cover (a
+    free one) is reworded by sim/paraphrase.py's rules instead."""
     s = severity_of(perturbation, "language")
-    return paraphrase(instruction, s, seed) if s > 0 else instruction
+    if s <= 0:
+        return instruction
+    return perturbed(instruction, s, seed) or paraphrase(instruction, s, seed)

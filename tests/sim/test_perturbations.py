@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from sim.human_paraphrases import of_instruction
 from sim.paraphrase import paraphrase
 from sim.session import LiberoSession, create_session
 from sim.suites import get_task
@@ -66,9 +67,8 @@ def test_language_paraphrases_the_instruction_deterministically(session, baselin
     assert first != session.task.instruction
     session.reset(seed=0)
     assert session.instruction == first
-    session.reset(seed=1)
-    variants = {paraphrase(session.task.instruction, 0.9, k) for k in range(20)}
-    assert len(variants) >= 5
+    # one of the hand-written test paraphrases of the task's instruction
+    assert first in {p.text for p in of_instruction(session.task.instruction, "test")}
     # the scene itself is untouched
     obs = session.reset(seed=0)
     np.testing.assert_array_equal(_positions(obs), _positions(baseline))
