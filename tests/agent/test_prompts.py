@@ -19,7 +19,9 @@ def test_prompts_mention_only_existing_tools():
                  "bc_pickplace", "pi05_libero", "roboharness_lh", "akita_black_bowl_1", "ketchup_1", "plate_1",
                  "wooden_cabinet_1_top_region", "pick_place_on", "pick_place_in", "turn_on", "turn_off"}
     for path in AGENT_PROMPTS_DIR.glob("*.md"):
-        unknown = mentioned(path.read_text()) - names - non_tools
+        # scene names (an instance "<category>_<n>", its regions "…_region", "…_side") are not tools
+        unknown = {m for m in mentioned(path.read_text()) - names - non_tools
+                   if not re.search(r"_\d+$|_region$|_side$", m)}
         assert not unknown, f"{path.name} mentions tools that do not exist: {sorted(unknown)}"
 
 
