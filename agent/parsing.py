@@ -510,7 +510,7 @@ class _NP:
         mods: list[str] = []
         colours: set[str] = set()
         adjectives: set[str] = set()
-        state = level = table = None
+        state: str | None = None
         head = None
         while i < len(words):
             h = self.head_at(words, i)
@@ -539,9 +539,6 @@ class _NP:
                 pass  # "yellow and white"
             elif w in lex.ordinals:
                 raise self.fail(f"cannot ground an ordinal ({w!r})", w)
-            elif w in lex.packaging and i + 1 < len(words) and words[i + 1] == "of":
-                i += 2
-                continue
             else:
                 raise self.fail(f"unknown word {w!r} in {text!r}", w)
             i += 1
@@ -558,8 +555,7 @@ class _NP:
         if noun in lex.part_nouns.values() and (noun not in lex.nouns or _starts(words, i, ("of",))):
             part = noun  # "the top drawer", "the shelf of the cabinet" (a shelf is a fixture too)
         elif i < len(words) and (words[i] == "'s" or self._part_next(words, i)):
-            owner = self._np(words[:i] if words[i] != "'s" else words[:i], noun, colours, adjectives, mods, state,
-                             count, plural, remaining, text)
+            owner = self._np(noun, colours, adjectives, mods, state, count, plural, remaining, text)
             if words[i] == "'s":
                 i += 1
             mods, colours, adjectives, state, count, plural, remaining = [], set(), set(), None, None, False, False
@@ -599,7 +595,7 @@ class _NP:
                               state=state)
         if of_owner is not None:
             raise self.fail(f"cannot read 'of {of_owner.text}' after {noun!r}")
-        np_ = self._np([], noun, colours, adjectives, mods, state, count, plural, remaining, text)
+        np_ = self._np(noun, colours, adjectives, mods, state, count, plural, remaining, text)
         return replace(np_, constraints=tuple(constraints), table=table)
 
     def _is_modifier_here(self, words: list[str], i: int, head: tuple[str, int, bool]) -> bool:
@@ -616,7 +612,7 @@ class _NP:
         w = words[i]
         return w in self.lex.part_nouns and (i + 1 == len(words) or words[i + 1] not in ("of",))
 
-    def _np(self, _words: list[str], noun: str, colours: set[str], adjectives: set[str], mods: list[str],
+    def _np(self, noun: str, colours: set[str], adjectives: set[str], mods: list[str],
             state: str | None, count: int | None, plural: bool, remaining: bool, text: str) -> NounPhrase:
         lex = self.lex
         if noun == "one":

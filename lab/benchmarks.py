@@ -5,7 +5,18 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from core.errors import NotFound
-from lab.bench import bridge, evolution, grounding, memory, policies, server, sim, tamp, understanding
+from lab.bench import (
+    bridge,
+    evolution,
+    grounding,
+    language,
+    memory,
+    policies,
+    server,
+    sim,
+    tamp,
+    understanding,
+)
 from lab.capability import matrix
 from lab.report import BenchReport
 
@@ -19,6 +30,7 @@ BENCHMARKS: dict[str, Callable[..., BenchReport]] = {
     "handoff": bridge.run_handoff,
     "evolution": evolution.run,
     "grounding": grounding.run,
+    "language": language.run,
     "tamp": tamp.run,
     "capability": matrix.run,
 }

@@ -1,0 +1,54 @@
+"""The language benchmark: its play-out of a plan and its goal check, and its quick run (all 140 tasks and
+every paraphrase in the committed scene descriptions, one task in a live scene)."""
+
+import pytest
+
+from lab.bench.language import EndState, Goal, holds, play
+
+DESC = {
+    "objects": [{"name": "akita_black_bowl_1", "position": [0.0, -0.2, 0.9]},
+                {"name": "akita_black_bowl_2", "position": [0.0, 0.2, 0.9]},
+                {"name": "plate_1", "position": [-0.18, 0.16, 0.9]},
+                {"name": "butter_1", "position": [0.1, 0.0, 0.9], "inside": "wooden_cabinet_1_top_region"}],
+    "regions": [{"name": "wooden_cabinet_1_top_region", "owner": "wooden_cabinet_1", "position": [0.0, -0.3, 1.0]}],
+    "articulated": {"wooden_cabinet_1_top_region": "closed", "flat_stove_1": "on"},
+    "table": {"name": "kitchen_table", "position": [0.0, 0.0, 0.9]},
+}
+AREA = Goal((("on", "akita_black_bowl_1", "kitchen_table_plate_area"),),
+            zones={"kitchen_table_plate_area": (-0.23, 0.11, -0.13, 0.21)})
+
+
+def test_a_stacked_bowl_ends_where_the_bowl_under_it_ends():
+    plan = [("pick_place_on", "akita_black_bowl_2", "plate_1"), ("pick_place_on", "akita_black_bowl_1",
+                                                                  "akita_black_bowl_2")]
+    end = play(plan, DESC)
+    assert holds(AREA.predicates[0], end, AREA, DESC)  # over the plate area, on the bowl on the plate
+    assert not holds(AREA.predicates[0], play([], DESC), AREA, DESC)
+
+
+def test_parts_keep_their_perceived_state_unless_the_plan_changes_it():
+    end = play([("close", "wooden_cabinet_1_top_region", None)], DESC)
+    goal = Goal((("close", "wooden_cabinet_1_top_region"), ("turnon", "flat_stove_1"),
+                 ("in", "butter_1", "wooden_cabinet_1_top_region")))
+    assert all(holds(p, end, goal, DESC) for p in goal.predicates)  # the stove was on, the butter in
+    assert not holds(("open", "wooden_cabinet_1_top_region"), end, goal, DESC)
+
+
+def test_end_states_compare_what_rests_where_and_the_parts():
+    a = play([("pick_place_on", "akita_black_bowl_1", "plate_1"), ("turn_on", "flat_stove_1", None)], DESC)
+    b = play([("turn_on", "flat_stove_1", None), ("pick_place_on", "akita_black_bowl_1", "plate_1")], DESC)
+    assert isinstance(a, EndState) and a.key() == b.key()
+    assert a.key() != play([("pick_place_on", "akita_black_bowl_2", "plate_1")], DESC).key()
+
+
+@pytest.mark.sim
+def test_quick_run_every_task_right_paraphrases_same_or_refused_and_the_live_scene_agrees():
+    from lab.bench.language import run
+
+    report = run(quick=True)
+    f = report.figures
+    assert f["tasks_right"] == f["tasks"] == 140
+    assert f["paraphrases_test_wrong"] == 0 and f["paraphrases_dev_wrong"] == 0
+    assert f["paraphrases_test_same_rate"] >= 0.95
+    assert f["live_check_agrees"]
+    assert f["seconds"] < 60
