@@ -66,3 +66,21 @@ def test_what_needs_positions_cannot_be_grounded():
         plan("put the bowl to the right of the plate", names=["akita_black_bowl_1", "plate_1"])
     with pytest.raises(GroundingError, match="no scene description"):
         plan("switch the position of the left bowl and the plate")
+
+
+def test_every_libero_and_lh_instruction_plans_from_names_alone_or_says_it_needs_positions():
+    """The no_understanding ablation on the 140 instructions, with the object names their scenes have:
+    only placements beside something and the swap, which need where things are, cannot be planned."""
+    from lab.bench.language import load_snapshot
+
+    refused = []
+    for (_suite, task), entry in sorted(load_snapshot().items()):
+        sc = blind_scene(entry["objects"])
+        try:
+            steps = ground(expand_swaps(parse(entry["instruction"]), sc), sc, random.Random(0))
+        except GroundingError as exc:
+            assert "no scene description" in str(exc), (task, exc)
+            refused.append(task)
+            continue
+        assert steps and all(s.obj in sc.objects or s.obj in sc.regions for s in steps)
+    assert len(refused) == 10  # 9 beside-placements and lh10's swap

@@ -177,3 +177,77 @@ def test_subtask_phrases_name_a_fixture_top_as_a_top():
     assert subtask_phrase("pick_place_on", "wine_bottle_1", "wine_rack_1_top_region") == "put the wine bottle on the top of the wine rack"
     assert subtask_phrase("pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region") == (
         "put the black bowl in the top drawer of the cabinet")
+
+
+def _box(w, h=0.05):
+    return [[-w / 2, -w / 2, 0.0], [w / 2, w / 2, h]]
+
+
+def test_two_bowls_on_one_object_are_stacked_largest_first_whatever_their_names():
+    sc = scene([("akita_black_bowl_1", [0.0, 0.1, 0.9], {"box": _box(0.107)}),
+                ("white_bowl_1", [0.0, -0.1, 0.9], {"box": _box(0.081)}), ("microwave_1", [-0.2, 0.3, 0.9], {})])
+    assert plan("Place both bowls on the microwave and close the microwave.", sc)[:2] == [
+        ("pick_place_on", "akita_black_bowl_1", "microwave_1"), ("pick_place_on", "white_bowl_1", "akita_black_bowl_1")]
+    sc = scene([("akita_black_bowl_1", [0.0, 0.1, 0.9], {"box": _box(0.081)}),
+                ("white_bowl_1", [0.0, -0.1, 0.9], {"box": _box(0.107)}), ("microwave_1", [-0.2, 0.3, 0.9], {})])
+    assert plan("Place both bowls on the microwave.", sc)[0] == ("pick_place_on", "white_bowl_1", "microwave_1")
+    assert plan("put the smaller bowl on the larger one", sc) == [
+        ("pick_place_on", "akita_black_bowl_1", "white_bowl_1")]
+
+
+BETWEEN = scene([("akita_black_bowl_1", [-0.05, 0.2, 0.9], {}), ("akita_black_bowl_2", [0.0, -0.1, 0.9], {}),
+                 ("plate_1", [0.06, 0.2, 0.9], {}), ("glazed_rim_porcelain_ramekin_1", [-0.2, 0.2, 0.9], {}),
+                 ("cookies_1", [0.08, -0.05, 0.91], {})])
+
+
+@pytest.mark.parametrize("phrase,bowl", [
+    ("the black bowl between the plate and the ramekin", "akita_black_bowl_1"),
+    ("the black bowl next to the cookie box", "akita_black_bowl_2"),
+    ("the black bowl beside the ramekin", "akita_black_bowl_1"),
+    ("the black bowl from table center", "akita_black_bowl_2"),
+])
+def test_a_bowl_described_by_what_is_around_it(phrase, bowl):
+    assert plan(f"pick up {phrase} and place it on the plate", BETWEEN) == [("pick_place_on", bowl, "plate_1")]
+
+
+def test_a_phrase_that_still_fits_two_objects_is_an_error_naming_them():
+    with pytest.raises(GroundingError, match="matches 2 objects .*akita_black_bowl_1, akita_black_bowl_2"):
+        plan("put the black bowl on the plate", BETWEEN)
+
+
+SHELF = scene([("black_book_1", [0.0, -0.1, 0.9], {}), ("yellow_book_1", [0.0, 0.1, 0.9], {}),
+               ("yellow_book_2", [0.0, -0.3, 0.9], {}), ("wooden_two_layer_shelf_1", [-0.2, 0.3, 0.9], {})],
+              [(f"wooden_two_layer_shelf_1_{s}", "wooden_two_layer_shelf_1", {}) for s in
+               ("top_side", "top_region", "bottom_region")])
+
+
+@pytest.mark.parametrize("instruction,step", [
+    ("pick up the book on the right and place it under the cabinet shelf",
+     ("pick_place_in", "yellow_book_1", "wooden_two_layer_shelf_1_bottom_region")),
+    ("pick up the book in the middle and place it on the cabinet shelf",
+     ("pick_place_in", "black_book_1", "wooden_two_layer_shelf_1_top_region")),
+    ("pick up the book on the left and place it on top of the shelf",
+     ("pick_place_on", "yellow_book_2", "wooden_two_layer_shelf_1_top_side")),
+    ("put the black book on the cabinet", ("pick_place_on", "black_book_1", "wooden_two_layer_shelf_1_top_side")),
+])
+def test_a_shelf_unit_has_a_top_a_shelf_and_a_level_under_the_shelf(instruction, step):
+    assert plan(instruction, SHELF) == [step]
+
+
+def test_compartments_are_told_apart_by_where_they_are_not_by_their_names():
+    # the regions' names swapped against their positions: the position decides
+    regions = [("desk_caddy_1_left_contain_region", "desk_caddy_1", {"position": [-0.3, 0.0, 0.95]}),
+               ("desk_caddy_1_right_contain_region", "desk_caddy_1", {"position": [-0.3, -0.29, 0.95]}),
+               ("desk_caddy_1_front_contain_region", "desk_caddy_1", {"position": [-0.27, -0.14, 0.93]}),
+               ("desk_caddy_1_back_contain_region", "desk_caddy_1", {"position": [-0.33, -0.14, 0.97]})]
+    sc = scene([("black_book_1", [-0.1, 0.15, 0.88], {}), ("desk_caddy_1", [-0.3, -0.14, 0.89], {})], regions)
+    assert plan("place the book in the left compartment of the caddy", sc) == [
+        ("pick_place_in", "black_book_1", "desk_caddy_1_right_contain_region")]
+    assert plan("put the book in the caddy's back compartment", sc) == [
+        ("pick_place_in", "black_book_1", "desk_caddy_1_back_contain_region")]
+
+
+def test_in_a_fixture_with_several_drawers_asks_which():
+    sc = scene([("butter_1", [0.0, 0.1, 0.9], {}), ("wooden_cabinet_1", [-0.1, -0.35, 0.9], {})], CABINET)
+    with pytest.raises(GroundingError, match="say which"):
+        plan("put the butter in the cabinet", sc)
