@@ -443,6 +443,15 @@ def _declarative(words: list[str], lex: Lexicon, text: str) -> _Clause | None:
 
 
 # ----- noun phrases ---------------------------------------------------------------------------------------
+@dataclass
+class _Premodifiers:
+    mods: list[str] = field(default_factory=list)
+    colours: set[str] = field(default_factory=set)
+    adjectives: set[str] = field(default_factory=set)
+    state: str | None = None
+    head: tuple[str, int, bool] | None = None
+
+
 class _NP:
     """Reads one noun phrase from its words."""
 
@@ -507,41 +516,8 @@ class _NP:
                 i += 1
             else:
                 break
-        mods: list[str] = []
-        colours: set[str] = set()
-        adjectives: set[str] = set()
-        state: str | None = None
-        head = None
-        while i < len(words):
-            h = self.head_at(words, i)
-            if (words[i] in lex.packaging and i + 1 < len(words) and words[i + 1] == "of"
-                    and (h is None or h[1] == 1)):
-                i += 2  # "the bottle of salad dressing": the dressing is the object
-                continue
-            if h is not None and not self._is_modifier_here(words, i, h):
-                head = h
-                break
-            w = words[i]
-            pos = _longest(words, i, self.tb.positions)
-            if pos is not None:
-                mods.append(lex.positions[" ".join(pos)])
-                i += len(pos)
-                continue
-            if w in lex.colours:
-                colours.add(w)
-            elif w in lex.sizes:
-                mods.append(lex.sizes[w])
-            elif w in lex.adjectives:
-                adjectives.add(w)
-            elif w in lex.states:
-                state = lex.states[w]
-            elif w in ("and",):
-                pass  # "yellow and white"
-            elif w in lex.ordinals:
-                raise self.fail(f"cannot ground an ordinal ({w!r})", w)
-            else:
-                raise self.fail(f"unknown word {w!r} in {text!r}", w)
-            i += 1
+        i, pre = self._premodifiers(words, i, text)
+        mods, colours, adjectives, state, head = pre.mods, pre.colours, pre.adjectives, pre.state, pre.head
         if head is None:
             raise self.fail(f"no known object in {text!r}")
         noun, n, head_plural = head
@@ -558,21 +534,9 @@ class _NP:
             owner = self._np(noun, colours, adjectives, mods, state, count, plural, remaining, text)
             if words[i] == "'s":
                 i += 1
-            mods, colours, adjectives, state, count, plural, remaining = [], set(), set(), None, None, False, False
-            while i < len(words) and (self.head_at(words, i) is None
-                                      or self._is_modifier_here(words, i, self.head_at(words, i))):
-                w = words[i]
-                pos = _longest(words, i, self.tb.positions)
-                if pos is not None:
-                    mods.append(lex.positions[" ".join(pos)])
-                    i += len(pos)
-                    continue
-                if w in lex.states:
-                    state = lex.states[w]
-                elif w not in _DETERMINERS:
-                    raise self.fail(f"unknown word {w!r} in {text!r}", w)
-                i += 1
-            h = self.head_at(words, i)
+            count, plural, remaining = None, False, False
+            i, pre = self._premodifiers(words, i, text)
+            mods, colours, adjectives, state, h = pre.mods, pre.colours, pre.adjectives, pre.state, pre.head
             if h is None:
                 raise self.fail(f"no part named after {' '.join(words[:i])!r}")
             part, i, plural = h[0], i + h[1], h[2]
@@ -597,6 +561,41 @@ class _NP:
             raise self.fail(f"cannot read 'of {of_owner.text}' after {noun!r}")
         np_ = self._np(noun, colours, adjectives, mods, state, count, plural, remaining, text)
         return replace(np_, constraints=tuple(constraints), table=table)
+
+    def _premodifiers(self, words: list[str], i: int, text: str) -> tuple[int, _Premodifiers]:
+        """The words before the head noun (positions, colours, sizes, materials, states, packaging "X of"),
+        up to the head; the index is the head's."""
+        lex = self.lex
+        pre = _Premodifiers()
+        while i < len(words):
+            h = self.head_at(words, i)
+            if (words[i] in lex.packaging and i + 1 < len(words) and words[i + 1] == "of"
+                    and (h is None or h[1] == 1)):
+                i += 2  # "the bottle of salad dressing": the dressing is the object
+                continue
+            if h is not None and not self._is_modifier_here(words, i, h):
+                pre.head = h
+                break
+            w = words[i]
+            pos = _longest(words, i, self.tb.positions)
+            if pos is not None:
+                pre.mods.append(lex.positions[" ".join(pos)])
+                i += len(pos)
+                continue
+            if w in lex.colours:
+                pre.colours.add(w)
+            elif w in lex.sizes:
+                pre.mods.append(lex.sizes[w])
+            elif w in lex.adjectives:
+                pre.adjectives.add(w)
+            elif w in lex.states:
+                pre.state = lex.states[w]
+            elif w in lex.ordinals:
+                raise self.fail(f"cannot ground an ordinal ({w!r})", w)
+            elif w not in _DETERMINERS and w != "and":  # "the yellow and white mug"
+                raise self.fail(f"unknown word {w!r} in {text!r}", w)
+            i += 1
+        return i, pre
 
     def _is_modifier_here(self, words: list[str], i: int, head: tuple[str, int, bool]) -> bool:
         """A noun used as a modifier of a later head ("the black bowl", "front" is no noun, but "top" is a
