@@ -189,7 +189,7 @@ fillers: [please, kindly, carefully, gently, gingerly, slowly, quickly, neatly, 
           as well, again, around, safely, properly, exactly, precisely, immediately, directly, right now]
 # Adverbial particles that only point the motion: dropped before a preposition or at the end of a clause
 # ("put the bowl up on top of the cabinet", "set it down on the plate", "move it over to the stove").
-directional_particles: [up, down, over, away, across]
+directional_particles: [up, down, over, away, across, out]
 
 # How a request is framed around the command: stripped at the start or end of a sentence or clause.
 frames:
