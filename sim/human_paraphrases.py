@@ -38,12 +38,16 @@ def _key(instruction: str) -> str:
 
 
 @cache
-def load() -> tuple[Paraphrase, ...]:
+def load(path: Path = PARAPHRASE_FILE) -> tuple[Paraphrase, ...]:
+    """Every entry of the file, in its order; an entry whose split or level is not one of the known ones
+    is a field error naming the task and the entry (the file is refused whole, never read in part)."""
     out = []
-    for group in yaml.safe_load(PARAPHRASE_FILE.read_text()):
+    for group in yaml.safe_load(path.read_text()):
         for p in group["paraphrases"]:
-            if p["split"] not in SPLITS or p["level"] not in LEVELS:
-                raise InvalidInput(f"bad paraphrase entry {p!r} of {group['task']}", field="split")
+            for name, allowed in (("split", SPLITS), ("level", LEVELS)):
+                if p.get(name) not in allowed:
+                    raise InvalidInput(f"paraphrase {p!r} of {group['task']}: {name} must be one of "
+                                       f"{', '.join(map(str, allowed))}", field=name)
             out.append(Paraphrase(group["suite"], group["task"], group["original"], p["text"], p["split"],
                                   int(p["level"])))
     return tuple(out)
