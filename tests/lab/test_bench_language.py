@@ -3,7 +3,17 @@ every paraphrase in the committed scene descriptions, one task in a live scene).
 
 import pytest
 
-from lab.bench.language import EndState, Goal, holds, play
+from lab.bench.language import (
+    SNAPSHOT,
+    EndState,
+    Goal,
+    check_paraphrase,
+    holds,
+    load_snapshot,
+    play,
+    write_snapshot,
+)
+from lab.bench.scene_cache import SUITES, all_tasks, first_dev_start
 
 DESC = {
     "objects": [{"name": "akita_black_bowl_1", "position": [0.0, -0.2, 0.9]},
@@ -39,6 +49,39 @@ def test_end_states_compare_what_rests_where_and_the_parts():
     b = play([("turn_on", "flat_stove_1", None), ("pick_place_on", "akita_black_bowl_1", "plate_1")], DESC)
     assert isinstance(a, EndState) and a.key() == b.key()
     assert a.key() != play([("pick_place_on", "akita_black_bowl_2", "plate_1")], DESC).key()
+
+
+ORIGINAL = "put the black bowl on the right on the plate"
+
+
+@pytest.mark.parametrize("text,verdict,why", [
+    ("place the black bowl on the right onto the plate, please", "same", ""),
+    ("put the bowl on the right on the plate", "same", ""),
+    ("put the left bowl on the plate", "wrong", "end state differs"),
+    ("put the black bowl on the right on the spaceship", "refused", "ParseError: unknown word 'spaceship'"),
+    ("put the bowl on the plate", "refused", "GroundingError: 'the bowl' matches 2 objects"),
+])
+def test_a_paraphrase_is_same_refused_or_wrong_against_its_originals_end_state(text, verdict, why):
+    got, plan, reason = check_paraphrase(text, ORIGINAL, DESC)
+    assert got == verdict and reason.startswith(why)
+    assert (plan != "") == (verdict != "refused")  # a wrong plan is shown, a refusal has none
+
+
+def test_the_committed_snapshot_describes_every_task_at_its_first_dev_start():
+    scenes = load_snapshot()
+    tasks = all_tasks(SUITES)
+    assert set(scenes) == {(t.suite, t.name) for t in tasks} and len(tasks) == 140
+    for t in tasks:
+        e = scenes[(t.suite, t.name)]
+        assert e["instruction"] == t.instruction and e["start"] == first_dev_start(t)
+        assert e["description"]["objects"] and "table" in e["description"]
+
+
+def test_a_snapshot_written_twice_is_the_same_bytes_and_reads_back(tmp_path):
+    scenes = {k: v for k, v in list(load_snapshot().items())[:3]}
+    a, b = write_snapshot(scenes, tmp_path / "a.json.gz"), write_snapshot(scenes, tmp_path / "b.json.gz")
+    assert a.read_bytes() == b.read_bytes()  # no time stamp: regenerating an unchanged cache changes nothing
+    assert load_snapshot(a) == scenes and SNAPSHOT.exists()
 
 
 @pytest.mark.sim
