@@ -12,6 +12,7 @@ from lab.bench import (
     language,
     memory,
     policies,
+    scale,
     server,
     sim,
     tamp,
@@ -33,6 +34,7 @@ BENCHMARKS: dict[str, Callable[..., BenchReport]] = {
     "language": language.run,
     "tamp": tamp.run,
     "capability": matrix.run,
+    "scale": scale.run,
 }
 
 
