@@ -1,6 +1,7 @@
 """The one exception tree of RoboHarness, with stable codes.
 
     RoboHarnessError (code "internal", HTTP 500)
+    ├── InternalError         "internal"           500  a bug: the message is generic, the cause stays in the log
     ├── InvalidInput          "invalid_input"      422  a field failed validation (``field`` names it)
     ├── NotFound              "not_found"          404  unknown name; lists the choices, suggests the closest
     │   ├── UnknownSuite / UnknownTask / UnknownSession / UnknownPolicy / UnknownTool / UnknownResource
@@ -28,7 +29,7 @@ from typing import Any, ClassVar, Literal, get_args
 
 ErrorCode = Literal["internal", "invalid_input", "not_found", "capacity_exceeded", "invalid_state",
                     "out_of_competence", "policy_unavailable", "no_admissible_target", "store_error",
-                    "store_corrupt", "cancelled", "simulation_error"]
+                    "store_corrupt", "cancelled", "simulation_error", "request_too_large"]
 ERROR_CODES: tuple[ErrorCode, ...] = get_args(ErrorCode)
 
 
@@ -49,6 +50,17 @@ class RoboHarnessError(Exception):
         if self.details:
             out["details"] = self.details
         return out
+
+
+INTERNAL_MESSAGE = "internal server error (details are in the server log)"
+
+
+class InternalError(RoboHarnessError):
+    """What a crash becomes once it leaves a tool: nothing of the original exception reaches a client
+    (its text may hold arguments or paths); it is chained as ``__cause__`` for the server log."""
+
+    def __init__(self, message: str = INTERNAL_MESSAGE):
+        super().__init__(message)
 
 
 class InvalidInput(RoboHarnessError):
@@ -149,6 +161,13 @@ class Cancelled(RoboHarnessError):
 class SimulationError(RoboHarnessError):
     code: ClassVar[ErrorCode] = "simulation_error"
     http_status = 500
+
+
+class RequestTooLarge(RoboHarnessError):
+    """A request body beyond the server's limit (the HTTP guard counts it as it arrives)."""
+
+    code: ClassVar[ErrorCode] = "request_too_large"
+    http_status = 413
 
 
 def tree_codes() -> set[str]:

@@ -15,11 +15,10 @@ from typing import Any
 
 from pydantic import BaseModel, Field
 
-from core.errors import ErrorCode, RoboHarnessError
+from core.errors import INTERNAL_MESSAGE, ErrorCode, RoboHarnessError
 
 log = logging.getLogger("roboharness.server")
 
-INTERNAL_MESSAGE = "internal server error (details are in the server log)"
 ERROR_SCHEMA_META_KEY = "roboharness/errorSchema"
 
 

@@ -1,7 +1,10 @@
 """The HTTP adapter: FastAPI routes generated from the same registry, with MCP mounted at /mcp.
 
     POST /tools/{name}     body = the tool's input model, response = its result model; a long tool
-                           streams progress lines first with Accept: application/x-ndjson
+                           streams progress lines first with Accept: application/x-ndjson, or runs as
+                           a job with Prefer: respond-async (202, Location: /jobs/{id})
+    GET  /jobs/{id}        a job's status, progress and, once done, its result or error envelope
+    DELETE /jobs/{id}      cancel a job (eventually consistent: a finished job keeps its result)
     GET  /tools            every tool with its input/output schemas and annotations
     GET  /resources?uri=…  a stored resource (frames, cards, prompts, session status)
     GET  /health           liveness; /openapi.json and /docs come from FastAPI
@@ -14,154 +17,32 @@ field path for invalid input). A guard in front of everything enforces DNS-rebin
 
 from __future__ import annotations
 
-import functools
-import hmac
 import inspect
-import threading
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable, Coroutine
 from contextlib import asynccontextmanager
-from typing import Any
+from typing import Any, Literal
 
+import anyio
 import anyio.to_thread
-from fastapi import Body, FastAPI, Query, Request
+from fastapi import Body, FastAPI, Header, Path, Query, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
-from mcp.server.transport_security import TransportSecuritySettings
-from pydantic import BaseModel
+from fastapi.routing import APIRoute
+from pydantic import BaseModel, Field
+from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Route
-from starlette.types import ASGIApp, Message, Receive, Scope, Send
+from starlette.types import ASGIApp
 
-from core.errors import InvalidInput, RoboHarnessError
+from core.errors import Cancelled, InvalidInput, InvalidState, RoboHarnessError
 from server.errors import envelope
-from server.http_stream import stream_tool, wants_stream
+from server.events import RETRY_MS, BoundedEventStore
+from server.guard import MCP_PATH, Guard, principal_of, security_settings
+from server.http_stream import cancel_on_disconnect, stream_tool, wants_stream
+from server.jobs import Job, JobStore
 from server.mcp_app import RoboHarnessMCP
-from server.settings import Settings, is_loopback
-from tools.registry import Tool, ToolRegistry
-
-MCP_PATH = "/mcp"
-
-
-def security_settings(settings: Settings, host: str, port: int | None = None) -> TransportSecuritySettings:
-    """Allowed Host/Origin values: loopback names, plus the bound address and any configured extras."""
-    hosts = ["127.0.0.1:*", "localhost:*", "[::1]:*", "127.0.0.1", "localhost", "[::1]"]
-    origins = ["http://127.0.0.1:*", "http://localhost:*", "http://[::1]:*"]
-    if not is_loopback(host) and host not in ("0.0.0.0", "::"):
-        hosts += [f"{host}:*", host]
-        origins += [f"http://{host}:*", f"https://{host}:*"]
-    hosts += list(settings.allowed_hosts)
-    origins += list(settings.allowed_origins)
-    return TransportSecuritySettings(enable_dns_rebinding_protection=True, allowed_hosts=hosts,
-                                     allowed_origins=origins)
-
-
-def _error(status: int, code: str, message: str, **extra: Any) -> JSONResponse:
-    return JSONResponse({"error": {"code": code, "message": message, **extra}}, status_code=status)
-
-
-class Guard:
-    """ASGI middleware: rebinding protection, bearer token, body-size limit — before any route runs."""
-
-    OPEN_PATHS = ("/health",)
-
-    def __init__(self, app: ASGIApp, settings: Settings, security: TransportSecuritySettings,
-                 direct: dict[str, ASGIApp] | None = None):
-        self.app = app
-        self.token = settings.token.get_secret_value() if settings.token else None
-        self.max_bytes = settings.max_request_bytes
-        self.security = security
-        # Exact paths served by their ASGI app straight after the checks (the MCP endpoint): FastAPI's
-        # middleware stack and a match against every tool route cost ~80 µs a request, which is ~4% of
-        # an MCP round trip; the routes stay in the FastAPI app too, for anything else that reaches it.
-        self.direct = dict(direct or {})
-
-    def _host_ok(self, host: str | None) -> bool:
-        if not host:
-            return False
-        for allowed in self.security.allowed_hosts:
-            if host == allowed or (allowed.endswith(":*") and host.startswith(allowed[:-1])):
-                return True
-        return False
-
-    def _origin_ok(self, origin: str | None) -> bool:
-        if not origin:
-            return True
-        for allowed in self.security.allowed_origins:
-            if origin == allowed or (allowed.endswith(":*") and origin.startswith(allowed[:-1])):
-                return True
-        return False
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
-        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
-        if not self._host_ok(headers.get("host")):
-            await _error(421, "invalid_host", "Host header not allowed (DNS-rebinding protection)")(scope, receive, send)
-            return
-        if not self._origin_ok(headers.get("origin")):
-            await _error(403, "invalid_origin", "Origin not allowed (DNS-rebinding protection)")(scope, receive, send)
-            return
-        if self.token and scope["path"] not in self.OPEN_PATHS:
-            given = headers.get("authorization", "")
-            if not (given.startswith("Bearer ") and hmac.compare_digest(given[7:].encode(), self.token.encode())):
-                resp = _error(401, "unauthorized", "a valid bearer token is required (Authorization: Bearer …)")
-                resp.headers["WWW-Authenticate"] = "Bearer"
-                await resp(scope, receive, send)
-                return
-        declared = headers.get("content-length")
-        if declared is not None and declared.isdigit() and int(declared) > self.max_bytes:
-            await self._too_large(scope, receive, send)
-            return
-        received = 0
-        too_large = False
-
-        async def limited() -> Message:
-            nonlocal received, too_large
-            message = await receive()
-            if message["type"] == "http.request":
-                received += len(message.get("body", b""))
-                if received > self.max_bytes:
-                    too_large = True
-                    raise _BodyTooLarge()
-            return message
-
-        direct = self.direct.get(scope["path"])
-        if direct is not None:
-            await self._direct(direct, scope, receive, limited, send)
-            return
-        try:
-            await self.app(scope, limited, send)
-        except _BodyTooLarge:
-            await self._too_large(scope, receive, send)
-
-    async def _direct(self, app: ASGIApp, scope: Scope, receive: Receive, limited: Receive, send: Send) -> None:
-        """What the FastAPI app's handlers did for a route: 413 for an oversize body, the envelope (no
-        traceback; it goes to the log) for an unexpected error before the response started."""
-        started = False
-
-        async def tracked(message: Message) -> None:
-            nonlocal started
-            started = started or message["type"] == "http.response.start"
-            await send(message)
-
-        try:
-            await app(scope, limited, tracked)
-        except _BodyTooLarge:
-            if started:
-                raise
-            await self._too_large(scope, receive, send)
-        except Exception as exc:
-            if started:
-                raise
-            env, status = envelope(exc)
-            await JSONResponse(env, status_code=status)(scope, receive, send)
-
-    async def _too_large(self, scope: Scope, receive: Receive, send: Send) -> None:
-        await _error(413, "request_too_large", f"request body exceeds {self.max_bytes} bytes")(scope, receive, send)
-
-
-class _BodyTooLarge(Exception):
-    pass
+from server.settings import Settings
+from tools.context import HTTP_PRINCIPAL, ToolContext
+from tools.registry import Tool, ToolOutput, ToolRegistry
 
 
 class ToolInfo(BaseModel):
@@ -181,56 +62,180 @@ def _tool_info(t: Tool) -> ToolInfo:
                     long_running=t.long_running, input_schema=t.input_schema(), output_schema=t.output_schema())
 
 
-def _endpoint(t: Tool, mcp: RoboHarnessMCP) -> Any:
+class ErrorBody(BaseModel):
+    code: str = Field(description="stable error code (core/errors.py), e.g. not_found, invalid_input")
+    message: str = Field(description="what went wrong, for a person or an agent")
+    field: str | None = Field(default=None, description="the argument at fault, as a dotted path")
+    details: dict[str, Any] | None = Field(default=None, description="machine-readable specifics")
+
+
+class ErrorEnvelope(BaseModel):
+    """Every error the HTTP API returns, whatever the route and the status."""
+
+    error: ErrorBody
+
+
+def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    return {status: {"model": ErrorEnvelope, "description": ERROR_STATUSES[status]} for status in statuses}
+
+
+ERROR_STATUSES = {
+    401: "no valid bearer token", 403: "Origin not allowed (DNS-rebinding protection)",
+    404: "unknown name (session, suite, task, policy, resource, …): the choices and the closest ones",
+    405: "method not allowed", 409: "valid but not now: busy session, out of competence, no admissible target",
+    413: "request body too large", 421: "Host not allowed (DNS-rebinding protection)",
+    422: "invalid input: the field path and the reason", 429: "too many live sessions",
+    500: "internal, store or simulation error (no trace; details in the server log)",
+    503: "a remote policy could not be reached",
+}
+GUARD_ERRORS = (401, 403, 413, 421, 500)
+TOOL_ERRORS = (*GUARD_ERRORS, 404, 409, 422, 429, 503)
+
+
+class JobView(BaseModel):
+    """A background call (Prefer: respond-async): poll it every poll_interval_ms until it is done."""
+
+    job_id: str = Field(description="the job's id (GET or DELETE /jobs/{job_id})")
+    tool: str = Field(description="the tool it runs")
+    status: Literal["working", "completed", "failed", "cancelled"] = Field(
+        description="working until done; completed holds result or error (a tool error completes too)")
+    status_message: str | None = Field(default=None, description="the latest progress message")
+    progress: float | None = Field(default=None, description="progress so far (of total)")
+    total: float | None = Field(default=None, description="progress total, when known")
+    created_at: str = Field(description="ISO 8601 time the job was created")
+    last_updated_at: str = Field(description="ISO 8601 time of its latest change")
+    ttl_ms: int = Field(description="a finished job is forgotten this long after it ended")
+    poll_interval_ms: int = Field(description="how often to poll")
+    result: dict[str, Any] | None = Field(default=None, description="the tool's result, once completed")
+    error: ErrorBody | None = Field(default=None, description="the error envelope's body, if it failed")
+    error_status: int | None = Field(default=None, description="the HTTP status the error would have had")
+
+
+def job_view(job: Job) -> JobView:
+    out = JobView(**job.snapshot())
+    if job.output is not None:
+        out.result = job.output.data
+    elif job.error is not None:
+        env, status = envelope(job.error)
+        out.error, out.error_status = ErrorBody(**env["error"]), status
+    return out
+
+
+def _job_response(job: Job, status: int = 200) -> JSONResponse:
+    return JSONResponse(job_view(job).model_dump(mode="json"), status_code=status,
+                        headers={"Location": f"/jobs/{job.job_id}"})
+
+
+class ToolRoute(APIRoute):
+    """``POST /tools/{name}``: FastAPI documents the tool's body and result models (OpenAPI), but the
+    request is served by Tool.run (tools/registry.py), so it is validated, run, cancelled and encoded
+    exactly as over MCP; FastAPI's own body validation never runs."""
+
+    def __init__(self, t: Tool, context: ToolContext, jobs: JobStore):
+        self._serve = _tool_handler(t, context, jobs)
+        responses = _errors(*TOOL_ERRORS)
+        if t.long_running:
+            responses[202] = {"model": JobView, "description": "with Prefer: respond-async, the job running it"}
+        super().__init__(f"/tools/{t.name}", _documented(t), methods=["POST"], response_model=t.result_model,
+                         tags=[t.group], summary=t.description.splitlines()[0], description=t.description,
+                         name=t.name, responses=responses)
+
+    def get_route_handler(self) -> Callable[[Request], Coroutine[Any, Any, Response]]:
+        return self._serve
+
+
+def _documented(t: Tool) -> Callable[..., Any]:
+    """A stand-in endpoint whose signature tells FastAPI the body model (for the OpenAPI document only)."""
     optional = all(not f.is_required() for f in t.input_model.model_fields.values())
 
-    async def call(request: Request, body: Any) -> Any:
-        inp = body if body is not None else t.input_model()
-        cancel = threading.Event()
-        child = mcp.context.child(None, cancel.is_set)
-        run = functools.partial(t.handler, inp, child)
-        try:
-            if not t.long_running:
-                cached = t.fast(inp, child) if t.fast is not None else None  # see Tool.fast
-                return cached if cached is not None else await anyio.to_thread.run_sync(run)
-            if wants_stream(request):  # progress as JSON lines, then the result (server/http_stream.py)
-                return stream_tool(t, inp, mcp.context, request)
-            # A long tool stops when its HTTP client goes away (it checks cancel at each step).
-            async with anyio.create_task_group() as tg:
-                tg.start_soon(_watch_disconnect, request, cancel)
-                try:
-                    return await anyio.to_thread.run_sync(run)
-                finally:
-                    cancel.set()
-                    tg.cancel_scope.cancel()
-        except Exception as exc:  # noqa: BLE001 - mapped to the envelope; unexpected ones are logged there
-            env, status = envelope(exc)
-            return JSONResponse(env, status_code=status)
+    async def documented(body: Any) -> Any:  # never called: ToolRoute serves the request
+        raise NotImplementedError
 
-    # FastAPI reads the body model (and so the OpenAPI schema) from the signature.
     default = Body(default=None) if optional else Body()
     annotation = (t.input_model | None) if optional else t.input_model
-    params = [inspect.Parameter("request", inspect.Parameter.POSITIONAL_OR_KEYWORD, annotation=Request),
-              inspect.Parameter("body", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default,
-                                annotation=annotation)]
-    call.__signature__ = inspect.Signature(params)  # type: ignore[attr-defined]
-    call.__name__ = f"tool_{t.name}"
-    return call
+    params = [inspect.Parameter("body", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default, annotation=annotation)]
+    if t.long_running:
+        params.append(inspect.Parameter("prefer", inspect.Parameter.KEYWORD_ONLY, annotation=str | None, default=Header(
+            default=None, max_length=64, description="respond-async: answer 202 with a job to poll (GET /jobs/{id}) "
+                                                      "or cancel (DELETE) instead of holding the request open")))
+    documented.__signature__ = inspect.Signature(params)  # type: ignore[attr-defined]
+    documented.__name__ = f"tool_{t.name}"
+    return documented
 
 
-async def _watch_disconnect(request: Request, cancel: threading.Event, every_s: float = 0.2) -> None:
-    while not cancel.is_set():
-        if await request.is_disconnected():
-            cancel.set()
-            return
-        await anyio.sleep(every_s)
+def _tool_handler(t: Tool, context: ToolContext, jobs: JobStore) -> Callable[[Request], Coroutine[Any, Any, Response]]:
+    async def serve(request: Request) -> Response:
+        who = _caller(request)
+        try:
+            arguments = await _arguments(request)
+            if t.long_running and _respond_async(request):  # a job: 202 now, poll GET /jobs/{id}
+                return _job_response(jobs.submit(t, arguments, who), 202)
+            if t.long_running and wants_stream(request):  # progress as JSON lines, then the result
+                return stream_tool(t, arguments, context, request, who)
+            out = await (_until_disconnect(t, arguments, context, request, who) if t.long_running
+                         else t.run(arguments, context, principal=who))
+        except RoboHarnessError as exc:
+            env, status = envelope(exc)
+            return JSONResponse(env, status_code=status)
+        return Response(out.text, media_type="application/json")
+
+    return serve
+
+
+def _respond_async(request: Request) -> bool:
+    """RFC 7240's ``Prefer: respond-async`` (one of possibly several preferences)."""
+    prefer = request.headers.get("prefer", "")
+    return any(p.strip().split(";")[0].strip().lower() == "respond-async" for p in prefer.split(","))
+
+
+async def _arguments(request: Request) -> bytes:
+    """The raw JSON body: Tool.run parses and validates it (an empty body means every default)."""
+    kind = request.headers.get("content-type", "application/json").split(";")[0].strip().lower()
+    if kind and kind != "application/json" and not kind.endswith("+json"):
+        raise InvalidInput(f"the request body must be JSON (content-type application/json), not {kind!r}",
+                           field="(root)")
+    return await request.body()
+
+
+async def _until_disconnect(t: Tool, arguments: bytes, context: ToolContext, request: Request,
+                            who: str) -> ToolOutput:
+    """Tool.run for a long tool, cancelled when its HTTP client goes away (the handler stops at its next
+    cancellation check and frees its session). Errors are caught inside the task group, so they leave it
+    as themselves, never wrapped in an ExceptionGroup."""
+    outcome: list[ToolOutput | RoboHarnessError] = []
+    async with anyio.create_task_group() as tg:
+        tg.start_soon(cancel_on_disconnect, request, tg.cancel_scope)
+        try:
+            outcome.append(await t.run(arguments, context, principal=who))
+        except RoboHarnessError as exc:
+            outcome.append(exc)
+        tg.cancel_scope.cancel()
+    if not outcome:
+        raise Cancelled("the HTTP client went away")
+    if isinstance(outcome[0], RoboHarnessError):
+        raise outcome[0]
+    return outcome[0]
+
+
+class SessionListing(BaseModel):
+    owner: str = Field(description="the client that started the session")
+    session_id: str = Field(description="the session's id")
+    suite: str = Field(description="suite of its task")
+    task: str = Field(description="its task")
+    steps: int = Field(description="control steps taken through tools")
+    busy_with: str | None = Field(description="the call using it now, if any")
+
+
+def _caller(request: Request) -> str:
+    return principal_of(request.scope) or HTTP_PRINCIPAL
 
 
 def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1") -> ASGIApp:
     registry: ToolRegistry = mcp.registry
     security = security_settings(settings, host)
     mcp_app = mcp.streamable_http_app(streamable_http_path=MCP_PATH, transport_security=security,
-                                      max_request_body_size=settings.max_request_bytes, host=host)
+                                      max_request_body_size=settings.max_request_bytes, host=host,
+                                      event_store=BoundedEventStore(), retry_interval=RETRY_MS)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -240,6 +245,7 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
             async with mcp.session_manager.run():
                 yield
         finally:
+            mcp.close()
             sessions.close_all()
 
     app = FastAPI(title="RoboHarness", version="0.1.0", lifespan=lifespan,
@@ -248,12 +254,18 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
 
     @app.exception_handler(RequestValidationError)
     async def invalid(request: Request, exc: RequestValidationError) -> JSONResponse:
-        errors = [{"field": ".".join(str(p) for p in e["loc"] if p != "body") or "(root)", "message": e["msg"],
-                   "type": e["type"]} for e in exc.errors()]
+        errors = [{"field": ".".join(str(p) for p in e["loc"] if p not in ("body", "query")) or "(root)",
+                   "message": e["msg"], "type": e["type"]} for e in exc.errors()]
         first = errors[0] if errors else {"field": "(root)", "message": "invalid request"}
         err = InvalidInput(f"invalid argument {first['field']!r}: {first['message']}", field=first["field"],
                            details={"errors": errors})
         return JSONResponse({"error": err.to_dict()}, status_code=422)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        code = {404: "not_found", 405: "method_not_allowed"}.get(exc.status_code, "invalid_request")
+        return JSONResponse({"error": {"code": code, "message": str(exc.detail)}}, status_code=exc.status_code,
+                            headers=exc.headers)
 
     @app.exception_handler(RoboHarnessError)
     async def known(request: Request, exc: RoboHarnessError) -> JSONResponse:
@@ -265,32 +277,46 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
         env, status = envelope(exc)
         return JSONResponse(env, status_code=status)
 
-    @app.get("/health", tags=["server"])
+    @app.get("/health", tags=["server"], responses=_errors(403, 421, 500))
     async def health() -> dict[str, Any]:
         return {"status": "ok", "tools": len(registry), "sessions": len(mcp.context.service("sessions"))}
 
-    @app.get("/tools", tags=["server"], response_model=list[ToolInfo])
+    @app.get("/tools", tags=["server"], response_model=list[ToolInfo], responses=_errors(*GUARD_ERRORS))
     async def list_tools() -> list[ToolInfo]:
         return [_tool_info(t) for t in registry]
 
-    @app.get("/resources", tags=["server"], responses={200: {"content": {"application/octet-stream": {}}}})
-    async def read_resource(uri: str = Query(description="roboharness:// URI")) -> Response:
-        content, mime = await anyio.to_thread.run_sync(mcp.context.service("resources").read, uri)
+    @app.get("/resources", tags=["server"], responses={200: {"content": {"application/octet-stream": {}}},
+                                                       **_errors(*GUARD_ERRORS, 404, 422)})
+    async def read_resource(request: Request, uri: str = Query(max_length=512, description="roboharness:// URI",
+                                                               )) -> Response:
+        content, mime = await anyio.to_thread.run_sync(mcp.context.service("resources").read, uri, _caller(request))
         return Response(content=content, media_type=mime)
 
+    if settings.admin_token is not None:
+        @app.get("/admin/sessions", tags=["admin"], response_model=list[SessionListing],
+                 responses=_errors(401, 403, 421, 500))
+        async def admin_sessions() -> list[SessionListing]:
+            """Every live session of every client (the admin token only; off unless ROBOHARNESS_ADMIN_TOKEN)."""
+            return [SessionListing(owner=owner, session_id=live.session_id, suite=live.task.suite,
+                                   task=live.task.name, steps=live.steps, busy_with=live.busy_with)
+                    for owner, live in mcp.context.service("sessions").sessions()]
+
+    # One route for both methods, so a 405 here lists both in its Allow header.
+    @app.api_route("/jobs/{job_id}", methods=["GET", "DELETE"], tags=["server"], response_model=JobView,
+                   responses=_errors(*GUARD_ERRORS, 404, 405, 422))
+    async def job(request: Request, job_id: str = Path(max_length=128)) -> JSONResponse:
+        """GET: a background call's status, and once done its result (or error envelope). DELETE: ask it to
+        stop (at its next check; a call that finished meanwhile keeps its result)."""
+        who = _caller(request)
+        return _job_response(mcp.jobs.cancel(job_id, who) if request.method == "DELETE" else mcp.jobs.get(job_id, who))
+
     for t in registry:
-        app.add_api_route(f"/tools/{t.name}", _endpoint(t, mcp), methods=["POST"], response_model=t.result_model,
-                          tags=[t.group], summary=t.description.splitlines()[0], description=t.description,
-                          name=t.name)
+        app.router.routes.append(ToolRoute(t, mcp.context, mcp.jobs))
 
     @app.post("/tools/{name}", tags=["server"], include_in_schema=False)
     async def unknown_tool(name: str) -> JSONResponse:
-        try:
-            registry.get(name)
-        except RoboHarnessError as exc:
-            env, status = envelope(exc)
-            return JSONResponse(env, status_code=status)
-        return _error(405, "invalid_state", "use the tool's own route")  # unreachable: real tools match first
+        registry.get(name)  # UnknownTool, with the closest names
+        raise InvalidState("use the tool's own route")  # unreachable: real tools match first
 
     app.router.routes.extend(mcp_app.routes)
     direct = {r.path: r.app for r in mcp_app.routes if isinstance(r, Route) and r.path == MCP_PATH}

@@ -11,7 +11,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from sim.types import GoalStatus, Observation, Perturbation, PredicateStatus, TaskSpec
+from sim.types import GoalStatus, Observation, Perturbation, PredicateStatus, SceneNames, TaskSpec
 
 ACTION_DIM = 7
 CONTROL_HZ = 20
@@ -44,6 +44,9 @@ class SimSession(Protocol):
     def region_positions(self) -> dict[str, np.ndarray]:
         """Where each named region of the scene is (table zones, drawer interiors, fixture tops): the
         scene's map of named places, as a semantic map would give it."""
+
+    def scene_names(self) -> SceneNames:
+        """What each name of the scene is (movable object, fixture, region; which are articulated)."""
 
     def ground_truth(self) -> dict[str, Any]:
         """Privileged simulator state (true poses, joint values). For the demo expert and tests only:
