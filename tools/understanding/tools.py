@@ -353,6 +353,15 @@ class SceneObjectOut(BaseModel):
     depth: sc.Depth | None = Field(description="behind / middle / front within its category (null if alone)")
     on: str | None = Field(description="the object or region it rests on, if any")
     inside: str | None = Field(description="the object or region it is inside, if any")
+    box: list[list[float]] | None = Field(None, description="lowest and highest corner of its perceived extent "
+                                                            "about its position, m, upright frame (null without "
+                                                            "a shape): what 'the larger bowl' is grounded on")
+
+
+class TableOut(BaseModel):
+    name: str = Field(description="the table's body, e.g. living_room_table")
+    position: list[float] = Field(description="its origin, metres (perception noise included)")
+    box: list[list[float]] | None = Field(None, description="its perceived extent about the origin, m")
 
 
 class RegionOut(BaseModel):
@@ -384,6 +393,8 @@ class DescribeSceneResult(BaseModel):
                                                              "fixture's own model of its states")
     parts: list[PartOut] = Field(description="articulated joints with raw values and states")
     relations: list[tuple[str, sc.Relation, str]] = Field(description="[subject, relation, object]")
+    table: TableOut | None = Field(None, description="the table the scene is set on; what 'the centre of the "
+                                                     "table' is measured from (null if the scene has none)")
     conventions: str = Field(description="how spatial words are meant")
 
 
@@ -402,6 +413,7 @@ def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResul
         regions = live.sim.region_names() if hasattr(live.sim, "region_names") else []
         places = live.sim.region_positions() if hasattr(live.sim, "region_positions") else None
         model = live.sim.articulation_model() if hasattr(live.sim, "articulation_model") else None
+        table = live.sim.table() if hasattr(live.sim, "table") else None
     desc = sc.describe_scene(obs.perception, obs.articulation, regions, region_positions=places,
                              articulation_model=model, middle_tolerance=float(params.get("understanding.scene.middle_tolerance")),
                              open_threshold=float(params.get("understanding.scene.open_threshold")))
@@ -410,6 +422,8 @@ def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResul
         objects=[SceneObjectOut(**o.to_dict()) for o in desc.objects.values()],
         regions=[RegionOut(**r) for r in desc.regions], articulated=articulated,
         parts=[PartOut(**a.to_dict()) for a in desc.articulated], relations=desc.relations,
+        table=None if table is None else TableOut(name=table.name, **{k: v for k, v in table.to_dict().items()
+                                                                     if k in ("position", "box")}),
         conventions="LIBERO's convention (its agentview camera faces the robot across the table): left = −y, "
                     "right = +y, front = toward the camera (+x), behind = toward the robot (−x)")
 
