@@ -17,7 +17,9 @@ class AgentConfig:
     retries_per_policy: int = 1
     max_steps: int = 400
     failures_before_evolution: int = 2
-    validation_seeds: tuple[int, ...] = (1000, 1001)  # paired seeds each proposed evolution is validated on
+    # paired seeds each proposed evolution is validated on: dev-split seeds (below 1000), never the test
+    # seeds an evaluation scores, and away from the low dev seeds a dev evaluation starts at
+    validation_seeds: tuple[int, ...] = (900, 901)
     grasp_steps: int = 3  # grasp-adaptation grid steps tried per direction
     verify_at_end: bool = True  # re-describe the scene after the plan and redo what a later rollout undid
 

@@ -12,7 +12,7 @@ every consumer and a test can prove from the plans themselves that nothing tuned
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Literal
 
 from core.errors import InvalidInput
@@ -64,6 +64,23 @@ def sampled_seeds(split: Split, n: int, start: int = 0) -> list[int]:
         raise InvalidInput(f"the dev split has seeds 0-{SAMPLED_TEST_START - 1}; asked for {n} from {start}",
                            field="episodes")
     return seeds
+
+
+def start_split(seed: int, init_state: int | None) -> Split:
+    """The split of one episode start: its fixed initial state's where it has one (a LIBERO task reset
+    to a stored state; its seed then only draws noise), else its seed's (a layout sampled by seed)."""
+    return init_state_split(init_state) if init_state is not None else seed_split(seed)
+
+
+def assert_dev_starts(starts: Iterable[tuple[int, int | None]], what: str) -> None:
+    """Raise unless every ``(seed, init_state)`` start is dev: the guard of anything that learns or is tuned."""
+    leaked = [(s, i) for s, i in starts if start_split(s, i) != "dev"]
+    if leaked:
+        shown = ", ".join(f"init state {i}" if i is not None else f"seed {s}" for s, i in leaked[:5])
+        raise InvalidInput(f"{what} may use dev-split starts only (LIBERO initial states "
+                           f"{LIBERO_DEV_STATES.start}-{LIBERO_DEV_STATES.stop - 1}, sampled seeds below "
+                           f"{SAMPLED_TEST_START}); got test {shown}" + (" ..." if len(leaked) > 5 else ""),
+                           field="seed")
 
 
 def assert_dev(starts: Sequence[int], kind: Literal["init_state", "seed"]) -> None:

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from core.paths import data_home
+from core.split import assert_dev_starts
 from lab.expert.expert import PrivilegedExpert
 from memory_store.records import TrajectoryRecord, load_recording
 from policies.registry import list_policies, load_policy
@@ -110,16 +111,32 @@ def import_recordings(store: Any, folder: Path | None = None) -> int:
     return n
 
 
+def rollout_start(item: SeedItem, init: int | None, k: int, seed: int) -> dict[str, Any]:
+    """The start of an item's ``k``-th rollout: LIBERO's fixed initial state ``init``, or an lh layout
+    drawn by seed (lh scenes have no stored states: seed + k for the k-th of the initial-state slots)."""
+    fixed = item.suite != "roboharness_lh"
+    return {"seed": seed + k, "init_state": init if fixed else None}
+
+
+def planned_starts(plan: Iterable[SeedItem], init_states: Iterable[int | None], seed: int) -> list[tuple[int, int | None]]:
+    """Every (seed, initial state) the seed rollouts of ``plan`` start from: what the dev-only guard checks."""
+    inits = tuple(init_states)
+    return [(st["seed"], st["init_state"]) for item in plan
+            for st in (rollout_start(item, init, k, seed) for k, init in enumerate(inits))]
+
+
 def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_states: Iterable[int] = (0, 1, 2),
                       policies: Iterable[str] = SEED_POLICIES, include_expert: bool = True, seed: int = 0,
                       image_every: int = 10, log: Callable[[str], None] = print) -> dict[str, int]:
     """Run and record the seed rollouts; returns counts. Each (subtask, initial state, policy, seed) done
     is noted in the database, so a rerun only adds what is missing (e.g. a newly registered policy)."""
 
+    plan, init_states = tuple(plan), tuple(init_states)
+    # memory is learned from: retrieval, the statistics routing weighs and the Memory Bridge read it back
+    assert_dev_starts(planned_starts(plan, init_states, seed), "memory seeding")
     available = set(list_policies())
     wanted = [p for p in policies if p in available]
     counts = {"stored": 0, "successes": 0, "out_of_competence": 0, "already_done": 0}
-    init_states = tuple(init_states)
     for item in plan:
         task = get_task(item.suite, item.task)
         subtask = Subtask(item.skill, item.obj, item.target, item.instruction)
@@ -137,7 +154,7 @@ def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_
                     if store.get_meta(done_key) is not None:
                         counts["already_done"] += 1
                         continue
-                    session.reset(seed=seed + k, init_state=init if fixed else None)
+                    session.reset(**rollout_start(item, init, k, seed))
                     if item.set_joints:
                         from lab.train.dataset import set_joints
 

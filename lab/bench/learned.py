@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from core.paths import WEIGHTS_DIR, data_home
+from lab.dev_starts import MEASURE_SEED0
 from lab.train.dataset import DemoSpec
 from lab.train.evaluate import EvalCase, evaluate_cases
 from lab.train.recipes import GOAL_SCENE, RECIPES
@@ -130,7 +131,7 @@ def cases_for(name: str, quick: bool = False, suite: str | None = None, per_skil
 
 
 def bench_rows(quick: bool = False, policies: tuple[str, ...] = LEARNED_POLICIES,
-               n: int | None = None, seed: int = 1000) -> list[dict[str, Any]]:
+               n: int | None = None, seed: int = MEASURE_SEED0) -> list[dict[str, Any]]:
     """Measure the learned policies now (quick: 2 cases, 2 episodes each, per policy); ``n``
     overrides every case's episode count."""
     episodes = n if n is not None else 10
@@ -181,7 +182,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--policy", action="append", choices=LEARNED_POLICIES)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--n", type=int, default=None)
-    ap.add_argument("--seed", type=int, default=1000)
+    ap.add_argument("--seed", type=int, default=MEASURE_SEED0,
+                    help="first episode seed (dev split: seeds and initial states of lab.dev_starts)")
     ap.add_argument("--only", choices=("in", "ood", "perturbed"), default=None)
     ap.add_argument("--store", action="store_true", help="write policies/weights/NAME.eval.json")
     ap.add_argument("--max-steps", type=int, default=None, help="step budget (default: the policy's horizon)")

@@ -101,18 +101,29 @@ def expert_rows(session: Any, seeds: range, cases: tuple[SkillCase, ...] = EXPER
     return rows
 
 
+def row_seeds(quick: bool) -> range:
+    """The LIBERO initial states (used as seeds too) the libero_goal rows are measured on: dev, as the
+    rows feed the TAMP card and routing."""
+    return range(3 if quick else 10)
+
+
 def scene_rows(row_fn: Callable[..., list[dict[str, Any]]], quick: bool,
                **kwargs: Any) -> tuple[list[dict[str, Any]], range]:
     """Rows of a capability benchmark, computed in one libero_goal session (LIBERO initial states as seeds)."""
 
     ensure_libero()
 
-    seeds = range(3 if quick else 10)
+    seeds = row_seeds(quick)
     session = create_session(get_task(*SCENE_TASK), seed=0, init_state=0)
     try:
         return row_fn(session, seeds, **kwargs), seeds
     finally:
         session.close()
+
+
+def lh_row_seeds(quick: bool) -> range:
+    """The roboharness_lh placement seeds TAMP's lh rows are measured on (dev: they feed its card)."""
+    return range(1 if quick else 10)
 
 
 def run(quick: bool = False) -> BenchReport:
@@ -124,7 +135,7 @@ def run(quick: bool = False) -> BenchReport:
     single = [r for r in rows if not r["case"].startswith(("bowl_in_open", "wine"))]
     # TAMP on the roboharness_lh stages in its object set (lab/bench/tamp_lh.py); quick: the
     # single-stage cases on one placement seed.
-    lh_seeds = range(1 if quick else 10)
+    lh_seeds = lh_row_seeds(quick)
     lh_cases = tuple(c for c in LH_CASES if not (quick and c.prepare))
     tamp_lh = lh_rows(lh_seeds, lh_cases, log=log)
     refusals = refusal_rows(lh_seeds)

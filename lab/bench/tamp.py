@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from core.split import assert_dev_starts
 from lab.bench.policies import scene_rows
 from lab.expert.expert import PrivilegedExpert
 from lab.report import BenchReport, write_report
@@ -77,7 +78,9 @@ TAMP_CASES: tuple[TampCase, ...] = (
 
 
 def tamp_rows(session: Any, seeds: range, cases: tuple[TampCase, ...] = TAMP_CASES) -> list[dict[str, Any]]:
-    """One row per case over ``seeds`` (LIBERO initial-state indices) in one shared session."""
+    """One row per case over ``seeds`` (LIBERO initial-state indices, dev only: the rows feed the card)
+    in one shared session."""
+    assert_dev_starts([(s, s) for s in seeds], "TAMP's card rows")
 
     rows = []
     for case in cases:

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from core.split import assert_dev_starts
 from lab.expert.expert import PrivilegedExpert
 from lab.train.dataset import HOLD_OPEN, set_joints
 from policies.runner import run_policy
@@ -162,6 +163,7 @@ LH_REFUSALS: tuple[LhCase, ...] = (
 
 def refusal_rows(seeds: range, cases: tuple[LhCase, ...] = LH_REFUSALS) -> list[dict[str, Any]]:
     """One row per out-of-set subtask: how often TAMP refused it before taking a step."""
+    assert_dev_starts([(s, None) for s in seeds], "TAMP's card rows")
 
     rows = []
     for case, session in _sessions(cases):
@@ -276,7 +278,9 @@ def run_case(session: Any, case: LhCase, seed: int) -> tuple[bool, str | None, i
 
 def lh_rows(seeds: range, cases: tuple[LhCase, ...] = LH_CASES,
             log: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
-    """One row per case over ``seeds`` (LIBERO placement seeds of the class), one env per class."""
+    """One row per case over ``seeds`` (LIBERO placement seeds of the class, dev only: the rows feed the
+    card), one env per class."""
+    assert_dev_starts([(s, None) for s in seeds], "TAMP's card rows")
     rows: list[dict[str, Any]] = []
     for case, session in _sessions(cases):
         ok, steps, fails = 0, [], {}

@@ -22,8 +22,8 @@ Axes
   and are not counted in that cell (``prior_no_motion``).
 * perturbation: nominal and the seven LIBERO-Plus categories of ``sim.perturbations`` at
   ``SEVERITY``; ``language`` paraphrases the instruction the policy is given.
-* seeds: LIBERO initial states counted down from the last (held out from the demonstrations, which
-  were collected from the first ones), episode seed ``SEED0 + i``.
+* seeds: the dev-split starts ``lab.dev_starts`` keeps for measurements (LIBERO initial states 24..20,
+  held out from the demonstrations, which start from 0-19), episode seed ``SEED0 + i``.
 
 Resumable: each finished cell is one line of ``bench-results/capability[.quick].cells.jsonl``, keyed
 by the cell, its seeds, its step budget and a fingerprint of the policy's code and weights; a rerun
@@ -46,11 +46,11 @@ import numpy as np
 
 from core.errors import PolicyUnavailable
 from core.paths import POLICY_CARDS_DIR, PROJECT_ROOT, WEIGHTS_DIR
+from core.split import LIBERO_INIT_STATES
 from core.stats import wilson
 from lab.bench.policies import scene_rows
 from lab.capability.plan import (
     CELLS,
-    N_INIT_STATES,
     NOMINAL,
     PERTURBATIONS,
     SEED0,
@@ -60,6 +60,7 @@ from lab.capability.plan import (
     quick_plan,
 )
 from lab.capability.report import report
+from lab.dev_starts import measure_start
 from lab.expert.expert import PrivilegedExpert
 from lab.report import BenchReport, write_report
 from policies.registry import POLICIES, list_policies, load_policy
@@ -95,7 +96,7 @@ def fingerprint(policy: str) -> str:
 def cell_key(policy: str, cell: Cell, start: str, perturbation: str, seeds: int, severity: float,
              fp: str) -> str:
     return "|".join([policy, cell.case, start, perturbation if perturbation == NOMINAL else
-                     f"{perturbation}@{severity:g}", f"seeds={seeds}", f"budget={cell.max_steps}", fp])
+                     f"{perturbation}@{severity:g}", f"seeds={seeds}@{SEED0}:dev", f"budget={cell.max_steps}", fp])
 
 
 @dataclass
@@ -177,7 +178,8 @@ def measure_cell(session: Any, library: Policies, policy: str, cell: Cell, start
     down = _unreachable(library.get(policy))
     prior_down = _unreachable(library.get(start.split(":", 1)[1])) if start != "default" and not down else None
     for i in range(seeds):
-        seed, init = SEED0 + i, N_INIT_STATES - 1 - (i % N_INIT_STATES)
+        first = measure_start(i, LIBERO_INIT_STATES, SEED0)  # the matrix runs in libero_goal
+        seed, init = first["seed"], first["init_state"]
         if down:
             trials += 1  # counted as the runner would count it, without spending a set-up or Q's rollout first
             unavailable += 1

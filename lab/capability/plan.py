@@ -5,12 +5,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from lab.dev_starts import MEASURE_SEED0
 from sim.subtasks import Subtask
 from sim.types import PERTURBATION_CATEGORIES
 
 SEVERITY = 0.5
-SEED0 = 1000
-N_INIT_STATES = 50  # LIBERO's fixed initial states per task
+SEED0 = MEASURE_SEED0  # dev: the matrix feeds what routing and the cards are tuned on
 BOWL = "akita_black_bowl_1"
 TOP = "wooden_cabinet_1_top_region"
 MIDDLE = "wooden_cabinet_1_middle_region"

@@ -7,7 +7,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from lab.capability.plan import N_INIT_STATES, NOMINAL, SEED0, Plan
+from lab.capability.plan import NOMINAL, SEED0, Plan
+from lab.dev_starts import MEASURE_STATES
 from lab.report import BenchReport
 
 COLUMNS = ("policy", "skill_type", "start", "perturbation", "successes", "trials", "success_rate", "ci95_lo",
@@ -51,7 +52,8 @@ def report(rows: list[dict[str, Any]], plan: Plan, measured_now: int, wall_s: fl
     notes = [
         "scene libero_goal (one env); success = the subtask's BDDL predicate checked by the simulator after "
         "every step; intervals: Wilson 95% (core.stats)",
-        f"seeds: episode seed {SEED0}+i, LIBERO initial state {N_INIT_STATES - 1}-i (held out from the BC demos); "
+        f"seeds (dev split): episode seed {SEED0}+i, LIBERO initial state {max(MEASURE_STATES)}-(i mod "
+        f"{len(MEASURE_STATES)}) (held out from the BC demos); "
         f"perturbations at severity {plan.severity:g}; language = the instruction paraphrased",
         "close / turn_off start after the privileged expert opened the drawer / turned the stove on (set-up only); "
         "after:<Q> = Q first ran the preceding subtask (open the middle drawer before a pick-and-place, bowl on "

@@ -54,7 +54,7 @@ ARMS = ("reference", "off", "on")
 BAD_GRASP = ("tamp.grasp_z_offset.akita_black_bowl", 0.02)
 WITHDRAWN = ("cream_cheese",)
 SUITE = "roboharness_lh"
-VALIDATION_SEEDS = (1000, 1001, 1002, 1003, 1004, 1005)
+VALIDATION_SEEDS = (900, 901, 902, 903, 904, 905)  # dev split: evolution is tuning, validated on dev only
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ import numpy as np
 
 from core.errors import InvalidState
 from core.paths import WEIGHTS_DIR, data_home
+from lab.dev_starts import MEASURE_SEED0
 from lab.expert.expert import PrivilegedExpert
 from lab.handoff.conditions import go_home, run_conditions
 from lab.handoff.pairs import ALL_PAIRS, DEFAULT_ORDER, HandoffPair, SetupStep, get_pair
@@ -191,7 +192,7 @@ class PairRunner:
 
 
 def run_pair(pair: HandoffPair, seeds: Sequence[int], out_dir: Path, *, memory_seeds: int = 6,
-             memory_seed_base: int = 1000, conditions: Sequence[str] = CONDITIONS,
+             memory_seed_base: int = MEASURE_SEED0, conditions: Sequence[str] = CONDITIONS,
              load_policy: Loader = default_loader, log: Callable[[str], None] = print) -> list[dict[str, Any]]:
     """Measure one pair (resumable); returns every finished seed's record for this pair."""
     runner = PairRunner(pair, out_dir, load_policy=load_policy, log=log)

@@ -3,8 +3,9 @@
 Collection is DART-style (Laskey et al. 2017): the *executed* action is the expert's action plus
 Gaussian noise on the arm dimensions, while the *label* stays the expert's clean action, so the data
 contain the small drifts a clone will make and the expert's correction from them. Only demos that end
-with the subtask's goal predicate true are kept. Each demo starts from one of LIBERO's fixed initial
-states with the robot in LIBERO's default configuration; articulated parts may be set open/on first
+with the subtask's goal predicate true are kept. Each demo starts from a dev-split start of
+``lab.dev_starts`` (one of LIBERO's fixed initial states 0-19, or a layout seed below 500) with the
+robot in LIBERO's default configuration; articulated parts may be set open/on first
 (a scene-state choice, not a robot one) so that close / turn-off demos exist in the same scene.
 
 A ``Demos`` set is plain arrays (saved as .npz) so training never needs a simulator.
@@ -22,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from core.errors import OutOfCompetence
+from lab.dev_starts import demo_start
 from lab.expert.expert import PrivilegedExpert
 from policies import primitives as P
 from policies.learned.features import STATE_DIM, Grounding, ground, resolve_perceived, state_features
@@ -264,8 +266,7 @@ def _collect_spec(session: Any, expert: Any, spec: DemoSpec, seed: int, n_init: 
             st["gave_up"] = "the expert failed the first 4 attempts"
             break
         st["attempts"] += 1
-        ep_seed = int(rng.integers(2**31))
-        obs = session.reset(seed=ep_seed, init_state=attempt % n_init if n_init else None)
+        obs = session.reset(**demo_start(attempt, int(rng.integers(2**31)), n_init))
         prepare_start(session, spec, rng)
         obs = session.observe()
         g = ground(spec.subtask, obs, needs_joint=needs_joint)

@@ -1,9 +1,10 @@
 """Measure a learned policy's success per skill in real LIBERO sessions.
 
 Success is the subtask's BDDL goal predicate, checked by the simulator after every step (the rollout
-stops at the first success, as the policy runner does). Evaluation starts use LIBERO's fixed initial
-states counted down from the last one (49, 48, …), while demos were collected from the first ones,
-so in-distribution figures are on held-out layouts of the trained scenes.
+stops at the first success, as the policy runner does). Evaluation starts are the dev-split starts
+``lab.dev_starts`` keeps for measurements (LIBERO initial states 24..20, layout seeds from 500), apart
+from those the demos start from, so in-distribution figures are on held-out layouts of the trained
+scenes and no figure shipped in a card touches the test split.
 
 Start conditions:
 * ``default`` — LIBERO's default robot configuration (what the demos had);
@@ -22,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from lab.dev_starts import MEASURE_SEED0, measure_start
 from lab.train.dataset import DemoSpec, prepare_start
 from policies.runner import run_policy
 from sim.session import create_session
@@ -55,7 +57,7 @@ def rollout(session: Any, policy: Any, spec: DemoSpec, *, seed: int, init_state:
 
 
 def evaluate_cases(policy_factory: Callable[[], Any], cases: Sequence[EvalCase], *, n: int = 10,
-                   seed: int = 1000, log: Callable[[str], None] = print, max_steps: int | None = None,
+                   seed: int = MEASURE_SEED0, log: Callable[[str], None] = print, max_steps: int | None = None,
                    on_row: Callable[[dict[str, Any]], None] | None = None,
                    session_factory: Callable[..., Any] | None = None) -> list[dict[str, Any]]:
     """Run ``n`` episodes per case, one session per (scene, condition), and return one row per case."""
@@ -78,10 +80,9 @@ def evaluate_cases(policy_factory: Callable[[], Any], cases: Sequence[EvalCase],
                 t0 = time.monotonic()
                 results = []
                 n_case = case.n if case.n is not None else n
-                for i in range(n_case):
-                    init = (n_init - 1 - (i % n_init)) if n_init else None
-                    results.append(rollout(session, policy, case.spec, seed=seed + i, init_state=init,
-                                           max_steps=max_steps))
+                starts = [measure_start(i, n_init, seed) for i in range(n_case)]
+                for start in starts:
+                    results.append(rollout(session, policy, case.spec, **start, max_steps=max_steps))
                 succ = sum(r["success"] for r in results)
                 steps = [r["steps"] for r in results if r["success"]]
                 row = {
@@ -99,7 +100,8 @@ def evaluate_cases(policy_factory: Callable[[], Any], cases: Sequence[EvalCase],
                     "successes": succ,
                     "success_rate": succ / n_case,
                     "mean_steps_success": float(np.mean(steps)) if steps else None,
-                    "seeds": [seed + i for i in range(n_case)],
+                    "seeds": [st["seed"] for st in starts],
+                    "init_states": [st["init_state"] for st in starts],
                     "episode_success": [bool(r["success"]) for r in results],
                     "failure_reasons": sorted({r["reason"] for r in results if r["reason"]}),
                     "clipped_actions": int(sum(r["clipped"] for r in results)),

@@ -23,12 +23,16 @@ from lab.train import recipes, visual_encoder
 from lab.train.bc import train
 from lab.train.dataset import Demos, DemoSpec, collect
 
+# The plan of starts the demos come from (lab.dev_starts) shapes them too: a new plan needs a new marker.
+DEMO_STARTS_KEY = "|starts: lab.dev_starts"
+
 
 def demo_cache_path(spec: DemoSpec, seed: int, noise_levels: tuple[float, ...]) -> Path:
     """Where one spec's demos are cached: named by a digest of everything that shapes them (the
-    spec, seed, noise and, once a skill's scripted motion has changed, its revision)."""
+    spec, seed, noise, their dev-split starts and, once a skill's scripted motion has changed, its
+    revision)."""
     rev = MOTION_REVISIONS.get(spec.subtask.skill, 1)
-    key = repr((spec, seed, noise_levels)) + (f"|motion r{rev}" if rev > 1 else "")
+    key = repr((spec, seed, noise_levels)) + (f"|motion r{rev}" if rev > 1 else "") + DEMO_STARTS_KEY
     digest = hashlib.sha1(key.encode()).hexdigest()[:12]
     return data_home() / "demos" / f"{digest}.npz"
 

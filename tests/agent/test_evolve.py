@@ -58,7 +58,7 @@ def persistent(yes: bool = True, missed: bool = True) -> dict[str, Any]:
 
 def run(client: ScriptedTools, result: dict[str, Any], failures: int, subtask: dict[str, Any] = SUBTASK,
         policy: str = "tamp", policy_type: str = "tamp", session_id: str | None = None) -> tuple[bool, Evolver]:
-    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(1000, 1001),
+    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(900, 901),
                  grasp_steps=3, max_steps=300)
 
     async def main() -> bool:
@@ -83,7 +83,7 @@ def test_an_unknown_type_refusal_is_structural_and_proposes_a_validated_domain_e
     assert changed
     (tool, args), = client.calls
     assert tool == "adapt_policy" and args["kind"] == "add_object_type" and args["object_type"] == "cream_cheese"
-    assert args["validation"]["seeds"] == [1000, 1001] and args["validation"]["subtask"] == CC
+    assert args["validation"]["seeds"] == [900, 901] and args["validation"]["subtask"] == CC
     assert [c["id"] for c in ev.changes] == [1]
     assert client.trace.decisions[-1]["kind"] == "evolve"
 
@@ -218,7 +218,7 @@ def test_a_learned_policy_refusing_an_unknown_object_proposes_no_domain_extensio
 def test_a_declined_extension_is_not_proposed_again_in_the_same_episode():
     nothing = ToolCallError("adapt_policy", {"code": "invalid_state", "message": "nothing to learn the grasp from"})
     client = ScriptedTools({"adapt_policy": [nothing]})
-    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(1000, 1001),
+    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(900, 901),
                  grasp_steps=3, max_steps=300)
 
     async def twice() -> list[bool]:
@@ -238,7 +238,7 @@ def test_a_refused_container_is_added_as_a_receptacle_validated_with_a_known_obj
     refused = {**TARGET_REFUSED, "message": "target 'wooden_tray_1_contain_region' is not a known receptacle of "
                                             "the TAMP object set (known here: cream_cheese_1, main_table_table)"}
     client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
-    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(1000, 1001),
+    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(900, 901),
                  grasp_steps=3, max_steps=300)
     changed = anyio.run(lambda: ev.on_failure(
         suite="roboharness_lh", task="lh08_tray_collect", perturbation=None, policy="tamp", skill="pick_place_in",

@@ -132,7 +132,7 @@ def test_cells_count_successes_refusals_and_unavailability_apart(fake_policies, 
     assert "no model of cube_1" in refuser["episodes"][0]["message"] and "message" not in mover["episodes"][0]
     lo, hi = wilson(3, 3)
     assert (mover["ci95_lo"], mover["ci95_hi"]) == (round(lo, 3), round(hi, 3))
-    assert [e["init_state"] for e in mover["episodes"]] == [49, 48, 47]  # held out from the demos' first states
+    assert [e["init_state"] for e in mover["episodes"]] == [24, 23, 22]  # dev, held out from the demos (0-19)
 
 
 def test_a_start_after_another_policy_begins_where_it_ended(fake_policies, tmp_path: Path) -> None:

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from lab.dev_starts import measure_start
 from lab.train.bc import TrainConfig, chunk_labels, evaluate_loss, train
 from lab.train.dataset import Demos, DemoSpec, _collect_spec, default_expert
 from lab.train.evaluate import rollout
@@ -128,9 +129,8 @@ def test_shipped_articulated_policy_opens_a_drawer_in_libero(session: Any) -> No
     policy = ArticulatedBCPolicy()
     spec = DemoSpec(*GOAL_SCENE, Subtask("open", "wooden_cabinet_1_middle_region",
                                          instruction="open the middle drawer of the cabinet"), 0)
-    # An ~80% policy, not a script: most of three held-out episodes (measured 5/5 on seeds 1000..).
-    results = [rollout(session, policy, spec, seed=1000 + i, init_state=session.n_init_states - 1 - i)
-               for i in range(3)]
+    # An ~80% policy, not a script: most of three episodes on dev starts held out from its demos.
+    results = [rollout(session, policy, spec, **measure_start(i, session.n_init_states)) for i in range(3)]
     assert sum(r["success"] for r in results) >= 2, results
 
 

@@ -8,6 +8,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from core.errors import InvalidInput, InvalidState
+from core.split import SAMPLED_TEST_START, seed_split
 from policies.registry import list_policies
 from sim.subtasks import Subtask
 from sim.types import PERTURBATION_CATEGORIES, Perturbation
@@ -42,7 +43,8 @@ class ValidationSpec(BaseModel):
     policy: str = Field(min_length=1, description="the policy run on the subtask (after the update)")
     subtask: SubtaskSpec = Field(description="the subtask whose goal predicate is the outcome")
     seeds: list[int] = Field(min_length=2, max_length=MAX_VALIDATION_SEEDS,
-                             description="paired seeds: each is run before and after the update")
+                             description="paired seeds: each is run before and after the update; dev-split "
+                                         "seeds only (0-999): seeds from 1000 on are what evaluations score")
     max_steps: int = Field(400, ge=10, le=1500, description="step budget of each run")
     perturbation: str | None = Field(None, description="perturbation category in force during validation")
     severity: float = Field(0.5, ge=0.0, le=1.0, description="perturbation severity")
@@ -54,6 +56,10 @@ class ValidationSpec(BaseModel):
                                f"{', '.join(PERTURBATION_CATEGORIES)}", field="validation.perturbation")
         if any(s < 0 for s in self.seeds):
             raise InvalidInput("seeds must be >= 0", field="validation.seeds")
+        if any(seed_split(s) != "dev" for s in self.seeds):  # an update is tuning: kept or not on dev only
+            raise InvalidInput(f"validation seeds must be dev-split seeds (below {SAMPLED_TEST_START}); seeds from "
+                               f"{SAMPLED_TEST_START} on are the test split evaluations score; got {self.seeds}",
+                               field="validation.seeds")
         st = self.subtask
         pert = Perturbation(self.perturbation, self.severity) if self.perturbation else None
         return ValidationSet(self.suite, self.task, self.policy,
