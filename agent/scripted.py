@@ -78,11 +78,13 @@ class ScriptedAgent:
 
     # ----- the episode ------------------------------------------------------------------------
     async def run_episode(self, suite: str, task: str, seed: int, perturbation: dict[str, Any] | None = None,
-                          record_video: bool = False) -> EpisodeReport:
+                          record_video: bool = False, init_state: int | None = None) -> EpisodeReport:
         seam = await self.c.seam()
         seam.require(TERMS)  # a value the agent compares with that no tool can return fails here, loudly
         self.tools = set(seam.names)
         args: dict[str, Any] = {"suite": suite, "task": task, "seed": seed}
+        if init_state is not None:  # one of the task's fixed initial states (LIBERO's benchmark protocol)
+            args["init_state"] = init_state
         if perturbation:
             args["perturbation"] = perturbation
         if record_video:

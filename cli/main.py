@@ -143,9 +143,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("eval", help="evaluate suites and ablations through the scripted agent")
     e.add_argument("--suite", default="roboharness_lh",
-                   help="roboharness_lh, libero_goal, libero_10, ... or 'perturbation' (libero_goal under the "
+                   help="roboharness_lh, 'libero' (LIBERO's four standard suites: spatial, object, goal, 10), "
+                        "libero_goal, libero_90, ..., a user suite, or 'perturbation' (libero_goal under the "
                         "seven perturbation categories)")
-    e.add_argument("--episodes", type=int, default=5, help="episodes per task class (seeds seed, seed+1, ...)")
+    e.add_argument("--split", choices=["test", "dev"], default="test",
+                   help="which starts: test (LIBERO fixed initial states 25-49, sampled seeds 1000..; what is "
+                        "reported) or dev (states 0-24, seeds 0-999; what is developed and tuned on)")
+    e.add_argument("--episodes", type=int, default=5,
+                   help="episodes per task: LIBERO's initial states / the sampled seeds of the split, in order")
     e.add_argument("--task", action="append", default=None, help="only this task class (repeatable)")
     e.add_argument("--category", action="append", default=None,
                    help="perturbation suite: only this category (repeatable; robot_init, language, layout, "
@@ -153,7 +158,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--ablation", action="append", default=None,
                    help="full, no_understanding, no_routing_checks, no_bridge, no_evolution, only:<policy> (repeatable)")
     e.add_argument("--workers", type=int, default=1, help="parallel episode processes (each builds its own server)")
-    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--seed", type=int, default=0,
+                   help="skip this many starts of the split (--seed 2: test initial states from 27, seeds from 1002)")
     e.add_argument("--out", default="runs/eval", help="results.jsonl (resumable), summary.json, tables.md, PNGs")
     e.add_argument("--shared-home", action="store_true",
                    help="run every ablation in the current data home instead of a private copy per ablation "

@@ -19,7 +19,8 @@ from agent.scripted import AgentConfig, EpisodeReport, ScriptedAgent
 from server.main import build_mcp
 
 
-async def run_episode_async(suite: str, task: str, seed: int, *, config: AgentConfig | None = None,
+async def run_episode_async(suite: str, task: str, seed: int, *, init_state: int | None = None,
+                            config: AgentConfig | None = None,
                             perturbation: dict[str, Any] | None = None, transport: str = "memory",
                             url: str | None = None, out_dir: Path | None = None, record_video: bool = False,
                             log: Callable[[str], None] | None = None,
@@ -28,12 +29,13 @@ async def run_episode_async(suite: str, task: str, seed: int, *, config: AgentCo
     config = config or AgentConfig()
     if transport == "memory" and server is None:
         server = build_mcp()
-    trace = Trace(seed=seed, meta={"suite": suite, "task": task, "perturbation": perturbation,
+    trace = Trace(seed=seed, meta={"suite": suite, "task": task, "init_state": init_state, "perturbation": perturbation,
                                    "config": config.__dict__, "transport": transport})
     async with connect(transport, url=url, server=server) as mcp_client:
         client = HarnessClient(mcp_client, trace, on_progress=on_progress)
         agent = ScriptedAgent(client, config, log=log)
-        report = await agent.run_episode(suite, task, seed, perturbation, record_video=record_video)
+        report = await agent.run_episode(suite, task, seed, perturbation, record_video=record_video,
+                                         init_state=init_state)
         if report.session_id is not None:
             if transport == "memory":
                 report.final_predicates = final_predicates(server, report.session_id)

@@ -4,7 +4,10 @@ Everything here is pure arithmetic on the records ``roboharness eval`` appended 
 (one dict per episode, the agent's :class:`~agent.scripted.EpisodeReport` plus the job's key), so a
 summary can be rebuilt at any time from a partial or resumed run:
 
-* success and progress per class and overall, with 95% intervals (Wilson; normal for progress);
+* first, the shape of the openpi / LeRobot LIBERO tables: success per suite with a Wilson 95%
+  interval and the average over suites, published figures beside ours only as labelled published
+  ones (lab/eval/published.py), each row naming the split its episodes came from;
+* success and progress per task and overall, with 95% intervals (Wilson; normal for progress);
 * what each ablation costs against the full system, paired on (task, seed, perturbation), with the
   exact McNemar test on the discordant pairs;
 * policy usage ratios per context (nominal or perturbation category);
@@ -20,8 +23,11 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+from core.split import start_split
 from core.stats import mean_ci, wilson
+from lab.eval.published import PUBLISHED, STANDARD_SUITES
 from lab.report import markdown_table
+from sim.suites import LIBERO_SUITES
 from tools.evolution.validation import mcnemar_exact
 
 FULL = "full"
@@ -29,6 +35,47 @@ FULL = "full"
 
 def _context(r: dict[str, Any]) -> str:
     return r.get("perturbation") or "nominal"
+
+
+def split_of(r: dict[str, Any]) -> str:
+    """The split an episode's start belongs to: a LIBERO episode's seed is its fixed initial state."""
+    seed = int(r.get("seed", 0))
+    return start_split(seed, seed if r.get("suite") in LIBERO_SUITES else None)
+
+
+def _percent(s: int, n: int) -> str:
+    lo, hi = wilson(s, n)
+    return f"{100 * s / n:.1f} [{100 * lo:.1f}, {100 * hi:.1f}]" if n else "-"
+
+
+def benchmark_table(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per suite (then the average over them): episodes, the split, each ablation's success %
+    with its Wilson 95% interval, and the published figures for that suite where a source gives one."""
+    present = {r.get("suite", "") for r in results}
+    suites = [x for x in STANDARD_SUITES if x in present] + sorted(present - set(STANDARD_SUITES))
+    ablations = sorted({r["ablation"] for r in results}, key=lambda a: (a != FULL, a))
+    rows = []
+    for suite in suites:
+        rs = [r for r in results if r.get("suite") == suite]
+        row: dict[str, Any] = {"suite": suite, "split": "+".join(sorted({split_of(r) for r in rs})),
+                               "episodes per ablation": len([r for r in rs if r["ablation"] == ablations[0]])}
+        for a in ablations:
+            ra = [r for r in rs if r["ablation"] == a]
+            row[f"{a}: success % [95% CI]"] = _percent(sum(1 for r in ra if r.get("success")), len(ra))
+        for pub in PUBLISHED:
+            row[pub.column()] = pub.per_suite.get(suite, "-")
+        rows.append(row)
+    if len(suites) > 1:
+        avg: dict[str, Any] = {"suite": "average", "split": "+".join(sorted({split_of(r) for r in results})),
+                               "episodes per ablation": sum(int(r["episodes per ablation"]) for r in rows)}
+        for a in ablations:
+            ra = [r for r in results if r["ablation"] == a]
+            avg[f"{a}: success % [95% CI]"] = _percent(sum(1 for r in ra if r.get("success")), len(ra))
+        standard = set(suites) == set(STANDARD_SUITES)
+        for pub in PUBLISHED:  # a published average is over the four standard suites only
+            avg[pub.column()] = pub.average if standard and pub.average is not None else "-"
+        rows.append(avg)
+    return rows
 
 
 def _pair_key(r: dict[str, Any]) -> tuple[str, str, int, str]:
@@ -124,8 +171,9 @@ def full_vs_best_single(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def summarize(results: list[dict[str, Any]]) -> dict[str, Any]:
     by = defaultdict(list)
     for r in results:
-        by[(r["ablation"], r.get("perturbation") or r["task"])].append(r)
-    rows = [{"ablation": a, "class": g, **_rate_row(rs)} for (a, g), rs in sorted(by.items())]
+        by[(r["ablation"], r.get("suite", ""), r.get("perturbation") or r["task"])].append(r)
+    rows = [{"ablation": a, "suite": suite, "class": g, "split": "+".join(sorted({split_of(r) for r in rs})),
+             **_rate_row(rs)} for (a, suite, g), rs in sorted(by.items())]
     overall = [{"ablation": a, **_rate_row([r for r in results if r["ablation"] == a])}
                for a in sorted({r["ablation"] for r in results})]
     usage: dict[tuple[str, str], dict[str, int]] = defaultdict(lambda: defaultdict(int))
@@ -138,7 +186,8 @@ def summarize(results: list[dict[str, Any]]) -> dict[str, Any]:
         usage_rows.append({"ablation": ablation, "context": group,
                            **{p: round(c / total, 3) for p, c in sorted(counts.items())}})
     errors = [{"key": r.get("key"), "error": r["error"]} for r in results if r.get("error")]
-    return {"failures": unmet_goals(results), "per_class": rows, "overall": overall, "policy_usage": usage_rows,
+    return {"benchmark": benchmark_table(results) if results else [],
+            "failures": unmet_goals(results), "per_class": rows, "overall": overall, "policy_usage": usage_rows,
             "ablation_costs": ablation_costs(results), "invocation_vs_standalone": invocation_vs_standalone(results),
             "full_vs_best_single": full_vs_best_single(results), "errors": errors}
 
@@ -159,9 +208,19 @@ def unmet_goals(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def write_outputs(out: Path, summary: dict[str, Any]) -> None:
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    md = ["# Evaluation", "", "Success from the simulator's goal predicates; 95% intervals (Wilson for success).", "",
-          "## Overall", "", markdown_table(summary["overall"]), "",
-          "## Per class", "", markdown_table(summary["per_class"]), ""]
+    md = ["# Evaluation", "", "Success from the simulator's goal predicates; 95% intervals (Wilson for success). "
+          "Splits (core.split): LIBERO episodes start from its fixed initial states (test 25-49, dev 0-24), "
+          "sampled suites from seeds (test 1000 and up, dev 0-999); nothing learned or tuned here used test.", ""]
+    if summary.get("benchmark"):
+        md += ["## Success per suite", "",
+               "Published figures are the authors' own, on all 50 initial states per task with their models "
+               "(sources: " + "; ".join(f"{p.model}: {p.source}" for p in PUBLISHED) + "); none was run here.", "",
+               markdown_table(summary["benchmark"]), ""]
+    if summary.get("contact_sheet"):
+        md += ["## Failed episodes at a glance (first and last frame of each)", "",
+               f"![contact sheet]({summary['contact_sheet']})", ""]
+    md += ["## Overall", "", markdown_table(summary["overall"]), "",
+           "## Per task", "", markdown_table(summary["per_class"]), ""]
     if summary.get("ablation_costs"):
         md += ["## What each ablation costs (paired with the full system; exact McNemar)", "",
                markdown_table(summary["ablation_costs"]), ""]

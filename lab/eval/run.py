@@ -1,5 +1,12 @@
 """`roboharness eval`: suites × ablations × seeds through the scripted agent, resumable and parallel.
 
+Episodes follow each benchmark's own protocol on one split (core.split; ``--split test`` by default):
+a LIBERO suite's episode k starts from LIBERO's fixed initial state k of the split (test: 25, 26, …;
+dev: 0, 1, …), its seed being that state's index; a sampled suite (roboharness_lh, a user suite) runs
+the split's seeds (test: 1000, 1001, …; dev: 0, 1, …). ``--seed`` skips that many starts of the split.
+``--suite libero`` is LIBERO's four standard suites (spatial, object, goal, 10), the set published
+LIBERO figures average over.
+
 Every episode runs through its own MCP client session (in-process server per worker process).
 Results are appended to ``results.jsonl`` as they finish, so an interrupted run resumes where it
 stopped; ``summary.json``, ``tables.md`` and PNG plots are written from all results at the end.
@@ -16,10 +23,13 @@ from typing import Any
 
 from agent.scripted import AgentConfig
 from core.paths import data_home
+from core.split import Split, libero_states, sampled_seeds, validate_split
+from lab.eval.published import STANDARD_SUITES
 from lab.eval.report import summarize, write_outputs
 from lab.report import markdown_table
-from sim.suites import list_tasks
+from sim.suites import LIBERO_SUITES, list_tasks
 
+LIBERO_ALIAS = "libero"  # --suite libero: the four standard suites
 PERTURBATION_BASE_SUITE = "libero_goal"
 PERTURBATION_SEVERITY = 0.6
 CATEGORIES = ("robot_init", "language", "layout", "background", "lighting", "camera", "sensor_noise")
@@ -36,6 +46,11 @@ class Job:
     episodes_dir: str | None = None  # where each episode's trace and report go (None: not kept); not in the key
 
     @property
+    def init_state(self) -> int | None:
+        """A LIBERO task's episode starts from the fixed initial state its seed names; others sample by seed."""
+        return self.seed if self.suite in LIBERO_SUITES else None
+
+    @property
     def key(self) -> str:
         p = f"{self.perturbation[0]}@{self.perturbation[1]}" if self.perturbation else "nominal"
         return f"{self.ablation}|{self.suite}|{self.task}|{self.seed}|{p}"
@@ -48,19 +63,36 @@ class Job:
         return Path(self.episodes_dir) / self.ablation.replace(":", "_") / self.task / f"seed{self.seed}{tail}"
 
 
+def suites_of(suite: str) -> tuple[str, ...]:
+    """The suites ``--suite`` names: the four standard LIBERO suites for ``libero``, else that one."""
+    return STANDARD_SUITES if suite == LIBERO_ALIAS else (suite,)
+
+
+def episode_seeds(suite: str, episodes: int, split: Split, skip: int = 0) -> list[int]:
+    """The seeds of a suite's episodes on ``split``: LIBERO initial-state indices, or sampled-layout seeds."""
+    if suite in LIBERO_SUITES:
+        return libero_states(split, episodes, skip)
+    return sampled_seeds(split, episodes, skip)
+
+
 def make_jobs(suite: str, episodes: int, ablations: list[str], seed: int,
-              tasks_filter: list[str] | None = None, categories: list[str] | None = None) -> list[Job]:
+              tasks_filter: list[str] | None = None, categories: list[str] | None = None,
+              split: str = "test") -> list[Job]:
+    """Every episode to run. ``seed`` skips that many starts of ``split`` (so ``--seed 2 --episodes 3``
+    on test runs LIBERO initial states 27-29, or lh seeds 1002-1004)."""
+    split = validate_split(split)
+    if seed < 0:
+        raise SystemExit(f"--seed counts the starts of the split to skip: it must be >= 0, got {seed}")
+
+    names = (PERTURBATION_BASE_SUITE,) if suite == "perturbation" else suites_of(suite)
+    unknown = sorted(set(tasks_filter or ()) - {t.name for n in names for t in list_tasks(n)})
+    if unknown:
+        raise SystemExit(f"unknown task(s) for suite {suite}: {', '.join(unknown)}; "
+                         f"`roboharness tasks --suite {names[0]}` lists them")
 
     def chosen(suite_name: str) -> list[Any]:
         tasks = list_tasks(suite_name)
-        if not tasks_filter:
-            return tasks
-        picked = [t for t in tasks if t.name in tasks_filter]
-        unknown = sorted(set(tasks_filter) - {t.name for t in picked})
-        if unknown:
-            raise SystemExit(f"unknown task(s) for suite {suite_name}: {', '.join(unknown)}; "
-                             f"`roboharness tasks --suite {suite_name}` lists them")
-        return picked
+        return [t for t in tasks if t.name in tasks_filter] if tasks_filter else tasks
 
     jobs: list[Job] = []
     if suite == "perturbation":
@@ -69,16 +101,19 @@ def make_jobs(suite: str, episodes: int, ablations: list[str], seed: int,
         if unknown_cats:
             raise SystemExit(f"unknown perturbation categor{'y' if len(unknown_cats) == 1 else 'ies'} "
                              f"{', '.join(unknown_cats)}: {', '.join(CATEGORIES)}")
+        seeds = episode_seeds(PERTURBATION_BASE_SUITE, episodes, split, seed)
         for ablation in ablations:
             for cat in (c for c in CATEGORIES if not categories or c in categories):
-                for k in range(episodes):
+                for k, s in enumerate(seeds):
                     t = tasks[k % len(tasks)]
-                    jobs.append(Job(PERTURBATION_BASE_SUITE, t.name, seed + k, ablation, (cat, PERTURBATION_SEVERITY)))
+                    jobs.append(Job(PERTURBATION_BASE_SUITE, t.name, s, ablation, (cat, PERTURBATION_SEVERITY)))
         return jobs
     for ablation in ablations:
-        for t in chosen(suite):
-            for k in range(episodes):
-                jobs.append(Job(suite, t.name, seed + k, ablation))
+        for name in suites_of(suite):
+            seeds = episode_seeds(name, episodes, split, seed)
+            for t in chosen(name):
+                for s in seeds:
+                    jobs.append(Job(name, t.name, s, ablation))
     return jobs
 
 
@@ -92,7 +127,8 @@ def run_job(job: Job) -> dict[str, Any]:
         os.environ["ROBOHARNESS_HOME"] = job.home
     perturbation = {"category": job.perturbation[0], "severity": job.perturbation[1]} if job.perturbation else None
     try:
-        report = run_episode(job.suite, job.task, job.seed, config=AgentConfig.ablation(job.ablation),
+        report = run_episode(job.suite, job.task, job.seed, init_state=job.init_state,
+                             config=AgentConfig.ablation(job.ablation),
                              perturbation=perturbation, out_dir=job.episode_dir())
         rec = report.to_dict()
     except Exception as exc:  # one broken episode must not end the evaluation; it is recorded as such
@@ -143,7 +179,7 @@ def main(args: argparse.Namespace) -> int:
     if getattr(args, "category", None) and args.suite != "perturbation":
         raise SystemExit("--category selects categories of the perturbation suite: use --suite perturbation")
     jobs = make_jobs(args.suite, args.episodes, ablations, args.seed, getattr(args, "task", None),
-                     getattr(args, "category", None))
+                     getattr(args, "category", None), getattr(args, "split", "test"))
     homes = {a: None for a in ablations} if getattr(args, "shared_home", False) else {
         a: str(ablation_home(out, a)) for a in ablations}
     episodes_dir = None if getattr(args, "no_traces", False) else str(out / "episodes")

@@ -118,3 +118,94 @@ def test_an_episode_error_names_the_exception_inside_the_task_groups():
         text = describe_error(exc)
     assert text.startswith("KeyError: 'card' (at test_evaluate.py:")
     assert describe_error(ValueError("plain")) == "ValueError: plain"
+
+
+def test_a_libero_suite_runs_its_fixed_initial_states_of_the_split():
+    from lab.eval.run import make_jobs
+
+    test = make_jobs("libero_goal", 5, ["full"], 0)
+    assert len(test) == 50 and {j.seed for j in test} == {25, 26, 27, 28, 29}
+    assert all(j.init_state == j.seed for j in test)
+    dev = make_jobs("libero_goal", 3, ["full"], 0, split="dev", tasks_filter=["put_the_bowl_on_the_plate"])
+    assert [(j.seed, j.init_state) for j in dev] == [(0, 0), (1, 1), (2, 2)]
+    assert [j.seed for j in make_jobs("libero_goal", 2, ["full"], 2, tasks_filter=["turn_on_the_stove"])] == [27, 28]
+
+
+def test_libero_means_the_four_standard_suites_and_libero_90_is_named():
+    from lab.eval.published import STANDARD_SUITES
+    from lab.eval.run import make_jobs
+
+    jobs = make_jobs("libero", 5, ["full"], 0)
+    assert len(jobs) == 200 and {j.suite for j in jobs} == set(STANDARD_SUITES)
+    assert {j.seed for j in jobs} == set(range(25, 30))
+    assert len(make_jobs("libero_90", 1, ["full"], 0)) == 90
+
+
+def test_a_sampled_suite_runs_the_splits_seeds():
+    from lab.eval.run import make_jobs
+
+    test = make_jobs("roboharness_lh", 5, ["full", "no_bridge"], 0)
+    assert len(test) == 100 and {j.seed for j in test} == set(range(1000, 1005))
+    assert all(j.init_state is None for j in test)
+    assert {j.seed for j in make_jobs("roboharness_lh", 3, ["full"], 0, split="dev")} == {0, 1, 2}
+
+
+def test_asking_for_more_starts_than_the_split_has_is_refused():
+    import pytest
+
+    from core.errors import InvalidInput
+    from lab.eval.run import make_jobs
+
+    with pytest.raises(InvalidInput, match="25 initial states"):
+        make_jobs("libero_goal", 26, ["full"], 0, split="dev")
+    with pytest.raises(InvalidInput, match="dev split has seeds 0-999"):
+        make_jobs("roboharness_lh", 2, ["full"], 999, split="dev")
+    with pytest.raises(InvalidInput, match="split must be one of"):
+        make_jobs("roboharness_lh", 1, ["full"], 0, split="train")
+
+
+def test_the_worker_starts_a_libero_episode_from_its_initial_state(monkeypatch):
+    import lab.eval.episode as episode
+    from lab.eval.run import Job, run_job
+
+    seen = {}
+
+    class Report:
+        def to_dict(self):
+            return {"success": True, "progress": 1.0, "subtasks": []}
+
+    def fake_run_episode(suite, task, seed, **kw):
+        seen.update(suite=suite, seed=seed, init_state=kw.get("init_state"))
+        return Report()
+
+    monkeypatch.setattr(episode, "run_episode", fake_run_episode)
+    rec = run_job(Job("libero_spatial", "some_task", 27, "full"))
+    assert seen == {"suite": "libero_spatial", "seed": 27, "init_state": 27} and rec["success"] is True
+    run_job(Job("roboharness_lh", "lh01_drawer_bowls", 1003, "full"))
+    assert seen["init_state"] is None
+
+
+def test_the_first_table_has_the_published_libero_shape():
+    from lab.eval.published import STANDARD_SUITES
+    from lab.eval.report import benchmark_table
+
+    results = [{"ablation": "full", "suite": suite, "task": f"t{k % 2}", "seed": 25 + k // 2,
+                "success": k < 4 - i, "progress": 1.0, "subtasks": []}
+               for i, suite in enumerate(STANDARD_SUITES) for k in range(4)]
+    rows = benchmark_table(results)
+    assert [r["suite"] for r in rows] == [*STANDARD_SUITES, "average"]
+    assert rows[0]["full: success % [95% CI]"] == "100.0 [51.0, 100.0]" and rows[0]["split"] == "test"
+    assert rows[-1]["full: success % [95% CI]"].startswith("62.5 [")  # 10 of 16, pooled
+    assert rows[0]["π0.5 (published)"] == 98.8 and rows[-1]["π0.5 (published)"] == 96.85
+    assert rows[1]["OpenVLA-OFT (published)"] == "-" and rows[-1]["OpenVLA-OFT (published)"] == 97.1
+
+
+def test_a_published_average_stands_only_beside_all_four_suites_and_each_row_names_its_split():
+    from lab.eval.report import benchmark_table
+
+    rows = benchmark_table([{"ablation": "full", "suite": "libero_goal", "task": "t", "seed": 3, "success": True},
+                            {"ablation": "full", "suite": "roboharness_lh", "task": "lh01", "seed": 1000,
+                             "success": False}])
+    assert [(r["suite"], r["split"]) for r in rows] == [("libero_goal", "dev"), ("roboharness_lh", "test"),
+                                                         ("average", "dev+test")]
+    assert rows[-1]["π0.5 (published)"] == "-" and rows[1]["π0.5 (published)"] == "-"
