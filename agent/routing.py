@@ -26,7 +26,7 @@ class PolicyInfo:
     # the card says it refuses before moving what it cannot model: a try outside its objects costs no step
     # and leaves the scene as it was, where a learned policy's failed try can disturb it (push a drawer shut)
     refuses_first: bool = False
-    # the card's benchmark rows: (scene, skill, object, target) -> (successes, failures)
+    # the card's benchmark rows: (scene, skill, object kind, target kind) -> (successes, failures)
     measured: dict[tuple[str, str, str, str | None], tuple[int, int]] = field(default_factory=dict)
     packs: tuple[str, ...] = ()  # target types the card says it fills with several objects side by side
 
@@ -64,6 +64,15 @@ class Choice:
 
 
 _LEVELED_PART = re.compile(r"^(?P<owner>.+?)_\d+_(?P<level>top|middle|bottom)_region$")
+_NUMBERED = re.compile(r"^(?P<kind>.+)_(?P<n>\d+)(?P<part>(?:_[a-z]+)*)$")
+
+
+def row_kind(name: str) -> str:
+    """The kind a card's benchmark row names for an instance or its part (the card's own rule, read
+    from its field description): the instance number dropped, 'wooden_cabinet_1_top_region' ->
+    'wooden_cabinet_top_region', 'akita_black_bowl_2' -> 'akita_black_bowl'."""
+    m = _NUMBERED.match(name)
+    return m["kind"] + m["part"] if m else name
 _ONLY = re.compile(r"\((?P<verb>\w+) only\)")
 _VERB_SKILL = {"opening": "open", "closing": "close", "turning on": "turn_on", "turning off": "turn_off"}
 

@@ -3,8 +3,8 @@
 One episode: start a session → read the policy cards → parse the instruction → describe the scene →
 ground the steps into subtasks (inserting prerequisites) → for each subtask route to a policy,
 check state compatibility at a handoff and bridge if needed, run the policy, verify, recover
-(retry, reroute) → report. It sees only what tools return; the final goal status is read once,
-after the episode, for the report only.
+(retry, reroute) → report. It sees only what tools return; the score is the evaluator's (read from
+its in-process server, or once after the episode from a server started for evaluation).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from agent.grounding import (
 from agent.outcomes import AgentConfig, EpisodeReport, SubtaskOutcome, last_mover
 from agent.parsing import ParseError, parse
 from agent.planning import expand_swaps
-from agent.routing import Evidence, PolicyInfo, lists_object, policy_info_from_card, route
+from agent.routing import Evidence, PolicyInfo, lists_object, policy_info_from_card, route, row_kind
 from agent.verify import undone
 from agent.vocabulary import (
     BAD_CALL,
@@ -121,10 +121,11 @@ class ScriptedAgent:
             report.error = f"{type(exc).__name__}: {exc}"
             self.log(f"cannot plan: {exc}")
         finally:
-            status = await self.c.call("get_goal_status", {"session_id": sid},
-                                       note="evaluation only: read after the episode, not used for decisions")
-            report.success = bool(status.get("success"))
-            report.progress = float(status.get("progress", 0.0))
+            if "get_goal_status" in self.tools:  # a server started for evaluation: the score, after the episode
+                status = await self.c.call("get_goal_status", {"session_id": sid},
+                                           note="evaluation only: read after the episode, not used for decisions")
+                report.success = bool(status.get("success"))
+                report.progress = float(status.get("progress", 0.0))
         return report
 
     def _note_undone(self, result: dict[str, Any], obj: str, policy: str, text: str) -> None:
@@ -330,12 +331,11 @@ class ScriptedAgent:
                       objects=",".join(sorted(x for x in (obj, target) if x)),
                       target_category=category_of(target) if target else "",
                       shared_target=self.fills.get(target, 1) if target else 1)
-        # a card's benchmark rows name a scene as suite/task, or the suite alone where its tasks share one scene
-        keys = [(scene, skill, obj, target) for scene in (f"{self.suite}/{self.task}", self.suite)]
+        # a card's benchmark rows name a skill on object kinds in a scene (the suite), never a task or instance
+        key = (self.suite, skill, row_kind(obj), row_kind(target) if target else None)
         for p in self.policies:
-            rows = [p.measured[k] for k in keys if k in p.measured]
-            if rows:
-                ev.card_subtask_stats[p.name] = rows[0]
+            if key in p.measured:
+                ev.card_subtask_stats[p.name] = p.measured[key]
             elif p.measured and p.type == LEARNED:  # rows of a clone are its training tasks; a planner's, samples
                 ev.unmeasured.add(p.name)
         if "policy_statistics" in self.tools:

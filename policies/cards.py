@@ -81,14 +81,39 @@ class SkillStatistics(_Strict):
         return self
 
 
-class SubtaskStatistics(SkillStatistics):
-    """A measured row for one subtask in one scene (a capability benchmark row): the most specific
-    evidence a router has before memory holds rollouts of its own."""
+_INSTANCE = re.compile(r"^(?P<kind>.+)_(?P<n>\d+)(?P<part>(?:_[a-z]+)*)$")
+_INSTANCE_NAMED = re.compile(r"_\d+$|_\d+(?:_[a-z]+)*_(?:region|side)$")
 
-    scene: str = Field(min_length=1, description="suite/task the subtask was measured in, e.g. roboharness_lh/lh03_stack_ramekin")
+
+def kind_of(name: str) -> str:
+    """An instance's or its part's kind, the instance number dropped: 'akita_black_bowl_3' ->
+    'akita_black_bowl', 'wooden_cabinet_1_top_region' -> 'wooden_cabinet_top_region', a table zone
+    'kitchen_table_zone_4' -> 'kitchen_table_zone', 'chefmate_8_frypan_1' -> 'chefmate_8_frypan'."""
+    m = _INSTANCE.match(name)
+    return m["kind"] + m["part"] if m else name
+
+
+class SubtaskStatistics(SkillStatistics):
+    """A measured row for one kind of subtask in one scene (a capability benchmark row): the most specific
+    evidence a router has before memory holds rollouts of its own. A row names a skill on object kinds
+    in a scene, never a task or an instance: a row per task and instance would spell out that task's
+    plan (which bowl goes where) to the agent that reads the card."""
+
+    scene: str = Field(min_length=1, pattern=r"^[a-z0-9_]+$",
+                       description="the scene the rows were measured in: a suite whose tasks share it (libero_goal) "
+                                   "or share its fixtures (roboharness_lh, the kitchen table), never a task")
     skill: str = Field(min_length=1, description="the subtask's skill")
-    object: str = Field(min_length=1, description="the instance moved or operated, e.g. akita_black_bowl_1")
-    target: str | None = Field(None, description="the place target (instance or region), if any")
+    object: str = Field(min_length=1, description="the kind of object moved or operated, e.g. akita_black_bowl "
+                                                  "(policies.cards.kind_of of the instance)")
+    target: str | None = Field(None, description="the kind of place target, e.g. plate, wooden_cabinet_top_region, "
+                                                 "kitchen_table_zone, if any")
+
+    @field_validator("object", "target")
+    @classmethod
+    def _a_kind(cls, v: str | None) -> str | None:
+        if v is not None and _INSTANCE_NAMED.search(v):
+            raise ValueError(f"{v!r} names an instance; a row names its kind ({kind_of(v)!r})")
+        return v
 
 
 class HistoricalStatistics(_Strict):

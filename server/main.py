@@ -13,7 +13,8 @@ from tools.catalog import build_registry
 
 def build_mcp(settings: Settings | None = None) -> RoboHarnessMCP:
     settings = settings or Settings()
-    return RoboHarnessMCP(build_registry(), build_context(settings), log_level=settings.log_level)
+    return RoboHarnessMCP(build_registry(evaluation=settings.evaluation), build_context(settings),
+                          log_level=settings.log_level)
 
 
 def build_http(settings: Settings | None = None, host: str | None = None):  # -> ASGI app

@@ -63,8 +63,9 @@ LEVELS = ("debug", "info", "notice", "warning", "error", "critical", "alert", "e
 INSTRUCTIONS = """RoboHarness: plan long-horizon robot manipulation in a LIBERO/MuJoCo simulation by calling
 tools. Read the agent prompts (prompts/list, resources roboharness://prompts/*) and the policy cards
 (roboharness://cards/*). Typical flow: list_suites -> list_tasks -> start_session -> get_observation ->
-(understanding checks, run_policy, ...) -> get_goal_status -> end_session. Images and trajectories are
-returned as resource links; read them only when you need them."""
+(understanding checks, run_policy, ...) -> end_session. The episode is scored by the evaluator from the
+task's hidden goal; no tool reveals it. Images and trajectories are returned as resource links; read them
+only when you need them."""
 
 TEMPLATES = (
     ("roboharness://sessions/{session_id}/status", "session status", "application/json",

@@ -27,6 +27,8 @@ class Settings(BaseSettings):
     allowed_hosts: tuple[str, ...] = Field(default=(), description="extra Host header values (DNS rebinding)")
     allowed_origins: tuple[str, ...] = Field(default=(), description="extra Origin values (DNS rebinding)")
     fake_sim: bool = Field(default=False, description="also serve the kinematic `fake` suite (tests, demos)")
+    evaluation: bool = Field(default=False, description="started to score episodes: also serve the evaluator's "
+                                                        "tools (get_goal_status); an agent that plans never gets them")
     resources_dir: Path | None = Field(default=None, description="where stored resources go (default data_home)")
     log_level: str = Field(default="WARNING", description="server log level")
 

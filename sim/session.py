@@ -21,7 +21,7 @@ import numpy as np
 
 from core.errors import InvalidInput, InvalidState, SimulationError
 from core.paths import validate_name
-from sim import goals, perturbations
+from sim import goals, perturbations, regions
 from sim.frame import base_offset
 from sim.libero_setup import ensure_libero
 from sim.perception import ShapeSensor, small_rotation_xyzw, state_ranges
@@ -83,6 +83,9 @@ class LiberoSession:
         self._bodies = {name: self._model.body(obj.root_body).id
                         for name, obj in {**self._env.objects_dict, **self._env.fixtures_dict}.items()}
         self._articulated = self._articulated_joints()
+        # the names regions go by outside the simulator (sim/regions.py): workspace zones neutral
+        self._public = regions.public_names(self._env.parsed_problem["regions"])
+        self._site = {pub: site for site, pub in self._public.items()}
         # every perceived body has a box, fixtures too: a support or container the planner has never
         # modelled (a microwave's top) is described by its shape like an unknown object
         self._shapes = ShapeSensor(self._model, self._bodies)
@@ -191,20 +194,36 @@ class LiberoSession:
         return goals.goal_status(self._env, self._stages, self._latched)
 
     def evaluate(self, predicates: list[str]) -> list[PredicateStatus]:
-        """Truth of arbitrary BDDL-style predicates, e.g. '(Open wooden_cabinet_1_top_region)'."""
+        """Truth of arbitrary BDDL-style predicates, e.g. '(Open wooden_cabinet_1_top_region)', over the
+        names this session reports (a workspace zone by its public name; the task file's own name of
+        it is understood too, for the evaluator's goal predicates)."""
         self._check_open()
         if isinstance(predicates, str):
             predicates = [predicates]
+        parsed = [goals.parse_predicate(p) for p in predicates]  # validate all before evaluating any
+        known = self._env.object_states_dict
+        for state in parsed:
+            for arg in state[1:]:
+                if self._site.get(arg, arg) not in known:  # the choices listed are the public names
+                    raise goals.UnknownObject(arg, sorted(self._public.get(k, k) for k in known), field="predicates")
         self._refresh()
-        return goals.evaluate(self._env, predicates)
+        return [PredicateStatus(goals.format_predicate(s),
+                                goals.check(self._env, [s[0], *(self._site.get(a, a) for a in s[1:])]))
+                for s in parsed]
 
     def object_names(self) -> list[str]:
         """Movable objects and fixtures of the task (the names perception reports)."""
         return list(self._bodies)
 
     def region_names(self) -> list[str]:
-        """Named regions/sites usable as predicate targets (e.g. wooden_cabinet_1_top_region)."""
-        return list(self._env.object_sites_dict)
+        """Named regions usable as predicate targets: a fixture's own (wooden_cabinet_1_top_region) or a
+        workspace zone's neutral name (kitchen_table_zone_3), never the task file's name of a zone."""
+        return [self._public.get(n, n) for n in self._env.object_sites_dict]
+
+    def region_aliases(self) -> dict[str, str]:
+        """The task file's name of each region -> the name this session reports. Privileged, like
+        ``ground_truth``: for the evaluator and benchmarks that read the task's goal; no tool returns it."""
+        return {site: self._public.get(site, site) for site in self._env.object_sites_dict}
 
     def articulation_model(self) -> dict[str, dict[str, list[float]]]:
         """Each articulated joint's state ranges from its fixture's own model (perception.state_ranges):
@@ -218,7 +237,7 @@ class LiberoSession:
         out = {}
         for name in self._env.object_sites_dict:
             try:
-                out[name] = self._data.site_xpos[self._model.site(name).id] + self._offset
+                out[self._public.get(name, name)] = self._data.site_xpos[self._model.site(name).id] + self._offset
             except KeyError:  # a region LIBERO names but MuJoCo compiled away
                 continue
         return out

@@ -41,17 +41,13 @@ class TaskSpec:
     index: int = 0
     # For tasks written as ordered stages: each stage is a list of goal predicate strings.
     stages: tuple[tuple[str, ...], ...] = ()
+    # How the task file approximates its sentence (which instance is which, how a goal is checked): for
+    # people reading the suite (README, BDDL comments). Never returned by a tool: it answers the task.
     notes: str = ""
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "suite": self.suite,
-            "name": self.name,
-            "instruction": self.instruction,
-            "index": self.index,
-            "n_stages": len(self.stages),
-            "notes": self.notes,
-        }
+        """What an agent may know of a task: its suite, name, position and instruction."""
+        return {"suite": self.suite, "name": self.name, "instruction": self.instruction, "index": self.index}
 
 
 @dataclass

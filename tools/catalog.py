@@ -18,9 +18,12 @@ TOOL_MODULES: tuple[str, ...] = (
 )
 
 
-def build_registry(modules: tuple[str, ...] = TOOL_MODULES) -> ToolRegistry:
+def build_registry(modules: tuple[str, ...] = TOOL_MODULES, *, evaluation: bool = False) -> ToolRegistry:
+    """Every module's ``TOOLS``; with ``evaluation``, also its ``EVALUATOR_TOOLS`` (the task's hidden goal,
+    for a harness scoring an episode: never offered to an agent that plans)."""
     registry = ToolRegistry()
     for module in modules:
-        for t in importlib.import_module(module).TOOLS:
+        mod = importlib.import_module(module)
+        for t in [*mod.TOOLS, *(getattr(mod, "EVALUATOR_TOOLS", []) if evaluation else [])]:
             registry.add(t)
     return registry

@@ -64,8 +64,6 @@ class TaskInfo(BaseModel):
     name: str = Field(description="task name, pass it as `task` to start_session")
     index: int = Field(ge=0, description="position of the task in its suite (also accepted as `task`)")
     instruction: str = Field(description="the natural-language instruction of the task")
-    n_stages: int = Field(ge=0, description="number of ordered stages for long-horizon tasks (0 = one goal)")
-    notes: str = Field(default="", description="remarks about the task")
 
 
 class ListTasksResult(BaseModel):
@@ -82,14 +80,14 @@ def _cached_tasks(inp: ListTasksInput, ctx: ToolContext) -> ListTasksResult | No
 
 @tool("list_tasks", "session", ListTasksInput, ListTasksResult, read_only=True, idempotent=True, fast=_cached_tasks)
 def list_tasks(inp: ListTasksInput, ctx: ToolContext) -> ListTasksResult:
-    """List the tasks of one suite with their instructions. Pick a task name (or index) for start_session."""
+    """List the tasks of one suite with their instructions. Pick a task name (or index) for start_session.
+    A task is its instruction and its scene: nothing here says how its goal is checked."""
     return _tasks_result(inp, _sessions(ctx).list_tasks(inp.suite))
 
 
 def _tasks_result(inp: ListTasksInput, tasks: list[Any]) -> ListTasksResult:
     return ListTasksResult(suite=inp.suite, total=len(tasks), tasks=[
-        TaskInfo(suite=t.suite, name=t.name, index=t.index, instruction=t.instruction, n_stages=len(t.stages),
-                 notes=t.notes) for t in tasks[:inp.limit]])
+        TaskInfo(suite=t.suite, name=t.name, index=t.index, instruction=t.instruction) for t in tasks[:inp.limit]])
 
 
 # ---- start_session -------------------------------------------------------------------------------
@@ -222,9 +220,9 @@ class GoalStatusResult(BaseModel):
 
 @tool("get_goal_status", "session", SessionInput, GoalStatusResult, read_only=True, idempotent=True)
 def get_goal_status(inp: SessionInput, ctx: ToolContext) -> GoalStatusResult:
-    """Check whether the episode's task is done: success, the fraction of goal conditions that hold,
-    and stages completed. It does not reveal the goal conditions themselves: reason from the
-    instruction and the observation."""
+    """The evaluator's check of the episode's task: success, the fraction of goal conditions that hold,
+    and stages completed, from the simulator's own predicates. Offered only by a server started for
+    evaluation (ROBOHARNESS_EVALUATION=1), to score an episode after the agent is done."""
     with _sessions(ctx).use(inp.session_id, "get_goal_status") as live:
         g = live.sim.goal_status()
         step = live.steps
@@ -312,5 +310,7 @@ def session_status(mgr: SessionManager, session_id: str) -> dict[str, Any]:
     return {"live": True, **mgr.get(session_id).info()}
 
 
-TOOLS: list[Tool] = [list_suites, list_tasks, start_session, get_observation, get_goal_status, hold_position,
-                     end_session]
+TOOLS: list[Tool] = [list_suites, list_tasks, start_session, get_observation, hold_position, end_session]
+# The evaluator's: served only when the server is started for evaluation (Settings.evaluation), so that an
+# agent planning an episode cannot probe how much of the hidden goal holds.
+EVALUATOR_TOOLS: list[Tool] = [get_goal_status]

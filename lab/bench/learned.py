@@ -21,11 +21,14 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from core.paths import WEIGHTS_DIR, data_home
 from lab.dev_starts import MEASURE_SEED0
 from lab.train.dataset import DemoSpec
 from lab.train.evaluate import EvalCase, evaluate_cases
 from lab.train.recipes import GOAL_SCENE, RECIPES
+from policies.cards import kind_of
 from policies.learned.policy import ArticulatedBCPolicy, PickPlaceBCPolicy
 from sim.subtasks import Subtask
 
@@ -144,6 +147,39 @@ def bench_rows(quick: bool = False, policies: tuple[str, ...] = LEARNED_POLICIES
     return rows
 
 
+def card_statistics(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """A learned policy's card figures from its measured in-distribution rows: ``per_subtask`` one row
+    per kind of subtask (a skill on object kinds) per scene (the suite), starts from the default and
+    from the moved-arm boxes summed, a named start (re-opening a drawer part way open) apart; and
+    ``per_skill`` the in-distribution ones summed per skill (``<skill>[_<variant>]@<suite>``, libero_goal
+    bare); outside its data, rows say where it fails. Kinds
+    and suites, not tasks and instances: a row per lh class and instance would spell out its plan."""
+    per_subtask: dict[tuple[str, str, str, str | None], dict[str, Any]] = {}
+    per_skill: dict[str, dict[str, Any]] = {}
+    for r in rows:
+        if r["condition"].split("+")[0] != "default":  # perturbed starts are rows of the eval file only
+            continue
+        suite = r["scene"].split("/")[0]
+        variant = next((c for c in r["condition"].split("+")[1:] if c != "arm_start"), "")
+        if r.get("distribution") == "in_distribution":
+            skill = r["skill"] + (f"_{variant}" if variant else "")
+            agg = per_skill.setdefault(skill + ("" if suite == GOAL_SCENE[0] else f"@{suite}"),
+                                       {"attempts": 0, "successes": 0})
+            agg["attempts"] += int(r["episodes"])
+            agg["successes"] += int(r["successes"])
+        if variant:
+            continue
+        key = (suite, r["skill"], kind_of(r["object"]), kind_of(r["target"]) if r.get("target") else None)
+        row = per_subtask.setdefault(key, {"scene": key[0], "skill": key[1], "object": key[2], "target": key[3],
+                                           "attempts": 0, "successes": 0})
+        row["attempts"] += int(r["episodes"])
+        row["successes"] += int(r["successes"])
+    for v in per_skill.values():
+        v["success_rate"] = round(v["successes"] / v["attempts"], 3)
+    return {"per_skill": per_skill, "per_subtask": [{k: v for k, v in r.items() if v is not None}
+                                                    for r in per_subtask.values()]}
+
+
 def eval_path(name: str) -> Path:
     return WEIGHTS_DIR / f"{name}.eval.json"
 
@@ -194,7 +230,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--case", action="append", default=None,
                     help="only cases whose spec key contains this (repeatable), e.g. 'plate_1@libero_goal'")
     ap.add_argument("--rows-out", default=None, help="also write the full rows to this JSON file")
+    ap.add_argument("--card", action="store_true",
+                    help="print the card's per_skill and per_subtask figures from the stored rows; run nothing")
     args = ap.parse_args(argv)
+    if args.card:
+        for name in tuple(args.policy or LEARNED_POLICIES):
+            print(f"# {name}\n" + yaml.safe_dump(card_statistics(shipped_rows((name,))), sort_keys=False, width=140))
+        return 0
     if args.weights is not None and len(args.policy or LEARNED_POLICIES) != 1:
         ap.error("--weights is one policy's weight file: name that policy with one --policy")
     if args.weights is not None and args.store:

@@ -17,6 +17,7 @@ them (two bowls over the plate area, the bowl still on the stove).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -29,11 +30,13 @@ import numpy as np
 from core.split import assert_dev_starts
 from lab.expert.expert import PrivilegedExpert
 from lab.train.dataset import HOLD_OPEN, set_joints
+from policies.cards import kind_of
 from policies.runner import run_policy
 from policies.tamp import TampPolicy
 from policies.tamp.knowledge import instance_type, shipped_with
 from sim.lh_suite import lh_tasks
 from sim.libero_setup import ensure_libero
+from sim.regions import ZONE
 from sim.session import create_session
 from sim.subtasks import Subtask
 from tools.evolution.trigger import type_from_shape
@@ -216,6 +219,7 @@ def _prepare(session: Any, case: LhCase, seed: int) -> str | None:
             _fill(session, *what)
             continue
         policy = PrivilegedExpert(session) if who == "expert" else TampPolicy()
+        what = what if who == "expert" else as_reported(session, what)  # the expert reads the simulator's names
         r = run_policy(session, policy, what, case.max_steps, record=False, finish_steps=60)
         if not r.success:
             return f"{who} {what.predicate}: {r.failure_reason}"
@@ -238,6 +242,14 @@ def _fill(session: Any, container: str, items: tuple[tuple[str, tuple[float, flo
     gt["sim"].forward()
     for _ in range(15):  # ~300 physics steps: they drop the few cm into it and come to rest
         session.step(HOLD_OPEN)
+
+
+def as_reported(session: Any, st: Subtask) -> Subtask:
+    """The subtask with a zone the cases name as the task file does (``kitchen_table_popcorn_init_region``)
+    under the name the session reports it by (sim/regions.py), which is all TAMP's map knows."""
+    names = session.region_aliases()
+    return dataclasses.replace(st, obj=names.get(st.obj, st.obj),
+                               target=names.get(st.target, st.target) if st.target else st.target)
 
 
 def _policy(session: Any, case: LhCase) -> Any:
@@ -264,7 +276,7 @@ def run_case(session: Any, case: LhCase, seed: int) -> tuple[bool, str | None, i
     steps = 0
     for st in case.subtasks:
         policy = _policy(session, case)
-        r = run_policy(session, policy, st, case.max_steps, record=False, finish_steps=60)
+        r = run_policy(session, policy, as_reported(session, st), case.max_steps, record=False, finish_steps=60)
         steps += r.steps
         if not r.success:
             return False, f"{r.failure_reason}: {policy.failure_reason or r.message}"[:240], steps
@@ -311,17 +323,27 @@ def lh_rows(seeds: range, cases: tuple[LhCase, ...] = LH_CASES,
 
 
 def card_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The policy card's ``historical_statistics.per_subtask`` rows for measured cases: one per subtask a
-    case runs, all with the case's count (a case of two subtasks succeeds only when both do, so each
-    row is a lower bound for its subtask)."""
+    """The policy card's ``historical_statistics.per_subtask`` rows for measured cases: one per kind of
+    subtask (skill, object kind, target kind) in the roboharness_lh scene, summed over the cases that run
+    one, each case counting with its own count (a case of two subtasks succeeds only when both do, so
+    its count is a lower bound for each). Kinds, not tasks and instances: a row per class and instance
+    would tell an agent reading the card which bowl of which class goes where."""
     by_name = {c.name: c for c in LH_CASES}
-    out: list[dict[str, Any]] = []
+    out: dict[tuple[str, str, str | None], dict[str, Any]] = {}
     for row in rows:
-        case = by_name[row["case"]]
-        for st in case.subtasks:
-            out.append({"scene": f"roboharness_lh/{case.task}", "skill": st.skill, "object": st.obj,
-                        "target": st.target, "attempts": int(row["trials"]), "successes": int(row["successes"])})
-    return out
+        for st in by_name[row["case"]].subtasks:
+            key = (st.skill, _kind(st.obj), _kind(st.target) if st.target else None)
+            agg = out.setdefault(key, {"scene": "roboharness_lh", "skill": key[0], "object": key[1],
+                                       "target": key[2], "attempts": 0, "successes": 0})
+            agg["attempts"] += int(row["trials"])
+            agg["successes"] += int(row["successes"])
+    return list(out.values())
+
+
+def _kind(name: str) -> str:
+    """The kind a row names: a table zone (which the cases name as the task file does) is a zone of the
+    kitchen table, like every zone a session reports (sim/regions.py); anything else its instance's kind."""
+    return f"kitchen_table_{ZONE}" if name.startswith("kitchen_table_") else kind_of(name)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,7 +1,8 @@
 """Run one scripted-agent episode over a real MCP client session; save its trace and report.
 
 Used by `roboharness demo`, the evaluation runner and the end-to-end tests. Each call builds its own
-server (in-process, stdio or HTTP transport) so episodes are independent and reproducible by seed.
+server (in-process, stdio or HTTP transport) so episodes are independent and reproducible by seed. The
+agent's server offers no goal tool: the episode is scored here, from the server's own session.
 """
 
 from __future__ import annotations
@@ -31,14 +32,17 @@ async def run_episode_async(suite: str, task: str, seed: int, *, init_state: int
         server = build_mcp()
     trace = Trace(seed=seed, meta={"suite": suite, "task": task, "init_state": init_state, "perturbation": perturbation,
                                    "config": config.__dict__, "transport": transport})
-    async with connect(transport, url=url, server=server) as mcp_client:
+    # a spawned server is this harness's own: started for evaluation, so the agent's report can carry the
+    # score (get_goal_status, read once after the episode); in process, the score is read from the server
+    async with connect(transport, url=url, server=server, env={"ROBOHARNESS_EVALUATION": "1"}) as mcp_client:
         client = HarnessClient(mcp_client, trace, on_progress=on_progress)
         agent = ScriptedAgent(client, config, log=log)
         report = await agent.run_episode(suite, task, seed, perturbation, record_video=record_video,
                                          init_state=init_state)
         if report.session_id is not None:
             if transport == "memory":
-                report.final_predicates = final_predicates(server, report.session_id)
+                score(report, server)
+            trace.meta["score"] = {"success": report.success, "progress": report.progress}  # what a replay must reach
             ended = await client.call("end_session", {"session_id": report.session_id},
                                       note="free the simulator; collect the recording")
             if out_dir is not None and record_video and ended.get("video_uri"):
@@ -53,12 +57,14 @@ async def run_episode_async(suite: str, task: str, seed: int, *, init_state: int
     return report
 
 
-def final_predicates(server: Any, session_id: str) -> list[dict[str, Any]]:
-    """The evaluator's view of the end state: each goal predicate's truth, read from the in-process
-    server's session (not through a tool: the goal conditions are hidden from the agent)."""
-    with server.context.service("sessions").use(session_id, "evaluation") as live:
+def score(report: EpisodeReport, server: Any) -> EpisodeReport:
+    """The evaluator's view of the end state, read from the in-process server's session (not through a
+    tool: the goal is hidden from the agent): success, progress and each goal predicate's truth."""
+    with server.context.service("sessions").use(report.session_id, "evaluation") as live:
         status = live.sim.goal_status()
-    return [{"predicate": p.predicate, "satisfied": bool(p.satisfied)} for p in status.predicates]
+    report.success, report.progress = bool(status.success), float(status.progress)
+    report.final_predicates = [{"predicate": p.predicate, "satisfied": bool(p.satisfied)} for p in status.predicates]
+    return report
 
 
 async def _save_resource(client: HarnessClient, uri: str, path: Path) -> Path:

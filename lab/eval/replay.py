@@ -1,8 +1,8 @@
 """Replay a trace: re-issue every recorded tool call, in order, through a fresh MCP session.
 
 The simulator is seeded and the policies are deterministic, so the replayed episode must reproduce
-the recorded one: the same session instruction, the same subtask outcomes and steps, the same final
-goal status. Session and bridge ids differ between runs and are mapped from the recorded ones.
+the recorded one: the same session instruction, the same subtask outcomes and steps, the same score
+(the evaluator's, recorded in the trace's meta and read again before the session ends). Session and bridge ids differ between runs and are mapped from the recorded ones.
 A Memory Bridge is built from the memory bank as it is at replay time; an episode with bridges
 replays exactly when the bank is the one it was recorded with (copy $ROBOHARNESS_HOME along).
 """
@@ -52,10 +52,18 @@ async def replay_async(trace_path: Path, transport: str = "memory", url: str | N
     memory_differences: list[dict[str, Any]] = []
     compared = 0
     server = build_mcp() if transport == "memory" else None
-    async with connect(transport, url=url, server=server) as mcp:
+    recorded_score = (recorded.get("meta") or {}).get("score")
+    async with connect(transport, url=url, server=server, env={"ROBOHARNESS_EVALUATION": "1"}) as mcp:
         client = HarnessClient(mcp, Trace(seed=recorded.get("seed", 0), meta={"replay_of": str(trace_path)}))
         for call in recorded["calls"]:
             args = _substitute(call["arguments"], ids)
+            if call["tool"] == "end_session" and recorded_score and args.get("session_id") in ids.values():
+                now = await _score(client, server, str(args["session_id"]))  # the evaluator's, before the end
+                for key in ("success", "progress"):
+                    compared += 1
+                    if now.get(key) != recorded_score.get(key):
+                        mismatches.append({"index": call["index"], "tool": "score", "field": key,
+                                           "recorded": recorded_score.get(key), "replayed": now.get(key)})
             try:
                 result: dict[str, Any] | None = await client.call(call["tool"], args, note="replay")
                 error = None
@@ -77,6 +85,16 @@ async def replay_async(trace_path: Path, transport: str = "memory", url: str | N
                                        "recorded": old.get(key), "replayed": result.get(key)})
     return {"calls": len(recorded["calls"]), "fields_compared": compared, "mismatches": mismatches,
             "memory_differences": memory_differences, "reproduced": not mismatches}
+
+
+async def _score(client: HarnessClient, server: Any, session_id: str) -> dict[str, Any]:
+    """The episode's score as the evaluator reads it: from the in-process server, else from the spawned
+    one (started for evaluation, so it serves get_goal_status)."""
+    if server is not None:
+        with server.context.service("sessions").use(session_id, "evaluation") as live:
+            g = live.sim.goal_status()
+        return {"success": bool(g.success), "progress": float(g.progress)}
+    return await client.call("get_goal_status", {"session_id": session_id}, note="replay: the evaluator's score")
 
 
 def replay(trace_path: Path, transport: str = "memory", url: str | None = None) -> dict[str, Any]:

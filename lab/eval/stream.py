@@ -25,8 +25,9 @@ leak into each other or into the user's data. One agent serves a whole arm (its 
 persist across episodes, as an LLM agent's working memory of a session would); memory persists
 on disk across episodes in every arm.
 
-Scores come from the simulator only: ``get_goal_status`` (read after each episode, evaluation only)
-gives the class's stage progress (fraction of stages whose BDDL predicates hold) and full success.
+Scores come from the simulator only, read from the in-process server after each episode (the agent
+has no goal tool): the class's stage progress (fraction of stages whose BDDL predicates hold) and
+full success.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ import anyio
 from agent.client import HarnessClient, Trace, connect
 from agent.scripted import AgentConfig, ScriptedAgent
 from core.params import open_default_params
+from lab.eval.episode import score
 from lab.seed import SeedItem, run_seed_rollouts
 from memory_store import open_default_store
 from tools.evolution.tamp_overlay import open_overlay
@@ -132,7 +134,8 @@ async def _run_arm(arm: str, stream: tuple[StreamEpisode, ...], passes: int, log
                          validation_seeds=validation_seeds)
     trace = Trace(seed=0, meta={"bench": "evolution stream", "arm": arm, "config": config.__dict__})
     episodes: list[dict[str, Any]] = []
-    async with connect("memory", server=build_mcp()) as mcp_client:
+    server = build_mcp()
+    async with connect("memory", server=server) as mcp_client:
         client = HarnessClient(mcp_client, trace)
         agent = ScriptedAgent(client, config, log=lambda m: log(f"  [{arm}] {m}"))
         for k in range(passes):
@@ -141,6 +144,7 @@ async def _run_arm(arm: str, stream: tuple[StreamEpisode, ...], passes: int, log
                 n_changes = len(agent.evolution)
                 report = await agent.run_episode(SUITE, ep.task, ep.seed)
                 if report.session_id is not None:
+                    score(report, server)
                     await client.call("end_session", {"session_id": report.session_id}, note="free the simulator")
                 subtasks = [{"instruction": s.instruction, "policy": s.policy, "success": s.success,
                              "attempts": [a.get("failure_reason") or a.get("error") or "ok" for a in s.attempts]}

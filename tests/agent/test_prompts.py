@@ -17,7 +17,9 @@ def test_prompts_mention_only_existing_tools():
     non_tools = {"session_id", "bridge_id", "in_support", "out_of_competence", "invalid_input", "not_found",
                  "capacity_exceeded", "invalid_state", "no_admissible_target", "simulation_error", "bc_articulated",
                  "bc_pickplace", "pi05_libero", "roboharness_lh", "akita_black_bowl_1", "ketchup_1", "plate_1",
-                 "wooden_cabinet_1_top_region", "pick_place_on", "pick_place_in", "turn_on", "turn_off"}
+                 "wooden_cabinet_1_top_region", "pick_place_on", "pick_place_in", "turn_on", "turn_off",
+                 "my_tasks", "cheese_drawer_stove", "cream_cheese_1", "cream_cheese", "wooden_cabinet_1",
+                 "flat_stove_1", "flat_stove_1_cook_region", "kitchen_table_zone_1"}
     for path in AGENT_PROMPTS_DIR.glob("*.md"):
         unknown = mentioned(path.read_text()) - names - non_tools
         assert not unknown, f"{path.name} mentions tools that do not exist: {sorted(unknown)}"

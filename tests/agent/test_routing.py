@@ -109,26 +109,28 @@ def test_history_on_the_very_subtask_outweighs_the_skill_wide_record():
     assert route([TAMP, BC], Evidence("pick_place_on", "akita_black_bowl", stats=ev.stats)).policy == "bc_pickplace"
 
 
-def test_a_cards_benchmark_row_for_this_very_subtask_moves_the_choice():
-    """The shipped bc_pickplace card records its measured 0/5 on lh03's bowl onto the ramekin (a training
-    subtask it never learned): before memory holds a rollout there, that row keeps it from going first."""
+def test_a_cards_benchmark_row_for_this_kind_of_subtask_moves_the_choice():
+    """The shipped bc_pickplace card has a measured row for a black bowl onto the ramekin in the kitchen
+    table scene (a training subtask): a row that says it mostly fails keeps it from going first before
+    memory holds a rollout there. Rows name kinds in a scene, never a task or an instance."""
     from core.paths import POLICY_CARDS_DIR
     from policies.cards import CardRepository
 
     card = CardRepository(POLICY_CARDS_DIR).get("bc_pickplace")
     bc = policy_info_from_card({"front_matter": card.front_matter()})
-    here = ("roboharness_lh/lh03_stack_ramekin", "pick_place_on", "akita_black_bowl_1", "glazed_rim_porcelain_ramekin_1")
-    assert bc.measured[here] == (0, 5)
+    here = ("roboharness_lh", "pick_place_on", "akita_black_bowl", "glazed_rim_porcelain_ramekin")
+    assert here in bc.measured and all("/" not in scene for scene, *_ in bc.measured)
     stats = {"tamp": (5, 3), "bc_pickplace": (9, 1)}
     assert route([TAMP, bc], Evidence("pick_place_on", "akita_black_bowl", stats=stats)).policy == "bc_pickplace"
     choice = route([TAMP, bc], Evidence("pick_place_on", "akita_black_bowl", stats=stats,
-                                        card_subtask_stats={"bc_pickplace": bc.measured[here]}))
+                                        card_subtask_stats={"bc_pickplace": (0, 5)}))
     assert choice.policy == "tamp"
 
 
 def test_a_learned_policy_off_its_measured_subtasks_loses_priority_and_its_retry():
-    """lh05's bowl into the drawer is not among bc_pickplace's training subtasks (it learned lh01's middle
-    bowl): its card has rows, none for this one, so TAMP goes first and bc_pickplace gets a single try."""
+    """The white bowl into the drawer is no kind of subtask bc_pickplace's card measured (it learned a black
+    bowl into the drawer): its card has rows, none for this kind, so TAMP goes first and bc_pickplace gets
+    a single try. Which task of the scene the subtask comes from does not matter."""
     import anyio
 
     from agent.scripted import AgentConfig, ScriptedAgent
@@ -143,13 +145,15 @@ def test_a_learned_policy_off_its_measured_subtasks_loses_priority_and_its_retry
     agent = ScriptedAgent(client=Client(), config=AgentConfig(retries_per_policy=1, use_understanding=False))  # type: ignore[arg-type]
     agent.policies = [policy_info_from_card({"front_matter": cards.get(n).front_matter()}) for n in ("tamp", "bc_pickplace")]
     agent.tools, agent.suite = set(), "roboharness_lh"
-    for task, obj, measured in (("lh05_drawer_ketchup", "akita_black_bowl_1", False),
+    for task, obj, measured in (("lh05_drawer_ketchup", "white_bowl_1", False),
+                                ("lh05_drawer_ketchup", "akita_black_bowl_1", True),
                                 ("lh01_drawer_bowls", "akita_black_bowl_3", True)):
         agent.task = task
         ev = anyio.run(agent._evidence, "s1", "pick_place_in", obj, "wooden_cabinet_1_top_region", "bowl in the drawer")
         assert ("bc_pickplace" in ev.unmeasured) is not measured
         assert ("bc_pickplace" in ev.card_subtask_stats) is measured
-        assert ev.card_subtask_stats["tamp"] == (10, 0)  # the planner's card measured both (lab/bench/tamp_lh.py)
+        if obj.startswith("akita_black_bowl"):  # the planner's card measured the kind (lab/bench/tamp_lh.py)
+            assert ev.card_subtask_stats["tamp"] == (20, 0)
         assert agent._attempt_budget("bc_pickplace", obj, ev) == (2 if measured else 1)
         if not measured:
             assert route(agent.policies, ev).policy == "tamp"

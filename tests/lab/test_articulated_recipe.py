@@ -7,7 +7,7 @@ import re
 
 from lab.train.dataset import DemoSpec, prepare_start, spec_rng
 from lab.train.recipes import LH, PARTLY_OPEN, PARTLY_OPEN_RANGE, RECIPES, lh_articulated_specs
-from lab.train.trainers import demo_cache_path
+from lab.train.trainers import DEMO_STARTS_KEY, demo_cache_path
 from sim.lh_suite import lh_tasks
 from sim.subtasks import ARTICULATED_SKILLS, Subtask
 
@@ -152,7 +152,7 @@ def test_a_revised_motion_gives_its_skill_new_demo_cache_entries(monkeypatch):
     close = DemoSpec("libero_goal", "put_the_bowl_on_the_plate", Subtask("close", "wooden_cabinet_1_top_region"), 32)
     turn_on = DemoSpec("libero_goal", "put_the_bowl_on_the_plate", Subtask("turn_on", "flat_stove_1"), 15)
     revised = demo_cache_path(close, 0, (0.0,))
-    unchanged = hashlib.sha1(repr((turn_on, 0, (0.0,))).encode()).hexdigest()[:12]
+    unchanged = hashlib.sha1((repr((turn_on, 0, (0.0,))) + DEMO_STARTS_KEY).encode()).hexdigest()[:12]
     assert demo_cache_path(turn_on, 0, (0.0,)).stem == unchanged
     monkeypatch.setitem(expert.MOTION_REVISIONS, "close", 1)
     assert demo_cache_path(close, 0, (0.0,)) != revised

@@ -23,8 +23,9 @@ PROMPT = "# Tool-use guide\n\nCall list_suites first, then start_session.\n"
 
 
 def fake_settings(tmp: Path, **overrides: Any) -> Settings:
-    return Settings(fake_sim=True, resources_dir=tmp / "resources", max_sessions=2, busy_wait_s=10.0,
-                    **overrides)
+    """The settings of a test server. These tests are the evaluator's harness: the goal tool is served."""
+    return Settings(**{"fake_sim": True, "resources_dir": tmp / "resources", "max_sessions": 2, "busy_wait_s": 10.0,
+                       "evaluation": True, **overrides})
 
 
 def prompt_dir(tmp: Path) -> Path:
@@ -44,12 +45,13 @@ def build_test_mcp(tmp: Path, **overrides: Any) -> RoboHarnessMCP:
         store.prompts_dir = prompts
         return store
 
-    return RoboHarnessMCP(build_registry(), build_context(settings, {"resources": resources}))
+    return RoboHarnessMCP(build_registry(evaluation=settings.evaluation), build_context(settings, {"resources": resources}))
 
 
 def child_env(tmp: Path) -> dict[str, str]:
     env = dict(os.environ)
     env.update(ROBOHARNESS_FAKE_SIM="1", ROBOHARNESS_HOME=str(tmp / "home"), ROBOHARNESS_MAX_SESSIONS="2",
+               ROBOHARNESS_EVALUATION="1",
                MUJOCO_GL=env.get("MUJOCO_GL", "egl"), PYTHONHASHSEED="0")
     return env
 

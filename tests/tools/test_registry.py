@@ -101,7 +101,7 @@ def _snapshot(t) -> dict:
 
 @pytest.mark.parametrize("module", SNAPSHOT_MODULES)
 def test_schemas_match_their_snapshots(module):
-    reg = build_registry((module,))
+    reg = build_registry((module,), evaluation=True)  # the evaluator's tools have schemas too
     update = os.environ.get("ROBOHARNESS_UPDATE_SNAPSHOTS") == "1"
     SNAPSHOTS.mkdir(exist_ok=True)
     for t in reg:

@@ -15,7 +15,7 @@ from tools.catalog import build_registry
 @pytest.fixture
 def run(tmp_path):
     ctx = build_context(Settings(fake_sim=True, resources_dir=tmp_path / "res"))
-    reg = build_registry(("tools.session_tools",))
+    reg = build_registry(("tools.session_tools",), evaluation=True)
 
     def call(name, args, context=None):
         return reg.get(name).handler(reg.validate(name, args), context or ctx)
