@@ -11,6 +11,7 @@ EPILOG = """\
 examples:
   roboharness demo                         run one scripted-agent episode of roboharness_lh
   roboharness tasks --suite roboharness_lh list the tasks of a suite
+  roboharness tasks add my_task.bddl       register a task of your own (suite 'user'; --suite NAME)
   roboharness serve --stdio                MCP over stdio (for Claude Code, Codex, ...)
   roboharness serve --http --port 8765     HTTP API + MCP (streamable HTTP at /mcp) on loopback
   roboharness bench sim --quick            run a benchmark; figures in bench-results/sim.json
@@ -34,7 +35,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from lab.eval.demo import run_demo
 
-    return run_demo(task=args.task, seed=args.seed, out_dir=args.out, transport=args.transport)
+    return run_demo(task=args.task, seed=args.seed, out_dir=args.out, transport=args.transport, suite=args.suite)
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
@@ -46,6 +47,18 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 def _cmd_tasks(args: argparse.Namespace) -> int:
     from sim.suites import list_suites, list_tasks
 
+    if args.action == "add":
+        from sim.user_tasks import DEFAULT_SUITE, add_task
+
+        if not args.file:
+            raise SystemExit("roboharness tasks add FILE.bddl [--suite NAME]: name the BDDL file to add")
+        task = add_task(args.file, args.suite or DEFAULT_SUITE)
+        print(f"added {task.suite}/{task.name}: {task.instruction}\n  stored as {task.bddl_path}\n"
+              f"  run it: roboharness demo --suite {task.suite} --task {task.name} --seed 0 | roboharness eval "
+              f"--suite {task.suite} (layouts sampled by seed: 0-999 dev, 1000 and up test)")
+        return 0
+    if args.file:
+        raise SystemExit(f"roboharness tasks: unexpected {args.file!r} (did you mean `roboharness tasks add {args.file}`?)")
     suites = [args.suite] if args.suite else list_suites()
     for suite in suites:
         tasks = list_tasks(suite)
@@ -118,8 +131,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_serve)
 
     d = sub.add_parser("demo", help="run one scripted-agent episode end to end; saves video, trace, report")
+    d.add_argument("--suite", default="roboharness_lh", help="roboharness_lh or a user suite (roboharness tasks add)")
     d.add_argument("--task", default=None,
-                   help="roboharness_lh task name or a unique prefix such as lh07 (default: lh09_side_center_bowls)")
+                   help="task name or a unique prefix such as lh07 (default: lh09_side_center_bowls, or a user "
+                        "suite's first task)")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--out", default="runs/demo", help="output folder")
     d.add_argument("--transport", choices=["memory", "stdio", "http"], default="memory",
@@ -131,8 +146,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--transport", choices=["memory", "stdio"], default="memory")
     r.set_defaults(func=_cmd_replay)
 
-    t = sub.add_parser("tasks", help="list task suites and their tasks")
-    t.add_argument("--suite", default=None)
+    t = sub.add_parser("tasks", help="list task suites and their tasks, or add a task of your own (a BDDL file)")
+    t.add_argument("action", nargs="?", choices=["list", "add"], default="list",
+                   help="list (default) or add FILE.bddl: validate it with LIBERO's parser and register it")
+    t.add_argument("file", nargs="?", default=None, help="the BDDL file to add")
+    t.add_argument("--suite", default=None, help="the suite to list, or to add to (default for add: 'user')")
     t.set_defaults(func=_cmd_tasks)
 
     b = sub.add_parser("bench", help="run a benchmark: bench-results/NAME.json plus a Markdown table")

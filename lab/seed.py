@@ -29,7 +29,7 @@ from policies.registry import list_policies, load_policy
 from policies.runner import run_policy
 from sim.session import create_session
 from sim.subtasks import Subtask
-from sim.suites import get_task
+from sim.suites import LIBERO_SUITES, get_task
 
 
 @dataclass(frozen=True)
@@ -112,10 +112,9 @@ def import_recordings(store: Any, folder: Path | None = None) -> int:
 
 
 def rollout_start(item: SeedItem, init: int | None, k: int, seed: int) -> dict[str, Any]:
-    """The start of an item's ``k``-th rollout: LIBERO's fixed initial state ``init``, or an lh layout
-    drawn by seed (lh scenes have no stored states: seed + k for the k-th of the initial-state slots)."""
-    fixed = item.suite != "roboharness_lh"
-    return {"seed": seed + k, "init_state": init if fixed else None}
+    """The start of an item's ``k``-th rollout: LIBERO's fixed initial state ``init``, or a layout drawn
+    by seed (lh and user scenes have no stored states: seed + k for the k-th of the initial-state slots)."""
+    return {"seed": seed + k, "init_state": init if item.suite in LIBERO_SUITES else None}
 
 
 def planned_starts(plan: Iterable[SeedItem], init_states: Iterable[int | None], seed: int) -> list[tuple[int, int | None]]:
@@ -141,8 +140,8 @@ def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_
         task = get_task(item.suite, item.task)
         subtask = Subtask(item.skill, item.obj, item.target, item.instruction)
         t0 = time.monotonic()
-        fixed = task.suite != "roboharness_lh"  # lh layouts are drawn by seed, not stored states
-        session = create_session(task, seed=seed, init_state=init_states[0] if fixed else None)
+        fixed = task.suite in LIBERO_SUITES  # lh and user layouts are drawn by seed, not stored states
+        session = create_session(task, **rollout_start(item, init_states[0], 0, seed))
         item_policies = [p for p in wanted if item.policies is None or p in item.policies]
         try:
             for k, init in enumerate(init_states):

@@ -28,6 +28,7 @@ from sim.perception import ShapeSensor, small_rotation_xyzw, state_ranges
 from sim.port import ACTION_DIM
 from sim.rendering import CAMERA_ALIASES, FastRenderer, validate_size
 from sim.soft_reset import restore_fixture_frames, seat_closed_drawers
+from sim.suites import LIBERO_SUITES
 from sim.suites import init_states as task_init_states
 from sim.types import (
     ROBOT_STATE_DIM,
@@ -137,7 +138,7 @@ class LiberoSession:
             raise SimulationError(f"reset failed for task {self.task.name}: {exc}") from exc
         finally:
             np.random.set_state(saved)
-        if self.task.suite == "roboharness_lh":  # our own scenes: a closed drawer must be openable
+        if self.task.suite not in LIBERO_SUITES:  # sampled scenes (ours, users'): a closed drawer must be openable
             seat_closed_drawers(self._env)
         for model in self._renderer.models():  # same draws for the physics and the render copy
             rng = np.random.default_rng([seed, _SALT_PERTURB])

@@ -1,5 +1,5 @@
-"""Task suites by name: LIBERO's five benchmark suites, our long-horizon ``roboharness_lh``, and
-tasks read straight from a BDDL file.
+"""Task suites by name: LIBERO's five benchmark suites, our long-horizon ``roboharness_lh``, the user
+suites registered with ``roboharness tasks add``, and tasks read straight from a BDDL file.
 
 LIBERO is imported lazily (it is heavy and must be prepared by ``ensure_libero()`` first). The
 ``roboharness_lh`` suite comes from ``sim.lh_suite.lh_tasks()``; while that module is missing the
@@ -20,6 +20,7 @@ import numpy as np
 from core.errors import InvalidInput, UnknownSuite, UnknownTask
 from sim.libero_setup import ensure_libero
 from sim.types import TaskSpec
+from sim.user_tasks import user_suites, user_tasks
 
 LIBERO_SUITES: tuple[str, ...] = ("libero_goal", "libero_10", "libero_90", "libero_spatial", "libero_object")
 LH_SUITE = "roboharness_lh"
@@ -36,11 +37,12 @@ def _lh_tasks() -> list[TaskSpec] | None:
 
 
 def list_suites() -> list[str]:
-    """Names of the suites that can be listed here (``roboharness_lh`` only once it exists)."""
+    """Names of the suites that can be listed here (``roboharness_lh`` only once it exists), then the
+    user suites registered with ``roboharness tasks add`` (sim/user_tasks.py)."""
     suites = list(LIBERO_SUITES)
     if _lh_tasks() is not None:
         suites.append(LH_SUITE)
-    return suites
+    return suites + user_suites()
 
 
 @cache
@@ -75,13 +77,15 @@ def list_tasks(suite: str) -> list[TaskSpec]:
         lh = _lh_tasks()
         if lh is not None:
             return lh
+    if suite in user_suites():
+        return user_tasks(suite)
     raise UnknownSuite(suite, list_suites(), field="suite")
 
 
 def get_task(suite: str, name_or_index: str | int) -> TaskSpec:
-    """One task by name or index; ``suite="bddl"`` (or a name ending in .bddl) reads a BDDL file."""
-    if suite == BDDL_SUITE or (isinstance(name_or_index, str) and name_or_index.endswith(".bddl")
-                               and suite not in LIBERO_SUITES + (LH_SUITE,)):
+    """One task by name or index; ``suite="bddl"`` reads a BDDL file from a path (Python callers only: the
+    server lists no such suite, so a client names registered tasks and never passes a path)."""
+    if suite == BDDL_SUITE:
         return task_from_bddl(str(name_or_index))
     tasks = list_tasks(suite)
     if isinstance(name_or_index, bool):

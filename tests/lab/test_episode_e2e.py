@@ -1,6 +1,7 @@
 """A scripted-agent episode end to end: MCP client session → tools → policy → MuJoCo → memory.
 
-Success comes from the simulator's goal predicates (LIBERO's BDDL checks), read once at the end.
+Success comes from the simulator's goal predicates (LIBERO's BDDL checks), read by the evaluator from
+the in-process server once the agent is done: the agent's server offers no goal tool.
 """
 
 import json
@@ -33,10 +34,11 @@ def test_the_evaluator_records_the_final_goal_predicates_and_the_agent_never_see
     (goal,) = report.final_predicates
     assert goal == {"predicate": f"(On {report.subtasks[0].obj} {report.subtasks[0].target})", "satisfied": True}
     assert json.loads((out / "report.json").read_text())["final_predicates"] == [goal]
-    # the goal status the agent read says whether, not which: the predicates came from the evaluator
-    calls = json.loads((out / "trace.json").read_text())["calls"]
-    (status,) = [c["result"] for c in calls if c["tool"] == "get_goal_status"]
-    assert "predicates" not in status and "final_predicates" not in json.dumps(calls)
+    # the agent asked nothing about the goal: no goal tool was offered, nothing in its calls names one
+    trace = json.loads((out / "trace.json").read_text())
+    assert "get_goal_status" not in {c["tool"] for c in trace["calls"]}
+    assert "final_predicates" not in json.dumps(trace["calls"])
+    assert trace["meta"]["score"] == {"success": True, "progress": 1.0}  # the evaluator's, kept for replay
 
 
 def test_the_trace_records_every_call_and_the_routing_reasons(episode):
@@ -45,8 +47,6 @@ def test_the_trace_records_every_call_and_the_routing_reasons(episode):
     tools = [c["tool"] for c in trace["calls"]]
     assert tools[0] == "start_session" and "describe_scene" in tools and "run_policy" in tools
     assert tools[-1] == "end_session"
-    # the goal status is read only after the last policy ran: it never informs a decision
-    assert tools.index("get_goal_status") > max(i for i, t in enumerate(tools) if t == "run_policy")
     routes = [d for d in trace["decisions"] if d["kind"] == "route"]
     assert routes and routes[-1]["policy"] == report.subtasks[0].policy and routes[-1]["reasons"]
     assert (out / "report.md").read_text().startswith("# Episode libero_goal/put_the_bowl_on_the_plate")
