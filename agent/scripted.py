@@ -78,7 +78,8 @@ class ScriptedAgent:
 
     # ----- the episode ------------------------------------------------------------------------
     async def run_episode(self, suite: str, task: str, seed: int, perturbation: dict[str, Any] | None = None,
-                          record_video: bool = False, init_state: int | None = None) -> EpisodeReport:
+                          record_video: bool = False, init_state: int | None = None,
+                          record_every: int | None = None) -> EpisodeReport:
         seam = await self.c.seam()
         seam.require(TERMS)  # a value the agent compares with that no tool can return fails here, loudly
         self.tools = set(seam.names)
@@ -89,6 +90,8 @@ class ScriptedAgent:
             args["perturbation"] = perturbation
         if record_video:
             args["record"] = True
+            if record_every is not None:
+                args["record_every"] = record_every
         started = await self.c.call("start_session", args, note="start the episode")
         sid = started["session_id"]
         self.names, self.seed = list(started.get("objects") or []), seed

@@ -98,6 +98,28 @@ class EpisodeRecorder:
         return out
 
 
+def captioned(image: np.ndarray, lines: Sequence[str]) -> np.ndarray:
+    """The frame with ``lines`` written on a dark band along its bottom (what is running, by whom), so
+    a film says which subtask and policy each moment belongs to. Lines too long for the frame are cut."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    lines = [ln for ln in lines if ln]
+    if not lines:
+        return image
+    img = Image.fromarray(np.asarray(image, dtype=np.uint8))
+    w, h = img.size
+    font = ImageFont.load_default(size=max(8, h // 22))
+    line_h = int(font.size * 1.25)
+    band = line_h * len(lines) + 4
+    draw = ImageDraw.Draw(img, "RGBA")
+    draw.rectangle([0, h - band, w, h], fill=(0, 0, 0, 160))
+    for k, text in enumerate(lines):
+        while text and draw.textlength(text, font=font) > w - 6:
+            text = text[:-2] + "…" if len(text) > 2 else ""
+        draw.text((3, h - band + 2 + k * line_h), text, fill=(255, 255, 255, 255), font=font)
+    return np.asarray(img)
+
+
 def load_states(path: str | Path) -> dict[str, np.ndarray]:
     """Read back a ``states.npz`` written by ``EpisodeRecorder.save``."""
     with np.load(Path(path)) as f:

@@ -22,6 +22,7 @@ from bridge.execution import execute_plan
 from bridge.targets import BridgeConfig, BridgePlan, SpatialDistribution, build_distribution, score_state
 from bridge.targets import select_target as _select_target
 from core.errors import InvalidInput, InvalidState, NotFound
+from sim.recorded import caption
 from tools.registry import tool
 
 _MAX_PLANS = 64
@@ -197,6 +198,7 @@ def execute_bridge_tool(inp: ExecuteBridgeInput, ctx: Any) -> ExecuteBridgeResul
         raise InvalidInput(f"bridge {inp.bridge_id} was built for session {entry.session_id}, not {inp.session_id}",
                            field="bridge_id")
     with ctx.service("sessions").use(inp.session_id, "execute_bridge") as live:
+        caption(live.sim, f"subtask: {entry.instruction}", f"Memory Bridge to {entry.policy}")
         current = entry.dist.canonical(live.sim.observe().robot_state)[0]  # same quaternion hemisphere as the plan
         if float(np.linalg.norm(current - entry.plan.current_state)) > 0.05:
             raise InvalidState("the robot moved since this bridge was built; build a new bridge", field="bridge_id")

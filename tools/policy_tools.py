@@ -13,6 +13,7 @@ from pydantic import BaseModel, Field
 from core.errors import Cancelled, InvalidInput, RoboHarnessError
 from policies.runner import FailureReason
 from policies.runner import run_policy as run
+from sim.recorded import caption
 from sim.subtasks import SKILLS, Subtask
 from sim.types import ROBOT_STATE_LAYOUT
 from tools.context import ToolContext
@@ -139,6 +140,7 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
         ctx.report_progress(float(done), float(total), message)
 
     with sessions.use(inp.session_id, f"run_policy {inp.policy}") as live:
+        caption(live.sim, f"subtask: {subtask.instruction or subtask.predicate}", f"policy: {inp.policy}")
         rollout = run(live.sim, policy, subtask, inp.max_steps, progress=progress, cancelled=cancelled,
                       record_images_every=inp.record_images_every, finish_steps=inp.finish_steps)
         live.steps += rollout.steps

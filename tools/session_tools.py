@@ -13,6 +13,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, Field
 
+from sim.recorded import FILM_SIZE, caption
 from sim.types import ROBOT_STATE_LAYOUT, Perturbation
 from tools.context import ToolContext
 from tools.registry import Tool, tool
@@ -110,7 +111,9 @@ class StartSessionInput(BaseModel):
     record: bool = Field(default=False, description="film the episode: every step is recorded and a frame "
                                                     "rendered every record_every steps; end_session returns the video")
     record_every: int = Field(default=2, ge=1, le=100, description="steps between recorded frames")
-    record_size: int = Field(default=128, ge=32, le=512, description="recorded frame size in pixels (square)")
+    record_size: int = Field(default=FILM_SIZE, ge=32, le=512,
+                             description="recorded frame size in pixels (square); the subtask and policy running "
+                                         "are written on each frame")
 
 
 class StartSessionResult(BaseModel):
@@ -253,6 +256,7 @@ def hold_position(inp: HoldInput, ctx: ToolContext) -> HoldResult:
     """Keep the arm still for a number of control steps (zero motion, the gripper kept as it is), e.g.
     to let objects settle after a reset or a drop. Reports progress; can be cancelled."""
     with _sessions(ctx).use(inp.session_id, "hold_position") as live:
+        caption(live.sim, "holding the arm still")
         obs = live.sim.observe()
         action = np.zeros(7)
         action[6] = _gripper_command(obs.robot_state)

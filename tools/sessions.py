@@ -192,10 +192,10 @@ class SessionManager:
         try:
             sim = self._backend(suite).create(spec, seed, init_state, perturbation, sid)
             if record:
-                from sim.recorded import RecordedSession
+                from sim.recorded import FILM_SIZE, RecordedSession
 
                 try:
-                    sim = RecordedSession(sim, every=record.get("every", 2), size=record.get("size", 128))
+                    sim = RecordedSession(sim, every=record.get("every", 2), size=record.get("size", FILM_SIZE))
                 except BaseException:
                     sim.close()
                     raise

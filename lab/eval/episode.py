@@ -24,6 +24,7 @@ async def run_episode_async(suite: str, task: str, seed: int, *, init_state: int
                             config: AgentConfig | None = None,
                             perturbation: dict[str, Any] | None = None, transport: str = "memory",
                             url: str | None = None, out_dir: Path | None = None, record_video: bool = False,
+                            record_every: int | None = None,
                             log: Callable[[str], None] | None = None,
                             on_progress: Callable[[str, float, float | None, str | None], None] | None = None,
                             server: Any = None) -> EpisodeReport:
@@ -38,7 +39,7 @@ async def run_episode_async(suite: str, task: str, seed: int, *, init_state: int
         client = HarnessClient(mcp_client, trace, on_progress=on_progress)
         agent = ScriptedAgent(client, config, log=log)
         report = await agent.run_episode(suite, task, seed, perturbation, record_video=record_video,
-                                         init_state=init_state)
+                                         init_state=init_state, record_every=record_every)
         if report.session_id is not None:
             if transport == "memory":
                 score(report, server)

@@ -13,7 +13,8 @@ summary can be rebuilt at any time from a partial or resumed run:
 * policy usage ratios per context (nominal or perturbation category);
 * the paper's Fig. 3: each policy's invocation ratio inside the full system against its standalone
   success (the ``only:<policy>`` ablation) in the same context;
-* per perturbation category, the full system against the best single policy.
+* per perturbation category, the full system against the best single policy;
+* a contact sheet of the failed episodes (first and last frame of each one's film, lab/eval/films.py).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from typing import Any
 
 from core.split import start_split
 from core.stats import mean_ci, wilson
+from lab.eval.films import contact_sheet
 from lab.eval.published import PUBLISHED, STANDARD_SUITES
 from lab.report import markdown_table
 from sim.suites import LIBERO_SUITES
@@ -202,11 +204,22 @@ def unmet_goals(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
         unmet = [p["predicate"] for p in r.get("final_predicates") or [] if not p.get("satisfied")]
         rows.append({"ablation": r["ablation"], "key": r.get("key"), "progress": round(float(r.get("progress") or 0), 3),
                      "not holding at the end": "; ".join(unmet) or "(not recorded)",
-                     "report": (r.get("artifacts") or {}).get("report") or "-"})
+                     "report": (r.get("artifacts") or {}).get("report") or "-",
+                     "film": (r.get("artifacts") or {}).get("video") or "-"})
     return rows
 
 
+def _label(key: str) -> str:
+    """'full|libero_goal|put_the_bowl_on_the_plate|27|nominal' -> 'full put_the_bowl_on_the… #27'."""
+    ablation, _, task, seed, *_ = (key.split("|") + ["", "", "", ""])[:5]
+    return f"{ablation} {task if len(task) <= 24 else task[:23] + '…'} #{seed}"
+
+
 def write_outputs(out: Path, summary: dict[str, Any]) -> None:
+    films = [(_label(f["key"]), f["film"]) for f in summary.get("failures", []) if f.get("film", "-") != "-"]
+    sheet = contact_sheet(films, out / "failed_episodes.png") if films else None
+    if sheet is not None:
+        summary["contact_sheet"] = sheet.name
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     md = ["# Evaluation", "", "Success from the simulator's goal predicates; 95% intervals (Wilson for success). "
           "Splits (core.split): LIBERO episodes start from its fixed initial states (test 25-49, dev 0-24), "

@@ -30,6 +30,7 @@ from lab.report import markdown_table
 from sim.suites import LIBERO_SUITES, list_tasks
 
 LIBERO_ALIAS = "libero"  # --suite libero: the four standard suites
+FILM_EVERY = 4  # an evaluation's films: a frame every 4 control steps (the demo's: every 2)
 PERTURBATION_BASE_SUITE = "libero_goal"
 PERTURBATION_SEVERITY = 0.6
 CATEGORIES = ("robot_init", "language", "layout", "background", "lighting", "camera", "sensor_noise")
@@ -127,8 +128,9 @@ def run_job(job: Job) -> dict[str, Any]:
         os.environ["ROBOHARNESS_HOME"] = job.home
     perturbation = {"category": job.perturbation[0], "severity": job.perturbation[1]} if job.perturbation else None
     try:
+        films = job.episodes_dir is not None  # an episode kept is filmed too (the report's contact sheet)
         report = run_episode(job.suite, job.task, job.seed, init_state=job.init_state,
-                             config=AgentConfig.ablation(job.ablation),
+                             record_video=films, record_every=FILM_EVERY, config=AgentConfig.ablation(job.ablation),
                              perturbation=perturbation, out_dir=job.episode_dir())
         rec = report.to_dict()
     except Exception as exc:  # one broken episode must not end the evaluation; it is recorded as such

@@ -209,3 +209,38 @@ def test_a_published_average_stands_only_beside_all_four_suites_and_each_row_nam
     assert [(r["suite"], r["split"]) for r in rows] == [("libero_goal", "dev"), ("roboharness_lh", "test"),
                                                          ("average", "dev+test")]
     assert rows[-1]["π0.5 (published)"] == "-" and rows[1]["π0.5 (published)"] == "-"
+
+
+def test_failed_episodes_get_a_contact_sheet_of_their_first_and_last_frames(tmp_path):
+    import numpy as np
+    from PIL import Image
+
+    from sim.recording import EpisodeRecorder
+
+    films = []
+    for k in range(3):
+        rec = EpisodeRecorder()
+        for step in range(4):
+            rec.add_frame(np.full((64, 64, 3), 40 * step + k, np.uint8), step)
+        films.append(rec.save_video(tmp_path / f"ep{k}.mp4"))
+    results = [{"ablation": "full", "suite": "libero_goal", "task": "t", "seed": 25 + k, "key": f"full|libero_goal|t|{25 + k}|nominal",
+                "success": k == 0, "progress": 0.5, "subtasks": [], "artifacts": {"video": str(films[k])}}
+               for k in range(3)]
+    s = summarize(results)
+    write_outputs(tmp_path, s)
+    assert s["contact_sheet"] == "failed_episodes.png"
+    sheet = np.asarray(Image.open(tmp_path / "failed_episodes.png"))
+    assert sheet.shape == (160, 4 * 160, 3)  # two failed episodes in one row, first and last frame each
+    assert "![contact sheet](failed_episodes.png)" in (tmp_path / "tables.md").read_text()
+    assert sheet[20, 60].mean() < sheet[20, 160 + 60].mean()  # the first frame is the darker one
+
+
+def test_frames_carry_the_subtask_and_policy_that_run():
+    import numpy as np
+
+    from sim.recording import captioned
+
+    frame = np.full((256, 256, 3), 200, np.uint8)
+    out = captioned(frame, ["subtask: put the bowl on the plate", "policy: tamp"])
+    assert out.shape == frame.shape and (out[-20:] != frame[-20:]).any() and (out[:100] == frame[:100]).all()
+    assert captioned(frame, []) is frame

@@ -54,3 +54,20 @@ def test_bad_frames_and_paths_are_refused(tmp_path):
     with pytest.raises(InvalidInput) as exc:
         rec.save_video(tmp_path / "episode.avi")
     assert exc.value.field == "path"
+
+
+def test_a_filmed_session_writes_what_runs_on_its_256_pixel_frames(tmp_path):
+    from sim.fake import FakeSession, get_task
+    from sim.recorded import FILM_SIZE, RecordedSession, caption
+
+    plain = FakeSession(get_task("put_the_cube_on_the_plate"), seed=0)
+    filmed = RecordedSession(FakeSession(get_task("put_the_cube_on_the_plate"), seed=0), every=1)
+    caption(plain, "ignored")  # a session that is not filmed is left alone
+    caption(filmed, "subtask: put the cube on the plate", "policy: tamp")
+    filmed.step(np.zeros(7))
+    first, captioned_frame = filmed.recorder.frames
+    assert first.shape == (FILM_SIZE, FILM_SIZE, 3) == captioned_frame.shape
+    band = slice(FILM_SIZE - 30, FILM_SIZE)
+    assert captioned_frame[band].mean() < first[band].mean()  # the caption's dark band, from then on
+    files = filmed.save(tmp_path)
+    assert len(read_video(files["video"])) == 2
