@@ -88,8 +88,10 @@ def _rate_row(rs: list[dict[str, Any]]) -> dict[str, Any]:
     s = sum(1 for r in rs if r.get("success"))
     lo, hi = wilson(s, len(rs))
     pm, plo, phi = mean_ci([float(r.get("progress") or 0.0) for r in rs])
+    walls = sorted(float(r["wall_s"]) for r in rs if r.get("wall_s") is not None)
     return {"n": len(rs), "success": round(s / len(rs), 3), "success_ci95": f"[{lo:.2f}, {hi:.2f}]",
-            "progress": round(pm, 3), "progress_ci95": f"[{plo:.2f}, {phi:.2f}]"}
+            "progress": round(pm, 3), "progress_ci95": f"[{plo:.2f}, {phi:.2f}]",
+            "median_s_per_episode": walls[len(walls) // 2] if walls else "-"}
 
 
 def _attempts(r: dict[str, Any]) -> list[dict[str, Any]]:

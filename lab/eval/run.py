@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -127,6 +128,7 @@ def run_job(job: Job) -> dict[str, Any]:
     if job.home is not None:  # each server this process builds reads the home when it starts
         os.environ["ROBOHARNESS_HOME"] = job.home
     perturbation = {"category": job.perturbation[0], "severity": job.perturbation[1]} if job.perturbation else None
+    t0 = time.monotonic()
     try:
         films = job.episodes_dir is not None  # an episode kept is filmed too (the report's contact sheet)
         report = run_episode(job.suite, job.task, job.seed, init_state=job.init_state,
@@ -135,6 +137,7 @@ def run_job(job: Job) -> dict[str, Any]:
         rec = report.to_dict()
     except Exception as exc:  # one broken episode must not end the evaluation; it is recorded as such
         rec = {"success": False, "progress": 0.0, "error": describe_error(exc), "subtasks": []}
+    rec["wall_s"] = round(time.monotonic() - t0, 1)  # what one episode costs, scene building included
     rec.update({"key": job.key, "ablation": job.ablation, "suite": job.suite, "task": job.task, "seed": job.seed,
                 "perturbation": job.perturbation[0] if job.perturbation else None})
     return rec

@@ -96,7 +96,8 @@ def test_the_goal_tool_is_the_evaluators_only(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-def test_every_lh_and_libero_suite_task_leaks_nothing(tmp_path, monkeypatch):
-    tasks = [t for s in (LH_SUITE, *LIBERO_SUITES) for t in list_tasks(s)]
-    assert len(tasks) == 140
+@pytest.mark.parametrize("suite", [LH_SUITE, *LIBERO_SUITES])
+def test_every_lh_and_libero_suite_task_leaks_nothing(suite, tmp_path, monkeypatch):
+    tasks = list_tasks(suite)
+    assert len(tasks) == {LH_SUITE: 10, "libero_90": 90}.get(suite, 10)
     assert _sweep(_server(tmp_path, monkeypatch), tasks) == {}
