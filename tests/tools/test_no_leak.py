@@ -95,9 +95,13 @@ def test_the_goal_tool_is_the_evaluators_only(tmp_path, monkeypatch):
     assert "get_goal_status" in build_mcp(Settings(evaluation=True)).registry.names()
 
 
+# every task, a suite (libero_90: a third of it) per test, so that each part runs in minutes
+PARTS = [(s, 0, 10) for s in (LH_SUITE, *LIBERO_SUITES) if s != "libero_90"] + [("libero_90", k, k + 30) for k in (0, 30, 60)]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("suite", [LH_SUITE, *LIBERO_SUITES])
-def test_every_lh_and_libero_suite_task_leaks_nothing(suite, tmp_path, monkeypatch):
-    tasks = list_tasks(suite)
-    assert len(tasks) == {LH_SUITE: 10, "libero_90": 90}.get(suite, 10)
+@pytest.mark.parametrize(("suite", "first", "stop"), PARTS, ids=[f"{s}-{a}" for s, a, _ in PARTS])
+def test_every_lh_and_libero_suite_task_leaks_nothing(suite, first, stop, tmp_path, monkeypatch):
+    tasks = list_tasks(suite)[first:stop]
+    assert len(tasks) == stop - first and sum(b - a for _, a, b in PARTS) == 140
     assert _sweep(_server(tmp_path, monkeypatch), tasks) == {}
