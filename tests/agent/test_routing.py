@@ -303,3 +303,17 @@ def test_a_bridge_that_stopped_short_is_planned_once_more_from_where_it_stopped(
     agent, client = _bridging_agent([short], {"compatible": True})
     assert anyio.run(agent._handoff, "s1", "bc_articulated", "turn_on", "flat_stove_1", None, "x")["tries"] == 1
     assert [t for t, _ in client.asked].count("build_bridge") == 1
+
+
+def test_the_agent_keys_card_rows_by_the_cards_own_kind_rule():
+    """The agent reads a card row's kinds with its own copy of the cards' rule (it imports nothing of ours):
+    both must agree on every name a scene can hold."""
+    from agent.routing import row_kind
+    from policies.cards import kind_of
+
+    names = ["akita_black_bowl_3", "wooden_cabinet_1_top_region", "kitchen_table_zone_12", "chefmate_8_frypan_1",
+             "flat_stove_1_cook_region", "flat_stove_1", "plate_1", "desk_caddy_1_front_left_contain_region",
+             "living_room_table_zone_2", "moka_pot_2", "wine_rack_1_top_region"]
+    assert [row_kind(n) for n in names] == [kind_of(n) for n in names]
+    assert kind_of("wooden_cabinet_1_top_region") == "wooden_cabinet_top_region"
+    assert kind_of("chefmate_8_frypan_1") == "chefmate_8_frypan"

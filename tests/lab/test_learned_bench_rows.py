@@ -80,3 +80,30 @@ def test_a_named_start_is_measured_as_its_own_skill() -> None:
     n_before, n_after = _per_skill_episodes(before, 10), _per_skill_episodes(after, 10)
     assert all(n_after[s.key] == n_before[s.key] == 5 for s in before)  # the open-from-closed rows keep 5 each
     assert n_after[after[2].key] == n_after[after[3].key] == 5
+
+
+def test_card_figures_are_kinds_per_scene_summed_over_cases_and_starts():
+    from lab.bench.learned import card_statistics
+
+    def row(scene, skill, obj, target, n, ok, condition="default", distribution="in_distribution"):
+        return {"scene": scene, "skill": skill, "object": obj, "target": target, "episodes": n, "successes": ok,
+                "condition": condition, "distribution": distribution}
+
+    stats = card_statistics([
+        row("roboharness_lh/lh01_drawer_bowls", "pick_place_in", "akita_black_bowl_3", "wooden_cabinet_1_top_region", 5, 5),
+        row("roboharness_lh/lh05_drawer_ketchup", "pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region", 5, 4),
+        row("roboharness_lh/lh05_drawer_ketchup", "close", "wooden_cabinet_1_top_region", None, 5, 5, "default+arm_start"),
+        row("roboharness_lh/lh01_drawer_bowls", "open", "wooden_cabinet_1_top_region", None, 5, 3, "default+partly_open"),
+        row("libero_goal/put_the_bowl_on_the_plate", "pick_place_on", "akita_black_bowl_1", "plate_1", 5, 5),
+        row("libero_goal/put_the_bowl_on_the_plate", "open", "wooden_cabinet_1_middle_region", None, 5, 0,
+            distribution="unseen_skill"),
+        row("libero_goal/put_the_bowl_on_the_plate", "pick_place_on", "akita_black_bowl_1", "plate_1", 5, 1, "robot_init@0.5"),
+    ])
+    rows = {(r["scene"], r["skill"], r["object"], r.get("target")): (r["successes"], r["attempts"])
+            for r in stats["per_subtask"]}
+    assert rows == {("roboharness_lh", "pick_place_in", "akita_black_bowl", "wooden_cabinet_top_region"): (9, 10),
+                    ("roboharness_lh", "close", "wooden_cabinet_top_region", None): (5, 5),
+                    ("libero_goal", "pick_place_on", "akita_black_bowl", "plate"): (5, 5),
+                    ("libero_goal", "open", "wooden_cabinet_middle_region", None): (0, 5)}
+    assert stats["per_skill"]["open_partly_open@roboharness_lh"] == {"attempts": 5, "successes": 3, "success_rate": 0.6}
+    assert "open" not in stats["per_skill"]  # outside its data: a row, not a skill figure
