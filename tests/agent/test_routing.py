@@ -159,7 +159,11 @@ def test_a_learned_policy_off_its_measured_subtasks_loses_priority_and_its_retry
             assert route(agent.policies, ev).policy == "tamp"
     agent.suite, agent.task = "libero_goal", "put_the_bowl_on_the_stove"  # a libero_goal row holds suite-wide
     ev = anyio.run(agent._evidence, "s1", "pick_place_on", "akita_black_bowl_1", "plate_1", "bowl on plate")
-    assert ev.card_subtask_stats["bc_pickplace"] == (10, 0) and not ev.unmeasured
+    row = next(r for r in cards.get("bc_pickplace").front_matter()["historical_statistics"]["per_subtask"]
+               if (r["scene"], r["skill"], r["object"], r.get("target")) ==
+               ("libero_goal", "pick_place_on", "akita_black_bowl", "plate"))
+    assert ev.card_subtask_stats["bc_pickplace"] == (row["successes"], row["attempts"] - row["successes"])
+    assert not ev.unmeasured
     # rows of a planner are samples of what it plans, not its training tasks: none here costs it nothing
     assert "tamp" not in ev.card_subtask_stats and "tamp" not in ev.unmeasured
 
