@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from core.paths import data_home
+from core.split import assert_dev_starts
 from lab.executor import Executor, SerialExecutor
 from lab.expert.expert import PrivilegedExpert
 from memory_store.records import TrajectoryRecord, content_key, load_recording
@@ -30,7 +31,7 @@ from policies.registry import list_policies, load_policy
 from policies.runner import run_policy
 from sim.session import create_session
 from sim.subtasks import Subtask
-from sim.suites import get_task
+from sim.suites import LIBERO_SUITES, get_task
 
 
 @dataclass(frozen=True)
@@ -112,6 +113,17 @@ def import_recordings(store: Any, folder: Path | None = None) -> int:
     return n
 
 
+def rollout_start(item: SeedItem, init: int | None, k: int, seed: int) -> dict[str, Any]:
+    """The start of an item's ``k``-th rollout: LIBERO's fixed initial state ``init``, or a layout drawn
+    by seed (lh and user scenes have no stored states: seed + k for the k-th of the initial-state slots)."""
+    return {"seed": seed + k, "init_state": init if item.suite in LIBERO_SUITES else None}
+
+
+def planned_starts(plan: Iterable[SeedItem], init_states: Iterable[int | None], seed: int) -> list[tuple[int, int | None]]:
+    """Every (seed, initial state) the seed rollouts of ``plan`` start from: what the dev-only guard checks."""
+    inits = tuple(init_states)
+    return [(st["seed"], st["init_state"]) for item in plan
+            for st in (rollout_start(item, init, k, seed) for k, init in enumerate(inits))]
 @dataclass(frozen=True)
 class SeedWork:
     """One plan item's rollouts still to run: what one executor task does, in one simulator session."""
@@ -139,12 +151,12 @@ def run_seed_work(work: SeedWork) -> list[SeedRollout]:
     item = work.item
     task = get_task(item.suite, item.task)
     subtask = Subtask(item.skill, item.obj, item.target, item.instruction)
-    fixed = task.suite != "roboharness_lh"  # lh layouts are drawn by seed, not stored states
-    session = create_session(task, seed=work.seed, init_state=work.runs[0][1] if fixed else None)
+    first_k, first_init = work.runs[0][0], work.runs[0][1]
+    session = create_session(task, **rollout_start(item, first_init, first_k, work.seed))
     out = []
     try:
         for k, init, name, done_key in work.runs:
-            session.reset(seed=work.seed + k, init_state=init if fixed else None)
+            session.reset(**rollout_start(item, init, k, work.seed))
             if item.set_joints:
                 from lab.train.dataset import set_joints
 
@@ -170,13 +182,16 @@ def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_
     Each plan item is one task of ``executor`` (default: this process); the rollouts come back to this
     process and are stored in plan order, so the bank is the same whichever executor ran them."""
 
+    plan, init_states = tuple(plan), tuple(init_states)
+    # memory is learned from: retrieval, the statistics routing weighs and the Memory Bridge read it back
+    assert_dev_starts(planned_starts(plan, init_states, seed), "memory seeding")
     available = set(list_policies())
     wanted = [p for p in policies if p in available]
     counts = {"stored": 0, "successes": 0, "out_of_competence": 0, "already_done": 0}
     init_states = tuple(init_states)
     works = []
     for item in plan:
-        fixed = item.suite != "roboharness_lh"
+        fixed = item.suite in LIBERO_SUITES  # lh and user layouts are drawn by seed, not stored states
         item_policies = [p for p in wanted if item.policies is None or p in item.policies]
         runs = []
         for k, init in enumerate(init_states):

@@ -14,7 +14,7 @@ from typing import Any
 from core.paths import data_home
 from server.settings import Settings
 from sim.fake import SUITE, FakeBackend
-from sim.suites import default_suites, register_user_suites
+from sim.suites import installed_suites
 from tools.context import ToolContext
 from tools.resources import STATUS_PATTERN, ResourceRef, ResourceStore, session_of, status_uri
 from tools.session_tools import session_status
@@ -39,7 +39,7 @@ def _import_factory(spec: str) -> Callable[[], Any]:
 
 def make_sessions(settings: Settings) -> SessionManager:
     mgr = SessionManager(settings.max_sessions, settings.idle_timeout_s, busy_wait_s=settings.busy_wait_s,
-                         suites=register_user_suites(default_suites()))
+                         suites=installed_suites())
     if settings.fake_sim:
         mgr.register_backend(SUITE, FakeBackend())
     return mgr

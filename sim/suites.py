@@ -188,19 +188,25 @@ def _bddl_folder_loader(suite: str, folder: Path) -> Callable[[], Iterable[TaskS
     return load
 
 
+def installed_suites() -> SuiteRegistry:
+    """The shipped suites, then the user suites of the data home as they are now (``roboharness tasks
+    add`` writes them: read afresh on each call, so a task added since is found)."""
+    return register_user_suites(default_suites())
+
+
 def list_suites() -> list[str]:
-    """Names of the shipped suites."""
-    return default_suites().names()
+    """Names of the shipped suites, then the user suites."""
+    return installed_suites().names()
 
 
 def list_tasks(suite: str) -> list[TaskSpec]:
-    """Every task of a shipped suite, in the suite's own order (its ``index``)."""
-    return default_suites().tasks(suite)
+    """Every task of a suite, in the suite's own order (its ``index``)."""
+    return installed_suites().tasks(suite)
 
 
 def get_task(suite: str, name_or_index: str | int) -> TaskSpec:
-    """One task of a shipped suite by name or index."""
-    return default_suites().task(suite, name_or_index)
+    """One task of a suite by name or index."""
+    return installed_suites().task(suite, name_or_index)
 
 
 def task_from_bddl(path: str, *, suite: str = "bddl", index: int = 0) -> TaskSpec:

@@ -22,6 +22,7 @@ from bridge.execution import execute_plan
 from bridge.targets import BridgeConfig, BridgePlan, SpatialDistribution, build_distribution, score_state
 from bridge.targets import select_target as _select_target
 from core.errors import InvalidState, NotFound
+from sim.recorded import caption
 from tools.registry import tool
 
 _MAX_PLANS = 64
@@ -212,6 +213,7 @@ def execute_bridge_tool(inp: ExecuteBridgeInput, ctx: Any) -> ExecuteBridgeResul
     if entry.session_id != inp.session_id:  # built for another session: as if it did not exist
         raise _unknown_bridge(inp.bridge_id)
     with ctx.service("sessions").use(inp.session_id, "execute_bridge") as live:
+        caption(live.sim, f"subtask: {entry.instruction}", f"Memory Bridge to {entry.policy}")
         current = entry.dist.canonical(live.sim.observe().robot_state)[0]  # same quaternion hemisphere as the plan
         if float(np.linalg.norm(current - entry.plan.current_state)) > 0.05:
             raise InvalidState("the robot moved since this bridge was built; build a new bridge", field="bridge_id")

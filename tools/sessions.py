@@ -24,7 +24,7 @@ from typing import Any, Protocol
 
 from core.errors import CapacityExceeded, InvalidInput, InvalidState, UnknownSession
 from sim.port import SimSession
-from sim.recorded import RecordedSession
+from sim.recorded import FILM_SIZE, RecordedSession
 from sim.session import create_session
 from sim.suites import SuiteRegistry, default_suites
 from sim.types import PERTURBATION_CATEGORIES, Perturbation, TaskSpec
@@ -173,7 +173,7 @@ class SessionManager:
             sim = self._backends.get(spec.suite, self._libero).create(spec, seed, init_state, perturbation, sid)
             if record:
                 try:
-                    sim = RecordedSession(sim, every=record.get("every", 2), size=record.get("size", 128))
+                    sim = RecordedSession(sim, every=record.get("every", 2), size=record.get("size", FILM_SIZE))
                 except BaseException:
                     sim.close()
                     raise

@@ -25,8 +25,9 @@ leak into each other or into the user's data. One agent serves a whole arm (its 
 persist across episodes, as an LLM agent's working memory of a session would); memory persists
 on disk across episodes in every arm.
 
-Scores come from the simulator only: ``get_goal_status`` (read after each episode, evaluation only)
-gives the class's stage progress (fraction of stages whose BDDL predicates hold) and full success.
+Scores come from the simulator only, read from the in-process server after each episode (the agent
+has no goal tool): the class's stage progress (fraction of stages whose BDDL predicates hold) and
+full success.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ import anyio
 from agent.client import HarnessClient, Trace, connect
 from agent.scripted import AgentConfig, ScriptedAgent
 from core.params import open_default_params
+from lab.eval.episode import score
 from lab.seed import SeedItem, run_seed_rollouts
 from memory_store import open_default_store
 from tools.evolution.tamp_overlay import open_overlay
@@ -54,7 +56,7 @@ ARMS = ("reference", "off", "on")
 BAD_GRASP = ("tamp.grasp_z_offset.akita_black_bowl", 0.02)
 WITHDRAWN = ("cream_cheese",)
 SUITE = "roboharness_lh"
-VALIDATION_SEEDS = (1000, 1001, 1002, 1003, 1004, 1005)
+VALIDATION_SEEDS = (900, 901, 902, 903, 904, 905)  # dev split: evolution is tuning, validated on dev only
 
 
 @dataclass(frozen=True)
@@ -145,6 +147,7 @@ async def _run_arm(arm: str, stream: tuple[StreamEpisode, ...], passes: int, log
                 n_changes = len(agent.evolution)
                 report = await agent.run_episode(SUITE, ep.task, ep.seed)
                 if report.session_id is not None:
+                    score(report, server)
                     await client.call("end_session", {"session_id": report.session_id}, note="free the simulator")
                 subtasks = [{"instruction": s.instruction, "policy": s.policy, "success": s.success,
                              "attempts": [a.get("failure_reason") or a.get("error") or "ok" for a in s.attempts]}
