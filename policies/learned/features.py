@@ -18,6 +18,7 @@ cabinet at one place usable with the cabinet elsewhere (within the range the dem
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,19 +45,26 @@ def quat_to_mat(q: np.ndarray) -> np.ndarray:
     ])
 
 
-def resolve_perceived(name: str, perception: dict[str, ObjectPose]) -> ObjectPose | None:
-    """The perceived pose standing for ``name``: itself, or the longest perceived prefix of it.
+def resolve_name(name: str, names: Iterable[str]) -> str | None:
+    """The perceived name standing for ``name``: itself, or the longest perceived prefix of it.
 
     Subtasks name parts (``wooden_cabinet_1_top_region``); perception may report only the fixture
     (``wooden_cabinet_1``). Nothing is invented: an unperceived name gives None.
     """
-    if name in perception:
-        return perception[name]
+    names = list(names)
+    if name in names:
+        return name
     best: str | None = None
-    for key in perception:
+    for key in names:
         if name.startswith(key + "_") and (best is None or len(key) > len(best)):
             best = key
-    return perception[best] if best is not None else None
+    return best
+
+
+def resolve_perceived(name: str, perception: dict[str, ObjectPose]) -> ObjectPose | None:
+    """The perceived pose standing for ``name`` (see :func:`resolve_name`)."""
+    key = resolve_name(name, perception)
+    return perception[key] if key is not None else None
 
 
 def resolve_joint(part: str, articulation: dict[str, float]) -> str | None:
