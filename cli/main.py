@@ -84,7 +84,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if args.name == "list":
         print("\n".join(TRAINERS))
         return 0
-    return int(load_trainer(args.name)(tiny=args.tiny, seed=args.seed, out=args.out) or 0)
+    # only the resumable trainers (bc_libero) take a time budget; the others run to the end
+    extra = {"budget_min": args.budget_min} if args.budget_min is not None else {}
+    return int(load_trainer(args.name)(tiny=args.tiny, seed=args.seed, out=args.out, **extra) or 0)
 
 
 def _cmd_serve_policy(args: argparse.Namespace) -> int:
@@ -168,6 +170,8 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--tiny", action="store_true", help="a tiny run that proves the pipeline (CI)")
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--out", default=None)
+    tr.add_argument("--budget-min", type=float, default=None,
+                    help="stop after this many minutes and say so; rerun to resume (bc_libero)")
     tr.set_defaults(func=_cmd_train)
 
     sp = sub.add_parser("serve-policy", help="serve a local policy over the openpi websocket protocol")

@@ -19,7 +19,7 @@ import numpy as np
 from core.errors import NotFound
 from core.paths import WEIGHTS_DIR, data_home
 from lab.expert.expert import MOTION_REVISIONS
-from lab.train import recipes, visual_encoder
+from lab.train import libero, recipes, visual_encoder
 from lab.train.bc import train
 from lab.train.dataset import Demos, DemoSpec, collect
 
@@ -113,6 +113,7 @@ TRAINERS: dict[str, Callable[..., int]] = {
     "visual_encoder": visual_encoder.train,
     "bc_articulated": train_articulated,
     "bc_pickplace": train_pickplace,
+    "bc_libero": libero.train_libero,
 }
 
 

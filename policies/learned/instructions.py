@@ -81,3 +81,31 @@ def instructions_for(subtask: Subtask) -> list[str]:
 def instruction_of(subtask: Subtask) -> str:
     """The subtask's own instruction, or the canonical wording when it carries none."""
     return subtask.instruction.strip() or instructions_for(subtask)[0]
+
+
+def place_phrase(name: str) -> str:
+    """A region or part in words, from its name's structure (bc_libero's subtask wordings):
+    'desk_caddy_1_back_contain_region' -> 'back compartment of the desk caddy', 'basket_1_contain_region'
+    -> 'basket', 'flat_stove_1_cook_region' -> 'stove', 'wooden_two_layer_shelf_1_top_side' -> 'top of
+    the wooden two layer shelf'; cabinet parts and objects as :func:`nice_name` says them."""
+    m = re.match(r"^(.*?_\d+)_(.+?)(?:_region)?$", name) if name.endswith(("_region", "_side")) else None
+    if m is None or "cabinet" in name and not name.endswith("_side") and _drawer_level(name):
+        return nice_name(name)
+    owner = nice_name(m.group(1))
+    words = [w for w in m.group(2).split("_") if w not in ("cook", "heating", "init")]
+    if words == ["contain"] or not words:
+        return owner
+    if words[-1] == "contain":
+        words[-1] = "compartment"
+    elif words[-1] == "side":
+        words = words[:-1]
+    return f"{' '.join(words)} of the {owner}"
+
+
+def subtask_wordings(subtask: Subtask) -> list[str]:
+    """The templated wordings of a subtask with its parts and regions said in full (place_phrase), so
+    that a caddy's compartment or a shelf's level is in the words; the first is the canonical one."""
+    level = _drawer_level(subtask.obj) or ""
+    fill = {"level": level, "obj": place_phrase(subtask.obj),
+            "target": place_phrase(subtask.target) if subtask.target else ""}
+    return [t.format(**fill) for t in TEMPLATES[template_key(subtask)]]
