@@ -7,7 +7,7 @@ import numpy as np
 from core.errors import OutOfCompetence
 from policies import primitives as P
 from sim.subtasks import Subtask
-from sim.types import Observation
+from sim.types import ObjectPose, Observation
 
 
 class HoldPolicy:
@@ -72,3 +72,20 @@ class PickPlaceOnlyPolicy:
     def act(self, obs: Observation) -> np.ndarray | None:
         assert self._exec is not None
         return self._exec.act(obs)
+
+
+def cabinet_scene_obs(eef=(0.0, 0.0, 1.0)) -> Observation:
+    """Two bowls (one with its box) and a wooden cabinet turned a quarter, its top drawer a little open."""
+    robot = np.zeros(16)
+    robot[7:10] = eef
+    robot[13] = 1.0
+    yaw = np.pi / 2  # the cabinet turned a quarter: its frame is not the world's
+    per = {
+        "akita_black_bowl_2": ObjectPose("akita_black_bowl_2", np.array([0.1, 0.2, 0.9]), np.array([0, 0, 0, 1.0])),
+        "akita_black_bowl_1": ObjectPose("akita_black_bowl_1", np.array([0.1, -0.2, 0.9]), np.array([0, 0, 0, 1.0]),
+                                         np.array([[-0.05, -0.05, 0], [0.05, 0.05, 0.04]])),
+        "wooden_cabinet_1": ObjectPose("wooden_cabinet_1", np.array([0.0, 0.3, 0.9]),
+                                       np.array([0, 0, np.sin(yaw / 2), np.cos(yaw / 2)])),
+    }
+    return Observation(0, robot, per, articulation={"wooden_cabinet_1_top_level": -0.1,
+                                                    "wooden_cabinet_1_middle_level": 0.0})

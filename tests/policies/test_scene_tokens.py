@@ -19,23 +19,8 @@ from policies.learned.scene_tokens import (
     tokens,
 )
 from sim.subtasks import Subtask
-from sim.types import ObjectPose, Observation
 
-
-def _obs(eef=(0.0, 0.0, 1.0)) -> Observation:
-    robot = np.zeros(16)
-    robot[7:10] = eef
-    robot[13] = 1.0
-    yaw = np.pi / 2  # the cabinet turned a quarter: its frame is not the world's
-    per = {
-        "akita_black_bowl_2": ObjectPose("akita_black_bowl_2", np.array([0.1, 0.2, 0.9]), np.array([0, 0, 0, 1.0])),
-        "akita_black_bowl_1": ObjectPose("akita_black_bowl_1", np.array([0.1, -0.2, 0.9]), np.array([0, 0, 0, 1.0]),
-                                         np.array([[-0.05, -0.05, 0], [0.05, 0.05, 0.04]])),
-        "wooden_cabinet_1": ObjectPose("wooden_cabinet_1", np.array([0.0, 0.3, 0.9]),
-                                       np.array([0, 0, np.sin(yaw / 2), np.cos(yaw / 2)])),
-    }
-    return Observation(0, robot, per, articulation={"wooden_cabinet_1_top_level": -0.1,
-                                                    "wooden_cabinet_1_middle_level": 0.0})
+from .fakes import cabinet_scene_obs
 
 
 def test_token_texts_drop_the_instance_number():
@@ -44,7 +29,7 @@ def test_token_texts_drop_the_instance_number():
 
 
 def test_tokens_hold_relative_positions_the_joint_value_and_its_fixtures_pose():
-    obs = _obs()
+    obs = cabinet_scene_obs()
     layout = observation_layout(obs)
     assert layout.bodies == ("akita_black_bowl_1", "akita_black_bowl_2", "wooden_cabinet_1")
     tok = tokens(layout, *observation_arrays(obs, layout))
@@ -59,7 +44,7 @@ def test_tokens_hold_relative_positions_the_joint_value_and_its_fixtures_pose():
 
 
 def test_roles_flag_the_object_its_part_joint_and_the_target():
-    layout = observation_layout(_obs())
+    layout = observation_layout(cabinet_scene_obs())
     roles = subtask_roles(layout, Subtask("open", "wooden_cabinet_1_top_region"))
     top = 3 + layout.joints.index("wooden_cabinet_1_top_level")
     assert set(np.nonzero(roles[:, 0])[0]) == {2, top} and not roles[:, 1].any()
@@ -69,7 +54,7 @@ def test_roles_flag_the_object_its_part_joint_and_the_target():
 
 
 def test_an_unperceived_object_or_part_is_refused_before_acting():
-    layout = observation_layout(_obs())
+    layout = observation_layout(cabinet_scene_obs())
     with pytest.raises(OutOfCompetence):
         subtask_roles(layout, Subtask("pick_place_on", "plate_1", "akita_black_bowl_1"))
     with pytest.raises(OutOfCompetence):
@@ -79,7 +64,7 @@ def test_an_unperceived_object_or_part_is_refused_before_acting():
 def test_the_network_does_not_depend_on_token_order():
     torch.manual_seed(0)
     net = SceneNet(SceneNetConfig(d=32, heads=2, ff=64)).eval()
-    obs = _obs()
+    obs = cabinet_scene_obs()
     layout = observation_layout(obs)
     robot, *rest = observation_arrays(obs, layout)
     tok = tokens(layout, robot, *rest)
