@@ -31,6 +31,7 @@ from core.paths import data_home
 from core.split import assert_dev, libero_states
 from core.stats import wilson
 from lab.expert.episode import run_task
+from lab.expert.plan import scene_model
 from lab.report import BenchReport
 from sim.session import create_session
 from sim.subtasks import Subtask
@@ -50,9 +51,12 @@ def _base(name: str) -> str:
     return re.sub(r"_\d+(_.*)?$", "", name)
 
 
-def skill_kind(st: Subtask, objects: Iterable[str]) -> str:
-    """The skill and the kind of thing it acts on: what the benchmark's rows group by."""
+def skill_kind(st: Subtask, objects: Iterable[str], drawers: Iterable[str] = ()) -> str:
+    """The skill and the kind of thing it acts on: what the benchmark's rows group by (a drawer of any
+    cabinet is a drawer: ``drawers`` are the regions that carry their own slide joint)."""
     objects = set(objects)
+    if st.skill == "pick_place_in" and st.target in set(drawers):
+        return f"{st.skill}:drawer"
     if st.skill in ("open", "close"):
         return f"{st.skill}:{'drawer' if st.obj.endswith('_region') else _base(st.obj)}"
     if st.skill in ("turn_on", "turn_off"):
@@ -104,12 +108,15 @@ def sweep(tasks: Sequence[TaskSpec], states: Sequence[int], path: Path, *, budge
                 t1 = time.monotonic()
                 session.reset(seed=s, init_state=s)
                 run = run_task(session)
-                objects = session.ground_truth()["env"].objects_dict
+                env = session.ground_truth()["env"]
+                objects = env.objects_dict
+                drawers = [r for r, part in scene_model(env, session.evaluate).opener.items() if r == part]
                 row = {"suite": task.suite, "task_index": task.index, "task": task.name, "init_state": s,
                        "success": run.success, "steps": run.steps, "wall_s": round(time.monotonic() - t1, 1),
                        "subtasks": [{"skill": o.subtask.skill, "obj": o.subtask.obj, "target": o.subtask.target,
-                                     "kind": skill_kind(o.subtask, objects), "success": o.success,
-                                     "steps": o.steps, "tries": o.tries, "reason": o.reason}
+                                     "kind": skill_kind(o.subtask, objects, drawers), "success": o.success,
+                                     "steps": o.steps, "tries": o.tries, "reason": o.reason,
+                                     "log": o.log[-4:]}
                                     for o in run.outcomes]}
                 with path.open("a") as f:
                     f.write(json.dumps(row) + "\n")

@@ -40,6 +40,7 @@ class SubtaskOutcome:
     steps: int
     tries: int
     reason: str = ""  # why it failed ("" on success): refused, step cap, predicate false
+    log: list[str] = field(default_factory=list)  # the expert's own notes (timed-out moves, slides)
 
 
 @dataclass
@@ -64,18 +65,22 @@ def holds(session: Any, subtask: Subtask) -> bool:
 
 
 def run_subtask(session: Any, subtask: Subtask, index: int, *, max_steps: int, noise: float,
-                rng: np.random.Generator, on_step: StepFn | None) -> tuple[int, str]:
-    """One expert motion for ``subtask``; returns (steps taken, failure reason or "")."""
+                rng: np.random.Generator, on_step: StepFn | None, log: list[str] | None = None) -> tuple[int, str]:
+    """One expert motion for ``subtask``; returns (steps taken, failure reason or ""); the expert's
+    notes are appended to ``log``."""
     expert = PrivilegedExpert(session)
     obs = session.observe()
     try:
         expert.reset(subtask, obs)
     except OutOfCompetence as exc:
         return 0, f"refused: {exc.message}"
-    for steps in range(max_steps):
+    steps, reason = max_steps, ""
+    for k in range(max_steps):
         a = expert.act(obs)
         if a is None:
-            return steps, "" if holds(session, subtask) else "motion ended, predicate false"
+            steps = k
+            reason = "" if holds(session, subtask) else "motion ended, predicate false"
+            break
         a = np.clip(np.asarray(a, float), -1.0, 1.0)
         if on_step is not None:
             on_step(obs, a, index, subtask)
@@ -83,7 +88,11 @@ def run_subtask(session: Any, subtask: Subtask, index: int, *, max_steps: int, n
         if noise > 0:
             executed[:6] += rng.normal(scale=noise, size=6) * NOISE_SCALE
         obs = session.step(np.clip(executed, -1.0, 1.0))
-    return max_steps, "" if holds(session, subtask) else f"step cap {max_steps}"
+    else:
+        reason = "" if holds(session, subtask) else f"step cap {max_steps}"
+    if log is not None and expert.ctx is not None:
+        log.extend(expert.ctx.log)
+    return steps, reason
 
 
 def run_task(session: Any, *, noise: float = 0.0, rng: np.random.Generator | None = None,
@@ -111,13 +120,15 @@ def run_task(session: Any, *, noise: float = 0.0, rng: np.random.Generator | Non
 def _attempt(session: Any, st: Subtask, index: int, tries: int, max_steps: int, noise: float,
              rng: np.random.Generator, on_step: StepFn | None) -> SubtaskOutcome:
     steps, reason, k = 0, "", 0
+    notes: list[str] = []
     for k in range(1, tries + 1):
         if holds(session, st):
-            return SubtaskOutcome(st, True, steps, k - 1)
-        n, reason = run_subtask(session, st, index, max_steps=max_steps, noise=noise, rng=rng, on_step=on_step)
+            return SubtaskOutcome(st, True, steps, k - 1, log=notes)
+        n, reason = run_subtask(session, st, index, max_steps=max_steps, noise=noise, rng=rng, on_step=on_step,
+                                log=notes)
         steps += n
         if not reason:
-            return SubtaskOutcome(st, True, steps, k)
+            return SubtaskOutcome(st, True, steps, k, log=notes)
         if reason.startswith("refused"):
             break
-    return SubtaskOutcome(st, False, steps, k, reason)
+    return SubtaskOutcome(st, False, steps, k, reason, notes)

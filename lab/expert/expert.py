@@ -21,9 +21,11 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from core.errors import OutOfCompetence
 from lab.expert.grasps import carry_height, escape_shift, grasp_for
+from lab.expert.placing import place_point
 from lab.expert.scene import Articulation, SceneTruth
 from policies import primitives as P
 from policies.primitives_door import swing_door
@@ -121,10 +123,19 @@ class PrivilegedExpert:
         obj_now = truth.body_pos(st.obj)
         offset = obj_now - ctx.eef.pos  # object origin relative to the grip site, while held
         assert st.target is not None
-        target_xy, surface_z = truth.target_surface(st.target, inside=inside, held=st.obj)
-        obj_z = surface_z + rest_height + 0.01
-        hand = ctx.eef.at([target_xy[0] - offset[0], target_xy[1] - offset[1], obj_z - offset[2]])
-        hand = P.Pose(hand.pos, grasp.pose.quat)
+        spot = place_point(truth, st.target, st.obj, ctx.eef.pos, grasp.yaw, inside=inside)
+        if spot.drop > 0:
+            ctx.log.append(f"releasing {spot.drop:.2f} m above resting: the hand does not fit lower")
+        obj_z = spot.surface_z + rest_height + 0.01 + spot.drop
+        quat = grasp.pose.quat
+        if spot.turn:  # turn the hand (and what it holds) about the vertical so the object fits the region
+            ctx.log.append(f"turning the hand {spot.turn:+.2f} rad on the way: the object fits the region so")
+            turn = Rotation.from_euler("z", spot.turn)
+            offset = turn.apply(offset)
+            quat = (turn * Rotation.from_quat(quat)).as_quat()
+        hand = P.Pose(np.array([spot.xy[0] - offset[0], spot.xy[1] - offset[1], obj_z - offset[2]]), quat)
+        if spot.clear_z > carry.safe_z:  # walls around the target (a basket's) above the transport height
+            carry = replace(carry, safe_z=min(1.22, spot.clear_z))
         if carry.safe_z > self.clearance.safe_z:
             ctx.log.append(f"carrying at z {carry.safe_z:.3f}: walls around the start rise above the default")
             yield from P.lift_to(ctx, carry.safe_z, speed=0.7)

@@ -45,43 +45,52 @@ def grasp_for(truth: SceneTruth, obj: str) -> Grasp:
         # hit something there (an open drawer above the bowl, a neighbouring object).
         z = hi[2] - 0.012
         radius = 0.5 * min(ext[0], ext[1]) - 0.006
-        obstacles = _obstacles(truth, obj, lo[2])
+        obstacles = obstacles_around(truth, obj, lo[2])
         best: tuple[float, list[float], float] | None = None
         for k in range(16):
             phi = np.pi + k * np.pi / 8  # start at the robot side
             pos = [origin[0] + radius * np.cos(phi), origin[1] + radius * np.sin(phi), z]
             yaw = _wrap_half_pi(phi - np.pi / 2)
-            score = _hand_overlap(np.array(pos), yaw, obstacles) + 1e-7 * (1 + np.cos(phi))
+            score = hand_overlap(np.array(pos), yaw, obstacles) + 1e-7 * (1 + np.cos(phi))
             if best is None or score < best[0] - 1e-9:
                 best = (score, pos, yaw)
         assert best is not None
         _, pos, yaw = best
         return Grasp(P.top_down_pose(pos, yaw=yaw), "rim", yaw)
-    yaw = _thin_axis_yaw(truth, obj)
     z = hi[2] - top_grasp_depth(float(ext[2]))
-    return Grasp(P.top_down_pose([centre[0], centre[1], z], yaw=yaw), "tall" if ext[2] > TALL else "top", yaw)
+    pos = [centre[0], centre[1], z]
+    # Across the thinnest horizontal axis, or across the other one where that fits the hand too and
+    # leaves the hand clear of the neighbours (a box among others in a crowded basket scene).
+    yaws = _closing_yaws(truth, obj)
+    obstacles = obstacles_around(truth, obj, lo[2])
+    yaw = min(yaws, key=lambda y: hand_overlap(np.array(pos), y, obstacles) + 1e-9 * yaws.index(y))
+    return Grasp(P.top_down_pose(pos, yaw=yaw), "tall" if ext[2] > TALL else "top", yaw)
 
 
-def _thin_axis_yaw(truth: SceneTruth, obj: str) -> float:
-    """Yaw so that the fingers (site x = world +y at yaw 0) close along the object's thinnest
-    horizontal axis, taken from its largest collision box."""
+def _closing_yaws(truth: SceneTruth, obj: str) -> list[float]:
+    """Yaws at which the fingers (site x = world +y at yaw 0) close across the object: its thinnest
+    horizontal axis first, then the other horizontal axis when it is narrower than the hand; both taken
+    from its largest collision box."""
     geoms = truth.collision_geoms(obj)
     if not geoms:
-        return 0.0
+        return [0.0]
     g = max(geoms, key=lambda g: float(np.prod(truth.model.geom_size[g])))
     R = np.array(truth.data.geom_xmat[g], float).reshape(3, 3)
     size = np.array(truth.model.geom_size[g], float)
-    # Local axes that lie mostly horizontal; pick the thinnest of them.
-    horiz = [i for i in range(3) if abs(R[2, i]) < 0.7]
+    # Local axes that lie mostly horizontal, thinnest first.
+    horiz = sorted((i for i in range(3) if abs(R[2, i]) < 0.7), key=lambda i: size[i])
     if not horiz:
-        return 0.0
-    i = min(horiz, key=lambda i: size[i])
-    ax = R[:, i]
-    angle = float(np.arctan2(ax[1], ax[0]))  # the direction the fingers must separate along
-    return _wrap_half_pi(angle - np.pi / 2)
+        return [0.0]
+    out = []
+    for k, i in enumerate(horiz[:2]):
+        if k and 2 * size[i] > HAND_SPAN:
+            break
+        angle = float(np.arctan2(R[1, i], R[0, i]))  # the direction the fingers must separate along
+        out.append(_wrap_half_pi(angle - np.pi / 2))
+    return out
 
 
-def _obstacles(truth: SceneTruth, obj: str, floor_z: float) -> list[tuple[np.ndarray, np.ndarray]]:
+def obstacles_around(truth: SceneTruth, obj: str, floor_z: float) -> list[tuple[np.ndarray, np.ndarray]]:
     """World AABBs of collision geoms other than the object, the robot and the supporting surface."""
     own = set(truth.collision_geoms(obj))
     out = []
@@ -98,12 +107,12 @@ def _obstacles(truth: SceneTruth, obj: str, floor_z: float) -> list[tuple[np.nda
     return out
 
 
-def _box_overlap(a_lo: np.ndarray, a_hi: np.ndarray, b_lo: np.ndarray, b_hi: np.ndarray) -> float:
+def box_overlap(a_lo: np.ndarray, a_hi: np.ndarray, b_lo: np.ndarray, b_hi: np.ndarray) -> float:
     d = np.minimum(a_hi, b_hi) - np.maximum(a_lo, b_lo)
     return float(np.prod(d)) if np.all(d > 0) else 0.0
 
 
-def _hand_overlap(grasp: np.ndarray, yaw: float, obstacles: list[tuple[np.ndarray, np.ndarray]]) -> float:
+def hand_overlap(grasp: np.ndarray, yaw: float, obstacles: list[tuple[np.ndarray, np.ndarray]]) -> float:
     """Volume (m^3) by which a top-down Panda hand at ``grasp`` would overlap obstacles (1 cm margin).
 
     The hand is two boxes, measured on robosuite's Panda hand: open fingers (8 cm along the finger
@@ -116,7 +125,7 @@ def _hand_overlap(grasp: np.ndarray, yaw: float, obstacles: list[tuple[np.ndarra
         lo = np.array([grasp[0] - half[0], grasp[1] - half[1], grasp[2] + z0]) - 0.01
         hi = np.array([grasp[0] + half[0], grasp[1] + half[1], grasp[2] + z1]) + 0.01
         boxes.append((lo, hi))
-    return sum(_box_overlap(lo, hi, o_lo, o_hi) for lo, hi in boxes for o_lo, o_hi in obstacles)
+    return sum(box_overlap(lo, hi, o_lo, o_hi) for lo, hi in boxes for o_lo, o_hi in obstacles)
 
 
 def escape_shift(truth: SceneTruth, obj: str, grasp: P.Pose, yaw: float) -> np.ndarray:
@@ -126,12 +135,12 @@ def escape_shift(truth: SceneTruth, obj: str, grasp: P.Pose, yaw: float) -> np.n
     whose column is clear (e.g. a bowl lying partly under an open drawer is dragged out first).
     """
     lo, _ = truth.object_box(obj)
-    obstacles = _obstacles(truth, obj, lo[2])
+    obstacles = obstacles_around(truth, obj, lo[2])
 
     def column(xy: np.ndarray) -> float:
         total = 0.0
         for dz in (0.0, 0.06, 0.12):
-            total += _hand_overlap(np.array([xy[0], xy[1], grasp.pos[2] + dz]), yaw, obstacles)
+            total += hand_overlap(np.array([xy[0], xy[1], grasp.pos[2] + dz]), yaw, obstacles)
         return total
 
     here = np.asarray(grasp.pos[:2], float)
@@ -160,7 +169,7 @@ def carry_height(truth: SceneTruth, obj: str, grip_z: float, safe_z: float, *, m
     lo, hi = truth.object_box(obj)
     below = max(0.0, grip_z - float(lo[2]))  # how far the held object hangs below the grip site
     top = 0.0
-    for o_lo, o_hi in _obstacles(truth, obj, float(lo[2])):
+    for o_lo, o_hi in obstacles_around(truth, obj, float(lo[2])):
         near = np.all(o_hi[:2] > lo[:2] - 0.06) and np.all(o_lo[:2] < hi[:2] + 0.06)
         if near:
             top = max(top, float(o_hi[2]))

@@ -140,7 +140,8 @@ class SceneTruth:
         return float(start[2] - dist)
 
     def target_surface(self, target: str, *, inside: bool, held: str | None = None) -> tuple[np.ndarray, float]:
-        """(xy, surface z) where an object put on / in ``target`` comes to rest."""
+        """(xy, surface z) where an object put on / in ``target`` comes to rest, at the target's centre
+        (lab/expert/placing.py chooses a free point of a region instead)."""
         if self.has_site(target):
             pos, size, _ = self.site(target)
             start = pos.copy()
