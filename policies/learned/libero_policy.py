@@ -23,6 +23,7 @@ import numpy as np
 
 from core.errors import InvalidState
 from core.paths import WEIGHTS_DIR
+from policies.learned.ensemble import Pending, ensemble_step
 from policies.learned.instructions import subtask_wordings
 from policies.learned.language import embed, embed_many
 from policies.learned.scene_tokens import (
@@ -58,7 +59,7 @@ class LiberoBCPolicy:
         self._inputs: dict[str, Any] = {}
         self._t = 0
         self._limit = self.horizon
-        self._pending: list[tuple[int, np.ndarray]] = []
+        self._pending: Pending = []
 
     # ----- the port -------------------------------------------------------------------------------
 
@@ -91,18 +92,9 @@ class LiberoBCPolicy:
         with torch.no_grad():
             chunk = self.net(torch.from_numpy(robot.astype(np.float32))[None], inp["lang"], inp["skill"],
                              torch.from_numpy(tok)[None], inp["text_ids"], inp["vocab"], inp["pad"])[0]
-        self._pending.append((self._t, chunk.numpy().astype(np.float64)))
-        self._pending = [(t0, c) for t0, c in self._pending if self._t - t0 < self.chunk]
-        num, den = np.zeros(7), 0.0
-        for t0, c in self._pending:  # older predictions of this step weigh more (ACT)
-            age = self._t - t0
-            wgt = float(np.exp(-self._decay * (len(self._pending) - 1 - age)))
-            num += wgt * c[age]
-            den += wgt
-        action = num / den
-        action[6] = 1.0 if action[6] > 0.0 else -1.0
+        action, self._pending = ensemble_step(self._pending, self._t, chunk.numpy().astype(np.float64), self._decay)
         self._t += 1
-        return np.clip(action, -1.0, 1.0)
+        return action
 
     def describe(self) -> dict[str, Any]:
         keys = ("tasks", "episodes", "samples", "seed", "loss_last", "train_seconds")

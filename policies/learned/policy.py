@@ -17,6 +17,7 @@ import numpy as np
 
 from core.errors import InvalidState
 from core.paths import WEIGHTS_DIR
+from policies.learned.ensemble import ensemble_step
 from policies.learned.features import Grounding, ground, state_features
 from policies.learned.instructions import instruction_of
 from policies.learned.language import embed
@@ -79,20 +80,9 @@ class LearnedBCPolicy:
         x = torch.from_numpy(state_features(obs, self._g)).unsqueeze(0)
         with torch.no_grad():
             chunk = self.net(x, self._lang, self._skill)[0].numpy().astype(np.float64)
-        self._pending.append((self._t, chunk))
-        self._pending = [(t0, c) for t0, c in self._pending if self._t - t0 < self.chunk]
-        # ACT-style temporal ensemble: older predictions of this step weigh exp(-decay * age) more.
-        num = np.zeros(7)
-        den = 0.0
-        for t0, c in self._pending:
-            age = self._t - t0
-            wgt = float(np.exp(-self._decay * (len(self._pending) - 1 - age)))
-            num += wgt * c[age]
-            den += wgt
-        action = num / den
-        action[6] = 1.0 if action[6] > 0.0 else -1.0
+        action, self._pending = ensemble_step(self._pending, self._t, chunk, self._decay)
         self._t += 1
-        return np.clip(action, -1.0, 1.0)
+        return action
 
     def describe(self) -> dict[str, Any]:
         """What it was trained on (for cards and reports)."""
