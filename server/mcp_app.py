@@ -1,40 +1,45 @@
 """The MCP adapter: an `MCPServer` whose tools, resources and prompts come from the registry and the
 resource store. A short loop, not a second definition: list_tools maps each registry Tool to its MCP
-schema once; call_tool validates with the registry, runs the sync handler in a worker thread with a
-per-call ToolContext whose progress/cancel hooks are bridged to the MCP request, and maps
-core.errors exceptions to ``isError`` results carrying the error envelope.
+schema once; call_tool runs the registry's Tool (tools/registry.py: validation, the handler with the request's
+progress and cancellation, result validation) and maps core.errors exceptions to ``isError``
+results carrying the error envelope.
 """
 
 from __future__ import annotations
 
 import asyncio
-import functools
 import logging
-import threading
 import time
 import warnings
 import weakref
-from collections.abc import Iterable
+from contextlib import AsyncExitStack
 from typing import Any
 
 import anyio
-import anyio.from_thread
 import anyio.to_thread
 from mcp.server.lowlevel.helper_types import ReadResourceContents
+from mcp.server.lowlevel.server import NotificationOptions
 from mcp.server.mcpserver import MCPServer
 from mcp.server.mcpserver.context import Context
+from mcp.server.models import InitializationOptions
 from mcp.shared.exceptions import MCPDeprecationWarning, MCPError
 from mcp.shared.subscriptions import ResourceUpdated
 from mcp_types import (
     INVALID_PARAMS,
     CallToolResult,
+    CompleteRequestParams,
+    CompleteResult,
     Completion,
+    DiscoverResult,
     EmptyResult,
     GetPromptResult,
+    ListResourcesResult,
+    PaginatedRequestParams,
     PromptArgument,
     PromptMessage,
-    ResourceLink,
+    RequestParams,
     ResourceTemplate,
+    ServerCapabilities,
     SetLevelRequestParams,
     SubscribeRequestParams,
     TextContent,
@@ -44,14 +49,17 @@ from mcp_types import (
 from mcp_types import Prompt as MCPPrompt
 from mcp_types import Resource as MCPResource
 from mcp_types import Tool as MCPTool
+from mcp_types.version import HANDSHAKE_PROTOCOL_VERSIONS, MODERN_PROTOCOL_VERSIONS
 
-from core.errors import InvalidInput, RoboHarnessError, UnknownResource
-from server.encoding import EncodingCache
-from server.errors import envelope, error_text
-from server.stdio import loop_pipes, native_stdio_possible
-from tools.context import ToolContext
+from core.errors import RoboHarnessError, UnknownResource
+from server.errors import ERROR_SCHEMA, ERROR_SCHEMA_META_KEY
+from server.jobs import Job, JobStore
+from server.mcp_calls import error_result, principal, tool_result
+from server.mcp_tasks import TasksExtension
+from server.stdio import AnsweringMalformed, loop_pipes, native_stdio_possible
+from tools.context import LOCAL_PRINCIPAL, ToolContext
 from tools.registry import Tool, ToolRegistry
-from tools.resources import ResourceRef, ResourceStore
+from tools.resources import ResourceStore
 from tools.sessions import SessionManager
 
 log = logging.getLogger("roboharness.mcp")
@@ -124,51 +132,25 @@ def mcp_tool(t: Tool) -> MCPTool:
         annotations=ToolAnnotations(title=a["title"], read_only_hint=a["readOnlyHint"],
                                     destructive_hint=a["destructiveHint"], idempotent_hint=a["idempotentHint"],
                                     open_world_hint=a["openWorldHint"]),
-        _meta={"roboharness/group": t.group, "roboharness/longRunning": t.long_running},
+        _meta={"roboharness/group": t.group, "roboharness/longRunning": t.long_running,
+               ERROR_SCHEMA_META_KEY: ERROR_SCHEMA},
     )
-
-
-def _links(value: Any) -> Iterable[ResourceRef]:
-    """Every ResourceRef inside a result, so the MCP content can carry proper resource links."""
-    if isinstance(value, ResourceRef):
-        yield value
-    elif hasattr(value, "__pydantic_fields__") and not isinstance(value, type):
-        for name in type(value).model_fields:
-            yield from _links(getattr(value, name))
-    elif isinstance(value, list | tuple):
-        for v in value:
-            yield from _links(v)
-    elif isinstance(value, dict):
-        for v in value.values():
-            yield from _links(v)
-
-
-ERROR_META_KEY = "roboharness/error"
-
-
-def error_result(exc: BaseException) -> CallToolResult:
-    """An isError result: readable text for the agent, the envelope under ``_meta`` for programs.
-
-    No structuredContent: clients validate it against the tool's output schema, which describes success.
-    """
-    env, _ = envelope(exc)
-    return CallToolResult(content=[TextContent(type="text", text=error_text(env))], is_error=True,
-                          _meta={ERROR_META_KEY: env["error"]})
 
 
 class RoboHarnessMCP(MCPServer):
     """The registry served over MCP. Transports (stdio, streamable HTTP, in-process) all use this object."""
 
     def __init__(self, registry: ToolRegistry, context: ToolContext, *, log_level: str = "WARNING"):
+        # Only results whose schema can hold a ResourceRef are walked for resource links.
+        self._has_links = {t.name: "ResourceRef" in t.output_schema().get("$defs", {}) for t in registry}
+        self.jobs = JobStore(context)  # long calls run as tasks (MCP) or jobs (HTTP) live here
+        tasks = TasksExtension(registry, self.jobs, self.job_result)
         super().__init__(name="roboharness", title="RoboHarness", version="0.1.0", instructions=INSTRUCTIONS,
-                         log_level=log_level.upper())  # type: ignore[arg-type]
+                         log_level=log_level.upper(), extensions=[tasks])  # type: ignore[arg-type]
         self.registry = registry
         self.context = context
         self._tools = [mcp_tool(t) for t in registry]
         self._schemas = {t.name: dict(m.input_schema) for t, m in zip(registry, self._tools, strict=True)}
-        # Only results whose schema can hold a ResourceRef are walked for resource links.
-        self._has_links = {t.name: "ResourceRef" in t.output_schema().get("$defs", {}) for t in registry}
-        self._encodings = EncodingCache()
         self._subscribers: dict[str, weakref.WeakSet[Any]] = {}
         self._levels: weakref.WeakKeyDictionary[Any, int] = weakref.WeakKeyDictionary()
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -177,8 +159,39 @@ class RoboHarnessMCP(MCPServer):
         low.add_request_handler("resources/subscribe", SubscribeRequestParams, self._subscribe)
         low.add_request_handler("resources/unsubscribe", UnsubscribeRequestParams, self._unsubscribe)
         low.add_request_handler("logging/setLevel", SetLevelRequestParams, self._set_level)
-        self.completion()(self._complete)
+        low.add_request_handler("resources/list", PaginatedRequestParams, self._list_resources)
+        low.add_request_handler("completion/complete", CompleteRequestParams, self._complete)
+        low.add_request_handler("server/discover", RequestParams, self._discover)
         self._resources().on_change(self._resource_changed)
+
+    # -- capabilities ------------------------------------------------------------------------------
+    def capabilities(self) -> ServerCapabilities:
+        """What this server offers, the same for initialize (handshake era) and server/discover (2026-07-28).
+
+        listChanged is false for tools, prompts and resources: no such list changes while the server runs
+        except the live sessions' status resources, which a client learns of from start_session and
+        watches by subscribing (resources.subscribe: updates are sent on both eras' channels)."""
+        return self._lowlevel_server.get_capabilities(NotificationOptions())
+
+    def create_initialization_options(self) -> InitializationOptions:
+        return self._lowlevel_server.create_initialization_options(NotificationOptions())
+
+    async def _discover(self, ctx: Any, params: RequestParams) -> DiscoverResult:
+        # Every version served: the per-request era's, and the handshake versions initialize answers as
+        # asked (an initialize naming 2026-07-28, which has no handshake, gets the latest handshake version:
+        # the SDK's runner owns initialize and the spec's downward negotiation).
+        return DiscoverResult(supported_versions=[*MODERN_PROTOCOL_VERSIONS, *reversed(HANDSHAKE_PROTOCOL_VERSIONS)],
+                              capabilities=self.capabilities(), instructions=INSTRUCTIONS)
+
+    def job_result(self, job: Job) -> CallToolResult:
+        """A finished job's answer, exactly as the blocking call would have given it."""
+        if job.output is not None:
+            return tool_result(job.output, self._has_links.get(job.tool, False))
+        return error_result(job.error or RoboHarnessError("the job ended without a result"))
+
+    def close(self) -> None:
+        """Cancel background jobs and stop their loop (the server is shutting down)."""
+        self.jobs.close()
 
     # -- services --------------------------------------------------------------------------------
     def _resources(self) -> ResourceStore:
@@ -190,17 +203,20 @@ class RoboHarnessMCP(MCPServer):
     # -- transports ------------------------------------------------------------------------------
     async def run_stdio_async(self) -> None:
         """stdio with the pipes driven by the event loop when they are pipes (server/stdio.py), else the
-        SDK's thread-based transport; the SDK's stdio_server() frames the messages either way."""
+        SDK's thread-based transport; the SDK's stdio_server() frames the messages either way, and a
+        malformed line gets its JSON-RPC error (AnsweringMalformed)."""
         from mcp.server.stdio import stdio_server
 
-
         low = self._lowlevel_server
-        if not native_stdio_possible():
-            await super().run_stdio_async()
-            return
-        async with loop_pipes() as (stdin, stdout), \
-                stdio_server(stdin=stdin, stdout=stdout) as (read_stream, write_stream):  # type: ignore[arg-type]
-            await low.run(read_stream, write_stream, low.create_initialization_options())
+        async with AsyncExitStack() as stack:
+            if native_stdio_possible():
+                stdin, stdout = await stack.enter_async_context(loop_pipes())
+                streams = stdio_server(stdin=stdin, stdout=stdout)  # type: ignore[arg-type]
+            else:
+                streams = stdio_server()
+            read_stream, write_stream = await stack.enter_async_context(streams)
+            await low.run(AnsweringMalformed(read_stream, write_stream), write_stream,  # type: ignore[arg-type]
+                          self.create_initialization_options())
 
     # -- tools -----------------------------------------------------------------------------------
     async def list_tools(self) -> list[MCPTool]:
@@ -213,54 +229,17 @@ class RoboHarnessMCP(MCPServer):
                         ) -> CallToolResult:
         self._remember_loop()
         started = time.perf_counter()
-        try:
-            t = self.registry.get(name)
-            inp = self.registry.validate(name, arguments)
-        except (InvalidInput, RoboHarnessError) as exc:
-            return error_result(exc)
-        cancel = threading.Event()
         rctx = context._request_context if context is not None else None  # noqa: SLF001 - may be None in-process
-
-        def progress(done: float, total: float | None, message: str | None) -> None:
-            if context is None or rctx is None or cancel.is_set():
-                return
-            try:
-                anyio.from_thread.run(context.report_progress, done, total, message)
-            except Exception:  # a closed stream must not kill the handler; the result still matters
-                log.debug("progress notification dropped", exc_info=True)
-
-        child = self.context.child(progress if t.long_running else None, cancel.is_set)
+        progress = context.report_progress if context is not None and rctx is not None else None
         try:
-            # A cached answer (Tool.fast) is served on the loop: the worker-thread hop costs more than it.
-            result = t.fast(inp, child) if t.fast is not None else None
-            encoded = self._encodings.get(result) if result is not None else None
-            if encoded is not None:
-                data, text = encoded
-            else:
-                fast = result is not None
-                if result is None:
-                    result = await anyio.to_thread.run_sync(functools.partial(t.handler, inp, child),
-                                                            abandon_on_cancel=True)
-                model = t.result_model.model_validate(result)  # an instance of the model passes through as is
-                data = model.model_dump(mode="json")
-                # The text block carries the same JSON (the spec's backwards-compatible form). pydantic's own
-                # encoder writes it ~10x faster than json.dumps over the dumped dict (which escapes non-ASCII).
-                text = model.model_dump_json()
-                if fast:
-                    self._encodings.put(result, (data, text))
-        except anyio.get_cancelled_exc_class():
-            cancel.set()  # the worker stops at its next check_cancelled(); the session lock is released then
-            raise
-        except Exception as exc:  # noqa: BLE001 - mapped to an envelope; unexpected ones are logged there
+            out = await self.registry.call(name, arguments, self.context, progress=progress,
+                                           principal=principal(rctx))
+        except RoboHarnessError as exc:
             failed = error_result(exc)
-            await self._log(context, "warning", {"tool": name, "error": (failed.meta or {})[ERROR_META_KEY]["code"]})
+            await self._log(context, "warning", {"tool": name, "error": exc.code})
             return failed
-        content: list[Any] = [TextContent(type="text", text=text)]
-        for ref in (_links(result) if self._has_links.get(name) else ()):
-            content.append(ResourceLink(type="resource_link", uri=ref.uri, name=ref.name, mime_type=ref.mime_type,
-                                        description=ref.description or None, size=ref.size_bytes))
         await self._log(context, "info", {"tool": name, "ms": round(1000 * (time.perf_counter() - started), 2)})
-        return CallToolResult(content=content, structured_content=data)
+        return tool_result(out, self._has_links.get(name, False))
 
     # -- logging/setLevel ------------------------------------------------------------------------
     async def _set_level(self, ctx: Any, params: SetLevelRequestParams) -> EmptyResult:
@@ -281,16 +260,21 @@ class RoboHarnessMCP(MCPServer):
             log.debug("log notification dropped", exc_info=True)
 
     # -- resources -------------------------------------------------------------------------------
-    async def list_resources(self) -> list[MCPResource]:
+    async def list_resources(self, who: str = LOCAL_PRINCIPAL) -> list[MCPResource]:
+        """The resources ``who`` may see (the cards, the prompts, their own sessions' items)."""
         return [MCPResource(uri=r.uri, name=r.name, description=r.description or None, mime_type=r.mime_type,
-                            size=r.size_bytes or None) for r in self._resources().list()]
+                            size=r.size_bytes or None) for r in self._resources().list(who)]
+
+    async def _list_resources(self, ctx: Any, params: PaginatedRequestParams) -> ListResourcesResult:
+        return ListResourcesResult(resources=await self.list_resources(principal(ctx)))
 
     async def list_resource_templates(self) -> list[ResourceTemplate]:
         return [ResourceTemplate(uri_template=u, name=n, mime_type=m, description=d) for u, n, m, d in TEMPLATES]
 
     async def read_resource(self, uri: Any, context: Context[Any, Any] | None = None) -> list[ReadResourceContents]:
+        who = principal(context._request_context if context is not None else None)  # noqa: SLF001
         try:
-            content, mime = await anyio.to_thread.run_sync(self._resources().read, str(uri))
+            content, mime = await anyio.to_thread.run_sync(self._resources().read, str(uri), who)
         except UnknownResource as exc:
             raise MCPError(code=RESOURCE_NOT_FOUND, message=exc.message,
                            data={"uri": str(uri), "suggestions": exc.suggestions}) from None
@@ -355,22 +339,25 @@ class RoboHarnessMCP(MCPServer):
                                messages=[PromptMessage(role="user", content=TextContent(type="text", text=text))])
 
     # -- completion ------------------------------------------------------------------------------
-    async def _complete(self, ref: Any, argument: Any, context: Any) -> Completion | None:
-        return await anyio.to_thread.run_sync(self._completion_values, argument.name, argument.value or "",
-                                              dict(getattr(context, "arguments", None) or {}))
+    async def _complete(self, ctx: Any, params: CompleteRequestParams) -> CompleteResult:
+        resolved = dict(params.context.arguments or {}) if params.context is not None else {}
+        completion = await anyio.to_thread.run_sync(self._completion_values, params.argument.name,
+                                                    params.argument.value or "", resolved, principal(ctx))
+        return CompleteResult(completion=completion)
 
-    def _completion_values(self, name: str, prefix: str, resolved: dict[str, str]) -> Completion:
+    def _completion_values(self, name: str, prefix: str, resolved: dict[str, str],
+                           who: str = LOCAL_PRINCIPAL) -> Completion:
         try:
-            values = self._completion_choices(name, resolved)
+            values = self._completion_choices(name, resolved, who)
         except RoboHarnessError:  # e.g. an unknown suite typed so far: nothing to complete
             values = []
         matches = sorted(v for v in set(values) if v.startswith(prefix))
         return Completion(values=matches[:100], total=len(matches), has_more=len(matches) > 100)
 
-    def _completion_choices(self, name: str, resolved: dict[str, str]) -> list[str]:
+    def _completion_choices(self, name: str, resolved: dict[str, str], who: str) -> list[str]:
         values: list[str]
-        if name == "session_id":
-            values = self._sessions().live_ids()
+        if name == "session_id":  # only the caller's own: another client's ids are never shown
+            values = self._sessions().live_ids(who)
         elif name == "suite":
             values = self._sessions().list_suites()
         elif name == "task":

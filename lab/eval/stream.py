@@ -72,10 +72,11 @@ Log = Callable[[str], None]
 
 @contextmanager
 def private_home(home: Path) -> Iterator[Path]:
-    """ROBOHARNESS_HOME = ``home`` inside the block (memory DB override removed), restored after."""
-    saved = {k: os.environ.get(k) for k in ("ROBOHARNESS_HOME", "ROBOHARNESS_MEMORY_DB")}
+    """ROBOHARNESS_HOME = ``home`` inside the block (memory overrides removed), restored after."""
+    saved = {k: os.environ.get(k) for k in ("ROBOHARNESS_HOME", "ROBOHARNESS_MEMORY_DB", "ROBOHARNESS_MEMORY_URL")}
     os.environ["ROBOHARNESS_HOME"] = str(home)
     os.environ.pop("ROBOHARNESS_MEMORY_DB", None)
+    os.environ.pop("ROBOHARNESS_MEMORY_URL", None)
     try:
         yield home
     finally:
@@ -127,12 +128,15 @@ def configure_arm(home: Path, arm: str) -> dict[str, Any]:
 async def _run_arm(arm: str, stream: tuple[StreamEpisode, ...], passes: int, log: Log,
                    validation_seeds: tuple[int, ...]) -> dict[str, Any]:
     from server.main import build_mcp
+    from server.settings import Settings
 
     config = AgentConfig(only_policy="tamp", use_bridge=False, use_evolution=arm == "on", max_steps=300,
                          validation_seeds=validation_seeds)
     trace = Trace(seed=0, meta={"bench": "evolution stream", "arm": arm, "config": config.__dict__})
     episodes: list[dict[str, Any]] = []
-    async with connect("memory", server=build_mcp()) as mcp_client:
+    # The server picks its validation seeds (its dev split); the arm sets only how many.
+    server = build_mcp(Settings(validation_episodes=max(2, len(validation_seeds))))
+    async with connect("memory", server=server) as mcp_client:
         client = HarnessClient(mcp_client, trace)
         agent = ScriptedAgent(client, config, log=lambda m: log(f"  [{arm}] {m}"))
         for k in range(passes):
@@ -143,7 +147,7 @@ async def _run_arm(arm: str, stream: tuple[StreamEpisode, ...], passes: int, log
                 if report.session_id is not None:
                     await client.call("end_session", {"session_id": report.session_id}, note="free the simulator")
                 subtasks = [{"instruction": s.instruction, "policy": s.policy, "success": s.success,
-                             "attempts": [a.get("failure_reason") or "ok" for a in s.attempts]}
+                             "attempts": [a.get("failure_reason") or a.get("error") or "ok" for a in s.attempts]}
                             for s in report.subtasks]
                 episodes.append({"arm": arm, "pass": k + 1, "task": ep.task, "seed": ep.seed,
                                  "success": bool(report.success), "progress": float(report.progress or 0.0),

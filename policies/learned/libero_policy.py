@@ -34,11 +34,12 @@ from policies.learned.scene_tokens import (
     subtask_roles,
     tokens,
 )
+from policies.port import Policy
 from sim.subtasks import Subtask
 from sim.types import Observation
 
 
-class LiberoBCPolicy:
+class LiberoBCPolicy(Policy):
     """The generalist clone: a SceneNet (policies/learned/scene_model.py) loaded from a weight file."""
 
     name = "bc_libero"
@@ -52,7 +53,7 @@ class LiberoBCPolicy:
         self.weights_path = Path(weights) if weights is not None else WEIGHTS_DIR / f"{self.name}.pt"
         self.net, self.meta = load_scene_weights(self.weights_path)
         self.chunk = int(self.net.cfg.chunk)
-        self.horizon = max(100, int(1.5 * int(self.meta.get("max_subtask_steps", 300))))
+        self.horizon: int = max(100, int(1.5 * int(self.meta.get("max_subtask_steps", 300))))
         self._decay = ensemble_decay
         self._layout: SceneLayout | None = None
         self._roles: np.ndarray | None = None

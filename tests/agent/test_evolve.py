@@ -51,9 +51,9 @@ def change(cid: int, status: str, before: float, after: float, mechanism: str = 
 
 
 def persistent(yes: bool = True, missed: bool = True) -> dict[str, Any]:
-    sugg = ["gripper closed on nothing at the end: the grasp missed — adapt the grasp"] if missed else []
+    sugg = [{"mechanism": "policy_adaptation.grasp", "text": "the grasp missed — adapt the grasp"}] if missed else []
     return {"persistent": yes, "failures_since_success": 2, "threshold": 2, "history": [],
-            "suggestions": sugg + ["tune a parameter by direction"]}
+            "suggestions": sugg + [{"mechanism": "parameter_tuning", "text": "tune a parameter by direction"}]}
 
 
 def run(client: ScriptedTools, result: dict[str, Any], failures: int, subtask: dict[str, Any] = SUBTASK,
@@ -83,7 +83,7 @@ def test_an_unknown_type_refusal_is_structural_and_proposes_a_validated_domain_e
     assert changed
     (tool, args), = client.calls
     assert tool == "adapt_policy" and args["kind"] == "add_object_type" and args["object_type"] == "cream_cheese"
-    assert args["validation"]["seeds"] == [1000, 1001] and args["validation"]["subtask"] == CC
+    assert "seeds" not in args["validation"] and args["validation"]["subtask"] == CC  # the server's own seeds
     assert [c["id"] for c in ev.changes] == [1]
     assert client.trace.decisions[-1]["kind"] == "evolve"
 

@@ -1,4 +1,5 @@
-"""Crash safety and concurrency with a real second process: SIGKILL mid-write, readers during writes."""
+"""Crash safety and concurrency with real other processes, on both backends: SIGKILL mid-write, readers
+during writes, several writers adding to the same statistics cells at once."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from memory_store.backends import is_postgres_url
 from memory_store.db import MemoryStore
 from tests.memory_store.conftest import SYN_TEXT, SYN_VIS
 
@@ -41,7 +43,7 @@ def _kill(proc: subprocess.Popen) -> None:
     proc.stdin.close()
 
 
-def _assert_intact(path: Path, committed: list[int]) -> MemoryStore:
+def _assert_intact(path: str, committed: list[int]) -> MemoryStore:
     store = MemoryStore(path, SYN_TEXT, SYN_VIS)
     report = store.integrity()
     assert report["ok"], report["problems"]
@@ -57,13 +59,14 @@ def _assert_intact(path: Path, committed: list[int]) -> MemoryStore:
     return store
 
 
-def test_sigkill_inside_the_transaction_leaves_only_committed_trajectories(tmp_path):
-    path = tmp_path / "m.sqlite"
-    proc = _spawn("pause", str(path), "5")
+def test_sigkill_inside_the_transaction_leaves_only_committed_trajectories(bank):
+    path = bank
+    proc = _spawn("pause", path, "5")
     committed = _read_until(proc, "mid")
     assert committed == [1, 2, 3, 4, 5]
     _kill(proc)
-    assert Path(f"{path}-wal").exists()  # the kill left the WAL behind, as a crash does
+    if not is_postgres_url(path):
+        assert Path(f"{path}-wal").exists()  # the kill left the WAL behind, as a crash does
     store = _assert_intact(path, committed)
     assert [t.id for t in store.list_trajectories()] == [5, 4, 3, 2, 1]
     assert sum(s.trials for s in store.statistics()) == 5
@@ -73,17 +76,17 @@ def test_sigkill_inside_the_transaction_leaves_only_committed_trajectories(tmp_p
 
 
 @pytest.mark.parametrize("after", [3, 11])
-def test_sigkill_at_an_arbitrary_point_of_a_write_loop(tmp_path, after):
-    path = tmp_path / "m.sqlite"
-    proc = _spawn("loop", str(path))
+def test_sigkill_at_an_arbitrary_point_of_a_write_loop(bank, after):
+    path = bank
+    proc = _spawn("loop", path)
     committed = _read_until(proc, str(after))
     _kill(proc)
     _assert_intact(path, committed).close()
 
 
-def test_readers_keep_working_while_a_writer_holds_its_transaction(tmp_path):
-    path = tmp_path / "m.sqlite"
-    proc = _spawn("pause", str(path), "3")
+def test_readers_keep_working_while_a_writer_holds_its_transaction(bank):
+    path = bank
+    proc = _spawn("pause", path, "3")
     try:
         committed = _read_until(proc, "mid")
         # The writer now holds the write lock with uncommitted nodes; a new reader opens and reads.
@@ -105,3 +108,83 @@ def test_readers_keep_working_while_a_writer_holds_its_transaction(tmp_path):
         else:
             proc.stdout.close()
             proc.stdin.close()
+
+
+def test_concurrent_writers_lose_no_trajectory_and_no_statistics_increment(bank):
+    """Four processes add 50 trajectories each into the same two statistics cells, all at once."""
+    import json
+
+    MemoryStore(bank, SYN_TEXT, SYN_VIS).close()  # the bank exists: the writers race on rows, not on creating it
+    procs = [_spawn("count", bank, "50", str(k)) for k in range(4)]
+    try:
+        for proc in procs:
+            assert proc.stdout.readline().strip() == "ready"
+        for proc in procs:
+            proc.stdin.write("go\n")
+            proc.stdin.flush()
+        committed, tally = [], {}
+        for proc in procs:
+            for line in proc.stdout:  # bounded: each writer prints 50 commits and then "done"
+                if line.startswith("committed "):
+                    committed.append(int(line.split()[1]))
+                elif line.startswith("done "):
+                    for key, n in json.loads(line[5:]).items():
+                        tally[key] = tally.get(key, 0) + n
+                    break
+            assert proc.wait(timeout=120) == 0
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                _kill(proc)
+    assert sorted(committed) == list(range(1, 201))  # every commit got its own id; none lost
+    with MemoryStore(bank, SYN_TEXT, SYN_VIS) as store:
+        assert store.integrity()["ok"] and store.counts()["trajectories"] == 200
+        assert store.counts()["instructions"] == 1
+        cells = {s.group["scene"]: s for s in store.statistics(group_by=("scene",))}
+        for scene in ("scene0", "scene1"):
+            assert cells[scene].successes == tally.get(f"{scene}|1", 0)
+            assert cells[scene].failures == tally.get(f"{scene}|0", 0)
+        assert sum(s.trials for s in cells.values()) == 200
+
+
+def test_an_import_killed_between_a_commit_and_its_marker_stores_each_recording_once(tmp_path, text_encoder,
+                                                                                    visual_encoder):
+    """kill -9 right after a recording's rollout committed: the resumed import once stored it twice (31
+    trajectories for 30 recordings) because the done-marker was a second step. Now the content key is
+    part of the rollout's own transaction."""
+    from lab.seed import import_recordings
+    from memory_store.records import save_recording
+    from tests.memory_store.conftest import make_record
+
+    rng = np.random.default_rng(7)
+    folder = tmp_path / "recordings"
+    for i in range(6):
+        save_recording(folder / f"{i:03d}.npz", make_record(rng, instruction=f"task {i % 5}", n=int(rng.integers(3, 9))))
+    path = tmp_path / "m.sqlite"
+    proc = _spawn("import", str(path), str(folder), "3")
+    committed = _read_until(proc, "between")
+    assert len(committed) == 3
+    _kill(proc)
+    with MemoryStore(path, text_encoder, visual_encoder) as store:
+        assert import_recordings(store, folder) == 3  # the three not yet stored, and nothing twice
+        report = store.integrity()
+        assert report["ok"], report["problems"]
+        assert report["trajectories"] == 6
+        assert import_recordings(store, folder) == 0
+
+
+def test_memory_check_reports_a_rollout_stored_twice(tmp_path):
+    """Rows of an import from before content keys can hold copies; the check names them."""
+    from tests.memory_store.conftest import make_record
+
+    rec = make_record(np.random.default_rng(3), instruction="task 1", n=4)
+    emb = {"task 1": np.ones(SYN_TEXT.dim)}
+    with MemoryStore(tmp_path / "m.sqlite", SYN_TEXT, SYN_VIS) as store:
+        first = store.add_trajectory(rec, text_embeddings=emb)
+        assert store.integrity()["ok"]
+        second = store.add_trajectory(rec, text_embeddings=emb)
+        report = store.integrity()
+        assert not report["ok"] and any(f"ids [[{first}, {second}]]" in p for p in report["problems"])
+        keyed = store.add_trajectory(rec, text_embeddings=emb, key="recording:one")
+        assert store.add_trajectory(rec, text_embeddings=emb, key="recording:one") == keyed
+        assert store.trajectory_for_key("recording:one") == keyed and store.counts()["trajectories"] == 3

@@ -11,6 +11,7 @@ from core.errors import InvalidInput, InvalidState, OutOfCompetence
 from policies.learned.libero_policy import LiberoBCPolicy
 from policies.learned.scene_model import SceneNet, SceneNetConfig, save_scene_weights
 from policies.learned.scene_tokens import ROLE_SLICE, observation_arrays, tokens
+from policies.port import Policy
 from sim.subtasks import Subtask
 
 from .fakes import cabinet_scene_obs
@@ -78,6 +79,7 @@ def test_a_grounded_subtask_flags_its_roles_and_skill_and_stops_at_the_horizon(w
 
 def test_a_subtask_on_something_not_perceived_is_refused_by_check(weights):
     policy = LiberoBCPolicy(weights)
+    assert isinstance(policy, Policy)
     with pytest.raises(OutOfCompetence):
         policy.check(Subtask("pick_place_on", "plate_1", "akita_black_bowl_1"), cabinet_scene_obs())
     policy.check(OPEN_TOP, cabinet_scene_obs())
