@@ -8,6 +8,7 @@ from core.errors import NotFound
 from lab.bench import (
     bridge,
     evolution,
+    expert,
     grounding,
     language,
     memory,
@@ -34,6 +35,7 @@ BENCHMARKS: dict[str, Callable[..., BenchReport]] = {
     "language": language.run,
     "tamp": tamp.run,
     "capability": matrix.run,
+    "expert": expert.run,
     "scale": scale.run,
 }
 
