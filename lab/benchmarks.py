@@ -5,7 +5,18 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from core.errors import NotFound
-from lab.bench import bridge, evolution, grounding, memory, policies, server, sim, tamp, understanding
+from lab.bench import (
+    bridge,
+    episode,
+    evolution,
+    grounding,
+    memory,
+    policies,
+    server,
+    sim,
+    tamp,
+    understanding,
+)
 from lab.capability import matrix
 from lab.report import BenchReport
 
@@ -21,6 +32,7 @@ BENCHMARKS: dict[str, Callable[..., BenchReport]] = {
     "grounding": grounding.run,
     "tamp": tamp.run,
     "capability": matrix.run,
+    "episode": episode.run,
 }
 
 

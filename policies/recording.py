@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from core import phases
 from memory_store.records import NodeRecord, TrajectoryRecord
 from policies.port import Policy, PolicyWrapper
 from sim.port import SimSession
@@ -84,6 +85,10 @@ class RecordingPolicy(PolicyWrapper):
                                 duration_s=time.monotonic() - self.t0)
 
     def _record(self, obs: Observation) -> None:
+        with phases.timed("recording"):
+            self._add_node(obs)
+
+    def _add_node(self, obs: Observation) -> None:
         st, step = self._subtask, self._steps
         assert st is not None
         image = None

@@ -21,6 +21,7 @@ from typing import Any, Literal, get_args
 import numpy as np
 from numpy.typing import NDArray
 
+from core import phases
 from core.errors import NotFound, OutOfCompetence, PolicyUnavailable, RoboHarnessError, SimulationError
 from memory_store.records import TrajectoryRecord
 from policies.port import Policy
@@ -181,12 +182,14 @@ def run_policy(
     obs = seen(obs)
     acting.bind_scene_map(session.region_positions())
     try:
-        acting.check(subtask, obs)
+        with phases.timed("policy"):
+            acting.check(subtask, obs)
     except (OutOfCompetence, PolicyUnavailable) as exc:
         reason = "unavailable" if isinstance(exc, PolicyUnavailable) else "out_of_competence"
         return unmoved(False, reason, exc.message, _blockers(exc))
     try:
-        acting.reset(subtask, obs)
+        with phases.timed("policy"):
+            acting.reset(subtask, obs)
     except OutOfCompetence as exc:
         return finish(False, 0, "out_of_competence", exc.message, _blockers(exc))
     except PolicyUnavailable as exc:

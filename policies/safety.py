@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from core import phases
 from policies.port import Policy, PolicyWrapper
 from sim.port import ACTION_DIM
 from sim.types import ROBOT_STATE_LAYOUT, Observation
@@ -115,6 +116,10 @@ class SafetyFilter:
         return self.estop.is_set()
 
     def filter(self, action: np.ndarray, robot_state: np.ndarray) -> np.ndarray:
+        with phases.timed("safety"):
+            return self._filter(action, robot_state)
+
+    def _filter(self, action: np.ndarray, robot_state: np.ndarray) -> np.ndarray:
         a = np.asarray(action, dtype=float).reshape(-1).copy()
         self.report.actions += 1
         reasons: list[str] = []
@@ -198,5 +203,6 @@ class SafePolicy(PolicyWrapper):
         self.safety = safety
 
     def act(self, obs: Observation) -> NDArray[np.float64] | None:
-        action = self.inner.act(obs)
+        with phases.timed("policy"):
+            action = self.inner.act(obs)
         return None if action is None else self.safety.filter(action, obs.robot_state)

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from core import phases
 from core.errors import InvalidInput, InvalidState, SimulationError
 from core.paths import validate_name
 from sim import goals, perturbations
@@ -144,8 +145,9 @@ class LiberoSession:
         rng = np.random.default_rng([seed, _SALT_PERTURB, 1])
         perturbations.apply_robot_init(self._env, perturbations.severity_of(self.perturbation, "robot_init"), rng)
         perturbations.apply_layout(self._env, perturbations.severity_of(self.perturbation, "layout"), rng)
-        for _ in range(SETTLE_STEPS):
-            self._env.step(_SETTLE_ACTION)
+        with phases.timed("sim_step"):
+            for _ in range(SETTLE_STEPS):
+                self._env.step(_SETTLE_ACTION)
         self._step = 0
         self._latched = 0
         self._rng_perception = np.random.default_rng([seed, _SALT_PERCEPTION])
@@ -160,12 +162,14 @@ class LiberoSession:
         if a.shape != (ACTION_DIM,) or not np.all(np.isfinite(a)):
             raise InvalidInput(f"action must be {ACTION_DIM} finite floats, got shape {a.shape}", field="action")
         try:
-            self._env.step(np.clip(a, -1.0, 1.0))
+            with phases.timed("sim_step"):
+                self._env.step(np.clip(a, -1.0, 1.0))
         except Exception as exc:
             raise SimulationError(f"step failed: {exc}") from exc
         self._step += 1
         if self._stages:
-            self._latched = goals.advance_latch(self._env, self._stages, self._latched)
+            with phases.timed("goal_check"):
+                self._latched = goals.advance_latch(self._env, self._stages, self._latched)
         return self.observe()
 
     def observe(self, cameras: tuple[str, ...] = (), size: int = 128) -> Observation:
@@ -177,26 +181,30 @@ class LiberoSession:
         if cameras:
             size = validate_size(size)
             noise = perturbations.severity_of(self.perturbation, "sensor_noise")
-            for cam in cameras:
-                img = self._renderer.render(self._data, cam, size)
-                images[cam] = perturbations.noisy_image(img, noise, self._rng_image)
-        return Observation(step=self._step, robot_state=self.robot_state(), perception=self._perception(),
-                           images=images, articulation=self._articulation())
+            with phases.timed("render"):
+                for cam in cameras:
+                    img = self._renderer.render(self._data, cam, size)
+                    images[cam] = perturbations.noisy_image(img, noise, self._rng_image)
+        with phases.timed("perception"):
+            return Observation(step=self._step, robot_state=self.robot_state(), perception=self._perception(),
+                               images=images, articulation=self._articulation())
 
     def goal_status(self) -> GoalStatus:
         self._check_open()
-        self._refresh()
-        if self._stages:
-            self._latched = goals.advance_latch(self._env, self._stages, self._latched)
-        return goals.goal_status(self._env, self._stages, self._latched)
+        with phases.timed("goal_check"):
+            self._refresh()
+            if self._stages:
+                self._latched = goals.advance_latch(self._env, self._stages, self._latched)
+            return goals.goal_status(self._env, self._stages, self._latched)
 
     def evaluate(self, predicates: list[str]) -> list[PredicateStatus]:
         """Truth of arbitrary BDDL-style predicates, e.g. '(Open wooden_cabinet_1_top_region)'."""
         self._check_open()
         if isinstance(predicates, str):
             predicates = [predicates]
-        self._refresh()
-        return goals.evaluate(self._env, predicates)
+        with phases.timed("goal_check"):
+            self._refresh()
+            return goals.evaluate(self._env, predicates)
 
     def object_names(self) -> list[str]:
         """Movable objects and fixtures of the task (the names perception reports)."""
@@ -355,7 +363,7 @@ def create_session(task: TaskSpec, seed: int = 0, init_state: int | None = None,
             raise InvalidInput(f"init_state must be in [0, {n}) for task {task.name}, got {init_state}",
                                field="init_state")
     ensure_libero()
-    env = _make_env(task)
+    env = build_env(task)
     session: LiberoSession | None = None
     try:
         session = LiberoSession(task, env, seed, perturbation, session_id, states)
@@ -370,7 +378,9 @@ def create_session(task: TaskSpec, seed: int = 0, init_state: int | None = None,
     return session
 
 
-def _make_env(task: TaskSpec) -> Any:
+def build_env(task: TaskSpec) -> Any:
+    """The bare LIBERO env of ``task`` as a session runs it (OSC_POSE, no cameras, soft resets): the
+    scene build that ``create_session`` starts with (``roboharness bench episode`` times it alone)."""
     from libero.libero.envs.env_wrapper import ControlEnv
 
     try:
@@ -391,4 +401,4 @@ def _make_env(task: TaskSpec) -> Any:
         raise SimulationError(f"creating the LIBERO env for {task.suite}/{task.name} failed: {exc}") from exc
 
 
-__all__ = ["CAMERA_ALIASES", "LiberoSession", "create_session"]
+__all__ = ["CAMERA_ALIASES", "LiberoSession", "build_env", "create_session"]

@@ -21,6 +21,7 @@ from bridge.distribution import SupportVerdict
 from bridge.execution import execute_plan
 from bridge.targets import BridgeConfig, BridgePlan, SpatialDistribution, build_distribution, score_state
 from bridge.targets import select_target as _select_target
+from core import phases
 from core.errors import InvalidInput, InvalidState, NotFound
 from tools.registry import tool
 
@@ -206,7 +207,8 @@ def execute_bridge_tool(inp: ExecuteBridgeInput, ctx: Any) -> ExecuteBridgeResul
         live.steps += done.steps
     traj_id = None
     if inp.store_in_memory:
-        traj_id = int(ctx.service("memory").add_trajectory(done.record))
+        with phases.timed("memory_write"):
+            traj_id = int(ctx.service("memory").add_trajectory(done.record))
     d = float(entry.dist.support_distance(done.final_state)[0])
     return ExecuteBridgeResult(bridge_id=inp.bridge_id, steps=done.steps, reached=done.reached,
                                position_error=done.position_error, joint_error=done.joint_error,

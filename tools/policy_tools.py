@@ -10,6 +10,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
+from core import phases
 from core.errors import Cancelled, InvalidInput, RoboHarnessError
 from policies.runner import FailureReason
 from policies.runner import run_policy as run
@@ -102,7 +103,8 @@ def _store(ctx: ToolContext, trajectory: Any) -> tuple[int | None, str]:
     except (ImportError, AttributeError) as exc:
         return None, f"memory service unavailable ({type(exc).__name__}: {exc}); the rollout was not stored"
     try:
-        tid = memory.add_trajectory(trajectory)
+        with phases.timed("memory_write"):
+            tid = memory.add_trajectory(trajectory)
     except RoboHarnessError as exc:  # the run happened; report it even if the store refused it
         return None, f"the memory store refused the rollout: {exc.message}"
     return int(tid), "stored in the memory store"

@@ -23,7 +23,7 @@ def no_env(monkeypatch):
     def refuse(_task):
         raise AssertionError("an env was built for invalid input")
 
-    monkeypatch.setattr(session_mod, "_make_env", refuse)
+    monkeypatch.setattr(session_mod, "build_env", refuse)
 
 
 @pytest.mark.parametrize("kwargs,field", [
@@ -62,7 +62,7 @@ def test_failure_after_the_env_exists_closes_it(task, monkeypatch):
         def close(self):
             closed.append(True)
 
-    monkeypatch.setattr(session_mod, "_make_env", lambda _task: HalfBuiltEnv())
+    monkeypatch.setattr(session_mod, "build_env", lambda _task: HalfBuiltEnv())
     with pytest.raises(RuntimeError, match="broken env"):
         create_session(task)
     assert closed == [True]
