@@ -6,14 +6,21 @@ take part in contacts), measured once per object, with the session's pose noise 
 same way it perturbs positions. The box is expressed relative to the body origin in the object's
 *upright frame*: world z up, x turned by the object's heading (the yaw of its body x axis). That is the
 frame in which a top-down grasp is described, so a consumer can turn the box with the perceived yaw.
+
+Without pose noise an observation's perception is a :class:`PerceivedScene`: the frames of that instant
+are copied (microseconds) and each object's pose and box computed when a consumer first reads it. A
+policy reads the one or two objects it acts on; the boxes of every fixture were computed on every step
+for nobody (measured: 7% of a rollout's time).
 """
 
 from __future__ import annotations
 
-from collections.abc import Container, Iterable
+from collections.abc import Container, Iterable, Iterator, Mapping
 from typing import Any
 
 import numpy as np
+
+from sim.types import ObjectPose
 
 COLLISION_GROUP = 0  # LIBERO puts collision geoms in group 0, visual meshes in group 1
 
@@ -35,6 +42,11 @@ def small_rotation_xyzw(q_xyzw: np.ndarray, rot_std: float, rng: np.random.Gener
         dw * w - dx * x - dy * y - dz * z,
     ])
     return out / np.linalg.norm(out)
+
+
+def xyzw(q_wxyz: np.ndarray) -> np.ndarray:
+    """MuJoCo's w x y z quaternion as the x y z w the project reports."""
+    return np.array([q_wxyz[1], q_wxyz[2], q_wxyz[3], q_wxyz[0]], dtype=float)
 
 
 def state_ranges(objects: Iterable[Any], joints: Container[str]) -> dict[str, dict[str, list[float]]]:
@@ -109,10 +121,52 @@ class ShapeSensor:
         self._geoms = {name: collision_geoms(model, b) for name, b in bodies.items()}
         self._model = model
 
-    def read(self, data, name: str, std: float, rng: np.random.Generator) -> np.ndarray | None:
+    def read(self, data, name: str, std: float = 0.0, rng: np.random.Generator | None = None) -> np.ndarray | None:
         if name not in self._bodies:
             return None
         box = upright_box(self._model, data, self._bodies[name], self._geoms[name])
         if box is not None and std > 0:
+            assert rng is not None, "a noisy reading needs the session's generator"
             box = box + rng.normal(scale=std, size=box.shape)
         return box
+
+
+class Kinematics:
+    """The body and geom frames of one instant, copied from ``MjData``: what a perception reading uses,
+    so that a reading made after the simulator moved on still describes that instant."""
+
+    __slots__ = ("geom_xmat", "geom_xpos", "xmat", "xpos", "xquat")
+
+    def __init__(self, data) -> None:
+        self.xpos = np.array(data.xpos)
+        self.xquat = np.array(data.xquat)
+        self.xmat = np.array(data.xmat)
+        self.geom_xpos = np.array(data.geom_xpos)
+        self.geom_xmat = np.array(data.geom_xmat)
+
+
+class PerceivedScene(Mapping[str, ObjectPose]):
+    """Noise-free perceived poses (with boxes) of the named bodies at one instant, each object computed
+    on its first read and then kept, so it reads like the dict it stands for."""
+
+    def __init__(self, bodies: Mapping[str, int], frames: Kinematics, shapes: ShapeSensor, offset: np.ndarray) -> None:
+        self._bodies = bodies
+        self._frames = frames
+        self._shapes = shapes
+        self._offset = np.array(offset, dtype=float)
+        self._read: dict[str, ObjectPose] = {}
+
+    def __getitem__(self, name: str) -> ObjectPose:
+        pose = self._read.get(name)
+        if pose is None:
+            b = self._bodies[name]  # KeyError for a name the scene lacks, as a dict would raise
+            f = self._frames
+            pose = ObjectPose(name, f.xpos[b] + self._offset, xyzw(f.xquat[b]), box=self._shapes.read(f, name))
+            self._read[name] = pose
+        return pose
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._bodies)
+
+    def __len__(self) -> int:
+        return len(self._bodies)

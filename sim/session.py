@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import io
 import uuid
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -25,7 +26,7 @@ from core.paths import validate_name
 from sim import goals, perturbations
 from sim.frame import base_offset
 from sim.libero_setup import ensure_libero
-from sim.perception import ShapeSensor, small_rotation_xyzw, state_ranges
+from sim.perception import Kinematics, PerceivedScene, ShapeSensor, small_rotation_xyzw, state_ranges, xyzw
 from sim.port import ACTION_DIM
 from sim.rendering import CAMERA_ALIASES, FastRenderer, validate_size
 from sim.soft_reset import restore_fixture_frames, seat_closed_drawers
@@ -51,10 +52,6 @@ def _validate_seed(seed: Any, field: str = "seed") -> int:
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2**32:
         raise InvalidInput(f"{field} must be an integer in [0, 2**32), got {seed!r}", field=field)
     return int(seed)
-
-
-def _wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
-    return np.array([q[1], q[2], q[3], q[0]], dtype=float)
 
 
 class LiberoSession:
@@ -274,7 +271,7 @@ class LiberoSession:
 
         d, quat = self._data, np.zeros(4)
         mujoco.mju_mat2Quat(quat, d.site_xmat[self._grip_site])
-        out = np.concatenate([d.qpos[self._arm_qpos], d.site_xpos[self._grip_site] + self._offset, _wxyz_to_xyzw(quat),
+        out = np.concatenate([d.qpos[self._arm_qpos], d.site_xpos[self._grip_site] + self._offset, xyzw(quat),
                               d.qpos[self._finger_qpos]]).astype(float)
         assert out.shape == (ROBOT_STATE_DIM,)
         return out
@@ -320,16 +317,17 @@ class LiberoSession:
 
     def _true_pose(self, name: str) -> ObjectPose:
         b = self._bodies[name]
-        return ObjectPose(name, self._data.xpos[b] + self._offset, _wxyz_to_xyzw(self._data.xquat[b]))
+        return ObjectPose(name, self._data.xpos[b] + self._offset, xyzw(self._data.xquat[b]))
 
-    def _perception(self) -> dict[str, ObjectPose]:
+    def _perception(self) -> Mapping[str, ObjectPose]:
         pos_std, rot_std, _ = perturbations.pose_noise(self.perturbation)
-        out = {}
+        if pos_std <= 0:  # no noise to draw: read each object when asked, from this instant's frames
+            return PerceivedScene(self._bodies, Kinematics(self._data), self._shapes, self._offset)
+        out = {}  # noisy: every object now, so the draws come in the same order whoever reads what
         for name in self._bodies:
             pose = self._true_pose(name)
-            if pos_std > 0:
-                pose.position = pose.position + self._rng_perception.normal(scale=pos_std, size=3)
-                pose.quaternion = small_rotation_xyzw(pose.quaternion, rot_std, self._rng_perception)
+            pose.position = pose.position + self._rng_perception.normal(scale=pos_std, size=3)
+            pose.quaternion = small_rotation_xyzw(pose.quaternion, rot_std, self._rng_perception)
             pose.box = self._shapes.read(self._data, name, pos_std, self._rng_shape)
             out[name] = pose
         return out

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -75,7 +76,8 @@ class ObjectPose:
 class Observation:
     step: int
     robot_state: np.ndarray  # (ROBOT_STATE_DIM,)
-    perception: dict[str, ObjectPose]  # estimated object poses (with the session's pose noise)
+    # estimated object poses (with the session's pose noise): a dict, or sim.perception.PerceivedScene
+    perception: Mapping[str, ObjectPose]
     images: dict[str, np.ndarray] = field(default_factory=dict)  # camera -> HxWx3 uint8, only on demand
     # Articulated-object state as a perception system would report it (joint name -> value).
     articulation: dict[str, float] = field(default_factory=dict)
