@@ -29,6 +29,7 @@ from sim.libero_setup import ensure_libero
 from sim.perception import Kinematics, PerceivedScene, ShapeSensor, small_rotation_xyzw, state_ranges, xyzw
 from sim.port import ACTION_DIM
 from sim.rendering import CAMERA_ALIASES, FastRenderer, validate_size
+from sim.scene_pool import BuiltScene, ScenePool
 from sim.soft_reset import restore_fixture_frames, seat_closed_drawers
 from sim.suites import init_states as task_init_states
 from sim.types import (
@@ -57,19 +58,21 @@ def _validate_seed(seed: Any, field: str = "seed") -> int:
 class LiberoSession:
     """A live LIBERO episode. Create with ``create_session``; call ``close()`` to free ~2 GB."""
 
-    def __init__(self, task: TaskSpec, env: Any, seed: int, perturbation: Perturbation | None,
-                 session_id: str, init_states: np.ndarray | None) -> None:
+    def __init__(self, task: TaskSpec, scene: BuiltScene, seed: int, perturbation: Perturbation | None,
+                 session_id: str, init_states: np.ndarray | None, pool: ScenePool | None = None) -> None:
         self.session_id = session_id
         self.task = task
         self.seed = seed
         self.perturbation = perturbation
-        self._wrapper = env
-        self._env = env.env
+        self._scene: BuiltScene | None = scene
+        self._pool = pool  # where the scene goes when the session ends (None: it is closed)
+        self._wrapper = scene.env
+        self._env = scene.env.env
         self._init_states = init_states
         self._model = self._env.sim.model._model
         self._data = self._env.sim.data._data
-        self._snapshot = perturbations.ModelSnapshot.take(self._model)
-        self._renderer = FastRenderer(self._model)
+        self._snapshot = scene.snapshot
+        self._renderer = scene.renderer
         self._stages = [list(s) for s in task.stages]
         for stage in self._stages:  # fail at creation, not mid-episode, on a bad stage predicate
             for p in stage:
@@ -248,16 +251,19 @@ class LiberoSession:
         }
 
     def close(self) -> None:
-        """Free the env and the GL contexts. Idempotent."""
+        """End the session: its scene goes to the pool it came with (sim/scene_pool.py) for the next
+        session of the task, or is freed with its GL contexts (~2 GB). Idempotent."""
         if self._closed:
             return
         self._closed = True
-        try:
-            self._renderer.close()
-        finally:
-            with contextlib.suppress(Exception):
-                self._wrapper.close()
-            self._wrapper = self._env = None  # type: ignore[assignment]
+        scene, self._scene = self._scene, None
+        self._wrapper = self._env = None  # type: ignore[assignment]
+        if scene is None:
+            return
+        if self._pool is not None:
+            self._pool.give(scene)
+        else:
+            scene.close()
 
     # ----- extras ---------------------------------------------------------------------------------
 
@@ -344,9 +350,11 @@ class LiberoSession:
 
 
 def create_session(task: TaskSpec, seed: int = 0, init_state: int | None = None,
-                   perturbation: Perturbation | None = None, session_id: str | None = None) -> LiberoSession:
-    """Build the env for ``task`` and reset it. Bad input raises InvalidInput naming the field; a
-    failure after the env exists closes it, so nothing is left behind."""
+                   perturbation: Perturbation | None = None, session_id: str | None = None,
+                   scenes: ScenePool | None = None) -> LiberoSession:
+    """Build the env for ``task`` (or take the one a closed session of the task left in ``scenes``) and
+    reset it; the session's scene goes back to ``scenes`` when it ends. Bad input raises InvalidInput
+    naming the field; a failure after the env exists closes it, so nothing is left behind."""
     if not isinstance(task, TaskSpec):
         raise InvalidInput("task must be a TaskSpec (see sim.suites.get_task)", field="task")
     seed = _validate_seed(seed)
@@ -361,19 +369,33 @@ def create_session(task: TaskSpec, seed: int = 0, init_state: int | None = None,
             raise InvalidInput(f"init_state must be in [0, {n}) for task {task.name}, got {init_state}",
                                field="init_state")
     ensure_libero()
-    env = build_env(task)
+    scene = scenes.take(task.bddl_path) if scenes is not None else None
+    if scene is None:
+        scene = build_scene(task)
     session: LiberoSession | None = None
     try:
-        session = LiberoSession(task, env, seed, perturbation, session_id, states)
+        session = LiberoSession(task, scene, seed, perturbation, session_id, states, pool=scenes)
         session.reset(seed=seed, init_state=init_state)
     except BaseException:
         if session is not None:
+            session._pool = None  # a scene that failed to start an episode is not offered again
             session.close()
         else:
-            with contextlib.suppress(Exception):
-                env.close()
+            scene.close()
         raise
     return session
+
+
+def build_scene(task: TaskSpec) -> BuiltScene:
+    """A new scene of ``task``: its env, the snapshot of its model as built, and its renderer."""
+    env = build_env(task)
+    try:
+        model = env.env.sim.model._model
+        return BuiltScene(task.bddl_path, env, perturbations.ModelSnapshot.take(model), FastRenderer(model))
+    except BaseException:
+        with contextlib.suppress(Exception):
+            env.close()
+        raise
 
 
 def build_env(task: TaskSpec) -> Any:
@@ -399,4 +421,4 @@ def build_env(task: TaskSpec) -> Any:
         raise SimulationError(f"creating the LIBERO env for {task.suite}/{task.name} failed: {exc}") from exc
 
 
-__all__ = ["CAMERA_ALIASES", "LiberoSession", "build_env", "create_session"]
+__all__ = ["CAMERA_ALIASES", "LiberoSession", "build_env", "build_scene", "create_session"]

@@ -19,6 +19,7 @@ from typing import Any, Protocol
 
 from core.errors import CapacityExceeded, InvalidInput, InvalidState, UnknownSession, UnknownSuite
 from sim.port import SimSession
+from sim.scene_pool import SCENES
 from sim.session import create_session
 from sim.suites import get_task, list_tasks
 from sim.types import PERTURBATION_CATEGORIES, Perturbation, TaskSpec
@@ -58,8 +59,9 @@ class LiberoBackend:
     def create(self, task: TaskSpec, seed: int, init_state: int | None, perturbation: Perturbation | None,
                session_id: str) -> SimSession:
 
+        # a scene a closed session of the task left is reset, not rebuilt (sim/scene_pool.py)
         return create_session(task, seed=seed, init_state=init_state, perturbation=perturbation,
-                              session_id=session_id)
+                              session_id=session_id, scenes=SCENES)
 
 
 @dataclass
