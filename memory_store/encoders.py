@@ -8,7 +8,9 @@
   product: concatenate the per-model unit vectors scaled by sqrt(w_i), with sum(w_i) = 1, so that
   <a, b> = sum_i w_i cos_i(a, b) and the combined vector is itself a unit vector.
 
-All ``encode`` methods return float32 rows of unit norm. Model weights load on first use.
+All ``encode`` methods return float32 rows of unit norm. Model weights load on first use, or ahead of
+it with ``warm_up()`` (the server does that in the background when it starts); the text encoder and
+the shipped CNN are one instance per process (``shared_text_encoder``, ``shared_scene_encoder``).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import numpy as np
 
 from core.errors import InvalidInput, InvalidState, StoreError
 from core.paths import VISUAL_ENCODER_WEIGHTS as WEIGHTS_PATH
-from memory_store.visual_cnn import EMBED_DIM, build_network, preprocess
+from memory_store.visual_cnn import EMBED_DIM, INPUT_SIZE, build_network, preprocess
 
 
 @runtime_checkable
@@ -73,6 +75,17 @@ class MiniLMTextEncoder:
             self._model = self._pkg.load_model(device="cpu")
         return self._model
 
+    def embed_one(self, text: str) -> np.ndarray:
+        """One sentence embedded on its own, normalised, not kept in this cache: the policies' language
+        conditioning (policies.learned.language) embeds with this, so the process loads MiniLM once."""
+        with self._lock:  # one tokenizer: concurrent calls into it fail ("Already borrowed")
+            vec: np.ndarray = self._load().encode([text], normalize_embeddings=True, show_progress_bar=False)[0]
+        return vec
+
+    def warm_up(self) -> None:
+        """Load the model and run it once (the first inference pays torch's set-up)."""
+        self.embed_one("warm up")
+
     def encode(self, items: Sequence[str]) -> np.ndarray:
         texts = [str(t) for t in items]
         with self._lock:
@@ -119,6 +132,15 @@ class SceneCNNEncoder:
             net.eval()
             self._net = net
         return self._net
+
+    def warm_up(self) -> None:
+        """Load the network and run it once on a blank frame (the first inference pays torch's set-up)."""
+        import torch
+
+        with self._lock:
+            net = self._load()
+            with torch.no_grad():
+                net.embed(preprocess(np.zeros((1, INPUT_SIZE, INPUT_SIZE, 3), dtype=np.uint8)))
 
     def encode(self, items: Sequence[np.ndarray]) -> np.ndarray:
         if len(items) == 0:
@@ -186,6 +208,10 @@ class FoundationVisualEncoder:
             )
         return self._models
 
+    def warm_up(self) -> None:
+        with self._lock:
+            self._load()
+
     def encode(self, items: Sequence[np.ndarray]) -> np.ndarray:
         import torch
 
@@ -207,9 +233,17 @@ class PrecomputedEncoder:
     def __init__(self, kind: str, name: str, version: str, dim: int) -> None:
         self.kind, self.name, self.version, self.dim = kind, name, version, dim
 
+    def warm_up(self) -> None:
+        return None
+
     def encode(self, items: Sequence[Any]) -> np.ndarray:
         raise InvalidState(f"encoder {self.name}@{self.version} holds precomputed embeddings only; "
                            "pass the embeddings explicitly")
+
+
+_shared_lock = threading.Lock()
+_shared_text: MiniLMTextEncoder | None = None
+_shared_cnn: dict[tuple[str, int, int], SceneCNNEncoder] = {}
 
 
 def default_visual_encoder() -> Encoder:
@@ -223,11 +257,21 @@ def default_visual_encoder() -> Encoder:
     if choice != "cnn":
         raise InvalidInput(f"ROBOHARNESS_VISUAL_ENCODER must be 'cnn' or 'foundation', got {choice!r}",
                            field="ROBOHARNESS_VISUAL_ENCODER")
-    return SceneCNNEncoder()
+    return shared_scene_encoder()
 
 
-_shared_text: MiniLMTextEncoder | None = None
-_shared_lock = threading.Lock()
+def shared_scene_encoder() -> SceneCNNEncoder:
+    """One shipped CNN per process (its weights loaded once), anew when the weight file changes."""
+    try:
+        st = WEIGHTS_PATH.stat()
+    except OSError:
+        return SceneCNNEncoder()  # which says what is missing
+    key = (str(WEIGHTS_PATH), st.st_mtime_ns, st.st_size)
+    with _shared_lock:
+        if key not in _shared_cnn:
+            _shared_cnn.clear()
+            _shared_cnn[key] = SceneCNNEncoder()
+        return _shared_cnn[key]
 
 
 def shared_text_encoder() -> MiniLMTextEncoder:

@@ -74,6 +74,12 @@ class Policy(abc.ABC):
         a planner that places things in named table zones keeps it."""
         return None
 
+    @classmethod
+    def preload(cls) -> None:
+        """Load what building and running this policy needs (weights, encoders) before its first run:
+        the server calls it in the background when it starts. A policy with nothing to load does nothing."""
+        return None
+
     def connect(self) -> dict[str, Any]:
         """Reach whatever the policy runs on and return its metadata; raise PolicyUnavailable when it
         cannot be reached. A local policy has nothing to reach."""

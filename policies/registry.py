@@ -90,6 +90,20 @@ def load_policy(name: str, **kwargs: Any) -> Policy:
     return policy
 
 
+def preload_policy(name: str) -> None:
+    """Load ahead of its first run what the policy ``name`` needs (``Policy.preload``: weights,
+    encoders), without building one; nothing for a factory that is not a Policy class."""
+    with _lock:
+        factory: str | Callable[..., Policy] | None = _runtime.get(name, POLICIES.get(name))
+    if factory is None:
+        raise UnknownPolicy(name, list_policies(), field="policy")
+    if _is_forbidden(factory):
+        return
+    fn = _resolve(factory) if isinstance(factory, str) else factory
+    if isinstance(fn, type) and issubclass(fn, Policy):
+        fn.preload()
+
+
 class PolicyLibrary:
     """The 'policies' service of the tool server (server/services.py): the registry as an object."""
 
@@ -98,6 +112,9 @@ class PolicyLibrary:
 
     def load_policy(self, name: str, **kwargs: Any) -> Policy:
         return load_policy(name, **kwargs)
+
+    def preload(self, name: str) -> None:
+        preload_policy(name)
 
 
 def open_default_policies() -> PolicyLibrary:

@@ -10,6 +10,7 @@ perceived). Its horizon is 1.5x its longest demonstration — a property of its 
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,7 @@ import numpy as np
 
 from core.errors import InvalidState
 from core.paths import WEIGHTS_DIR
+from memory_store.encoders import shared_text_encoder
 from policies.learned.features import Grounding, ground, state_features
 from policies.learned.instructions import instruction_of
 from policies.learned.language import embed
@@ -34,8 +36,6 @@ class LearnedBCPolicy(Policy):
                  ensemble_decay: float = 0.5) -> None:
         import torch
 
-        from policies.learned.model import load_weights
-
         # One intra-op thread: a 200k-parameter MLP gains nothing from more, and on a loaded machine
         # torch's spinning worker threads made one forward pass ~30x slower (175 ms vs 5 ms, measured).
         torch.set_num_threads(1)
@@ -43,7 +43,7 @@ class LearnedBCPolicy(Policy):
             self.name = name
         path = Path(weights) if weights is not None else WEIGHTS_DIR / f"{self.name}.pt"
         self.weights_path = path
-        self.net, self.meta = load_weights(path)
+        self.net, self.meta = _weights(path)
         self.chunk = int(self.net.cfg.chunk)
         self.horizon: int = max(100, int(1.5 * int(self.meta.get("max_demo_steps", 300))))
         self._decay = ensemble_decay
@@ -52,6 +52,13 @@ class LearnedBCPolicy(Policy):
         self._skill: Any = None
         self._t = 0
         self._pending: list[tuple[int, np.ndarray]] = []  # (step predicted at, chunk) for ensembling
+
+    @classmethod
+    def preload(cls) -> None:
+        path = WEIGHTS_DIR / f"{cls.name}.pt"
+        if path.is_file():  # the base class names no shipped file
+            _weights(path)
+        shared_text_encoder().warm_up()  # its language conditioning
 
     # ----- the port -------------------------------------------------------------------------------
 
@@ -100,6 +107,26 @@ class LearnedBCPolicy(Policy):
         keys = ("skills", "training_specs", "episodes", "samples", "seed", "loss_last")
         return {"name": self.name, "weights": str(self.weights_path), "chunk": self.chunk,
                 "horizon": self.horizon, **{k: self.meta.get(k) for k in keys}}
+
+
+_loaded: dict[tuple[str, int, int], tuple[Any, dict[str, Any]]] = {}
+_loaded_lock = threading.Lock()
+
+
+def _weights(path: Path) -> tuple[Any, dict[str, Any]]:
+    """A weight file's network, loaded once per process and file version (a retrained file is read
+    anew): every run_policy builds a fresh policy, and the network is only ever evaluated."""
+    from policies.learned.model import load_weights
+
+    st = path.stat() if path.is_file() else None
+    if st is None:
+        return load_weights(path)  # which says what is missing
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    with _loaded_lock:
+        if key not in _loaded:
+            _loaded[key] = load_weights(path)
+        net, meta = _loaded[key]
+    return net, dict(meta)
 
 
 class ArticulatedBCPolicy(LearnedBCPolicy):
