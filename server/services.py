@@ -13,6 +13,7 @@ from typing import Any
 
 from core.paths import data_home
 from server.settings import Settings
+from server.warm_up import warm_up
 from sim.fake import SUITE, FakeBackend
 from tools.context import ToolContext
 from tools.resources import STATUS_PATTERN, ResourceRef, ResourceStore, status_uri
@@ -54,9 +55,13 @@ def build_context(settings: Settings, overrides: dict[str, Callable[[], Any]] | 
     factories["settings"] = lambda: settings
     factories["sessions"] = lambda: make_sessions(settings)
     factories["resources"] = lambda: make_resources(settings)
+    if settings.warm_up:
+        factories["warm_up"] = warm_up  # the bench waits on it; started here, in the background
     factories.update(overrides or {})
     ctx = ToolContext(factories)
     wire(ctx)
+    if settings.warm_up:
+        ctx.service("warm_up")
     return ctx
 
 

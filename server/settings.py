@@ -29,6 +29,8 @@ class Settings(BaseSettings):
     fake_sim: bool = Field(default=False, description="also serve the kinematic `fake` suite (tests, demos)")
     resources_dir: Path | None = Field(default=None, description="where stored resources go (default data_home)")
     log_level: str = Field(default="WARNING", description="server log level")
+    warm_up: bool = Field(default=True, description="load the simulator modules, encoders and policy weights "
+                                                    "in the background at start-up (server/warm_up.py)")
 
 
 def is_loopback(host: str) -> bool:

@@ -61,5 +61,14 @@ def ensure_libero() -> Path:
     return root
 
 
+def preload() -> None:
+    """Import LIBERO's env classes (robosuite, MuJoCo, the BDDL parser): seconds of imports a server
+    does while it starts, so that its first start_session builds the scene and nothing more."""
+    import importlib
+
+    ensure_libero()
+    importlib.import_module("libero.libero.envs")
+
+
 if __name__ == "__main__":
     print(f"[setup] LIBERO ready at {ensure_libero()}")

@@ -28,6 +28,8 @@ _HOME = tempfile.mkdtemp(prefix="roboharness-tests-")
 def pytest_configure(config: pytest.Config) -> None:
     os.environ["ROBOHARNESS_HOME"] = _HOME
     os.environ.pop("ROBOHARNESS_MEMORY_DB", None)
+    # the servers tests build load nothing in the background (tests/server/test_warm_up.py turns it on)
+    os.environ.setdefault("ROBOHARNESS_WARM_UP", "0")
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
