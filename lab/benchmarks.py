@@ -12,6 +12,7 @@ from lab.bench import (
     grounding,
     memory,
     policies,
+    scale,
     server,
     sim,
     tamp,
@@ -33,6 +34,7 @@ BENCHMARKS: dict[str, Callable[..., BenchReport]] = {
     "tamp": tamp.run,
     "capability": matrix.run,
     "episode": episode.run,
+    "scale": scale.run,
 }
 
 
