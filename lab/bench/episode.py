@@ -44,6 +44,7 @@ import numpy as np
 from core import phases
 from core.split import sampled_seeds
 from lab.eval.episode import run_episode_async
+from lab.eval.stream import private_home
 from lab.report import BenchReport
 from server.mcp_app import RoboHarnessMCP
 from server.services import build_context
@@ -167,18 +168,11 @@ def _timed_registry(calls: list[_Call]) -> ToolRegistry:
 
 @contextlib.contextmanager
 def _fresh_home() -> Iterator[Path]:
-    saved = {k: os.environ.get(k) for k in ("ROBOHARNESS_HOME", "ROBOHARNESS_MEMORY_DB")}
     home = Path(tempfile.mkdtemp(prefix="roboharness-bench-episode-"))
-    os.environ["ROBOHARNESS_HOME"] = str(home)
-    os.environ.pop("ROBOHARNESS_MEMORY_DB", None)
     try:
-        yield home
+        with private_home(home):
+            yield home
     finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
         shutil.rmtree(home, ignore_errors=True)
 
 
