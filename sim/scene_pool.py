@@ -61,6 +61,11 @@ class ScenePool:
 
     def give(self, scene: BuiltScene) -> None:
         """Keep a scene whose session ended; beyond the capacity the oldest waiting one is closed."""
+        # atexit runs last-registered first, and MuJoCo registers eglTerminate when it makes its first
+        # GL context: registered again now, after every context of this scene, the pool frees its
+        # scenes while EGL is still up (a context freed after eglTerminate raises at exit)
+        atexit.unregister(self.clear)
+        atexit.register(self.clear)
         with self._lock:
             self._idle.append(scene)
             evicted = self._idle[:-self.capacity] if self.capacity else list(self._idle)
@@ -80,4 +85,3 @@ class ScenePool:
 
 
 SCENES = ScenePool()  # the process's pool: the server's sessions start from it (tools.sessions.LiberoBackend)
-atexit.register(SCENES.clear)  # free GL contexts before the interpreter tears EGL down

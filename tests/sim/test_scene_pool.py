@@ -96,3 +96,27 @@ def test_an_episode_on_a_reused_scene_is_the_episode_on_a_fresh_build() -> None:
     assert len(on_reused) == len(on_fresh)
     for a, b in zip(on_reused, on_fresh, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+_EXIT_WITH_A_WAITING_SCENE = """
+from sim.scene_pool import SCENES
+from sim.session import create_session
+from sim.suites import get_task
+
+s = create_session(get_task("libero_goal", "put_the_bowl_on_the_plate"), seed=0, scenes=SCENES)
+s.observe(cameras=("agentview",), size=32)
+s.close()
+assert len(SCENES) == 1
+"""
+
+
+@pytest.mark.sim
+def test_a_process_ending_with_a_waiting_scene_frees_it_while_egl_is_up() -> None:
+    import os
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", _EXIT_WITH_A_WAITING_SCENE], capture_output=True, text=True,
+                          timeout=300, env=dict(os.environ))
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "EGLError" not in done.stderr and "Exception ignored" not in done.stderr, done.stderr[-2000:]
