@@ -7,6 +7,7 @@ from collections.abc import Callable
 from core.errors import NotFound
 from lab.bench import (
     bridge,
+    episode,
     evolution,
     expert,
     grounding,
@@ -36,6 +37,7 @@ BENCHMARKS: dict[str, Callable[..., BenchReport]] = {
     "tamp": tamp.run,
     "capability": matrix.run,
     "expert": expert.run,
+    "episode": episode.run,
     "scale": scale.run,
 }
 

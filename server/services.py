@@ -13,6 +13,7 @@ from typing import Any
 
 from core.paths import data_home
 from server.settings import Settings
+from server.warm_up import warm_up
 from sim.fake import SUITE, FakeBackend
 from sim.suites import installed_suites
 from tools.context import ToolContext
@@ -55,9 +56,13 @@ def build_context(settings: Settings, overrides: dict[str, Callable[[], Any]] | 
     factories["settings"] = lambda: settings
     factories["sessions"] = lambda: make_sessions(settings)
     factories["resources"] = lambda: make_resources(settings)
+    if settings.warm_up:
+        factories["warm_up"] = warm_up  # the bench waits on it; started here, in the background
     factories.update(overrides or {})
     ctx = ToolContext(factories, views={"sessions": lambda mgr, principal: mgr.view(principal)})
     wire(ctx)
+    if settings.warm_up:
+        ctx.service("warm_up")
     return ctx
 
 

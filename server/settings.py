@@ -39,6 +39,8 @@ class Settings(BaseSettings):
                                                         "tools (get_goal_status); an agent that plans never gets them")
     resources_dir: Path | None = Field(default=None, description="where stored resources go (default data_home)")
     log_level: str = Field(default="WARNING", description="server log level")
+    warm_up: bool = Field(default=True, description="load the simulator modules, encoders and policy weights "
+                                                    "in the background at start-up (server/warm_up.py)")
 
 
     @field_validator("token", "admin_token")

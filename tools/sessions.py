@@ -25,6 +25,7 @@ from typing import Any, Protocol
 from core.errors import CapacityExceeded, InvalidInput, InvalidState, UnknownSession
 from sim.port import SimSession
 from sim.recorded import FILM_SIZE, RecordedSession
+from sim.scene_pool import SCENES
 from sim.session import create_session
 from sim.suites import SuiteRegistry, default_suites
 from sim.types import PERTURBATION_CATEGORIES, Perturbation, TaskSpec
@@ -52,8 +53,9 @@ class LiberoBackend:
 
     def create(self, task: TaskSpec, seed: int, init_state: int | None, perturbation: Perturbation | None,
                session_id: str) -> SimSession:
+        # a scene a closed session of the task left is reset, not rebuilt (sim/scene_pool.py)
         return create_session(task, seed=seed, init_state=init_state, perturbation=perturbation,
-                              session_id=session_id)
+                              session_id=session_id, scenes=SCENES)
 
 
 @dataclass
