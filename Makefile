@@ -28,6 +28,7 @@ test-slow: setup
 check: setup
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/lint-imports --no-cache
+	$(VENV)/bin/mypy server bridge tools agent
 
 lint: check
 

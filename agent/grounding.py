@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from agent import lexicon as lx
 from agent.parsing import NounPhrase, Step
@@ -40,7 +41,7 @@ _REGION_KINDS = (
 class SceneObject:
     name: str
     category: str
-    position: np.ndarray
+    position: NDArray[np.float64]
     on: str | None = None  # object/region it rests on
     inside: str | None = None  # region it is inside
 
@@ -52,7 +53,7 @@ class Region:
     kind: str  # drawer | surface | container | table
     level: str | None = None
     state: str | None = None  # open / partly_open / closed for drawers, by the fixture's model
-    position: np.ndarray | None = None
+    position: NDArray[np.float64] | None = None
     leaning: str | None = None  # open / partly_open / closed, coarse: what "the open drawer" means
 
 

@@ -181,6 +181,7 @@ def parse_np(text: str) -> NounPhrase:
     head = _find_head(words)
     if head is None:
         raise ParseError(f"no known object in {text!r}")
+    category: str | None
     i, j, category, plural = head
     pre = words[:i]
     post = words[j:]
@@ -347,7 +348,8 @@ def parse(instruction: str) -> list[Step]:
             steps[k] = replace(step, dest=steps[k + 1].obj)
     for step in steps:
         if step.obj.pronoun or (step.dest is not None and step.dest.pronoun):
-            raise ParseError(f"cannot tell what {step.obj.text if step.obj.pronoun else step.dest.text!r} "
+            unresolved = step.obj if step.obj.pronoun else step.dest
+            raise ParseError(f"cannot tell what {unresolved.text if unresolved else ''!r} "
                              f"refers to in {step.clause!r}")
     return steps
 

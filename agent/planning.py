@@ -11,13 +11,21 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+from numpy.typing import NDArray
 
-from agent.grounding import Grounder, GroundingError, Scene
+from agent.grounding import Grounder, GroundingError, Region, Scene
 from agent.parsing import NounPhrase, Step
 
 
-def _table_regions(scene: Scene) -> list:
+def _table_regions(scene: Scene) -> list[Region]:
     return [r for r in scene.regions.values() if r.kind == "table" and r.position is not None]
+
+
+def _xy_distance(region: Region, position: NDArray[np.float64]) -> float:
+    """Table-plane distance from a region to a position; a region with no position is never near."""
+    if region.position is None:
+        return float("inf")
+    return float(np.linalg.norm(region.position[:2] - position[:2]))
 
 
 def _region_of(scene: Scene, obj: str) -> str | None:
@@ -27,8 +35,8 @@ def _region_of(scene: Scene, obj: str) -> str | None:
     tables = _table_regions(scene)
     if not tables:
         return None
-    best = min(tables, key=lambda r: float(np.linalg.norm(r.position[:2] - o.position[:2])))
-    return best.name if float(np.linalg.norm(best.position[:2] - o.position[:2])) < 0.12 else None
+    best = min(tables, key=lambda r: _xy_distance(r, o.position))
+    return best.name if _xy_distance(best, o.position) < 0.12 else None
 
 
 def _occupied(scene: Scene) -> set[str]:
@@ -56,6 +64,7 @@ def expand_swaps(steps: list[Step], scene: Scene) -> list[Step]:
             raise GroundingError(f"cannot tell which table region {a if ra is None else b} stands in: the scene "
                                  "description lists no table region near it")
         free = sorted(r.name for r in _table_regions(scene) if r.name not in _occupied(scene) | {ra, rb})
+        buf: str | None
         if free:
             buf = free[0]
         else:

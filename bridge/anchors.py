@@ -21,12 +21,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from bridge.targets import AnchorWindow, hand_closed
 from core.errors import NoAdmissibleTarget, UnknownPolicy
 
 
-def anchors_from_store(store: Any, policy: str, instruction: str, image: np.ndarray | None = None, *,
+def anchors_from_store(store: Any, policy: str, instruction: str, image: NDArray[np.uint8] | None = None, *,
                        k_text: int = 64, k_vis: int = 8, l: int = 6,  # noqa: E741 -- the paper's name
                        success_only: bool = True, include_bridges: bool = False,
                        fallback_factor: int = 8) -> list[AnchorWindow]:

@@ -18,11 +18,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sim.types import ROBOT_STATE_LAYOUT
 
-FeasibilityCheck = Callable[[np.ndarray], np.ndarray]
-MotionCost = Callable[[np.ndarray, np.ndarray], np.ndarray]
+FeasibilityCheck = Callable[[NDArray[np.float64]], NDArray[np.object_]]
+MotionCost = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
 
 _Q = slice(*ROBOT_STATE_LAYOUT["joint_pos"])
 _P = slice(*ROBOT_STATE_LAYOUT["eef_pos"])
@@ -52,7 +53,7 @@ class PandaFeasibility:
     workspace_min: tuple[float, float, float] = (-0.55, -0.50, 0.0)  # z floor comes from table + clearance
     workspace_max: tuple[float, float, float] = (0.35, 0.50, 1.50)
 
-    def __call__(self, states: np.ndarray) -> np.ndarray:
+    def __call__(self, states: NDArray[np.float64]) -> NDArray[np.object_]:
         s = np.atleast_2d(np.asarray(states, dtype=float))
         out = np.full(len(s), "", dtype=object)
         q, p, g = s[:, _Q], s[:, _P], s[:, _G]
@@ -71,7 +72,7 @@ class PandaFeasibility:
         return out
 
 
-def path_rejection(s_from: np.ndarray, s_to: np.ndarray, check: FeasibilityCheck, n: int = 12) -> str:
+def path_rejection(s_from: NDArray[np.float64], s_to: NDArray[np.float64], check: FeasibilityCheck, n: int = 12) -> str:
     """'' if every state interpolated from ``s_from`` (excluded) to ``s_to`` passes ``check``.
 
     Interpolation is linear in every component with the quaternion renormalized (sign-aligned), the
@@ -97,7 +98,8 @@ class JointSpaceCost:
 
     weights: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 
-    def __call__(self, s_t: np.ndarray, states: np.ndarray) -> np.ndarray:
+    def __call__(self, s_t: NDArray[np.float64], states: NDArray[np.float64]) -> NDArray[np.float64]:
         w = np.asarray(self.weights, dtype=float)
         d = np.atleast_2d(states)[:, _Q] - np.asarray(s_t)[_Q]
-        return np.sqrt((w * d * d).sum(axis=1))
+        cost: NDArray[np.float64] = np.sqrt((w * d * d).sum(axis=1))
+        return cost

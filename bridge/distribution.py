@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from bridge.estimators import ProgressEstimator, make_estimator
 from bridge.kinematics import PandaKinematics
@@ -32,7 +33,7 @@ _R = slice(*ROBOT_STATE_LAYOUT["eef_quat"])
 ROBOT_STATE_DIM = max(stop for _, stop in ROBOT_STATE_LAYOUT.values())
 
 
-def canonical_quaternions(states: np.ndarray, ref: np.ndarray | None) -> np.ndarray:
+def canonical_quaternions(states: NDArray[np.float64], ref: NDArray[np.float64] | None) -> NDArray[np.float64]:
     """Flip each end-effector quaternion into the hemisphere of ``ref``: q and −q are the same
     orientation, and an L2 distance (or a linear model) must not see a sign flip as a large move.
     Panda top-down grasps sit near w ≈ 0, exactly where raw quaternion signs flip."""
@@ -53,7 +54,7 @@ class AnchorWindow:
 
     node_id: str
     trajectory_id: str
-    states: np.ndarray  # (m, d_s)
+    states: NDArray[np.float64]  # (m, d_s)
     anchor_index: int
     similarity: float = 0.0  # the retrieval score, kept as evidence
     policy: str = ""
@@ -110,15 +111,15 @@ class BridgeConfig:
 class SpatialDistribution:
     """S_ret with its scores, the fitted f_score and the support region R_conf (radius ε)."""
 
-    states: np.ndarray  # (n, d) S_ret
-    scores: np.ndarray  # (n,) y_{i,j} = j·Δt
-    groups: np.ndarray  # (n,) anchor index i
-    is_anchor: np.ndarray  # (n,) bool, j == 0
+    states: NDArray[np.float64]  # (n, d) S_ret
+    scores: NDArray[np.float64]  # (n,) y_{i,j} = j·Δt
+    groups: NDArray[np.int64]  # (n,) anchor index i
+    is_anchor: NDArray[np.bool_]  # (n,), j == 0
     estimator: ProgressEstimator
     epsilon: float
     anchors: list[AnchorWindow]
     fit_ms: float = 0.0
-    quat_ref: np.ndarray | None = None  # the hemisphere all quaternions are flipped into
+    quat_ref: NDArray[np.float64] | None = None  # the hemisphere all quaternions are flipped into
     # joints -> grip-site pose, calibrated on S_ret; None where the states are not a Panda's (synthetic
     # banks) or the fit is poor: candidates are then perturbed component-wise
     kinematics: Any = None
@@ -129,32 +130,32 @@ class SpatialDistribution:
 
         self._tree = cKDTree(self.states)
 
-    def canonical(self, states: np.ndarray) -> np.ndarray:
+    def canonical(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
         return canonical_quaternions(np.asarray(states, dtype=float), self.quat_ref)
 
-    def support_distance(self, states: np.ndarray) -> np.ndarray:
+    def support_distance(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
         """d(s, S_ret) = min ‖s − s̄‖₂ over the expanded memory states."""
         d, _ = self._tree.query(self.canonical(states), k=1)
         return np.asarray(d, dtype=float).reshape(-1)
 
-    def nearest(self, states: np.ndarray) -> np.ndarray:
+    def nearest(self, states: NDArray[np.float64]) -> NDArray[np.intp]:
         _, i = self._tree.query(self.canonical(states), k=1)
         return np.asarray(i).reshape(-1)
 
-    def in_support(self, states: np.ndarray) -> np.ndarray:
+    def in_support(self, states: NDArray[np.float64]) -> NDArray[np.bool_]:
         return self.support_distance(states) <= self.epsilon
 
-    def score(self, states: np.ndarray) -> np.ndarray:
+    def score(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
         """f_score(s): relative progress; only meaningful where :meth:`in_support` holds."""
         return np.asarray(self.estimator.score(self.canonical(states)), dtype=float)
 
 
 def expand_anchors(anchors: Iterable[AnchorWindow], l: int, dt: float  # noqa: E741
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[AnchorWindow]]:
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.bool_], list[AnchorWindow]]:
     """The state–score pairs (s_{i,j}, j·Δt) for j ∈ {−l … l}, clipped at each trajectory's ends."""
-    states: list[np.ndarray] = []
-    scores: list[np.ndarray] = []
-    groups: list[np.ndarray] = []
+    states: list[NDArray[np.float64]] = []
+    scores: list[NDArray[np.float64]] = []
+    groups: list[NDArray[np.int64]] = []
     used: list[AnchorWindow] = []
     dim = None
     for i, a in enumerate(anchors):
@@ -167,7 +168,7 @@ def expand_anchors(anchors: Iterable[AnchorWindow], l: int, dt: float  # noqa: E
         j = np.arange(lo, hi) - a.anchor_index
         states.append(a.states[lo:hi])
         scores.append(j * dt)
-        groups.append(np.full(hi - lo, i))
+        groups.append(np.full(hi - lo, i, dtype=np.int64))
         used.append(a)
     if not used:
         raise NoAdmissibleTarget("no anchor nodes: the next policy's memory bank returned nothing for this "
@@ -177,7 +178,7 @@ def expand_anchors(anchors: Iterable[AnchorWindow], l: int, dt: float  # noqa: E
     return s, y, g, y == 0, used
 
 
-def quaternion_reference(states: np.ndarray) -> np.ndarray | None:
+def quaternion_reference(states: NDArray[np.float64]) -> NDArray[np.float64] | None:
     """The first state's quaternion, the hemisphere the whole distribution is expressed in."""
     if states.shape[1] < _R.stop:
         return None
@@ -218,7 +219,7 @@ class Compatibility:
     normalised: float  # exp(−d/ε) ∈ (0, 1]: 1 on a memory state, 0.37 at the support boundary
     in_support: bool
     verdict: SupportVerdict  # in_distribution: within accept_support · ε of a memory state
-    nearest_state: np.ndarray
+    nearest_state: NDArray[np.float64]
     n_memory_states: int
 
     def to_dict(self) -> dict[str, Any]:
@@ -227,7 +228,7 @@ class Compatibility:
                 "in_support": self.in_support, "verdict": self.verdict, "n_memory_states": self.n_memory_states}
 
 
-def score_state(dist: SpatialDistribution, s: np.ndarray, accept_support: float = 1.0) -> Compatibility:
+def score_state(dist: SpatialDistribution, s: NDArray[np.float64], accept_support: float = 1.0) -> Compatibility:
     """Support distance, progress score and a verdict for one robot state against a distribution."""
     s = np.asarray(s, dtype=float).reshape(1, -1)
     d = float(dist.support_distance(s)[0])

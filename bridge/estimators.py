@@ -19,6 +19,7 @@ from __future__ import annotations
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import NDArray
 
 from core.errors import InvalidInput, NotFound
 
@@ -29,30 +30,31 @@ _STD_FLOOR = 1e-3  # dimensions that do not vary in memory must not explode when
 class ProgressEstimator(Protocol):
     name: str
 
-    def fit(self, states: np.ndarray, scores: np.ndarray, groups: np.ndarray) -> ProgressEstimator:
+    def fit(self, states: NDArray[np.float64], scores: NDArray[np.float64], groups: NDArray[np.int64]) -> ProgressEstimator:
         """Fit on (n, d) states, their (n,) progress scores j·Δt and (n,) anchor-group ids."""
 
-    def score(self, states: np.ndarray) -> np.ndarray:
+    def score(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
         """(m, d) states -> (m,) progress scores, anchors at 0 on average."""
 
 
 class _Standardizer:
-    def __init__(self, states: np.ndarray):
+    def __init__(self, states: NDArray[np.float64]):
         self.mean = states.mean(axis=0)
         self.std = np.maximum(states.std(axis=0), _STD_FLOOR)
 
-    def __call__(self, states: np.ndarray) -> np.ndarray:
-        return (states - self.mean) / self.std
+    def __call__(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
+        z: NDArray[np.float64] = (states - self.mean) / self.std
+        return z
 
 
-def ranking_pairs(z: np.ndarray, scores: np.ndarray, groups: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def ranking_pairs(z: NDArray[np.float64], scores: NDArray[np.float64], groups: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Difference vectors z_a − z_b for every ordered pair within a group with score_a ≠ score_b.
 
     Label +1 when a is further along than b. Both orientations are emitted so the classes balance
     and the separating hyperplane passes through the origin (fit without an intercept).
     """
-    diffs: list[np.ndarray] = []
-    labels: list[np.ndarray] = []
+    diffs: list[NDArray[np.float64]] = []
+    labels: list[NDArray[np.float64]] = []
     for g in np.unique(groups):
         idx = np.flatnonzero(groups == g)
         if idx.size < 2:
@@ -78,12 +80,12 @@ class RankSVMEstimator:
         self.c = float(c)
         self.max_pairs = max_pairs
         self.seed = seed
-        self.w: np.ndarray | None = None
+        self.w: NDArray[np.float64] | None = None
         self.offset = 0.0
         self.slope = 0.0
         self.n_pairs = 0
 
-    def fit(self, states: np.ndarray, scores: np.ndarray, groups: np.ndarray) -> RankSVMEstimator:
+    def fit(self, states: NDArray[np.float64], scores: NDArray[np.float64], groups: NDArray[np.int64]) -> RankSVMEstimator:
         from sklearn.svm import LinearSVC
 
         states = np.asarray(states, dtype=float)
@@ -115,7 +117,7 @@ class RankSVMEstimator:
         self.slope = max(float(centred @ scores) / denom, 0.0) if denom > 1e-12 else 0.0
         return self
 
-    def score(self, states: np.ndarray) -> np.ndarray:
+    def score(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.w is None:
             raise RuntimeError("RankSVMEstimator.score before fit")
         z = self._std(np.atleast_2d(np.asarray(states, dtype=float)))
@@ -131,7 +133,7 @@ class KNNEstimator:
         self.k = k
         self._tree = None
 
-    def fit(self, states: np.ndarray, scores: np.ndarray, groups: np.ndarray) -> KNNEstimator:
+    def fit(self, states: NDArray[np.float64], scores: NDArray[np.float64], groups: NDArray[np.int64]) -> KNNEstimator:
         from scipy.spatial import cKDTree
 
         states = np.asarray(states, dtype=float)
@@ -140,7 +142,7 @@ class KNNEstimator:
         self._tree = cKDTree(self._std(states))
         return self
 
-    def score(self, states: np.ndarray) -> np.ndarray:
+    def score(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
         if self._tree is None:
             raise RuntimeError("KNNEstimator.score before fit")
         k = min(self.k, len(self._scores))

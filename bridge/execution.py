@@ -37,11 +37,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from bridge.targets import BridgePlan
 from core.errors import Cancelled
 from memory_store.records import NodeRecord, TrajectoryRecord
-from policies.primitives import MotionContext, Pose, hold, move_through, set_gripper
+from policies.primitives import Motion, MotionContext, Pose, hold, move_through, set_gripper
 from policies.safety import SafetyFilter
 from sim.port import CONTROL_HZ
 from sim.types import ROBOT_STATE_LAYOUT
@@ -57,7 +58,7 @@ BRIDGE_POLICY = "memory_bridge"
 class BridgeExecution:
     steps: int
     reached: bool  # grip site within pos_tol of the target and the hand in the target's open/closed state
-    final_state: np.ndarray
+    final_state: NDArray[np.float64]
     position_error: float
     record: TrajectoryRecord
     log: list[str]
@@ -79,7 +80,7 @@ def _waypoints(plan: BridgePlan, n: int) -> list[Any]:
     return [Pose(plan.path[i][_P].copy(), plan.path[i][_R] / np.linalg.norm(plan.path[i][_R])) for i in idx]
 
 
-def _retreat_pose(state: np.ndarray, distance: float) -> Any:
+def _retreat_pose(state: NDArray[np.float64], distance: float) -> Any:
     """The grip site backed out along its own approach axis (site z) by ``distance``, same orientation.
 
     The bridge plans in robot-state space and has no model of the scene's obstacles, so a straight
@@ -134,7 +135,7 @@ def execute_plan(session: Any, plan: BridgePlan, *, instruction: str, from_polic
     ctrl = _posture_controller(session) if posture else None
     saved_posture = None if ctrl is None else np.array(ctrl.initial_joint, dtype=float, copy=True)
 
-    def motion():  # type: ignore[no-untyped-def]
+    def motion() -> Motion:
         if not plan.needed:  # s_t is already accepted by the next policy's region: nothing to do
             ctx.log.append("no bridge needed: the current state is in the next policy's region, at or ahead "
                            "of its anchors")

@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from sim.types import ROBOT_STATE_LAYOUT
 
@@ -43,7 +44,7 @@ MAX_POS_RESIDUAL = 0.005  # m: above this the calibration is not trusted
 MAX_ROT_RESIDUAL = 0.05  # rad
 
 
-def flange_frames(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def flange_frames(q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Rotation (n, 3, 3) and position (n, 3) of the flange in the robot base frame, vectorized."""
     q = np.atleast_2d(np.asarray(q, dtype=float))
     n = len(q)
@@ -64,25 +65,27 @@ def flange_frames(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return rot, pos
 
 
-def _quat_xyzw_to_mat(q: np.ndarray) -> np.ndarray:
+def _quat_xyzw_to_mat(q: NDArray[np.float64]) -> NDArray[np.float64]:
     from scipy.spatial.transform import Rotation
 
-    return Rotation.from_quat(np.asarray(q, dtype=float)).as_matrix()
+    mat: NDArray[np.float64] = Rotation.from_quat(np.asarray(q, dtype=float)).as_matrix()
+    return mat
 
 
-def _mat_to_quat_xyzw(m: np.ndarray) -> np.ndarray:
+def _mat_to_quat_xyzw(m: NDArray[np.float64]) -> NDArray[np.float64]:
     from scipy.spatial.transform import Rotation
 
-    return Rotation.from_matrix(m).as_quat()
+    quat: NDArray[np.float64] = Rotation.from_matrix(m).as_quat()
+    return quat
 
 
 @dataclass(frozen=True)
 class PandaKinematics:
     """Grip-site pose from joints: the DH chain plus the base offset and tool transform fitted here."""
 
-    base: np.ndarray  # (3,) world position of the base frame
-    tool_pos: np.ndarray  # (3,) grip site in the flange frame
-    tool_rot: np.ndarray  # (3, 3) grip-site rotation in the flange frame
+    base: NDArray[np.float64]  # (3,) world position of the base frame
+    tool_pos: NDArray[np.float64]  # (3,) grip site in the flange frame
+    tool_rot: NDArray[np.float64]  # (3, 3) grip-site rotation in the flange frame
     pos_residual: float  # max |p_fit − p| over the calibration states, m
     rot_residual: float  # max rotation angle between fitted and measured orientation, rad
 
@@ -91,7 +94,7 @@ class PandaKinematics:
         return self.pos_residual <= MAX_POS_RESIDUAL and self.rot_residual <= MAX_ROT_RESIDUAL
 
     @staticmethod
-    def fit(states: np.ndarray) -> PandaKinematics:
+    def fit(states: NDArray[np.float64]) -> PandaKinematics:
         """Calibrate on (n, 16) robot states that carry both joints and the measured pose."""
         s = np.atleast_2d(np.asarray(states, dtype=float))
         rot, pos = flange_frames(s[:, _Q])
@@ -111,12 +114,12 @@ class PandaKinematics:
         rot_res = float(np.arccos(np.clip(cos, -1.0, 1.0)).max())
         return PandaKinematics(base, tool_pos, tool_rot, pos_res, rot_res)
 
-    def pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def pose(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """World grip-site positions (n, 3) and rotation matrices (n, 3, 3) for joints (n, 7)."""
         rot, pos = flange_frames(q)
         return self.base + pos + np.einsum("nij,j->ni", rot, self.tool_pos), rot @ self.tool_rot
 
-    def complete(self, states: np.ndarray, quat_ref: np.ndarray | None = None) -> np.ndarray:
+    def complete(self, states: NDArray[np.float64], quat_ref: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """Replace the pose block of ``states`` by the pose their joints give (quaternion sign
         aligned with ``quat_ref`` when given, as the distribution expresses quaternions)."""
         s = np.array(np.atleast_2d(states), dtype=float)

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from bridge.constraints import (
     FeasibilityCheck,
@@ -72,15 +73,16 @@ _G = slice(*ROBOT_STATE_LAYOUT["gripper"])
 CLOSED_HAND = 0.02  # mean |finger joint| (m) below which the hand counts as shut (0.04 = fully open)
 
 
-def hand_closed(states: np.ndarray) -> np.ndarray:
+def hand_closed(states: NDArray[np.float64]) -> NDArray[np.bool_]:
     """(n,) bool: the fingers are nearly shut. All False for states without the gripper components."""
     s = np.atleast_2d(np.asarray(states, dtype=float))
     if s.shape[1] < _G.stop:
         return np.zeros(len(s), bool)
-    return np.mean(np.abs(s[:, _G]), axis=1) < CLOSED_HAND
+    closed: NDArray[np.bool_] = np.mean(np.abs(s[:, _G]), axis=1) < CLOSED_HAND
+    return closed
 
 
-def sample_candidates(dist: SpatialDistribution, n: int, scale: float, rng: np.random.Generator) -> np.ndarray:
+def sample_candidates(dist: SpatialDistribution, n: int, scale: float, rng: np.random.Generator) -> NDArray[np.float64]:
     """S_ret itself plus ``n`` Gaussian perturbations of random S_ret states.
 
     Per-component σ = scale·ε/√d, so a perturbation's expected norm is about scale·ε: most samples stay
@@ -124,12 +126,12 @@ class AnchorEvidence:
 class BridgePlan:
     """The chosen handoff target s* and everything that justifies it."""
 
-    target_state: np.ndarray
+    target_state: NDArray[np.float64]
     target_score: float
     support_distance: float
     motion_cost: float
     objective: float
-    current_state: np.ndarray
+    current_state: NDArray[np.float64]
     current_score: float
     current_support_distance: float
     epsilon: float
@@ -140,7 +142,7 @@ class BridgePlan:
     n_admissible: int
     rejected: dict[str, int]  # first failing constraint per candidate: support, feasibility:<why>, negative_score, path:<why>
     violations: dict[str, int]  # every candidate counted under every constraint it violates
-    path: np.ndarray  # (m, d) waypoints from s_t to s*
+    path: NDArray[np.float64]  # (m, d) waypoints from s_t to s*
     build_ms: float
     fit_ms: float
     needed: bool = True  # False: s_t is already accepted by the next policy's region; s* = s_t, no motion
@@ -151,7 +153,7 @@ class BridgePlan:
                 "n_admissible": self.n_admissible, "rejected": dict(self.rejected), "needed": self.needed}
 
 
-def _stay(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConfig,
+def _stay(dist: SpatialDistribution, s_t: NDArray[np.float64], config: BridgeConfig,
           feasibility: FeasibilityCheck) -> tuple[bool, float, float]:
     """Whether s_t itself is an acceptable start (the 'no bridge needed' rule), its support distance
     and score. rank_svm: in R_conf, feasible and f_score ≥ 0; nearest: in R_conf and feasible."""
@@ -163,9 +165,9 @@ def _stay(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConfig,
     return ok, support, score
 
 
-def select_target(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConfig,
+def select_target(dist: SpatialDistribution, s_t: NDArray[np.float64], config: BridgeConfig,
                   feasibility: FeasibilityCheck | None = None, motion_cost: MotionCost | None = None,
-                  candidates: np.ndarray | None = None, t_start: float | None = None) -> BridgePlan:
+                  candidates: NDArray[np.float64] | None = None, t_start: float | None = None) -> BridgePlan:
     """Stages 2–3: score candidates, apply R_conf ∩ S_plan and f ≥ 0, take the best objective."""
     t_start = time.perf_counter() if t_start is None else t_start
     feasibility = feasibility or PandaFeasibility()
@@ -252,9 +254,9 @@ def select_target(dist: SpatialDistribution, s_t: np.ndarray, config: BridgeConf
     )
 
 
-def _first_clear_path(s_t: np.ndarray, cands: np.ndarray, admissible: np.ndarray, objective: np.ndarray,
+def _first_clear_path(s_t: NDArray[np.float64], cands: NDArray[np.float64], admissible: NDArray[np.bool_], objective: NDArray[np.float64],
                       feasibility: FeasibilityCheck, config: BridgeConfig,
-                      rejected: Counter[str]) -> tuple[int, np.ndarray]:
+                      rejected: Counter[str]) -> tuple[int, NDArray[np.intp]]:
     """The best admissible candidate (by objective) whose straight path from s_t is clear, or -1."""
     order = np.flatnonzero(admissible)
     order = order[np.argsort(-objective[order], kind="stable")]
@@ -284,7 +286,7 @@ def _no_target_reason(n: int, rejected: dict[str, int], n_admissible: int) -> st
 
 
 def build_bridge(anchors: Iterable[AnchorWindow] | Callable[[], Iterable[AnchorWindow]],
-                 s_t: np.ndarray, config: BridgeConfig | None = None, *,
+                 s_t: NDArray[np.float64], config: BridgeConfig | None = None, *,
                  feasibility: FeasibilityCheck | None = None, motion_cost: MotionCost | None = None,
                  estimator: ProgressEstimator | None = None) -> BridgePlan:
     """All three stages: anchors + current state -> :class:`BridgePlan` (or NoAdmissibleTarget)."""

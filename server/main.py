@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import logging
 import sys
+from typing import TYPE_CHECKING
 
 from server.mcp_app import RoboHarnessMCP
 from server.services import build_context
 from server.settings import Settings, check_bind, load_settings
 from tools.catalog import build_registry
+
+if TYPE_CHECKING:
+    from starlette.types import ASGIApp
 
 
 def build_mcp(settings: Settings | None = None) -> RoboHarnessMCP:
@@ -16,7 +20,7 @@ def build_mcp(settings: Settings | None = None) -> RoboHarnessMCP:
     return RoboHarnessMCP(build_registry(), build_context(settings), log_level=settings.log_level)
 
 
-def build_http(settings: Settings | None = None, host: str | None = None):  # -> ASGI app
+def build_http(settings: Settings | None = None, host: str | None = None) -> ASGIApp:
     from server.http_app import create_app
 
     settings = settings or Settings()

@@ -13,7 +13,7 @@ import time
 import warnings
 import weakref
 from contextlib import AsyncExitStack
-from typing import Any
+from typing import Any, cast
 
 import anyio
 import anyio.to_thread
@@ -110,7 +110,7 @@ def inline_refs(schema: dict[str, Any]) -> dict[str, Any]:
             return [walk(v, seen) for v in node]
         return node
 
-    out = walk(schema, ())
+    out: dict[str, Any] = walk(schema, ())
     if _has_ref(out):  # a recursive model: keep the definitions its references point to
         out["$defs"] = defs
     return out
@@ -195,10 +195,10 @@ class RoboHarnessMCP(MCPServer):
 
     # -- services --------------------------------------------------------------------------------
     def _resources(self) -> ResourceStore:
-        return self.context.service("resources")
+        return cast(ResourceStore, self.context.service("resources"))
 
     def _sessions(self) -> SessionManager:
-        return self.context.service("sessions")
+        return cast(SessionManager, self.context.service("sessions"))
 
     # -- transports ------------------------------------------------------------------------------
     async def run_stdio_async(self) -> None:
@@ -215,7 +215,7 @@ class RoboHarnessMCP(MCPServer):
             else:
                 streams = stdio_server()
             read_stream, write_stream = await stack.enter_async_context(streams)
-            await low.run(AnsweringMalformed(read_stream, write_stream), write_stream,  # type: ignore[arg-type]
+            await low.run(AnsweringMalformed(read_stream, write_stream), write_stream,
                           self.create_initialization_options())
 
     # -- tools -----------------------------------------------------------------------------------

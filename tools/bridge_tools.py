@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import BaseModel, Field
 
 from bridge.anchors import anchors_from_store
@@ -68,7 +69,7 @@ def _unknown_bridge(bridge_id: str) -> UnknownBridge:
 
 
 def distribution_for(ctx: Any, session_id: str, policy: str, instruction: str, *, use_image: bool = True,
-                     success_only: bool = True) -> tuple[SpatialDistribution, np.ndarray, BridgeConfig]:
+                     success_only: bool = True) -> tuple[SpatialDistribution, NDArray[np.float64], BridgeConfig]:
     """Anchors from ``policy``'s bank for (instruction, current observation) -> fitted distribution.
     Returns it with the session's current robot state and the config read from the parameter store."""
 

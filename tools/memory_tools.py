@@ -14,7 +14,7 @@ from pydantic import BaseModel, Field
 
 from tools.context import ToolContext
 from tools.registry import Tool, tool
-from tools.resources import ResourceRef
+from tools.resources import ResourceRef, ResourceStore
 
 
 def _memory(ctx: ToolContext) -> Any:
@@ -24,7 +24,7 @@ def _memory(ctx: ToolContext) -> Any:
 def _image_ref(ctx: ToolContext, memory: Any, node_id: int) -> ResourceRef | None:
     """Copy a node's PNG into the resource store (once per call) and return its link."""
     try:
-        resources = ctx.service("resources")
+        resources: ResourceStore = ctx.service("resources")
     except KeyError:
         return None
     png = memory.get_image_png(node_id)

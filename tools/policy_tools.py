@@ -88,7 +88,7 @@ def _policy(ctx: ToolContext, name: str) -> Any:
     try:
         library = ctx.service("policies")
     except (KeyError, ImportError, AttributeError):
-        from policies import registry as library  # type: ignore[no-redef]
+        from policies import registry as library
     return library.load_policy(name)
 
 

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import BaseModel, Field
 
 from core.errors import InvalidInput, UnknownResource
@@ -72,7 +73,7 @@ def status_uri(session_id: str) -> str:
     return f"{SCHEME}sessions/{session_id}/status"
 
 
-def encode_png(image: np.ndarray) -> bytes:
+def encode_png(image: NDArray[np.uint8]) -> bytes:
     from PIL import Image
 
     buf = io.BytesIO()
@@ -80,7 +81,7 @@ def encode_png(image: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-def thumbnail_png(image: np.ndarray, size: int = 32) -> bytes:
+def thumbnail_png(image: NDArray[np.uint8], size: int = 32) -> bytes:
     """A tiny preview (a few hundred bytes to ~3 KB) small enough to sit inside a tool result."""
     from PIL import Image
 
@@ -127,7 +128,7 @@ class ResourceStore:
         self.notify_changed(uri)
         return ref
 
-    def put_frame(self, session_id: str, n: int, image: np.ndarray, camera: str) -> ResourceRef:
+    def put_frame(self, session_id: str, n: int, image: NDArray[np.uint8], camera: str) -> ResourceRef:
         validate_name(session_id, "session_id")
         return self.put(f"sessions/{session_id}/frames/{n}.png", encode_png(image), "image/png",
                         f"{camera} camera frame {n} of session {session_id} ({image.shape[1]}x{image.shape[0]})")

@@ -8,9 +8,10 @@ images are stored as resources and returned as links with a tiny preview.
 from __future__ import annotations
 
 import base64
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, cast
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import BaseModel, Field
 
 from sim.types import ROBOT_STATE_LAYOUT, Perturbation
@@ -25,11 +26,11 @@ Camera = Literal["agentview", "wrist"]
 
 
 def _sessions(ctx: ToolContext) -> SessionManager:
-    return ctx.service("sessions")
+    return cast(SessionManager, ctx.service("sessions"))
 
 
 def _resources(ctx: ToolContext) -> ResourceStore:
-    return ctx.service("resources")
+    return cast(ResourceStore, ctx.service("resources"))
 
 
 # ---- list_suites ---------------------------------------------------------------------------------
@@ -181,7 +182,7 @@ class ObservationResult(BaseModel):
     images: list[ImageLink] = Field(description="rendered frames, stored as resources (only if cameras given)")
 
 
-def _robot_state(vec: np.ndarray) -> RobotState:
+def _robot_state(vec: NDArray[np.float64]) -> RobotState:
     parts = {k: [float(x) for x in vec[a:b]] for k, (a, b) in ROBOT_STATE_LAYOUT.items()}
     return RobotState(**parts)
 
@@ -245,7 +246,7 @@ class HoldResult(BaseModel):
     step: int = Field(ge=0, description="control steps since the episode started")
 
 
-def _gripper_command(state: np.ndarray) -> float:
+def _gripper_command(state: NDArray[np.float64]) -> float:
     a, b = ROBOT_STATE_LAYOUT["gripper"]
     opening = float(np.mean(np.abs(state[a:b])))
     return -1.0 if opening > 0.035 else 1.0  # keep a closed hand closed, an open one open
@@ -292,7 +293,8 @@ def end_session(inp: SessionInput, ctx: ToolContext) -> EndSessionResult:
     video_uri = states_uri = None
     with sessions.use(inp.session_id, "end_session") as live:
         save = getattr(live.sim, "save", None)
-        if callable(save) and getattr(live.sim, "recorder", None) is not None and live.sim.recorder.frames:
+        recorder = getattr(live.sim, "recorder", None)
+        if callable(save) and recorder is not None and recorder.frames:
             resources = ctx.service("resources")
             with tempfile.TemporaryDirectory() as tmp:
                 files = save(Path(tmp))

@@ -24,10 +24,10 @@ _IDENT = re.compile(r"^[a-z][a-z0-9_]{0,63}$")
 
 class RuleCondition(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    skill: str | None = Field(None, description="subtask skill the rule applies to (pick_place_on, open, …)")
-    object: str | None = Field(None, description="object category (e.g. akita_black_bowl)")
-    perturbation: str | None = Field(None, description="perturbation category in force (camera, lighting, …)")
-    input_quality_ok: bool | None = Field(None, description="only when the image-quality check passed/failed")
+    skill: str | None = Field(default=None, description="subtask skill the rule applies to (pick_place_on, open, …)")
+    object: str | None = Field(default=None, description="object category (e.g. akita_black_bowl)")
+    perturbation: str | None = Field(default=None, description="perturbation category in force (camera, lighting, …)")
+    input_quality_ok: bool | None = Field(default=None, description="only when the image-quality check passed/failed")
 
     @field_validator("skill")
     @classmethod
@@ -56,8 +56,8 @@ class RoutingRule(BaseModel):
     id: str = Field(description="rule identifier: lower-case letters, digits, '_'")
     description: str = Field(max_length=300, description="why the rule exists, for people and agents")
     when: RuleCondition = Field(default_factory=RuleCondition, description="conditions, all must hold")
-    prefer: str | None = Field(None, description="policy to prefer when the conditions hold")
-    avoid: str | None = Field(None, description="policy to avoid when the conditions hold")
+    prefer: str | None = Field(default=None, description="policy to prefer when the conditions hold")
+    avoid: str | None = Field(default=None, description="policy to avoid when the conditions hold")
     action: Literal["route", "require_bridge"] = Field("route", description="route: prefer/avoid a policy; "
                                                       "require_bridge: always bridge at this handoff")
     weight: float = Field(1.0, ge=0.0, le=3.0, description="routing-score bonus/penalty")

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from core.errors import InvalidState
 from policies.tamp.problem import yaw_of
@@ -92,7 +93,7 @@ def _half_turn_mean(angles: list[float]) -> float:
 SPREAD_TOL = 0.01  # m: grasp offsets scattered less than this agree in any frame (a box held at its centre)
 
 
-def _spread(samples: list[tuple[np.ndarray, float]]) -> float:
+def _spread(samples: list[tuple[NDArray[np.float64], float]]) -> float:
     """How far the grasp offsets scatter in the horizontal plane: median distance to their median (m)."""
     d = np.stack([o for o, _ in samples])[:, :2]
     return float(np.median(np.linalg.norm(d - np.median(d, axis=0), axis=1)))
@@ -121,8 +122,8 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
     yaw follows TAMP's convention (0 = fingers along world y, i.e. finger-axis heading - pi/2).
     """
 
-    world: list[tuple[np.ndarray, float]] = []
-    framed: list[tuple[np.ndarray, float]] = []
+    world: list[tuple[NDArray[np.float64], float]] = []
+    framed: list[tuple[NDArray[np.float64], float]] = []
     for t in memory.list_trajectories(success=True, is_bridge=False, limit=500):
         if t.policy == exclude_policy or not t.skill.startswith("pick_place"):
             continue
@@ -171,7 +172,7 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
             "learned_from": len(samples)}
 
 
-def _box(box: Any, instance: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _box(box: Any, instance: str) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """(lowest corner, highest corner, extent) of a perceived box; InvalidState when it is degenerate."""
 
     lo, hi = (np.asarray(c, float) for c in box)
@@ -181,11 +182,11 @@ def _box(box: Any, instance: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return lo, hi, ext
 
 
-def _size(ext: np.ndarray) -> str:
+def _size(ext: NDArray[np.float64]) -> str:
     return f"{ext[0]:.3f} x {ext[1]:.3f} x {ext[2]:.3f} m"
 
 
-def _rim_grasp(lo: np.ndarray, hi: np.ndarray, ext: np.ndarray) -> dict[str, Any]:
+def _rim_grasp(lo: NDArray[np.float64], hi: NDArray[np.float64], ext: NDArray[np.float64]) -> dict[str, Any]:
     """Where a round object wider than the hand is held: its wall on the robot side (-x), fingers
     separating along x across it, just below the top — how TAMP's own bowls are held (objects.yaml). In
     the world frame about the origin: the object is round, its perceived yaw says nothing."""

@@ -22,8 +22,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from core.errors import InvalidInput
 from memory_store.encoders import combine_embeddings
@@ -38,12 +40,13 @@ class PolicySimilarity:
     nearest: list[tuple[str, float]]  # (reference id or text, cosine), best first
 
 
-def _unit(x: np.ndarray) -> np.ndarray:
+def _unit(x: NDArray[np.float64]) -> NDArray[np.float64]:
     x = np.atleast_2d(np.asarray(x, dtype=np.float64))
-    return x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-12)
+    unit: NDArray[np.float64] = x / np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-12)
+    return unit
 
 
-def similarity_by_policy(query: np.ndarray, references: Mapping[str, tuple[np.ndarray, Sequence[str]]],
+def similarity_by_policy(query: NDArray[np.float64], references: Mapping[str, tuple[NDArray[np.float64], Sequence[str]]],
                          top_k: int = 5, n_evidence: int = 3) -> list[PolicySimilarity]:
     """``references``: policy -> ((n, d) embeddings, n labels). Several query rows (e.g. the
     instruction and its subtasks) count by their best match per reference. Sorted best first."""
@@ -67,7 +70,7 @@ def similarity_by_policy(query: np.ndarray, references: Mapping[str, tuple[np.nd
     return sorted(out, key=lambda s: -s.similarity)
 
 
-def visual_vectors(cnn: np.ndarray, layout: np.ndarray, w_layout: float) -> np.ndarray:
+def visual_vectors(cnn: NDArray[np.floating[Any]], layout: NDArray[np.floating[Any]], w_layout: float) -> NDArray[np.floating[Any]]:
     """Per row, one unit vector whose inner products are (1 − w)·cos_cnn + w·cos_layout."""
 
     if not 0.0 <= w_layout <= 1.0:

@@ -16,6 +16,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from core.errors import InvalidInput
 from sim.types import ObjectPose
@@ -25,20 +26,21 @@ from sim.types import ObjectPose
 class ObjectPoseStats:
     name: str
     n: int
-    mean_position: np.ndarray  # (3,)
-    position_variance: np.ndarray  # (3,) per-axis variance, m²
+    mean_position: NDArray[np.float64]  # (3,)
+    position_variance: NDArray[np.float64]  # (3,) per-axis variance, m²
     position_std: float  # sqrt(trace(cov)), m
-    mean_quaternion: np.ndarray  # (4,) x y z w
+    mean_quaternion: NDArray[np.float64]  # (4,) x y z w
     rotation_std: float  # RMS angle from the mean orientation, rad
     drift: float  # |mean(second half) − mean(first half)|, m
 
 
-def _quat_mean(q: np.ndarray) -> np.ndarray:
+def _quat_mean(q: NDArray[np.float64]) -> NDArray[np.float64]:
     q = q / np.maximum(np.linalg.norm(q, axis=1, keepdims=True), 1e-12)
     ref = q[0]
     aligned = np.where((q @ ref)[:, None] < 0, -q, q)
     m = aligned.mean(axis=0)
-    return m / max(float(np.linalg.norm(m)), 1e-12)
+    unit: NDArray[np.float64] = m / max(float(np.linalg.norm(m)), 1e-12)
+    return unit
 
 
 def pose_statistics(window: Sequence[Mapping[str, ObjectPose]]) -> dict[str, ObjectPoseStats]:

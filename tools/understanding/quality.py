@@ -24,8 +24,10 @@ exp(−½ (z_max / tolerance)²). Without a reference the score is the five abso
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from core.errors import InvalidInput
 
@@ -56,7 +58,7 @@ PHOTOMETRIC_FEATURES = ("log_mean_red", "log_mean_green", "log_mean_blue", "log_
 MIN_REFERENCE_FRAMES = 3  # a spread needs a few frames; fewer and the component is left out
 
 
-def photometric_features(image: np.ndarray) -> np.ndarray:
+def photometric_features(image: NDArray[np.uint8]) -> NDArray[np.float64]:
     """(4,) log(1 + mean) of R, G, B and log(1 + grey std) of an HxWx3 frame: exposure, colour
     temperature and contrast on a log scale, where a lighting gain is a shift."""
     img = np.asarray(image, dtype=np.float64)
@@ -70,25 +72,25 @@ def photometric_features(image: np.ndarray) -> np.ndarray:
 class PhotometricReference:
     """What one camera's nominal frames look like: per-feature median and spread (standard deviation)."""
 
-    median: np.ndarray
-    spread: np.ndarray
+    median: NDArray[np.float64]
+    spread: NDArray[np.float64]
     n: int
 
     @classmethod
-    def from_images(cls, images: list[np.ndarray] | np.ndarray) -> PhotometricReference:
+    def from_images(cls, images: list[NDArray[np.uint8]] | NDArray[np.uint8]) -> PhotometricReference:
         if len(images) < MIN_REFERENCE_FRAMES:
             raise InvalidInput(f"a photometric reference needs >= {MIN_REFERENCE_FRAMES} frames, got {len(images)}",
                                field="reference")
         f = np.stack([photometric_features(im) for im in images])
         return cls(np.median(f, axis=0), f.std(axis=0), len(f))
 
-    def shift(self, image: np.ndarray, floor: float) -> dict[str, float]:
+    def shift(self, image: NDArray[np.uint8], floor: float) -> dict[str, float]:
         """Per feature: z = (x − median) / max(spread, floor), signed (positive = brighter/more)."""
         z = (photometric_features(image) - self.median) / np.maximum(self.spread, floor)
         return {f"z_{k}": float(v) for k, v in zip(PHOTOMETRIC_FEATURES, z, strict=True)}
 
 
-def to_grey(image: np.ndarray) -> np.ndarray:
+def to_grey(image: NDArray[np.number[Any]]) -> NDArray[np.float64]:
     """HxWx3 uint8 (or HxW) -> HxW float grey levels 0..255 (ITU-R BT.601 luma)."""
     img = np.asarray(image)
     if img.ndim == 3 and img.shape[2] == 3:
@@ -99,15 +101,16 @@ def to_grey(image: np.ndarray) -> np.ndarray:
         raise InvalidInput(f"image must be HxWx3 or HxW, got shape {img.shape}", field="image")
     if g.shape[0] < 3 or g.shape[1] < 3:
         raise InvalidInput(f"image too small for quality metrics: {g.shape}", field="image")
-    return g.astype(np.float64)
+    grey: NDArray[np.float64] = g.astype(np.float64)
+    return grey
 
 
-def laplacian_variance(g: np.ndarray) -> float:
+def laplacian_variance(g: NDArray[np.float64]) -> float:
     lap = g[1:-1, :-2] + g[1:-1, 2:] + g[:-2, 1:-1] + g[2:, 1:-1] - 4.0 * g[1:-1, 1:-1]
     return float(lap.var())
 
 
-def noise_sigma(g: np.ndarray) -> float:
+def noise_sigma(g: NDArray[np.float64]) -> float:
     """Immerkær (1996) fast noise variance estimation: σ = √(π/2)/(6(W−2)(H−2)) Σ|g * N|."""
     c = g[1:-1, 1:-1]
     n = (g[:-2, :-2] + g[:-2, 2:] + g[2:, :-2] + g[2:, 2:]
@@ -116,15 +119,15 @@ def noise_sigma(g: np.ndarray) -> float:
     return float(np.sqrt(np.pi / 2.0) * np.abs(n).sum() / (6.0 * (w - 2) * (h - 2)))
 
 
-def histogram_entropy(g: np.ndarray) -> float:
+def histogram_entropy(g: NDArray[np.float64]) -> float:
     hist = np.bincount(np.clip(g, 0, 255).astype(np.uint8).ravel(), minlength=256).astype(float)
     p = hist[hist > 0] / hist.sum()
     return float(-(p * np.log2(p)).sum())
 
 
-def raw_metrics(image: np.ndarray, cfg: QualityConfig = QualityConfig(),
+def raw_metrics(image: NDArray[np.uint8], cfg: QualityConfig = QualityConfig(),
                 reference: PhotometricReference | None = None,
-                reference_view: np.ndarray | None = None) -> dict[str, float]:
+                reference_view: NDArray[np.uint8] | None = None) -> dict[str, float]:
     """The absolute metrics, plus (with a reference) the signed z-shift of each photometric feature
     and ``reference_z_max``, the largest absolute one, and ``reference_frames``.
 
@@ -169,8 +172,8 @@ def quality_score(components: dict[str, float], weights: QualityWeights) -> floa
     return float(sum(components[k] * w[k] for k in components) / total)
 
 
-def assess(image: np.ndarray, cfg: QualityConfig = QualityConfig(), reference: PhotometricReference | None = None,
-           reference_view: np.ndarray | None = None) -> tuple[dict[str, float], dict[str, float], float]:
+def assess(image: NDArray[np.uint8], cfg: QualityConfig = QualityConfig(), reference: PhotometricReference | None = None,
+           reference_view: NDArray[np.uint8] | None = None) -> tuple[dict[str, float], dict[str, float], float]:
     """(raw metrics, normalised components, combined score) of one image, against the camera's
     reference frames when given (``reference_view``: the view at the reference's size, see
     :func:`raw_metrics`)."""

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from core.errors import UnknownPolicy
 from memory_store.encoders_layout import LayoutEncoder
@@ -28,7 +29,7 @@ MEMORY_CAMERA = "agentview"  # the camera whose frames memory nodes carry (polic
 MAX_TRAJECTORIES = 500  # newest trajectories scanned for a scene's nominal frames
 _lock = threading.Lock()
 _photometric: dict[tuple[Any, ...], PhotometricMatch | None] = {}
-_layout: dict[tuple[Any, ...], tuple[np.ndarray, int]] = {}  # node -> (descriptor, image side)
+_layout: dict[tuple[Any, ...], tuple[NDArray[np.float32], int]] = {}  # node -> (descriptor, image side)
 LAYOUT = LayoutEncoder()
 
 
@@ -72,7 +73,7 @@ def nominal_scene_reference(store: Any, suite: str, task: str, max_frames: int) 
     return match
 
 
-def node_layouts(store: Any, node_ids: np.ndarray) -> tuple[np.ndarray, int | None]:
+def node_layouts(store: Any, node_ids: NDArray[np.int64]) -> tuple[NDArray[np.float32], int | None]:
     """Layout descriptors (N, LAYOUT.dim) of the given memory nodes' images, and the side of the
     first image (None if there are none). A node whose image is missing gets a zero row (no layout
     evidence: its layout cosine is 0)."""
@@ -103,7 +104,11 @@ def clear_caches() -> None:
 
 
 # ---- visual context: each policy's nodes, shortlisted by the scene CNN, compared on layout too ----
-def policy_nodes(store: Any, policies: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+# per policy: (scene-CNN embeddings (n, d), memory node ids (n,))
+PolicyNodes = dict[str, tuple[NDArray[np.float32], NDArray[np.int64]]]
+
+
+def policy_nodes(store: Any, policies: list[str]) -> PolicyNodes:
     """Per policy (all in memory if ``policies`` is empty): (CNN embeddings (n, d), node ids (n,))
     of its nodes that have a visual embedding. Unknown policies raise UnknownPolicy."""
 
@@ -120,7 +125,7 @@ def policy_nodes(store: Any, policies: list[str]) -> dict[str, tuple[np.ndarray,
     return out
 
 
-def memory_image_size(store: Any, nodes: dict[str, tuple[np.ndarray, np.ndarray]]) -> int | None:
+def memory_image_size(store: Any, nodes: PolicyNodes) -> int | None:
     """The side of the stored frames (from the first node with an image), None if there is none."""
     for _, ids in nodes.values():
         for nid in ids[:5]:
@@ -130,7 +135,7 @@ def memory_image_size(store: Any, nodes: dict[str, tuple[np.ndarray, np.ndarray]
     return None
 
 
-def shortlist(q_cnn: np.ndarray, ref_cnn: np.ndarray, m: int) -> np.ndarray:
+def shortlist(q_cnn: NDArray[np.floating[Any]], ref_cnn: NDArray[np.floating[Any]], m: int) -> NDArray[np.intp]:
     """Indices of the ``m`` references nearest to the query by scene-CNN cosine (all if fewer), in
     their original order. The CNN says *which scene and arm stage*; the layout comparison is then
     spent on those nodes only — like the memory's own text-then-visual retrieval — so a memory of
@@ -142,8 +147,8 @@ def shortlist(q_cnn: np.ndarray, ref_cnn: np.ndarray, m: int) -> np.ndarray:
     return np.sort(np.argsort(-cos, kind="stable")[:m])
 
 
-def combined_references(store: Any, nodes: dict[str, tuple[np.ndarray, np.ndarray]], q_cnn: np.ndarray,
-                        w_layout: float, candidates: int) -> dict[str, tuple[np.ndarray, list[str]]]:
+def combined_references(store: Any, nodes: PolicyNodes, q_cnn: NDArray[np.float64],
+                        w_layout: float, candidates: int) -> dict[str, tuple[NDArray[np.floating[Any]], list[str]]]:
     """Per policy: (combined CNN + layout vectors of its shortlisted nodes, their node ids)."""
 
     out = {}

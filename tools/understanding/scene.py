@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal, TypeVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 from core.errors import InvalidInput
 from sim.types import ObjectPose
@@ -57,8 +58,8 @@ class SceneObject:
     name: str
     category: str
     noun: str
-    position: np.ndarray
-    quaternion: np.ndarray
+    position: NDArray[np.float64]
+    quaternion: NDArray[np.float64]
     lateral: Lateral | None = None  # within its category (None if alone)
     depth: Depth | None = None  # within its category
     on: str | None = None
@@ -148,7 +149,7 @@ def _articulated(joint: str, value: float, open_threshold: float,
     return Articulated(joint, joint.rsplit("_", 1)[0], "joint", None, value, known or "unknown")
 
 
-def _label(values: np.ndarray, tol: float, names: tuple[_Label, _Label, _Label]) -> list[_Label | None]:
+def _label(values: NDArray[np.float64], tol: float, names: tuple[_Label, _Label, _Label]) -> list[_Label | None]:
     """Ordinal labels along one axis: low / middle / high, or None where the spread is within tol."""
     n = len(values)
     if n < 2 or float(values.max() - values.min()) <= tol:
