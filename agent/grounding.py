@@ -222,7 +222,9 @@ class Grounder:
         if np_.part in ("top", "middle", "bottom"):
             hits = [r for r in drawers if r.level == np_.part]
         elif np_.state is not None and self.scene.blind:
-            hits = [r for r in drawers if r.name == self.last_drawer] or ([self.guess.choice(drawers)] if drawers else [])
+            hits = [r for r in drawers if r.name == self.last_drawer] or (
+                [self.guess.choice(drawers)] if drawers else []
+            )
         elif np_.state is not None:
             hits = [r for r in drawers if self.drawer_state.get(r.name) == np_.state]
             if self.last_drawer and any(r.name == self.last_drawer for r in hits):

@@ -39,7 +39,9 @@ class NounPhrase:
 class Step:
     action: str  # place | open | close | turn_on | turn_off | swap | fetch
     obj: NounPhrase
-    relation: str | None = None  # "on" / "in" for place, or beside the destination: right_of, left_of, front_of, behind, next_to
+    relation: str | None = (
+        None  # "on" / "in" for place, or beside the destination: right_of, left_of, front_of, behind, next_to
+    )
     dest: NounPhrase | None = None
     obj2: NounPhrase | None = None  # swap partner
     clause: str = ""
@@ -131,7 +133,9 @@ def split_clauses(s: str) -> list[str]:
     for c in raw:
         c = re.sub(r"^(and|also)\s+", "", c).strip()
         # "put X in the drawer and close it": split on "and" followed by a verb
-        parts = re.split(r"\band\s+(?=(?:" + "|".join(re.escape(v) for v in sorted(_ALL_VERBS, key=len, reverse=True)) + r")\b)", c)
+        parts = re.split(
+            r"\band\s+(?=(?:" + "|".join(re.escape(v) for v in sorted(_ALL_VERBS, key=len, reverse=True)) + r")\b)", c
+        )
         pieces += [p.strip() for p in parts if p.strip()]
     ordered: list[str] = []
     for p in pieces:

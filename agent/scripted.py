@@ -408,7 +408,9 @@ class ScriptedAgent:
 
     async def _bridge(self, sid: str, policy: str, text: str, seed: int) -> dict[str, Any]:
         args = {"session_id": sid, "policy": policy, "instruction": text, "seed": seed}
-        bridge = await self.c.call("build_bridge", args, note="Memory Bridge to the next policy's in-distribution region")
+        bridge = await self.c.call(
+            "build_bridge", args, note="Memory Bridge to the next policy's in-distribution region"
+        )
         executed = await self.c.call("execute_bridge", {"session_id": sid, "bridge_id": bridge["bridge_id"]},
                                      note="move to the handoff state")
         return {"built": True, "bridge": bridge, "executed": executed, "tries": 1}

@@ -150,8 +150,11 @@ class SpatialDistribution:
         return np.asarray(self.estimator.score(self.canonical(states)), dtype=float)
 
 
-def expand_anchors(anchors: Iterable[AnchorWindow], l: int, dt: float  # noqa: E741
-                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.bool_], list[AnchorWindow]]:
+def expand_anchors(
+    anchors: Iterable[AnchorWindow],
+    l: int,  # noqa: E741
+    dt: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.bool_], list[AnchorWindow]]:
     """The state–score pairs (s_{i,j}, j·Δt) for j ∈ {−l … l}, clipped at each trajectory's ends."""
     states: list[NDArray[np.float64]] = []
     scores: list[NDArray[np.float64]] = []

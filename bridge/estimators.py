@@ -30,7 +30,9 @@ _STD_FLOOR = 1e-3  # dimensions that do not vary in memory must not explode when
 class ProgressEstimator(Protocol):
     name: str
 
-    def fit(self, states: NDArray[np.float64], scores: NDArray[np.float64], groups: NDArray[np.int64]) -> ProgressEstimator:
+    def fit(
+        self, states: NDArray[np.float64], scores: NDArray[np.float64], groups: NDArray[np.int64]
+    ) -> ProgressEstimator:
         """Fit on (n, d) states, their (n,) progress scores j·Δt and (n,) anchor-group ids."""
 
     def score(self, states: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -47,7 +49,9 @@ class _Standardizer:
         return z
 
 
-def ranking_pairs(z: NDArray[np.float64], scores: NDArray[np.float64], groups: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def ranking_pairs(
+    z: NDArray[np.float64], scores: NDArray[np.float64], groups: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Difference vectors z_a − z_b for every ordered pair within a group with score_a ≠ score_b.
 
     Label +1 when a is further along than b. Both orientations are emitted so the classes balance
@@ -85,7 +89,9 @@ class RankSVMEstimator:
         self.slope = 0.0
         self.n_pairs = 0
 
-    def fit(self, states: NDArray[np.float64], scores: NDArray[np.float64], groups: NDArray[np.int64]) -> RankSVMEstimator:
+    def fit(
+        self, states: NDArray[np.float64], scores: NDArray[np.float64], groups: NDArray[np.int64]
+    ) -> RankSVMEstimator:
         from sklearn.svm import LinearSVC
 
         states = np.asarray(states, dtype=float)

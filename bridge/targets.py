@@ -140,7 +140,9 @@ class BridgePlan:
     anchors: list[AnchorEvidence]
     n_candidates: int
     n_admissible: int
-    rejected: dict[str, int]  # first failing constraint per candidate: support, feasibility:<why>, negative_score, path:<why>
+    rejected: dict[
+        str, int
+    ]  # first failing constraint per candidate: support, feasibility:<why>, negative_score, path:<why>
     violations: dict[str, int]  # every candidate counted under every constraint it violates
     path: NDArray[np.float64]  # (m, d) waypoints from s_t to s*
     build_ms: float
@@ -254,9 +256,15 @@ def select_target(dist: SpatialDistribution, s_t: NDArray[np.float64], config: B
     )
 
 
-def _first_clear_path(s_t: NDArray[np.float64], cands: NDArray[np.float64], admissible: NDArray[np.bool_], objective: NDArray[np.float64],
-                      feasibility: FeasibilityCheck, config: BridgeConfig,
-                      rejected: Counter[str]) -> tuple[int, NDArray[np.intp]]:
+def _first_clear_path(
+    s_t: NDArray[np.float64],
+    cands: NDArray[np.float64],
+    admissible: NDArray[np.bool_],
+    objective: NDArray[np.float64],
+    feasibility: FeasibilityCheck,
+    config: BridgeConfig,
+    rejected: Counter[str],
+) -> tuple[int, NDArray[np.intp]]:
     """The best admissible candidate (by objective) whose straight path from s_t is clear, or -1."""
     order = np.flatnonzero(admissible)
     order = order[np.argsort(-objective[order], kind="stable")]

@@ -150,8 +150,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--category", action="append", default=None,
                    help="perturbation suite: only this category (repeatable; robot_init, language, layout, "
                         "background, lighting, camera, sensor_noise)")
-    e.add_argument("--ablation", action="append", default=None,
-                   help="full, no_understanding, no_routing_checks, no_bridge, no_evolution, only:<policy> (repeatable)")
+    e.add_argument(
+        "--ablation",
+        action="append",
+        default=None,
+        help="full, no_understanding, no_routing_checks, no_bridge, no_evolution, only:<policy> (repeatable)",
+    )
     e.add_argument("--workers", type=int, default=1,
                    help="parallel episode processes (each builds its own server); with --executor ray and no "
                         "--address, the CPUs of the local Ray cluster started for the run")

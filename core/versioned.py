@@ -52,7 +52,9 @@ class VersionedDoc:
         try:
             payload = json.loads(self.path.read_text())
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise CorruptStore(f"{self.path} is not a readable {self.kind} file ({exc}); refusing to overwrite it") from exc
+            raise CorruptStore(
+                f"{self.path} is not a readable {self.kind} file ({exc}); refusing to overwrite it"
+            ) from exc
         if not isinstance(payload, dict) or payload.get("format") != self._format:
             raise CorruptStore(f"{self.path} is not a {self.kind} file (format {payload.get('format')!r} "
                                f"if any); refusing to overwrite it")

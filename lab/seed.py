@@ -206,6 +206,9 @@ def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_
                 counts["stored"] += 1
                 counts["successes"] += int(r.success)
                 result = "success" if r.success else f"failure ({r.failure_reason}: {r.message})"
-                log(f"  {r.name:18s} {item.task} init {r.init}: {result} in {r.steps} steps ({len(r.record.nodes)} nodes)")
+                log(
+                    f"  {r.name:18s} {item.task} init {r.init}: {result} in {r.steps} steps "
+                    f"({len(r.record.nodes)} nodes)"
+                )
             log(f"{item.task}: {outcome.run_s:.0f} s")
     return counts

@@ -115,8 +115,10 @@ class MemoryStore(EncoderBookkeeping):
 
     def set_meta(self, key: str, value: str) -> None:
         with self._write() as c:
-            c.execute("INSERT INTO meta(key, value) VALUES (?, ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value",
-                      (f"user:{key}", str(value)))
+            c.execute(
+                "INSERT INTO meta(key, value) VALUES (?, ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value",
+                (f"user:{key}", str(value)),
+            )
 
     def generation(self) -> str:
         """Changes whenever stored rows change other than by appending (re-embedding)."""

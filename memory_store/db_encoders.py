@@ -71,7 +71,9 @@ class EncoderBookkeeping:
         if kind == "text":
             rows = self._conn.execute("SELECT id, text FROM instructions").fetchall()
             vecs = self.text_encoder.encode([r[1] for r in rows]) if rows else np.zeros((0, 1))
-            updates = [(self._text_enc_id, v.astype(np.float32).tobytes(), r[0]) for r, v in zip(rows, vecs, strict=True)]
+            updates = [
+                (self._text_enc_id, v.astype(np.float32).tobytes(), r[0]) for r, v in zip(rows, vecs, strict=True)
+            ]
             sql = "UPDATE instructions SET encoder_id = ?, embedding = ? WHERE id = ?"
         else:
             rows = self._conn.execute("SELECT id, image_png, image_path FROM nodes").fetchall()
@@ -84,6 +86,8 @@ class EncoderBookkeeping:
         with self._write() as c:
             c.executemany(sql, updates)
             for key, value in ((f"{kind}_encoder", identity(enc)), ("generation", uuid.uuid4().hex)):
-                c.execute("INSERT INTO meta(key, value) VALUES (?, ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value",
-                          (key, value))
+                c.execute(
+                    "INSERT INTO meta(key, value) VALUES (?, ?) ON CONFLICT(key) DO UPDATE SET value = excluded.value",
+                    (key, value),
+                )
 

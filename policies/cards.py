@@ -60,7 +60,9 @@ class ActionChunking(_Strict):
 
 
 class Interface(_Strict):
-    observation_keys: list[str] = Field(description="observation fields it reads (robot_state, perception, images/agentview, ...)")
+    observation_keys: list[str] = Field(
+        description="observation fields it reads (robot_state, perception, images/agentview, ...)"
+    )
     action_space: str = Field(description="what its actions are, e.g. 'OSC_POSE delta, 7-d'")
     action_units: str = Field(description="units/scale of the action dimensions")
     control_hz: float = Field(gt=0, description="control frequency, Hz")
@@ -85,7 +87,9 @@ class SubtaskStatistics(SkillStatistics):
     """A measured row for one subtask in one scene (a capability benchmark row): the most specific
     evidence a router has before memory holds rollouts of its own."""
 
-    scene: str = Field(min_length=1, description="suite/task the subtask was measured in, e.g. roboharness_lh/lh03_stack_ramekin")
+    scene: str = Field(
+        min_length=1, description="suite/task the subtask was measured in, e.g. roboharness_lh/lh03_stack_ramekin"
+    )
     skill: str = Field(min_length=1, description="the subtask's skill")
     object: str = Field(min_length=1, description="the instance moved or operated, e.g. akita_black_bowl_1")
     target: str | None = Field(None, description="the place target (instance or region), if any")

@@ -74,7 +74,8 @@ class LocalPolicyEndpoint:
         return Observation(step=int(req.get("roboharness/step", 0)),
                            robot_state=np.asarray(req["roboharness/robot_state"], float).copy(),
                            perception=perception, images=images,
-                           articulation={str(k): float(v) for k, v in dict(req.get("roboharness/articulation", {})).items()})
+                           articulation={str(k): float(v)
+                                         for k, v in dict(req.get("roboharness/articulation", {})).items()})
 
     @staticmethod
     def subtask(req: dict[str, Any]) -> Subtask:

@@ -94,7 +94,9 @@ class Guard:
         headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
         host, origin = headers.get("host"), headers.get("origin")
         if not host or not allowed(host, self.security.allowed_hosts):
-            await _error(421, "invalid_host", "Host header not allowed (DNS-rebinding protection)")(scope, receive, send)
+            await _error(421, "invalid_host", "Host header not allowed (DNS-rebinding protection)")(
+                scope, receive, send
+            )
             return
         if origin and not allowed(origin, self.security.allowed_origins):
             await _error(403, "invalid_origin", "Origin not allowed (DNS-rebinding protection)")(scope, receive, send)

@@ -153,7 +153,9 @@ def _documented(t: Tool) -> Callable[..., Any]:
 
     default = Body(default=None) if optional else Body()
     annotation = (t.input_model | None) if optional else t.input_model
-    params = [inspect.Parameter("body", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default, annotation=annotation)]
+    params = [
+        inspect.Parameter("body", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default, annotation=annotation)
+    ]
     if t.long_running:
         params.append(inspect.Parameter("prefer", inspect.Parameter.KEYWORD_ONLY, annotation=str | None, default=Header(
             default=None, max_length=64, description="respond-async: answer 202 with a job to poll (GET /jobs/{id}) "

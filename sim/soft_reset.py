@@ -27,8 +27,9 @@ def restore_fixture_frames(env: Any) -> None:
         model.body_quat[body] = (1.0, 0.0, 0.0, 0.0)
 
 
-# LIBERO samples a "closed" drawer anywhere in [0, +5 mm] (pushed in; open is negative); beyond about 2 mm the top drawer of the
-# kitchen cabinet sits 1-2 mm into the cabinet base and no pull frees it (the grasp slips off the
+# LIBERO samples a "closed" drawer anywhere in [0, +5 mm] (pushed in; open is negative); beyond
+# about 2 mm the top drawer of the kitchen cabinet sits 1-2 mm into the cabinet base and no pull frees
+# it (the grasp slips off the
 # handle: measured, the expert opened it on 1 of 4 seeds from the sampled start). A closed drawer in
 # the roboharness_lh scenes is therefore seated at most this far in: still closed for LIBERO's Close
 # predicate, and openable as a real closed drawer is.

@@ -117,7 +117,9 @@ class BuildBridgeResult(BaseModel):
     policy: str = Field(description="the next policy the bridge hands over to")
     target_state: list[float] = Field(description="s*: 16-d robot state (7 joints, eef xyz, eef quat xyzw, 2 fingers)")
     target_eef_position: list[float] = Field(description="grip-site position of s*, metres, world frame")
-    target_score: float = Field(description="f_score(s*): progress relative to the anchors (>= 0 by construction), seconds")
+    target_score: float = Field(
+        description="f_score(s*): progress relative to the anchors (>= 0 by construction), seconds"
+    )
     support_distance: float = Field(description="distance of s* to the nearest retrieved memory state (<= epsilon)")
     epsilon: float = Field(description="support radius ε of R_conf used")
     motion_cost: float = Field(description="C_motion(s_t, s*): weighted joint-space distance, radians")
@@ -187,7 +189,9 @@ class ExecuteBridgeInput(BaseModel):
 class ExecuteBridgeResult(BaseModel):
     bridge_id: str = Field(description="the executed bridge")
     steps: int = Field(description="simulator steps taken")
-    reached: bool = Field(description="the grip site reached the target (within tolerance) with the target's hand state")
+    reached: bool = Field(
+        description="the grip site reached the target (within tolerance) with the target's hand state"
+    )
     position_error: float = Field(description="final grip-site distance to the target, metres")
     joint_error: float = Field(description="final distance of the 7 arm joints to s*'s joints, radians (the next "
                                            "policy reads its joints, not only the hand pose)")

@@ -115,8 +115,9 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
 
     The policy first says whether it can attempt the subtask at all; if not, the result has
     failure_reason "out_of_competence" and no step is taken. A policy that cannot be reached (a remote
-    server that is down) gives failure_reason "unavailable": choose another policy for now. Otherwise it acts until the subtask's goal
-    predicate holds, it stops by itself, or the budget runs out. Every action passes the safety filter
+    server that is down) gives failure_reason "unavailable": choose another policy for now. Otherwise
+    it acts until the subtask's goal predicate holds, it stops by itself, or the budget runs out. Every
+    action passes the safety filter
     (workspace box, step size, joint limits); clipped actions are counted. Progress is reported while it
     runs and the call can be cancelled. Success comes from the simulator's goal check, never from the
     policy. Compare policies with their cards (get_policy_card) before choosing one."""
@@ -156,7 +157,8 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
     return RunPolicyResult(
         session_id=inp.session_id, policy=rollout.policy, predicate=subtask.predicate, success=rollout.success,
         steps=rollout.steps, failure_reason=rollout.failure_reason, message=rollout.message,
-        blocked_by=rollout.blocked_by, terminal_robot_state=RobotState(**state), clipped_actions=rollout.clipped_actions,
+        blocked_by=rollout.blocked_by, terminal_robot_state=RobotState(**state),
+        clipped_actions=rollout.clipped_actions,
         safety=rollout.safety, trajectory_id=trajectory_id, memory_note=note,
         duration_s=round(rollout.duration_s, 3), undid=undid)
 

@@ -4,8 +4,9 @@ Three passes over a stream of ``roboharness_lh`` episodes (full: lh07 and lh09, 
 lh07 seed 0), run by the scripted agent through a real MCP client session, from a deliberately bad
 setting (a mis-set TAMP grasp height for the bowl, cream cheese withdrawn from the TAMP domain, the
 ramekin unfamiliar: in no shipped domain, but demonstrated in memory; the wine bottle unfamiliar with
-nothing in memory to learn it from, only its perceived shape, and laid in the rack, a fixture TAMP knows). Arms: well-configured reference (shipped configuration,
-no evolution), evolution off, evolution on — same episodes, same seeds, each in a private
+nothing in memory to learn it from, only its perceived shape, and laid in the rack, a fixture TAMP
+knows). Arms: well-configured reference (shipped configuration, no evolution), evolution off, evolution
+on — same episodes, same seeds, each in a private
 ROBOHARNESS_HOME.
 
 The curve is the mean stage progress per pass (fraction of the class's stages whose BDDL predicates
@@ -43,7 +44,8 @@ def report_from(result: dict[str, Any]) -> BenchReport:
                         "unfamiliar_demonstrated_in_memory": ["glazed_rim_porcelain_ramekin (lh09)"],
                         "unfamiliar_learnable_from_shape_only": ["wine_bottle (lh07)"]},
         "validation_seeds": result.get("validation_seeds"),
-        "curves": curves, "progress_by_task": _by_task(result), "updates": updates, "declined": {a: r["declined"] for a, r in result["arms"].items()},
+        "curves": curves, "progress_by_task": _by_task(result), "updates": updates,
+        "declined": {a: r["declined"] for a, r in result["arms"].items()},
         "kept_updates_that_lowered_validated_success": len(lowered),
         "seeded_memory": result["seeded_memory"], "episodes": {a: r["episodes"] for a, r in result["arms"].items()},
         "seconds": result["seconds"], "target_gap_points": TARGET_GAP_POINTS,

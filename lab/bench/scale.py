@@ -73,7 +73,9 @@ def executor_overhead(quick: bool, workdir: Path) -> dict[str, Any]:
     if quick:
         fn, items, what = fixed_work, [0.5] * 4, "4 synthetic tasks of 0.5 s CPU work"
     else:
-        jobs = make_jobs("libero_goal", 2, ["full"], 0, ["put_the_bowl_on_the_plate", "open_the_middle_drawer_of_the_cabinet"])
+        jobs = make_jobs(
+            "libero_goal", 2, ["full"], 0, ["put_the_bowl_on_the_plate", "open_the_middle_drawer_of_the_cabinet"]
+        )
         fn, items, what = run_job, jobs, f"{len(jobs)} libero_goal episodes (seeds 0-1, dev), scripted agent, full"
     out: dict[str, Any] = {"work": what, "workers": WORKERS}
     for kind in ("pool", "ray"):

@@ -96,7 +96,8 @@ LH_CASES: tuple[LhCase, ...] = (
             ("expert", Subtask("turn_on", "flat_stove_1"))),
            ("(On akita_black_bowl_1 flat_stove_1_cook_region)",)),
     LhCase("lh07_s4_wine_on_rack", "lh07_stove_bowl_wine",
-           (_on("wine_bottle_1", "wine_rack_1_top_region", "place the wine on the rack"),), shape_types=("wine_bottle_1",)),
+           (_on("wine_bottle_1", "wine_rack_1_top_region", "place the wine on the rack"),),
+           shape_types=("wine_bottle_1",)),
     # lh02's first stage, both ways it arises: TAMP loads both; or bc_pickplace has set the butter at
     # the pan's centre (where its demonstrations put it, measured 4 mm from the origin), and the pudding
     # fits only once TAMP has moved the butter to one side.
@@ -147,12 +148,14 @@ LH_REFUSALS: tuple[LhCase, ...] = (
     LhCase("lh03_cookies_on_cabinet", "lh03_stack_ramekin",
            (_on("cookies_1", "wooden_cabinet_1_top_side", "place the cookies on the cabinet"),)),
     LhCase("lh05_close_drawer", "lh05_drawer_ketchup", (Subtask("close", TOP, None, "close the drawer"),)),
-    LhCase("lh05_ketchup_on_plate", "lh05_drawer_ketchup", (_on("ketchup_1", "plate_1", "place the ketchup on the plate"),)),
+    LhCase("lh05_ketchup_on_plate", "lh05_drawer_ketchup",
+           (_on("ketchup_1", "plate_1", "place the ketchup on the plate"),)),
     LhCase("lh06_ramekin_on_stove", "lh06_open_drawer_retrieve",
            (_on("glazed_rim_porcelain_ramekin_1", "flat_stove_1_cook_region", "place the ramekin on the stove"),)),
     LhCase("lh06_cookies_in_drawer", "lh06_open_drawer_retrieve",
            (_in("cookies_1", TOP, "place the cookies in the open drawer"),)),
-    LhCase("lh07_turn_on_stove", "lh07_stove_bowl_wine", (Subtask("turn_on", "flat_stove_1", None, "turn on the stove"),)),
+    LhCase("lh07_turn_on_stove", "lh07_stove_bowl_wine",
+           (Subtask("turn_on", "flat_stove_1", None, "turn on the stove"),)),
     LhCase("lh07_wine_on_rack", "lh07_stove_bowl_wine",
            (_on("wine_bottle_1", "wine_rack_1_top_region", "place the wine on the rack"),)),
     LhCase("lh10_popcorn_to_bowl_zone", "lh10_swap_bowl_popcorn",

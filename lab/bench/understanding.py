@@ -14,12 +14,13 @@ state-compatibility region. Scores are oriented so that a higher value means "lo
 | visual context | 1 − mean top-5 similarity (CNN + layout) to the nominal bank | camera, background |
 | pose uncertainty | max object position std over a 10-reading window | sensor_noise (pose noise) |
 | state compatibility | support distance to nominal start states | robot_init |
-| semantic context | 1 − best card similarity | out-of-competence instructions vs LIBERO instructions and their paraphrases |
+| semantic context | 1 − best card similarity | out-of-competence instructions vs LIBERO instructions and paraphrases |
 
 Frames are rendered at 128 px (the tools' default, for the absolute quality metrics) and at memory's
 frame size (``policies.recording.IMAGE_SIZE``, for whatever is compared with memory), as the tools do.
-The input-quality and visual-context scores are computed by the same functions the tools call (``quality.assess`` with a ``PhotometricReference`` built from the bank;
-``context.visual_vectors`` with the configured layout weight; the banks are smaller than the tool's
+The input-quality and visual-context scores are computed by the same functions the tools call
+(``quality.assess`` with a ``PhotometricReference`` built from the bank; ``context.visual_vectors`` with
+the configured layout weight; the banks are smaller than the tool's
 ``layout_candidates`` shortlist, so every bank frame is compared on layout); their parameters are
 ParamStore defaults. Absolute-only quality (no reference) and CNN-only visual context are reported alongside
 as ablation rows, so the effect of each part is visible.

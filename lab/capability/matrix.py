@@ -181,7 +181,9 @@ def measure_cell(session: Any, library: Policies, policy: str, cell: Cell, start
             continue
         if prior_down:
             no_motion += 1  # the prior cannot move the robot: no set-up spent on it
-            episodes.append({"seed": seed, "init_state": init, "outcome": "prior_no_motion", "prior_reason": "unavailable"})
+            episodes.append(
+                {"seed": seed, "init_state": init, "outcome": "prior_no_motion", "prior_reason": "unavailable"}
+            )
             continue
         session.reset(seed=seed, init_state=init)
         prepared = True
@@ -330,7 +332,9 @@ def main(argv: list[str] | None = None) -> int:
     plan = Plan(policies, cells, tuple(args.start) if args.start else None,
                 tuple(args.perturbation or PERTURBATIONS), args.seeds, args.severity)
     done_path = Path("bench-results/capability.cells.jsonl")
-    rep = _report_only(plan, args.name, done_path, args.current) if args.report_only else _run(plan, args.name, done_path)
+    rep = (
+        _report_only(plan, args.name, done_path, args.current) if args.report_only else _run(plan, args.name, done_path)
+    )
     path = write_report(rep, quick=False)
     print(rep.table())
     print("\n" + "\n".join(f"- {n}" for n in rep.notes))

@@ -44,7 +44,8 @@ def report(rows: list[dict[str, Any]], plan: Plan, measured_now: int, wall_s: fl
            done_path: Path) -> BenchReport:
     figures = summarise(rows, plan, measured_now, wall_s)
     figures["plan"] = {"policies": list(plan.policies), "cases": [c.case for c in plan.cells],
-                       "starts": list(plan.starts) if plan.starts is not None else "default + after:<each other policy>",
+                       "starts": (list(plan.starts) if plan.starts is not None
+                                  else "default + after:<each other policy>"),
                        "perturbations": list(plan.perturbations), "seeds": plan.seeds, "severity": plan.severity}
     figures["cells_detail"] = rows
     table = [{k: r.get(k) for k in COLUMNS} for r in rows]

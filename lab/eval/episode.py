@@ -83,7 +83,10 @@ def render_report(r: EpisodeReport) -> str:
              f"(from the simulator's goal predicates)", ""]
     unmet = [p["predicate"] for p in r.final_predicates if not p["satisfied"]]
     if unmet:
-        lines += [f"**Not holding at the end:** {', '.join(unmet)} (the evaluator's check; the agent does not see it)", ""]
+        lines += [
+            f"**Not holding at the end:** {', '.join(unmet)} (the evaluator's check; the agent does not see it)",
+            "",
+        ]
     if r.error:
         lines += [f"**Planning error:** {r.error}", ""]
     lines += ["| # | subtask | policy | handoff / bridge | attempts | result |", "|---|---|---|---|---|---|"]

@@ -151,7 +151,8 @@ def unmet_goals(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
         if r.get("success") or r.get("error"):
             continue
         unmet = [p["predicate"] for p in r.get("final_predicates") or [] if not p.get("satisfied")]
-        rows.append({"ablation": r["ablation"], "key": r.get("key"), "progress": round(float(r.get("progress") or 0), 3),
+        rows.append({"ablation": r["ablation"], "key": r.get("key"),
+                     "progress": round(float(r.get("progress") or 0), 3),
                      "not holding at the end": "; ".join(unmet) or "(not recorded)",
                      "report": (r.get("artifacts") or {}).get("report") or "-"})
     return rows

@@ -121,7 +121,9 @@ def configure_arm(home: Path, arm: str) -> dict[str, Any]:
         name, value = BAD_GRASP
         open_default_params().set(name, value, f"evolution stream ({arm} arm): deliberately mis-set")
         ov = open_overlay()
-        ov.update(lambda state: {**state, "withdrawn": list(WITHDRAWN)}, f"evolution stream ({arm} arm): types withdrawn")
+        ov.update(
+            lambda state: {**state, "withdrawn": list(WITHDRAWN)}, f"evolution stream ({arm} arm): types withdrawn"
+        )
         return {"setting": "bad", name: value, "withdrawn": list(WITHDRAWN)}
 
 

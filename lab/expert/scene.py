@@ -198,7 +198,9 @@ class SceneTruth:
             # The handle bar is the collision geom furthest out along the opening direction.
             g = max(geoms, key=lambda g: float(np.dot(self.data.geom_xpos[g], open_dir)))
         else:
-            g = max(geoms, key=lambda g: float(np.linalg.norm(np.cross(self.at(self.data.geom_xpos[g]) - anchor, axis))))
+            g = max(
+                geoms, key=lambda g: float(np.linalg.norm(np.cross(self.at(self.data.geom_xpos[g]) - anchor, axis)))
+            )
         return Articulation(kind, jname, qpos, lo, hi, self.at(self.data.geom_xpos[g]), open_dir,
                             anchor, axis)
 

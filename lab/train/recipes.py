@@ -71,7 +71,10 @@ LH_DRAWER_PARTLY_OPEN = ("wooden_cabinet_1_top_level", *PARTLY_OPEN_RANGE)
 # Where TAMP's place leaves the hand: above the placed object, after its 10 cm retreat.
 ABOVE_CABINET: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-0.08, 0.0, 0.22), (0.08, 0.2, 0.33))
 ABOVE_STOVE: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-0.1, -0.1, 0.15), (0.1, 0.1, 0.28))
-ABOVE_MICROWAVE: tuple[tuple[float, float, float], tuple[float, float, float]] = ((-0.08, -0.06, 0.25), (0.08, 0.06, 0.33))
+ABOVE_MICROWAVE: tuple[tuple[float, float, float], tuple[float, float, float]] = (
+    (-0.08, -0.06, 0.25),
+    (0.08, 0.06, 0.33),
+)
 
 
 def lh_articulated_specs(n: int = 10, n_drawer: int = 20, n_reopen: int = 16) -> tuple[DemoSpec, ...]:

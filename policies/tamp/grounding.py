@@ -182,8 +182,10 @@ class PlanGrounder:
         now = ctx.obs.perception.get(obj)
         if now is not None and float(now.position[2]) - float(pose.position[2]) < RISE_FRACTION * clearance.lift:
             # the fingers stopped on something, but not on it (a drawer's front, a neighbour's rim)
-            self.log.reason = (f"{obj} did not rise with the hand (up {float(now.position[2] - pose.position[2]):.3f} m "
-                               f"of {clearance.lift:.2f}): the grasp closed on something else")
+            self.log.reason = (
+                f"{obj} did not rise with the hand (up {float(now.position[2] - pose.position[2]):.3f} m "
+                f"of {clearance.lift:.2f}): the grasp closed on something else"
+            )
             return False
         self._held = obj
         self._grasp_quat = grasp.quat
@@ -254,9 +256,11 @@ class PlanGrounder:
         hand = there.hand
         carry = self._carry_clearance(obj, obj_now, obj_goal, query.obstacles)
         turned = f", turned {np.degrees(there.spin):.0f} deg" if there.spin else ""
-        self.log.events.append(f"place {obj} at {np.round(obj_goal, 3).tolist()} "
-                               f"(hand {np.round(hand.pos, 3).tolist()}, in-hand {np.round(self._in_hand, 3).tolist()}{turned}, "
-                               f"arm clearance {there.clearance:.3f} m, carried at z {carry.safe_z:.3f})")
+        self.log.events.append(
+            f"place {obj} at {np.round(obj_goal, 3).tolist()} "
+            f"(hand {np.round(hand.pos, 3).tolist()}, in-hand {np.round(self._in_hand, 3).tolist()}{turned}, "
+            f"arm clearance {there.clearance:.3f} m, carried at z {carry.safe_z:.3f})"
+        )
         yield from P.place(ctx, hand, carry)
         yield from P.lift_to(ctx, max(ctx.eef.pos[2], self.clearance.safe_z - 0.05))
         self._held = None

@@ -165,7 +165,9 @@ class ObjectTable(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     version: int = Field(ge=1, description="bumped on every change of the set or its parameters")
-    hand: HandModel = Field(default_factory=lambda: HandModel.model_validate({}), description="footprint of the hand for grasp choice")
+    hand: HandModel = Field(
+        default_factory=lambda: HandModel.model_validate({}), description="footprint of the hand for grasp choice"
+    )
     objects: dict[str, ObjectType] = Field(description="movable object types with a grasp model")
     fixtures: dict[str, FixtureType] = Field(description="fixture types with place regions")
 

@@ -287,8 +287,10 @@ def goal_for(subtask: Subtask, scene: SceneModel) -> list[tuple[str, ...]]:
 def _unknown_target(subtask: Subtask, scene: SceneModel) -> OutOfCompetence:
     kind = "surface" if subtask.skill == "pick_place_on" else "receptacle"
     known = ", ".join(sorted(list(scene.movables) + list(scene.regions)))
-    return OutOfCompetence(f"target {subtask.target!r} is not a known {kind} of the TAMP object set (known here: {known})",
-                           details={"reason": "unknown_target", "target": subtask.target})
+    return OutOfCompetence(
+        f"target {subtask.target!r} is not a known {kind} of the TAMP object set (known here: {known})",
+        details={"reason": "unknown_target", "target": subtask.target},
+    )
 
 
 def _sym(name: str) -> str:

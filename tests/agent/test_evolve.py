@@ -109,8 +109,11 @@ def test_a_support_it_is_asked_to_carry_is_extended_as_an_object():
     """lh03 taught TAMP the ramekin as a support (wider than the hand: no grasp); lh06 asks it to carry one."""
     ramekin = {"skill": "pick_place_on", "obj": "glazed_rim_porcelain_ramekin_1", "target": "flat_stove_1_cook_region",
                "instruction": "put the ramekin on the stove"}
-    refused = {**REFUSED, "message": "TAMP knows 'glazed_rim_porcelain_ramekin_1' (glazed_rim_porcelain_ramekin) only "
-                                     "as a support to place things on: its type has no grasp (it is wider than the hand)"}
+    refused = {
+        **REFUSED,
+        "message": "TAMP knows 'glazed_rim_porcelain_ramekin_1' (glazed_rim_porcelain_ramekin) only "
+        "as a support to place things on: its type has no grasp (it is wider than the hand)",
+    }
     client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
     assert run(client, refused, failures=1, subtask=ramekin, session_id="s1")[0]
     (_, args), = client.calls

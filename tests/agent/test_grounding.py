@@ -174,6 +174,9 @@ def test_front_is_toward_the_camera_and_a_taken_zone_is_skipped():
 def test_subtask_phrases_name_a_fixture_top_as_a_top():
     from agent.grounding import subtask_phrase
 
-    assert subtask_phrase("pick_place_on", "wine_bottle_1", "wine_rack_1_top_region") == "put the wine bottle on the top of the wine rack"
+    assert (
+        subtask_phrase("pick_place_on", "wine_bottle_1", "wine_rack_1_top_region")
+        == "put the wine bottle on the top of the wine rack"
+    )
     assert subtask_phrase("pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region") == (
         "put the black bowl in the top drawer of the cabinet")

@@ -49,10 +49,18 @@ def test_a_boundary_names_one_kind_of_subtask_and_costs_once():
     parts entries at ', ' (tools/evolution/tools.py). TAMP's timeouts with bowls onto a microwave must not
     count against a bowl onto a plate, nor four such entries four times (session 6: the agent had read
     them as four failures on every bowl and routed TAMP last everywhere)."""
-    card = {"front_matter": {"name": "tamp", "type": "tamp", "capabilities": {"skills": ["pick_place_on"]},
-                             "constraints": ["observed: fails on pick_place_on objects=akita_black_bowl_1,akita_black_bowl_2, "
-                                             "objects=akita_black_bowl_1,microwave_1, objects=akita_black_bowl_1,white_bowl_1, "
-                                             "scene=lh04_microwave_bowls"]}}
+    card = {
+        "front_matter": {
+            "name": "tamp",
+            "type": "tamp",
+            "capabilities": {"skills": ["pick_place_on"]},
+            "constraints": [
+                "observed: fails on pick_place_on objects=akita_black_bowl_1,akita_black_bowl_2, "
+                "objects=akita_black_bowl_1,microwave_1, objects=akita_black_bowl_1,white_bowl_1, "
+                "scene=lh04_microwave_bowls"
+            ],
+        }
+    }
     evolved = policy_info_from_card(card)
     assert evolved.observed_failures == ("pick_place_on objects=akita_black_bowl_1,akita_black_bowl_2",
                                          "pick_place_on objects=akita_black_bowl_1,microwave_1",
@@ -60,7 +68,9 @@ def test_a_boundary_names_one_kind_of_subtask_and_costs_once():
                                          "pick_place_on scene=lh04_microwave_bowls")
     onto_plate = route([evolved], Evidence("pick_place_on", "akita_black_bowl", objects="akita_black_bowl_1,plate_1"))
     assert not any("observed to fail" in r for r in onto_plate.reasons)
-    onto_microwave = route([evolved], Evidence("pick_place_on", "akita_black_bowl", objects="akita_black_bowl_1,microwave_1"))
+    onto_microwave = route(
+        [evolved], Evidence("pick_place_on", "akita_black_bowl", objects="akita_black_bowl_1,microwave_1")
+    )
     assert [r for r in onto_microwave.reasons if "observed to fail" in r] == [
         "card: observed to fail on akita_black_bowl_1,microwave_1"]
 
@@ -117,7 +127,12 @@ def test_a_cards_benchmark_row_for_this_very_subtask_moves_the_choice():
 
     card = CardRepository(POLICY_CARDS_DIR).get("bc_pickplace")
     bc = policy_info_from_card({"front_matter": card.front_matter()})
-    here = ("roboharness_lh/lh03_stack_ramekin", "pick_place_on", "akita_black_bowl_1", "glazed_rim_porcelain_ramekin_1")
+    here = (
+        "roboharness_lh/lh03_stack_ramekin",
+        "pick_place_on",
+        "akita_black_bowl_1",
+        "glazed_rim_porcelain_ramekin_1",
+    )
     assert bc.measured[here] == (0, 5)
     stats = {"tamp": (5, 3), "bc_pickplace": (9, 1)}
     assert route([TAMP, bc], Evidence("pick_place_on", "akita_black_bowl", stats=stats)).policy == "bc_pickplace"
@@ -141,7 +156,9 @@ def test_a_learned_policy_off_its_measured_subtasks_loses_priority_and_its_retry
 
     cards = CardRepository(POLICY_CARDS_DIR)
     agent = ScriptedAgent(client=Client(), config=AgentConfig(retries_per_policy=1, use_understanding=False))  # type: ignore[arg-type]
-    agent.policies = [policy_info_from_card({"front_matter": cards.get(n).front_matter()}) for n in ("tamp", "bc_pickplace")]
+    agent.policies = [
+        policy_info_from_card({"front_matter": cards.get(n).front_matter()}) for n in ("tamp", "bc_pickplace")
+    ]
     agent.tools, agent.suite = set(), "roboharness_lh"
     for task, obj, measured in (("lh05_drawer_ketchup", "akita_black_bowl_1", False),
                                 ("lh01_drawer_bowls", "akita_black_bowl_3", True)):
@@ -182,7 +199,9 @@ def test_a_failure_with_most_actions_clipped_is_not_retried():
                                                                 use_understanding=False))  # type: ignore[arg-type]
         agent.tools = {"run_policy"}
         agent.policies = [PolicyInfo("bc_pickplace", "learned", ("pick_place_on",))]
-        out = anyio.run(agent._do_subtask, "s1", "pick_place_on", "akita_black_bowl_1", "plate_1", "bowl on plate", None)
+        out = anyio.run(
+            agent._do_subtask, "s1", "pick_place_on", "akita_black_bowl_1", "plate_1", "bowl on plate", None
+        )
         assert not out.success and client.runs == ["bc_pickplace"] * tries
 
 
@@ -212,8 +231,13 @@ def test_a_planner_that_refuses_first_is_asked_before_a_close_learned_policy_act
     far = Evidence("pick_place_on", "glazed_rim_porcelain_ramekin", unmeasured={"bc_pickplace"},
                    stats={"bc_pickplace": (60, 8), "tamp": (0, 6)}, semantic={"bc_pickplace": 0.6})
     assert route([tamp, bc], far).policy == "bc_pickplace"  # not when the planner is far behind
-    failing = Evidence("pick_place_in", "cookies", stats={"bc_pickplace": (3, 0)}, card_subtask_stats={"bc_pickplace": (0, 5)},
-                       semantic={"bc_pickplace": 0.4, "tamp": 0.14})
+    failing = Evidence(
+        "pick_place_in",
+        "cookies",
+        stats={"bc_pickplace": (3, 0)},
+        card_subtask_stats={"bc_pickplace": (0, 5)},
+        semantic={"bc_pickplace": 0.4, "tamp": 0.14},
+    )
     bc_in = PolicyInfo("bc_pickplace", "learned", ("pick_place_in",), ("cookies",))
     tamp_in = PolicyInfo("tamp", "tamp", ("pick_place_in",), ("akita_black_bowl",), refuses_first=True)
     assert route([tamp_in, bc_in], failing).policy == "tamp"  # lh06's cookies: bc's rows for it are 0/5
@@ -223,7 +247,9 @@ def test_a_target_the_plan_fills_with_two_objects_goes_to_the_policy_whose_card_
     """lh02: butter then pudding into the pan. bc_pickplace's record on the butter alone is perfect, but it
     sets the butter at the pan's centre, where the pudding then has no room; TAMP's card says it sets
     contents side by side. With one object for the pan the record decides, as before."""
-    packer = PolicyInfo("tamp", "tamp", ("pick_place_on",), ("butter", "chefmate_8_frypan"), packs=("chefmate_8_frypan",))
+    packer = PolicyInfo(
+        "tamp", "tamp", ("pick_place_on",), ("butter", "chefmate_8_frypan"), packs=("chefmate_8_frypan",)
+    )
     record = {"bc_pickplace": (9, 0), "tamp": (0, 0)}
     alone = Evidence("pick_place_on", "butter", stats=record, scene_stats={"bc_pickplace": (3, 0)},
                      target_category="chefmate_8_frypan")

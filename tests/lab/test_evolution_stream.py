@@ -109,8 +109,9 @@ def test_the_report_flags_a_kept_update_that_lowered_validated_success():
 def test_with_evolution_on_the_agent_recovers_the_bowl_and_the_cream_cheese_in_real_episodes():
     """The quick stream (lh07 seed 0) twice with evolution on, in MuJoCo through MCP: the mis-set grasp
     is adapted and cream cheese put back in TAMP's domain, each kept only after paired validation;
-    the wine bottle's type, derived from its perceived shape, is kept too (TAMP lays it along the rack). About 3-4 minutes. Since an unknown-type
-    refusal proposes the extension at once and the grasp misses twice in one episode (a retry), both
+    the wine bottle's type, derived from its perceived shape, is kept too (TAMP lays it along the
+    rack). About 3-4 minutes. Since an unknown-type refusal proposes the extension at once and the grasp
+    misses twice in one episode (a retry), both
     updates can land in the first pass: the curve must reach 3 of 4 stages and never go down (the off
     arm, same bad settings without evolution, stays at 0: `roboharness bench evolution`)."""
     from lab.eval.stream import run_stream

@@ -38,7 +38,9 @@ def test_the_cards_measured_rows_are_the_lh_cases_subtasks() -> None:
     from policies.cards import load_card
 
     card = load_card(POLICY_CARDS_DIR / "tamp.md")
-    rows = [r.model_dump(include={"scene", "skill", "object", "target"}) for r in card.historical_statistics.per_subtask]
+    rows = [
+        r.model_dump(include={"scene", "skill", "object", "target"}) for r in card.historical_statistics.per_subtask
+    ]
     ran = [{"case": c.name, "trials": 1, "successes": 1} for c in LH_CASES]
     cases = [{k: r[k] for k in ("scene", "skill", "object", "target")} for r in card_rows(ran)]
     assert rows and all(r in cases for r in rows)

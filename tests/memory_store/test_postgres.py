@@ -65,9 +65,12 @@ def test_a_v1_bank_migrates_to_v2_with_statistics_backfilled(pg_cluster):
         conn.execute("INSERT INTO encoders(kind, name, version, dim) VALUES ('text', 'x', '1', 2)")
         conn.execute("INSERT INTO instructions(text, encoder_id, embedding) VALUES ('g', 1, '\\x00')")
         for success, duration in ((1, 2.0), (0, 4.0), (1, None)):
-            conn.execute("""INSERT INTO trajectories(policy, instruction, skill, success, scene, objects, perturbation,
+            conn.execute(
+                """INSERT INTO trajectories(policy, instruction, skill, success, scene, objects, perturbation,
                             context_json, is_bridge, duration_s, n_nodes, created_at)
-                            VALUES ('tamp', 'g', 'pick', %s, 's', 'o', 'none', '{}', 0, %s, 1, 0)""", (success, duration))
+                            VALUES ('tamp', 'g', 'pick', %s, 's', 'o', 'none', '{}', 0, %s, 1, 0)""",
+                (success, duration),
+            )
     backend = PostgresBackend(url)
     assert backend.conn.execute("SELECT schema_version FROM roboharness_memory").fetchone()[0] == 2
     row = backend.conn.execute("SELECT successes, failures, duration_n, duration_sum FROM stats").fetchone()

@@ -159,7 +159,9 @@ def test_an_import_killed_between_a_commit_and_its_marker_stores_each_recording_
     rng = np.random.default_rng(7)
     folder = tmp_path / "recordings"
     for i in range(6):
-        save_recording(folder / f"{i:03d}.npz", make_record(rng, instruction=f"task {i % 5}", n=int(rng.integers(3, 9))))
+        save_recording(
+            folder / f"{i:03d}.npz", make_record(rng, instruction=f"task {i % 5}", n=int(rng.integers(3, 9)))
+        )
     path = tmp_path / "m.sqlite"
     proc = _spawn("import", str(path), str(folder), "3")
     committed = _read_until(proc, "between")

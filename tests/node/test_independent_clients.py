@@ -25,7 +25,9 @@ GENERIC = ("server-initialize", "ping", "tools-list", "resources-list", "prompts
 
 pytestmark = [
     pytest.mark.node,
-    pytest.mark.skipif(not (NODE_BIN / "node").exists(), reason="Node clients not installed: run scripts/setup_node.sh"),
+    pytest.mark.skipif(
+        not (NODE_BIN / "node").exists(), reason="Node clients not installed: run scripts/setup_node.sh"
+    ),
 ]
 
 

@@ -154,7 +154,9 @@ def test_an_evolved_card_without_a_recorded_base_is_not_trusted(tmp_path: Path) 
     shipped.mkdir()
     evolved.mkdir()
     write(shipped, "demo", GOOD)
-    write(evolved, "demo", GOOD.replace("A demonstration card.", "Legacy revision.").replace("version: 1", "version: 7"))
+    write(
+        evolved, "demo", GOOD.replace("A demonstration card.", "Legacy revision.").replace("version: 1", "version: 7")
+    )
     repo = CardRepository(shipped, tmp_path / "history", evolved_dir=evolved)
     assert repo.get("demo").summary == "A demonstration card."
     write(evolved, "only_here", GOOD.replace("name: demo", "name: only_here"))

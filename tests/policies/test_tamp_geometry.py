@@ -127,7 +127,10 @@ def test_a_bowl_goes_into_the_drawer_off_centre_where_the_hand_fits() -> None:
     # set toward the far side (+x: the hand holds the rim on the robot side), so the outer finger
     # keeps off the near wall: more room than at the centre
     centred = type(query)(query.candidates[:1], query.z, query.obstacles)
-    assert xy[0] > centre[0] and gap > place_hand_gap(grasp, obs.perception[BOWL].position, centred, table.hand).clearance + 0.005
+    assert (
+        xy[0] > centre[0]
+        and gap > place_hand_gap(grasp, obs.perception[BOWL].position, centred, table.hand).clearance + 0.005
+    )
 
 
 def test_a_place_in_comes_down_beside_what_is_already_inside_not_onto_it() -> None:
@@ -145,7 +148,9 @@ def test_a_place_in_comes_down_beside_what_is_already_inside_not_onto_it() -> No
     ctx = P.MotionContext(obs)
     query = g._place_query(g._scene(ctx), ctx, BOWL, TOP, "place-in")
     assert query is not None and [ob.label for ob in query.contents] == [inside]
-    assert query.room(query.candidates[0]) < 0 and query.held_radius == table.objects["akita_black_bowl"].footprint_radius
+    assert (
+        query.room(query.candidates[0]) < 0 and query.held_radius == table.objects["akita_black_bowl"].footprint_radius
+    )
     # a tray-sized box (0.19 m x 0.06 m of origins) with a box of cookies at its centre
     tray = np.array([-0.07, 0.18])
     grid = [tray] + [tray + np.array([u, v]) for u in np.linspace(-0.094, 0.094, 5)

@@ -16,7 +16,9 @@ from sim.subtasks import Subtask
 from tests.policies.test_tamp_planning import observe, pose
 
 PAN_YAW = np.array([0.0, 0.0, 0.7071, 0.7071])  # lh02: the handle points along world +y
-PAN_ON_STOVE = Subtask("pick_place_on", "chefmate_8_frypan_1", "flat_stove_1_cook_region", "put the frying pan on the stove")
+PAN_ON_STOVE = Subtask(
+    "pick_place_on", "chefmate_8_frypan_1", "flat_stove_1_cook_region", "put the frying pan on the stove"
+)
 
 
 def lh02(**extra: tuple[float, float, float]) -> dict:
@@ -79,7 +81,9 @@ def test_tamp_carries_the_filled_pan_onto_the_stove(arm: str | None) -> None:
         pan = m.body("chefmate_8_frypan_1_main").id
         frame, origin = d.xmat[pan].reshape(3, 3), d.xpos[pan].copy()
         # the wedged hand hangs over the pan and would knock what is in it: that case carries it empty
-        items = () if arm == "wedged" else (("butter_1", (0.0, -0.022, 0.03)), ("chocolate_pudding_1", (0.0, 0.024, 0.035)))
+        items = (
+            () if arm == "wedged" else (("butter_1", (0.0, -0.022, 0.03)), ("chocolate_pudding_1", (0.0, 0.024, 0.035)))
+        )
         for name, offset in items:
             body = m.body(f"{name}_main").id
             adr = m.jnt_qposadr[next(j for j in range(m.njnt) if m.jnt_bodyid[j] == body)]

@@ -152,7 +152,9 @@ def test_extending_the_object_table_extends_the_competence(tmp_path) -> None:
 
 def test_a_bad_object_table_names_the_field(tmp_path) -> None:
     path = tmp_path / "objects.yaml"
-    path.write_text("version: 1\nobjects:\n  bowl:\n    grasp: {offset: [0, 0]}\n    place: {rest_height: 0}\nfixtures: {}\n")
+    path.write_text(
+        "version: 1\nobjects:\n  bowl:\n    grasp: {offset: [0, 0]}\n    place: {rest_height: 0}\nfixtures: {}\n"
+    )
     with pytest.raises(InvalidInput) as err:
         load_object_table(path)
     assert err.value.field.startswith("objects.bowl.grasp.offset")
@@ -198,7 +200,9 @@ def test_an_object_in_a_half_shut_drawer_names_the_drawer_as_what_blocks_the_pla
     """lh06: a learned policy's failed try pushed the open drawer half shut over the bowl in it. The
     refusal must name the drawer's state (which another policy can change), not the target."""
     half_shut = dict(CLOSED, wooden_cabinet_1_top_level=-0.08)
-    centre = build_scene(kitchen(), half_shut, None, default_object_table()).regions["wooden_cabinet_1_top_region"].centre
+    centre = (
+        build_scene(kitchen(), half_shut, None, default_object_table()).regions["wooden_cabinet_1_top_region"].centre
+    )
     obs = observe(kitchen(akita_black_bowl_1=(float(centre[0]), float(centre[1]), float(centre[2]) + 0.01)), half_shut)
     with pytest.raises(OutOfCompetence) as err:
         TampPolicy().check(Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), obs)

@@ -46,7 +46,9 @@ def test_only_the_table_zones_of_the_map_are_taken() -> None:
 
 
 def test_a_bowl_goes_onto_a_free_table_zone() -> None:
-    plan = _policy().plan_for(Subtask("pick_place_on", "akita_black_bowl_1", POPCORN), _obs(popcorn_1=(0.01, -0.1, 0.93)))
+    plan = _policy().plan_for(
+        Subtask("pick_place_on", "akita_black_bowl_1", POPCORN), _obs(popcorn_1=(0.01, -0.1, 0.93))
+    )
     assert [str(s) for s in plan.plan] == ["(pick akita_black_bowl_1 kitchen_table_left_bowl_init_region)",
                                            f"(place-on akita_black_bowl_1 {POPCORN})"]
 

@@ -50,9 +50,11 @@ def test_schemathesis_finds_no_server_error_and_no_answer_outside_the_documented
     assert "passed" in summary and "failures" not in summary.lower().split("test cases")[-1]
 
 
-JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False) | st.text(max_size=20),
-                    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=12), inner, max_size=4),
-                    max_leaves=20)
+JSON = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False) | st.text(max_size=20),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=12), inner, max_size=4),
+    max_leaves=20,
+)
 
 
 def _arguments(tool_name: str) -> st.SearchStrategy[Any]:

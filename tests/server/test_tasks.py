@@ -184,7 +184,9 @@ def test_initialize_and_discover_agree_on_versions_and_capabilities(url):
         for version in ("2025-06-18", "2025-11-25", "2026-07-28"):
             r = http.post("/mcp", json={"jsonrpc": "2.0", "id": 1, "method": "initialize", "params": {
                 "protocolVersion": version, "capabilities": {}, "clientInfo": {"name": "t", "version": "1"}}})
-            events = [json.loads(line[5:]) for line in r.text.splitlines() if line.startswith("data:") and line[5:].strip()]
+            events = [
+                json.loads(line[5:]) for line in r.text.splitlines() if line.startswith("data:") and line[5:].strip()
+            ]
             answered[version] = events[-1]["result"]
         discover = http.post("/mcp", headers={"mcp-protocol-version": "2026-07-28", "mcp-method": "server/discover"},
                              json={"jsonrpc": "2.0", "id": 2, "method": "server/discover", "params": {"_meta": {

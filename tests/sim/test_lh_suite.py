@@ -25,11 +25,14 @@ from sim.types import TaskSpec
 PAPER_SENTENCES = (  # Appendix A.1 of the paper, verbatim
     "Open the top drawer of the cabinet, place the middle bowl inside it, and place the remaining bowls on the plate.",
     "Place the butter and chocolate pudding in the pan, turn on the stove, and finally place the pan on the stove.",
-    "Stack the bowl on the cabinet onto the ramekin, place the bowl on the stove onto the plate, and place the cookies on the cabinet.",
+    "Stack the bowl on the cabinet onto the ramekin, place the bowl on the stove onto the plate, "
+    "and place the cookies on the cabinet.",
     "Place both bowls on the microwave and close the microwave.",
     "Place the bowl in the top drawer, close the drawer, and place the ketchup on the plate.",
-    "Place the ramekin on the stove, retrieve the Akita black bowl from the open top drawer of the wooden cabinet and place it on the plate, and place the cookies in the open drawer.",
-    "Place the bowl on the stove, turn on the stove, place the cream cheese on the bowl, and place the wine on the rack.",
+    "Place the ramekin on the stove, retrieve the Akita black bowl from the open top drawer of the wooden cabinet "
+    "and place it on the plate, and place the cookies in the open drawer.",
+    "Place the bowl on the stove, turn on the stove, place the cream cheese on the bowl, "
+    "and place the wine on the rack.",
     "Collect the cookies, alphabet soup, cream cheese, and butter, and place them in the tray.",
     "Place the side bowl on the cabinet, the center bowl on the plate, and the ramekin on the stove.",
     "Switch the position of the left bowl and popcorn, and collect the other bowl on the cabinet.",

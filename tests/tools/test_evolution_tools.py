@@ -82,7 +82,8 @@ def test_metadata_update_writes_a_new_card_version_outside_the_shipped_folder_an
                               "subtask": {"skill": "open", "obj": "x"},
                               "baseline_policy": "bc_articulated"}}, "rule.exec"),
     ("adapt_policy", {"policy": "bc_pickplace", "kind": "fine_tune", "object_type": "ketchup", "reason": "x y z",
-                      "validation": {"suite": "s", "task": "t", "policy": "p", "subtask": {"skill": "open", "obj": "x"}}},
+                      "validation": {"suite": "s", "task": "t", "policy": "p",
+                                     "subtask": {"skill": "open", "obj": "x"}}},
      "kind"),
 ])
 def test_malformed_or_unsafe_requests_get_field_level_errors_and_change_nothing(env, name, args, field):

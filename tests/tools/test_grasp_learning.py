@@ -33,8 +33,10 @@ def _rollout(obj_yaw: float, local_offset: np.ndarray, local_grasp_yaw: float, *
     first = {"step": 0, "obj_pos": [float(v) for v in obj_pos], "action": [0.0] * 6 + [-1.0]}
     if with_quat:
         first["obj_quat"] = _quat_yaw(obj_yaw)
-    nodes = [NodeRecord("put the cookies in the tray", state_far, None, 0.0, first),
-             NodeRecord("put the cookies in the tray", state_grip, None, 0.05, {"step": 1, "action": [0.0] * 6 + [1.0]})]
+    nodes = [
+        NodeRecord("put the cookies in the tray", state_far, None, 0.0, first),
+        NodeRecord("put the cookies in the tray", state_grip, None, 0.05, {"step": 1, "action": [0.0] * 6 + [1.0]}),
+    ]
     return TrajectoryRecord(policy, "put the cookies in the tray", "pick_place_in", nodes, success,
                             {"scene": "lh08", "objects": [obj, "wooden_tray_1_contain_region"], "perturbation": "none"})
 
@@ -92,8 +94,9 @@ def test_a_box_held_at_its_centre_keeps_the_objects_frame_whatever_its_yaw(store
     world = np.array([0.003, 0.0, 0.004])  # a few mm off the centre, the same side of the table each time
     for yaw in (0.0, np.pi, 0.1):  # a box's perceived heading may be either end of it
         c, s = np.cos(-yaw), np.sin(-yaw)
-        store.add_trajectory(_rollout(yaw, np.array([c * world[0] - s * world[1], s * world[0] + c * world[1], world[2]]),
-                                      np.pi / 2))
+        store.add_trajectory(
+            _rollout(yaw, np.array([c * world[0] - s * world[1], s * world[0] + c * world[1], world[2]]), np.pi / 2)
+        )
     spec = learn_grasp_from_memory(store, "cookies")
     assert spec["grasp"]["align_to_object"]
     assert np.cos(2 * (spec["grasp"]["yaw"] - np.pi / 2)) == pytest.approx(1.0, abs=1e-5)  # yaw and yaw + pi alike
@@ -156,7 +159,11 @@ def test_a_box_wider_than_the_hand_both_ways_gives_no_grasp_unless_it_is_round()
     # lh04's white bowl, 8.1 cm across: held like TAMP's own bowls, by the wall on the robot side
     spec = type_from_shape("white_bowl", [[-0.041, -0.041, 0.001], [0.04, 0.04, 0.035]], "white_bowl_1")
     otype = ObjectType.model_validate({k: v for k, v in spec.items() if k != "learned_from"})
-    assert not spec["stackable"] and not otype.grasp.align_to_object and otype.grasp.yaw == pytest.approx(np.pi / 2, abs=1e-4)
+    assert (
+        not spec["stackable"]
+        and not otype.grasp.align_to_object
+        and otype.grasp.yaw == pytest.approx(np.pi / 2, abs=1e-4)
+    )
     assert otype.grasp.offset == pytest.approx([-0.0345, -0.0005, 0.023])
     pos = np.array([0.0, 0.1, 0.97])
     for yaw in (0.0, 1.0):  # round: the perceived yaw moves nothing
@@ -200,7 +207,9 @@ def test_a_container_becomes_a_receptacle_over_its_interior_released_above_its_r
 
     tray_box = [[-0.142, -0.088, -0.001], [0.156, 0.079, 0.082]]  # lh08's wooden tray, as perceived
     spec = receptacle_from_shape("wooden_tray", tray_box, "wooden_tray_1", "contain_region")
-    region = FixtureType.model_validate({k: v for k, v in spec.items() if k != "learned_from"}).regions["contain_region"]
+    region = FixtureType.model_validate({k: v for k, v in spec.items() if k != "learned_from"}).regions[
+        "contain_region"
+    ]
     assert region.kind == "receptacle" and region.offset[2] == pytest.approx(0.092)
     assert region.half_size == pytest.approx((0.134, 0.0685), abs=1e-3)
     with pytest.raises(InvalidState, match="too small"):

@@ -210,7 +210,9 @@ class EvolutionManager:
         if change["status"] != "kept":
             raise InvalidState(f"change {change_id} is {change['status']}: only a kept change can be rolled back")
         store, version = change["store"], int(change["store_version_before"])
-        later = [c["id"] for c in self.changes() if c["id"] > change_id and c["store"] == store and c["status"] == "kept"]
+        later = [
+            c["id"] for c in self.changes() if c["id"] > change_id and c["store"] == store and c["status"] == "kept"
+        ]
         if store == "params":
             self.s.params.rollback(version, reason)
         elif store == "tamp_overlay":

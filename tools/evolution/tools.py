@@ -215,9 +215,11 @@ class AdaptInput(BaseModel):
     instance: str | None = Field(None, max_length=128,
                                  description="add_object_type: that instance, e.g. ketchup_1")
     role: Literal["object", "support", "receptacle"] = Field(
-        "object", description="add_object_type: 'object' (something to pick up), 'support' (a refused place "
-                              "target: something to put things on; from its perceived shape, no grasp if wider than the "
-                              "hand) or 'receptacle' (a container object whose region was refused, e.g. a tray)")
+        "object",
+        description="add_object_type: 'object' (something to pick up), 'support' (a refused place "
+        "target: something to put things on; from its perceived shape, no grasp if wider than the "
+        "hand) or 'receptacle' (a container object whose region was refused, e.g. a tray)",
+    )
     region: str | None = Field(None, max_length=64, pattern=r"^[a-z][a-z0-9_]*$",
                                description="role receptacle: the region's name after the instance, e.g. contain_region")
 
@@ -301,8 +303,10 @@ def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
 
 # ---- harness refinement -------------------------------------------------------------------------
 class RuleInput(BaseModel):
-    rule: dict[str, Any] = Field(description="declarative rule: {id, description, when: {skill, object, perturbation, "
-                                             "input_quality_ok}, prefer | avoid: policy, weight}. Data only, never code")
+    rule: dict[str, Any] = Field(
+        description="declarative rule: {id, description, when: {skill, object, perturbation, "
+        "input_quality_ok}, prefer | avoid: policy, weight}. Data only, never code"
+    )
     reason: str = Field(min_length=3, max_length=500, description="why, from the failure evidence")
     validation: ValidationSpec = Field(description="paired seeds: the preferred policy (after) vs baseline_policy "
                                                    "(before) on the rule's subtask")

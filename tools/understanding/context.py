@@ -46,8 +46,12 @@ def _unit(x: NDArray[np.float64]) -> NDArray[np.float64]:
     return unit
 
 
-def similarity_by_policy(query: NDArray[np.float64], references: Mapping[str, tuple[NDArray[np.float64], Sequence[str]]],
-                         top_k: int = 5, n_evidence: int = 3) -> list[PolicySimilarity]:
+def similarity_by_policy(
+    query: NDArray[np.float64],
+    references: Mapping[str, tuple[NDArray[np.float64], Sequence[str]]],
+    top_k: int = 5,
+    n_evidence: int = 3,
+) -> list[PolicySimilarity]:
     """``references``: policy -> ((n, d) embeddings, n labels). Several query rows (e.g. the
     instruction and its subtasks) count by their best match per reference. Sorted best first."""
     q = _unit(query)
@@ -70,7 +74,9 @@ def similarity_by_policy(query: NDArray[np.float64], references: Mapping[str, tu
     return sorted(out, key=lambda s: -s.similarity)
 
 
-def visual_vectors(cnn: NDArray[np.floating[Any]], layout: NDArray[np.floating[Any]], w_layout: float) -> NDArray[np.floating[Any]]:
+def visual_vectors(
+    cnn: NDArray[np.floating[Any]], layout: NDArray[np.floating[Any]], w_layout: float
+) -> NDArray[np.floating[Any]]:
     """Per row, one unit vector whose inner products are (1 − w)·cos_cnn + w·cos_layout."""
 
     if not 0.0 <= w_layout <= 1.0:

@@ -172,8 +172,12 @@ def quality_score(components: dict[str, float], weights: QualityWeights) -> floa
     return float(sum(components[k] * w[k] for k in components) / total)
 
 
-def assess(image: NDArray[np.uint8], cfg: QualityConfig = QualityConfig(), reference: PhotometricReference | None = None,
-           reference_view: NDArray[np.uint8] | None = None) -> tuple[dict[str, float], dict[str, float], float]:
+def assess(
+    image: NDArray[np.uint8],
+    cfg: QualityConfig = QualityConfig(),
+    reference: PhotometricReference | None = None,
+    reference_view: NDArray[np.uint8] | None = None,
+) -> tuple[dict[str, float], dict[str, float], float]:
     """(raw metrics, normalised components, combined score) of one image, against the camera's
     reference frames when given (``reference_view``: the view at the reference's size, see
     :func:`raw_metrics`)."""

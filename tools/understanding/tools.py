@@ -96,7 +96,9 @@ def check_input_quality(inp: InputQualityInput, ctx: Any) -> InputQualityResult:
     if store is not None:
         with ctx.service("sessions").use(inp.session_id, "input quality") as live:
             suite, task = live.task.suite, live.task.name
-        match = rf.nominal_scene_reference(store, suite, task, int(params.get("understanding.quality.reference_frames")))
+        match = rf.nominal_scene_reference(
+            store, suite, task, int(params.get("understanding.quality.reference_frames"))
+        )
         if match is not None:
             where = (f"memory: {match.reference.n} nominal frames of {suite}/{task} "
                      f"({match.trajectories} trajectories)")
@@ -402,9 +404,15 @@ def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResul
         regions = live.sim.region_names() if hasattr(live.sim, "region_names") else []
         places = live.sim.region_positions() if hasattr(live.sim, "region_positions") else None
         model = live.sim.articulation_model() if hasattr(live.sim, "articulation_model") else None
-    desc = sc.describe_scene(obs.perception, obs.articulation, regions, region_positions=places,
-                             articulation_model=model, middle_tolerance=float(params.get("understanding.scene.middle_tolerance")),
-                             open_threshold=float(params.get("understanding.scene.open_threshold")))
+    desc = sc.describe_scene(
+        obs.perception,
+        obs.articulation,
+        regions,
+        region_positions=places,
+        articulation_model=model,
+        middle_tolerance=float(params.get("understanding.scene.middle_tolerance")),
+        open_threshold=float(params.get("understanding.scene.open_threshold")),
+    )
     articulated = {(a.region or a.owner): a.state for a in desc.articulated}
     return DescribeSceneResult(
         objects=[SceneObjectOut(**o.to_dict()) for o in desc.objects.values()],
