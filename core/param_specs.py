@@ -165,7 +165,7 @@ DEFAULT_SPECS: tuple[ParamSpec, ...] = (
           "m: objects closer than this along an axis are not 'left/right of' each other"),
     # LIBERO's drawer model calls a cabinet drawer open past 14 cm of travel and samples "open" drawers at
     # 14-16 cm; 10 cm keeps a margin below those (perception noise) while a drawer pushed back to 9.6 cm
-    # (lh01, after a failed pick nearby) no longer reads "open" — at 6 cm it did, and nothing noticed.
+    # (lh01, after a failed pick nearby) does not read "open", as it would at 6 cm.
     _spec("understanding.scene.open_threshold", (0.02, 0.04, 0.06, 0.08, 0.1, 0.14), 0.1,
           "drawer travel (m, |joint|) beyond which a drawer is described as open"),
     # Policy hyperparameters (templates: one member per object).

@@ -106,7 +106,7 @@ def import_recordings(store: Any, folder: Path | None = None) -> int:
     for path in sorted((folder or recordings_dir()).glob("*.npz")):
         key = content_key("recording", hashlib.sha256(path.read_bytes()).hexdigest())
         if store.get_meta(key) is not None or store.trajectory_for_key(key) is not None:
-            continue  # a note of the marker this used to write (imports before content keys) counts too
+            continue  # either mark counts: the trajectory's own content key, or a separate meta marker
         store.add_trajectory(load_recording(path), key=key)
         n += 1
     return n

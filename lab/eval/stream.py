@@ -18,7 +18,7 @@ The bad setting (applied in the off and on arms; the reference keeps the shipped
   from its perceived shape, and TAMP then lays it in the rack (a fixture it knows).
 
 The agent's library is TAMP alone (``only_policy="tamp"``): the bad settings are TAMP's, and the
-learned policies, trained in the libero_goal layout, fail the lh layouts (session 1) — rerouting to
+learned policies, trained in the libero_goal layout, fail the lh layouts — rerouting to
 them would only add minutes of failing rollouts per subtask. Each arm runs in a private
 ROBOHARNESS_HOME (its own memory copy, parameters, overlay, cards, evolution log), so arms do not
 leak into each other or into the user's data. One agent serves a whole arm (its failure counts

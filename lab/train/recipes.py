@@ -105,13 +105,12 @@ def lh_articulated_specs(n: int = 10, n_drawer: int = 20, n_reopen: int = 16) ->
 
 # Close demos per drawer level. With 6 per level the clone froze in front of the drawer (1/10 from the
 # default start): closing starts from a spread of drawer states (-0.16..-0.12 m) opening does not have.
-# The middle drawer had 6 demos from session 1's expert (3 cm approach, 6 kept of 12); the current
-# expert (8 cm approach) keeps 16 of 18 in about a minute, and the clone's middle close went 2/5 -> 5/5.
-# The top drawer has 32: from the most open starts (-0.15 and beyond) the hand caught on the open
-# drawer's front edge on its way round to it and stayed there pushing (the expert too, in some demos:
-# one sat there 240 steps before slipping free); 16 more demos did not change that row (3/5). The
-# expert's close now comes out along the opening first and ends at the close (lab/expert/expert.py,
-# _close_drawer): top and middle 10/10 each (were 4/10, 6/10 on the same seeds).
+# The middle drawer has 16 (the expert's 8 cm approach keeps 16 of 18 in about a minute): the clone's
+# middle close is 5/5 with them, 2/5 with 6. The top drawer has 32: from the most open starts (-0.15
+# and beyond) the hand can catch on the open drawer's front edge on its way round to it and stay there
+# pushing (the expert too, in some demos: one sat there 240 steps before slipping free), and 16 demos
+# leave that row at 3/5. The expert's close comes out along the opening first and ends at the close
+# (lab/expert/expert.py, _close_drawer), which closes top and middle 10/10 each on the same seeds.
 CLOSE_PER_LEVEL = {"top": 32, "middle": 16}
 
 

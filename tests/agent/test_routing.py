@@ -47,8 +47,8 @@ def test_a_routing_rule_and_an_evolved_card_boundary_change_the_choice():
 def test_a_boundary_names_one_kind_of_subtask_and_costs_once():
     """Metadata evolution writes memory's key of a rollout's objects, object and target comma-joined, and
     parts entries at ', ' (tools/evolution/tools.py). TAMP's timeouts with bowls onto a microwave must not
-    count against a bowl onto a plate, nor four such entries four times (session 6: the agent had read
-    them as four failures on every bowl and routed TAMP last everywhere)."""
+    count against a bowl onto a plate, nor four such entries four times (read so, they are four failures
+    on every bowl, and TAMP is routed last everywhere)."""
     card = {
         "front_matter": {
             "name": "tamp",

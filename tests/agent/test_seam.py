@@ -36,7 +36,7 @@ def test_every_value_the_agent_compares_with_is_in_the_enum_of_the_field_it_is_c
         for name in names:
             allowed = seam.enum(name, term.field)
             assert allowed is not None and term.value in allowed, (name, term)
-    # the dead verdicts the agent used to accept are not among what the quality check can return
+    # the quality check returns exactly these verdicts: the agent accepts no other
     assert seam.enum("check_input_quality", "verdict") == {"ok", "poor"}
 
 

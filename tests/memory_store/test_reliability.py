@@ -149,9 +149,9 @@ def test_concurrent_writers_lose_no_trajectory_and_no_statistics_increment(bank)
 
 def test_an_import_killed_between_a_commit_and_its_marker_stores_each_recording_once(tmp_path, text_encoder,
                                                                                     visual_encoder):
-    """kill -9 right after a recording's rollout committed: the resumed import once stored it twice (31
-    trajectories for 30 recordings) because the done-marker was a second step. Now the content key is
-    part of the rollout's own transaction."""
+    """kill -9 right after a recording's rollout committed: the resumed import stores each recording
+    once (30 trajectories for 30 recordings, not 31), because the content key is part of the rollout's
+    own transaction rather than a second step."""
     from lab.seed import import_recordings
     from memory_store.records import save_recording
     from tests.memory_store.conftest import make_record

@@ -112,7 +112,7 @@ def test_a_domain_extension_that_never_succeeds_is_rejected_not_kept_as_a_tie(st
 
 def test_a_grasp_change_whose_validation_shows_no_failure_is_not_kept(stores, tmp_path):
     """Every validation run succeeds before and after: the set says nothing about the change, and kept
-    ties let a shared home's grasp offsets drift (session 8, lh07's cream cheese)."""
+    ties would let a shared home's grasp offsets drift (lh07's cream cheese, for one)."""
 
     def all_succeed(vs, apply, revert, progress=None, cancelled=None):
         apply()
