@@ -18,7 +18,8 @@ demo: setup
 	$(VENV)/bin/roboharness memory seed
 	$(VENV)/bin/roboharness demo
 
-# The checks run first: they take seconds, and a broken layer or type fails before the long suites.
+# The checks run first: they take a few minutes at most (mypy from a cold cache is the longest), and a
+# broken layer or type fails before the long suites.
 test: setup check
 	$(PY) -m pytest -m "not slow" $(PYTEST_ARGS)
 
