@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from agent.lexicon import Part, lexicon
 from agent.parsing import NounPhrase, Relation, Step
@@ -49,10 +50,10 @@ _REGION_KINDS = (
 class SceneObject:
     name: str
     category: str
-    position: np.ndarray
+    position: NDArray[np.float64]
     on: str | None = None  # object/region it rests on
     inside: str | None = None  # region it is inside
-    box: np.ndarray | None = None  # (2, 3) perceived extent about its position
+    box: NDArray[np.float64] | None = None  # (2, 3) perceived extent about its position
 
 
 @dataclass
@@ -62,9 +63,15 @@ class Region:
     kind: str  # drawer | surface | container | table
     level: str | None = None
     state: str | None = None  # open / partly_open / closed for drawers, by the fixture's model
-    position: np.ndarray | None = None
+    position: NDArray[np.float64] | None = None
     leaning: str | None = None  # open / partly_open / closed, coarse: what "the open drawer" means
     part: Part | None = None  # what the owner's lexicon entry says this region is
+
+
+def _at(region: Region) -> NDArray[np.float64]:
+    """A region's position where the caller has checked it is perceived."""
+    assert region.position is not None
+    return region.position
 
 
 @dataclass
@@ -73,7 +80,7 @@ class Scene:
     regions: dict[str, Region] = field(default_factory=dict)
     articulated: dict[str, str] = field(default_factory=dict)  # object -> "open"/"closed"/"on"/"off"
     blind: bool = False  # names only (no scene description): no positions, relations or part states
-    table: np.ndarray | None = None  # where the table's origin is (xy), when perceived
+    table: NDArray[np.float64] | None = None  # where the table's origin is (xy), when perceived
 
 
 # a placement beside a reference: the direction (world xy) the zone must lie in from it; None: any side
@@ -253,7 +260,7 @@ class Grounder:
         centre = self._table_xy(cands)
         return min(cands, key=lambda o: float(np.linalg.norm(o.position[:2] - centre)))
 
-    def _table_xy(self, cands: list[SceneObject]) -> np.ndarray:
+    def _table_xy(self, cands: list[SceneObject]) -> NDArray[np.float64]:
         """The table's centre: its perceived origin; unperceived, a point on the robot's axis (LIBERO
         centres every table on it) level with the candidates."""
         if self.scene.table is not None:
@@ -286,7 +293,7 @@ class Grounder:
         return chosen
 
     # ----- relations that describe an object ----------------------------------------------------
-    def _places(self, ref: NounPhrase) -> tuple[set[str], list[np.ndarray]]:
+    def _places(self, ref: NounPhrase) -> tuple[set[str], list[NDArray[np.float64]]]:
         """The names something on/in ``ref`` rests on, and where ``ref`` is."""
         if ref.part is not None and ref.part != "door":
             name = self.part(ref)
@@ -328,13 +335,13 @@ class Grounder:
                                  f"{rel.rel.replace('_', ' ')} {rel.refs[0].text!r}")
         return out
 
-    def _positions(self, ref: NounPhrase) -> np.ndarray:
+    def _positions(self, ref: NounPhrase) -> NDArray[np.float64]:
         _, where = self._places(ref)
         if len(where) != 1:
             raise GroundingError(f"{ref.text!r} matches {len(where)} objects")
         return np.asarray(where[0][:2], float)
 
-    def _nearest_segment(self, cands: list[SceneObject], a: np.ndarray, b: np.ndarray,
+    def _nearest_segment(self, cands: list[SceneObject], a: NDArray[np.float64], b: NDArray[np.float64],
                          np_: NounPhrase) -> SceneObject:
         ab = b - a
 
@@ -347,7 +354,7 @@ class Grounder:
             raise GroundingError(f"{np_.text!r}: {ordered[0].name} and {ordered[1].name} are as near")
         return ordered[0]
 
-    def _beside_ref(self, cands: list[SceneObject], rel: str, names: set[str], where: list[np.ndarray]
+    def _beside_ref(self, cands: list[SceneObject], rel: str, names: set[str], where: list[NDArray[np.float64]]
                     ) -> list[SceneObject]:
         """The candidate nearest the reference (on the side said), not resting on or in it."""
         if len(where) != 1:
@@ -414,11 +421,11 @@ class Grounder:
                 if len(rs) >= 3:
                     pos = np.array([r.position for r in rs])
                     axis = int(np.argmax(np.ptp(pos, axis=0)))
-                    out.append(sorted(rs, key=lambda r: float(r.position[axis]))[len(rs) // 2])
+                    out.append(sorted(rs, key=lambda r: float(_at(r)[axis]))[len(rs) // 2])
                 continue
             axis, sign = _EXTREMES[level]
-            ordered = sorted(rs, key=lambda r: sign * float(r.position[axis]), reverse=True)
-            if abs(float(ordered[0].position[axis] - ordered[1].position[axis])) >= TIE:
+            ordered = sorted(rs, key=lambda r: sign * float(_at(r)[axis]), reverse=True)
+            if abs(float(_at(ordered[0])[axis] - _at(ordered[1])[axis])) >= TIE:
                 out.append(ordered[0])
         return out
 
@@ -520,7 +527,7 @@ class Grounder:
             raise GroundingError(f"no free zone of the table's map {relation.replace('_', ' ')} {np_.text!r}")
         return best[1]
 
-    def _between_zone(self, np_: NounPhrase, others: list[np.ndarray]) -> str:
+    def _between_zone(self, np_: NounPhrase, others: list[NDArray[np.float64]]) -> str:
         """The free table zone nearest the midpoint of the two things said, nearer to it than to either."""
         a, b = (self._positions(r) for r in np_.constraints[0].refs)
         mid, half = (a + b) / 2.0, float(np.linalg.norm(b - a)) / 2.0

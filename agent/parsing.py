@@ -32,6 +32,7 @@ Nothing is guessed: a word the lexicon does not know, or a clause without an act
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 
 from agent.lexicon import Lexicon, lexicon
@@ -145,7 +146,7 @@ def _starts(tokens: list[str], i: int, phrase: tuple[str, ...]) -> bool:
     return tuple(tokens[i:i + len(phrase)]) == phrase
 
 
-def _longest(tokens: list[str], i: int, phrases) -> tuple[str, ...] | None:
+def _longest(tokens: list[str], i: int, phrases: Iterable[tuple[str, ...]]) -> tuple[str, ...] | None:
     for p in phrases:  # the lexicon's phrase lists are longest first
         if _starts(tokens, i, p):
             return p
@@ -183,7 +184,7 @@ _TABLES: dict[int, _Tables] = {}
 def _tables(lex: Lexicon) -> _Tables:
     key = id(lex)
     if key not in _TABLES:
-        def longest(phrases) -> tuple[tuple[str, ...], ...]:
+        def longest(phrases: Iterable[str]) -> tuple[tuple[str, ...], ...]:
             return tuple(sorted({tuple(p.split()) for p in phrases}, key=len, reverse=True))
         _TABLES[key] = _Tables(
             verbs=longest(lex.verbs), preps=longest(lex.prepositions), nouns=longest(lex.nouns),
@@ -327,7 +328,8 @@ def _clause(opened: str, words: list[str], lex: Lexicon, text: str) -> _Clause |
         if w in _NEGATIONS:
             raise ParseError(f"cannot follow a negated request ({w!r} in {text!r})", word=w, clause=text)
     order, lead = None, False
-    sub = next((s for s in (("as", "soon", "as"), ("prior", "to")) if _starts(words, 0, s)), None)
+    sub: tuple[str, ...] | None = next((s for s in (("as", "soon", "as"), ("prior", "to")) if _starts(words, 0, s)),
+                                       None)
     if sub is None and words[0] in lex.after_words | lex.before_words:
         sub = (words[0],)
     if sub is not None and (opened in ("", ",", ";", ".", "(subordinate)") or opened.startswith("and")):

@@ -107,7 +107,7 @@ def import_recordings(store: Any, folder: Path | None = None) -> int:
     for path in sorted((folder or recordings_dir()).glob("*.npz")):
         key = content_key("recording", hashlib.sha256(path.read_bytes()).hexdigest())
         if store.get_meta(key) is not None or store.trajectory_for_key(key) is not None:
-            continue  # a note of the marker this used to write (imports before content keys) counts too
+            continue  # either mark counts: the trajectory's own content key, or a separate meta marker
         store.add_trajectory(load_recording(path), key=key)
         n += 1
     return n
@@ -119,7 +119,9 @@ def rollout_start(item: SeedItem, init: int | None, k: int, seed: int) -> dict[s
     return {"seed": seed + k, "init_state": init if item.suite in LIBERO_SUITES else None}
 
 
-def planned_starts(plan: Iterable[SeedItem], init_states: Iterable[int | None], seed: int) -> list[tuple[int, int | None]]:
+def planned_starts(
+    plan: Iterable[SeedItem], init_states: Iterable[int | None], seed: int
+) -> list[tuple[int, int | None]]:
     """Every (seed, initial state) the seed rollouts of ``plan`` start from: what the dev-only guard checks."""
     inits = tuple(init_states)
     return [(st["seed"], st["init_state"]) for item in plan
@@ -221,6 +223,9 @@ def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_
                 counts["stored"] += 1
                 counts["successes"] += int(r.success)
                 result = "success" if r.success else f"failure ({r.failure_reason}: {r.message})"
-                log(f"  {r.name:18s} {item.task} init {r.init}: {result} in {r.steps} steps ({len(r.record.nodes)} nodes)")
+                log(
+                    f"  {r.name:18s} {item.task} init {r.init}: {result} in {r.steps} steps "
+                    f"({len(r.record.nodes)} nodes)"
+                )
             log(f"{item.task}: {outcome.run_s:.0f} s")
     return counts

@@ -60,7 +60,9 @@ class ActionChunking(_Strict):
 
 
 class Interface(_Strict):
-    observation_keys: list[str] = Field(description="observation fields it reads (robot_state, perception, images/agentview, ...)")
+    observation_keys: list[str] = Field(
+        description="observation fields it reads (robot_state, perception, images/agentview, ...)"
+    )
     action_space: str = Field(description="what its actions are, e.g. 'OSC_POSE delta, 7-d'")
     action_units: str = Field(description="units/scale of the action dimensions")
     control_hz: float = Field(gt=0, description="control frequency, Hz")

@@ -23,6 +23,14 @@ from sim.libero_setup import preload as preload_libero
 log = logging.getLogger("roboharness.warm_up")
 
 
+def _warm(encoder: object) -> None:
+    """Load an encoder's model now; the Encoder protocol does not require it (a plugin may have nothing
+    to load ahead, or load as it encodes)."""
+    warm = getattr(encoder, "warm_up", None)
+    if callable(warm):
+        warm()
+
+
 def _policies() -> None:
     for name in registry.list_policies():
         registry.preload_policy(name)
@@ -32,7 +40,7 @@ def _policies() -> None:
 STEPS: tuple[tuple[str, Callable[[], None]], ...] = (
     ("simulator", preload_libero),
     ("text_encoder", lambda: shared_text_encoder().warm_up()),
-    ("visual_encoder", lambda: default_visual_encoder().warm_up()),
+    ("visual_encoder", lambda: _warm(default_visual_encoder())),
     ("policies", _policies),
 )
 

@@ -217,7 +217,9 @@ class LiberoSession:
             for state in parsed:
                 for arg in state[1:]:
                     if self._site.get(arg, arg) not in known:  # the choices listed are the public names
-                        raise goals.UnknownObject(arg, sorted(self._public.get(k, k) for k in known), field="predicates")
+                        raise goals.UnknownObject(
+                            arg, sorted(self._public.get(k, k) for k in known), field="predicates"
+                        )
             self._refresh()
             return [PredicateStatus(goals.format_predicate(s),
                                     goals.check(self._env, [s[0], *(self._site.get(a, a) for a in s[1:])]))

@@ -473,7 +473,9 @@ def compare(a: Path, b: Path) -> list[str]:
         first = next((k for k, (p, q) in enumerate(zip(fx["calls"], fy["calls"], strict=False)) if p != q), None)
         if first is not None or len(fx["calls"]) != len(fy["calls"]):
             at = first if first is not None else min(len(fx["calls"]), len(fy["calls"]))
-            diffs.append(f"{name}: calls differ from call {at} ({x['calls'][at]['tool'] if at < len(x['calls']) else 'end'})")
+            diffs.append(
+                f"{name}: calls differ from call {at} ({x['calls'][at]['tool'] if at < len(x['calls']) else 'end'})"
+            )
         elif fx["rollouts"] != fy["rollouts"]:
             k = next((k for k, (p, q) in enumerate(zip(fx["rollouts"], fy["rollouts"], strict=False)) if p != q),
                      min(len(fx["rollouts"]), len(fy["rollouts"])))

@@ -94,7 +94,11 @@ def _xy(name: str, end: EndState, desc: dict[str, Any], depth: int = 0) -> tuple
     if depth > 10:
         return None
     moved_to = end.support.get(name)
-    if name in objects and moved_to is not None and moved_to != (objects[name].get("inside") or objects[name].get("on")):
+    if (
+        name in objects
+        and moved_to is not None
+        and moved_to != (objects[name].get("inside") or objects[name].get("on"))
+    ):
         return _xy(moved_to, end, desc, depth + 1)
     if name in objects:
         below = end.support.get(name)

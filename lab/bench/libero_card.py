@@ -77,7 +77,9 @@ def object_entries(rows: Sequence[dict[str, Any]]) -> list[str]:
     return list(dict.fromkeys(objects))
 
 
-def build_card(sub_rows: Sequence[dict[str, Any]], task_rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -> PolicyCard:
+def build_card(
+    sub_rows: Sequence[dict[str, Any]], task_rows: Sequence[dict[str, Any]], meta: dict[str, Any]
+) -> PolicyCard:
     per_subtask: dict[tuple[str, str, str, str | None], list[int]] = {}
     for r in sub_rows:
         s = per_subtask.setdefault((f"{r['suite']}/{r['task']}", r["skill"], r["object"], r["target"]), [0, 0])
@@ -93,8 +95,12 @@ def build_card(sub_rows: Sequence[dict[str, Any]], task_rows: Sequence[dict[str,
     for suite in dict.fromkeys(r["suite"] for r in task_rows):
         rs = [r for r in task_rows if r["suite"] == suite]
         ok = sum(r["success"] for r in rs)
-        per_skill[f"whole_task:{suite}"] = {"attempts": len(rs), "successes": ok, "success_rate": round(ok / len(rs), 3),
-                                            "source": "lab/bench/libero_policy.py task rows (instruction only), dev split"}
+        per_skill[f"whole_task:{suite}"] = {
+            "attempts": len(rs),
+            "successes": ok,
+            "success_rate": round(ok / len(rs), 3),
+            "source": "lab/bench/libero_policy.py task rows (instruction only), dev split",
+        }
     skills = [s for s in SKILLS if s in per_skill and per_skill[s]["success_rate"] >= WEAK * 0.5]
     weak = sorted(((k, v) for k, v in per_subtask.items() if v[0] < WEAK * v[1]), key=lambda kv: kv[0])
     kinds: dict[str, list[int]] = {}
@@ -145,7 +151,9 @@ def build_card(sub_rows: Sequence[dict[str, Any]], task_rows: Sequence[dict[str,
     return PolicyCard.model_validate({**front, "body": body})
 
 
-def card_inputs(weights_meta: dict[str, Any], sub_rows: list[dict[str, Any]], task_rows: list[dict[str, Any]]) -> dict[str, Any]:
+def card_inputs(
+    weights_meta: dict[str, Any], sub_rows: list[dict[str, Any]], task_rows: list[dict[str, Any]]
+) -> dict[str, Any]:
     tasks = weights_meta["tasks"]
     per_suite: dict[str, int] = {}
     for t in tasks:

@@ -2,7 +2,8 @@
 
 The simulator is seeded and the policies are deterministic, so the replayed episode must reproduce
 the recorded one: the same session instruction, the same subtask outcomes and steps, the same score
-(the evaluator's, recorded in the trace's meta and read again before the session ends). Session and bridge ids differ between runs and are mapped from the recorded ones.
+(the evaluator's, recorded in the trace's meta and read again before the session ends). Session and
+bridge ids differ between runs and are mapped from the recorded ones.
 A Memory Bridge is built from the memory bank as it is at replay time; an episode with bridges
 replays exactly when the bank is the one it was recorded with (copy $ROBOHARNESS_HOME along).
 """

@@ -113,14 +113,29 @@ def tables(rows: Sequence[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[d
         rs = [r for r in rows if r["suite"] == suite]
         ok = sum(r["success"] for r in rs)
         lo, hi = wilson(ok, len(rs))
-        per_suite.append({"suite": suite, "episodes": len(rs), "successes": ok, "success_%": round(100 * ok / len(rs), 1),
-                          "wilson_95_%": f"[{100 * lo:.1f}, {100 * hi:.1f}]"})
+        per_suite.append(
+            {
+                "suite": suite,
+                "episodes": len(rs),
+                "successes": ok,
+                "success_%": round(100 * ok / len(rs), 1),
+                "wilson_95_%": f"[{100 * lo:.1f}, {100 * hi:.1f}]",
+            }
+        )
         for idx in sorted({r["task_index"] for r in rs}):
             ts = [r for r in rs if r["task_index"] == idx]
             k = sum(r["success"] for r in ts)
-            per_task.append({"suite": suite, "task": idx, "name": ts[0]["task"], "successes": k, "episodes": len(ts),
-                             "success_%": round(100 * k / len(ts), 1),
-                             "failures": "; ".join(f"s{r['init_state']}: {r['reason']}" for r in ts if not r["success"])})
+            per_task.append(
+                {
+                    "suite": suite,
+                    "task": idx,
+                    "name": ts[0]["task"],
+                    "successes": k,
+                    "episodes": len(ts),
+                    "success_%": round(100 * k / len(ts), 1),
+                    "failures": "; ".join(f"s{r['init_state']}: {r['reason']}" for r in ts if not r["success"]),
+                }
+            )
     if per_suite:
         per_suite.append({"suite": "average", "episodes": sum(r["episodes"] for r in per_suite),
                           "successes": sum(r["successes"] for r in per_suite),
@@ -151,7 +166,9 @@ def main(argv: list[str] | None = None) -> int:
 
     left = evaluate(factory, suites_of(args.suite), states, out, budget_s=args.budget_min * 60,
                     log=lambda m: print(m, file=sys.stderr, flush=True))
-    rows = [r for r in map(json.loads, out.read_text().splitlines()) if r["init_state"] in states] if out.exists() else []
+    rows = (
+        [r for r in map(json.loads, out.read_text().splitlines()) if r["init_state"] in states] if out.exists() else []
+    )
     per_suite, per_task = tables(rows)
     print(f"## {args.policy} standalone, {split} split, initial states {states[0]}-{states[-1]}\n")
     print(markdown_table(per_suite))

@@ -18,7 +18,7 @@ The bad setting (applied in the off and on arms; the reference keeps the shipped
   from its perceived shape, and TAMP then lays it in the rack (a fixture it knows).
 
 The agent's library is TAMP alone (``only_policy="tamp"``): the bad settings are TAMP's, and the
-learned policies, trained in the libero_goal layout, fail the lh layouts (session 1) — rerouting to
+learned policies, trained in the libero_goal layout, fail the lh layouts — rerouting to
 them would only add minutes of failing rollouts per subtask. Each arm runs in a private
 ROBOHARNESS_HOME (its own memory copy, parameters, overlay, cards, evolution log), so arms do not
 leak into each other or into the user's data. One agent serves a whole arm (its failure counts
@@ -123,7 +123,9 @@ def configure_arm(home: Path, arm: str) -> dict[str, Any]:
         name, value = BAD_GRASP
         open_default_params().set(name, value, f"evolution stream ({arm} arm): deliberately mis-set")
         ov = open_overlay()
-        ov.update(lambda state: {**state, "withdrawn": list(WITHDRAWN)}, f"evolution stream ({arm} arm): types withdrawn")
+        ov.update(
+            lambda state: {**state, "withdrawn": list(WITHDRAWN)}, f"evolution stream ({arm} arm): types withdrawn"
+        )
         return {"setting": "bad", name: value, "withdrawn": list(WITHDRAWN)}
 
 

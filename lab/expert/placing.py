@@ -4,8 +4,8 @@ The candidates are points of the region's box (the held object's origin must end
 scored by how much the held object, from resting at the region's floor up to 15 cm above, overlaps
 with the scene's collision geometry (what already stands there: a second moka pot goes beside the
 first; walls), then by how high the hand must let go to clear everything (a basket's walls are higher
-than the hand can go between them). The least overlap wins, then the lowest release, then the centre. A target that is an object (a
-plate, a bowl) is its centre: LIBERO's On wants the origins within 3 cm.
+than the hand can go between them). The least overlap wins, then the lowest release, then the centre.
+A target that is an object (a plate, a bowl) is its centre: LIBERO's On wants the origins within 3 cm.
 """
 
 from __future__ import annotations

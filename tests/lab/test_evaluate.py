@@ -223,9 +223,20 @@ def test_failed_episodes_get_a_contact_sheet_of_their_first_and_last_frames(tmp_
         for step in range(4):
             rec.add_frame(np.full((64, 64, 3), 40 * step + k, np.uint8), step)
         films.append(rec.save_video(tmp_path / f"ep{k}.mp4"))
-    results = [{"ablation": "full", "suite": "libero_goal", "task": "t", "seed": 25 + k, "key": f"full|libero_goal|t|{25 + k}|nominal",
-                "success": k == 0, "progress": 0.5, "subtasks": [], "artifacts": {"video": str(films[k])}}
-               for k in range(3)]
+    results = [
+        {
+            "ablation": "full",
+            "suite": "libero_goal",
+            "task": "t",
+            "seed": 25 + k,
+            "key": f"full|libero_goal|t|{25 + k}|nominal",
+            "success": k == 0,
+            "progress": 0.5,
+            "subtasks": [],
+            "artifacts": {"video": str(films[k])},
+        }
+        for k in range(3)
+    ]
     s = summarize(results)
     write_outputs(tmp_path, s)
     assert s["contact_sheet"] == "failed_episodes.png"

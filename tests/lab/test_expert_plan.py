@@ -27,7 +27,10 @@ def test_an_open_container_is_not_opened_again():
 
 
 def test_the_base_of_a_stack_is_placed_before_what_goes_on_it():
-    goal = [["on", "akita_black_bowl_1", "akita_black_bowl_2"], ["in", "akita_black_bowl_2", "wooden_tray_1_contain_region"]]
+    goal = [
+        ["on", "akita_black_bowl_1", "akita_black_bowl_2"],
+        ["in", "akita_black_bowl_2", "wooden_tray_1_contain_region"],
+    ]
     assert steps(goal) == [("pick_place_in", "akita_black_bowl_2", "wooden_tray_1_contain_region"),
                            ("pick_place_on", "akita_black_bowl_1", "akita_black_bowl_2")]
 

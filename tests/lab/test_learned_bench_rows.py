@@ -89,16 +89,63 @@ def test_card_figures_are_kinds_per_scene_summed_over_cases_and_starts():
         return {"scene": scene, "skill": skill, "object": obj, "target": target, "episodes": n, "successes": ok,
                 "condition": condition, "distribution": distribution}
 
-    stats = card_statistics([
-        row("roboharness_lh/lh01_drawer_bowls", "pick_place_in", "akita_black_bowl_3", "wooden_cabinet_1_top_region", 5, 5),
-        row("roboharness_lh/lh05_drawer_ketchup", "pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region", 5, 4),
-        row("roboharness_lh/lh05_drawer_ketchup", "close", "wooden_cabinet_1_top_region", None, 5, 5, "default+arm_start"),
-        row("roboharness_lh/lh01_drawer_bowls", "open", "wooden_cabinet_1_top_region", None, 5, 3, "default+partly_open"),
-        row("libero_goal/put_the_bowl_on_the_plate", "pick_place_on", "akita_black_bowl_1", "plate_1", 5, 5),
-        row("libero_goal/put_the_bowl_on_the_plate", "open", "wooden_cabinet_1_middle_region", None, 5, 0,
-            distribution="unseen_skill"),
-        row("libero_goal/put_the_bowl_on_the_plate", "pick_place_on", "akita_black_bowl_1", "plate_1", 5, 1, "robot_init@0.5"),
-    ])
+    stats = card_statistics(
+        [
+            row(
+                "roboharness_lh/lh01_drawer_bowls",
+                "pick_place_in",
+                "akita_black_bowl_3",
+                "wooden_cabinet_1_top_region",
+                5,
+                5,
+            ),
+            row(
+                "roboharness_lh/lh05_drawer_ketchup",
+                "pick_place_in",
+                "akita_black_bowl_1",
+                "wooden_cabinet_1_top_region",
+                5,
+                4,
+            ),
+            row(
+                "roboharness_lh/lh05_drawer_ketchup",
+                "close",
+                "wooden_cabinet_1_top_region",
+                None,
+                5,
+                5,
+                "default+arm_start",
+            ),
+            row(
+                "roboharness_lh/lh01_drawer_bowls",
+                "open",
+                "wooden_cabinet_1_top_region",
+                None,
+                5,
+                3,
+                "default+partly_open",
+            ),
+            row("libero_goal/put_the_bowl_on_the_plate", "pick_place_on", "akita_black_bowl_1", "plate_1", 5, 5),
+            row(
+                "libero_goal/put_the_bowl_on_the_plate",
+                "open",
+                "wooden_cabinet_1_middle_region",
+                None,
+                5,
+                0,
+                distribution="unseen_skill",
+            ),
+            row(
+                "libero_goal/put_the_bowl_on_the_plate",
+                "pick_place_on",
+                "akita_black_bowl_1",
+                "plate_1",
+                5,
+                1,
+                "robot_init@0.5",
+            ),
+        ]
+    )
     rows = {(r["scene"], r["skill"], r["object"], r.get("target")): (r["successes"], r["attempts"])
             for r in stats["per_subtask"]}
     assert rows == {("roboharness_lh", "pick_place_in", "akita_black_bowl", "wooden_cabinet_top_region"): (9, 10),

@@ -27,13 +27,32 @@ PLAN = [{"skill": "open", "obj": "wooden_cabinet_1_top_region", "target": None, 
 def _episode(rng: np.random.Generator, i: int, success: bool) -> dict:
     T, B, J = 40, len(BODIES), len(JOINTS)
     f32 = np.float32
-    return {"robot": rng.normal(size=(T, 16)).astype(f32), "pos": rng.normal(size=(T, B, 3)).astype(f32),
-            "quat": np.tile([0, 0, 0, 1.0], (T, B, 1)).astype(f32), "box": rng.normal(size=(T, B, 6)).astype(f32),
-            "joints": rng.normal(size=(T, J)).astype(f32), "action": np.clip(rng.normal(size=(T, 7)), -1, 1).astype(f32),
-            "stage": np.repeat([0, 1], T // 2).astype(np.int16), "bodies": np.array(BODIES), "joint_names": np.array(JOINTS),
-            "meta": np.array(json.dumps({"suite": "libero_goal", "task_index": i, "instruction": f"task {i}",
-                                         "init_state": 0, "variant": "clean", "success": success, "steps": T,
-                                         "plan": PLAN, "wall_s": 1.0}))}
+    return {
+        "robot": rng.normal(size=(T, 16)).astype(f32),
+        "pos": rng.normal(size=(T, B, 3)).astype(f32),
+        "quat": np.tile([0, 0, 0, 1.0], (T, B, 1)).astype(f32),
+        "box": rng.normal(size=(T, B, 6)).astype(f32),
+        "joints": rng.normal(size=(T, J)).astype(f32),
+        "action": np.clip(rng.normal(size=(T, 7)), -1, 1).astype(f32),
+        "stage": np.repeat([0, 1], T // 2).astype(np.int16),
+        "bodies": np.array(BODIES),
+        "joint_names": np.array(JOINTS),
+        "meta": np.array(
+            json.dumps(
+                {
+                    "suite": "libero_goal",
+                    "task_index": i,
+                    "instruction": f"task {i}",
+                    "init_state": 0,
+                    "variant": "clean",
+                    "success": success,
+                    "steps": T,
+                    "plan": PLAN,
+                    "wall_s": 1.0,
+                }
+            )
+        ),
+    }
 
 
 @pytest.fixture(scope="module")

@@ -73,6 +73,8 @@ def test_the_network_does_not_depend_on_token_order():
     vocab = torch.randn(layout.n, 384)
     perm = torch.tensor([4, 2, 0, 3, 1])
     with torch.no_grad():
-        a = net(*args, torch.from_numpy(tok)[None], torch.arange(layout.n)[None], vocab, torch.zeros(1, 5, dtype=torch.bool))
+        a = net(
+            *args, torch.from_numpy(tok)[None], torch.arange(layout.n)[None], vocab, torch.zeros(1, 5, dtype=torch.bool)
+        )
         b = net(*args, torch.from_numpy(tok)[None, perm], perm[None], vocab, torch.zeros(1, 5, dtype=torch.bool))
     assert torch.allclose(a, b, atol=1e-5)

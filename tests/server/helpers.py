@@ -49,7 +49,9 @@ def build_test_mcp(tmp: Path, **overrides: Any) -> RoboHarnessMCP:
         store.prompts_dir = prompts
         return store
 
-    return RoboHarnessMCP(build_registry(evaluation=settings.evaluation), build_context(settings, {"resources": resources}))
+    return RoboHarnessMCP(
+        build_registry(evaluation=settings.evaluation), build_context(settings, {"resources": resources})
+    )
 
 
 def fake_only_mcp(tmp: Path, **overrides: Any) -> RoboHarnessMCP:

@@ -16,10 +16,12 @@ SUITES = (*LIBERO_SUITES, LH_SUITE)
 
 
 def test_fixture_sites_keep_their_names_and_zones_are_numbered_left_to_right() -> None:
-    regions = {"kitchen_table_popcorn_init_region": {"target": "kitchen_table", "ranges": [[-0.02, 0.0, 0.04, 0.06]]},
-               "kitchen_table_left_bowl_init_region": {"target": "kitchen_table", "ranges": [[-0.02, -0.2, 0.04, -0.14]]},
-               "kitchen_table_behind_region": {"target": "kitchen_table", "ranges": [[-0.3, 0.0, -0.2, 0.06]]},
-               "wooden_cabinet_1_top_region": {"target": "wooden_cabinet_1", "ranges": []}}
+    regions = {
+        "kitchen_table_popcorn_init_region": {"target": "kitchen_table", "ranges": [[-0.02, 0.0, 0.04, 0.06]]},
+        "kitchen_table_left_bowl_init_region": {"target": "kitchen_table", "ranges": [[-0.02, -0.2, 0.04, -0.14]]},
+        "kitchen_table_behind_region": {"target": "kitchen_table", "ranges": [[-0.3, 0.0, -0.2, 0.06]]},
+        "wooden_cabinet_1_top_region": {"target": "wooden_cabinet_1", "ranges": []},
+    }
     assert public_names(regions) == {"kitchen_table_left_bowl_init_region": "kitchen_table_zone_1",
                                      "kitchen_table_behind_region": "kitchen_table_zone_2",
                                      "kitchen_table_popcorn_init_region": "kitchen_table_zone_3",

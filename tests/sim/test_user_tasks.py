@@ -40,18 +40,44 @@ def test_a_valid_file_is_registered_and_listed_with_the_suites(tmp_path) -> None
     assert [t.name for t in list_tasks("my_tasks")] == ["another", "cheese_drawer_stove"]  # name order, indexed
 
 
-@pytest.mark.parametrize(("old", "new", "field", "says"), [
-    ("(:goal", "(:goal (", "bddl_path", "LIBERO's parser refused it"),
-    ("cream_cheese_1 - cream_cheese", "cream_cheese_1 - cream_cake", "objects", "'cream_cake' is not a LIBERO object"),
-    ("(TurnOn flat_stove_1)", "(TurnOn oven_1)", "goal", "names ['oven_1']"),
-    ("(TurnOn flat_stove_1)", "(Heat flat_stove_1)", "goal", "unknown predicate"),
-    ("(Close wooden_cabinet_1_top_region)", "(Close wooden_cabinet_1_top_region plate_1)", "goal", "number of arguments"),
-    ("(problem LIBERO_Kitchen_Tabletop_Manipulation)", "(problem My_Kitchen)", "problem", "no LIBERO problem class"),
-    ("(:language Put the cream cheese in the open top drawer, close the drawer, and turn on the stove.)",
-     "(:language)", "language", "no (:language"),
-    ("(On plate_1 kitchen_table_plate_init_region)", "(On plate_1 kitchen_table_bench_region)", "init",
-     "kitchen_table_bench_region"),
-])
+@pytest.mark.parametrize(
+    ("old", "new", "field", "says"),
+    [
+        ("(:goal", "(:goal (", "bddl_path", "LIBERO's parser refused it"),
+        (
+            "cream_cheese_1 - cream_cheese",
+            "cream_cheese_1 - cream_cake",
+            "objects",
+            "'cream_cake' is not a LIBERO object",
+        ),
+        ("(TurnOn flat_stove_1)", "(TurnOn oven_1)", "goal", "names ['oven_1']"),
+        ("(TurnOn flat_stove_1)", "(Heat flat_stove_1)", "goal", "unknown predicate"),
+        (
+            "(Close wooden_cabinet_1_top_region)",
+            "(Close wooden_cabinet_1_top_region plate_1)",
+            "goal",
+            "number of arguments",
+        ),
+        (
+            "(problem LIBERO_Kitchen_Tabletop_Manipulation)",
+            "(problem My_Kitchen)",
+            "problem",
+            "no LIBERO problem class",
+        ),
+        (
+            "(:language Put the cream cheese in the open top drawer, close the drawer, and turn on the stove.)",
+            "(:language)",
+            "language",
+            "no (:language",
+        ),
+        (
+            "(On plate_1 kitchen_table_plate_init_region)",
+            "(On plate_1 kitchen_table_bench_region)",
+            "init",
+            "kitchen_table_bench_region",
+        ),
+    ],
+)
 def test_a_malformed_file_is_refused_with_what_is_wrong_and_nothing_registered(tmp_path, old, new, field, says):
     path = variant(tmp_path, "broken", old, new)
     assert path.read_text() != EXAMPLE.read_text()
@@ -104,8 +130,12 @@ def test_an_mcp_client_names_registered_tasks_and_cannot_pass_a_path(tmp_path) -
     sessions = SessionManager(max_sessions=1, suites=installed_suites())  # what a server starts with
     assert "my_tasks" in sessions.list_suites()
     assert sessions.get_task("my_tasks", "cheese_drawer_stove").name == "cheese_drawer_stove"
-    for suite, task in (("bddl", str(EXAMPLE)), ("my_tasks", str(EXAMPLE)), ("my_tasks", "../my_tasks/cheese_drawer_stove"),
-                        ("roboharness_lh", str(EXAMPLE))):
+    for suite, task in (
+        ("bddl", str(EXAMPLE)),
+        ("my_tasks", str(EXAMPLE)),
+        ("my_tasks", "../my_tasks/cheese_drawer_stove"),
+        ("roboharness_lh", str(EXAMPLE)),
+    ):
         with pytest.raises(RoboHarnessError):  # an unknown suite, or no such task: never a file read
             sessions.get_task(suite, task)
 

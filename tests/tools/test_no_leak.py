@@ -16,9 +16,15 @@ from tests.tools.leaks import found, general_leaks, read_everything, read_genera
 
 pytestmark = pytest.mark.sim
 
-FEW = (("roboharness_lh", "lh01_drawer_bowls"), ("roboharness_lh", "lh10_swap_bowl_popcorn"),
-       ("libero_10", "LIVING_ROOM_SCENE6_put_the_white_mug_on_the_plate_and_put_the_chocolate_pudding_to_the_right_of_the_plate"),
-       ("libero_spatial", "pick_up_the_black_bowl_between_the_plate_and_the_ramekin_and_place_it_on_the_plate"))
+FEW = (
+    ("roboharness_lh", "lh01_drawer_bowls"),
+    ("roboharness_lh", "lh10_swap_bowl_popcorn"),
+    (
+        "libero_10",
+        "LIVING_ROOM_SCENE6_put_the_white_mug_on_the_plate_and_put_the_chocolate_pudding_to_the_right_of_the_plate",
+    ),
+    ("libero_spatial", "pick_up_the_black_bowl_between_the_plate_and_the_ramekin_and_place_it_on_the_plate"),
+)
 # instance names the tool descriptions and the prompts use as examples of the name forms
 EXAMPLES = {"akita_black_bowl_1", "plate_1", "flat_stove_1", "microwave_1", "ketchup_1", "cream_cheese_1",
             "wooden_cabinet_1", "kitchen_table_zone_1", "chocolate_pudding_1", "yellow_book_1"}
@@ -96,7 +102,9 @@ def test_the_goal_tool_is_the_evaluators_only(tmp_path, monkeypatch):
 
 
 # every task, a suite (libero_90: a third of it) per test, so that each part runs in minutes
-PARTS = [(s, 0, 10) for s in (LH_SUITE, *LIBERO_SUITES) if s != "libero_90"] + [("libero_90", k, k + 30) for k in (0, 30, 60)]
+PARTS = [(s, 0, 10) for s in (LH_SUITE, *LIBERO_SUITES) if s != "libero_90"] + [
+    ("libero_90", k, k + 30) for k in (0, 30, 60)
+]
 
 
 @pytest.mark.slow
