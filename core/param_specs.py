@@ -119,14 +119,16 @@ DEFAULT_SPECS: tuple[ParamSpec, ...] = (
     _spec("bridge.sample_scale", (0.1, 0.25, 0.5, 0.75, 1.0), 0.5,
           "candidate sampling noise as a fraction of ε (around expanded memory states)"),
     _spec("bridge.estimator", ("rank_svm", "knn", "nearest"), "rank_svm",
-          "progress estimator: pairwise-ranking linear SVM (paper), k-NN regression, or plain nearest memory state", "choice"),
+          "progress estimator: pairwise-ranking linear SVM (paper), k-NN regression, or plain nearest memory state",
+          "choice"),
     _spec("bridge.svm_c", (0.01, 0.1, 1.0, 10.0), 1.0, "C of the ranking LinearSVC"),
     _spec("bridge.table_clearance", (0.0, 0.01, 0.02, 0.03, 0.05, 0.08), 0.02,
           "minimum height of the end effector above the table surface for a feasible target (m)"),
     _spec("bridge.accept_support", (0.5, 0.75, 1.0, 1.5, 2.0), 1.0,
           "compatibility verdict: in-distribution if support distance <= this multiple of ε"),
     # Understanding checks (paper §3.1, App. B.1).
-    _spec("understanding.pose_window", (3, 5, 8, 10, 15, 20, 30), 10, "observations in the pose-uncertainty window", "int"),
+    _spec("understanding.pose_window", (3, 5, 8, 10, 15, 20, 30), 10, "observations in the pose-uncertainty window",
+          "int"),
     _spec("understanding.pose_std_threshold", (0.002, 0.005, 0.01, 0.02, 0.03, 0.05), 0.01,
           "pose uncertainty: max position std (m) of an object for a 'stable' verdict"),
     _spec("understanding.visual_threshold", _f(0.3, 0.95, 14), 0.9,
@@ -141,8 +143,10 @@ DEFAULT_SPECS: tuple[ParamSpec, ...] = (
     _spec("understanding.quality.w_noise", _f(0.0, 1.0, 11), 0.3, "weight of (low) sensor noise in the quality score"),
     _spec("understanding.quality.noise_ref", (2.0, 4.0, 6.0, 8.0, 12.0, 16.0), 8.0,
           "estimated noise σ (grey levels) at which the noise component reaches 0"),
-    _spec("understanding.quality.under_level", (5, 10, 15, 20, 30, 40), 20, "grey level below which a pixel is underexposed", "int"),
-    _spec("understanding.quality.over_level", (215, 225, 235, 240, 245, 250), 235, "grey level above which a pixel is overexposed", "int"),
+    _spec("understanding.quality.under_level", (5, 10, 15, 20, 30, 40), 20,
+          "grey level below which a pixel is underexposed", "int"),
+    _spec("understanding.quality.over_level", (215, 225, 235, 240, 245, 250), 235,
+          "grey level above which a pixel is overexposed", "int"),
     _spec("understanding.quality.sharpness_ref", (10.0, 25.0, 50.0, 100.0, 200.0, 400.0), 100.0,
           "Laplacian variance that counts as fully sharp"),
     _spec("understanding.quality.w_reference", _f(0.0, 1.0, 11), 0.5,
@@ -161,7 +165,7 @@ DEFAULT_SPECS: tuple[ParamSpec, ...] = (
           "m: objects closer than this along an axis are not 'left/right of' each other"),
     # LIBERO's drawer model calls a cabinet drawer open past 14 cm of travel and samples "open" drawers at
     # 14-16 cm; 10 cm keeps a margin below those (perception noise) while a drawer pushed back to 9.6 cm
-    # (lh01, after a failed pick nearby) no longer reads "open" — at 6 cm it did, and nothing noticed.
+    # (lh01, after a failed pick nearby) does not read "open", as it would at 6 cm.
     _spec("understanding.scene.open_threshold", (0.02, 0.04, 0.06, 0.08, 0.1, 0.14), 0.1,
           "drawer travel (m, |joint|) beyond which a drawer is described as open"),
     # Policy hyperparameters (templates: one member per object).

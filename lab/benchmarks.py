@@ -7,9 +7,12 @@ from collections.abc import Callable
 from core.errors import NotFound
 from lab.bench import (
     bridge,
+    episode,
     evolution,
+    expert,
     fuzz,
     grounding,
+    language,
     memory,
     policies,
     scale,
@@ -31,8 +34,11 @@ BENCHMARKS: dict[str, Callable[..., BenchReport]] = {
     "handoff": bridge.run_handoff,
     "evolution": evolution.run,
     "grounding": grounding.run,
+    "language": language.run,
     "tamp": tamp.run,
     "capability": matrix.run,
+    "expert": expert.run,
+    "episode": episode.run,
     "scale": scale.run,
     "fuzz": fuzz.run,
 }

@@ -13,8 +13,9 @@ from typing import Any
 
 from core.paths import data_home
 from server.settings import Settings
+from server.warm_up import warm_up
 from sim.fake import SUITE, FakeBackend
-from sim.suites import default_suites, register_user_suites
+from sim.suites import installed_suites
 from tools.context import ToolContext
 from tools.resources import STATUS_PATTERN, ResourceRef, ResourceStore, session_of, status_uri
 from tools.session_tools import session_status
@@ -39,7 +40,7 @@ def _import_factory(spec: str) -> Callable[[], Any]:
 
 def make_sessions(settings: Settings) -> SessionManager:
     mgr = SessionManager(settings.max_sessions, settings.idle_timeout_s, busy_wait_s=settings.busy_wait_s,
-                         suites=register_user_suites(default_suites()))
+                         suites=installed_suites())
     if settings.fake_sim:
         mgr.register_backend(SUITE, FakeBackend())
     return mgr
@@ -55,9 +56,13 @@ def build_context(settings: Settings, overrides: dict[str, Callable[[], Any]] | 
     factories["settings"] = lambda: settings
     factories["sessions"] = lambda: make_sessions(settings)
     factories["resources"] = lambda: make_resources(settings)
+    if settings.warm_up:
+        factories["warm_up"] = warm_up  # the bench waits on it; started here, in the background
     factories.update(overrides or {})
     ctx = ToolContext(factories, views={"sessions": lambda mgr, principal: mgr.view(principal)})
     wire(ctx)
+    if settings.warm_up:
+        ctx.service("warm_up")
     return ctx
 
 

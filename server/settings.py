@@ -35,8 +35,12 @@ class Settings(BaseSettings):
     validation_episodes: int = Field(default=2, ge=2, le=20, description="paired episodes each evolution "
                                      "proposal is validated on (the first dev-split seeds, chosen by the server)")
     fake_sim: bool = Field(default=False, description="also serve the kinematic `fake` suite (tests, demos)")
+    evaluation: bool = Field(default=False, description="started to score episodes: also serve the evaluator's "
+                                                        "tools (get_goal_status); an agent that plans never gets them")
     resources_dir: Path | None = Field(default=None, description="where stored resources go (default data_home)")
     log_level: str = Field(default="WARNING", description="server log level")
+    warm_up: bool = Field(default=True, description="load the simulator modules, encoders and policy weights "
+                                                    "in the background at start-up (server/warm_up.py)")
 
 
     @field_validator("token", "admin_token")

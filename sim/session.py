@@ -15,19 +15,23 @@ from __future__ import annotations
 import contextlib
 import io
 import uuid
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
+from core import phases
 from core.errors import InvalidInput, InvalidState, SimulationError
 from core.paths import validate_name
-from sim import goals, perturbations
+from sim import goals, perturbations, regions
 from sim.frame import base_offset
 from sim.libero_setup import ensure_libero
-from sim.perception import ShapeSensor, small_rotation_xyzw, state_ranges
+from sim.perception import Kinematics, PerceivedScene, ShapeSensor, small_rotation_xyzw, state_ranges, xyzw
 from sim.port import ACTION_DIM
 from sim.rendering import CAMERA_ALIASES, FastRenderer, validate_size
+from sim.scene_pool import BuiltScene, ScenePool
 from sim.soft_reset import restore_fixture_frames, seat_closed_drawers
+from sim.suites import LIBERO_SUITES
 from sim.suites import init_states as task_init_states
 from sim.types import (
     ROBOT_STATE_DIM,
@@ -53,26 +57,24 @@ def _validate_seed(seed: Any, field: str = "seed") -> int:
     return int(seed)
 
 
-def _wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
-    return np.array([q[1], q[2], q[3], q[0]], dtype=float)
-
-
 class LiberoSession:
     """A live LIBERO episode. Create with ``create_session``; call ``close()`` to free ~2 GB."""
 
-    def __init__(self, task: TaskSpec, env: Any, seed: int, perturbation: Perturbation | None,
-                 session_id: str, init_states: np.ndarray | None) -> None:
+    def __init__(self, task: TaskSpec, scene: BuiltScene, seed: int, perturbation: Perturbation | None,
+                 session_id: str, init_states: np.ndarray | None, pool: ScenePool | None = None) -> None:
         self.session_id = session_id
         self.task = task
         self.seed = seed
         self.perturbation = perturbation
-        self._wrapper = env
-        self._env = env.env
+        self._scene: BuiltScene | None = scene
+        self._pool = pool  # where the scene goes when the session ends (None: it is closed)
+        self._wrapper = scene.env
+        self._env = scene.env.env
         self._init_states = init_states
         self._model = self._env.sim.model._model
         self._data = self._env.sim.data._data
-        self._snapshot = perturbations.ModelSnapshot.take(self._model)
-        self._renderer = FastRenderer(self._model)
+        self._snapshot = scene.snapshot
+        self._renderer = scene.renderer
         self._stages = [list(s) for s in task.stages]
         for stage in self._stages:  # fail at creation, not mid-episode, on a bad stage predicate
             for p in stage:
@@ -84,9 +86,14 @@ class LiberoSession:
         self._bodies = {name: self._model.body(obj.root_body).id
                         for name, obj in {**self._env.objects_dict, **self._env.fixtures_dict}.items()}
         self._articulated = self._articulated_joints()
+        # the names regions go by outside the simulator (sim/regions.py): workspace zones neutral
+        self._public = regions.public_names(self._env.parsed_problem["regions"])
+        self._site = {pub: site for site, pub in self._public.items()}
         # every perceived body has a box, fixtures too: a support or container the planner has never
         # modelled (a microwave's top) is described by its shape like an unknown object
         self._shapes = ShapeSensor(self._model, self._bodies)
+        self._table = _table_body(self._model, getattr(self._env, "workspace_name", ""))
+        self._table_shape = ShapeSensor(self._model, {"table": self._table}) if self._table is not None else None
         self._offset = np.zeros(3)  # world -> the reported frame (sim/frame.py); set by every reset
         self._step = 0
         self._latched = 0
@@ -135,7 +142,7 @@ class LiberoSession:
             raise SimulationError(f"reset failed for task {self.task.name}: {exc}") from exc
         finally:
             np.random.set_state(saved)
-        if self.task.suite == "roboharness_lh":  # our own scenes: a closed drawer must be openable
+        if self.task.suite not in LIBERO_SUITES:  # sampled scenes (ours, users'): a closed drawer must be openable
             seat_closed_drawers(self._env)
         for model in self._renderer.models():  # same draws for the physics and the render copy
             rng = np.random.default_rng([seed, _SALT_PERTURB])
@@ -145,8 +152,9 @@ class LiberoSession:
         rng = np.random.default_rng([seed, _SALT_PERTURB, 1])
         perturbations.apply_robot_init(self._env, perturbations.severity_of(self.perturbation, "robot_init"), rng)
         perturbations.apply_layout(self._env, perturbations.severity_of(self.perturbation, "layout"), rng)
-        for _ in range(SETTLE_STEPS):
-            self._env.step(_SETTLE_ACTION)
+        with phases.timed("sim_step"):
+            for _ in range(SETTLE_STEPS):
+                self._env.step(_SETTLE_ACTION)
         self._step = 0
         self._latched = 0
         self._rng_perception = np.random.default_rng([seed, _SALT_PERCEPTION])
@@ -161,12 +169,14 @@ class LiberoSession:
         if a.shape != (ACTION_DIM,) or not np.all(np.isfinite(a)):
             raise InvalidInput(f"action must be {ACTION_DIM} finite floats, got shape {a.shape}", field="action")
         try:
-            self._env.step(np.clip(a, -1.0, 1.0))
+            with phases.timed("sim_step"):
+                self._env.step(np.clip(a, -1.0, 1.0))
         except Exception as exc:
             raise SimulationError(f"step failed: {exc}") from exc
         self._step += 1
         if self._stages:
-            self._latched = goals.advance_latch(self._env, self._stages, self._latched)
+            with phases.timed("goal_check"):
+                self._latched = goals.advance_latch(self._env, self._stages, self._latched)
         return self.observe()
 
     def observe(self, cameras: tuple[str, ...] = (), size: int = 128) -> Observation:
@@ -178,26 +188,42 @@ class LiberoSession:
         if cameras:
             size = validate_size(size)
             noise = perturbations.severity_of(self.perturbation, "sensor_noise")
-            for cam in cameras:
-                img = self._renderer.render(self._data, cam, size)
-                images[cam] = perturbations.noisy_image(img, noise, self._rng_image)
-        return Observation(step=self._step, robot_state=self.robot_state(), perception=self._perception(),
-                           images=images, articulation=self._articulation())
+            with phases.timed("render"):
+                for cam in cameras:
+                    img = self._renderer.render(self._data, cam, size)
+                    images[cam] = perturbations.noisy_image(img, noise, self._rng_image)
+        with phases.timed("perception"):
+            return Observation(step=self._step, robot_state=self.robot_state(), perception=self._perception(),
+                               images=images, articulation=self._articulation())
 
     def goal_status(self) -> GoalStatus:
         self._check_open()
-        self._refresh()
-        if self._stages:
-            self._latched = goals.advance_latch(self._env, self._stages, self._latched)
-        return goals.goal_status(self._env, self._stages, self._latched)
+        with phases.timed("goal_check"):
+            self._refresh()
+            if self._stages:
+                self._latched = goals.advance_latch(self._env, self._stages, self._latched)
+            return goals.goal_status(self._env, self._stages, self._latched)
 
     def evaluate(self, predicates: list[str]) -> list[PredicateStatus]:
-        """Truth of arbitrary BDDL-style predicates, e.g. '(Open wooden_cabinet_1_top_region)'."""
+        """Truth of arbitrary BDDL-style predicates, e.g. '(Open wooden_cabinet_1_top_region)', over the
+        names this session reports (a workspace zone by its public name; the task file's own name of
+        it is understood too, for the evaluator's goal predicates)."""
         self._check_open()
         if isinstance(predicates, str):
             predicates = [predicates]
-        self._refresh()
-        return goals.evaluate(self._env, predicates)
+        with phases.timed("goal_check"):
+            parsed = [goals.parse_predicate(p) for p in predicates]  # validate all before evaluating any
+            known = self._env.object_states_dict
+            for state in parsed:
+                for arg in state[1:]:
+                    if self._site.get(arg, arg) not in known:  # the choices listed are the public names
+                        raise goals.UnknownObject(
+                            arg, sorted(self._public.get(k, k) for k in known), field="predicates"
+                        )
+            self._refresh()
+            return [PredicateStatus(goals.format_predicate(s),
+                                    goals.check(self._env, [s[0], *(self._site.get(a, a) for a in s[1:])]))
+                    for s in parsed]
 
     def object_names(self) -> list[str]:
         """Movable objects and fixtures of the task (the names perception reports)."""
@@ -214,13 +240,33 @@ class LiberoSession:
                           articulated)
 
     def region_names(self) -> list[str]:
-        """Named regions/sites usable as predicate targets (e.g. wooden_cabinet_1_top_region)."""
-        return list(self._env.object_sites_dict)
+        """Named regions usable as predicate targets: a fixture's own (wooden_cabinet_1_top_region) or a
+        workspace zone's neutral name (kitchen_table_zone_3), never the task file's name of a zone."""
+        return [self._public.get(n, n) for n in self._env.object_sites_dict]
+
+    def region_aliases(self) -> dict[str, str]:
+        """The task file's name of each region -> the name this session reports. Privileged, like
+        ``ground_truth``: for the evaluator and benchmarks that read the task's goal; no tool returns it."""
+        return {site: self._public.get(site, site) for site in self._env.object_sites_dict}
 
     def articulation_model(self) -> dict[str, dict[str, list[float]]]:
         """Each articulated joint's state ranges from its fixture's own model (perception.state_ranges):
         what "open" or "on" means for that drawer, door or knob — the same for every task, not a goal."""
         return state_ranges({**self._env.objects_dict, **self._env.fixtures_dict}.values(), self._articulated)
+
+    def table(self) -> ObjectPose | None:
+        """The table the scene is set on (LIBERO's workspace), as perception sees it: its origin and box,
+        with the session's pose noise. What "the centre of the table" is measured from."""
+        self._check_open()
+        if self._table is None or self._table_shape is None:
+            return None
+        pos_std, _, _ = perturbations.pose_noise(self.perturbation)
+        name = getattr(self._env, "workspace_name", "") or "table"
+        pose = ObjectPose(name, self._data.xpos[self._table] + self._offset, np.array([0.0, 0.0, 0.0, 1.0]))
+        if pos_std > 0:
+            pose.position = pose.position + self._rng_perception.normal(scale=pos_std, size=3)
+        pose.box = self._table_shape.read(self._data, "table", pos_std, self._rng_shape)
+        return pose
 
     def region_positions(self) -> dict[str, np.ndarray]:
         """Where each named region is (its site centre, reported frame): the scene's map of named places,
@@ -229,7 +275,7 @@ class LiberoSession:
         out = {}
         for name in self._env.object_sites_dict:
             try:
-                out[name] = self._data.site_xpos[self._model.site(name).id] + self._offset
+                out[self._public.get(name, name)] = self._data.site_xpos[self._model.site(name).id] + self._offset
             except KeyError:  # a region LIBERO names but MuJoCo compiled away
                 continue
         return out
@@ -254,16 +300,19 @@ class LiberoSession:
         }
 
     def close(self) -> None:
-        """Free the env and the GL contexts. Idempotent."""
+        """End the session: its scene goes to the pool it came with (sim/scene_pool.py) for the next
+        session of the task, or is freed with its GL contexts (~2 GB). Idempotent."""
         if self._closed:
             return
         self._closed = True
-        try:
-            self._renderer.close()
-        finally:
-            with contextlib.suppress(Exception):
-                self._wrapper.close()
-            self._wrapper = self._env = None  # type: ignore[assignment]
+        scene, self._scene = self._scene, None
+        self._wrapper = self._env = None  # type: ignore[assignment]
+        if scene is None:
+            return
+        if self._pool is not None:
+            self._pool.give(scene)
+        else:
+            scene.close()
 
     # ----- extras ---------------------------------------------------------------------------------
 
@@ -277,7 +326,7 @@ class LiberoSession:
 
         d, quat = self._data, np.zeros(4)
         mujoco.mju_mat2Quat(quat, d.site_xmat[self._grip_site])
-        out = np.concatenate([d.qpos[self._arm_qpos], d.site_xpos[self._grip_site] + self._offset, _wxyz_to_xyzw(quat),
+        out = np.concatenate([d.qpos[self._arm_qpos], d.site_xpos[self._grip_site] + self._offset, xyzw(quat),
                               d.qpos[self._finger_qpos]]).astype(float)
         assert out.shape == (ROBOT_STATE_DIM,)
         return out
@@ -323,16 +372,17 @@ class LiberoSession:
 
     def _true_pose(self, name: str) -> ObjectPose:
         b = self._bodies[name]
-        return ObjectPose(name, self._data.xpos[b] + self._offset, _wxyz_to_xyzw(self._data.xquat[b]))
+        return ObjectPose(name, self._data.xpos[b] + self._offset, xyzw(self._data.xquat[b]))
 
-    def _perception(self) -> dict[str, ObjectPose]:
+    def _perception(self) -> Mapping[str, ObjectPose]:
         pos_std, rot_std, _ = perturbations.pose_noise(self.perturbation)
-        out = {}
+        if pos_std <= 0:  # no noise to draw: read each object when asked, from this instant's frames
+            return PerceivedScene(self._bodies, Kinematics(self._data), self._shapes, self._offset)
+        out = {}  # noisy: every object now, so the draws come in the same order whoever reads what
         for name in self._bodies:
             pose = self._true_pose(name)
-            if pos_std > 0:
-                pose.position = pose.position + self._rng_perception.normal(scale=pos_std, size=3)
-                pose.quaternion = small_rotation_xyzw(pose.quaternion, rot_std, self._rng_perception)
+            pose.position = pose.position + self._rng_perception.normal(scale=pos_std, size=3)
+            pose.quaternion = small_rotation_xyzw(pose.quaternion, rot_std, self._rng_perception)
             pose.box = self._shapes.read(self._data, name, pos_std, self._rng_shape)
             out[name] = pose
         return out
@@ -348,10 +398,23 @@ class LiberoSession:
         return out
 
 
+def _table_body(model: Any, workspace: str) -> int | None:
+    """The body of the scene's table: LIBERO names it after the workspace (living_room_table) or, in its
+    table arena, ``table``."""
+    for name in (workspace, "table"):
+        try:
+            return int(model.body(name).id) if name else None
+        except KeyError:
+            continue
+    return None
+
+
 def create_session(task: TaskSpec, seed: int = 0, init_state: int | None = None,
-                   perturbation: Perturbation | None = None, session_id: str | None = None) -> LiberoSession:
-    """Build the env for ``task`` and reset it. Bad input raises InvalidInput naming the field; a
-    failure after the env exists closes it, so nothing is left behind."""
+                   perturbation: Perturbation | None = None, session_id: str | None = None,
+                   scenes: ScenePool | None = None) -> LiberoSession:
+    """Build the env for ``task`` (or take the one a closed session of the task left in ``scenes``) and
+    reset it; the session's scene goes back to ``scenes`` when it ends. Bad input raises InvalidInput
+    naming the field; a failure after the env exists closes it, so nothing is left behind."""
     if not isinstance(task, TaskSpec):
         raise InvalidInput("task must be a TaskSpec (see sim.suites.get_task)", field="task")
     seed = _validate_seed(seed)
@@ -366,22 +429,38 @@ def create_session(task: TaskSpec, seed: int = 0, init_state: int | None = None,
             raise InvalidInput(f"init_state must be in [0, {n}) for task {task.name}, got {init_state}",
                                field="init_state")
     ensure_libero()
-    env = _make_env(task)
+    scene = scenes.take(task.bddl_path) if scenes is not None else None
+    if scene is None:
+        scene = build_scene(task)
     session: LiberoSession | None = None
     try:
-        session = LiberoSession(task, env, seed, perturbation, session_id, states)
+        session = LiberoSession(task, scene, seed, perturbation, session_id, states, pool=scenes)
         session.reset(seed=seed, init_state=init_state)
     except BaseException:
         if session is not None:
+            session._pool = None  # a scene that failed to start an episode is not offered again
             session.close()
         else:
-            with contextlib.suppress(Exception):
-                env.close()
+            scene.close()
         raise
     return session
 
 
-def _make_env(task: TaskSpec) -> Any:
+def build_scene(task: TaskSpec) -> BuiltScene:
+    """A new scene of ``task``: its env, the snapshot of its model as built, and its renderer."""
+    env = build_env(task)
+    try:
+        model = env.env.sim.model._model
+        return BuiltScene(task.bddl_path, env, perturbations.ModelSnapshot.take(model), FastRenderer(model))
+    except BaseException:
+        with contextlib.suppress(Exception):
+            env.close()
+        raise
+
+
+def build_env(task: TaskSpec) -> Any:
+    """The bare LIBERO env of ``task`` as a session runs it (OSC_POSE, no cameras, soft resets): the
+    scene build that ``create_session`` starts with (``roboharness bench episode`` times it alone)."""
     from libero.libero.envs.env_wrapper import ControlEnv
 
     try:
@@ -402,4 +481,4 @@ def _make_env(task: TaskSpec) -> Any:
         raise SimulationError(f"creating the LIBERO env for {task.suite}/{task.name} failed: {exc}") from exc
 
 
-__all__ = ["CAMERA_ALIASES", "LiberoSession", "create_session"]
+__all__ = ["CAMERA_ALIASES", "LiberoSession", "build_env", "build_scene", "create_session"]

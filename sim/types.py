@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -41,17 +42,13 @@ class TaskSpec:
     index: int = 0
     # For tasks written as ordered stages: each stage is a list of goal predicate strings.
     stages: tuple[tuple[str, ...], ...] = ()
+    # How the task file approximates its sentence (which instance is which, how a goal is checked): for
+    # people reading the suite (README, BDDL comments). Never returned by a tool: it answers the task.
     notes: str = ""
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "suite": self.suite,
-            "name": self.name,
-            "instruction": self.instruction,
-            "index": self.index,
-            "n_stages": len(self.stages),
-            "notes": self.notes,
-        }
+        """What an agent may know of a task: its suite, name, position and instruction."""
+        return {"suite": self.suite, "name": self.name, "instruction": self.instruction, "index": self.index}
 
 
 @dataclass
@@ -75,7 +72,8 @@ class ObjectPose:
 class Observation:
     step: int
     robot_state: np.ndarray  # (ROBOT_STATE_DIM,)
-    perception: dict[str, ObjectPose]  # estimated object poses (with the session's pose noise)
+    # estimated object poses (with the session's pose noise): a dict, or sim.perception.PerceivedScene
+    perception: Mapping[str, ObjectPose]
     images: dict[str, np.ndarray] = field(default_factory=dict)  # camera -> HxWx3 uint8, only on demand
     # Articulated-object state as a perception system would report it (joint name -> value).
     articulation: dict[str, float] = field(default_factory=dict)

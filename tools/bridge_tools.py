@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import BaseModel, Field
 
 from bridge.anchors import anchors_from_store
@@ -21,7 +22,9 @@ from bridge.distribution import SupportVerdict
 from bridge.execution import execute_plan
 from bridge.targets import BridgeConfig, BridgePlan, SpatialDistribution, build_distribution, score_state
 from bridge.targets import select_target as _select_target
+from core import phases
 from core.errors import InvalidState, NotFound
+from sim.recorded import caption
 from tools.registry import tool
 
 _MAX_PLANS = 64
@@ -68,7 +71,7 @@ def _unknown_bridge(bridge_id: str) -> UnknownBridge:
 
 
 def distribution_for(ctx: Any, session_id: str, policy: str, instruction: str, *, use_image: bool = True,
-                     success_only: bool = True) -> tuple[SpatialDistribution, np.ndarray, BridgeConfig]:
+                     success_only: bool = True) -> tuple[SpatialDistribution, NDArray[np.float64], BridgeConfig]:
     """Anchors from ``policy``'s bank for (instruction, current observation) -> fitted distribution.
     Returns it with the session's current robot state and the config read from the parameter store."""
 
@@ -116,7 +119,9 @@ class BuildBridgeResult(BaseModel):
     policy: str = Field(description="the next policy the bridge hands over to")
     target_state: list[float] = Field(description="s*: 16-d robot state (7 joints, eef xyz, eef quat xyzw, 2 fingers)")
     target_eef_position: list[float] = Field(description="grip-site position of s*, metres, world frame")
-    target_score: float = Field(description="f_score(s*): progress relative to the anchors (>= 0 by construction), seconds")
+    target_score: float = Field(
+        description="f_score(s*): progress relative to the anchors (>= 0 by construction), seconds"
+    )
     support_distance: float = Field(description="distance of s* to the nearest retrieved memory state (<= epsilon)")
     epsilon: float = Field(description="support radius ε of R_conf used")
     motion_cost: float = Field(description="C_motion(s_t, s*): weighted joint-space distance, radians")
@@ -186,7 +191,9 @@ class ExecuteBridgeInput(BaseModel):
 class ExecuteBridgeResult(BaseModel):
     bridge_id: str = Field(description="the executed bridge")
     steps: int = Field(description="simulator steps taken")
-    reached: bool = Field(description="the grip site reached the target (within tolerance) with the target's hand state")
+    reached: bool = Field(
+        description="the grip site reached the target (within tolerance) with the target's hand state"
+    )
     position_error: float = Field(description="final grip-site distance to the target, metres")
     joint_error: float = Field(description="final distance of the 7 arm joints to s*'s joints, radians (the next "
                                            "policy reads its joints, not only the hand pose)")
@@ -212,6 +219,7 @@ def execute_bridge_tool(inp: ExecuteBridgeInput, ctx: Any) -> ExecuteBridgeResul
     if entry.session_id != inp.session_id:  # built for another session: as if it did not exist
         raise _unknown_bridge(inp.bridge_id)
     with ctx.service("sessions").use(inp.session_id, "execute_bridge") as live:
+        caption(live.sim, f"subtask: {entry.instruction}", f"Memory Bridge to {entry.policy}")
         current = entry.dist.canonical(live.sim.observe().robot_state)[0]  # same quaternion hemisphere as the plan
         if float(np.linalg.norm(current - entry.plan.current_state)) > 0.05:
             raise InvalidState("the robot moved since this bridge was built; build a new bridge", field="bridge_id")
@@ -221,7 +229,8 @@ def execute_bridge_tool(inp: ExecuteBridgeInput, ctx: Any) -> ExecuteBridgeResul
         live.steps += done.steps
     traj_id = None
     if inp.store_in_memory:
-        traj_id = int(ctx.service("memory").add_trajectory(done.record))
+        with phases.timed("memory_write"):
+            traj_id = int(ctx.service("memory").add_trajectory(done.record))
     d = float(entry.dist.support_distance(done.final_state)[0])
     return ExecuteBridgeResult(bridge_id=inp.bridge_id, steps=done.steps, reached=done.reached,
                                position_error=done.position_error, joint_error=done.joint_error,

@@ -10,9 +10,11 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
+from core import phases
 from core.errors import Cancelled, InvalidInput, RoboHarnessError
 from policies.runner import FailureReason
 from policies.runner import run_policy as run
+from sim.recorded import caption
 from sim.subtasks import SKILLS, Subtask, check_in_scene
 from sim.types import ROBOT_STATE_LAYOUT
 from tools.context import ToolContext
@@ -88,7 +90,7 @@ def _policy(ctx: ToolContext, name: str) -> Any:
     try:
         library = ctx.service("policies")
     except (KeyError, ImportError, AttributeError):
-        from policies import registry as library  # type: ignore[no-redef]
+        from policies import registry as library
     return library.load_policy(name)
 
 
@@ -102,7 +104,8 @@ def _store(ctx: ToolContext, trajectory: Any) -> tuple[int | None, str]:
     except (ImportError, AttributeError) as exc:
         return None, f"memory service unavailable ({type(exc).__name__}: {exc}); the rollout was not stored"
     try:
-        tid = memory.add_trajectory(trajectory)
+        with phases.timed("memory_write"):
+            tid = memory.add_trajectory(trajectory)
     except RoboHarnessError as exc:  # the run happened; report it even if the store refused it
         return None, f"the memory store refused the rollout: {exc.message}"
     return int(tid), "stored in the memory store"
@@ -115,8 +118,9 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
 
     The policy first says whether it can attempt the subtask at all; if not, the result has
     failure_reason "out_of_competence" and no step is taken. A policy that cannot be reached (a remote
-    server that is down) gives failure_reason "unavailable": choose another policy for now. Otherwise it acts until the subtask's goal
-    predicate holds, it stops by itself, or the budget runs out. Every action passes the safety filter
+    server that is down) gives failure_reason "unavailable": choose another policy for now. Otherwise
+    it acts until the subtask's goal predicate holds, it stops by itself, or the budget runs out. Every
+    action passes the safety filter
     (workspace box, step size, joint limits); clipped actions are counted. Progress is reported while it
     runs and the call can be cancelled. Success comes from the simulator's goal check, never from the
     policy. Compare policies with their cards (get_policy_card) before choosing one."""
@@ -143,6 +147,7 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
             check_in_scene(subtask, live.sim.scene_names())
         except InvalidInput as exc:
             raise InvalidInput(exc.message, field=f"subtask.{exc.field}", details=exc.details) from None
+        caption(live.sim, f"subtask: {subtask.instruction or subtask.predicate}", f"policy: {inp.policy}")
         rollout = run(live.sim, policy, subtask, inp.max_steps, progress=progress, cancelled=cancelled,
                       record_images_every=inp.record_images_every, finish_steps=inp.finish_steps)
         live.steps += rollout.steps
@@ -156,7 +161,8 @@ def run_policy(inp: RunPolicyInput, ctx: ToolContext) -> RunPolicyResult:
     return RunPolicyResult(
         session_id=inp.session_id, policy=rollout.policy, predicate=subtask.predicate, success=rollout.success,
         steps=rollout.steps, failure_reason=rollout.failure_reason, message=rollout.message,
-        blocked_by=rollout.blocked_by, terminal_robot_state=RobotState(**state), clipped_actions=rollout.clipped_actions,
+        blocked_by=rollout.blocked_by, terminal_robot_state=RobotState(**state),
+        clipped_actions=rollout.clipped_actions,
         safety=rollout.safety, trajectory_id=trajectory_id, memory_note=note,
         duration_s=round(rollout.duration_s, 3), undid=undid)
 

@@ -8,11 +8,13 @@ images are stored as resources and returned as links with a tiny preview.
 from __future__ import annotations
 
 import base64
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, cast
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import BaseModel, Field
 
+from sim.recorded import FILM_SIZE, caption
 from sim.types import ROBOT_STATE_LAYOUT, Perturbation
 from tools.context import ToolContext
 from tools.registry import Tool, tool
@@ -25,11 +27,11 @@ Camera = Literal["agentview", "wrist"]
 
 
 def _sessions(ctx: ToolContext) -> SessionManager:
-    return ctx.service("sessions")
+    return cast(SessionManager, ctx.service("sessions"))
 
 
 def _resources(ctx: ToolContext) -> ResourceStore:
-    return ctx.service("resources")
+    return cast(ResourceStore, ctx.service("resources"))
 
 
 # ---- list_suites ---------------------------------------------------------------------------------
@@ -65,8 +67,6 @@ class TaskInfo(BaseModel):
     name: str = Field(description="task name, pass it as `task` to start_session")
     index: int = Field(ge=0, description="position of the task in its suite (also accepted as `task`)")
     instruction: str = Field(description="the natural-language instruction of the task")
-    n_stages: int = Field(ge=0, description="number of ordered stages for long-horizon tasks (0 = one goal)")
-    notes: str = Field(default="", description="remarks about the task")
 
 
 class ListTasksResult(BaseModel):
@@ -83,14 +83,14 @@ def _cached_tasks(inp: ListTasksInput, ctx: ToolContext) -> ListTasksResult | No
 
 @tool("list_tasks", "session", ListTasksInput, ListTasksResult, read_only=True, idempotent=True, fast=_cached_tasks)
 def list_tasks(inp: ListTasksInput, ctx: ToolContext) -> ListTasksResult:
-    """List the tasks of one suite with their instructions. Pick a task name (or index) for start_session."""
+    """List the tasks of one suite with their instructions. Pick a task name (or index) for start_session.
+    A task is its instruction and its scene: nothing here says how its goal is checked."""
     return _tasks_result(inp, _sessions(ctx).list_tasks(inp.suite))
 
 
 def _tasks_result(inp: ListTasksInput, tasks: list[Any]) -> ListTasksResult:
     return ListTasksResult(suite=inp.suite, total=len(tasks), tasks=[
-        TaskInfo(suite=t.suite, name=t.name, index=t.index, instruction=t.instruction, n_stages=len(t.stages),
-                 notes=t.notes) for t in tasks[:inp.limit]])
+        TaskInfo(suite=t.suite, name=t.name, index=t.index, instruction=t.instruction) for t in tasks[:inp.limit]])
 
 
 # ---- start_session -------------------------------------------------------------------------------
@@ -113,7 +113,9 @@ class StartSessionInput(BaseModel):
     record: bool = Field(default=False, description="film the episode: every step is recorded and a frame "
                                                     "rendered every record_every steps; end_session returns the video")
     record_every: int = Field(default=2, ge=1, le=100, description="steps between recorded frames")
-    record_size: int = Field(default=128, ge=32, le=512, description="recorded frame size in pixels (square)")
+    record_size: int = Field(default=FILM_SIZE, ge=32, le=512,
+                             description="recorded frame size in pixels (square); the subtask and policy running "
+                                         "are written on each frame")
 
 
 class StartSessionResult(BaseModel):
@@ -181,7 +183,7 @@ class ObservationResult(BaseModel):
     images: list[ImageLink] = Field(description="rendered frames, stored as resources (only if cameras given)")
 
 
-def _robot_state(vec: np.ndarray) -> RobotState:
+def _robot_state(vec: NDArray[np.float64]) -> RobotState:
     parts = {k: [float(x) for x in vec[a:b]] for k, (a, b) in ROBOT_STATE_LAYOUT.items()}
     return RobotState(**parts)
 
@@ -223,9 +225,9 @@ class GoalStatusResult(BaseModel):
 
 @tool("get_goal_status", "session", SessionInput, GoalStatusResult, read_only=True, idempotent=True)
 def get_goal_status(inp: SessionInput, ctx: ToolContext) -> GoalStatusResult:
-    """Check whether the episode's task is done: success, the fraction of goal conditions that hold,
-    and stages completed. It does not reveal the goal conditions themselves: reason from the
-    instruction and the observation."""
+    """The evaluator's check of the episode's task: success, the fraction of goal conditions that hold,
+    and stages completed, from the simulator's own predicates. Offered only by a server started for
+    evaluation (ROBOHARNESS_EVALUATION=1), to score an episode after the agent is done."""
     with _sessions(ctx).use(inp.session_id, "get_goal_status") as live:
         g = live.sim.goal_status()
         step = live.steps
@@ -245,7 +247,7 @@ class HoldResult(BaseModel):
     step: int = Field(ge=0, description="control steps since the episode started")
 
 
-def _gripper_command(state: np.ndarray) -> float:
+def _gripper_command(state: NDArray[np.float64]) -> float:
     a, b = ROBOT_STATE_LAYOUT["gripper"]
     opening = float(np.mean(np.abs(state[a:b])))
     return -1.0 if opening > 0.035 else 1.0  # keep a closed hand closed, an open one open
@@ -256,6 +258,7 @@ def hold_position(inp: HoldInput, ctx: ToolContext) -> HoldResult:
     """Keep the arm still for a number of control steps (zero motion, the gripper kept as it is), e.g.
     to let objects settle after a reset or a drop. Reports progress; can be cancelled."""
     with _sessions(ctx).use(inp.session_id, "hold_position") as live:
+        caption(live.sim, "holding the arm still")
         obs = live.sim.observe()
         action = np.zeros(7)
         action[6] = _gripper_command(obs.robot_state)
@@ -292,7 +295,8 @@ def end_session(inp: SessionInput, ctx: ToolContext) -> EndSessionResult:
     video_uri = states_uri = None
     with sessions.use(inp.session_id, "end_session") as live:
         save = getattr(live.sim, "save", None)
-        if callable(save) and getattr(live.sim, "recorder", None) is not None and live.sim.recorder.frames:
+        recorder = getattr(live.sim, "recorder", None)
+        if callable(save) and recorder is not None and recorder.frames:
             resources = ctx.service("resources")
             with tempfile.TemporaryDirectory() as tmp:
                 files = save(Path(tmp))
@@ -313,5 +317,7 @@ def session_status(mgr: SessionManager, session_id: str) -> dict[str, Any]:
     return {"live": True, **mgr.get(session_id).info()}
 
 
-TOOLS: list[Tool] = [list_suites, list_tasks, start_session, get_observation, get_goal_status, hold_position,
-                     end_session]
+TOOLS: list[Tool] = [list_suites, list_tasks, start_session, get_observation, hold_position, end_session]
+# The evaluator's: served only when the server is started for evaluation (Settings.evaluation), so that an
+# agent planning an episode cannot probe how much of the hidden goal holds.
+EVALUATOR_TOOLS: list[Tool] = [get_goal_status]

@@ -24,7 +24,8 @@ from typing import Any, Protocol
 
 from core.errors import CapacityExceeded, InvalidInput, InvalidState, UnknownSession
 from sim.port import SimSession
-from sim.recorded import RecordedSession
+from sim.recorded import FILM_SIZE, RecordedSession
+from sim.scene_pool import SCENES
 from sim.session import create_session
 from sim.suites import SuiteRegistry, default_suites
 from sim.types import PERTURBATION_CATEGORIES, Perturbation, TaskSpec
@@ -52,8 +53,9 @@ class LiberoBackend:
 
     def create(self, task: TaskSpec, seed: int, init_state: int | None, perturbation: Perturbation | None,
                session_id: str) -> SimSession:
+        # a scene a closed session of the task left is reset, not rebuilt (sim/scene_pool.py)
         return create_session(task, seed=seed, init_state=init_state, perturbation=perturbation,
-                              session_id=session_id)
+                              session_id=session_id, scenes=SCENES)
 
 
 @dataclass
@@ -173,7 +175,7 @@ class SessionManager:
             sim = self._backends.get(spec.suite, self._libero).create(spec, seed, init_state, perturbation, sid)
             if record:
                 try:
-                    sim = RecordedSession(sim, every=record.get("every", 2), size=record.get("size", 128))
+                    sim = RecordedSession(sim, every=record.get("every", 2), size=record.get("size", FILM_SIZE))
                 except BaseException:
                     sim.close()
                     raise

@@ -52,8 +52,9 @@ WARM_UP = (("check_semantic_context", {"instruction": "warm up"}), ("retrieve_me
 
 
 def fake_only_settings(tmp: Path, **overrides: Any) -> Settings:
+    """Settings of the evaluator's harness (the goal tool is served too: a fuzzer reaches every tool)."""
     return Settings(**{"fake_sim": True, "resources_dir": tmp / "resources", "max_sessions": 2, "busy_wait_s": 10.0,
-                       **overrides})
+                       "evaluation": True, **overrides})
 
 
 def fake_only_mcp(settings: Settings, prompts_dir: Path | None = None) -> RoboHarnessMCP:
@@ -72,7 +73,8 @@ def fake_only_mcp(settings: Settings, prompts_dir: Path | None = None) -> RoboHa
             store.prompts_dir = prompts_dir
         return store
 
-    return RoboHarnessMCP(build_registry(), build_context(settings, {"sessions": sessions, "resources": resources}))
+    return RoboHarnessMCP(build_registry(evaluation=settings.evaluation),
+                          build_context(settings, {"sessions": sessions, "resources": resources}))
 
 
 def is_envelope(body: bytes) -> bool:

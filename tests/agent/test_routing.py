@@ -49,10 +49,18 @@ def test_a_boundary_names_one_kind_of_subtask_and_costs_once():
     parts entries at ', ' (tools/evolution/tools.py). TAMP's timeouts with bowls onto a microwave must not
     count against a bowl onto a plate, nor four such entries four times (session 6: the agent had read
     them as four failures on every bowl and routed TAMP last everywhere)."""
-    card = {"front_matter": {"name": "tamp", "type": "tamp", "capabilities": {"skills": ["pick_place_on"]},
-                             "constraints": ["observed: fails on pick_place_on objects=akita_black_bowl_1,akita_black_bowl_2, "
-                                             "objects=akita_black_bowl_1,microwave_1, objects=akita_black_bowl_1,white_bowl_1, "
-                                             "scene=lh04_microwave_bowls"]}}
+    card = {
+        "front_matter": {
+            "name": "tamp",
+            "type": "tamp",
+            "capabilities": {"skills": ["pick_place_on"]},
+            "constraints": [
+                "observed: fails on pick_place_on objects=akita_black_bowl_1,akita_black_bowl_2, "
+                "objects=akita_black_bowl_1,microwave_1, objects=akita_black_bowl_1,white_bowl_1, "
+                "scene=lh04_microwave_bowls"
+            ],
+        }
+    }
     evolved = policy_info_from_card(card)
     assert evolved.observed_failures == ("pick_place_on objects=akita_black_bowl_1,akita_black_bowl_2",
                                          "pick_place_on objects=akita_black_bowl_1,microwave_1",
@@ -60,7 +68,9 @@ def test_a_boundary_names_one_kind_of_subtask_and_costs_once():
                                          "pick_place_on scene=lh04_microwave_bowls")
     onto_plate = route([evolved], Evidence("pick_place_on", "akita_black_bowl", objects="akita_black_bowl_1,plate_1"))
     assert not any("observed to fail" in r for r in onto_plate.reasons)
-    onto_microwave = route([evolved], Evidence("pick_place_on", "akita_black_bowl", objects="akita_black_bowl_1,microwave_1"))
+    onto_microwave = route(
+        [evolved], Evidence("pick_place_on", "akita_black_bowl", objects="akita_black_bowl_1,microwave_1")
+    )
     assert [r for r in onto_microwave.reasons if "observed to fail" in r] == [
         "card: observed to fail on akita_black_bowl_1,microwave_1"]
 
@@ -109,26 +119,28 @@ def test_history_on_the_very_subtask_outweighs_the_skill_wide_record():
     assert route([TAMP, BC], Evidence("pick_place_on", "akita_black_bowl", stats=ev.stats)).policy == "bc_pickplace"
 
 
-def test_a_cards_benchmark_row_for_this_very_subtask_moves_the_choice():
-    """The shipped bc_pickplace card records its measured 0/5 on lh03's bowl onto the ramekin (a training
-    subtask it never learned): before memory holds a rollout there, that row keeps it from going first."""
+def test_a_cards_benchmark_row_for_this_kind_of_subtask_moves_the_choice():
+    """The shipped bc_pickplace card has a measured row for a black bowl onto the ramekin in the kitchen
+    table scene (a training subtask): a row that says it mostly fails keeps it from going first before
+    memory holds a rollout there. Rows name kinds in a scene, never a task or an instance."""
     from core.paths import POLICY_CARDS_DIR
     from policies.cards import CardRepository
 
     card = CardRepository(POLICY_CARDS_DIR).get("bc_pickplace")
     bc = policy_info_from_card({"front_matter": card.front_matter()})
-    here = ("roboharness_lh/lh03_stack_ramekin", "pick_place_on", "akita_black_bowl_1", "glazed_rim_porcelain_ramekin_1")
-    assert bc.measured[here] == (0, 5)
+    here = ("roboharness_lh", "pick_place_on", "akita_black_bowl", "glazed_rim_porcelain_ramekin")
+    assert here in bc.measured and all("/" not in scene for scene, *_ in bc.measured)
     stats = {"tamp": (5, 3), "bc_pickplace": (9, 1)}
     assert route([TAMP, bc], Evidence("pick_place_on", "akita_black_bowl", stats=stats)).policy == "bc_pickplace"
     choice = route([TAMP, bc], Evidence("pick_place_on", "akita_black_bowl", stats=stats,
-                                        card_subtask_stats={"bc_pickplace": bc.measured[here]}))
+                                        card_subtask_stats={"bc_pickplace": (0, 5)}))
     assert choice.policy == "tamp"
 
 
 def test_a_learned_policy_off_its_measured_subtasks_loses_priority_and_its_retry():
-    """lh05's bowl into the drawer is not among bc_pickplace's training subtasks (it learned lh01's middle
-    bowl): its card has rows, none for this one, so TAMP goes first and bc_pickplace gets a single try."""
+    """The white bowl into the drawer is no kind of subtask bc_pickplace's card measured (it learned a black
+    bowl into the drawer): its card has rows, none for this kind, so TAMP goes first and bc_pickplace gets
+    a single try. Which task of the scene the subtask comes from does not matter."""
     import anyio
 
     from agent.scripted import AgentConfig, ScriptedAgent
@@ -141,21 +153,29 @@ def test_a_learned_policy_off_its_measured_subtasks_loses_priority_and_its_retry
 
     cards = CardRepository(POLICY_CARDS_DIR)
     agent = ScriptedAgent(client=Client(), config=AgentConfig(retries_per_policy=1, use_understanding=False))  # type: ignore[arg-type]
-    agent.policies = [policy_info_from_card({"front_matter": cards.get(n).front_matter()}) for n in ("tamp", "bc_pickplace")]
+    agent.policies = [
+        policy_info_from_card({"front_matter": cards.get(n).front_matter()}) for n in ("tamp", "bc_pickplace")
+    ]
     agent.tools, agent.suite = set(), "roboharness_lh"
-    for task, obj, measured in (("lh05_drawer_ketchup", "akita_black_bowl_1", False),
+    for task, obj, measured in (("lh05_drawer_ketchup", "white_bowl_1", False),
+                                ("lh05_drawer_ketchup", "akita_black_bowl_1", True),
                                 ("lh01_drawer_bowls", "akita_black_bowl_3", True)):
         agent.task = task
         ev = anyio.run(agent._evidence, "s1", "pick_place_in", obj, "wooden_cabinet_1_top_region", "bowl in the drawer")
         assert ("bc_pickplace" in ev.unmeasured) is not measured
         assert ("bc_pickplace" in ev.card_subtask_stats) is measured
-        assert ev.card_subtask_stats["tamp"] == (10, 0)  # the planner's card measured both (lab/bench/tamp_lh.py)
+        if obj.startswith("akita_black_bowl"):  # the planner's card measured the kind (lab/bench/tamp_lh.py)
+            assert ev.card_subtask_stats["tamp"] == (20, 0)
         assert agent._attempt_budget("bc_pickplace", obj, ev) == (2 if measured else 1)
         if not measured:
             assert route(agent.policies, ev).policy == "tamp"
     agent.suite, agent.task = "libero_goal", "put_the_bowl_on_the_stove"  # a libero_goal row holds suite-wide
     ev = anyio.run(agent._evidence, "s1", "pick_place_on", "akita_black_bowl_1", "plate_1", "bowl on plate")
-    assert ev.card_subtask_stats["bc_pickplace"] == (10, 0) and not ev.unmeasured
+    row = next(r for r in cards.get("bc_pickplace").front_matter()["historical_statistics"]["per_subtask"]
+               if (r["scene"], r["skill"], r["object"], r.get("target")) ==
+               ("libero_goal", "pick_place_on", "akita_black_bowl", "plate"))
+    assert ev.card_subtask_stats["bc_pickplace"] == (row["successes"], row["attempts"] - row["successes"])
+    assert not ev.unmeasured
     # rows of a planner are samples of what it plans, not its training tasks: none here costs it nothing
     assert "tamp" not in ev.card_subtask_stats and "tamp" not in ev.unmeasured
 
@@ -182,7 +202,9 @@ def test_a_failure_with_most_actions_clipped_is_not_retried():
                                                                 use_understanding=False))  # type: ignore[arg-type]
         agent.tools = {"run_policy"}
         agent.policies = [PolicyInfo("bc_pickplace", "learned", ("pick_place_on",))]
-        out = anyio.run(agent._do_subtask, "s1", "pick_place_on", "akita_black_bowl_1", "plate_1", "bowl on plate", None)
+        out = anyio.run(
+            agent._do_subtask, "s1", "pick_place_on", "akita_black_bowl_1", "plate_1", "bowl on plate", None
+        )
         assert not out.success and client.runs == ["bc_pickplace"] * tries
 
 
@@ -212,8 +234,13 @@ def test_a_planner_that_refuses_first_is_asked_before_a_close_learned_policy_act
     far = Evidence("pick_place_on", "glazed_rim_porcelain_ramekin", unmeasured={"bc_pickplace"},
                    stats={"bc_pickplace": (60, 8), "tamp": (0, 6)}, semantic={"bc_pickplace": 0.6})
     assert route([tamp, bc], far).policy == "bc_pickplace"  # not when the planner is far behind
-    failing = Evidence("pick_place_in", "cookies", stats={"bc_pickplace": (3, 0)}, card_subtask_stats={"bc_pickplace": (0, 5)},
-                       semantic={"bc_pickplace": 0.4, "tamp": 0.14})
+    failing = Evidence(
+        "pick_place_in",
+        "cookies",
+        stats={"bc_pickplace": (3, 0)},
+        card_subtask_stats={"bc_pickplace": (0, 5)},
+        semantic={"bc_pickplace": 0.4, "tamp": 0.14},
+    )
     bc_in = PolicyInfo("bc_pickplace", "learned", ("pick_place_in",), ("cookies",))
     tamp_in = PolicyInfo("tamp", "tamp", ("pick_place_in",), ("akita_black_bowl",), refuses_first=True)
     assert route([tamp_in, bc_in], failing).policy == "tamp"  # lh06's cookies: bc's rows for it are 0/5
@@ -223,7 +250,9 @@ def test_a_target_the_plan_fills_with_two_objects_goes_to_the_policy_whose_card_
     """lh02: butter then pudding into the pan. bc_pickplace's record on the butter alone is perfect, but it
     sets the butter at the pan's centre, where the pudding then has no room; TAMP's card says it sets
     contents side by side. With one object for the pan the record decides, as before."""
-    packer = PolicyInfo("tamp", "tamp", ("pick_place_on",), ("butter", "chefmate_8_frypan"), packs=("chefmate_8_frypan",))
+    packer = PolicyInfo(
+        "tamp", "tamp", ("pick_place_on",), ("butter", "chefmate_8_frypan"), packs=("chefmate_8_frypan",)
+    )
     record = {"bc_pickplace": (9, 0), "tamp": (0, 0)}
     alone = Evidence("pick_place_on", "butter", stats=record, scene_stats={"bc_pickplace": (3, 0)},
                      target_category="chefmate_8_frypan")
@@ -299,3 +328,17 @@ def test_a_bridge_that_stopped_short_is_planned_once_more_from_where_it_stopped(
     agent, client = _bridging_agent([short], {"compatible": True})
     assert anyio.run(agent._handoff, "s1", "bc_articulated", "turn_on", "flat_stove_1", None, "x")["tries"] == 1
     assert [t for t, _ in client.asked].count("build_bridge") == 1
+
+
+def test_the_agent_keys_card_rows_by_the_cards_own_kind_rule():
+    """The agent reads a card row's kinds with its own copy of the cards' rule (it imports nothing of ours):
+    both must agree on every name a scene can hold."""
+    from agent.routing import row_kind
+    from policies.cards import kind_of
+
+    names = ["akita_black_bowl_3", "wooden_cabinet_1_top_region", "kitchen_table_zone_12", "chefmate_8_frypan_1",
+             "flat_stove_1_cook_region", "flat_stove_1", "plate_1", "desk_caddy_1_front_left_contain_region",
+             "living_room_table_zone_2", "moka_pot_2", "wine_rack_1_top_region"]
+    assert [row_kind(n) for n in names] == [kind_of(n) for n in names]
+    assert kind_of("wooden_cabinet_1_top_region") == "wooden_cabinet_top_region"
+    assert kind_of("chefmate_8_frypan_1") == "chefmate_8_frypan"

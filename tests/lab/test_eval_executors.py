@@ -20,7 +20,7 @@ TASK = "put_the_bowl_on_the_plate"
 
 def _args(out, executor: str) -> argparse.Namespace:
     return argparse.Namespace(suite="libero_goal", episodes=2, task=[TASK], category=None, ablation=["full"],
-                              workers=2, seed=0, out=str(out), shared_home=False, no_traces=True,
+                              workers=2, seed=0, split="dev", out=str(out), shared_home=False, no_traces=True,
                               executor=executor, address=None, episode_cpus=1.0, episode_memory_gb=3.0)
 
 

@@ -149,9 +149,9 @@ def test_concurrent_writers_lose_no_trajectory_and_no_statistics_increment(bank)
 
 def test_an_import_killed_between_a_commit_and_its_marker_stores_each_recording_once(tmp_path, text_encoder,
                                                                                     visual_encoder):
-    """kill -9 right after a recording's rollout committed: the resumed import once stored it twice (31
-    trajectories for 30 recordings) because the done-marker was a second step. Now the content key is
-    part of the rollout's own transaction."""
+    """kill -9 right after a recording's rollout committed: the resumed import stores each recording
+    once (30 trajectories for 30 recordings, not 31), because the content key is part of the rollout's
+    own transaction rather than a second step."""
     from lab.seed import import_recordings
     from memory_store.records import save_recording
     from tests.memory_store.conftest import make_record
@@ -159,7 +159,9 @@ def test_an_import_killed_between_a_commit_and_its_marker_stores_each_recording_
     rng = np.random.default_rng(7)
     folder = tmp_path / "recordings"
     for i in range(6):
-        save_recording(folder / f"{i:03d}.npz", make_record(rng, instruction=f"task {i % 5}", n=int(rng.integers(3, 9))))
+        save_recording(
+            folder / f"{i:03d}.npz", make_record(rng, instruction=f"task {i % 5}", n=int(rng.integers(3, 9)))
+        )
     path = tmp_path / "m.sqlite"
     proc = _spawn("import", str(path), str(folder), "3")
     committed = _read_until(proc, "between")

@@ -2,7 +2,8 @@
 
 ``HoldPolicy`` and its children declare nothing optional (the base's defaults: no competence check,
 no cameras, no wrap-up); ``PickPlaceOnlyPolicy`` checks its competence before acting. ``ArmAtHome``
-is the kinematic fake scene for runner tests that need no MuJoCo."""
+is the kinematic fake scene for runner tests that need no MuJoCo; ``cabinet_scene_obs`` an Observation
+of bowls and a turned cabinet for the scene-token adapter and bc_libero."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from policies import primitives as P
 from policies.port import Policy
 from sim.fake import FakeSession, get_task
 from sim.subtasks import Subtask
-from sim.types import Observation, Perturbation
+from sim.types import ObjectPose, Observation, Perturbation
 
 PANDA_HOME = np.array([0.0, 0.18, 0.0, -2.44, 0.0, 2.62, 0.79])  # LIBERO's default arm configuration
 
@@ -88,3 +89,20 @@ class PickPlaceOnlyPolicy(Policy):
     def act(self, obs: Observation) -> np.ndarray | None:
         assert self._exec is not None
         return self._exec.act(obs)
+
+
+def cabinet_scene_obs(eef=(0.0, 0.0, 1.0)) -> Observation:
+    """Two bowls (one with its box) and a wooden cabinet turned a quarter, its top drawer a little open."""
+    robot = np.zeros(16)
+    robot[7:10] = eef
+    robot[13] = 1.0
+    yaw = np.pi / 2  # the cabinet turned a quarter: its frame is not the world's
+    per = {
+        "akita_black_bowl_2": ObjectPose("akita_black_bowl_2", np.array([0.1, 0.2, 0.9]), np.array([0, 0, 0, 1.0])),
+        "akita_black_bowl_1": ObjectPose("akita_black_bowl_1", np.array([0.1, -0.2, 0.9]), np.array([0, 0, 0, 1.0]),
+                                         np.array([[-0.05, -0.05, 0], [0.05, 0.05, 0.04]])),
+        "wooden_cabinet_1": ObjectPose("wooden_cabinet_1", np.array([0.0, 0.3, 0.9]),
+                                       np.array([0, 0, np.sin(yaw / 2), np.cos(yaw / 2)])),
+    }
+    return Observation(0, robot, per, articulation={"wooden_cabinet_1_top_level": -0.1,
+                                                    "wooden_cabinet_1_middle_level": 0.0})

@@ -25,6 +25,7 @@ PROMPT = "# Tool-use guide\n\nCall list_suites first, then start_session.\n"
 
 
 def fake_settings(tmp: Path, **overrides: Any) -> Settings:
+    """The settings of a test server. These tests are the evaluator's harness: the goal tool is served."""
     return bench_fuzz.fake_only_settings(tmp, **overrides)
 
 
@@ -45,7 +46,9 @@ def build_test_mcp(tmp: Path, **overrides: Any) -> RoboHarnessMCP:
         store.prompts_dir = prompts
         return store
 
-    return RoboHarnessMCP(build_registry(), build_context(settings, {"resources": resources}))
+    return RoboHarnessMCP(
+        build_registry(evaluation=settings.evaluation), build_context(settings, {"resources": resources})
+    )
 
 
 def fake_only_mcp(tmp: Path, **overrides: Any) -> RoboHarnessMCP:
@@ -56,6 +59,7 @@ def fake_only_mcp(tmp: Path, **overrides: Any) -> RoboHarnessMCP:
 def child_env(tmp: Path) -> dict[str, str]:
     env = dict(os.environ)
     env.update(ROBOHARNESS_FAKE_SIM="1", ROBOHARNESS_HOME=str(tmp / "home"), ROBOHARNESS_MAX_SESSIONS="2",
+               ROBOHARNESS_EVALUATION="1",
                MUJOCO_GL=env.get("MUJOCO_GL", "egl"), PYTHONHASHSEED="0")
     return env
 

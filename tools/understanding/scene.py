@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal, TypeVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 from core.errors import InvalidInput
 from sim.types import ObjectPose
@@ -57,18 +58,23 @@ class SceneObject:
     name: str
     category: str
     noun: str
-    position: np.ndarray
-    quaternion: np.ndarray
+    position: NDArray[np.float64]
+    quaternion: NDArray[np.float64]
     lateral: Lateral | None = None  # within its category (None if alone)
     depth: Depth | None = None  # within its category
     on: str | None = None
     inside: str | None = None
+    # (2, 3) perceived extent about the origin, upright frame (sim.types.ObjectPose)
+    box: NDArray[np.float64] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "category": self.category, "noun": self.noun,
-                "position": [round(float(v), 4) for v in self.position],
-                "quaternion": [round(float(v), 4) for v in self.quaternion],
-                "lateral": self.lateral, "depth": self.depth, "on": self.on, "inside": self.inside}
+        out: dict[str, Any] = {"name": self.name, "category": self.category, "noun": self.noun,
+               "position": [round(float(v), 4) for v in self.position],
+               "quaternion": [round(float(v), 4) for v in self.quaternion],
+               "lateral": self.lateral, "depth": self.depth, "on": self.on, "inside": self.inside}
+        if self.box is not None:
+            out["box"] = [[round(float(v), 4) for v in corner] for corner in self.box]
+        return out
 
 
 @dataclass
@@ -148,7 +154,7 @@ def _articulated(joint: str, value: float, open_threshold: float,
     return Articulated(joint, joint.rsplit("_", 1)[0], "joint", None, value, known or "unknown")
 
 
-def _label(values: np.ndarray, tol: float, names: tuple[_Label, _Label, _Label]) -> list[_Label | None]:
+def _label(values: NDArray[np.float64], tol: float, names: tuple[_Label, _Label, _Label]) -> list[_Label | None]:
     """Ordinal labels along one axis: low / middle / high, or None where the spread is within tol."""
     n = len(values)
     if n < 2 or float(values.max() - values.min()) <= tol:
@@ -205,7 +211,9 @@ def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[s
     arts = [_articulated(j, float(v), open_threshold, model.get(j)) for j, v in sorted((articulation or {}).items())]
     fixtures = {a.owner for a in arts}
     objects = {n: SceneObject(n, category_of(n), noun_of(category_of(n)), np.asarray(p.position, float),
-                              np.asarray(p.quaternion, float)) for n, p in sorted(perception.items())}
+                              np.asarray(p.quaternion, float),
+                              box=None if p.box is None else np.asarray(p.box, float))
+               for n, p in sorted(perception.items())}
     # Ordinal labels within each category (fixtures such as cabinets and stoves are skipped).
     groups: dict[str, list[SceneObject]] = {}
     for o in objects.values():
