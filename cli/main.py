@@ -6,6 +6,7 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 EPILOG = """\
 examples:
@@ -94,13 +95,22 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from lab.train.trainers import TRAINERS, load_trainer
+    from lab.train.trainers import DEMO_TRAINERS, TRAINERS, load_trainer
 
     if args.name == "list":
         print("\n".join(TRAINERS))
         return 0
     # only the resumable trainers (bc_libero) take a time budget; the others run to the end
-    extra = {"budget_min": args.budget_min} if args.budget_min is not None else {}
+    extra: dict[str, Any] = {"budget_min": args.budget_min} if args.budget_min is not None else {}
+    if args.name in DEMO_TRAINERS:
+        from lab.executor import make_executor
+
+        with make_executor(args.executor, workers=args.workers, address=args.address) as executor:
+            return int(load_trainer(args.name)(tiny=args.tiny, seed=args.seed, out=args.out, executor=executor,
+                                               **extra) or 0)
+    if args.executor != "pool" or args.workers > 1 or args.address:
+        raise SystemExit(f"{args.name} collects no demonstrations: --executor, --workers and --address are for "
+                         f"{', '.join(DEMO_TRAINERS)}")
     return int(load_trainer(args.name)(tiny=args.tiny, seed=args.seed, out=args.out, **extra) or 0)
 
 
@@ -212,6 +222,10 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--out", default=None)
     tr.add_argument("--budget-min", type=float, default=None,
                     help="stop after this many minutes and say so; rerun to resume (bc_libero)")
+    tr.add_argument("--executor", choices=["pool", "ray"], default="pool",
+                    help="where the demonstrations are recorded: pool (this machine) or ray (a Ray cluster)")
+    tr.add_argument("--workers", type=int, default=1, help="parallel demonstration processes (one scene or task each)")
+    tr.add_argument("--address", default=None, help="with --executor ray: auto or ray://HOST:PORT")
     tr.set_defaults(func=_cmd_train)
 
     sp = sub.add_parser("serve-policy", help="serve a local policy over the openpi websocket protocol")

@@ -23,6 +23,7 @@ from typing import Any
 
 from core.paths import WEIGHTS_DIR, data_home
 from core.split import libero_states
+from lab.executor import Executor
 from lab.train import libero_data, libero_demos
 from lab.train.libero_train import LiberoTrainConfig, train
 from sim.suites import LIBERO_SUITES, get_task, list_tasks
@@ -90,7 +91,7 @@ def _weights_meta(recipe: LiberoRecipe, data: libero_data.LiberoData, state: Any
 
 
 def run(tiny: bool = False, seed: int = 0, out: str | None = None, *, budget_min: float | None = None,
-        partial: bool = False, log: Callable[[str], None] = print) -> int:
+        partial: bool = False, executor: Executor | None = None, log: Callable[[str], None] = print) -> int:
     """The whole pipeline; returns 0 when the weight file is written, INCOMPLETE when the budget ran out."""
     from policies.learned.scene_model import save_scene_weights
 
@@ -98,7 +99,7 @@ def run(tiny: bool = False, seed: int = 0, out: str | None = None, *, budget_min
     budget = float("inf") if budget_min is None else budget_min * 60
     t0 = time.monotonic()
     tasks = recipe_tasks(recipe)
-    libero_demos.generate(tasks, recipe.states, budget_s=budget, log=log)
+    libero_demos.generate(tasks, recipe.states, budget_s=budget, executor=executor, log=log)
     left = libero_demos.missing(tasks, recipe.states)
     if left and not partial:
         log(f"[{NAME}] {left} demonstration episodes still to record; rerun to resume")
@@ -127,6 +128,8 @@ def run(tiny: bool = False, seed: int = 0, out: str | None = None, *, budget_min
     return 0
 
 
-def train_libero(tiny: bool = False, seed: int = 0, out: str | None = None, budget_min: float | None = None) -> int:
+def train_libero(tiny: bool = False, seed: int = 0, out: str | None = None, budget_min: float | None = None,
+                 executor: Executor | None = None) -> int:
     """`roboharness train bc_libero`: ``ROBOHARNESS_TRAIN_PARTIAL=1`` trains on the episodes recorded so far."""
-    return run(tiny, seed, out, budget_min=budget_min, partial=os.environ.get("ROBOHARNESS_TRAIN_PARTIAL") == "1")
+    return run(tiny, seed, out, budget_min=budget_min, partial=os.environ.get("ROBOHARNESS_TRAIN_PARTIAL") == "1",
+               executor=executor)

@@ -18,15 +18,16 @@ subtasks of a failed episode are still usable as subtask demonstrations). A reru
 that exists, so a stopped generation resumes where it stopped; ``budget_s`` ends a chunk in time.
 Only dev initial states are accepted (core/split.py).
 
-``generate`` runs tasks through an executor (default: a plain loop in this process); anything with
-the shape of ``map`` over (function, tasks) can replace it, e.g. a pool of workers.
+``generate`` runs each task as one item of an executor (lab/executor.py: this process by default, a
+local process pool, or Ray tasks on a cluster), the same executor the evaluation and memory seeding use.
 """
 
 from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,7 @@ import numpy as np
 
 from core.paths import data_home
 from core.split import assert_dev
+from lab.executor import Executor, SerialExecutor
 from lab.expert.episode import run_task
 from policies import primitives as P
 from sim.session import create_session
@@ -181,20 +183,45 @@ def generate_task(task: TaskSpec, keys: Sequence[DemoKey], *, deadline: float = 
     return done
 
 
-Executor = Callable[[Callable[[TaskSpec], list[Path]], Sequence[TaskSpec]], Iterable[list[Path]]]
+@dataclass(frozen=True)
+class TaskDemos:
+    """One task's episodes to record: what one executor item does, in a session of its own."""
+
+    task: TaskSpec
+    keys: tuple[DemoKey, ...]
+    deadline: float  # wall-clock time (time.time) after which no new episode starts: workers share it
+    root: str | None  # None: the data home's demo folder (on a cluster: a filesystem every worker mounts)
+
+
+def record_task(work: TaskDemos) -> list[str]:
+    """Record ``work``'s missing episodes (an executor's entry point, so module level); returns their paths."""
+    left = work.deadline - time.time()
+    paths = generate_task(work.task, work.keys, deadline=time.monotonic() + left,
+                          root=Path(work.root) if work.root else None, log=lambda m: print(m, flush=True))
+    return [str(p) for p in paths]
 
 
 def generate(tasks: Sequence[TaskSpec], states: Sequence[int], *, budget_s: float = float("inf"),
-             variants: Sequence[str] = VARIANTS, executor: Executor = map, root: Path | None = None,
+             variants: Sequence[str] = VARIANTS, executor: Executor | None = None, root: Path | None = None,
              log: Callable[[str], None] = print) -> int:
-    """Record the missing episodes of ``tasks`` x dev ``states``; returns how many were written."""
+    """Record the missing episodes of ``tasks`` x dev ``states``, one executor item per task (default: this
+    process, one task after another); returns how many were written. An item that fails is reported and
+    the others go on: its episodes are still missing, so a rerun records them."""
     assert_dev(states, "init_state")
-    deadline = time.monotonic() + budget_s
-
-    def one(task: TaskSpec) -> list[Path]:
-        return generate_task(task, task_keys(task, states, variants), deadline=deadline, root=root, log=log)
-
-    return sum(len(paths) for paths in executor(one, tasks))
+    deadline = time.time() + budget_s
+    works = []
+    for t in tasks:
+        keys = tuple(task_keys(t, states, variants))
+        if any(not k.path(root).exists() for k in keys):
+            works.append(TaskDemos(t, keys, deadline, str(root) if root else None))
+    written = 0
+    with nullcontext(executor) if executor is not None else SerialExecutor() as ex:  # the caller's stays open
+        for out in ex.map(record_task, works):
+            if out.error is not None:
+                log(f"[demos] {out.item.task.suite}/{out.item.task.index}: {out.error}")
+                continue
+            written += len(out.value)
+    return written
 
 
 def missing(tasks: Sequence[TaskSpec], states: Sequence[int], variants: Sequence[str] = VARIANTS,

@@ -1,7 +1,8 @@
 """Trainers behind `roboharness train NAME`: each regenerates one shipped weight file with a fixed seed.
 
-A trainer is called as fn(tiny: bool, seed: int, out: str | None) -> int. The BC trainers collect the
-recipe's demonstrations (or reuse the per-spec cache), train and write the weights with a record.
+A trainer is called as fn(tiny: bool, seed: int, out: str | None, **options) -> int. The BC trainers collect
+the recipe's demonstrations (or reuse the per-spec cache) on an executor (lab/executor.py: this process,
+a process pool or Ray), train and write the weights with a record.
 """
 
 from __future__ import annotations
@@ -11,13 +12,15 @@ import json
 import os
 import time
 from collections.abc import Callable
-from dataclasses import asdict
+from contextlib import nullcontext
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 
 from core.errors import NotFound
 from core.paths import WEIGHTS_DIR, data_home
+from lab.executor import Executor, SerialExecutor
 from lab.expert.expert import MOTION_REVISIONS
 from lab.train import libero, recipes, visual_encoder
 from lab.train.bc import train
@@ -37,28 +40,46 @@ def demo_cache_path(spec: DemoSpec, seed: int, noise_levels: tuple[float, ...]) 
     return data_home() / "demos" / f"{digest}.npz"
 
 
+@dataclass(frozen=True)
+class SceneDemos:
+    """The specs of one scene still to collect: what one executor item does, in one session."""
+
+    specs: tuple[DemoSpec, ...]
+    seed: int
+    noise_levels: tuple[float, ...]
+
+
+def collect_scene(work: SceneDemos) -> dict[str, Demos]:
+    """Collect and cache one scene's specs (an executor's entry point, so module level)."""
+    def save(spec: DemoSpec, d: Demos) -> None:  # cached as each spec ends: a long collection keeps its work
+        d.save(demo_cache_path(spec, work.seed, work.noise_levels))
+
+    return collect(work.specs, seed=work.seed, noise_levels=work.noise_levels, on_spec=save)
+
+
 def gather_demos(specs: tuple[DemoSpec, ...], seed: int, noise_levels: tuple[float, ...],
-                 reuse: bool) -> Demos:
-    """The demos of every spec: from the per-spec cache when ``reuse``, else collected afresh."""
+                 reuse: bool, executor: Executor | None = None) -> Demos:
+    """The demos of every spec: from the per-spec cache when ``reuse``, else collected afresh, one
+    executor item per scene (default: this process). Each spec draws from its own generator, so the
+    demos are the same whichever executor collected them."""
     parts: dict[str, Demos] = {}
-    todo = []
+    by_scene: dict[tuple[str, str], list[DemoSpec]] = {}
     for spec in specs:
         path = demo_cache_path(spec, seed, noise_levels)
         if reuse and path.exists():
             parts[spec.key] = Demos.load(path)
             print(f"[demos] {spec.key}: reusing {parts[spec.key].n_episodes} cached episodes")
         else:
-            todo.append(spec)
-    if todo:
-        def save(spec: DemoSpec, d: Demos) -> None:
-            d.save(demo_cache_path(spec, seed, noise_levels))
-
-        fresh = collect(todo, seed=seed, noise_levels=noise_levels, on_spec=save)
-        parts.update(fresh)
+            by_scene.setdefault((spec.suite, str(spec.task)), []).append(spec)
+    works = [SceneDemos(tuple(group), seed, noise_levels) for group in by_scene.values()]
+    with nullcontext(executor) if executor is not None else SerialExecutor() as ex:  # the caller's stays open
+        for out in ex.map(collect_scene, works, ordered=True):
+            parts.update(out.unwrap())
     return Demos.concat([parts[s.key] for s in specs])
 
 
-def run_trainer(name: str, tiny: bool, seed: int, out: str | None, *, reuse_demos: bool | None = None) -> int:
+def run_trainer(name: str, tiny: bool, seed: int, out: str | None, *, reuse_demos: bool | None = None,
+                executor: Executor | None = None) -> int:
     """Collect demos (or reuse the cached ones), train, write the weight file and a training record.
 
     ``ROBOHARNESS_REUSE_DEMOS=1`` reuses the per-spec demo cache (same spec, seed, noise) and
@@ -72,7 +93,7 @@ def run_trainer(name: str, tiny: bool, seed: int, out: str | None, *, reuse_demo
     if reuse_demos is None:
         reuse_demos = os.environ.get("ROBOHARNESS_REUSE_DEMOS", "") == "1"
     t0 = time.monotonic()
-    demos = gather_demos(specs, seed, tuple(recipe.noise_levels), reuse_demos)
+    demos = gather_demos(specs, seed, tuple(recipe.noise_levels), reuse_demos, executor)
     t_demo = time.monotonic() - t0
     net, curve = train(demos, cfg, seed)
     # A tiny run never overwrites the shipped weights unless told to.
@@ -103,14 +124,16 @@ def run_trainer(name: str, tiny: bool, seed: int, out: str | None, *, reuse_demo
     return 0
 
 
-def train_articulated(tiny: bool = False, seed: int = 0, out: str | None = None) -> int:
+def train_articulated(tiny: bool = False, seed: int = 0, out: str | None = None,
+                      executor: Executor | None = None) -> int:
     """`roboharness train bc_articulated`: the language-conditioned articulated + pick-place clone."""
-    return run_trainer("bc_articulated", tiny, seed, out)
+    return run_trainer("bc_articulated", tiny, seed, out, executor=executor)
 
 
-def train_pickplace(tiny: bool = False, seed: int = 0, out: str | None = None) -> int:
+def train_pickplace(tiny: bool = False, seed: int = 0, out: str | None = None,
+                    executor: Executor | None = None) -> int:
     """`roboharness train bc_pickplace`: the pick-and-place-focused, action-chunked clone."""
-    return run_trainer("bc_pickplace", tiny, seed, out)
+    return run_trainer("bc_pickplace", tiny, seed, out, executor=executor)
 
 
 TRAINERS: dict[str, Callable[..., int]] = {
@@ -119,6 +142,9 @@ TRAINERS: dict[str, Callable[..., int]] = {
     "bc_pickplace": train_pickplace,
     "bc_libero": libero.train_libero,
 }
+
+# the trainers that record demonstrations, and so take an executor for them
+DEMO_TRAINERS: tuple[str, ...] = ("bc_articulated", "bc_pickplace", "bc_libero")
 
 
 def load_trainer(name: str) -> Callable[..., int]:
