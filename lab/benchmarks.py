@@ -10,6 +10,7 @@ from lab.bench import (
     episode,
     evolution,
     expert,
+    fuzz,
     grounding,
     language,
     memory,
@@ -39,6 +40,7 @@ BENCHMARKS: dict[str, Callable[..., BenchReport]] = {
     "expert": expert.run,
     "episode": episode.run,
     "scale": scale.run,
+    "fuzz": fuzz.run,
 }
 
 
