@@ -37,6 +37,7 @@ from lab.bench.scene_cache import SUITES, all_tasks, describe_tasks, fingerprint
 from lab.report import BenchReport
 from sim.human_paraphrases import paraphrases
 from sim.libero_setup import ensure_libero
+from sim.regions import public_names
 from sim.types import TaskSpec
 
 SNAPSHOT = Path(__file__).parent / "data" / "language_scenes.json.gz"
@@ -50,6 +51,7 @@ class Goal:
     predicates: tuple[tuple[str, ...], ...]  # ("on", obj, target), ("open", part) … lower-case, as in BDDL
     zones: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)  # table zone -> ranges
     table: str = ""  # the workspace the zones are on
+    public: dict[str, str] = field(default_factory=dict)  # the task file's zone name -> the name tools show
 
 
 def goal_of(task: TaskSpec) -> Goal:
@@ -61,7 +63,7 @@ def goal_of(task: TaskSpec) -> Goal:
     tables = {name for cat, names in problem["fixtures"].items() if cat.endswith("table") for name in names}
     zones = {name: tuple(float(v) for v in r["ranges"][0]) for name, r in problem["regions"].items()
              if r["target"] in tables and r.get("ranges")}
-    return Goal(preds, zones, next(iter(tables), ""))  # type: ignore[arg-type]
+    return Goal(preds, zones, next(iter(tables), ""), public_names(problem["regions"]))  # type: ignore[arg-type]
 
 
 # ----- playing a plan out over the perceived initial state ---------------------------------------------
@@ -118,7 +120,8 @@ def _zone_box(zone: str, goal: Goal, desc: dict[str, Any]) -> tuple[float, float
     tables' zones from it: the study's, by 0.2 m)."""
     x1, y1, x2, y2 = goal.zones[zone]
     hx, hy = (x2 - x1) / 2.0, (y2 - y1) / 2.0
-    site = next((r.get("position") for r in desc.get("regions", []) if r["name"] == zone), None)
+    shown = goal.public.get(zone, zone)  # the description names the zone as the tools do (sim/regions.py)
+    site = next((r.get("position") for r in desc.get("regions", []) if r["name"] == shown), None)
     if site is not None:
         cx, cy = float(site[0]), float(site[1])
     else:

@@ -36,6 +36,21 @@ def test_a_stacked_bowl_ends_where_the_bowl_under_it_ends():
     assert not holds(AREA.predicates[0], play([], DESC), AREA, DESC)
 
 
+def test_a_goal_zone_is_found_under_the_name_the_tools_show_it_by():
+    """The task file names a zone after what the goal puts there; the description shows it by its neutral
+    name (sim/regions.py) at its own site, which can lie away from the table's origin plus the file's ranges
+    (the study table's zones lie 0.2 m off): the check must find the zone's site by its shown name."""
+    desc = {**DESC, "regions": [*DESC["regions"], {"name": "kitchen_table_zone_2", "owner": "",
+                                                   "position": [-0.38, 0.16, 0.87]}]}
+    goal = Goal((("on", "butter_1", "kitchen_table_caddy_right_region"),),
+                zones={"kitchen_table_caddy_right_region": (-0.23, 0.11, -0.13, 0.21)},
+                public={"kitchen_table_caddy_right_region": "kitchen_table_zone_2"})
+    placed = play([("pick_place_on", "butter_1", "kitchen_table_zone_2")], desc)
+    assert holds(goal.predicates[0], placed, goal, desc)
+    beside = play([("pick_place_on", "butter_1", "plate_1")], desc)  # the plate: where the file's ranges
+    assert not holds(goal.predicates[0], beside, goal, desc)        # about the origin would put the zone
+
+
 def test_parts_keep_their_perceived_state_unless_the_plan_changes_it():
     end = play([("close", "wooden_cabinet_1_top_region", None)], DESC)
     goal = Goal((("close", "wooden_cabinet_1_top_region"), ("turnon", "flat_stove_1"),
