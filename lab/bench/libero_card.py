@@ -22,7 +22,7 @@ from typing import Any
 from core.paths import POLICY_CARDS_DIR, WEIGHTS_DIR
 from core.stats import wilson
 from lab.bench.libero_policy import rows_path
-from policies.cards import PolicyCard, parse_card
+from policies.cards import PolicyCard, kind_of, parse_card
 from sim.subtasks import SKILLS
 
 NAME = "bc_libero"
@@ -82,7 +82,10 @@ def build_card(
 ) -> PolicyCard:
     per_subtask: dict[tuple[str, str, str, str | None], list[int]] = {}
     for r in sub_rows:
-        s = per_subtask.setdefault((f"{r['suite']}/{r['task']}", r["skill"], r["object"], r["target"]), [0, 0])
+        # a row names a skill on object kinds in a scene (the suite), never a task or an instance: per task
+        # and instance it would spell out that task's plan to the agent reading the card
+        target = kind_of(r["target"]) if r["target"] else None
+        s = per_subtask.setdefault((r["suite"], r["skill"], kind_of(r["object"]), target), [0, 0])
         s[0] += bool(r["success"])
         s[1] += 1
     per_skill: dict[str, dict[str, Any]] = {}

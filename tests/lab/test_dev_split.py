@@ -5,10 +5,11 @@ benchmarks and evolution's validation would run, and each one's guard refusing a
 from __future__ import annotations
 
 import pytest
+from pydantic import ValidationError
 
 from agent.outcomes import AgentConfig
 from core.errors import InvalidInput
-from core.split import LIBERO_INIT_STATES, start_split
+from core.split import LIBERO_INIT_STATES, sampled_seeds, start_split
 from lab.bench.learned import LEARNED_POLICIES, cases_for
 from lab.bench.policies import lh_row_seeds, row_seeds
 from lab.bench.tamp import tamp_rows
@@ -97,10 +98,11 @@ def test_the_card_row_benchmarks_run_on_dev_and_refuse_test() -> None:
 
 def test_evolution_validates_on_dev_seeds_only() -> None:
     assert {start_split(s, None) for s in AgentConfig().validation_seeds + VALIDATION_SEEDS} == {"dev"}
-    spec = ValidationSpec(suite="roboharness_lh", task="lh09_side_center_bowls", policy="tamp",
-                          subtask=SubtaskSpec(skill="pick_place_on", obj="akita_black_bowl_2", target="plate_1"),
-                          seeds=[900, 901])
-    assert spec.to_set().seeds == (900, 901)
-    with pytest.raises(InvalidInput, match="dev-split seeds") as err:
-        ValidationSpec(**{**spec.model_dump(), "seeds": [998, 1000]}).to_set()
-    assert err.value.field == "validation.seeds"
+    # the paired seeds are the server's own (tools/evolution/tools.py: the first dev-split seeds, as many
+    # as ROBOHARNESS_VALIDATION_EPISODES says); a client cannot name any
+    for n in (1, 2, 20):
+        assert {start_split(s, None) for s in sampled_seeds("dev", n)} == {"dev"}
+    with pytest.raises(ValidationError, match="the harness's own"):
+        ValidationSpec(suite="roboharness_lh", task="lh09_side_center_bowls", policy="tamp",
+                       subtask=SubtaskSpec(skill="pick_place_on", obj="akita_black_bowl_2", target="plate_1"),
+                       seeds=[998, 1000])

@@ -38,6 +38,7 @@ def test_the_card_counts_the_rows_and_lists_what_failed():
     assert stats.per_skill["pick_place_on"].attempts == 3 and stats.per_skill["pick_place_on"].successes == 1
     assert stats.per_skill["whole_task:libero_goal"].successes == 1
     assert "wine_bottle" not in card.capabilities.objects
-    assert any(c.startswith("fails on pick_place_on wine_bottle_1 -> wine_rack_1_top_region") and c.endswith("0/2")
+    assert any(c.startswith("fails on pick_place_on wine_bottle -> wine_rack_top_region") and c.endswith("0/2")
                for c in card.constraints)
     assert sum(r.attempts for r in stats.per_subtask) == len(SUB)
+    assert all("/" not in r.scene and not r.object[-1].isdigit() for r in stats.per_subtask)  # kinds, not answers

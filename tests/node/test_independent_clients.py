@@ -62,7 +62,7 @@ def test_inspector_lists_and_calls_tools_over_stdio(tmp_path):
     listed = _inspector(tmp_path, "--method", "tools/call", "--tool-name", "list_tasks", *server,
                         "--tool-arg", "suite=fake")
     assert listed["structuredContent"]["total"] == 2
-    bad = _inspector(tmp_path, "--method", "tools/call", "--tool-name", "get_goal_status", *server,
+    bad = _inspector(tmp_path, "--method", "tools/call", "--tool-name", "get_observation", *server,
                      "--tool-arg", "session_id=nope", rc=5)
     assert bad["isError"] is True and "unknown session" in bad["content"][0]["text"]
 

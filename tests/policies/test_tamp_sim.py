@@ -36,8 +36,8 @@ def test_tamp_puts_the_bowl_on_the_plate(fresh: SimSession) -> None:
     rollout = run_policy(NoGroundTruth(fresh), policy, subtask, max_steps=400, record=False)  # type: ignore[arg-type]
     assert rollout.success, (rollout.failure_reason, rollout.message, policy.report())
     assert fresh.evaluate(["(On akita_black_bowl_1 plate_1)"])[0].satisfied
-    # picked from the table zone the scene's map names where it stands, then stacked on the plate
-    assert [str(s) for s in policy.planned.plan] == ["(pick akita_black_bowl_1 main_table_akita_black_bowl_region)",
+    # picked from the table zone the scene's map puts it in (a neutral name), then stacked on the plate
+    assert [str(s) for s in policy.planned.plan] == ["(pick akita_black_bowl_1 main_table_zone_5)",
                                                      "(stack akita_black_bowl_1 plate_1)"]
 
 

@@ -55,7 +55,7 @@ def dict_result(inp: _In, ctx: Any) -> Any:
 
 def _server(tmp: Path) -> RoboHarnessMCP:
     settings = fake_settings(tmp, busy_wait_s=0.3)
-    registry = build_registry()
+    registry = build_registry(evaluation=settings.evaluation)  # the evaluator's server: get_goal_status too
     for t in (crash, wrong_result, dict_result):
         registry.add(t)
     return RoboHarnessMCP(registry, build_context(settings, {"resources": lambda: make_resources(settings)}))
