@@ -67,9 +67,9 @@ class Evolver:
 
     def _validation(self, suite: str, task: str, policy: str, subtask: dict[str, Any],
                     perturbation: str | None) -> dict[str, Any]:
-        # The server picks the paired seeds itself (its own dev-split seeds): a spec names none.
-        spec: dict[str, Any] = {"suite": suite, "task": task, "policy": policy, "subtask": subtask,
-                                "max_steps": self.max_steps}
+        # The server picks the paired seeds itself (its own dev-split seeds) and its step budget (never short
+        # of the policy's default, whatever this agent's episode budget is): a spec names neither.
+        spec: dict[str, Any] = {"suite": suite, "task": task, "policy": policy, "subtask": subtask}
         if perturbation:
             spec["perturbation"] = perturbation
         return spec
