@@ -132,7 +132,9 @@ class FastRenderer:
         finally:
             if self.cull:
                 model.geom_group[:] = self._groups
-        return r.render().copy()
+        image = r.render().copy()
+        _release_context()
+        return image
 
     def _camera(self, cid: int) -> Any:
         cam = self._mujoco.MjvCamera()
@@ -144,3 +146,17 @@ class FastRenderer:
         for r in self._renderers.values():
             r.close()
         self._renderers.clear()
+
+
+def _release_context() -> None:
+    """Leave no EGL context current on this thread. A scene outlives the session that built it
+    (sim/scene_pool.py) and every tool call runs in whichever worker thread is free, while EGL refuses to
+    make a context current that is still current on another thread (EGL_BAD_ACCESS). MuJoCo's renderer
+    makes its context current at each render, so releasing it after costs one call and nothing else."""
+    if os.environ.get("MUJOCO_GL") != "egl":
+        return
+    from mujoco import egl
+    from OpenGL import EGL
+
+    if egl.EGL_DISPLAY is not None and EGL.eglGetCurrentContext():
+        EGL.eglMakeCurrent(egl.EGL_DISPLAY, EGL.EGL_NO_SURFACE, EGL.EGL_NO_SURFACE, EGL.EGL_NO_CONTEXT)
