@@ -158,8 +158,11 @@ def _documented(t: Tool) -> Callable[..., Any]:
     ]
     if t.long_running:
         params.append(inspect.Parameter("prefer", inspect.Parameter.KEYWORD_ONLY, annotation=str | None, default=Header(
-            default=None, max_length=64, description="respond-async: answer 202 with a job to poll (GET /jobs/{id}) "
-                                                      "or cancel (DELETE) instead of holding the request open")))
+            # visible ASCII and spaces only: what an HTTP header can carry (a client generating values from the
+            # schema must not be led to send a header the HTTP parser refuses before the app sees it)
+            default=None, max_length=64, pattern=r"^[ -~]*$",
+            description="respond-async: answer 202 with a job to poll (GET /jobs/{id}) "
+                        "or cancel (DELETE) instead of holding the request open")))
     documented.__signature__ = inspect.Signature(params)  # type: ignore[attr-defined]
     documented.__name__ = f"tool_{t.name}"
     return documented
