@@ -233,7 +233,7 @@ def select_target(dist: SpatialDistribution, s_t: NDArray[np.float64], config: B
     if chosen < 0 and config.estimator != "nearest":
         # The ranking model found no target (every open-hand state scored behind anchors where the next
         # policy already held its object): the nearest open-hand memory state instead, which the handoff
-        # benchmark measured at least as good on every pair (issue 7's note).
+        # benchmark measures at least as good on every pair it covers.
         fallback, _ = _first_clear_path(s_t, cands, nearest[0], nearest[1], feasibility, config, Counter())
         if fallback >= 0:
             chosen, objective, admissible = fallback, nearest[1], nearest[0]

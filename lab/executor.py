@@ -147,7 +147,8 @@ class Executor:
                 nxt += 1
 
     def _run(self, fn: Callable[[Any], Any], items: list[Any]) -> Iterator[Outcome]:
-        raise NotImplementedError
+        """Where the items run: each executor kind says (this process, a pool, Ray)."""
+        raise NotImplementedError(f"{type(self).__name__} is an executor kind without a way to run items")
 
     def cancel(self) -> None:
         """Stop everything still queued or running (called when the block is left early)."""

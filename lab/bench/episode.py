@@ -75,7 +75,7 @@ EPISODES: tuple[EpisodeSpec, ...] = (
 QUICK: tuple[EpisodeSpec, ...] = (EpisodeSpec("libero_goal", "put_the_bowl_on_the_plate", _DEV[0]),)
 STEPPING_TOOLS = ("run_policy", "execute_bridge", "hold_position")
 
-# Targets of issue 27 (same machine, same run).
+# What an episode should cost against its physics (ratios measured in one run on one machine).
 TARGET_STEP_RATE = 0.85  # run_policy and execute_bridge steps/s against the raw env.step rate
 TARGET_START_VS_BUILD = 1.3  # start_session on a warm server against the bare scene build
 TARGET_FIRST_VS_LATER = 2.0  # the first call of a tool against the median of its later calls

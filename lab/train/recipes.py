@@ -197,18 +197,11 @@ RECIPES: dict[str, Recipe] = {
     "bc_articulated": Recipe(
         specs=articulated_specs(),
         tiny_specs=(DemoSpec(*GOAL_SCENE, Subtask("open", "wooden_cabinet_1_middle_region"), 1),),
-        # Both measured on libero_goal, held-out seeds 1000.. (issue #4): the subtask's skill as input
-        # (open and close of a drawer share states; "open"/"close" embeddings are ~0.9 cosine-similar)
-        # and gripper labels leading closes by 3 steps (training.chunk_labels). Without the lead the
-        # clone's open stopped a few mm past the handle, hand open (open top 0, 0, 2 of 5 over three
-        # training seeds); without the skill input the middle open was 1/5. Both: opens 10/10 (20/20
-        # on seeds 2000..).
-        # 10000 steps since the re-open demos (issue 4/9). Measured on seeds 1000.. as re-opens (libero_goal
-        # top, middle, lh01 default, lh01 moved arm; 10 each), the other libero_goal rows (50) and lh rows
-        # (42): 16 middle re-open demos, 3000 steps 17/40 (4, 1, 2, 10; loss 0.0122), 6000 31/40, 10000
-        # 34/40; 32 middle demos, 6000 steps 34/40, 47/50 but lh04's microwave close 0/10; 8000 31/40
-        # (lh01 moved arm 7/10), 46/50, 42/42; 10000 35/40 (9, 6, 10, 10), 44/50, 42/42. Without the
-        # libero_goal re-opens (lh01's only), 10000 steps: 31/40 (8, 8, 6, 9), 42/50.
+        # The subtask's skill is an input because a drawer's open and close share states and their
+        # instructions embed almost alike (~0.9 cosine); gripper labels lead closes by 3 steps
+        # (bc.chunk_labels) because a clone without the lead stops just past the handle with the hand open.
+        # 10000 steps with the re-open demos: fewer left re-opens from part way open unreliable
+        # (the measured rows and their split are in policies/weights/bc_articulated.eval.json).
         train=TrainConfig(steps=10000, chunk=1, skill_input=True, gripper_lead=3),
         tiny_train=TrainConfig(steps=60, chunk=1, hidden=64, layers=2, skill_input=True, gripper_lead=3),
     ),
