@@ -14,7 +14,9 @@
     ├── StoreError            "store_error"        500  the memory database refused an operation
     │   └── CorruptStore      "store_corrupt"      500  a corrupted or foreign file: refused, never overwritten
     ├── Cancelled             "cancelled"          499  the caller cancelled a long tool
-    └── SimulationError       "simulation_error"   500  the simulator failed (asset missing, MuJoCo error)
+    ├── SimulationError       "simulation_error"   500  the simulator failed (asset missing, MuJoCo error)
+    ├── RequestTooLarge       "request_too_large"  413  a request body beyond the server's limit
+    └── MalformedRequest      "malformed_request"  400  bytes the HTTP parser refuses before any route sees them
 
 Only the transport adapters (``server/``) map these to MCP ``isError`` results or HTTP envelopes.
 ``ErrorCode`` is the closed set of codes above: every class's ``code`` is typed with it (a new class with a
@@ -29,7 +31,8 @@ from typing import Any, ClassVar, Literal, get_args
 
 ErrorCode = Literal["internal", "invalid_input", "not_found", "capacity_exceeded", "invalid_state",
                     "out_of_competence", "policy_unavailable", "no_admissible_target", "store_error",
-                    "store_corrupt", "cancelled", "simulation_error", "request_too_large"]
+                    "store_corrupt", "cancelled", "simulation_error", "request_too_large",
+                    "malformed_request"]
 ERROR_CODES: tuple[ErrorCode, ...] = get_args(ErrorCode)
 
 
@@ -168,6 +171,14 @@ class RequestTooLarge(RoboHarnessError):
 
     code: ClassVar[ErrorCode] = "request_too_large"
     http_status = 413
+
+
+class MalformedRequest(RoboHarnessError):
+    """A request the HTTP/1.1 parser refuses (a malformed request line or header, a head over its size
+    limit): no route ever sees it, so only the server's protocol layer answers it."""
+
+    code: ClassVar[ErrorCode] = "malformed_request"
+    http_status = 400
 
 
 def tree_codes() -> set[str]:

@@ -18,6 +18,7 @@ field path for invalid input). A guard in front of everything enforces DNS-rebin
 from __future__ import annotations
 
 import inspect
+import warnings
 from collections.abc import AsyncIterator, Callable, Coroutine
 from contextlib import asynccontextmanager
 from typing import Any, Literal
@@ -80,6 +81,7 @@ def _errors(*statuses: int) -> dict[int | str, dict[str, Any]]:
 
 
 ERROR_STATUSES = {
+    400: "a request the HTTP parser cannot read (malformed request line or header): the parser's reason",
     401: "no valid bearer token", 403: "Origin not allowed (DNS-rebinding protection)",
     404: "unknown name (session, suite, task, policy, resource, …): the choices and the closest ones",
     405: "method not allowed", 409: "valid but not now: busy session, out of competence, no admissible target",
@@ -88,7 +90,7 @@ ERROR_STATUSES = {
     500: "internal, store or simulation error (no trace; details in the server log)",
     503: "a remote policy could not be reached",
 }
-GUARD_ERRORS = (401, 403, 413, 421, 500)
+GUARD_ERRORS = (400, 401, 403, 413, 421, 500)
 TOOL_ERRORS = (*GUARD_ERRORS, 404, 409, 422, 429, 503)
 
 
@@ -282,7 +284,7 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
         env, status = envelope(exc)
         return JSONResponse(env, status_code=status)
 
-    @app.get("/health", tags=["server"], responses=_errors(403, 421, 500))
+    @app.get("/health", tags=["server"], responses=_errors(400, 403, 421, 500))
     async def health() -> dict[str, Any]:
         return {"status": "ok", "tools": len(registry), "sessions": len(mcp.context.service("sessions"))}
 
@@ -299,7 +301,7 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
 
     if settings.admin_token is not None:
         @app.get("/admin/sessions", tags=["admin"], response_model=list[SessionListing],
-                 responses=_errors(401, 403, 421, 500))
+                 responses=_errors(400, 401, 403, 421, 500))
         async def admin_sessions() -> list[SessionListing]:
             """Every live session of every client (the admin token only; off unless ROBOHARNESS_ADMIN_TOKEN)."""
             return [SessionListing(owner=owner, session_id=live.session_id, suite=live.task.suite,
@@ -317,6 +319,20 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
 
     for t in registry:
         app.router.routes.append(ToolRoute(t, mcp.context, mcp.jobs))
+
+    def openapi() -> dict[str, Any]:
+        """FastAPI's document, with an operationId of its own for each method of /jobs/{job_id} (FastAPI
+        gives every method of one route the same one, which OpenAPI forbids and client generators trip on)."""
+        if app.openapi_schema is not None:
+            return app.openapi_schema
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", "Duplicate Operation ID", UserWarning)
+            schema = FastAPI.openapi(app)
+        for method, operation in schema["paths"]["/jobs/{job_id}"].items():
+            operation["operationId"] = f"{method}_job"
+        return schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
 
     @app.post("/tools/{name}", tags=["server"], include_in_schema=False)
     async def unknown_tool(name: str) -> JSONResponse:

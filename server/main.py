@@ -48,10 +48,13 @@ def serve(stdio: bool = False, http: bool = False, host: str | None = None, port
         return 0
     import uvicorn
 
+    from server.http_protocol import EnvelopeH11Protocol
+
     host = host or settings.host
     port = port if port is not None else settings.port
     app = build_http(settings, host)
     print(f"roboharness: HTTP API on http://{host}:{port} (docs /docs), MCP at http://{host}:{port}/mcp",
           file=sys.stderr)
-    uvicorn.run(app, host=host, port=port, log_level=settings.log_level.lower(), access_log=False)
+    uvicorn.run(app, host=host, port=port, log_level=settings.log_level.lower(), access_log=False,
+                http=EnvelopeH11Protocol)
     return 0

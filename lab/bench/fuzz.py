@@ -31,6 +31,7 @@ import uvicorn
 from lab.bench.server_procs import free_port, server_process
 from lab.report import BenchReport
 from server.http_app import create_app
+from server.http_protocol import EnvelopeH11Protocol
 from server.mcp_app import RoboHarnessMCP
 from server.services import build_context, make_resources
 from server.settings import Settings
@@ -152,7 +153,8 @@ def serve(port: int, tmp: Path, stats_path: Path) -> None:
     tmp.mkdir(parents=True, exist_ok=True)
     settings = fake_only_settings(tmp, max_sessions=4, busy_wait_s=0.5)
     app = CountingApp(create_app(fake_only_mcp(settings), settings))
-    config = uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", access_log=False, lifespan="on")
+    config = uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", access_log=False, lifespan="on",
+                            http=EnvelopeH11Protocol)
 
     def write(*_: Any) -> None:
         # write then rename: a reader never sees half a file

@@ -98,8 +98,10 @@ def serve(kind: str, argv: list[str]) -> None:
     import uvicorn
 
     from server.http_app import create_app
+    from server.http_protocol import EnvelopeH11Protocol
 
-    uvicorn.run(create_app(mcp, Settings()), host="127.0.0.1", port=int(argv[1]), log_level="warning")
+    uvicorn.run(create_app(mcp, Settings()), host="127.0.0.1", port=int(argv[1]), log_level="warning",
+                http=EnvelopeH11Protocol)
 
 
 if __name__ == "__main__":

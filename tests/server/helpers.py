@@ -14,6 +14,7 @@ import uvicorn
 
 from lab.bench import fuzz as bench_fuzz
 from server.http_app import create_app
+from server.http_protocol import EnvelopeH11Protocol
 from server.mcp_app import RoboHarnessMCP
 from server.services import build_context, make_resources
 from server.settings import Settings
@@ -72,7 +73,8 @@ def roboharness_exe() -> str:
 @contextmanager
 def live_uvicorn(app: Any, host: str = "127.0.0.1") -> Iterator[str]:
     """Run ``app`` on a free loopback port in a thread; yields the base URL. Every wait is bounded."""
-    config = uvicorn.Config(app, host=host, port=0, log_level="warning", access_log=False, lifespan="on")
+    config = uvicorn.Config(app, host=host, port=0, log_level="warning", access_log=False, lifespan="on",
+                            http=EnvelopeH11Protocol)
     server = uvicorn.Server(config)
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()

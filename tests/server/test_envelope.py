@@ -4,6 +4,8 @@ slipped through — and the OpenAPI document says so for every route."""
 
 from __future__ import annotations
 
+import json
+import socket
 import time
 from collections.abc import Iterator
 
@@ -53,6 +55,34 @@ def test_bodies_that_are_not_json_or_too_large_get_the_envelope(http):
 
     _error(http.post("/tools/start_session", content=chunks(), headers={"content-type": "application/json"}),
            413, "request_too_large")
+    assert http.get("/health").json()["status"] == "ok"
+
+
+def _raw(base_url: str, request: bytes) -> tuple[int, dict[str, str], bytes]:
+    """Send bytes no HTTP client library would send; (status, headers, body) of the answer."""
+    host, port = str(base_url).removeprefix("http://").rstrip("/").split(":")
+    with socket.create_connection((host, int(port)), timeout=30) as sock:
+        sock.sendall(request)
+        data = b""
+        while chunk := sock.recv(65536):
+            data += chunk
+    head, _, body = data.partition(b"\r\n\r\n")
+    status_line, *lines = head.decode("latin-1").split("\r\n")
+    headers = {k.strip().lower(): v.strip() for k, v in (line.split(":", 1) for line in lines)}
+    return int(status_line.split()[1]), headers, body
+
+
+@pytest.mark.parametrize("request_bytes", [
+    b"GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nPrefer: a\x00b\r\n\r\n",  # a control character in a header value
+    b"GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nno colon here\r\n\r\n",
+    b"GET /h\xe9alth HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n",  # a raw non-ASCII byte in the target
+], ids=["control-char", "no-colon", "raw-byte-in-target"])
+def test_requests_the_http_parser_refuses_get_the_envelope_and_the_reason(http, request_bytes):
+    status, headers, body = _raw(http.base_url, request_bytes)
+    assert status == 400 and headers["content-type"] == "application/json", (status, headers, body)
+    err = json.loads(body)["error"]
+    assert err["code"] == "malformed_request" and err["message"].startswith("the HTTP request could not be parsed: ")
+    assert len(err["message"]) > len("the HTTP request could not be parsed: ")
     assert http.get("/health").json()["status"] == "ok"
 
 

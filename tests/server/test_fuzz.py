@@ -44,7 +44,10 @@ def test_schemathesis_finds_no_server_error_and_no_answer_outside_the_documented
         capture_output=True, text=True, timeout=400, cwd=tmp_path,
         env={**os.environ, "SCHEMATHESIS_HOOKS": ""})
     summary = proc.stdout[proc.stdout.find("SUMMARY"):] if "SUMMARY" in proc.stdout else proc.stdout[-4000:]
-    assert proc.returncode == 0, summary + proc.stderr[-2000:]
+    # schemathesis prints each failure (its check, the response, a curl command that reproduces it) before
+    # the summary: keep it, so a failure in CI can be replayed
+    failures = proc.stdout[:proc.stdout.find("SUMMARY")][-12000:] if "SUMMARY" in proc.stdout else ""
+    assert proc.returncode == 0, failures + summary + proc.stderr[-2000:]
     assert "passed" in summary and "failures" not in summary.lower().split("test cases")[-1]
 
 
