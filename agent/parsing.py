@@ -829,12 +829,12 @@ def parse(instruction: str) -> list[Step]:
             continue
         if held:
             if not c.declarative:
-                raise ParseError(f"no action verb in clause {' '.join(held[0])!r}", clause=" ".join(held[0]))
+                raise _no_verb(held[0])
             c.conjuncts = held + c.conjuncts
             held = []
         clauses.append(c)
     if held:
-        raise ParseError(f"no action verb in clause {' '.join(held[0])!r}", clause=" ".join(held[0]))
+        raise _no_verb(held[0])
     if not clauses:
         raise ParseError(f"no steps in instruction {instruction!r}", clause=instruction)
     ctx = _Context()
@@ -858,6 +858,16 @@ def parse(instruction: str) -> list[Step]:
     if not steps:
         raise ParseError(f"no steps in instruction {instruction!r}", clause=instruction)
     return steps
+
+
+def _no_verb(fragment: list[str]) -> ParseError:
+    """A clause with no verb the parser knows. Unless it opens with a determiner (a noun phrase with its verb
+    missing), its first word stands where the verb would: name it, as every other refusal names its word."""
+    text = " ".join(fragment)
+    if fragment[0] in _DETERMINERS:
+        return ParseError(f"no action verb in clause {text!r}", clause=text)
+    return ParseError(f"no action verb in clause {text!r}: {fragment[0]!r} is not a verb the parser knows",
+                      word=fragment[0], clause=text)
 
 
 def _refers_back(c: _Clause) -> bool:

@@ -159,11 +159,14 @@ def test_an_unknown_verb_is_refused_with_the_word_and_the_clause_not_inherited()
     ("put the banana in the basket", "banana"),
     ("put the red bowl on the plate", "red"),
     ("put the bowl on the plate and then wiggle", "wiggle"),
+    ("frobnicate the bowl onto the plate", "frobnicate"),  # an unknown verb opening the instruction
+    ("please shimmy the mug into the basket", "shimmy"),
 ])
 def test_an_unknown_word_is_named(text, word):
     with pytest.raises(ParseError) as err:
         parse(text)
     assert word in str(err.value) and err.value.clause
+    assert err.value.word in (None, word)
 
 
 @pytest.mark.parametrize("bad", ["", "Dance the tango.", "Place the butter.", "Open the spaceship.",
