@@ -199,6 +199,15 @@ class FakeSession:
     def scene_names(self) -> SceneNames:
         return SceneNames(("cube_1", "plate_1"))
 
+    def region_names(self) -> list[str]:
+        return []
+
+    def articulation_model(self) -> dict[str, dict[str, list[float]]]:
+        return {}  # nothing on the kinematic table is articulated
+
+    def table(self) -> ObjectPose | None:
+        return None  # a plane with no body of its own
+
     def ground_truth(self) -> dict[str, Any]:
         return {"cube_1": self._cube.tolist(), "plate_1": self._plate.tolist(), "eef": self._eef.tolist(),
                 "held": self._held}

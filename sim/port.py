@@ -11,7 +11,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from sim.types import GoalStatus, Observation, Perturbation, PredicateStatus, SceneNames, TaskSpec
+from sim.types import GoalStatus, ObjectPose, Observation, Perturbation, PredicateStatus, SceneNames, TaskSpec
 
 ACTION_DIM = 7
 CONTROL_HZ = 20
@@ -47,6 +47,16 @@ class SimSession(Protocol):
 
     def scene_names(self) -> SceneNames:
         """What each name of the scene is (movable object, fixture, region; which are articulated)."""
+
+    def region_names(self) -> list[str]:
+        """Named regions usable as predicate targets, by the names this session reports (a fixture's own,
+        or a neutral zone name: never one made from a task's goal)."""
+
+    def articulation_model(self) -> dict[str, dict[str, list[float]]]:
+        """Each articulated joint's state ranges ("open", "closed", "on", ...) from its fixture's model."""
+
+    def table(self) -> ObjectPose | None:
+        """The table the scene is set on, as perception sees it (origin and box), or None without one."""
 
     def ground_truth(self) -> dict[str, Any]:
         """Privileged simulator state (true poses, joint values). For the demo expert and tests only:

@@ -412,10 +412,10 @@ def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResul
     params = ctx.service("params")
     with ctx.service("sessions").use(inp.session_id, "describe_scene") as live:
         obs = live.sim.observe()
-        regions = live.sim.region_names() if hasattr(live.sim, "region_names") else []
-        places = live.sim.region_positions() if hasattr(live.sim, "region_positions") else None
-        model = live.sim.articulation_model() if hasattr(live.sim, "articulation_model") else None
-        table = live.sim.table() if hasattr(live.sim, "table") else None
+        regions = live.sim.region_names()
+        places = live.sim.region_positions()
+        model = live.sim.articulation_model()
+        table = live.sim.table()
     desc = sc.describe_scene(
         obs.perception,
         obs.articulation,
