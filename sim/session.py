@@ -231,12 +231,15 @@ class LiberoSession:
 
     def scene_names(self) -> SceneNames:
         """What each name is: LIBERO's objects (movable), fixtures and sites (regions, with their parent),
-        and the objects and fixtures with a slide or hinge joint (articulated)."""
+        and the objects and fixtures with a slide or hinge joint (articulated). Regions go by the names this
+        session reports (region_names: a workspace zone by its neutral name), the names a subtask's
+        target is checked against."""
         objects = {**self._env.objects_dict, **self._env.fixtures_dict}
         articulated = frozenset(name for name, obj in objects.items()
                                 if any(j in self._articulated for j in getattr(obj, "joints", []) or []))
         return SceneNames(tuple(self._env.objects_dict), tuple(self._env.fixtures_dict),
-                          {name: site.parent_name for name, site in self._env.object_sites_dict.items()},
+                          {self._public.get(name, name): site.parent_name
+                           for name, site in self._env.object_sites_dict.items()},
                           articulated)
 
     def region_names(self) -> list[str]:

@@ -207,3 +207,18 @@ def test_a_run_reports_the_earlier_successes_it_undid_and_the_ledger_keeps_what_
     assert live.achieved == [stove] + ([pudding] if success else [])
     live.sim.true.add(butter)  # a later run puts the butter back: nothing more undone, both tracked again
     assert _undone(live, butter, True) == [] and live.achieved[-1] == butter
+
+
+def test_every_region_the_scene_reports_is_a_target_a_subtask_may_name(goal_session):
+    """describe_scene lists regions by the names the session reports (a workspace zone by its neutral name);
+    run_policy checks a subtask's target against the scene's names: the two are the same set, so a plan
+    that puts something in a zone describe_scene gave it is not refused as naming nothing in the scene."""
+    from sim.regions import is_zone
+    from sim.subtasks import Subtask, check_in_scene
+
+    scene = goal_session.scene_names()
+    assert set(goal_session.region_names()) == set(scene.regions)
+    zones = [r for r in goal_session.region_names() if is_zone(r)]
+    assert zones
+    for zone in zones:
+        check_in_scene(Subtask("pick_place_on", "plate_1", zone), scene)  # accepted: no InvalidInput
