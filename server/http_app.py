@@ -44,6 +44,7 @@ from server.mcp_app import RoboHarnessMCP
 from server.settings import Settings
 from tools.context import HTTP_PRINCIPAL, ToolContext
 from tools.registry import Tool, ToolOutput, ToolRegistry
+from tools.resources import MIME_TYPES
 
 
 class ToolInfo(BaseModel):
@@ -292,7 +293,7 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
     async def list_tools() -> list[ToolInfo]:
         return [_tool_info(t) for t in registry]
 
-    @app.get("/resources", tags=["server"], responses={200: {"content": {"application/octet-stream": {}}},
+    @app.get("/resources", tags=["server"], responses={200: {"content": {mime: {} for mime in MIME_TYPES}},
                                                        **_errors(*GUARD_ERRORS, 404, 422)})
     async def read_resource(request: Request, uri: str = Query(max_length=512, description="roboharness:// URI",
                                                                )) -> Response:

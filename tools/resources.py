@@ -37,6 +37,9 @@ from tools.context import ANYONE
 
 SCHEME = "roboharness://"
 TEXT_MIMES = ("text/markdown", "text/plain", "application/json")
+# Every type a resource is served as: the HTTP API documents exactly these for GET /resources, so the
+# store keeps to them (bytes of any other type are served as application/octet-stream).
+MIME_TYPES = (*TEXT_MIMES, "image/png", "video/mp4", "application/octet-stream")
 
 
 class ResourceRef(BaseModel):
@@ -116,6 +119,8 @@ class ResourceStore:
             validate_name(p, "resource path segment")
         uri = SCHEME + relative
         mime = mime_type or mimetypes.guess_type(parts[-1])[0] or "application/octet-stream"
+        if mime not in MIME_TYPES:
+            mime = "application/octet-stream"
         path = self.root.joinpath(*parts)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(path.suffix + ".tmp")

@@ -52,6 +52,10 @@ def test_rest_session_round_trip_and_bad_inputs(http):
     uri = obs.json()["images"][0]["resource"]["uri"]
     frame = http.get("/resources", params={"uri": uri})
     assert frame.headers["content-type"] == "image/png" and frame.content[:4] == b"\x89PNG"
+    served = http.get("/openapi.json").json()["paths"]["/resources"]["get"]["responses"]["200"]["content"]
+    assert "image/png" in served and "text/markdown" in served and "application/json" in served
+    card = http.get("/resources", params={"uri": "roboharness://cards/tamp"})
+    assert card.status_code == 200 and card.headers["content-type"].split(";")[0] in served
     assert http.post("/tools/list_suites").status_code == 200  # no body needed when nothing is required
 
     cases = [
