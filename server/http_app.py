@@ -322,15 +322,17 @@ def create_app(mcp: RoboHarnessMCP, settings: Settings, host: str = "127.0.0.1")
         app.router.routes.append(ToolRoute(t, mcp.context, mcp.jobs))
 
     def openapi() -> dict[str, Any]:
-        """FastAPI's document, with an operationId of its own for each method of /jobs/{job_id} (FastAPI
-        gives every method of one route the same one, which OpenAPI forbids and client generators trip on)."""
+        """FastAPI's document, with an operationId of its own for each method of a route that serves several
+        (FastAPI gives them all one, which OpenAPI forbids and client generators trip on)."""
         if app.openapi_schema is not None:
             return app.openapi_schema
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", "Duplicate Operation ID", UserWarning)
             schema = FastAPI.openapi(app)
-        for method, operation in schema["paths"]["/jobs/{job_id}"].items():
-            operation["operationId"] = f"{method}_job"
+        for route in app.routes:
+            if isinstance(route, APIRoute) and route.include_in_schema and len(route.methods or ()) > 1:
+                for method in route.methods or ():
+                    schema["paths"][route.path_format][method.lower()]["operationId"] = f"{method.lower()}_{route.name}"
         return schema
 
     app.openapi = openapi  # type: ignore[method-assign]
