@@ -2,7 +2,8 @@
 
 A fixed set of dev-split episodes (core.split; roboharness_lh classes and LIBERO tasks, one lh task
 twice in a row so that its second episode finds its scene built before) runs through a real MCP
-client session against one in-process server, in a fresh data home, as one evaluation worker does.
+client session against one in-process server, in a fresh data home, as one evaluation worker does
+(filmed as the evaluation films the episodes it keeps: a 256 px frame every ``FILM_EVERY`` steps).
 Measured for each episode, in the same process and right after it:
 
 - every tool call: wall time at the client; where its handler spent it, by step phase
@@ -44,6 +45,7 @@ import numpy as np
 from core import phases
 from core.split import sampled_seeds
 from lab.eval.episode import run_episode_async
+from lab.eval.run import FILM_EVERY
 from lab.eval.stream import private_home
 from lab.report import BenchReport
 from server.mcp_app import RoboHarnessMCP
@@ -83,7 +85,9 @@ TARGET_EPISODE_VS_PHYSICS = 1.5  # a whole lh episode against its physics time
 
 # Result fields that are wall-clock readings, and ids drawn at random: left out of the fingerprint.
 _VOLATILE_KEYS = frozenset({"duration_s", "build_ms", "seconds", "t", "mean_duration_s", "time", "created_at"})
-_RANDOM_IDS = re.compile(r"\b(br-[0-9a-f]{10}|[0-9a-f]{12})\b")
+HOME_PREFIX = "roboharness-bench-episode-"
+# ids drawn at random (bridge ids, session ids) and the run's temporary data home (films, rollouts are under it)
+_RANDOM_IDS = re.compile(r"\b(br-[0-9a-f]{10}|[0-9a-f]{32}|[0-9a-f]{12})\b|" + HOME_PREFIX + r"[A-Za-z0-9_]+")
 
 
 # ---- what the bench wraps around the server's parts ----------------------------------------------
@@ -168,7 +172,7 @@ def _timed_registry(calls: list[_Call]) -> ToolRegistry:
 
 @contextlib.contextmanager
 def _fresh_home() -> Iterator[Path]:
-    home = Path(tempfile.mkdtemp(prefix="roboharness-bench-episode-"))
+    home = Path(tempfile.mkdtemp(prefix=HOME_PREFIX))
     try:
         with private_home(home):
             yield home
@@ -259,7 +263,9 @@ def _run_episode(spec: EpisodeSpec, server: Any, backend: _LoggingBackend, handl
     episode_dir = out / f"{spec.task}-seed{spec.seed}"
 
     async def main() -> Any:
-        return await run_episode_async(spec.suite, spec.task, spec.seed, server=server, out_dir=episode_dir)
+        # filmed as an evaluation films the episodes it keeps: the frames are part of what an episode costs
+        return await run_episode_async(spec.suite, spec.task, spec.seed, server=server, out_dir=episode_dir,
+                                       record_video=True, record_every=FILM_EVERY)
 
     t0 = time.perf_counter()
     report = anyio.run(main)
