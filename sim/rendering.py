@@ -22,6 +22,7 @@ from sim.meshlod import DEFAULT_CELL, simplified_copy
 # Public camera names -> MuJoCo camera names in LIBERO scenes.
 CAMERA_ALIASES: dict[str, str] = {"agentview": "agentview", "wrist": "robot0_eye_in_hand"}
 MIN_SIZE, MAX_SIZE = 16, 1024
+BUFFER_SIZE = 256  # the smallest offscreen buffer made: every size up to it shares one upload
 SHADOW_SIZE = 256  # only used if a caller re-enables shadows; the context allocates it once
 _HIDDEN_GROUP = 5  # geoms culled for one frame are moved to this group, which the option hides
 
@@ -33,9 +34,16 @@ def validate_size(size: Any) -> int:
 
 
 class FastRenderer:
-    """Renders the cameras of one MuJoCo model; one GL context per requested image size."""
+    """Renders the cameras of one MuJoCo model at any size from one GL context.
 
-    def __init__(self, model: Any, max_contexts: int = 2, mesh_cell: float = DEFAULT_CELL) -> None:
+    Uploading a LIBERO scene to a context (its ~140 MB of textures, mipmapped on the CPU) takes seconds, about as
+    long as the scene build itself, and a session draws at several sizes (64 px memory frames, 128 px checks,
+    256 px films). So there is one context per model, its offscreen buffer as large as the largest size asked
+    for (at least ``BUFFER_SIZE``), and a smaller frame is drawn into a viewport of it: the same projection
+    and rasterisation as a buffer of that size, without a second upload.
+    """
+
+    def __init__(self, model: Any, mesh_cell: float = DEFAULT_CELL) -> None:
         """``model`` is the physics model; with ``mesh_cell`` > 0 frames are drawn from a render-only
         copy with simplified meshes (``sim.meshlod``), made on the first render; 0 draws full detail."""
         import mujoco
@@ -44,8 +52,7 @@ class FastRenderer:
         self._model = model
         self.mesh_cell = float(mesh_cell)
         self._render_model: Any = None
-        self._renderers: dict[int, Any] = {}
-        self._max_contexts = max_contexts
+        self._context: _Context | None = None
         self._option = mujoco.MjvOption()
         self._option.geomgroup[0] = 0  # collision geoms: invisible to a camera anyway, costly to draw
         self._option.geomgroup[_HIDDEN_GROUP] = 0
@@ -79,26 +86,16 @@ class FastRenderer:
             out.append(self._render_model)
         return out
 
-    def _renderer(self, size: int) -> Any:
-        r = self._renderers.get(size)
-        if r is not None:
-            return r
-        if len(self._renderers) >= self._max_contexts:  # bound GL memory: drop the oldest context
-            oldest = next(iter(self._renderers))
-            self._renderers.pop(oldest).close()
-        model = self.render_model
-        g = model.vis.global_
-        g.offwidth, g.offheight = max(g.offwidth, size), max(g.offheight, size)
-        try:
-            r = self._mujoco.Renderer(model, height=size, width=size)
-        except Exception as exc:  # no EGL/OSMesa, or a context failure
-            raise SimulationError(f"cannot create an offscreen renderer (MUJOCO_GL="
-                                  f"{os.environ.get('MUJOCO_GL')}): {exc}") from exc
-        flags = r.scene.flags
-        flags[self._mujoco.mjtRndFlag.mjRND_SHADOW] = False
-        flags[self._mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-        self._renderers[size] = r
-        return r
+    def _context_for(self, size: int) -> _Context:
+        """The model's context, made (or remade with a larger buffer) so that a ``size`` frame fits."""
+        ctx = self._context
+        if ctx is not None and ctx.buffer_size >= size:
+            return ctx
+        if ctx is not None:
+            ctx.close()
+            self._context = None
+        self._context = _Context(self._mujoco, self.render_model, max(size, BUFFER_SIZE))
+        return self._context
 
     def outside_frustum(self, data: Any, cid: int) -> np.ndarray:
         """Mask of geoms whose bounding sphere lies wholly outside camera ``cid``'s view (square image).
@@ -120,7 +117,8 @@ class FastRenderer:
     def render(self, data: Any, camera: str, size: int) -> np.ndarray:
         """An HxWx3 uint8 image, row 0 at the top (not robosuite's upside-down convention)."""
         cid = self.camera_id(camera)
-        r = self._renderer(validate_size(size))
+        size = validate_size(size)
+        ctx = self._context_for(size)
         model = self.render_model
         if self.cull:
             hidden = self.outside_frustum(data, cid)
@@ -128,11 +126,11 @@ class FastRenderer:
         try:
             # The render model is structurally identical to the physics model, so it can draw its data.
             self._mujoco.mjv_updateScene(model, data, self._option, None, self._camera(cid),
-                                         self._mujoco.mjtCatBit.mjCAT_ALL, r.scene)
+                                         self._mujoco.mjtCatBit.mjCAT_ALL, ctx.scene)
         finally:
             if self.cull:
                 model.geom_group[:] = self._groups
-        image = r.render().copy()
+        image = ctx.draw(size)
         _release_context()
         return image
 
@@ -143,9 +141,55 @@ class FastRenderer:
         return cam
 
     def close(self) -> None:
-        for r in self._renderers.values():
-            r.close()
-        self._renderers.clear()
+        if self._context is not None:
+            self._context.close()
+            self._context = None
+
+
+class _Context:
+    """One GL context with a model uploaded, a scene to fill and a square offscreen buffer of
+    ``buffer_size`` pixels; ``draw`` renders the filled scene into the bottom-left ``size`` square."""
+
+    def __init__(self, mujoco: Any, model: Any, buffer_size: int) -> None:
+        from mujoco import gl_context
+
+        self._mujoco = mujoco
+        g = model.vis.global_
+        g.offwidth, g.offheight = max(g.offwidth, buffer_size), max(g.offheight, buffer_size)
+        self.buffer_size = buffer_size
+        self._gl: Any = None
+        try:
+            if gl_context.GLContext is not None:
+                self._gl = gl_context.GLContext(buffer_size, buffer_size)
+                self._gl.make_current()
+            self._mjr = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._mjr)
+        except Exception as exc:  # no EGL/OSMesa, or a context failure
+            if self._gl is not None:
+                self._gl.free()
+            raise SimulationError(f"cannot create an offscreen renderer (MUJOCO_GL="
+                                  f"{os.environ.get('MUJOCO_GL')}): {exc}") from exc
+        self.scene = mujoco.MjvScene(model, maxgeom=10_000)
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+
+    def draw(self, size: int) -> np.ndarray:
+        """An HxWx3 uint8 image of the scene, row 0 at the top."""
+        if self._gl is not None:
+            self._gl.make_current()
+        rect = self._mujoco.MjrRect(0, 0, size, size)
+        self._mujoco.mjr_render(rect, self.scene, self._mjr)
+        out = np.empty((size, size, 3), dtype=np.uint8)
+        self._mujoco.mjr_readPixels(out, None, rect, self._mjr)
+        return np.flipud(out).copy()
+
+    def close(self) -> None:
+        if self._gl is not None:
+            self._gl.make_current()
+        self._mjr.free()
+        if self._gl is not None:
+            self._gl.free()
+            self._gl = None
 
 
 def _release_context() -> None:
