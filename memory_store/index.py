@@ -34,6 +34,11 @@ SAVE_EVERY_S = 5.0
 _faiss_ready = False
 
 
+def preload() -> None:
+    """Import the index library now (about 0.2 s), so the first store opened in this process does not."""
+    _faiss()
+
+
 def _faiss() -> Any:
     global _faiss_ready
     import faiss
