@@ -172,6 +172,28 @@ def test_frustum_culling_does_not_change_a_pixel(fresh: LiberoSession):
     assert renderer.outside_frustum(data, renderer.camera_id("wrist")).sum() > 0
 
 
+def test_every_size_from_one_context_equals_a_context_of_that_size(fresh: LiberoSession):
+    """Frames of several sizes come from one uploaded context (a viewport of its buffer); each must be
+    the frame MuJoCo's own renderer draws with a buffer of exactly that size, in any order of sizes."""
+    import mujoco
+
+    renderer = fresh._renderer
+    data = fresh.ground_truth()["data"]
+    renderer.cull = False  # the reference renderer does not cull; culling is tested on its own above
+    try:
+        ours = {size: renderer.render(data, "agentview", size) for size in (256, 64, 200, 64)}
+        model = renderer.render_model
+        for size, image in ours.items():
+            with mujoco.Renderer(model, height=size, width=size) as ref:
+                ref.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+                ref.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+                ref.update_scene(data, camera=renderer.camera_id("agentview"), scene_option=renderer._option)
+                expected = ref.render()
+            np.testing.assert_array_equal(image, expected, err_msg=f"size {size}")
+    finally:
+        renderer.cull = True
+
+
 def test_simplified_meshes_render_close_to_full_detail(fresh: LiberoSession):
     from sim.rendering import FastRenderer
 
