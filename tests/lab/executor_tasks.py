@@ -42,7 +42,9 @@ def block(arg: tuple[str, int]) -> int:
     """Write the worker's pid to ``folder/<k>.pid``; item 0 returns at once, the others wait (bounded)
     for a file that never comes."""
     folder, k = arg
-    Path(folder, f"{k}.pid").write_text(str(os.getpid()))
+    tmp = Path(folder, f"{k}.pid.tmp")  # written whole, then renamed: a reader never sees an empty pid file
+    tmp.write_text(str(os.getpid()))
+    os.replace(tmp, Path(folder, f"{k}.pid"))
     deadline = time.monotonic() + 120
     while k and time.monotonic() < deadline and not Path(folder, "release").exists():
         time.sleep(0.05)

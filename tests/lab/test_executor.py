@@ -108,11 +108,14 @@ def test_ctrl_c_in_the_driver_cancels_the_pools_running_work(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", driver, str(tmp_path)], stdout=subprocess.PIPE, text=True,
                             cwd=Path(__file__).resolve().parents[2])
     try:
-        assert proc.stdout.readline().strip() == "result 0"  # items 1 and 2 block; one of them is running
+        assert proc.stdout.readline().strip() == "result 0"  # items 1 and 2 block
+        # Both running: the driver has handed out all its work and waits on results, where a Ctrl-C lands
+        # (one sent while it is inside ProcessPoolExecutor.submit is another case, not this test's).
         deadline = time.monotonic() + 120
-        while not list(tmp_path.glob("[12].pid")) and time.monotonic() < deadline:
+        while len(list(tmp_path.glob("[12].pid"))) < 2 and time.monotonic() < deadline:
             time.sleep(0.05)
         pids = [int(p.read_text()) for p in tmp_path.glob("[12].pid")]
+        assert len(pids) == 2, "items 1 and 2 did not both start"
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=120) != 0  # KeyboardInterrupt ended it
     finally:
