@@ -105,8 +105,12 @@ def test_ctrl_c_in_the_driver_cancels_the_pools_running_work(tmp_path):
               "with PoolExecutor(2) as ex:\n"
               "    for out in ex.map(t.block, [(sys.argv[1], k) for k in range(3)]):\n"
               "        print('result', out.value, flush=True)\n")
+    # The driver takes Ctrl-C as a program started from a terminal does, whatever this process inherited:
+    # a test run started in the background (nohup, `cmd &` without job control) ignores SIGINT, and an
+    # ignored SIGINT is inherited by every child, which then never sees it.
     proc = subprocess.Popen([sys.executable, "-c", driver, str(tmp_path)], stdout=subprocess.PIPE, text=True,
-                            cwd=Path(__file__).resolve().parents[2])
+                            cwd=Path(__file__).resolve().parents[2],
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         assert proc.stdout.readline().strip() == "result 0"  # items 1 and 2 block
         # Both running: the driver has handed out all its work and waits on results, where a Ctrl-C lands
