@@ -36,11 +36,12 @@ def validate_size(size: Any) -> int:
 class FastRenderer:
     """Renders the cameras of one MuJoCo model at any size from one GL context.
 
-    Uploading a LIBERO scene to a context (its ~140 MB of textures, mipmapped on the CPU) takes seconds, about as
-    long as the scene build itself, and a session draws at several sizes (64 px memory frames, 128 px checks,
-    256 px films). So there is one context per model, its offscreen buffer as large as the largest size asked
-    for (at least ``BUFFER_SIZE``), and a smaller frame is drawn into a viewport of it: the same projection
-    and rasterisation as a buffer of that size, without a second upload.
+    Uploading a LIBERO scene to a context (its ~140 MB of textures, mipmapped on the CPU) takes about 2.4 s
+    for libero_goal on this CPU, longer than rebuilding the scene from a warm cache, and a session draws at
+    several sizes (64 px memory frames, 128 px checks, 256 px films). So there is one context per model, its
+    offscreen buffer as large as the largest size asked for (at least ``BUFFER_SIZE``), and a smaller frame
+    is drawn into a viewport of it: the same projection and rasterisation as a buffer of that size, without
+    a second upload.
     """
 
     def __init__(self, model: Any, mesh_cell: float = DEFAULT_CELL) -> None:
