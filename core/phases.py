@@ -14,6 +14,10 @@ check per phase. Time is *exclusive*: a phase that runs inside another (a frame 
 memory node is recorded, a goal check inside a policy's planning) counts for itself only, so the
 phases of one tool call add up to at most its duration. The nesting is tracked per thread (tool
 handlers run in worker threads); the totals are shared by all threads.
+
+One phase is *whole*: ``film``, the frames a filmed session draws for its video. Nothing an episode decides
+reads them, so their cost is an artefact's and is kept apart as one figure: what runs inside a film frame
+(its render, its perception) counts for the film, not for itself.
 """
 
 from __future__ import annotations
@@ -25,7 +29,8 @@ from typing import Any
 
 # What one control step of a tool call can spend its time on (the breakdown the benchmark prints).
 PHASES: tuple[str, ...] = ("policy", "safety", "sim_step", "perception", "goal_check", "render", "recording",
-                           "memory_write")
+                           "memory_write", "film")
+WHOLE = frozenset({"film"})  # phases that count everything nested in them as their own
 _KNOWN = frozenset(PHASES)
 _NULL = contextlib.nullcontext()
 _lock = threading.Lock()
@@ -73,6 +78,9 @@ def timed(name: str) -> Any:
         return _NULL
     if name not in _KNOWN:
         raise ValueError(f"unknown phase {name!r}; one of {', '.join(PHASES)}")
+    stack = _stack()
+    if stack and stack[-1].name in WHOLE:
+        return _NULL
     return _Timer(name)
 
 

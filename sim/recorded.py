@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from core import phases
 from sim.recording import EpisodeRecorder, captioned
 from sim.types import Observation
 
@@ -51,10 +52,11 @@ class RecordedSession:
 
     def _frame(self, action: np.ndarray | None) -> None:
         """Render, caption and record the current step."""
-        frame = self._inner.observe(cameras=(self.recorder.camera,), size=self.size)
-        cam = self.recorder.camera
-        frame.images[cam] = captioned(frame.images[cam], self.caption)
-        self.recorder.record(frame, action)
+        with phases.timed("film"):
+            frame = self._inner.observe(cameras=(self.recorder.camera,), size=self.size)
+            cam = self.recorder.camera
+            frame.images[cam] = captioned(frame.images[cam], self.caption)
+            self.recorder.record(frame, action)
 
     def save(self, directory: Path) -> dict[str, str]:
         return self.recorder.save(directory, video="mp4")

@@ -323,6 +323,13 @@ def _rate_rows(runs: list[EpisodeRun]) -> tuple[list[dict[str, Any]], dict[str, 
                      "figure": f"{steps / secs:.1f} vs {steps / raw_same:.1f} ({steps} steps, {len(cs)} calls)",
                      "ratio": ratio, "target": f">= {TARGET_STEP_RATE}",
                      "met": "yes" if ratio >= TARGET_STEP_RATE else "no"})
+        film = sum((c.get("phases") or {}).get("film", (0.0, 0))[0] for c, _ in cs)
+        if film > 0:  # the frames drawn for the video only: what the call costs unfilmed, from the same run
+            unfilmed = raw_same / (secs - film)
+            figures[f"{tool}_unfilmed_vs_raw"] = unfilmed
+            rows.append({"what": f"{tool} less its film frames (their timed cost subtracted): steps/s against raw",
+                         "figure": f"{steps / (secs - film):.1f} vs {steps / raw_same:.1f}", "ratio": unfilmed,
+                         "target": f">= {TARGET_STEP_RATE}", "met": "yes" if unfilmed >= TARGET_STEP_RATE else "no"})
         share = _phase_share(c for c, _ in cs)
         figures[f"{tool}_phases"] = share
         rows.append({"what": f"{tool}: where the time goes (share of the call)",

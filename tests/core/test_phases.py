@@ -47,6 +47,21 @@ def test_a_nested_phase_counts_for_itself_only(counting: None) -> None:
     assert 0.01 <= t["recording"][0] < 0.02  # the render inside it is not counted twice
 
 
+def test_a_film_frame_counts_what_runs_inside_it_as_its_own(counting: None) -> None:
+    with phases.timed("film"):
+        _busy(0.005)
+        with phases.timed("render"):
+            _busy(0.02)
+            with phases.timed("perception"):
+                _busy(0.005)
+    with phases.timed("render"):  # a render outside a film frame is the render's again
+        _busy(0.001)
+    t = phases.totals()
+    assert t["film"][1] == 1 and t["film"][0] >= 0.03
+    assert t["render"][1] == 1 and t["render"][0] < 0.02
+    assert "perception" not in t
+
+
 def test_since_gives_what_was_counted_after_a_reading(counting: None) -> None:
     with phases.timed("policy"):
         pass

@@ -68,6 +68,18 @@ def test_the_step_rate_is_set_against_the_raw_rate_of_the_same_steps() -> None:
     assert episode_row["ratio"] == pytest.approx(10.0 / 2.2) and episode_row["met"] == "no"
 
 
+def test_a_filmed_call_is_also_set_against_raw_without_its_film_frames() -> None:
+    run = bench.EpisodeRun(spec=bench.EpisodeSpec("roboharness_lh", "lh09", 0), success=True, progress=1.0,
+                           wall_s=10.0, env_steps=110, raw_s_per_step=0.02, built_scene=True,
+                           calls=[{"tool": "run_policy", "seconds": 2.5, "steps": 100,
+                                   "phases": {"sim_step": [2.0, 100], "film": [0.2, 25]}}])
+    rows, figures = bench._rate_rows([run])
+    assert figures["run_policy_vs_raw"] == pytest.approx(0.8)
+    assert figures["run_policy_unfilmed_vs_raw"] == pytest.approx(2.0 / 2.3)
+    assert [r["met"] for r in rows[:2]] == ["no", "yes"]
+    assert figures["run_policy_phases"]["film"] == pytest.approx(0.08)
+
+
 @pytest.mark.sim
 @pytest.mark.slow
 def test_the_quick_run_measures_one_episode_against_its_physics() -> None:

@@ -71,3 +71,24 @@ def test_a_filmed_session_writes_what_runs_on_its_256_pixel_frames(tmp_path):
     assert captioned_frame[band].mean() < first[band].mean()  # the caption's dark band, from then on
     files = filmed.save(tmp_path)
     assert len(read_video(files["video"])) == 2
+
+
+def test_a_film_frame_is_counted_as_film_and_the_steps_between_are_not():
+    from core import phases
+    from sim.fake import FakeSession, get_task
+    from sim.recorded import RecordedSession
+
+    was = phases.enabled()
+    phases.reset()
+    phases.enable()
+    try:
+        filmed = RecordedSession(FakeSession(get_task("put_the_cube_on_the_plate"), seed=0), every=2)
+        for _ in range(4):
+            filmed.step(np.zeros(7))
+        counted = phases.totals()
+    finally:
+        phases.reset()
+        if not was:
+            phases.disable()
+    assert counted["film"][1] == 3  # the first frame, then steps 2 and 4
+    assert len(filmed.recorder.frames) == 3
