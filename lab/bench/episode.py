@@ -51,6 +51,8 @@ from lab.report import BenchReport
 from server.mcp_app import RoboHarnessMCP
 from server.services import build_context
 from server.settings import Settings
+from sim.recorded import FILM_SIZE
+from sim.rendering import FastRenderer
 from sim.session import SETTLE_STEPS, build_env
 from sim.suites import get_task
 from tools.catalog import build_registry
@@ -294,13 +296,25 @@ def _run_episode(spec: EpisodeSpec, server: Any, backend: _LoggingBackend, handl
     return run, memory_seen
 
 
-def _scene_build_s(task: Any) -> float:
+def _scene_build_s(task: Any) -> tuple[float, float]:
+    """Seconds to build the task's bare env, and then to draw its first film frame (the GL upload of the
+    scene's meshes and textures, which a filmed session pays at its start)."""
     t0 = time.perf_counter()
     env = build_env(task)
     seconds = time.perf_counter() - t0
-    with contextlib.suppress(Exception):
-        env.close()
-    return seconds
+    renderer = None
+    try:
+        env.reset()
+        renderer = FastRenderer(env.sim.model._model)
+        t1 = time.perf_counter()
+        renderer.render(env.sim.data._data, "agentview", FILM_SIZE)
+        frame = time.perf_counter() - t1
+    finally:
+        with contextlib.suppress(Exception):
+            if renderer is not None:
+                renderer.close()
+            env.close()
+    return seconds, frame
 
 
 # ---- the figures ---------------------------------------------------------------------------------
@@ -351,7 +365,9 @@ def _phase_share(calls: Any) -> dict[str, float]:
     return out
 
 
-def _start_rows(runs: list[EpisodeRun], builds: dict[str, float]) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+def _start_rows(runs: list[EpisodeRun], builds: dict[str, tuple[float, float]]
+                ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """``builds``: each task's (bare build, first film frame) seconds, from ``_scene_build_s``."""
     rows, figures = [], {}
     for kind, chosen in (("built", [r for r in runs[1:] if r.built_scene]),
                          ("reused", [r for r in runs if not r.built_scene])):
@@ -360,12 +376,21 @@ def _start_rows(runs: list[EpisodeRun], builds: dict[str, float]) -> tuple[list[
         if not pairs:
             continue
         start = statistics.median(s for s, _ in pairs)
-        ratio = statistics.median(s / b for s, b in pairs)
+        ratio = statistics.median(s / b for s, (b, _) in pairs)
         figures[f"start_session_{kind}_vs_build"] = ratio
         rows.append({"what": f"start_session, warm server, scene {kind} ({len(pairs)} episodes)",
-                     "figure": f"{start:.2f} s vs bare build {statistics.median(b for _, b in pairs):.2f} s",
+                     "figure": f"{start:.2f} s vs bare build {statistics.median(b for _, (b, _) in pairs):.2f} s",
                      "ratio": ratio, "target": f"<= {TARGET_START_VS_BUILD}" if kind == "built" else "",
                      "met": ("yes" if ratio <= TARGET_START_VS_BUILD else "no") if kind == "built" else ""})
+        if kind == "built":  # a filmed start draws its first frame: the same build with that frame drawn
+            filmed = statistics.median(s / (b + f) for s, (b, f) in pairs)
+            figures["start_session_built_vs_build_and_frame"] = filmed
+            rows.append({"what": "start_session, warm server, scene built, against the bare build and its first "
+                                 "film frame",
+                         "figure": f"{start:.2f} s vs {statistics.median(b + f for _, (b, f) in pairs):.2f} s "
+                                   f"(first frame {statistics.median(f for _, (_, f) in pairs):.2f} s)",
+                         "ratio": filmed, "target": f"<= {TARGET_START_VS_BUILD}",
+                         "met": "yes" if filmed <= TARGET_START_VS_BUILD else "no"})
     return rows, figures
 
 
@@ -417,7 +442,7 @@ def run(quick: bool = False) -> BenchReport:
     handled: list[_Call] = []
     backend = _LoggingBackend()
     runs: list[EpisodeRun] = []
-    builds: dict[str, float] = {}
+    builds: dict[str, tuple[float, float]] = {}
     was_enabled = phases.enabled()
     phases.reset()
     phases.enable()
@@ -450,7 +475,8 @@ def run(quick: bool = False) -> BenchReport:
             phases.disable()
     rows: list[dict[str, Any]] = []
     figures: dict[str, Any] = {"server_build_s": server_build_s, "server_ready_s": server_ready_s,
-                               "warm_up": warm, "scene_build_s": builds,
+                               "warm_up": warm, "scene_build_s": {t: b for t, (b, _) in builds.items()},
+                               "first_frame_s": {t: f for t, (_, f) in builds.items()},
                                "episodes": [r.to_dict() for r in runs]}
     for part in (_rate_rows(runs), _start_rows(runs, builds), _first_call_rows(runs), _episode_rows(runs)):
         rows += part[0]

@@ -89,3 +89,17 @@ def test_the_quick_run_measures_one_episode_against_its_physics() -> None:
     assert 0 < ep["raw_s_per_step"] < 1.0 and ep["fingerprint"]["episode"]
     assert report.figures["run_policy_vs_raw"] > 0
     assert any(r["what"].startswith("run_policy: steps/s") for r in report.rows)
+
+
+def test_a_built_start_is_set_against_the_bare_build_with_and_without_its_first_frame() -> None:
+    def run(task: str, start_s: float, built: bool) -> bench.EpisodeRun:
+        return bench.EpisodeRun(spec=bench.EpisodeSpec("roboharness_lh", task, 0), success=True, progress=1.0,
+                                wall_s=10.0, env_steps=10, raw_s_per_step=0.02, built_scene=built,
+                                calls=[{"tool": "start_session", "seconds": start_s, "steps": 0}])
+
+    runs = [run("a", 9.0, True), run("b", 3.0, True), run("b", 0.5, False)]  # the first start is the process's
+    rows, figures = bench._start_rows(runs, {"a": (1.0, 1.0), "b": (1.0, 1.5)})
+    assert figures["start_session_built_vs_build"] == pytest.approx(3.0)
+    assert figures["start_session_built_vs_build_and_frame"] == pytest.approx(1.2)
+    assert figures["start_session_reused_vs_build"] == pytest.approx(0.5)
+    assert [r["met"] for r in rows] == ["no", "yes", ""]
