@@ -24,6 +24,16 @@ def data_home() -> Path:
     return home
 
 
+def cache_home() -> Path:
+    """Derived data that is only ever a speed-up (it can be deleted at any time and is recomputed):
+    ROBOHARNESS_CACHE, else $XDG_CACHE_HOME/roboharness, else ~/.cache/roboharness."""
+    explicit = os.environ.get("ROBOHARNESS_CACHE")
+    if explicit:
+        return Path(explicit)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "roboharness"
+
+
 def validate_name(value: str, field: str = "name") -> str:
     """A name that becomes part of a path: letters, digits, '_', '-', '.', no traversal."""
     if not isinstance(value, str) or not _NAME.match(value) or ".." in value:

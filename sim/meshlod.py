@@ -13,19 +13,29 @@ the physics model and draws the physics model's ``MjData`` directly. Physics nev
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import hashlib
+import logging
+import os
+import tempfile
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from core.paths import cache_home
 
 DEFAULT_CELL = 0.005  # m, untextured meshes (the arm, its mount): half an agent-view pixel at 128x128
 TEXTURED_CELL = 0.003  # m, textured task objects, which the wrist camera sees up close
 UV_CELL = 0.02  # texture-coordinate cell on textured meshes
 MIN_FACES = 64  # smaller meshes are left alone
 # (mesh hash, cells) -> (kept face indices, new corner vertices, new corner texcoords); meshes repeat
-# across sessions of one process
+# across sessions of one process, and across processes through the files of _stored/_store
 _CACHE: dict[tuple[str, float, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+# Part of every stored file's name: change it whenever cluster_corners would give another result.
+ALGORITHM = "cluster-corners-1"
+log = logging.getLogger(__name__)
 
 
 def cluster_corners(vertices: np.ndarray, faces: np.ndarray, cell: float, uv: np.ndarray | None = None,
@@ -85,12 +95,15 @@ def simplify_in_place(model: Any, cell: float = DEFAULT_CELL, textured_cell: flo
             uv = np.asarray(model.mesh_texcoord[tadr:tadr + tnum], dtype=np.float64)
             face_uv = np.asarray(model.mesh_facetexcoord[adr:adr + num], dtype=np.int64)
             c = textured_cell
-        digest = hashlib.sha1(faces.tobytes() + verts.tobytes() + (b"" if uv is None else uv.tobytes())).hexdigest()
-        cached = _CACHE.get((digest, c, UV_CELL if uv is not None else 0.0))
+        digest = hashlib.sha1(faces.tobytes() + verts.tobytes() + (b"" if uv is None else uv.tobytes())
+                              + (b"" if face_uv is None else face_uv.tobytes())).hexdigest()
+        key = (digest, c, UV_CELL if uv is not None else 0.0)
+        cached = _CACHE.get(key) or _stored(key, num, vnum, uv is not None)
         if cached is None:
             keep, new_v, new_t = cluster_corners(verts, faces, c, uv, face_uv)
             cached = (keep, new_v, new_t if new_t is not None else np.zeros((0, 3), dtype=np.int64))
-            _CACHE[(digest, c, UV_CELL if uv is not None else 0.0)] = cached
+            _store(key, cached)
+        _CACHE[key] = cached
         keep, new_v, new_t = cached
         k = len(keep)
         # Kept faces keep their own corner normals (measured: closer to full detail than the
@@ -102,6 +115,49 @@ def simplify_in_place(model: Any, cell: float = DEFAULT_CELL, textured_cell: flo
         model.mesh_facetexcoord[adr:adr + k] = texcoords
         model.mesh_facenum[m] = k
     return before, int(model.mesh_facenum.sum())
+
+
+def _path(key: tuple[str, float, float]) -> Path:
+    digest, cell, uv_cell = key
+    return cache_home() / "meshlod" / f"{digest}-{cell:g}-{uv_cell:g}-{ALGORITHM}.npz"
+
+
+def _stored(key: tuple[str, float, float], faces: int, verts: int, textured: bool
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """A simplification an earlier process stored for this mesh, if one is there and fits the mesh (a
+    file that does not is ignored, and computed again): clustering a scene's meshes costs seconds."""
+    path = _path(key)
+    try:
+        with np.load(path) as f:
+            keep, new_v, new_t = f["keep"], f["vert"], f["texcoord"]
+    except FileNotFoundError:
+        return None
+    except Exception as exc:  # a truncated or foreign file: recompute, and overwrite it
+        log.warning("ignoring the mesh simplification cached at %s: %s", path, exc)
+        return None
+    ok = (keep.ndim == 1 and new_v.shape == (len(keep), 3) and len(keep) <= faces
+          and (len(keep) == 0 or (keep.min() >= 0 and keep.max() < faces and new_v.min() >= 0 and new_v.max() < verts))
+          and (new_t.shape == (len(keep), 3) if textured else new_t.shape == (0, 3)))
+    if not ok:
+        log.warning("ignoring the mesh simplification cached at %s: it does not fit the mesh", path)
+        return None
+    return keep.astype(np.int64), new_v.astype(np.int64), new_t.astype(np.int64)
+
+
+def _store(key: tuple[str, float, float], value: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
+    """Write a simplification for later processes, whole or not at all (a temporary file renamed into
+    place); a cache that cannot be written only costs the next process the time to recompute."""
+    path = _path(key)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".partial")
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, keep=value[0], vert=value[1], texcoord=value[2])
+        os.replace(tmp, path)
+    except OSError as exc:
+        log.warning("could not cache a mesh simplification under %s: %s", path.parent, exc)
+        with contextlib.suppress(OSError, UnboundLocalError):
+            os.unlink(tmp)
 
 
 def simplified_copy(model: Any, cell: float = DEFAULT_CELL) -> Any:

@@ -49,3 +49,56 @@ def test_corners_merge_only_within_one_texture_cell():
     # a corner's new texture coordinate lies in the same UV cell as its original one: no seam is crossed
     np.testing.assert_array_equal(np.floor(uv[tex] / 0.25), np.floor(uv[faces[keep]] / 0.25))
     np.testing.assert_array_equal(remapped.shape, tex.shape)
+
+
+def _mesh_model(n: int = 21):
+    """A MuJoCo model of one grid mesh (2(n-1)^2 faces, 5 mm apart), bent so that it has a volume."""
+    import mujoco
+
+    verts, faces = _grid_mesh(n)
+    verts[:, 2] = 2.0 * verts[:, 0] * verts[:, 1]
+    xml = f"""<mujoco><asset><mesh name="grid" vertex="{' '.join(map(str, verts.reshape(-1)))}"
+        face="{' '.join(map(str, faces.reshape(-1)))}"/></asset>
+        <worldbody><geom type="mesh" mesh="grid"/></worldbody></mujoco>"""
+    return mujoco.MjModel.from_xml_string(xml)
+
+
+def _simplified(monkeypatch, cache_dir):
+    from sim import meshlod
+
+    monkeypatch.setenv("ROBOHARNESS_CACHE", str(cache_dir))
+    monkeypatch.setattr(meshlod, "_CACHE", {})  # as a fresh process finds it
+    model = _mesh_model()
+    meshlod.simplify_in_place(model, cell=0.02)
+    return model
+
+
+def test_a_later_process_reads_the_simplification_an_earlier_one_stored(monkeypatch, tmp_path):
+    from sim import meshlod
+
+    first = _simplified(monkeypatch, tmp_path)
+    (stored,) = (tmp_path / "meshlod").glob("*.npz")
+    assert meshlod.ALGORITHM in stored.name
+    calls = []
+    monkeypatch.setattr(meshlod, "cluster_corners", lambda *a, **k: calls.append(a))
+    again = _simplified(monkeypatch, tmp_path)
+    assert calls == []  # read, not computed
+    assert again.mesh_facenum[0] == first.mesh_facenum[0] < len(_grid_mesh(21)[1])
+    np.testing.assert_array_equal(again.mesh_face, first.mesh_face)
+
+
+def test_a_damaged_or_foreign_cache_file_is_computed_again_and_replaced(monkeypatch, tmp_path):
+    reference = _simplified(monkeypatch, tmp_path / "clean")
+    (stored,) = (tmp_path / "clean" / "meshlod").glob("*.npz")
+    for damage in (b"not a numpy file", None):
+        target = tmp_path / "damaged" / "meshlod" / stored.name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if damage is None:  # a well-formed file whose indices cannot belong to this mesh
+            np.savez(target, keep=np.array([10**6]), vert=np.zeros((1, 3), dtype=np.int64),
+                     texcoord=np.zeros((0, 3), dtype=np.int64))
+        else:
+            target.write_bytes(damage)
+        model = _simplified(monkeypatch, tmp_path / "damaged")
+        np.testing.assert_array_equal(model.mesh_face, reference.mesh_face)
+        with np.load(target) as f:
+            assert len(f["keep"]) == reference.mesh_facenum[0]  # replaced by the computed one
