@@ -55,11 +55,15 @@ def test_each_client_call_gets_its_handlers_timing_and_cached_calls_none() -> No
     assert rows[2]["steps"] == 40 and rows[2]["phases"] == {"sim_step": [1.5, 40]}
 
 
+def _run(*calls: dict, task: str = "lh09", built: bool = True) -> bench.EpisodeRun:
+    """An lh episode of 110 env steps replayed raw at 20 ms a step, with these client calls."""
+    return bench.EpisodeRun(spec=bench.EpisodeSpec("roboharness_lh", task, 0), success=True, progress=1.0,
+                            wall_s=10.0, env_steps=110, raw_s_per_step=0.02, built_scene=built, calls=list(calls))
+
+
 def test_the_step_rate_is_set_against_the_raw_rate_of_the_same_steps() -> None:
-    run = bench.EpisodeRun(spec=bench.EpisodeSpec("roboharness_lh", "lh09", 0), success=True, progress=1.0,
-                           wall_s=10.0, env_steps=110, raw_s_per_step=0.02, built_scene=True,
-                           calls=[{"tool": "run_policy", "seconds": 2.5, "steps": 100,
-                                   "phases": {"sim_step": [2.0, 100], "perception": [0.25, 100]}}])
+    run = _run({"tool": "run_policy", "seconds": 2.5, "steps": 100,
+                "phases": {"sim_step": [2.0, 100], "perception": [0.25, 100]}})
     rows, figures = bench._rate_rows([run])
     assert figures["run_policy_vs_raw"] == pytest.approx(0.8)  # 100 raw steps = 2.0 s against 2.5 s
     assert rows[0]["met"] == "no"
@@ -69,10 +73,8 @@ def test_the_step_rate_is_set_against_the_raw_rate_of_the_same_steps() -> None:
 
 
 def test_a_filmed_call_is_also_set_against_raw_without_its_film_frames() -> None:
-    run = bench.EpisodeRun(spec=bench.EpisodeSpec("roboharness_lh", "lh09", 0), success=True, progress=1.0,
-                           wall_s=10.0, env_steps=110, raw_s_per_step=0.02, built_scene=True,
-                           calls=[{"tool": "run_policy", "seconds": 2.5, "steps": 100,
-                                   "phases": {"sim_step": [2.0, 100], "film": [0.2, 25]}}])
+    run = _run({"tool": "run_policy", "seconds": 2.5, "steps": 100,
+                "phases": {"sim_step": [2.0, 100], "film": [0.2, 25]}})
     rows, figures = bench._rate_rows([run])
     assert figures["run_policy_vs_raw"] == pytest.approx(0.8)
     assert figures["run_policy_unfilmed_vs_raw"] == pytest.approx(2.0 / 2.3)
@@ -93,9 +95,7 @@ def test_the_quick_run_measures_one_episode_against_its_physics() -> None:
 
 def test_a_built_start_is_set_against_the_bare_build_with_and_without_its_first_frame() -> None:
     def run(task: str, start_s: float, built: bool) -> bench.EpisodeRun:
-        return bench.EpisodeRun(spec=bench.EpisodeSpec("roboharness_lh", task, 0), success=True, progress=1.0,
-                                wall_s=10.0, env_steps=10, raw_s_per_step=0.02, built_scene=built,
-                                calls=[{"tool": "start_session", "seconds": start_s, "steps": 0}])
+        return _run({"tool": "start_session", "seconds": start_s, "steps": 0}, task=task, built=built)
 
     runs = [run("a", 9.0, True), run("b", 3.0, True), run("b", 0.5, False)]  # the first start is the process's
     rows, figures = bench._start_rows(runs, {"a": (1.0, 1.0), "b": (1.0, 1.5)})
