@@ -110,6 +110,13 @@ class FakeSession:
         s[14:16] = (finger, -finger)
         return s
 
+    def film_frame(self, camera: str, size: int) -> Observation:
+        self._check_open()
+        if camera not in CAMERAS:
+            raise InvalidInput(f"unknown camera {camera!r}; one of {CAMERAS}", field="camera")
+        return Observation(self._step, self._robot_state(), {}, {camera: self._render(size, wrist=(camera == "wrist"))},
+                           {})
+
     def observe(self, cameras: tuple[str, ...] = (), size: int = 128) -> Observation:
         self._check_open()
         for cam in cameras:

@@ -32,6 +32,11 @@ class SimSession(Protocol):
 
     def observe(self, cameras: tuple[str, ...] = (), size: int = 128) -> Observation: ...
 
+    def film_frame(self, camera: str, size: int) -> Observation:
+        """A frame for a film: the robot state and ``camera``'s image, with no perception, drawn from no
+        generator the episode observes with (sensor noise on a film frame comes from the film's own), so
+        filming an episode changes nothing it sees."""
+
     def step(self, action: np.ndarray) -> Observation: ...
 
     def goal_status(self) -> GoalStatus: ...

@@ -3,7 +3,9 @@ is recorded (robot state, action), and every ``every``-th step a frame is render
 256x256 by default, with what runs at that moment (the subtask and its policy) written on it.
 
 It wears the SimSession port, so the rest of the server does not know it is being filmed; the
-episode's video comes out at the end (``save``).
+episode's video comes out at the end (``save``). A frame is taken with ``SimSession.film_frame``, which
+reads no perception and draws from none of the episode's noise generators: a filmed episode sees exactly
+what the same episode unfilmed sees, under sensor noise too.
 """
 
 from __future__ import annotations
@@ -53,7 +55,7 @@ class RecordedSession:
     def _frame(self, action: np.ndarray | None) -> None:
         """Render, caption and record the current step."""
         with phases.timed("film"):
-            frame = self._inner.observe(cameras=(self.recorder.camera,), size=self.size)
+            frame = self._inner.film_frame(self.recorder.camera, self.size)
             cam = self.recorder.camera
             frame.images[cam] = captioned(frame.images[cam], self.caption)
             self.recorder.record(frame, action)

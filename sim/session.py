@@ -48,7 +48,7 @@ SETTLE_STEPS = 10  # no-op steps after a reset: objects placed ~cm above their s
 GRIP_SITE = "gripper0_grip_site"  # the controlled point; robot0_eef_quat is the hand body, 90° off
 _SETTLE_ACTION = np.array([0, 0, 0, 0, 0, 0, -1.0])  # hold pose, keep the gripper open
 # Salts that separate the generators derived from one episode seed.
-_SALT_PERTURB, _SALT_PERCEPTION, _SALT_IMAGE, _SALT_SHAPE = 1, 2, 3, 4
+_SALT_PERTURB, _SALT_PERCEPTION, _SALT_IMAGE, _SALT_SHAPE, _SALT_FILM = 1, 2, 3, 4, 5
 
 
 def _validate_seed(seed: Any, field: str = "seed") -> int:
@@ -102,6 +102,7 @@ class LiberoSession:
         self._rng_perception = np.random.default_rng([seed, _SALT_PERCEPTION])
         self._rng_shape = np.random.default_rng([seed, _SALT_SHAPE])
         self._rng_image = np.random.default_rng([seed, _SALT_IMAGE])
+        self._rng_film = np.random.default_rng([seed, _SALT_FILM])
 
     # ----- the port -------------------------------------------------------------------------------
 
@@ -160,6 +161,7 @@ class LiberoSession:
         self._rng_perception = np.random.default_rng([seed, _SALT_PERCEPTION])
         self._rng_shape = np.random.default_rng([seed, _SALT_SHAPE])
         self._rng_image = np.random.default_rng([seed, _SALT_IMAGE])
+        self._rng_film = np.random.default_rng([seed, _SALT_FILM])
         return self.observe()
 
     def step(self, action: np.ndarray) -> Observation:
@@ -195,6 +197,16 @@ class LiberoSession:
         with phases.timed("perception"):
             return Observation(step=self._step, robot_state=self.robot_state(), perception=self._perception(),
                                images=images, articulation=self._articulation())
+
+    def film_frame(self, camera: str, size: int) -> Observation:
+        """A frame for a film (SimSession.film_frame): no perception, the film's own image noise."""
+        self._check_open()
+        size = validate_size(size)
+        noise = perturbations.severity_of(self.perturbation, "sensor_noise")
+        with phases.timed("render"):
+            img = perturbations.noisy_image(self._renderer.render(self._data, camera, size), noise, self._rng_film)
+        return Observation(step=self._step, robot_state=self.robot_state(), perception={}, images={camera: img},
+                           articulation={})
 
     def goal_status(self) -> GoalStatus:
         self._check_open()

@@ -139,3 +139,28 @@ def test_paraphrase_rules():
     assert paraphrase(text, 1.0, 0) == high
     assert "first" in high and "then" in high  # restructured at high severity
     assert "cabinet's top drawer" in high or "cupboard's top drawer" in high
+
+
+def test_filming_under_sensor_noise_changes_nothing_the_episode_observes(session):
+    from sim.recorded import RecordedSession
+
+    noisy = Perturbation("sensor_noise", 1.0)
+    action = np.array([0.3, 0.0, -0.2, 0.0, 0.0, 0.0, -1.0])
+
+    def episode(filmed: bool):
+        session.set_perturbation(noisy)
+        session.reset(seed=3)
+        run = RecordedSession(session, every=1, size=SIZE) if filmed else session
+        seen = [run.step(action) for _ in range(3)]
+        seen.append(run.observe(cameras=CAMS, size=SIZE))
+        return seen, run
+
+    plain, _ = episode(filmed=False)
+    filmed, recorded = episode(filmed=True)
+    assert len(recorded.recorder.frames) == 4  # the start and every step
+    for a, b in zip(plain, filmed, strict=True):
+        np.testing.assert_array_equal(_positions(a), _positions(b))
+        assert a.articulation == b.articulation
+    for cam in CAMS:  # the checks' noisy images too
+        np.testing.assert_array_equal(plain[-1].images[cam], filmed[-1].images[cam])
+    session.set_perturbation(None)

@@ -92,3 +92,17 @@ def test_a_film_frame_is_counted_as_film_and_the_steps_between_are_not():
             phases.disable()
     assert counted["film"][1] == 3  # the first frame, then steps 2 and 4
     assert len(filmed.recorder.frames) == 3
+
+
+def test_a_film_frame_draws_no_perception_noise_from_the_episode():
+    from sim.fake import FakeSession, get_task
+    from sim.recorded import RecordedSession
+    from sim.types import Perturbation
+
+    noisy = Perturbation("sensor_noise", 1.0)
+    plain = FakeSession(get_task("put_the_cube_on_the_plate"), seed=3, perturbation=noisy)
+    filmed = RecordedSession(FakeSession(get_task("put_the_cube_on_the_plate"), seed=3, perturbation=noisy), every=1)
+    for _ in range(4):
+        a, b = plain.step(np.zeros(7)), filmed.step(np.zeros(7))
+        np.testing.assert_array_equal(a.perception["cube_1"].position, b.perception["cube_1"].position)
+    assert len(filmed.recorder.frames) == 5
