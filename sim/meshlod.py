@@ -148,6 +148,7 @@ def _store(key: tuple[str, float, float], value: tuple[np.ndarray, np.ndarray, n
     """Write a simplification for later processes, whole or not at all (a temporary file renamed into
     place); a cache that cannot be written only costs the next process the time to recompute."""
     path = _path(key)
+    tmp: str | None = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".partial")
@@ -156,8 +157,9 @@ def _store(key: tuple[str, float, float], value: tuple[np.ndarray, np.ndarray, n
         os.replace(tmp, path)
     except OSError as exc:
         log.warning("could not cache a mesh simplification under %s: %s", path.parent, exc)
-        with contextlib.suppress(OSError, UnboundLocalError):
-            os.unlink(tmp)
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
 
 
 def simplified_copy(model: Any, cell: float = DEFAULT_CELL) -> Any:

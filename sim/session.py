@@ -189,11 +189,8 @@ class LiberoSession:
         images: dict[str, np.ndarray] = {}
         if cameras:
             size = validate_size(size)
-            noise = perturbations.severity_of(self.perturbation, "sensor_noise")
-            with phases.timed("render"):
-                for cam in cameras:
-                    img = self._renderer.render(self._data, cam, size)
-                    images[cam] = perturbations.noisy_image(img, noise, self._rng_image)
+            for cam in cameras:
+                images[cam] = self._camera_image(cam, size, self._rng_image)
         with phases.timed("perception"):
             return Observation(step=self._step, robot_state=self.robot_state(), perception=self._perception(),
                                images=images, articulation=self._articulation())
@@ -201,12 +198,15 @@ class LiberoSession:
     def film_frame(self, camera: str, size: int) -> Observation:
         """A frame for a film (SimSession.film_frame): no perception, the film's own image noise."""
         self._check_open()
-        size = validate_size(size)
-        noise = perturbations.severity_of(self.perturbation, "sensor_noise")
-        with phases.timed("render"):
-            img = perturbations.noisy_image(self._renderer.render(self._data, camera, size), noise, self._rng_film)
+        img = self._camera_image(camera, validate_size(size), self._rng_film)
         return Observation(step=self._step, robot_state=self.robot_state(), perception={}, images={camera: img},
                            articulation={})
+
+    def _camera_image(self, camera: str, size: int, rng: np.random.Generator) -> np.ndarray:
+        """``camera``'s frame now, with the sensor noise of the perturbation drawn from ``rng``."""
+        with phases.timed("render"):
+            img = self._renderer.render(self._data, camera, size)
+        return perturbations.noisy_image(img, perturbations.severity_of(self.perturbation, "sensor_noise"), rng)
 
     def goal_status(self) -> GoalStatus:
         self._check_open()
