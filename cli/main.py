@@ -72,13 +72,20 @@ def _cmd_tasks(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from lab.benchmarks import BENCHMARKS, load_benchmark
+    from lab.benchmarks import BENCHMARKS, DESCRIPTIONS, load_benchmark
     from lab.report import write_report
 
     if args.list or not args.name:
-        print("\n".join(BENCHMARKS))
+        for name in BENCHMARKS:
+            print(f"  {name:14s} {DESCRIPTIONS[name]}")
+        print(f"  {'all':14s} every benchmark above in turn, each in its own process, timed")
         return 0
-    report = load_benchmark(args.name)(quick=args.quick)
+    if args.name == "all":
+        from lab.bench.every import run_every
+
+        report = run_every(list(BENCHMARKS), quick=args.quick)
+    else:
+        report = load_benchmark(args.name)(quick=args.quick)
     path = write_report(report, quick=args.quick)
     print(f"## {report.name}{' (quick)' if args.quick else ''}\n")
     print(report.table())
@@ -168,7 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.set_defaults(func=_cmd_tasks)
 
     b = sub.add_parser("bench", help="run a benchmark: bench-results/NAME.json plus a Markdown table")
-    b.add_argument("name", nargs="?")
+    b.add_argument("name", nargs="?", help="a benchmark (--list names them), or 'all'")
     b.add_argument("--quick", action="store_true", help="a small version, under a minute")
     b.add_argument("--list", action="store_true", help="list the benchmarks")
     b.set_defaults(func=_cmd_bench)

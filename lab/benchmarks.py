@@ -43,6 +43,26 @@ BENCHMARKS: dict[str, Callable[..., BenchReport]] = {
     "fuzz": fuzz.run,
 }
 
+# What each measures, for `roboharness bench --list`.
+DESCRIPTIONS: dict[str, str] = {
+    "sim": "env creation, physics steps/s with cameras off, on-demand frames/s",
+    "server": "what the tool server adds to an MCP round trip (in-process, stdio, HTTP)",
+    "memory": "retrieval latency and recall, insert throughput, footprint, at 10^4-10^6 nodes",
+    "policies": "the privileged expert per skill; TAMP on the roboharness_lh stages and its refusals",
+    "understanding": "AUROC of each understanding check against the perturbation it should detect",
+    "bridge": "Memory Bridge construction time and what its ranking model adds (synthetic banks)",
+    "handoff": "policy B's success after policy A, with and without the bridge (real LIBERO sessions)",
+    "evolution": "the learning curve of evolution over a stream of roboharness_lh episodes",
+    "grounding": "does the agent's plan name the right objects on roboharness_lh",
+    "language": "does the agent's plan of every LIBERO and roboharness_lh instruction reach its goal",
+    "tamp": "TAMP inside its competence (libero_goal scene, perturbed too) and its refusals outside it",
+    "capability": "every policy x skill type x start condition x perturbation (resumable)",
+    "expert": "the privileged expert on every LIBERO task, per skill, on dev states (resumable)",
+    "episode": "where a scripted agent's episode spends its time, against its physics",
+    "scale": "process pool and Ray against one process; a shared memory bank's latency and writers",
+    "fuzz": "schemathesis against the running HTTP app, every response counted",
+}
+
 
 def load_benchmark(name: str) -> Callable[..., BenchReport]:
     if name not in BENCHMARKS:

@@ -99,10 +99,10 @@ def handoff_benchmark(quick: bool = False, seeds: int = 20, memory_seeds: int = 
     ordered pair A → B of the roboharness_lh classes, B's success from A's terminal state directly,
     after the bridge, after a nearest-neighbour bridge, and from B's default start, Wilson 95%.
     Resumable: finished seeds are read back from $ROBOHARNESS_HOME/handoff[-quick]/<pair>.jsonl.
-    ``quick``: lh07 only, 2 seeds, 2 memory rollouts (a smoke run of the whole pipeline)."""
+    ``quick``: lh07 only, 1 seed, 1 memory rollout (a smoke run of the whole pipeline, lab/bench/quick.py)."""
 
     if quick:
-        pairs, seeds, memory_seeds = pairs or ("lh07",), 2, 2
+        pairs, seeds, memory_seeds = pairs or ("lh07",), 1, 1
     chosen = [get_pair(k) for k in (pairs or DEFAULT_ORDER)]
     out = data_home() / ("handoff-quick" if quick else "handoff")
     records = []

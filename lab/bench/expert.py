@@ -8,7 +8,7 @@ failure left the scene, as the demonstrations would.
 
 The sweep is long (130 tasks), so every finished (task, initial state) is appended to a JSON-lines
 file under the data home at once and a rerun skips what is there: ``--budget-min`` stops a chunk in
-time and the next call resumes. ``--quick`` runs one state of one task per suite.
+time and the next call resumes. ``--quick`` runs one state of a pick-and-place task and of an articulated one.
 
     python -m lab.bench.expert --states 2 --budget-min 20     # a resumable chunk of the full sweep
     roboharness bench expert [--quick]                          # the table from what has been measured
@@ -39,7 +39,8 @@ from sim.suites import LIBERO_SUITES, list_tasks
 from sim.types import TaskSpec
 
 TARGET = 0.95
-QUICK_TASKS = {"libero_goal": 8, "libero_10": 2, "libero_90": 33, "libero_spatial": 0, "libero_object": 0}
+# quick (lab/bench/quick.py): one pick-and-place task and one articulated one
+QUICK_TASKS = {"libero_goal": 8, "libero_90": 33}
 
 
 def results_path(states: int) -> Path:

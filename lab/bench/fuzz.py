@@ -204,10 +204,11 @@ def _counted(stats_path: Path, pid: int) -> int:
 
 
 def run(quick: bool = False) -> BenchReport:
-    # quick: one pass of at most 30 s; full: passes of at most 5 min until the target is counted (or 50 min
-    # of fuzzing spent: schemathesis generates about 23 requests/s on one core here, so the target takes
-    # about 37 min). The clock starts after the warm-up, which loads the text encoder.
-    max_examples, pass_time, budget = (3, 30, 40) if quick else (300, 300, 50 * 60)
+    # quick: one pass of at most 20 s (about a minute with the server's start and warm-up); full: passes
+    # of at most 5 min until the target is counted (or 50 min of fuzzing spent: schemathesis generates
+    # about 23 requests/s on one core here, so the target takes about 37 min). The clock starts after the
+    # warm-up, which loads the text encoder.
+    max_examples, pass_time, budget = (3, 20, 30) if quick else (300, 300, 50 * 60)
     tmp = Path(tempfile.mkdtemp(prefix="rh-fuzz-"))
     port = free_port()
     stats_path = tmp / "stats.json"

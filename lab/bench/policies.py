@@ -20,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from lab.bench.tamp_lh import LH_CASES, lh_rows, refusal_rows
+from lab.bench.quick import QUICK_STARTS, pick
+from lab.bench.tamp_lh import LH_CASES, LH_REFUSALS, lh_rows, refusal_rows
 from lab.expert.expert import PrivilegedExpert
 from lab.report import BenchReport
 from policies.runner import run_policy
@@ -63,6 +64,10 @@ EXPERT_CASES: tuple[SkillCase, ...] = (
                                                 "put the wine bottle on top of the cabinet")),
 )
 
+QUICK_EXPERT = ("bowl_on_plate", "open_top_drawer", "close_top_drawer")
+QUICK_LH = ("lh07_s1_bowl_on_stove",)
+QUICK_REFUSALS = ("lh07_turn_on_stove",)
+
 
 def expert_rows(session: Any, seeds: range, cases: tuple[SkillCase, ...] = EXPERT_CASES,
                 log: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
@@ -104,7 +109,7 @@ def expert_rows(session: Any, seeds: range, cases: tuple[SkillCase, ...] = EXPER
 def row_seeds(quick: bool) -> range:
     """The LIBERO initial states (used as seeds too) the libero_goal rows are measured on: dev, as the
     rows feed the TAMP card and routing."""
-    return range(3 if quick else 10)
+    return QUICK_STARTS if quick else range(10)
 
 
 def scene_rows(row_fn: Callable[..., list[dict[str, Any]]], quick: bool,
@@ -123,7 +128,7 @@ def scene_rows(row_fn: Callable[..., list[dict[str, Any]]], quick: bool,
 
 def lh_row_seeds(quick: bool) -> range:
     """The roboharness_lh placement seeds TAMP's lh rows are measured on (dev: they feed its card)."""
-    return range(1 if quick else 10)
+    return QUICK_STARTS if quick else range(10)
 
 
 def run(quick: bool = False) -> BenchReport:
@@ -131,14 +136,15 @@ def run(quick: bool = False) -> BenchReport:
     def log(row: dict[str, Any]) -> None:
         print(json.dumps(row), file=sys.stderr, flush=True)
 
-    rows, seeds = scene_rows(expert_rows, quick, log=log)
+    # quick (lab/bench/quick.py): a pick-and-place, an articulated skill and one with a preparation;
+    # one TAMP stage of the lh scene and one refusal in the same class
+    expert_cases = pick(EXPERT_CASES, QUICK_EXPERT) if quick else EXPERT_CASES
+    rows, seeds = scene_rows(expert_rows, quick, cases=expert_cases, log=log)
     single = [r for r in rows if not r["case"].startswith(("bowl_in_open", "wine"))]
-    # TAMP on the roboharness_lh stages in its object set (lab/bench/tamp_lh.py); quick: the
-    # single-stage cases on one placement seed.
+    # TAMP on the roboharness_lh stages in its object set (lab/bench/tamp_lh.py)
     lh_seeds = lh_row_seeds(quick)
-    lh_cases = tuple(c for c in LH_CASES if not (quick and c.prepare))
-    tamp_lh = lh_rows(lh_seeds, lh_cases, log=log)
-    refusals = refusal_rows(lh_seeds)
+    tamp_lh = lh_rows(lh_seeds, pick(LH_CASES, QUICK_LH) if quick else LH_CASES, log=log)
+    refusals = refusal_rows(lh_seeds, pick(LH_REFUSALS, QUICK_REFUSALS) if quick else LH_REFUSALS)
     figures = {
         "expert_seeds_per_case": len(seeds),
         "expert_success_by_case": {r["case"]: r["success_rate"] for r in rows},

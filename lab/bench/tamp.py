@@ -23,6 +23,7 @@ import numpy as np
 
 from core.split import assert_dev_starts
 from lab.bench.policies import scene_rows
+from lab.bench.quick import pick
 from lab.expert.expert import PrivilegedExpert
 from lab.report import BenchReport, write_report
 from policies.runner import run_policy
@@ -77,6 +78,9 @@ TAMP_CASES: tuple[TampCase, ...] = (
 )
 
 
+QUICK_CASES = (("bowl_on_plate", "default"), ("bowl_on_plate", "sensor_noise@0.5"), ("open_middle_drawer", "default"))
+
+
 def tamp_rows(session: Any, seeds: range, cases: tuple[TampCase, ...] = TAMP_CASES) -> list[dict[str, Any]]:
     """One row per case over ``seeds`` (LIBERO initial-state indices, dev only: the rows feed the card)
     in one shared session."""
@@ -126,7 +130,10 @@ def tamp_rows(session: Any, seeds: range, cases: tuple[TampCase, ...] = TAMP_CAS
 
 def run(quick: bool = False) -> BenchReport:
 
-    rows, seeds = scene_rows(tamp_rows, quick)
+    # quick (lab/bench/quick.py): a pick-and-place inside its competence, the same under pose noise, and
+    # a refusal of an articulated skill
+    cases = pick(TAMP_CASES, QUICK_CASES, key=lambda c: (c.name, c.condition)) if quick else TAMP_CASES
+    rows, seeds = scene_rows(tamp_rows, quick, cases=cases)
     inside = [r for r in rows if r["competence"] == "inside" and r["condition"] == "default"]
     outside = [r for r in rows if r["competence"] == "outside"]
     figures = {
