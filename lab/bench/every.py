@@ -1,10 +1,11 @@
 """``roboharness bench all [--quick]``: every benchmark in turn, each in a process of its own, timed.
 
-Each benchmark runs as ``roboharness bench NAME`` would (its own bench-results/NAME.json, its table
-on this process's stderr as it goes), in a child process, so none inherits another's data home,
-warm caches or loaded models. The report is one row per benchmark: whether it finished, its wall
-seconds and the CPU seconds of its process tree (what it costs on an idle machine, nearly whatever
-else the machine runs), against the one-minute budget of ``--quick`` (lab/bench/quick.py).
+Each benchmark runs as ``roboharness bench NAME`` would (its own bench-results/NAME.json; its output
+is echoed on this process's stderr as it goes) in a child process, so none inherits another's warm
+caches or loaded models (they share the data home, as separate calls do). The report is one row per
+benchmark: whether it finished, its wall seconds and the CPU seconds of its process tree (what it
+costs on an idle machine, nearly whatever else the machine runs), against the one-minute budget of
+``--quick`` (lab/bench/quick.py).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import resource
 import subprocess
 import sys
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -27,7 +29,9 @@ def _children_cpu_s() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def run_every(names: Sequence[str], quick: bool, log: Callable[[str], None] | None = None) -> BenchReport:
+def run_every(names: Sequence[str], quick: bool, log: Callable[[str], None] | None = None,
+              echo: Callable[[str], Any] = sys.stderr.write) -> BenchReport:
+    """``log`` gets a line as each benchmark starts and ends, ``echo`` every line of its output."""
     log = log or (lambda m: print(m, file=sys.stderr, flush=True))
     rows: list[dict[str, Any]] = []
     load_before = os.getloadavg()[0]
@@ -35,14 +39,20 @@ def run_every(names: Sequence[str], quick: bool, log: Callable[[str], None] | No
         log(f"[bench all {i}/{len(names)}] {name}{' --quick' if quick else ''} ...")
         cmd = [sys.executable, "-m", "cli.main", "bench", name] + (["--quick"] if quick else [])
         cpu0, t0 = _children_cpu_s(), time.monotonic()
-        proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        tail: deque[str] = deque(maxlen=1)
+        with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) as proc:
+            assert proc.stdout is not None
+            for line in proc.stdout:
+                echo(line)
+                if line.strip():
+                    tail.append(line.strip())
         wall, cpu = time.monotonic() - t0, _children_cpu_s() - cpu0
         row: dict[str, Any] = {"benchmark": name, "ok": proc.returncode == 0, "wall_s": round(wall, 1),
                                "cpu_s": round(cpu, 1)}
         if quick:
             row["within_budget"] = cpu <= QUICK_BUDGET_S
         if proc.returncode != 0:
-            row["error"] = (proc.stdout.strip().splitlines() or ["(no output)"])[-1][:200]
+            row["error"] = (tail[-1] if tail else "(no output)")[:200]
         rows.append(row)
         log(f"[bench all {i}/{len(names)}] {name}: {'ok' if row['ok'] else 'FAILED'} in {wall:.0f} s "
             f"({cpu:.0f} s of CPU)")

@@ -54,10 +54,12 @@ def test_every_benchmark_is_described_for_the_list() -> None:
 
 def test_bench_all_reports_a_benchmark_that_fails_with_its_error_and_goes_on() -> None:
     logged: list[str] = []
-    report = run_every(["no_such_benchmark", "also_missing"], quick=True, log=logged.append)
+    echoed: list[str] = []
+    report = run_every(["no_such_benchmark", "also_missing"], quick=True, log=logged.append, echo=echoed.append)
     assert [r["benchmark"] for r in report.rows] == ["no_such_benchmark", "also_missing"]
     assert not any(r["ok"] for r in report.rows)
     assert "no_such_benchmark" in report.rows[0]["error"]
     assert report.figures["failed"] == ["no_such_benchmark", "also_missing"]
     assert all(r["cpu_s"] > 0 and r["wall_s"] > 0 for r in report.rows)  # a child process ran for each
     assert any("FAILED" in m for m in logged)
+    assert any("unknown name 'also_missing'" in line for line in echoed)  # its output is shown as it runs
