@@ -249,8 +249,10 @@ class _Table:
 
 def run(quick: bool = False) -> BenchReport:
 
-    n, warmup = (150, 30) if quick else (600, 60)
-    per_client = 50 if quick else 200
+    # quick (lab/bench/quick.py): fewer calls, and over stdio and HTTP only the measured pass (the
+    # control, CPU and adapter passes run in-process); every server process costs seconds to start
+    n, warmup = (50, 10) if quick else (600, 60)
+    per_client = 20 if quick else 200
     home = tempfile.mkdtemp(prefix="rh-bench-")
     os.environ.setdefault("ROBOHARNESS_HOME", home)
     calls = list(LIGHT_TOOLS)
@@ -287,12 +289,14 @@ def run(quick: bool = False) -> BenchReport:
     # every Client(params) spawns its own server process: trivial and same-payload yardsticks apart
     tab.record("stdio", _measure(lambda: Client(ours_params), lambda: Client(bare_params), calls, n, warmup,
                                  lambda: Client(bare_params)))
-    cpu("stdio", lambda: Client(ours_params), lambda: Client(bare_params), None, None)
-    tab.control("stdio", _measure(lambda: Client(bare_params), lambda: Client(bare_params), calls, n, warmup,
-                                  lambda: Client(bare_params)))
-    adapter_params = StdioServerParameters(command=SERVERS[0], args=[*SERVERS[1:], "--adapter", "stdio"], env=env,
-                                           cwd=str(ROOT))
-    tab.adapter("stdio", _measure(lambda: Client(adapter_params), lambda: Client(bare_params), [TRIVIAL], n, warmup))
+    if not quick:
+        cpu("stdio", lambda: Client(ours_params), lambda: Client(bare_params), None, None)
+        tab.control("stdio", _measure(lambda: Client(bare_params), lambda: Client(bare_params), calls, n, warmup,
+                                      lambda: Client(bare_params)))
+        adapter_params = StdioServerParameters(command=SERVERS[0], args=[*SERVERS[1:], "--adapter", "stdio"],
+                                               env=env, cwd=str(ROOT))
+        tab.adapter("stdio", _measure(lambda: Client(adapter_params), lambda: Client(bare_params), [TRIVIAL], n,
+                                      warmup))
 
     # streamable HTTP (each server in its own process)
     p1, p2, p5 = free_port(), free_port(), free_port()
@@ -301,8 +305,11 @@ def run(quick: bool = False) -> BenchReport:
             server_process([*SERVERS, "--bare", "http", str(p5)], env, p5) as (same_url, _):
         tab.record("http", _measure(lambda: Client(url), lambda: Client(bare_url), calls, n, warmup,
                                     lambda: Client(same_url)))
-        cpu("http", lambda: Client(url), lambda: Client(bare_url), pid1, pid2)
+        if not quick:
+            cpu("http", lambda: Client(url), lambda: Client(bare_url), pid1, pid2)
         conc = _concurrent(url, 8, per_client)
+    if quick:
+        return _report(tab, conc, n, warmup, per_client)
     p3, p4 = free_port(), free_port()
     with server_process([*SERVERS, "--adapter", "http", str(p3)], env, p3) as (a_url, _), \
             server_process([*SERVERS, "--bare", "http", str(p2)], env, p2) as (bare_url, _), \

@@ -118,7 +118,7 @@ def _defaults() -> tuple[Any, float, dict[str, float]]:
 
 def _sim_rows(quick: bool) -> tuple[list[dict[str, Any]], dict[str, Any]]:
 
-    n, m = (8, 8) if quick else (20, 15)
+    n, m = (4, 4) if quick else (20, 15)  # quick: a smoke run (lab/bench/quick.py), AUROCs of 4 against 4
     cfg, w_layout, flags = _defaults()
     enc = SceneCNNEncoder()
     session = create_session(get_task(*TASK), seed=0, init_state=0)

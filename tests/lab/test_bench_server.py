@@ -61,3 +61,20 @@ def test_the_control_pass_is_reported_but_never_counted_as_roboharness() -> None
     assert f["worst_ratio"] == pytest.approx(1.1) and f["worst_vs_same_payload"] == pytest.approx(1.1 / 1.05)
     assert f["worst_control_ratio"] == pytest.approx(2.0) and f["http.control.list_tasks.vs_same_payload"] == 2.0
     assert f["targets"]["ratio_le_1.25"]
+
+
+def test_the_quick_shape_reports_with_control_cpu_and_adapter_measured_in_process_only() -> None:
+    from lab.bench.server import _report, _Table
+
+    tab = _Table()
+    ours = {"get_policy_card": {"ours": [1.2] * 9, "bare": [1.0] * 9, "same": [1.1] * 9},
+            "list_tasks": {"ours": [1.0] * 9, "bare": [1.0] * 9, "same": [1.0] * 9}}
+    for transport in ("in-process", "stdio", "http"):
+        tab.record(transport, ours)
+    tab.control("in-process", {name: {"ours": [1.0] * 9, "bare": [1.0] * 9, "same": [1.0] * 9} for name in ours})
+    tab.adapter("in-process", {"trivial": {"ours": [1.0] * 9, "bare": [1.0] * 9}})
+    tab.cpu("in-process", {"get_policy_card": 2.0, "list_tasks": 1.0}, 1.0)
+    conc = {"tool": "get_policy_card", "errors": 0, "p50_ms": 1.0, "p95_ms": 2.0, "throughput_calls_s": 100.0}
+    f = _report(tab, conc, 9, 1, 5).figures
+    assert f["worst_ratio"] == pytest.approx(1.2) and f["worst_cpu_ratio"] == pytest.approx(2.0)
+    assert f["worst_control_ratio"] == pytest.approx(1.0) and "stdio.control.get_policy_card.ratio" not in f
