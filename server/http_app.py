@@ -38,7 +38,7 @@ from core.errors import Cancelled, InvalidInput, InvalidState, RoboHarnessError
 from server.errors import envelope
 from server.events import RETRY_MS, BoundedEventStore
 from server.guard import MCP_PATH, Guard, principal_of, security_settings
-from server.http_stream import cancel_on_disconnect, stream_tool, wants_stream
+from server.http_stream import NDJSON, cancel_on_disconnect, stream_line_schema, stream_tool, wants_stream
 from server.jobs import Job, JobStore
 from server.mcp_app import RoboHarnessMCP
 from server.settings import Settings
@@ -139,6 +139,10 @@ class ToolRoute(APIRoute):
         responses = _errors(*TOOL_ERRORS)
         if t.long_running:
             responses[202] = {"model": JobView, "description": "with Prefer: respond-async, the job running it"}
+            responses[200] = {"content": {NDJSON: {"schema": stream_line_schema(t.result_model)}},
+                              "description": f"the tool's result; with Accept: {NDJSON}, progress lines first "
+                                            "(server/http_stream.py), one JSON object per line, the last a result "
+                                            "or an error"}
         super().__init__(f"/tools/{t.name}", _documented(t), methods=["POST"], response_model=t.result_model,
                          tags=[t.group], summary=t.description.splitlines()[0], description=t.description,
                          name=t.name, responses=responses)

@@ -31,6 +31,29 @@ NDJSON = "application/x-ndjson"
 BUFFER = 256  # progress lines held for a slow reader; beyond that the oldest news is dropped, never the result
 
 
+def stream_line_schema(result_model: type[Any]) -> dict[str, Any]:
+    """The JSON schema of one line of the stream, for the OpenAPI document: a progress line, the result
+    line (its ``result`` is the tool's application/json answer, ``result_model``) or the error line."""
+    text = {"type": "string"}
+    return {
+        "description": "one JSON object per line: progress lines, then one result or error line",
+        "oneOf": [
+            {"type": "object", "title": "progress", "required": ["progress"], "additionalProperties": False,
+             "properties": {"progress": {"type": "number"}, "total": {"type": ["number", "null"]},
+                            "message": {"type": ["string", "null"]}}},
+            {"type": "object", "title": "result", "required": ["result"], "additionalProperties": False,
+             "properties": {"result": {"type": "object", "description": f"the tool's result ({result_model.__name__}), "
+                                                                        "as the application/json answer"}}},
+            {"type": "object", "title": "error", "required": ["error", "status"], "additionalProperties": False,
+             "properties": {"status": {"type": "integer", "description": "the HTTP status the error would have had"},
+                            "error": {"type": "object", "required": ["code", "message"],
+                                      "properties": {"code": text, "message": text,
+                                                     "field": {"type": ["string", "null"]},
+                                                     "details": {"type": ["object", "null"]}}}}},
+        ],
+    }
+
+
 def wants_stream(request: Request) -> bool:
     return NDJSON in request.headers.get("accept", "")
 

@@ -58,3 +58,24 @@ def test_hanging_up_a_stream_cancels_the_tool(base_url) -> None:
         status = http.post("/tools/get_goal_status", json={"session_id": sid})
         assert status.status_code == 200 and 0 < status.json()["step"] < 5000
         http.post("/tools/end_session", json={"session_id": sid})
+
+
+def test_the_openapi_document_describes_the_stream_and_every_line_matches_it(base_url) -> None:
+    jsonschema = pytest.importorskip("jsonschema")
+    with httpx.Client(base_url=base_url, timeout=60) as http:
+        spec = http.get("/openapi.json").json()
+        ok = spec["paths"]["/tools/hold_position"]["post"]["responses"]["200"]["content"]
+        assert "application/json" in ok  # the plain answer is documented as before
+        line_schema = ok["application/x-ndjson"]["schema"]
+        assert "application/x-ndjson" not in spec["paths"]["/tools/list_suites"]["post"]["responses"]["200"].get(
+            "content", {})  # only long tools stream
+        sid = http.post("/tools/start_session", json={"suite": "fake", "task": 0}).json()["session_id"]
+        with http.stream("POST", "/tools/hold_position", json={"session_id": sid, "steps": 6}, headers=NDJSON) as r:
+            lines = _lines(r)
+        with http.stream("POST", "/tools/hold_position", json={"session_id": "nope", "steps": 4}, headers=NDJSON) as r:
+            lines += _lines(r)
+        http.post("/tools/end_session", json={"session_id": sid})
+    kinds = {"result" if "result" in line else "error" if "error" in line else "progress" for line in lines}
+    assert kinds == {"progress", "result", "error"}
+    for line in lines:
+        jsonschema.validate(line, line_schema)  # exactly one branch of the oneOf
