@@ -1,12 +1,12 @@
 """Benchmark `evolution`: the episode-level learning curve of issue 8 (lab/eval/stream.py).
 
 Three passes over a stream of ``roboharness_lh`` episodes (full: lh07 and lh09, seeds 0 and 1; quick:
-lh07 seed 0), run by the scripted agent through a real MCP client session, from a deliberately bad
-setting (a mis-set TAMP grasp height for the bowl, cream cheese withdrawn from the TAMP domain, the
-ramekin unfamiliar: in no shipped domain, but demonstrated in memory; the wine bottle unfamiliar with
-nothing in memory to learn it from, only its perceived shape, and laid in the rack, a fixture TAMP
-knows). Arms: well-configured reference (shipped configuration, no evolution), evolution off, evolution
-on — same episodes, same seeds, each in a private
+two passes of lh07 seed 0, the evolving arm alone), run by the scripted agent through a real MCP client
+session, from a deliberately bad setting (a mis-set TAMP grasp height for the bowl, cream cheese
+withdrawn from the TAMP domain, the ramekin unfamiliar: in no shipped domain, but demonstrated in
+memory; the wine bottle unfamiliar with nothing in memory to learn it from, only its perceived shape,
+and laid in the rack, a fixture TAMP knows). Arms: well-configured reference (shipped configuration,
+no evolution), evolution off, evolution on — same episodes, same seeds, each in a private
 ROBOHARNESS_HOME.
 
 The curve is the mean stage progress per pass (fraction of the class's stages whose BDDL predicates
@@ -85,4 +85,9 @@ def _pass_of(arm_result: dict[str, Any], change_id: int) -> int | None:
 
 
 def run(quick: bool = False) -> BenchReport:
-    return report_from(run_stream(quick=quick))
+    # quick (lab/bench/quick.py): the evolving arm alone over two passes of lh07 seed 0, which runs every
+    # mechanism (proposal, paired validation, keep or roll back); still minutes, as each unit is a
+    # long-horizon episode and each proposal's validation episodes
+    if quick:
+        return report_from(run_stream(quick=True, arms=("on",), passes=2))
+    return report_from(run_stream())
