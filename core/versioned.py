@@ -108,9 +108,10 @@ class VersionedDoc:
             raise InvalidInput("every change needs a reason", field="reason")
         with self._lock, exclusive(self.path):
             self._refresh()
-            new = {"version": int(self._versions[-1]["version"]) + 1, "time": time.time(), "reason": reason,
-                   "evidence": copy.deepcopy(evidence or {}),
-                   "state": copy.deepcopy(change(copy.deepcopy(self._versions[-1]["state"])))}
+            new: dict[str, Any] = {
+                "version": int(self._versions[-1]["version"]) + 1, "time": time.time(), "reason": reason,
+                "evidence": copy.deepcopy(evidence or {}),
+                "state": copy.deepcopy(change(copy.deepcopy(self._versions[-1]["state"])))}
             self._write(self._versions + [new])
             self._versions.append(new)
             self._seen = fingerprint(self.path)

@@ -16,13 +16,29 @@ for nobody (measured: 7% of a rollout's time).
 from __future__ import annotations
 
 from collections.abc import Container, Iterable, Iterator, Mapping
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from sim.types import ObjectPose
 
 COLLISION_GROUP = 0  # LIBERO puts collision geoms in group 0, visual meshes in group 1
+
+
+class Frames(Protocol):
+    """The body and geom frames a box is measured in: MuJoCo's ``MjData`` or a :class:`Kinematics` copy."""
+
+    @property
+    def xpos(self) -> np.ndarray: ...
+
+    @property
+    def xmat(self) -> np.ndarray: ...
+
+    @property
+    def geom_xpos(self) -> np.ndarray: ...
+
+    @property
+    def geom_xmat(self) -> np.ndarray: ...
 
 
 def small_rotation_xyzw(q_xyzw: np.ndarray, rot_std: float, rng: np.random.Generator) -> np.ndarray:
@@ -70,7 +86,7 @@ def heading(R: np.ndarray) -> float:
     return float(np.arctan2(R[1, 0], R[0, 0]))
 
 
-def _subtree(model, root: int) -> set[int]:
+def _subtree(model: Any, root: int) -> set[int]:
     out = {root}
     for b in range(model.nbody):
         p = b
@@ -82,7 +98,7 @@ def _subtree(model, root: int) -> set[int]:
     return out
 
 
-def collision_geoms(model, body: int) -> list[int]:
+def collision_geoms(model: Any, body: int) -> list[int]:
     """Geoms of the body's subtree that take part in contacts."""
     bodies = _subtree(model, body)
     return [g for g in range(model.ngeom)
@@ -93,7 +109,7 @@ def collision_geoms(model, body: int) -> list[int]:
 _CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
 
 
-def upright_box(model, data, body: int, geoms: list[int]) -> np.ndarray | None:
+def upright_box(model: Any, data: Frames, body: int, geoms: list[int]) -> np.ndarray | None:
     """(2, 3) array: lowest and highest corner of the body's collision geometry (``geoms``, from
     :func:`collision_geoms`), relative to the body origin, in its upright frame. None without geoms."""
     if not geoms:
@@ -116,12 +132,13 @@ def upright_box(model, data, body: int, geoms: list[int]) -> np.ndarray | None:
 class ShapeSensor:
     """Reads the perceived boxes of a scene's objects and fixtures (geom lists found once)."""
 
-    def __init__(self, model, bodies: dict[str, int]):
+    def __init__(self, model: Any, bodies: dict[str, int]) -> None:
         self._bodies = bodies
         self._geoms = {name: collision_geoms(model, b) for name, b in bodies.items()}
         self._model = model
 
-    def read(self, data, name: str, std: float = 0.0, rng: np.random.Generator | None = None) -> np.ndarray | None:
+    def read(self, data: Frames, name: str, std: float = 0.0,
+             rng: np.random.Generator | None = None) -> np.ndarray | None:
         if name not in self._bodies:
             return None
         box = upright_box(self._model, data, self._bodies[name], self._geoms[name])
@@ -137,7 +154,7 @@ class Kinematics:
 
     __slots__ = ("geom_xmat", "geom_xpos", "xmat", "xpos", "xquat")
 
-    def __init__(self, data) -> None:
+    def __init__(self, data: Any) -> None:
         self.xpos = np.array(data.xpos)
         self.xquat = np.array(data.xquat)
         self.xmat = np.array(data.xmat)

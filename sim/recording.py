@@ -109,6 +109,8 @@ def captioned(image: np.ndarray, lines: Sequence[str]) -> np.ndarray:
     img = Image.fromarray(np.asarray(image, dtype=np.uint8))
     w, h = img.size
     font = ImageFont.load_default(size=max(8, h // 22))
+    if not isinstance(font, ImageFont.FreeTypeFont):  # given a size, PIL loads its FreeType font or raises
+        raise RuntimeError(f"PIL returned a {type(font).__name__} for a sized default font, not a FreeTypeFont")
     line_h = int(font.size * 1.25)
     band = line_h * len(lines) + 4
     draw = ImageDraw.Draw(img, "RGBA")
