@@ -30,8 +30,10 @@ __all__ = ["Backend", "PostgresBackend", "SqliteBackend", "is_postgres_url", "op
 class Backend(Protocol):
     dialect: Dialect
     location: str
-    local_path: Path | None
     conn: Any
+
+    @property
+    def local_path(self) -> Path | None: ...  # read-only: a file backend's is a Path, a server's None
 
     def write(self) -> Any: ...
 
