@@ -18,7 +18,7 @@ cabinet at one place usable with the cabinet elsewhere (within the range the dem
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,7 +61,7 @@ def resolve_name(name: str, names: Iterable[str]) -> str | None:
     return best
 
 
-def resolve_perceived(name: str, perception: dict[str, ObjectPose]) -> ObjectPose | None:
+def resolve_perceived(name: str, perception: Mapping[str, ObjectPose]) -> ObjectPose | None:
     """The perceived pose standing for ``name`` (see :func:`resolve_name`)."""
     key = resolve_name(name, perception)
     return perception[key] if key is not None else None

@@ -87,22 +87,24 @@ class Region(BaseModel):
     kind: Literal["surface", "receptacle", "cradle"] = Field(
         description="place-on target, place-in target, or a cradle: a tilted rest (a wine rack's shelf) a tall "
                     "object is laid along, not stood on")
-    roomy: bool = Field(False, description="holds many objects at once (no 'clear' needed)")
-    joint: str | None = Field(None, description="articulation joint (suffix after the fixture name) gating access")
-    open_below: float | None = Field(None, description="the region is open when the joint value is below this")
+    roomy: bool = Field(default=False, description="holds many objects at once (no 'clear' needed)")
+    joint: str | None = Field(
+        default=None, description="articulation joint (suffix after the fixture name) gating access")
+    open_below: float | None = Field(
+        default=None, description="the region is open when the joint value is below this")
     slide: tuple[float, float, float] | None = Field(
-        None, description="interior displacement per unit of joint value, fixture frame (drawers)")
+        default=None, description="interior displacement per unit of joint value, fixture frame (drawers)")
     offset: tuple[float, float, float] = Field(description="region centre in the fixture frame; z = surface, m")
     half_size: tuple[float, float] = Field(description="region xy half extents, m")
     place_half_size: tuple[float, float] | None = Field(
-        None, description="how far from the centre (region frame) an object's origin may be set and still "
-                          "count as in/on the region (the goal check's box); None: only the centre")
+        default=None, description="how far from the centre (region frame) an object's origin may be set and "
+                                  "still count as in/on the region (the goal check's box); None: only the centre")
     lay_axis: tuple[float, float, float] | None = Field(
-        None, description="cradle: the direction (fixture frame, unit) a laid object's axis points from its "
-                          "base toward its top; `offset` is then where the base is set")
+        default=None, description="cradle: the direction (fixture frame, unit) a laid object's axis points from "
+                                  "its base toward its top; `offset` is then where the base is set")
     lay_bays: tuple[float, ...] = Field(
-        (0.0,), description="cradle: offsets along the region's x (m) at which an object may be laid, in order "
-                            "of preference (a rack's centre post leaves a bay either side)")
+        default=(0.0,), description="cradle: offsets along the region's x (m) at which an object may be laid, in "
+                                    "order of preference (a rack's centre post leaves a bay either side)")
 
     @model_validator(mode="after")
     def _cradle_has_axis(self) -> Region:

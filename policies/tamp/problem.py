@@ -71,7 +71,7 @@ def yaw_of(quat_xyzw: np.ndarray) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def _regions(perception: dict[str, ObjectPose], articulation: dict[str, float],
+def _regions(perception: Mapping[str, ObjectPose], articulation: dict[str, float],
              table: ObjectTable) -> dict[str, RegionRef]:
     out: dict[str, RegionRef] = {}
     fixtures: dict[str, tuple[np.ndarray, float]] = {
@@ -116,7 +116,7 @@ def table_zones(scene_map: Mapping[str, Any] | None, perception: Mapping[str, Ob
     return {n: np.asarray(p, float) for n, p in scene_map.items() if not n.startswith(owners)}
 
 
-def build_scene(perception: dict[str, ObjectPose], articulation: dict[str, float],
+def build_scene(perception: Mapping[str, ObjectPose], articulation: dict[str, float],
                 robot_state: np.ndarray | None, table: ObjectTable,
                 zones: Mapping[str, np.ndarray] | None = None) -> SceneModel:
     """Type the perceived names and derive the symbolic state from their estimated poses.
