@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 
 from policies import primitives as P
 from policies.tamp.geometry import Obstacle, hand_clearance, reachable
-from policies.tamp.knowledge import HandModel, ObjectType
+from policies.tamp.knowledge import GraspModel, HandModel, ObjectType
 from policies.tamp.problem import yaw_of
 
 
@@ -31,6 +31,14 @@ def finger_heading(pose: P.Pose) -> float:
     return float(np.arctan2(x[1], x[0]))
 
 
+def grasp_of(otype: ObjectType) -> GraspModel:
+    """The type's grasp. A type without one is a support that is never picked up: the problem gives it no
+    ``graspable`` fact, so no plan picks it, and asking for its grasp is a bug of the caller."""
+    if otype.grasp is None:
+        raise ValueError(f"object type {otype.description!r} has no grasp: it is never picked up")
+    return otype.grasp
+
+
 def grasp_pose(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray, turn: float = 0.0) -> P.Pose:
     """The grip-site pose that grasps an object of this type at a perceived pose.
 
@@ -38,7 +46,7 @@ def grasp_pose(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray, t
     objects any turn is the same grasp of another part of the rim. A grasp aligned to the object
     (boxes) turns with the object's perceived yaw as well: its offset and yaw are in the object's frame.
     """
-    g = otype.grasp
+    g = grasp_of(otype)
     spin = turn + (yaw_of(quat_xyzw) if g.align_to_object else 0.0)
     yaw = g.yaw + spin
     c, s = np.cos(spin), np.sin(spin)
@@ -96,7 +104,7 @@ def place_hand_gap(grasp: P.Pose, position: np.ndarray, query: PlaceQuery, hand:
     from the object's origin while carrying — turned by one of ``spins`` (the first reachable, clear
     one in order: no turn is preferred when it will do)."""
     grip_minus_obj = np.asarray(grasp.pos, float) - np.asarray(position, float)
-    best: tuple[tuple[bool, float], PlaceChoice] | None = None
+    best: tuple[tuple[bool, float, float], PlaceChoice] | None = None
     for spin in spins:
         for xy in query.candidates:
             obj = np.array([xy[0], xy[1], query.z])
@@ -117,7 +125,8 @@ def choose_grasp(otype: ObjectType, position: np.ndarray, quat_xyzw: np.ndarray,
     every arm part clears every perceived obstacle at the grasp and — when the destination is known
     — at the place, and both hand poses are within reach. Else the least bad candidate.
     Returns (pose, clearance)."""
-    turns = otype.grasp.turns if otype.grasp.turns else (0.0,)
+    grasp = grasp_of(otype)
+    turns = grasp.turns if grasp.turns else (0.0,)
     best: tuple[tuple[bool, float], P.Pose, float] | None = None
     for far in (False, True):  # within comfortable reach first; out to the far limit only if none fits
         for turn in turns:

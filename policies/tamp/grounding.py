@@ -28,6 +28,7 @@ from policies.tamp.grasping import (
     PlaceQuery,
     choose_grasp,
     finger_heading,
+    grasp_of,
     place_hand_gap,
     wrap_half_pi,
 )
@@ -143,7 +144,8 @@ class PlanGrounder:
         _, nearest = clearance_report(grasp, obstacles, self.table.hand)
         self.log.events.append(f"grasp {obj} at {np.round(grasp.pos, 3).tolist()} "
                                f"(arm clearance {gap:.3f} m, nearest: {nearest})")
-        clearance = P.Clearance(approach=spec.grasp.approach_height, lift=spec.grasp.lift_height,
+        grip = grasp_of(spec)
+        clearance = P.Clearance(approach=grip.approach_height, lift=grip.lift_height,
                                 safe_z=self.clearance.safe_z, release=self.clearance.release)
         if ctx.eef.pos[2] < clearance.safe_z - 0.03:
             # Leave wherever the hand is (perhaps in front of a drawer another policy just opened)
