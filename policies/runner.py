@@ -123,14 +123,14 @@ def run_policy(
     acting: Policy = safe if recorder is None else recorder  # the runner drives only this
     obs = session.observe()
 
-    def unmoved(success: bool, reason: str | None, message: str, blocked_by: list[list[str]]) -> Rollout:
+    def unmoved(success: bool, reason: FailureReason | None, message: str, blocked_by: list[list[str]]) -> Rollout:
         """The outcome of a run that took no step and asked for no action."""
         return Rollout(policy=name, subtask=subtask, success=success, steps=0, failure_reason=reason,
                        message=message, terminal_robot_state=np.asarray(obs.robot_state, float).copy(),
                        clipped_actions=0, safety=safety.report.to_dict(), duration_s=time.monotonic() - t0,
                        blocked_by=blocked_by)
 
-    def finish(success: bool, steps: int, reason: str | None, message: str,
+    def finish(success: bool, steps: int, reason: FailureReason | None, message: str,
                blocked_by: list[list[str]] | None = None) -> Rollout:
         trajectory = recorder.trajectory(success) if recorder is not None else None
         log = list(policy.log)
@@ -185,7 +185,7 @@ def run_policy(
         with phases.timed("policy"):
             acting.check(subtask, obs)
     except (OutOfCompetence, PolicyUnavailable) as exc:
-        reason = "unavailable" if isinstance(exc, PolicyUnavailable) else "out_of_competence"
+        reason: FailureReason = "unavailable" if isinstance(exc, PolicyUnavailable) else "out_of_competence"
         return unmoved(False, reason, exc.message, _blockers(exc))
     try:
         with phases.timed("policy"):
