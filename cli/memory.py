@@ -11,11 +11,15 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from lab.report import markdown_table
 
+if TYPE_CHECKING:  # at run time the memory store is imported by _open, when a command needs it
+    from memory_store.db import MemoryStore
 
-def _open(args: argparse.Namespace):  # noqa: ANN202 - returns MemoryStore (imported lazily)
+
+def _open(args: argparse.Namespace) -> MemoryStore:
     from memory_store import open_default_store
 
     return open_default_store(args.db)

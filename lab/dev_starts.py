@@ -24,6 +24,7 @@ MEASURE_SEED0 = SAMPLED_TEST_START // 2
 def demo_start(attempt: int, draw: int, n_init: int) -> dict[str, Any]:
     """The start of a demonstration's ``attempt``-th try; ``draw`` is the spec's random draw for it (any
     non-negative integer), ``n_init`` the task's number of fixed initial states (0: sampled layouts)."""
+    start: dict[str, Any]
     if n_init:
         states = [k for k in DEMO_STATES if k < n_init]
         start = {"seed": int(draw), "init_state": states[attempt % len(states)]}
@@ -37,6 +38,6 @@ def measure_start(i: int, n_init: int, seed0: int = MEASURE_SEED0) -> dict[str, 
     """The start of a measurement's ``i``-th episode: a seed from ``seed0`` on and, for a task with fixed
     initial states, the dev states held out from the demonstrations, counted down."""
     states = [k for k in MEASURE_STATES if k < n_init]
-    start = {"seed": seed0 + i, "init_state": states[::-1][i % len(states)] if states else None}
+    start: dict[str, Any] = {"seed": seed0 + i, "init_state": states[::-1][i % len(states)] if states else None}
     assert_dev_starts([(start["seed"], start["init_state"])], "measurements that feed a card or a default")
     return start

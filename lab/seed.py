@@ -174,7 +174,8 @@ def run_seed_work(work: SeedWork) -> list[SeedRollout]:
     return out
 
 
-def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN, init_states: Iterable[int] = (0, 1, 2),
+def run_seed_rollouts(store: Any, *, plan: Iterable[SeedItem] = SEED_PLAN,
+                      init_states: Iterable[int | None] = (0, 1, 2),
                       policies: Iterable[str] = SEED_POLICIES, include_expert: bool = True, seed: int = 0,
                       image_every: int = 10, log: Callable[[str], None] = print,
                       executor: Executor | None = None) -> dict[str, int]:

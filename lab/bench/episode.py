@@ -285,9 +285,10 @@ def _run_episode(spec: EpisodeSpec, server: Any, backend: _LoggingBackend, handl
             logged.release()
     memory = server.context.service("memory")
     rollouts, memory_seen = _memory_digests(memory, memory_seen)
-    fingerprint = {"calls": [_digest([e["tool"], _canonical(e.get("arguments")), _canonical(e.get("result")),
-                                      _canonical(e.get("error"))]) for e in trace],
-                   "rollouts": rollouts}
+    fingerprint: dict[str, Any] = {
+        "calls": [_digest([e["tool"], _canonical(e.get("arguments")), _canonical(e.get("result")),
+                           _canonical(e.get("error"))]) for e in trace],
+        "rollouts": rollouts}
     fingerprint["episode"] = _digest([fingerprint["calls"], rollouts, report.success, report.progress])
     run = EpisodeRun(spec=spec, success=bool(report.success), progress=float(report.progress or 0.0), wall_s=wall,
                      calls=calls, env_steps=int(steps) + resets * SETTLE_STEPS,
@@ -319,7 +320,8 @@ def _scene_build_s(task: Any) -> tuple[float, float]:
 
 # ---- the figures ---------------------------------------------------------------------------------
 def _rate_rows(runs: list[EpisodeRun]) -> tuple[list[dict[str, Any]], dict[str, Any]]:
-    rows, figures = [], {}
+    rows: list[dict[str, Any]] = []
+    figures: dict[str, Any] = {}
     steps_all = sum(r.env_steps for r in runs)
     raw = sum(r.physics_s for r in runs) / steps_all if steps_all else float("nan")
     figures["raw_steps_per_s"] = 1.0 / raw

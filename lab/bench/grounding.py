@@ -19,21 +19,23 @@ from agent.parsing import parse
 from agent.planning import expand_swaps
 from lab.report import BenchReport
 from server.main import build_mcp
+from server.mcp_app import RoboHarnessMCP
 from sim.lh_suite import lh_tasks
+from sim.types import TaskSpec
 
 _PRED = re.compile(r"\((\w+) (\S+)(?: (\S+))?\)")
 _SKILL = {"On": "pick_place_on", "In": "pick_place_in", "Open": "open", "Close": "close", "TurnOn": "turn_on",
           "TurnOff": "turn_off"}
 
 
-def reported_names(server, session_id: str) -> dict[str, str]:
+def reported_names(server: RoboHarnessMCP, session_id: str) -> dict[str, str]:
     """The task file's region names -> the names the session's tools report (the evaluator's view,
     read from the in-process server: no tool returns it)."""
     with server.context.service("sessions").use(session_id, "evaluation") as live:
         return live.sim.region_aliases()
 
 
-def _goal_items(task, names: dict[str, str]) -> list[tuple[str, str, str | None]]:
+def _goal_items(task: TaskSpec, names: dict[str, str]) -> list[tuple[str, str, str | None]]:
     out = []
     for stage in task.stages:
         for pred in stage:

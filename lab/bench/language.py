@@ -91,8 +91,8 @@ def play(plan: Plan, desc: dict[str, Any]) -> EndState:
 
 def _xy(name: str, end: EndState, desc: dict[str, Any], depth: int = 0) -> tuple[float, float] | None:
     """Where an object or region is at the end: a moved object where its support is."""
-    objects = {o["name"]: o for o in desc.get("objects", [])}
-    regions = {r["name"]: r for r in desc.get("regions", [])}
+    objects: dict[str, dict[str, Any]] = {o["name"]: o for o in desc.get("objects", [])}
+    regions: dict[str, dict[str, Any]] = {r["name"]: r for r in desc.get("regions", [])}
     if depth > 10:
         return None
     moved_to = end.support.get(name)

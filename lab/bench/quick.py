@@ -16,7 +16,12 @@ T = TypeVar("T")
 QUICK_STARTS = range(1)
 
 
-def pick(cases: Sequence[T], wanted: Iterable[Any], key: Callable[[T], Any] = lambda c: c.name) -> tuple[T, ...]:
+def _name(case: Any) -> Any:
+    """A case's default key: its ``name``."""
+    return case.name
+
+
+def pick(cases: Sequence[T], wanted: Iterable[Any], key: Callable[[T], Any] = _name) -> tuple[T, ...]:
     """The cases whose ``key`` is in ``wanted``, in the benchmark's order. Every wanted key must name a
     case: a quick run that silently lost its case after a rename would run less than it claims."""
     wanted = list(wanted)

@@ -24,6 +24,7 @@ import tempfile
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -70,6 +71,8 @@ def _time_executor(ex: Executor, fn: Any, items: list[Any]) -> dict[str, Any]:
 
 
 def executor_overhead(quick: bool, workdir: Path) -> dict[str, Any]:
+    fn: Callable[[Any], Any]  # fixed_work on seconds, or run_job on jobs
+    items: list[Any]
     if quick:
         fn, items, what = fixed_work, [0.5] * 4, "4 synthetic tasks of 0.5 s CPU work"
     else:

@@ -18,7 +18,7 @@ import argparse
 import hashlib
 import json
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -72,7 +72,7 @@ def all_tasks(suites: Iterable[str] = SUITES) -> list[TaskSpec]:
 
 
 async def describe_tasks(tasks: list[TaskSpec], deadline: float | None = None,
-                         log=lambda msg: None) -> dict[tuple[str, str], dict[str, Any]]:
+                         log: Callable[[str], None] = lambda msg: None) -> dict[tuple[str, str], dict[str, Any]]:
     """Each task's entry, from the cache or described now (and stored) until ``deadline`` (time.monotonic)."""
     out: dict[tuple[str, str], dict[str, Any]] = {}
     todo = []

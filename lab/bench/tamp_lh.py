@@ -298,7 +298,8 @@ def lh_rows(seeds: range, cases: tuple[LhCase, ...] = LH_CASES,
     assert_dev_starts([(s, None) for s in seeds], "TAMP's card rows")
     rows: list[dict[str, Any]] = []
     for case, session in _sessions(cases):
-        ok, steps, fails = 0, [], {}
+        ok, steps = 0, []
+        fails: dict[str, int] = {}
         t0 = time.monotonic()
         notes: list[str] = []
         for seed in seeds:

@@ -19,6 +19,7 @@ import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -74,8 +75,9 @@ class LiberoData:
     @classmethod
     def load(cls, path: Path) -> LiberoData:
         z = np.load(path, allow_pickle=False)
-        lists = {k: [str(x) for x in z[k]] for k in ("texts", "instructions", "episodes")}
-        return cls(**{k: z[k] for k in z.files if k not in lists}, **lists)
+        lists: dict[str, Any] = {k: [str(x) for x in z[k]] for k in ("texts", "instructions", "episodes")}
+        arrays: dict[str, Any] = {k: z[k] for k in z.files if k not in lists}
+        return cls(**arrays, **lists)
 
 
 def digest(files: Sequence[Path], chunk: int, lead: int) -> str:

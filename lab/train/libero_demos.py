@@ -84,8 +84,8 @@ class _Recorder:
     def __init__(self, obs: Observation):
         self.bodies = sorted(obs.perception)
         self.joints = sorted(obs.articulation)
-        self.rows: dict[str, list[np.ndarray]] = {k: [] for k in ("robot", "pos", "quat", "box", "joints",
-                                                                  "action", "stage")}
+        self.rows: dict[str, list[np.ndarray | np.int16]] = {
+            k: [] for k in ("robot", "pos", "quat", "box", "joints", "action", "stage")}
 
     def __call__(self, obs: Observation, action: np.ndarray, index: int, subtask: Subtask) -> None:
         r = self.rows
