@@ -29,7 +29,7 @@ test-slow: setup
 check: setup
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/lint-imports --no-cache
-	$(VENV)/bin/mypy server bridge tools agent
+	$(VENV)/bin/mypy server bridge tools agent core sim memory_store policies lab cli
 
 lint: check
 
