@@ -34,7 +34,7 @@ check: setup
 lint: check
 
 bench-quick: setup
-	for b in $$($(VENV)/bin/roboharness bench --list); do $(VENV)/bin/roboharness bench $$b --quick || exit 1; done
+	$(VENV)/bin/roboharness bench all --quick
 
 clean:
 	rm -rf bench-results .pytest_cache

@@ -92,7 +92,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     for note in report.notes:
         print(f"\n- {note}")
     print(f"\nfigures: {path}")
-    return 0
+    return 1 if args.name == "all" and report.figures["failed"] else 0  # one that did not finish fails `bench all`
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:

@@ -63,3 +63,12 @@ def test_bench_all_reports_a_benchmark_that_fails_with_its_error_and_goes_on() -
     assert all(r["cpu_s"] > 0 and r["wall_s"] > 0 for r in report.rows)  # a child process ran for each
     assert any("FAILED" in m for m in logged)
     assert any("unknown name 'also_missing'" in line for line in echoed)  # its output is shown as it runs
+
+
+def test_bench_list_names_each_benchmark_with_what_it_measures(capsys: pytest.CaptureFixture[str]) -> None:
+    from cli.main import main
+
+    assert main(["bench", "--list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in lines] == [*BENCHMARKS, "all"]
+    assert all(len(line.split()) > 2 for line in lines)  # a name and what it measures
