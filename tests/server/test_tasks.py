@@ -150,6 +150,16 @@ def _poll(http: httpx.Client, location: str, timeout_s: float = 60) -> dict:
         time.sleep(job["poll_interval_ms"] / 1000)
 
 
+def _until_progress(http: httpx.Client, location: str, timeout_s: float = 60) -> None:
+    """Wait until the job has reported progress: on a loaded machine a job may not have started yet."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        job = http.get(location).json()
+        if job["status"] != "working" or (job["progress"] or 0) > 0:
+            return
+        time.sleep(job["poll_interval_ms"] / 1000)
+
+
 def test_the_http_api_runs_a_long_tool_as_a_job_to_poll_or_cancel(url):
     async_ = {"prefer": "respond-async"}
     with _http(ALICE, url) as alice, _http(BOB, url) as bob:
@@ -161,6 +171,7 @@ def test_the_http_api_runs_a_long_tool_as_a_job_to_poll_or_cancel(url):
         assert bob.get(r.headers["location"]).status_code == 404  # another client's job does not exist
 
         long = alice.post("/tools/hold_position", json={"session_id": sid, "steps": 5000}, headers=async_)
+        _until_progress(alice, long.headers["location"])  # cancelled part way, not before its first step
         assert alice.delete(long.headers["location"]).status_code == 200
         job = _poll(alice, long.headers["location"])
         assert job["status"] == "cancelled"
