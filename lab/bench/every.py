@@ -15,7 +15,6 @@ import resource
 import subprocess
 import sys
 import time
-from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -39,30 +38,29 @@ def run_every(names: Sequence[str], quick: bool, log: Callable[[str], None] | No
         log(f"[bench all {i}/{len(names)}] {name}{' --quick' if quick else ''} ...")
         cmd = [sys.executable, "-m", "cli.main", "bench", name] + (["--quick"] if quick else [])
         cpu0, t0 = _children_cpu_s(), time.monotonic()
-        tail: deque[str] = deque(maxlen=1)
+        last = ""  # the last line it printed: what a failed benchmark's error says
         with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) as proc:
             assert proc.stdout is not None
             for line in proc.stdout:
                 echo(line)
-                if line.strip():
-                    tail.append(line.strip())
+                last = line.strip() or last
         wall, cpu = time.monotonic() - t0, _children_cpu_s() - cpu0
         row: dict[str, Any] = {"benchmark": name, "ok": proc.returncode == 0, "wall_s": round(wall, 1),
                                "cpu_s": round(cpu, 1)}
         if quick:
             row["within_budget"] = cpu <= QUICK_BUDGET_S
         if proc.returncode != 0:
-            row["error"] = (tail[-1] if tail else "(no output)")[:200]
+            row["error"] = (last or "(no output)")[:200]
         rows.append(row)
         log(f"[bench all {i}/{len(names)}] {name}: {'ok' if row['ok'] else 'FAILED'} in {wall:.0f} s "
             f"({cpu:.0f} s of CPU)")
-    figures: dict[str, Any] = {
+    load_after = os.getloadavg()[0]
+    figures: dict[str, Any] = {  # each benchmark's times are in its row
         "benchmarks": len(rows), "failed": [r["benchmark"] for r in rows if not r["ok"]],
-        "wall_s": {r["benchmark"]: r["wall_s"] for r in rows}, "cpu_s": {r["benchmark"]: r["cpu_s"] for r in rows},
-        "load_average_1min": {"before": load_before, "after": os.getloadavg()[0]}, "cores": os.cpu_count(),
+        "load_average_1min": {"before": load_before, "after": load_after}, "cores": os.cpu_count(),
     }
     notes = [f"each benchmark in its own process; cpu_s = user + system seconds of its process tree; load "
-             f"average {load_before:.1f} before, {os.getloadavg()[0]:.1f} after, on {os.cpu_count()} cores"]
+             f"average {load_before:.1f} before, {load_after:.1f} after, on {os.cpu_count()} cores"]
     if quick:
         over = [r["benchmark"] for r in rows if not r["within_budget"]]
         figures["over_budget"] = over
