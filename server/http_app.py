@@ -139,7 +139,8 @@ class ToolRoute(APIRoute):
         responses = _errors(*TOOL_ERRORS)
         if t.long_running:
             responses[202] = {"model": JobView, "description": "with Prefer: respond-async, the job running it"}
-            responses[200] = {"content": {NDJSON: {"schema": stream_line_schema(t.result_model)}},
+            line = stream_line_schema(t.result_model, ErrorBody.model_json_schema())
+            responses[200] = {"content": {NDJSON: {"schema": line}},
                               "description": f"the tool's result; with Accept: {NDJSON}, progress lines first "
                                             "(server/http_stream.py), one JSON object per line, the last a result "
                                             "or an error"}

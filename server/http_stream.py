@@ -31,10 +31,10 @@ NDJSON = "application/x-ndjson"
 BUFFER = 256  # progress lines held for a slow reader; beyond that the oldest news is dropped, never the result
 
 
-def stream_line_schema(result_model: type[Any]) -> dict[str, Any]:
+def stream_line_schema(result_model: type[Any], error_body: dict[str, Any]) -> dict[str, Any]:
     """The JSON schema of one line of the stream, for the OpenAPI document: a progress line, the result
-    line (its ``result`` is the tool's application/json answer, ``result_model``) or the error line."""
-    text = {"type": "string"}
+    line (its ``result`` is the tool's application/json answer, ``result_model``) or the error line
+    (``error_body``: the schema of the error envelope's body, as every route answers it)."""
     return {
         "description": "one JSON object per line: progress lines, then one result or error line",
         "oneOf": [
@@ -46,10 +46,7 @@ def stream_line_schema(result_model: type[Any]) -> dict[str, Any]:
                                                                         "as the application/json answer"}}},
             {"type": "object", "title": "error", "required": ["error", "status"], "additionalProperties": False,
              "properties": {"status": {"type": "integer", "description": "the HTTP status the error would have had"},
-                            "error": {"type": "object", "required": ["code", "message"],
-                                      "properties": {"code": text, "message": text,
-                                                     "field": {"type": ["string", "null"]},
-                                                     "details": {"type": ["object", "null"]}}}}},
+                            "error": error_body}},
         ],
     }
 
