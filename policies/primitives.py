@@ -66,14 +66,19 @@ def top_down_quat(yaw: float = 0.0) -> np.ndarray:
     return (Rotation.from_euler("z", yaw) * _TOP_DOWN).as_quat()
 
 
-def horizontal_quat(approach_yaw: float = -np.pi / 2) -> np.ndarray:
+def horizontal_quat(approach_yaw: float = -np.pi / 2, *, fingers_level: bool = False) -> np.ndarray:
     """Gripper pointing horizontally, fingers separating vertically (for a horizontal bar handle).
 
     ``approach_yaw`` is the world-z heading the site z axis points along: -pi/2 approaches along
     world -y (LIBERO's wooden cabinet faces +y), 0 along +x. Built as the top-down frame turned
     -90 degrees about world x, then yawed; the 180-degree-opposite choice makes the arm wander.
+    ``fingers_level`` turns the hand a quarter about its pointing axis so the fingers separate
+    horizontally: the hand is then only its thickness tall (about 7 cm instead of about 20), which
+    is what lets it push a front a few centimetres above the table.
     """
     base = Rotation.from_euler("x", -np.pi / 2) * _TOP_DOWN  # site z -> world -y
+    if fingers_level:
+        base = base * Rotation.from_euler("z", np.pi / 2)  # about the site's own z, the pointing axis
     return (Rotation.from_euler("z", approach_yaw + np.pi / 2) * base).as_quat()
 
 

@@ -37,10 +37,16 @@ from sim.types import Observation
 EXPERT_NAME = "privileged_expert"
 CLOSED_MARGIN = 0.001  # m past the closed end; LIBERO's Close is joint > 0.0
 SIDEWAYS = 0.1  # m: about half the cabinet drawer's front (22 cm wide)
+# m: a drawer front whose push start is lower than this over the surface below is pushed by a low hand
+# (_low_push_quat). An upright hand closes fronts 9.9 cm over the table (libero_goal's middle drawer),
+# not 4.6 cm (the white cabinet's bottom drawer, 0 of 25 dev episodes).
+LOW_FRONT = 0.07
+LOW_PUSH_PITCH = np.pi / 4  # rad below level: a push near the table (_low_push_quat)
 # Bumped when a skill's scripted motion changes, so that demos cached from the old motion are not
-# reused (lab.train.trainers.demo_cache_path). close 2: a drawer close comes out along the
-# opening before crossing to the front, and ends once the drawer is closed.
-MOTION_REVISIONS: dict[str, int] = {"close": 2}
+# reused (lab.train.trainers.demo_cache_path, lab.train.libero_demos.is_current). close 2: a drawer
+# close comes out along the opening before crossing to the front, and ends once the drawer is closed.
+# close 3: a front near the table is pushed by a low hand (LOW_FRONT).
+MOTION_REVISIONS: dict[str, int] = {"close": 3}
 
 
 class PrivilegedExpert(Policy):
@@ -183,6 +189,9 @@ class PrivilegedExpert(Policy):
         d = -art.open_dir / np.linalg.norm(art.open_dir)
         contact = handle.at(art.handle_pos - art.open_dir * 0.005)
         start = contact.at(contact.pos - d * standoff)
+        if start.pos[2] - self._truth().ray_down(start.pos) < LOW_FRONT:
+            low = _low_push_quat(d)
+            contact, start = P.Pose(contact.pos, low), P.Pose(start.pos, low)
         hand = ctx.eef.pos
         out = float(np.dot(start.pos - hand, -d))  # how far the start lies out along the opening
         side = start.pos - hand - (-d) * out
@@ -241,6 +250,19 @@ class PrivilegedExpert(Policy):
         grasp = P.top_down_pose(knob.grasp_pos, yaw=knob.yaw)
         ok = yield from P.turn_knob(ctx, grasp, angle)
         return ok
+
+
+def _low_push_quat(d: np.ndarray) -> np.ndarray:
+    """The hand for pushing a front near the table along ``d``: fingers level, pitched 45 degrees down.
+
+    Level fingers make the hand its thickness tall instead of its width (the lower half of an upright
+    hand stands on the table above a handle 4.6 cm over it: the white cabinet's bottom drawer). The
+    pitch lifts the wrist and forearm, which behind a level hand run at the table's height through
+    whatever stands in front of the cabinet (a wine rack, in that scene: 0 of 25 closed level, pitched
+    the dev episodes tried closed)."""
+    level = Rotation.from_quat(P.horizontal_quat(float(np.arctan2(d[1], d[0])), fingers_level=True))
+    down = np.cross(d, [0.0, 0.0, -1.0])
+    return (Rotation.from_rotvec(down / np.linalg.norm(down) * LOW_PUSH_PITCH) * level).as_quat()
 
 
 def _door_plate(truth: SceneTruth, art: Articulation) -> tuple[np.ndarray, float]:

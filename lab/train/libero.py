@@ -60,7 +60,7 @@ def episode_files(recipe: LiberoRecipe, root: Path | None = None) -> list[Path]:
     out = []
     for task in recipe_tasks(recipe):
         for k in libero_demos.task_keys(task, recipe.states):
-            if k.path(root).exists():
+            if libero_demos.is_current(k.path(root)):
                 out.append(k.path(root))
     return out
 

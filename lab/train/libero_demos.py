@@ -15,7 +15,10 @@ Start variants, the recovery data the other recipes use:
 Each episode is its own .npz under ``<data home>/demos/libero/`` named by suite, task, state and
 variant, written when the episode ends (also when it fails: the file says so, and the successful
 subtasks of a failed episode are still usable as subtask demonstrations). A rerun skips every file
-that exists, so a stopped generation resumes where it stopped; ``budget_s`` ends a chunk in time.
+that is current, so a stopped generation resumes where it stopped; ``budget_s`` ends a chunk in time.
+A file is current when the expert's motion revision of every skill its plan used
+(lab/expert/expert.py MOTION_REVISIONS) is the one it was recorded with: a skill whose scripted
+motion changed is re-recorded wherever it was used, and nowhere else.
 Only dev initial states are accepted (core/split.py).
 
 ``generate`` runs each task as one item of an executor (lab/executor.py: this process by default, a
@@ -26,7 +29,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,6 +41,7 @@ from core.paths import data_home
 from core.split import assert_dev
 from lab.executor import Executor, SerialExecutor
 from lab.expert.episode import run_task
+from lab.expert.expert import MOTION_REVISIONS
 from policies import primitives as P
 from sim.session import create_session
 from sim.subtasks import Subtask
@@ -141,6 +145,7 @@ def record_episode(session: Any, key: DemoKey) -> dict[str, Any]:
                 "suite": key.suite, "task_index": key.task_index, "task": session.task.name,
                 "instruction": session.task.instruction, "init_state": key.init_state, "variant": key.variant,
                 "noise": noise, "success": run.success, "steps": run.steps, "plan": plan,
+                "motion": motion_revisions(o.subtask.skill for o in run.outcomes),
                 "wall_s": round(time.monotonic() - t0, 2)}))}
 
 
@@ -156,6 +161,20 @@ def load_meta(path: Path) -> dict[str, Any]:
         return dict(json.loads(str(z["meta"])))
 
 
+def motion_revisions(skills: Iterable[str]) -> dict[str, int]:
+    return {s: MOTION_REVISIONS.get(s, 1) for s in sorted(set(skills))}
+
+
+def is_current(path: Path) -> bool:
+    """The episode file exists and was recorded with the expert's present motion for every skill it used
+    (a file from before revisions were stored counts as revision 1 of each)."""
+    if not path.exists():
+        return False
+    meta = load_meta(path)
+    skills = [p["skill"] for p in meta.get("plan", [])]
+    return bool(meta.get("motion", dict.fromkeys(skills, 1)) == motion_revisions(skills))
+
+
 def task_keys(task: TaskSpec, states: Sequence[int], variants: Sequence[str] = VARIANTS) -> list[DemoKey]:
     return [DemoKey(task.suite, task.index, s, variant_for(s, variants)) for s in states]
 
@@ -163,7 +182,7 @@ def task_keys(task: TaskSpec, states: Sequence[int], variants: Sequence[str] = V
 def generate_task(task: TaskSpec, keys: Sequence[DemoKey], *, deadline: float = float("inf"),
                   root: Path | None = None, log: Callable[[str], None] = print) -> list[Path]:
     """Record every key of one task that has no file yet (one session for the task)."""
-    todo = [k for k in keys if not k.path(root).exists()]
+    todo = [k for k in keys if not is_current(k.path(root))]
     if not todo or time.monotonic() > deadline:
         return []
     done: list[Path] = []
@@ -212,7 +231,7 @@ def generate(tasks: Sequence[TaskSpec], states: Sequence[int], *, budget_s: floa
     works = []
     for t in tasks:
         keys = tuple(task_keys(t, states, variants))
-        if any(not k.path(root).exists() for k in keys):
+        if any(not is_current(k.path(root)) for k in keys):
             works.append(TaskDemos(t, keys, deadline, str(root) if root else None))
     written = 0
     with nullcontext(executor) if executor is not None else SerialExecutor() as ex:  # the caller's stays open
@@ -226,7 +245,7 @@ def generate(tasks: Sequence[TaskSpec], states: Sequence[int], *, budget_s: floa
 
 def missing(tasks: Sequence[TaskSpec], states: Sequence[int], variants: Sequence[str] = VARIANTS,
             root: Path | None = None) -> int:
-    return sum(not k.path(root).exists() for t in tasks for k in task_keys(t, states, variants))
+    return sum(not is_current(k.path(root)) for t in tasks for k in task_keys(t, states, variants))
 
 
 def cost(root: Path | None = None) -> dict[str, Any]:

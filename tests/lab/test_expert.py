@@ -64,6 +64,23 @@ def test_expert_closes_a_wide_open_drawer_without_catching_its_front(fresh):
 
 
 @pytest.mark.sim
+def test_expert_closes_a_drawer_whose_front_is_a_few_centimetres_over_the_table():
+    # The white cabinet's bottom drawer (LIBERO-90 KITCHEN_SCENE4): an upright hand stood on the table
+    # above its handle and the forearm on the wine rack in front; the low hand closes it.
+    from sim.session import create_session
+    from sim.suites import get_task
+
+    session = create_session(get_task("libero_90", 22), seed=0, init_state=1)
+    try:
+        close = Subtask("close", "white_cabinet_1_bottom_region")
+        assert not session.evaluate([close.predicate])[0].satisfied
+        rollout = run_policy(session, PrivilegedExpert(session), close, 300, record=False)
+        assert rollout.success, rollout.policy_log
+    finally:
+        session.close()
+
+
+@pytest.mark.sim
 def test_expert_refuses_objects_that_are_not_in_the_scene(fresh):
     rollout = run_policy(fresh, PrivilegedExpert(fresh), Subtask("pick_place_on", "ketchup_1", "plate_1"), 100)
     assert rollout.failure_reason == "out_of_competence" and rollout.steps == 0

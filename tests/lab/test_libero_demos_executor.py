@@ -60,3 +60,28 @@ def test_a_pool_worker_records_the_same_episode_as_this_process(tmp_path):
         for name in a.files:
             if name != "meta":  # the meta holds the wall time
                 np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
+def test_an_episode_recorded_with_an_older_motion_of_a_skill_it_used_is_recorded_again(tmp_path, monkeypatch):
+    # A fixed expert must not leave its old episodes in the training set, and must not cost the
+    # episodes of skills it did not touch.
+    import json
+
+    from lab.expert import expert
+    from lab.train.libero_demos import is_current, missing
+
+    def write(key: DemoKey, skills: list[str], motion: dict[str, int] | None) -> None:
+        meta = {"plan": [{"skill": s} for s in skills], **({"motion": motion} if motion is not None else {})}
+        key.path(tmp_path).parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(key.path(tmp_path), meta=np.array(json.dumps(meta)))
+
+    monkeypatch.setattr(expert, "MOTION_REVISIONS", {"close": 2})
+    monkeypatch.setattr("lab.train.libero_demos.MOTION_REVISIONS", expert.MOTION_REVISIONS)
+    closing, placing = DemoKey("libero_goal", 1, 0, "clean"), DemoKey("libero_goal", 1, 3, "clean")
+    write(closing, ["pick_place_in", "close"], {"close": 2, "pick_place_in": 1})
+    write(placing, ["pick_place_on"], None)  # recorded before revisions were stored: revision 1
+    assert is_current(closing.path(tmp_path)) and is_current(placing.path(tmp_path))
+    monkeypatch.setitem(expert.MOTION_REVISIONS, "close", 3)
+    assert not is_current(closing.path(tmp_path)) and is_current(placing.path(tmp_path))
+    assert missing([get_task("libero_goal", 1)], [0, 3], variants=("clean",), root=tmp_path) == 1
+    assert not is_current(tmp_path / "absent.npz")

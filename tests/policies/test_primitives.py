@@ -41,6 +41,12 @@ def test_horizontal_frame_approaches_along_requested_heading_with_vertical_finge
     assert np.allclose(R0[:, 2], [1, 0, 0], atol=1e-9)
 
 
+def test_a_level_fingered_horizontal_frame_keeps_its_heading_and_separates_the_fingers_sideways():
+    R = Rotation.from_quat(P.horizontal_quat(np.pi / 2, fingers_level=True)).as_matrix()
+    assert np.allclose(R[:, 2], [0, 1, 0], atol=1e-9)
+    assert abs(R[2, 0]) < 1e-9 and abs(R[2, 1]) > 0.99  # finger travel horizontal: the hand its thickness tall
+
+
 def test_pose_action_is_proportional_then_clipped():
     cur = P.Pose(np.zeros(3), P.top_down_quat())
     near = P.pose_action(cur, cur.moved(dx=0.01), gripper=-1.0)
