@@ -45,8 +45,9 @@ LOW_PUSH_PITCH = np.pi / 4  # rad below level: a push near the table (_low_push_
 # Bumped when a skill's scripted motion changes, so that demos cached from the old motion are not
 # reused (lab.train.trainers.demo_cache_path, lab.train.libero_demos.is_current). close 2: a drawer
 # close comes out along the opening before crossing to the front, and ends once the drawer is closed.
-# close 3: a front near the table is pushed by a low hand (LOW_FRONT).
-MOTION_REVISIONS: dict[str, int] = {"close": 3}
+# close 3: a front near the table is pushed by a low hand (LOW_FRONT); open 2 (and close 3): a handle
+# is taken with the half-turn of the hand nearer the default one (_handle_quat).
+MOTION_REVISIONS: dict[str, int] = {"close": 3, "open": 2}
 
 
 class PrivilegedExpert(Policy):
@@ -159,7 +160,7 @@ class PrivilegedExpert(Policy):
         art = truth.articulation_for(st.obj)
         assert art is not None
         if art.kind == "drawer":
-            handle = P.Pose(art.handle_pos, P.horizontal_quat(np.arctan2(-art.open_dir[1], -art.open_dir[0])))
+            handle = P.Pose(art.handle_pos, _handle_quat(float(np.arctan2(-art.open_dir[1], -art.open_dir[0]))))
             if opening:
                 travel = max(0.0, art.open_travel - 0.0)
                 ok = yield from P.pull_handle(ctx, handle, art.open_dir, travel)
@@ -250,6 +251,20 @@ class PrivilegedExpert(Policy):
         grasp = P.top_down_pose(knob.grasp_pos, yaw=knob.yaw)
         ok = yield from P.turn_knob(ctx, grasp, angle)
         return ok
+
+
+def _handle_quat(heading: float) -> np.ndarray:
+    """The hand for a drawer's handle bar, pointing along ``heading``: of the two frames a half turn
+    apart about the pointing axis (the gripper is symmetric under it), the one nearer LIBERO's
+    default hand, so the wrist's last joint stays inside its range. Reaching into a cabinet that opens
+    toward -y, the other one ran that joint onto its limit 6 cm short of the handle (the white
+    cabinet's top drawer in LIBERO-90 KITCHEN_SCENE4: 0 of 3 dev episodes opened, 2 of 3 with this);
+    a cabinet that opens toward +y (libero_goal's) keeps the frame it always had."""
+    frame = Rotation.from_quat(P.horizontal_quat(heading))
+    turned = frame * Rotation.from_euler("z", np.pi)
+    home = Rotation.from_quat(P.top_down_quat(0.0)).inv()
+    near = (home * turned).magnitude() < (home * frame).magnitude() - 1e-6
+    return (turned if near else frame).as_quat()
 
 
 def _low_push_quat(d: np.ndarray) -> np.ndarray:
