@@ -162,11 +162,10 @@ def _reached(ctx: MotionContext, target: Pose, pos_tol: float, rot_tol: float) -
 
 
 def move_to(ctx: MotionContext, target: Pose, *, pos_tol: float = 0.01, rot_tol: float = 0.1,
-            max_steps: int = 120, speed: float = 1.0, until: Callable[[], bool] | None = None) -> Motion:
-    """Servo the grip site to ``target``; returns True when within tolerance (or once ``until()`` holds:
-    what the motion is for is done short of its aim), False on timeout."""
+            max_steps: int = 120, speed: float = 1.0) -> Motion:
+    """Servo the grip site to ``target``; returns True when within tolerance, False on timeout."""
     for _ in range(max_steps):
-        if _reached(ctx, target, pos_tol, rot_tol) or (until is not None and until()):
+        if _reached(ctx, target, pos_tol, rot_tol):
             return True
         yield ctx.action(target, speed)
     ok = _reached(ctx, target, pos_tol, rot_tol)
@@ -279,12 +278,11 @@ def pick_and_place(ctx: MotionContext, grasp: Pose, place_at: Pose,
 
 def pull_handle(ctx: MotionContext, handle: Pose, direction: Sequence[float] | np.ndarray, distance: float,
                 *, standoff: float = 0.08, release: bool = True, speed: float = 0.6,
-                depth: float = 0.006, lift: float = 0.0, until: Callable[[], bool] | None = None) -> Motion:
+                depth: float = 0.006, lift: float = 0.0) -> Motion:
     """Grasp a handle bar with a horizontal grasp and pull it ``distance`` m along ``direction``.
 
     Approaches from ``standoff`` in front of the handle (along ``direction``), closes on the bar,
-    drags it linearly (until ``until()`` holds, if given: a drawer on its stop never lets the hand
-    reach an aim past it), then (optionally) lets go and backs off along the pull direction.
+    drags it linearly, then (optionally) lets go and backs off along the pull direction.
     The hand aims ``depth`` m past the bar's centre: coming in along the pull axis it stops as soon as
     it is within tolerance, i.e. short of its aim, with the bar held only by the fingertips' ends.
     """
@@ -299,7 +297,7 @@ def pull_handle(ctx: MotionContext, handle: Pose, direction: Sequence[float] | n
     # ``lift`` aims the pull that far above the bar: the hand then also pushes the drawer up, which
     # frees a drawer sunk into its cabinet's base at reset (lh scenes, qpos > 0: pulled level it slipped).
     end = handle.at(handle.pos + d * distance + [0.0, 0.0, lift])
-    ok = yield from move_to(ctx, end, pos_tol=0.01, rot_tol=0.15, max_steps=150, speed=speed, until=until)
+    ok = yield from move_to(ctx, end, pos_tol=0.01, rot_tol=0.15, max_steps=150, speed=speed)
     if release:
         yield from set_gripper(ctx, close=False, steps=8)
         yield from move_to(ctx, ctx.eef.at(ctx.eef.pos + d * 0.06), pos_tol=0.02, rot_tol=0.3,

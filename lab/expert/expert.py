@@ -36,7 +36,6 @@ from sim.types import Observation
 
 EXPERT_NAME = "privileged_expert"
 CLOSED_MARGIN = 0.001  # m past the closed end; LIBERO's Close is joint > 0.0
-OPEN_MARGIN = 0.01  # m from the open stop at which a pull ends (LIBERO's drawers: Open is 2 cm from it)
 SIDEWAYS = 0.1  # m: about half the cabinet drawer's front (22 cm wide)
 # m: a drawer front whose push start is lower than this over the surface below is pushed by a low hand
 # (_low_push_quat). An upright hand closes fronts 9.9 cm over the table (libero_goal's middle drawer),
@@ -47,9 +46,8 @@ LOW_PUSH_PITCH = np.pi / 4  # rad below level: a push near the table (_low_push_
 # reused (lab.train.trainers.demo_cache_path, lab.train.libero_demos.is_current). close 2: a drawer
 # close comes out along the opening before crossing to the front, and ends once the drawer is closed.
 # close 3: a front near the table is pushed by a low hand (LOW_FRONT); open 2 (and close 3): a handle
-# is taken with the half-turn of the hand nearer the default one (_handle_quat); open 3: a pull ends
-# once the drawer is near its open stop (OPEN_MARGIN).
-MOTION_REVISIONS: dict[str, int] = {"close": 3, "open": 3}
+# is taken with the half-turn of the hand nearer the default one (_handle_quat).
+MOTION_REVISIONS: dict[str, int] = {"close": 3, "open": 2}
 
 
 class PrivilegedExpert(Policy):
@@ -165,10 +163,7 @@ class PrivilegedExpert(Policy):
             handle = P.Pose(art.handle_pos, _handle_quat(float(np.arctan2(-art.open_dir[1], -art.open_dir[0]))))
             if opening:
                 travel = max(0.0, art.open_travel - 0.0)
-                # aimed 1 cm past the open stop (the fingers give), so it ends when the drawer is
-                # within OPEN_MARGIN of that stop instead: pulling on the stop cost 130 steps
-                ok = yield from P.pull_handle(ctx, handle, art.open_dir, travel,
-                                              until=lambda: self._joint(art.joint) < art.lo + OPEN_MARGIN)
+                ok = yield from P.pull_handle(ctx, handle, art.open_dir, travel)
             else:
                 return (yield from self._close_drawer(ctx, art, handle))
             yield from P.lift_to(ctx, max(ctx.eef.pos[2], 1.1))
