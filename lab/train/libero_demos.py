@@ -260,8 +260,33 @@ def cost(root: Path | None = None) -> dict[str, Any]:
             "steps_per_second": round(sum(m["steps"] for m in metas) / max(float(wall.sum()), 1e-9), 1)}
 
 
+def report(root: Path | None = None) -> list[dict[str, Any]]:
+    """Per recorded task: episodes, expert successes, the successes that fit LIBERO's step cap for the
+    suite (a clone paced like its teacher cannot finish within the cap where the teacher does not),
+    median steps of the successes, and whether every file is current."""
+    from lab.eval.standalone import MAX_STEPS
+
+    rows = []
+    for task_dir in sorted(p for p in (root or demo_root()).glob("*/*") if p.is_dir()):
+        files = sorted(f for f in task_dir.glob("*.npz") if not f.name.endswith(".tmp.npz"))
+        if not files:
+            continue
+        metas = [load_meta(f) for f in files]
+        suite = task_dir.parent.name
+        cap = MAX_STEPS.get(suite)
+        ok = [m["steps"] for m in metas if m["success"]]
+        rows.append({"suite": suite, "task": int(task_dir.name), "name": metas[0].get("task", ""),
+                     "episodes": len(metas), "success": len(ok),
+                     "within_cap": sum(cap is None or n <= cap for n in ok), "cap": cap if cap is not None else "",
+                     "median_steps": int(np.median(ok)) if ok else "",
+                     "stale": sum(not is_current(f) for f in files),
+                     "wall_s": round(sum(m["wall_s"] for m in metas), 1)})
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
-    """python -m lab.train.libero_demos [--suite S ...] [--states N] [--budget-min M]: one resumable chunk."""
+    """python -m lab.train.libero_demos [--suite S ...] [--states N] [--budget-min M]: one resumable chunk;
+    --report: what has been recorded, per task, as a Markdown table."""
     import argparse
 
     from core.split import libero_states
@@ -272,7 +297,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--task", type=int, action="append", help="only these task indices")
     ap.add_argument("--states", type=int, default=25, help="dev initial states per task, from 0")
     ap.add_argument("--budget-min", type=float, default=20.0)
+    ap.add_argument("--report", action="store_true", help="print the recorded episodes per task and stop")
     args = ap.parse_args(argv)
+    if args.report:
+        from lab.report import markdown_table
+
+        rows = report()
+        print(markdown_table(rows) if rows else "no episodes recorded under " + str(demo_root()))
+        print(json.dumps(cost()))
+        return 0
     tasks = [t for s in (args.suite or LIBERO_SUITES) for t in list_tasks(s) if not args.task or t.index in args.task]
     states = libero_states("dev", args.states)
     n = generate(tasks, states, budget_s=args.budget_min * 60, log=lambda m: print(m, flush=True))

@@ -85,3 +85,19 @@ def test_an_episode_recorded_with_an_older_motion_of_a_skill_it_used_is_recorded
     assert not is_current(closing.path(tmp_path)) and is_current(placing.path(tmp_path))
     assert missing([get_task("libero_goal", 1)], [0, 3], variants=("clean",), root=tmp_path) == 1
     assert not is_current(tmp_path / "absent.npz")
+
+
+def test_the_report_counts_successes_and_those_within_the_suites_step_cap(tmp_path, monkeypatch):
+    import json
+
+    from lab.train import libero_demos
+
+    monkeypatch.setattr(libero_demos, "demo_root", lambda: tmp_path)
+    for state, (ok, steps) in enumerate([(True, 120), (True, 340), (False, 600)]):
+        key = DemoKey("libero_goal", 3, state, "clean")
+        key.path(tmp_path).parent.mkdir(parents=True, exist_ok=True)
+        meta = {"task": "open_the_top_drawer", "success": ok, "steps": steps, "plan": [], "motion": {}, "wall_s": 2.0}
+        np.savez_compressed(key.path(tmp_path), meta=np.array(json.dumps(meta)))
+    (row,) = libero_demos.report()
+    assert (row["suite"], row["task"], row["episodes"], row["success"]) == ("libero_goal", 3, 3, 2)
+    assert row["cap"] == 300 and row["within_cap"] == 1 and row["median_steps"] == 230 and row["stale"] == 0
