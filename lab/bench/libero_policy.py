@@ -27,14 +27,14 @@ from typing import Any
 from core.paths import data_home
 from core.split import assert_dev, libero_states
 from lab.bench.expert import skill_kind
-from lab.eval.standalone import MAX_STEPS, run_whole_task
+from lab.eval.standalone import run_whole_task
 from lab.expert.episode import plan_task, run_subtask
 from lab.expert.plan import scene_model
 from policies.learned.instructions import subtask_wordings
 from policies.runner import run_policy
 from sim.session import create_session
 from sim.subtasks import Subtask
-from sim.suites import LIBERO_SUITES, list_tasks
+from sim.suites import LIBERO_STEP_CAPS, LIBERO_SUITES, list_tasks
 from sim.types import TaskSpec
 
 SUBTASK_STEPS = 400  # the harness's per-subtask budget (agent/outcomes.py)
@@ -102,7 +102,7 @@ def measure(policy_factory: Callable[[], Any], tasks: Sequence[TaskSpec], states
                 else:
                     session.reset(seed=s, init_state=s)
                     rows = [{"policy": name, "suite": task.suite, "task_index": task.index, "task": task.name,
-                             "init_state": s, **run_whole_task(session, policy, MAX_STEPS[task.suite])}]
+                             "init_state": s, **run_whole_task(session, policy, LIBERO_STEP_CAPS[task.suite])}]
                     path = task_path
                 with path.open("a") as f:
                     f.writelines(json.dumps(r) + "\n" for r in rows)

@@ -29,10 +29,8 @@ from core.stats import wilson
 from lab.report import markdown_table
 from policies.safety import SafetyFilter
 from sim.session import create_session
-from sim.suites import LIBERO_SUITES, list_tasks
+from sim.suites import LIBERO_STEP_CAPS, LIBERO_SUITES, list_tasks
 
-# LIBERO's step caps per suite (openpi examples/libero/main.py, 20 Hz control)
-MAX_STEPS = {"libero_spatial": 220, "libero_object": 280, "libero_goal": 300, "libero_10": 520, "libero_90": 400}
 STANDARD = ("libero_spatial", "libero_object", "libero_goal", "libero_10")
 
 
@@ -94,7 +92,7 @@ def evaluate(policy_factory: Callable[[], Any], suites: Sequence[str], states: S
                         left += 1
                         continue
                     session.reset(seed=s, init_state=s)
-                    r = run_whole_task(session, policy, MAX_STEPS[suite])
+                    r = run_whole_task(session, policy, LIBERO_STEP_CAPS[suite])
                     row = {"policy": getattr(policy, "name", "?"), "suite": suite, "task_index": task.index,
                            "task": task.name, "init_state": s, **r}
                     with path.open("a") as f:

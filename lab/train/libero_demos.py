@@ -45,6 +45,7 @@ from lab.expert.expert import MOTION_REVISIONS
 from policies import primitives as P
 from sim.session import create_session
 from sim.subtasks import Subtask
+from sim.suites import LIBERO_STEP_CAPS
 from sim.types import Observation, TaskSpec
 
 VARIANTS: tuple[str, ...] = ("clean", "dart", "moved")
@@ -264,8 +265,6 @@ def report(root: Path | None = None) -> list[dict[str, Any]]:
     """Per recorded task: episodes, expert successes, the successes that fit LIBERO's step cap for the
     suite (a clone paced like its teacher cannot finish within the cap where the teacher does not),
     median steps of the successes, and whether every file is current."""
-    from lab.eval.standalone import MAX_STEPS
-
     rows = []
     for task_dir in sorted(p for p in (root or demo_root()).glob("*/*") if p.is_dir()):
         files = sorted(f for f in task_dir.glob("*.npz") if not f.name.endswith(".tmp.npz"))
@@ -273,7 +272,7 @@ def report(root: Path | None = None) -> list[dict[str, Any]]:
             continue
         metas = [load_meta(f) for f in files]
         suite = task_dir.parent.name
-        cap = MAX_STEPS.get(suite)
+        cap = LIBERO_STEP_CAPS.get(suite)
         ok = [m["steps"] for m in metas if m["success"]]
         rows.append({"suite": suite, "task": int(task_dir.name), "name": metas[0].get("task", ""),
                      "episodes": len(metas), "success": len(ok),
