@@ -30,6 +30,18 @@ from sim.port import SimSession
 _HOME = tempfile.mkdtemp(prefix="roboharness-tests-")
 
 
+@pytest.fixture(autouse=True)
+def _no_emergency_stop_outlives_its_test() -> Iterator[None]:
+    """The emergency stop is one flag for the process (policies/safety.py). A test that sets it and
+    does not release it (the fuzz test's schemathesis calls emergency_stop on the in-process server,
+    and may run out of time before it calls release) would otherwise hold every later test's robot:
+    a bridge then executes no step at all."""
+    from policies.safety import EMERGENCY_STOP
+
+    yield
+    EMERGENCY_STOP.clear()
+
+
 def pytest_configure(config: pytest.Config) -> None:
     os.environ["ROBOHARNESS_HOME"] = _HOME
     os.environ.pop("ROBOHARNESS_MEMORY_DB", None)
