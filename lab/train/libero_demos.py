@@ -169,9 +169,10 @@ def motion_revisions(skills: Iterable[str]) -> dict[str, int]:
 def is_current(path: Path) -> bool:
     """The episode file exists and was recorded with the expert's present motion for every skill it used
     (a file from before revisions were stored counts as revision 1 of each)."""
-    if not path.exists():
-        return False
-    meta = load_meta(path)
+    return path.exists() and _recorded_with_present_motion(load_meta(path))
+
+
+def _recorded_with_present_motion(meta: dict[str, Any]) -> bool:
     skills = [p["skill"] for p in meta.get("plan", [])]
     return bool(meta.get("motion", dict.fromkeys(skills, 1)) == motion_revisions(skills))
 
@@ -278,7 +279,7 @@ def report(root: Path | None = None) -> list[dict[str, Any]]:
                      "episodes": len(metas), "success": len(ok),
                      "within_cap": sum(cap is None or n <= cap for n in ok), "cap": cap if cap is not None else "",
                      "median_steps": int(np.median(ok)) if ok else "",
-                     "stale": sum(not is_current(f) for f in files),
+                     "stale": sum(not _recorded_with_present_motion(m) for m in metas),
                      "wall_s": round(sum(m["wall_s"] for m in metas), 1)})
     return rows
 
