@@ -34,6 +34,8 @@ from sim.libero_setup import ensure_libero
 from sim.types import TaskSpec
 
 LIBERO_SUITES: tuple[str, ...] = ("libero_goal", "libero_10", "libero_90", "libero_spatial", "libero_object")
+# LIBERO's four standard suites, in the order the published tables list them (libero_90 is apart)
+STANDARD_SUITES: tuple[str, ...] = ("libero_spatial", "libero_object", "libero_goal", "libero_10")
 # LIBERO's step caps per suite, as its protocol runs a policy on a whole task (openpi
 # examples/libero/main.py, 20 Hz control)
 LIBERO_STEP_CAPS: dict[str, int] = {"libero_spatial": 220, "libero_object": 280, "libero_goal": 300, "libero_10": 520,

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from core.errors import InvalidInput
 from core.paths import POLICY_CARDS_DIR, WEIGHTS_DIR
 from core.stats import wilson
 from lab.bench.libero_policy import rows_path
@@ -162,6 +163,10 @@ def card_inputs(
     for t in tasks:
         per_suite[t.split("/")[0]] = per_suite.get(t.split("/")[0], 0) + 1
     states = sorted({r["init_state"] for r in sub_rows} | {r["init_state"] for r in task_rows})
+    trained = set(states) & set(weights_meta["states"])
+    if trained:
+        raise InvalidInput(f"rows measured at initial states {sorted(trained)}, which these weights were trained "
+                           "on; a card is measured on held-out dev states only", field="rows")
     return {"meta": {"tasks": tasks, "episodes": weights_meta["episodes"], "samples": weights_meta["samples"],
                      "chunk": weights_meta["train_config"]["chunk"], "train_steps": weights_meta["train_steps"],
                      "train_seconds": weights_meta["train_seconds"], "loss_last": weights_meta["loss_last"],

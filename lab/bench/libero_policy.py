@@ -9,7 +9,9 @@ Two kinds of row, both from LIBERO's fixed initial states of the dev split (core
   in a working episode; every subtask is one trial.
 * task rows — the standalone use: the task's instruction alone, LIBERO's step cap (lab/eval/standalone.py).
 
-Rows are appended to JSON-lines files under the data home as they finish; a rerun resumes.
+Rows are appended to JSON-lines files under the data home as they finish; a rerun resumes. The states
+measured by default are the dev states the shipped recipe holds out of training (lab/train/libero.py
+HELD_OUT_STATES): a card measured on trained states would claim what was memorised.
 
     python -m lab.bench.libero_policy --states 2 --budget-min 20 [--suite S]
 """
@@ -30,11 +32,12 @@ from lab.bench.expert import skill_kind
 from lab.eval.standalone import run_whole_task
 from lab.expert.episode import plan_task, run_subtask
 from lab.expert.plan import scene_model
+from lab.train.libero import HELD_OUT_STATES
 from policies.learned.instructions import subtask_wordings
 from policies.runner import run_policy
 from sim.session import create_session
 from sim.subtasks import Subtask
-from sim.suites import LIBERO_STEP_CAPS, LIBERO_SUITES, list_tasks
+from sim.suites import LIBERO_STEP_CAPS, STANDARD_SUITES, list_tasks
 from sim.types import TaskSpec
 
 SUBTASK_STEPS = 400  # the harness's per-subtask budget (agent/outcomes.py)
@@ -116,16 +119,18 @@ def measure(policy_factory: Callable[[], Any], tasks: Sequence[TaskSpec], states
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--policy", default="bc_libero")
-    ap.add_argument("--suite", action="append")
-    ap.add_argument("--states", type=int, default=2, help="dev initial states per task, from the first")
+    ap.add_argument("--suite", action="append", help="suites to measure (default: the recipe's four standard ones)")
+    ap.add_argument("--states", type=int, default=2, help="dev initial states per task, from --start on")
+    ap.add_argument("--start", type=int, default=HELD_OUT_STATES[0],
+                    help="the first dev state measured (default: the first one held out of training)")
     ap.add_argument("--budget-min", type=float, default=20.0)
     ap.add_argument("--no-subtasks", action="store_true")
     ap.add_argument("--no-tasks", action="store_true")
     args = ap.parse_args(argv)
     from policies.registry import load_policy
 
-    tasks = [t for s in (args.suite or LIBERO_SUITES) for t in list_tasks(s)]
-    left = measure(lambda: load_policy(args.policy), tasks, libero_states("dev", args.states),
+    tasks = [t for s in (args.suite or STANDARD_SUITES) for t in list_tasks(s)]
+    left = measure(lambda: load_policy(args.policy), tasks, libero_states("dev", args.states, args.start),
                    budget_s=args.budget_min * 60, subtasks=not args.no_subtasks, whole=not args.no_tasks,
                    log=lambda m: print(m, file=sys.stderr, flush=True))
     print(f"{left} left")

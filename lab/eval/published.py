@@ -8,9 +8,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-# LIBERO's four standard suites, in the order the published tables list them (libero_90 is apart)
-STANDARD_SUITES: tuple[str, ...] = ("libero_spatial", "libero_object", "libero_goal", "libero_10")
-
 
 @dataclass(frozen=True)
 class Published:

@@ -27,9 +27,9 @@ from typing import Any
 from core.split import start_split
 from core.stats import mean_ci, wilson
 from lab.eval.films import contact_sheet
-from lab.eval.published import PUBLISHED, STANDARD_SUITES
+from lab.eval.published import PUBLISHED
 from lab.report import markdown_table
-from sim.suites import LIBERO_SUITES
+from sim.suites import LIBERO_SUITES, STANDARD_SUITES
 from tools.evolution.validation import mcnemar_exact
 
 FULL = "full"

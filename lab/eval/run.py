@@ -32,13 +32,12 @@ from typing import Any
 from agent.scripted import AgentConfig
 from core.paths import data_home
 from core.split import Split, libero_states, sampled_seeds, validate_split
-from lab.eval.published import STANDARD_SUITES
 from lab.eval.report import summarize, write_outputs
 from lab.executor import Outcome, Resources, make_executor
 from lab.report import markdown_table
 from memory_store.copy import copy_bank
 from memory_store.postgres import split_url, with_schema
-from sim.suites import LIBERO_SUITES, list_tasks
+from sim.suites import LIBERO_SUITES, STANDARD_SUITES, list_tasks
 
 LIBERO_ALIAS = "libero"  # --suite libero: the four standard suites
 FILM_EVERY = 4  # an evaluation's films: a frame every 4 control steps (the demo's: every 2)

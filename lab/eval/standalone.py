@@ -29,14 +29,12 @@ from core.stats import wilson
 from lab.report import markdown_table
 from policies.safety import SafetyFilter
 from sim.session import create_session
-from sim.suites import LIBERO_STEP_CAPS, LIBERO_SUITES, list_tasks
-
-STANDARD = ("libero_spatial", "libero_object", "libero_goal", "libero_10")
+from sim.suites import LIBERO_STEP_CAPS, LIBERO_SUITES, STANDARD_SUITES, list_tasks
 
 
 def suites_of(name: str) -> tuple[str, ...]:
     if name == "libero":
-        return STANDARD
+        return STANDARD_SUITES
     if name not in LIBERO_SUITES:
         raise SystemExit(f"unknown suite {name!r}: libero or one of {', '.join(LIBERO_SUITES)}")
     return (name,)

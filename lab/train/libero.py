@@ -1,7 +1,8 @@
 """`roboharness train bc_libero`: demonstrations, training set, training, weight file — each resumable.
 
-    recipe      every task of LIBERO's five suites, one episode per dev initial state (0-24), the start
-                variants in turn over the states (lab/train/libero_demos.py); tiny: one short task, one state
+    recipe      every task of LIBERO's four standard suites, one episode per training state (dev initial
+                states 0-14), the start variants in turn over the states (lab/train/libero_demos.py);
+                tiny: one short task, one state
     demos       generated where missing (a stopped run resumes at the next missing episode)
     data        the training set built from the episode files, cached under a digest of them
     training    checkpointed (lab/train/libero_train.py); a stopped run resumes at its last checkpoint
@@ -26,7 +27,7 @@ from core.split import libero_states
 from lab.executor import Executor
 from lab.train import libero_data, libero_demos
 from lab.train.libero_train import LiberoTrainConfig, train
-from sim.suites import LIBERO_SUITES, get_task, list_tasks
+from sim.suites import STANDARD_SUITES, get_task, list_tasks
 from sim.types import TaskSpec
 
 INCOMPLETE = 3  # exit code of a call that stopped at its budget; call again to resume
@@ -40,15 +41,24 @@ class LiberoRecipe:
     train: LiberoTrainConfig
 
 
+# The recipe is sized so that recording and training fit one sitting on 2 CPU cores: 600 episodes
+# (about 70 min on two processes) and 15,000 steps on two threads. libero_90's 90 tasks would add
+# 1,350 episodes at the same 15 states, several hours more; they are not in it, and its card says so.
+TRAIN_STATES = 15
+# the dev states the recipe does not train on: the card is measured there, never on what was trained
+HELD_OUT_STATES: tuple[int, ...] = tuple(libero_states("dev", start=TRAIN_STATES))
+
+
 def full_recipe() -> LiberoRecipe:
-    tasks = tuple((s, t.index) for s in LIBERO_SUITES for t in list_tasks(s))
-    return LiberoRecipe(tasks, tuple(libero_states("dev")), LiberoTrainConfig())
+    tasks = tuple((s, t.index) for s in STANDARD_SUITES for t in list_tasks(s))
+    return LiberoRecipe(tasks, tuple(libero_states("dev", TRAIN_STATES)), LiberoTrainConfig())
 
 
 def tiny_recipe() -> LiberoRecipe:
     # libero_goal's bowl onto the stove: its shortest demonstration (about 125 steps)
     return LiberoRecipe((("libero_goal", 1),), (0,), LiberoTrainConfig(
-        steps=40, batch=32, d=32, heads=2, ff=64, self_layers=1, read_layers=1, warmup=5, ckpt_every=10))
+        steps=40, batch=32, d=32, heads=2, ff=64, self_layers=1, read_layers=1, warmup=5, ckpt_every=10,
+        threads=1))
 
 
 def recipe_tasks(recipe: LiberoRecipe) -> list[TaskSpec]:

@@ -27,7 +27,7 @@ from lab.train.libero_data import LiberoData, batch, embeddings
 
 @dataclass(frozen=True)
 class LiberoTrainConfig:
-    steps: int = 30000
+    steps: int = 15000
     batch: int = 128
     lr: float = 5e-4
     weight_decay: float = 1e-4
@@ -41,7 +41,7 @@ class LiberoTrainConfig:
     read_layers: int = 2
     ff: int = 256
     position_noise: float = 0.005  # m, on every token's position (perception is never exact)
-    threads: int = 1
+    threads: int = 2
     ckpt_every: int = 250
 
     def net_config(self) -> Any:

@@ -132,8 +132,8 @@ def test_a_libero_suite_runs_its_fixed_initial_states_of_the_split():
 
 
 def test_libero_means_the_four_standard_suites_and_libero_90_is_named():
-    from lab.eval.published import STANDARD_SUITES
     from lab.eval.run import make_jobs
+    from sim.suites import STANDARD_SUITES
 
     jobs = make_jobs("libero", 5, ["full"], 0)
     assert len(jobs) == 200 and {j.suite for j in jobs} == set(STANDARD_SUITES)
@@ -186,8 +186,8 @@ def test_the_worker_starts_a_libero_episode_from_its_initial_state(monkeypatch):
 
 
 def test_the_first_table_has_the_published_libero_shape():
-    from lab.eval.published import STANDARD_SUITES
     from lab.eval.report import benchmark_table
+    from sim.suites import STANDARD_SUITES
 
     results = [{"ablation": "full", "suite": suite, "task": f"t{k % 2}", "seed": 25 + k // 2,
                 "success": k < 4 - i, "progress": 1.0, "subtasks": []}

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from lab.bench.libero_card import build_card, object_entries
+import pytest
+
+from core.errors import InvalidInput
+from lab.bench.libero_card import build_card, card_inputs, object_entries
 from policies.cards import parse_card
 
 META = {"tasks": ["libero_goal/0", "libero_goal/1"], "episodes": 50, "samples": 9000, "chunk": 4,
@@ -42,3 +45,13 @@ def test_the_card_counts_the_rows_and_lists_what_failed():
                for c in card.constraints)
     assert sum(r.attempts for r in stats.per_subtask) == len(SUB)
     assert all("/" not in r.scene and not r.object[-1].isdigit() for r in stats.per_subtask)  # kinds, not answers
+
+
+def test_rows_from_trained_states_are_refused():
+    weights = {"tasks": META["tasks"], "episodes": 50, "samples": 9000, "train_config": {"chunk": 4},
+               "train_steps": 100, "train_seconds": 600.0, "loss_last": 0.01, "states": [1, 2]}
+    with pytest.raises(InvalidInput) as err:
+        card_inputs(weights, SUB, TASKS)  # SUB has a row at state 1
+    assert err.value.field == "rows" and "[1]" in err.value.message
+    inputs = card_inputs({**weights, "states": [5, 6]}, SUB, TASKS)
+    assert inputs["meta"]["states_trained"] == "5-6" and inputs["meta"]["states_measured"] == "0-1"

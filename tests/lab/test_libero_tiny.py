@@ -13,11 +13,12 @@ from lab.train.libero_demos import DemoKey, load_meta
 from sim.subtasks import Subtask
 
 
-def test_the_full_recipe_reads_only_dev_states():
+def test_the_full_recipe_trains_on_dev_states_and_holds_some_out_for_the_card():
     recipe = libero.full_recipe()
-    assert set(recipe.states) == set(LIBERO_DEV_STATES)
-    assert {s for s, _ in recipe.tasks} == {"libero_goal", "libero_10", "libero_90", "libero_spatial", "libero_object"}
-    assert len(recipe.tasks) == 130
+    assert set(recipe.states) < set(LIBERO_DEV_STATES)
+    assert set(libero.HELD_OUT_STATES) == set(LIBERO_DEV_STATES) - set(recipe.states)
+    assert {s for s, _ in recipe.tasks} == {"libero_goal", "libero_10", "libero_spatial", "libero_object"}
+    assert len(recipe.tasks) == 40
 
 
 @pytest.mark.sim

@@ -86,7 +86,7 @@ def test_the_two_views_differ_in_words_roles_skill_and_label_segments(data):
 
 
 def test_a_training_run_stopped_and_resumed_ends_where_an_unbroken_one_does(data, tmp_path: Path):
-    cfg = LiberoTrainConfig(steps=24, batch=8, d=32, heads=2, ff=64, warmup=4, ckpt_every=5)
+    cfg = LiberoTrainConfig(steps=24, batch=8, d=32, heads=2, ff=64, warmup=4, ckpt_every=5, threads=1)
     whole = train(data, cfg, 3, tmp_path / "a.pt", log=lambda m: None)
     part = train(data, cfg, 3, tmp_path / "b.pt", budget_s=0.0, log=lambda m: None)
     assert not part.done and part.step == 0
@@ -101,7 +101,7 @@ def test_a_training_run_stopped_and_resumed_ends_where_an_unbroken_one_does(data
 
 
 def test_a_checkpoint_of_another_seed_is_not_resumed(data, tmp_path: Path):
-    cfg = LiberoTrainConfig(steps=6, batch=8, d=32, heads=2, ff=64, warmup=2, ckpt_every=3)
+    cfg = LiberoTrainConfig(steps=6, batch=8, d=32, heads=2, ff=64, warmup=2, ckpt_every=3, threads=1)
     train(data, cfg, 1, tmp_path / "c.pt", log=lambda m: None)
     seen: list[str] = []
     other = train(data, cfg, 2, tmp_path / "c.pt", log=seen.append)
