@@ -135,8 +135,9 @@ def build_card(
                       "control_hz": 20,
                       "action_chunking": {"enabled": True, "chunk_size": meta["chunk"], "execute_steps": 1}},
         "constraints": constraints,
-        "assumptions": ["Scenes and objects of LIBERO's five suites, near LIBERO's initial states and the robot's "
-                        "default start or a hand moved up to about 20 cm from it (its demonstrations' starts)."],
+        "assumptions": ["Scenes and objects of the LIBERO suites it was trained on "
+                        f"({', '.join(sorted(meta['tasks_per_suite']))}), near LIBERO's initial states and the "
+                        "robot's default start or a hand moved up to about 20 cm from it (its demos' starts)."],
         "training_tasks": [f"{s}: {n} tasks x dev initial states {meta['states_trained']}"
                            for s, n in sorted(meta["tasks_per_suite"].items())],
         "historical_statistics": {
