@@ -24,6 +24,7 @@ POLICIES: dict[str, str] = {
     "pi05_libero": "policies.remote:RemotePolicy",
     "bc_articulated": "policies.learned.policy:ArticulatedBCPolicy",
     "bc_pickplace": "policies.learned.policy:PickPlaceBCPolicy",
+    "bc_libero": "policies.learned.libero_policy:LiberoBCPolicy",
 }
 
 _FORBIDDEN_MODULES = ("lab.expert",)

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from core.errors import InvalidInput
+from core.split import LIBERO_DEV_STATES
 from lab.bench.libero_card import build_card, card_inputs, object_entries
 from policies.cards import parse_card
 
@@ -55,3 +58,16 @@ def test_rows_from_trained_states_are_refused():
     assert err.value.field == "rows" and "[1]" in err.value.message
     inputs = card_inputs({**weights, "states": [5, 6]}, SUB, TASKS)
     assert inputs["meta"]["states_trained"] == "5-6" and inputs["meta"]["states_measured"] == "0-1"
+
+
+def test_the_shipped_card_is_what_its_measured_rows_give():
+    from core.paths import POLICY_CARDS_DIR, WEIGHTS_DIR
+    from lab.bench.libero_card import card_from_eval, eval_path
+    from policies.learned.scene_model import load_scene_weights
+
+    assert card_from_eval().to_markdown() == (POLICY_CARDS_DIR / "bc_libero.md").read_text()
+    _, meta = load_scene_weights(WEIGHTS_DIR / "bc_libero.pt")
+    blob = json.loads(eval_path().read_text())
+    measured = {r["init_state"] for r in blob["subtask_rows"] + blob["task_rows"]}
+    assert measured and not measured & set(meta["states"]) and measured <= set(LIBERO_DEV_STATES)
+    assert blob["meta"]["episodes"] == meta["episodes"] and blob["meta"]["loss_last"] == meta["loss_last"]

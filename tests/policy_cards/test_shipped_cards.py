@@ -8,7 +8,7 @@ from core.paths import POLICY_CARDS_DIR
 from policies.cards import CardRepository, load_card
 from sim.subtasks import SKILLS
 
-SHIPPED = ("tamp", "pi05_libero", "bc_articulated", "bc_pickplace")
+SHIPPED = ("tamp", "pi05_libero", "bc_articulated", "bc_pickplace", "bc_libero")
 
 
 @pytest.mark.parametrize("name", SHIPPED)
