@@ -60,11 +60,15 @@ def subtask_trials(session: Any, policy: Any, task: TaskSpec, state: int) -> lis
     env = session.ground_truth()["env"]
     drawers = [r for r, part in scene_model(env, session.evaluate).opener.items() if r == part]
     out = []
+    # the plan reads the task file, whose zone names can give the answer away: the policy, like the harness,
+    # is given (and the row records) the name the session shows for the zone (sim/regions.py)
+    public = session.region_aliases()
     for i, st in enumerate(plan):
-        worded = Subtask(st.skill, st.obj, st.target, subtask_wordings(st)[0])
+        target = public.get(st.target, st.target) if st.target else None
+        worded = Subtask(st.skill, st.obj, target, subtask_wordings(Subtask(st.skill, st.obj, target))[0])
         r = run_policy(session, policy, worded, SUBTASK_STEPS, record=False, finish_steps=20)
         out.append({"suite": task.suite, "task_index": task.index, "task": task.name, "init_state": state,
-                    "step": i, "skill": st.skill, "object": st.obj, "target": st.target,
+                    "step": i, "skill": st.skill, "object": st.obj, "target": target,
                     "kind": skill_kind(st, env.objects_dict, drawers), "success": bool(r.success),
                     "steps": r.steps, "reason": r.failure_reason or ""})
         if not r.success:  # the expert finishes it, unrecorded, so the next subtask starts as it would
