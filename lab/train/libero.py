@@ -43,7 +43,8 @@ class LiberoRecipe:
 
 # The recipe is sized so that recording and training fit one sitting on 2 CPU cores: 600 episodes
 # (about 70 min on two processes) and 15,000 steps on two threads. libero_90's 90 tasks would add
-# 1,350 episodes at the same 15 states, several hours more; they are not in it, and its card says so.
+# 1,350 episodes at the same 15 states, several hours more: they are not in it, and the card names the
+# suites it was trained on.
 TRAIN_STATES = 15
 # the dev states the recipe does not train on: the card is measured there, never on what was trained
 HELD_OUT_STATES: tuple[int, ...] = tuple(libero_states("dev", start=TRAIN_STATES))
