@@ -85,8 +85,9 @@ SEED_PLAN: tuple[SeedItem, ...] = (
       for task, skill, obj, joints, instruction in _LH_ARTICULATED_SEED),
 )
 # Local policies tried on every seed subtask (those not registered are skipped; remote ones such as
-# pi05_libero need a running policy server and are left out).
-SEED_POLICIES: tuple[str, ...] = ("tamp", "bc_pickplace", "bc_articulated")
+# pi05_libero need a running policy server and are left out). bc_libero covers LIBERO's scenes only: the
+# lh items name the policies their data is for.
+SEED_POLICIES: tuple[str, ...] = ("tamp", "bc_pickplace", "bc_articulated", "bc_libero")
 
 
 def available_seed_policies() -> tuple[str, ...]:
