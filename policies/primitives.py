@@ -17,6 +17,7 @@ separate along site x. The controller's rotation delta is a world-frame axis-ang
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass, field
 
@@ -133,7 +134,9 @@ class MotionContext:
     """The latest observation, shared by the primitives of one motion; the caller refreshes ``obs``.
 
     ``gripper`` is the last commanded gripper value, so primitives that only move keep the hand as
-    it is. ``steps`` counts the actions yielded.
+    it is. ``steps`` counts the actions yielded. ``stall_window`` > 0 ends a servo (not reached) once
+    the hand has stopped: moved less than ``STALL_DIST`` and turned less than ``STALL_ROT`` over that
+    many actions, e.g. pressed against what it is descending onto; 0 runs every servo to its timeout.
     """
 
     obs: Observation
@@ -141,6 +144,7 @@ class MotionContext:
     gains: Gains = field(default_factory=Gains)
     steps: int = 0
     log: list[str] = field(default_factory=list)
+    stall_window: int = 0
 
     @property
     def eef(self) -> Pose:
@@ -161,12 +165,33 @@ def _reached(ctx: MotionContext, target: Pose, pos_tol: float, rot_tol: float) -
     return err <= pos_tol and rerr <= rot_tol
 
 
+# A hand that moved less than this over ctx.stall_window actions has stopped. Pressed on something it
+# moves under 0.1 mm per action; near the arm's reach it can crawl at 0.5 mm per action and still
+# arrive (a can lifted over the basket's far side from the robot's base), so only the former is a stop.
+STALL_DIST = 0.0005  # m, over the window
+STALL_ROT = 0.02  # rad
+
+
+def _stopped(before: Pose, now: Pose) -> bool:
+    moved = float(np.linalg.norm(now.pos - before.pos))
+    turned = float(np.linalg.norm(rotation_error(before.quat, now.quat)))
+    return moved < STALL_DIST and turned < STALL_ROT
+
+
 def move_to(ctx: MotionContext, target: Pose, *, pos_tol: float = 0.01, rot_tol: float = 0.1,
             max_steps: int = 120, speed: float = 1.0) -> Motion:
-    """Servo the grip site to ``target``; returns True when within tolerance, False on timeout."""
+    """Servo the grip site to ``target``; returns True when within tolerance, False on timeout (or,
+    with ``ctx.stall_window``, once the hand has stopped short of it)."""
+    seen: deque[Pose] = deque(maxlen=ctx.stall_window + 1)
     for _ in range(max_steps):
         if _reached(ctx, target, pos_tol, rot_tol):
             return True
+        if ctx.stall_window:
+            seen.append(ctx.eef)
+            if len(seen) == seen.maxlen and _stopped(seen[0], seen[-1]):
+                ctx.log.append(f"move_to {np.round(target.pos, 3).tolist()} stopped short at "
+                               f"{np.round(ctx.eef.pos, 3).tolist()}: the hand no longer moves")
+                return False
         yield ctx.action(target, speed)
     ok = _reached(ctx, target, pos_tol, rot_tol)
     if not ok:

@@ -47,7 +47,17 @@ LOW_PUSH_PITCH = np.pi / 4  # rad below level: a push near the table (_low_push_
 # close comes out along the opening before crossing to the front, and ends once the drawer is closed.
 # close 3: a front near the table is pushed by a low hand (LOW_FRONT); open 2 (and close 3): a handle
 # is taken with the half-turn of the hand nearer the default one (_handle_quat).
-MOTION_REVISIONS: dict[str, int] = {"close": 3, "open": 2}
+# Every skill 2 more (stall end): a servo ends once the hand has stopped (STALL_WINDOW).
+MOTION_REVISIONS: dict[str, int] = {"close": 5, "open": 4, "pick_place_on": 3, "pick_place_in": 3,
+                                    "turn_on": 3, "turn_off": 3}
+# Actions after which a servo whose hand has stopped ends (policies/primitives.py MotionContext). Run
+# to its timeout, a blocked servo (the palm on a bottle's cap, a full drawer at its stop) held the hand
+# still for up to 150 actions; a clone cannot tell the first of those identical states from the last,
+# so it stood there to the step cap. bc_libero trained on such demos (dev states 0-14) solved 0 of 2
+# held-out dev episodes (states 15-16) on 15 of the 20 LIBERO tasks whose demos held the open hand
+# still for 15+ actions, and on none of the other 20. Three actions are within the gripper labels'
+# lead (LiberoTrainConfig.gripper_lead): the close is the label from the first still state on.
+STALL_WINDOW = 3
 
 
 class PrivilegedExpert(Policy):
@@ -87,7 +97,7 @@ class PrivilegedExpert(Policy):
 
     def reset(self, subtask: Subtask, obs: Observation) -> None:
         self.check(subtask, obs)
-        self.ctx = P.MotionContext(obs)
+        self.ctx = P.MotionContext(obs, stall_window=STALL_WINDOW)
         plan: Callable[[P.MotionContext], P.Motion] = {
             "pick_place_on": lambda c: self._pick_place(c, subtask, inside=False),
             "pick_place_in": lambda c: self._pick_place(c, subtask, inside=True),

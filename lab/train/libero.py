@@ -88,6 +88,8 @@ def _weights_meta(recipe: LiberoRecipe, data: libero_data.LiberoData, state: Any
         "tasks": sorted({f"{m['suite']}/{m['task_index']}" for m in metas}),
         "states": list(recipe.states), "episodes": len(files),
         "episodes_succeeded": sum(m["success"] for m in metas),
+        # the expert's motion revision of each skill the demonstrations used (lab/expert/expert.py)
+        "motion": dict(sorted({k: v for m in metas for k, v in m.get("motion", {}).items()}.items())),
         "samples": int(data.n), "samples_task_view": int(data.task_ok.sum()),
         "samples_subtask_view": int(data.sub_ok.sum()),
         "instructions": len(data.instructions), "token_texts": data.texts,

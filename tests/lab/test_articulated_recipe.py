@@ -152,7 +152,11 @@ def test_a_revised_motion_gives_its_skill_new_demo_cache_entries(monkeypatch):
     close = DemoSpec("libero_goal", "put_the_bowl_on_the_plate", Subtask("close", "wooden_cabinet_1_top_region"), 32)
     turn_on = DemoSpec("libero_goal", "put_the_bowl_on_the_plate", Subtask("turn_on", "flat_stove_1"), 15)
     revised = demo_cache_path(close, 0, (0.0,))
-    unchanged = hashlib.sha1((repr((turn_on, 0, (0.0,))) + DEMO_STARTS_KEY).encode()).hexdigest()[:12]
-    assert demo_cache_path(turn_on, 0, (0.0,)).stem == unchanged
+    kept = demo_cache_path(turn_on, 0, (0.0,))
     monkeypatch.setitem(expert.MOTION_REVISIONS, "close", 1)
     assert demo_cache_path(close, 0, (0.0,)) != revised
+    assert demo_cache_path(turn_on, 0, (0.0,)) == kept
+    # a skill at its first revision keeps the key it had before revisions existed
+    monkeypatch.setitem(expert.MOTION_REVISIONS, "turn_on", 1)
+    unchanged = hashlib.sha1((repr((turn_on, 0, (0.0,))) + DEMO_STARTS_KEY).encode()).hexdigest()[:12]
+    assert demo_cache_path(turn_on, 0, (0.0,)).stem == unchanged

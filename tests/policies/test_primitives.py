@@ -97,6 +97,40 @@ def test_move_to_reaches_target_and_executor_reports_done():
     assert ex.act(end) is None
 
 
+def _integrate_over_floor(executor: P.MotionExecutor, obs: Observation, floor: float) -> tuple[int, Observation]:
+    """The kinematic stand-in over something the hand cannot go below (a bottle's cap under the palm)."""
+    steps = 0
+    while (a := executor.act(obs)) is not None:
+        steps += 1
+        assert steps < 2000
+        pose = P.eef_pose(obs.robot_state)
+        pos = pose.pos + a[:3] * P.POS_SCALE
+        pos[2] = max(pos[2], floor)
+        obs = _obs(pos, pose.quat)
+    return steps, obs
+
+
+def test_a_blocked_servo_ends_once_the_hand_has_stopped_when_the_context_asks():
+    start = _obs([0.0, 0.0, 1.1], P.top_down_quat())
+    target = P.top_down_pose([0.0, 0.0, 1.0])
+    ctx = P.MotionContext(start, stall_window=3)
+    ex = P.MotionExecutor(ctx, P.move_to(ctx, target, pos_tol=0.005, max_steps=80))
+    steps, end = _integrate_over_floor(ex, start, floor=1.03)
+    assert ex.result is False and "stopped short" in ctx.log[-1]
+    assert P.eef_pose(end.robot_state).pos[2] == 1.03
+    assert steps <= 10  # a few steps down, then 3 without moving, not the 80 of the timeout
+    # without a window the same servo presses on to its timeout, as it did
+    ctx = P.MotionContext(start)
+    ex = P.MotionExecutor(ctx, P.move_to(ctx, target, pos_tol=0.005, max_steps=80))
+    steps, _ = _integrate_over_floor(ex, start, floor=1.03)
+    assert ex.result is False and steps == 80 and "timed out" in ctx.log[-1]
+    # free motion is not mistaken for a stop: the same window reaches an unobstructed target
+    ctx = P.MotionContext(start, stall_window=3)
+    ex = P.MotionExecutor(ctx, P.move_to(ctx, P.top_down_pose([0.1, -0.05, 1.0], yaw=0.4), max_steps=80))
+    _integrate(ex, start)
+    assert ex.result is True
+
+
 def test_pick_and_place_goes_up_to_safe_height_before_crossing():
     start = _obs([-0.2, 0.0, 1.18], P.top_down_quat())
     ctx = P.MotionContext(start)
