@@ -27,6 +27,7 @@ from core.paths import data_home
 from core.split import libero_states, validate_split
 from core.stats import wilson
 from lab.report import markdown_table
+from policies import primitives as P
 from policies.safety import SafetyFilter
 from sim.session import create_session
 from sim.suites import LIBERO_STEP_CAPS, LIBERO_SUITES, STANDARD_SUITES, list_tasks
@@ -40,25 +41,38 @@ def suites_of(name: str) -> tuple[str, ...]:
     return (name,)
 
 
+# the hand moved less than this in a step: it stands still (a clone at a fixed point of its own)
+STILL_STEP = 0.0005  # m
+OPEN_FINGERS = 0.07  # m between the fingers: the hand is open
+
+
 def run_whole_task(session: Any, policy: Any, max_steps: int) -> dict[str, Any]:
-    """One episode from the session's current state: success, steps, why it ended."""
+    """One episode from the session's current state: success, steps, why it ended. A failure also
+    records the goal's predicates still false (``unmet``), for how many of its last steps the hand
+    stood still (``still_steps``) and whether it was open then (``open``), and says so in ``why``."""
     safety = SafetyFilter()
     obs = session.observe()
     t0 = time.monotonic()
     policy.start_task(session.instruction, obs, max_steps)
-    steps, reason = 0, "step cap"
+    steps, reason, still = 0, "step cap", 0
     while steps < max_steps:
         a = policy.act(obs)
         if a is None:
             reason = "policy stopped"
             break
+        before = P.eef_pose(obs.robot_state).pos
         obs = session.step(safety.filter(a, obs.robot_state))
         steps += 1
+        still = still + 1 if np.linalg.norm(P.eef_pose(obs.robot_state).pos - before) < STILL_STEP else 0
         if session.goal_status().success:
             return {"success": True, "steps": steps, "reason": "", "wall_s": round(time.monotonic() - t0, 1)}
     st = session.goal_status()
+    unmet = [p.predicate for p in st.predicates if not p.satisfied]
+    is_open = P.finger_opening(obs.robot_state) > OPEN_FINGERS
+    why = reason + (f", the hand still its last {still} steps ({'open' if is_open else 'closed'})" if still else "")
     return {"success": bool(st.success), "steps": steps, "reason": reason, "progress": st.progress,
-            "wall_s": round(time.monotonic() - t0, 1)}
+            "unmet": unmet, "still_steps": still, "open": is_open,
+            "why": why + (f", unmet {' '.join(unmet)}" if unmet else ""), "wall_s": round(time.monotonic() - t0, 1)}
 
 
 def _done(path: Path) -> set[tuple[str, int, int]]:
@@ -129,7 +143,8 @@ def tables(rows: Sequence[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[d
                     "successes": k,
                     "episodes": len(ts),
                     "success_%": round(100 * k / len(ts), 1),
-                    "failures": "; ".join(f"s{r['init_state']}: {r['reason']}" for r in ts if not r["success"]),
+                    "failures": "; ".join(f"s{r['init_state']}: {r.get('why', r['reason'])}"
+                                         for r in ts if not r["success"]),
                 }
             )
     if per_suite:
