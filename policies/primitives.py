@@ -165,8 +165,8 @@ def _reached(ctx: MotionContext, target: Pose, pos_tol: float, rot_tol: float) -
     return err <= pos_tol and rerr <= rot_tol
 
 
-# A hand that moved less than this over ctx.stall_window actions has stopped. Pressed on something it
-# moves under 0.1 mm per action; near the arm's reach it can crawl at 0.5 mm per action and still
+# A hand that moved less than this over ctx.stall_window actions has stopped. Pressed straight onto
+# something it moves under 0.1 mm per action; near the arm's reach it can crawl at 0.5 mm per action and still
 # arrive (a can lifted over the basket's far side from the robot's base), so only the former is a stop.
 STALL_DIST = 0.0005  # m, over the window
 STALL_ROT = 0.02  # rad

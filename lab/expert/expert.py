@@ -56,7 +56,9 @@ MOTION_REVISIONS: dict[str, int] = {"close": 5, "open": 4, "pick_place_on": 3, "
 # so it stood there to the step cap. bc_libero trained on such demos (dev states 0-14) solved 0 of 2
 # held-out dev episodes (states 15-16) on 15 of the 20 LIBERO tasks whose demos held the open hand
 # still for 15+ actions, and on none of the other 20. Three actions are within the gripper labels'
-# lead (LiberoTrainConfig.gripper_lead): the close is the label from the first still state on.
+# lead (LiberoTrainConfig.gripper_lead): the close is the label from the first still state on. Not yet
+# caught: a hand blocked in one direction that still drifts in another (the palm on a bottle's cap while
+# the servo closes a millimetre of xy error, 0.3-0.5 mm per action for about 14 actions).
 STALL_WINDOW = 3
 
 
