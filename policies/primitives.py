@@ -32,6 +32,7 @@ GRIPPER_OPEN = -1.0
 GRIPPER_CLOSE = 1.0
 GRIPPER_SETTLE_STEPS = 12  # 10-12 steps to open or close fully
 FINGER_OPEN = 0.04  # finger qpos when fully open (per finger)
+HAND_OPEN = 0.07  # finger opening (m) above which the hand counts as open
 
 Motion = Generator[np.ndarray, None, bool]
 
@@ -246,7 +247,7 @@ class Clearance:
 def approach_and_grasp(ctx: MotionContext, grasp: Pose, clearance: Clearance = Clearance(),
                        *, descend_speed: float = 0.6) -> Motion:
     """Open, go above the grasp pose, descend, close. Returns True if the fingers stopped on something."""
-    if ctx.gripper != GRIPPER_OPEN or ctx.opening < 0.07:
+    if ctx.gripper != GRIPPER_OPEN or ctx.opening < HAND_OPEN:
         yield from set_gripper(ctx, close=False, steps=8)
     above = grasp.moved(dz=clearance.approach)
     if ctx.eef.pos[2] < above.pos[2] - 0.02:  # never come in low and sideways

@@ -43,7 +43,6 @@ def suites_of(name: str) -> tuple[str, ...]:
 
 # the hand moved less than this in a step: it stands still (a clone at a fixed point of its own)
 STILL_STEP = 0.0005  # m
-OPEN_FINGERS = 0.07  # m between the fingers: the hand is open
 
 
 def run_whole_task(session: Any, policy: Any, max_steps: int) -> dict[str, Any]:
@@ -60,15 +59,16 @@ def run_whole_task(session: Any, policy: Any, max_steps: int) -> dict[str, Any]:
         if a is None:
             reason = "policy stopped"
             break
-        before = P.eef_pose(obs.robot_state).pos
+        before = obs.robot_state
         obs = session.step(safety.filter(a, obs.robot_state))
         steps += 1
-        still = still + 1 if np.linalg.norm(P.eef_pose(obs.robot_state).pos - before) < STILL_STEP else 0
+        moved = np.linalg.norm(P.eef_pose(obs.robot_state).pos - P.eef_pose(before).pos)
+        still = still + 1 if moved < STILL_STEP else 0
         if session.goal_status().success:
             return {"success": True, "steps": steps, "reason": "", "wall_s": round(time.monotonic() - t0, 1)}
     st = session.goal_status()
     unmet = [p.predicate for p in st.predicates if not p.satisfied]
-    is_open = P.finger_opening(obs.robot_state) > OPEN_FINGERS
+    is_open = P.finger_opening(obs.robot_state) > P.HAND_OPEN
     why = reason + (f", the hand still its last {still} steps ({'open' if is_open else 'closed'})" if still else "")
     return {"success": bool(st.success), "steps": steps, "reason": reason, "progress": st.progress,
             "unmet": unmet, "still_steps": still, "open": is_open,
