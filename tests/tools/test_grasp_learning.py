@@ -150,12 +150,10 @@ def test_a_type_from_a_perceived_box_grasps_across_its_thin_side_near_the_top_an
     assert abs(np.dot(turned.rotation.apply([1.0, 0, 0]), [1, 0, 0])) == pytest.approx(1.0, abs=1e-6)
 
 
-def test_a_box_wider_than_the_hand_both_ways_gives_no_grasp_unless_it_is_round():
+def test_a_box_wider_than_the_hand_both_ways_is_held_by_its_rim_when_round():
     from policies.tamp.grasping import grasp_pose
     from tools.evolution.trigger import type_from_shape
 
-    with pytest.raises(InvalidState, match="wider than the hand on both sides and not round"):
-        type_from_shape("frypan", [[-0.12, -0.2, 0.0], [0.12, 0.12, 0.05]], "chefmate_8_frypan_1")
     # lh04's white bowl, 8.1 cm across: held like TAMP's own bowls, by the wall on the robot side
     spec = type_from_shape("white_bowl", [[-0.041, -0.041, 0.001], [0.04, 0.04, 0.035]], "white_bowl_1")
     otype = ObjectType.model_validate({k: v for k, v in spec.items() if k != "learned_from"})
@@ -171,6 +169,33 @@ def test_a_box_wider_than_the_hand_both_ways_gives_no_grasp_unless_it_is_round()
         assert pose.pos == pytest.approx(pos + [-0.0345, -0.0005, 0.023])
     with pytest.raises(InvalidState, match="degenerate"):
         type_from_shape("ketchup", [[0.0, 0.0, 0.0], [0.0, 0.02, 0.1]], "ketchup_1")
+
+
+def test_a_wide_box_longer_one_way_is_held_by_the_wall_at_an_end_of_its_narrower_side():
+    from policies.tamp.grasping import grasp_pose
+    from tools.evolution.trigger import type_from_shape
+
+    # LIBERO's porcelain mug as perceived: 9.6 cm of body along its y, 12.5 cm with the handle along its x
+    box = [[-0.065, -0.049, 0.002], [0.06, 0.047, 0.108]]
+    spec = type_from_shape("porcelain_mug", box, "porcelain_mug_1")
+    otype = ObjectType.model_validate({k: v for k, v in spec.items() if k != "learned_from"})
+    g = otype.grasp
+    assert g.align_to_object and g.yaw == 0.0 and g.turns == (0.0, pytest.approx(np.pi, abs=1e-4))
+    # the wall at the -y end of the body, 6.5 mm in, 1.2 cm below the top; not at the handle's ends (x)
+    assert g.offset == pytest.approx([-0.0025, -0.049 + 0.0065, 0.108 - 0.012])
+    pos = np.array([0.0, 0.1, 0.97])
+    for yaw in (0.0, np.pi / 2):  # the grasp turns with the mug: the wall stays at its narrow side's end
+        pose = grasp_pose(otype, pos, np.array(_quat_yaw(yaw)))
+        c, s_ = np.cos(yaw), np.sin(yaw)
+        axis = np.array([-s_, c, 0.0])  # the mug's y in the world
+        assert np.dot(pose.pos - pos, axis) == pytest.approx(-0.0425, abs=1e-4)
+        assert abs(np.dot(pose.rotation.apply([1.0, 0, 0]), axis)) == pytest.approx(1.0, abs=1e-6)
+        far = grasp_pose(otype, pos, np.array(_quat_yaw(yaw)), turn=np.pi)
+        assert np.dot(far.pos - pos, axis) == pytest.approx(0.0425, abs=1e-4)
+    # narrower along x (a pan, its handle along y): the wall at the -x end, fingers separating along x
+    pan = type_from_shape("frypan", [[-0.12, -0.2, 0.0], [0.12, 0.12, 0.05]], "chefmate_8_frypan_1")
+    assert pan["grasp"]["yaw"] == pytest.approx(np.pi / 2, abs=1e-4)
+    assert pan["grasp"]["offset"][:2] == pytest.approx([-0.12 + 0.0065, -0.04])
 
 
 def test_as_a_support_a_wide_object_is_stackable_but_never_graspable():

@@ -197,6 +197,22 @@ def _rim_grasp(lo: NDArray[np.float64], hi: NDArray[np.float64], ext: NDArray[np
             "approach_height": 0.08, "lift_height": 0.12}
 
 
+def _wall_grasp(lo: NDArray[np.float64], hi: NDArray[np.float64], ext: NDArray[np.float64]) -> dict[str, Any]:
+    """Where an object wider than the hand both ways, and longer one way than the other, is held: by its
+    wall at an end of its narrower side, fingers separating across the wall just below the top, as a rim
+    is held. A mug's handle or a pot's spout is what makes such a box long; the narrower side is its body,
+    so its ends are body wall. In the object's frame (the long side turns with it), the far end half a turn
+    away; whether the object is open there (a mug) or closed (a lidded pot) is for the validation to say."""
+    n = int(np.argmin(ext[:2]))
+    off = 0.5 * (lo + hi)
+    off[n] -= 0.5 * ext[n] - RIM_INSET
+    off[2] = hi[2] - min(RIM_BELOW_TOP, 0.5 * ext[2])
+    return {"offset": [round(float(v), 4) for v in off],
+            "yaw": 0.0 if n == 1 else round(np.pi / 2, 4),  # yaw 0: fingers separate along the object's y
+            "align_to_object": True, "turns": [0.0, round(np.pi, 4)],
+            "approach_height": 0.08, "lift_height": 0.12}
+
+
 def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = False) -> dict[str, Any]:
     """A TAMP object type from one perceived instance's box (sim/perception.py: lowest and highest
     corner relative to the body origin, in the object's upright frame) — the geometric prior a
@@ -206,9 +222,9 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
     must fit the hand), 2.5 cm below the top (4 cm on tall things, half the height of flat ones: policies/top_grasp.py);
     the offset and yaw are in the object's frame (``align_to_object``), so the grasp turns with the
     object. A round object wider than the hand both ways (a bowl, a ramekin) is held by its rim instead
-    (:func:`_rim_grasp`); a wide object that is not round gets no grasp. Rest height, height and
-    footprint follow from the box. Whether the prior works is for the paired validation to say; grasp
-    adaptation can then move its height.
+    (:func:`_rim_grasp`), a wide one that is longer one way (a mug with its handle) by the wall at an end
+    of its narrower side (:func:`_wall_grasp`). Rest height, height and footprint follow from the box.
+    Whether the prior works is for the paired validation to say; grasp adaptation can then move its height.
 
     ``support``: the type is wanted as something to place other objects on (a refused *target*): it
     is stackable, carries at its top within half its narrower side, and when it is wider than the
@@ -217,9 +233,6 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
 
     lo, hi, ext = _box(box, instance)
     too_wide = min(ext[0], ext[1]) > HAND_SPAN
-    if too_wide and not support and not is_round(box):
-        raise InvalidState(f"{instance} is {ext[0]:.3f} x {ext[1]:.3f} m across: wider than the hand on both "
-                           "sides and not round, no grasp follows from its shape")
     yaw = 0.0 if ext[1] <= ext[0] else np.pi / 2  # yaw 0: fingers close along the object's y
     top = float(hi[2])
     depth = top_grasp_depth(float(ext[2]))
@@ -232,8 +245,11 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
         what = "grasp in the object's frame"
     elif support:
         grasp, what = None, "a support only (wider than the hand)"
-    else:
+    elif is_round(box):
         grasp, what = _rim_grasp(lo, hi, ext), "round and wider than the hand: held by its rim"
+    else:
+        grasp = _wall_grasp(lo, hi, ext)
+        what = "wider than the hand and longer one way: held by the wall at an end of its narrower side"
     return {"description": f"{obj_type}: {what}, from the perceived shape of {instance} ({_size(ext)})",
             "stackable": support, "support_height": round(top, 4),
             "support_radius": round(0.5 * float(min(ext[0], ext[1])), 4),
