@@ -192,10 +192,36 @@ def test_a_wide_box_longer_one_way_is_held_by_the_wall_at_an_end_of_its_narrower
         assert abs(np.dot(pose.rotation.apply([1.0, 0, 0]), axis)) == pytest.approx(1.0, abs=1e-6)
         far = grasp_pose(otype, pos, np.array(_quat_yaw(yaw)), turn=np.pi)
         assert np.dot(far.pos - pos, axis) == pytest.approx(0.0425, abs=1e-4)
-    # narrower along x (a pan, its handle along y): the wall at the -x end, fingers separating along x
-    pan = type_from_shape("frypan", [[-0.12, -0.2, 0.0], [0.12, 0.12, 0.05]], "chefmate_8_frypan_1")
-    assert pan["grasp"]["yaw"] == pytest.approx(np.pi / 2, abs=1e-4)
-    assert pan["grasp"]["offset"][:2] == pytest.approx([-0.12 + 0.0065, -0.04])
+    # narrower along x, the long side along y reaching only 1.6 cm past the body: the wall at the -x end
+    tub = type_from_shape("tub", [[-0.05, -0.066, 0.0], [0.05, 0.06, 0.05]], "tub_1")
+    assert tub["grasp"]["yaw"] == pytest.approx(np.pi / 2, abs=1e-4)
+    assert tub["grasp"]["offset"][:2] == pytest.approx([-0.05 + 0.0065, -0.003])
+
+
+def test_a_wide_box_with_one_end_reaching_past_its_body_is_held_by_that_appendage():
+    from policies.tamp.grasping import grasp_pose
+    from tools.evolution.trigger import type_from_shape
+
+    # LIBERO's moka pot as perceived: an 8.1 cm body about its origin, the handle reaching to +9.1 cm along
+    # its y, the spout to -5.6 cm, a lid knob on top
+    spec = type_from_shape("moka_pot", [[-0.041, -0.056, -0.066], [0.041, 0.091, 0.086]], "moka_pot_1")
+    otype = ObjectType.model_validate({k: v for k, v in spec.items() if k != "learned_from"})
+    g = otype.grasp
+    assert "appendage" in spec["description"] and g.align_to_object and g.turns == (0.0,)
+    assert g.yaw == pytest.approx(np.pi / 2, abs=1e-4)  # fingers separate along the pot's x, across the handle
+    # the handle's middle, between the body's half width (4.1 cm) and its end; 4 cm below the top (tall)
+    assert g.offset == pytest.approx([0.0, 0.041 + 0.05 / 2, 0.086 - 0.04], abs=1e-4)
+    assert spec["place"]["rest_height"] == pytest.approx(0.066)
+    pos = np.array([0.0, 0.1, 0.97])
+    turned = grasp_pose(otype, pos, np.array(_quat_yaw(np.pi)))  # turned round: the handle is on the other side
+    assert turned.pos[:2] == pytest.approx([0.0, 0.1 - 0.066], abs=1e-4)
+    # a pan's handle along its x; a box with such a reach at both ends may be held at either
+    pan = type_from_shape("frypan", [[-0.097, -0.103, 0.001], [0.259, 0.101, 0.059]], "chefmate_8_frypan_1")
+    assert pan["grasp"]["yaw"] == 0.0 and pan["grasp"]["turns"] == [0.0]
+    assert pan["grasp"]["offset"][:2] == pytest.approx([0.102 + 0.157 / 2, -0.001], abs=1e-4)
+    both = type_from_shape("dumbbell", [[-0.15, -0.04, 0.0], [0.15, 0.04, 0.05]], "dumbbell_1")
+    assert both["grasp"]["turns"] == [0.0, pytest.approx(np.pi, abs=1e-4)]
+    assert both["grasp"]["offset"][:2] == pytest.approx([0.095, 0.0])
 
 
 def test_as_a_support_a_wide_object_is_stackable_but_never_graspable():

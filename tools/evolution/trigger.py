@@ -213,6 +213,38 @@ def _wall_grasp(lo: NDArray[np.float64], hi: NDArray[np.float64], ext: NDArray[n
             "approach_height": 0.08, "lift_height": 0.12}
 
 
+APPENDAGE_MIN = 0.03  # m beyond a round body: long enough for the finger pads (2 cm) to close on, clear of the body
+
+
+def _appendage(lo: NDArray[np.float64], hi: NDArray[np.float64], ext: NDArray[np.float64]) -> tuple[int, float, float]:
+    """(long axis, the far end's coordinate on it, how far that end reaches beyond a body as wide as the
+    narrower side and centred on the origin). The body origin of a pot or a pan is its body's centre, so an
+    end that reaches well past the body's half width is an appendage (a handle); a mug's box, centred on its
+    origin, reaches only its handle's 1.5-2 cm past the body."""
+    n = int(np.argmin(ext[:2]))
+    long = 1 - n
+    far = float(hi[long]) if abs(float(hi[long])) >= abs(float(lo[long])) else float(lo[long])
+    return long, far, abs(far) - 0.5 * float(ext[n])
+
+
+def _appendage_grasp(lo: NDArray[np.float64], hi: NDArray[np.float64], ext: NDArray[np.float64]) -> dict[str, Any]:
+    """Where an object wider than the hand both ways is held when one end of its long side reaches past a
+    round body (:func:`_appendage`): across the appendage at its middle, fingers separating across the long
+    axis, at the grasp depth of its height below the top (a pot's handle stays below its lid's knob). In the
+    object's frame; one end only, unless the other reaches as far past the body too."""
+    long, far, reach = _appendage(lo, hi, ext)
+    n = 1 - long
+    half_body = 0.5 * float(ext[n])
+    off = 0.5 * (lo + hi)
+    off[long] = np.sign(far) * (half_body + 0.5 * reach)
+    off[2] = hi[2] - top_grasp_depth(float(ext[2]))
+    other = float(lo[long]) if far == float(hi[long]) else float(hi[long])
+    turns = [0.0, round(np.pi, 4)] if abs(other) - half_body >= APPENDAGE_MIN else [0.0]
+    return {"offset": [round(float(v), 4) for v in off],
+            "yaw": 0.0 if n == 1 else round(np.pi / 2, 4),  # yaw 0: fingers separate along the object's y
+            "align_to_object": True, "turns": turns, "approach_height": 0.08, "lift_height": 0.12}
+
+
 def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = False) -> dict[str, Any]:
     """A TAMP object type from one perceived instance's box (sim/perception.py: lowest and highest
     corner relative to the body origin, in the object's upright frame) — the geometric prior a
@@ -222,9 +254,11 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
     must fit the hand), 2.5 cm below the top (4 cm on tall things, half the height of flat ones: policies/top_grasp.py);
     the offset and yaw are in the object's frame (``align_to_object``), so the grasp turns with the
     object. A round object wider than the hand both ways (a bowl, a ramekin) is held by its rim instead
-    (:func:`_rim_grasp`), a wide one that is longer one way (a mug with its handle) by the wall at an end
-    of its narrower side (:func:`_wall_grasp`). Rest height, height and footprint follow from the box.
-    Whether the prior works is for the paired validation to say; grasp adaptation can then move its height.
+    (:func:`_rim_grasp`), a wide one with an end reaching well past its body (a pot's or a pan's handle) by
+    that appendage (:func:`_appendage_grasp`), any other wide one that is longer one way (a mug with its
+    short handle) by the wall at an end of its narrower side (:func:`_wall_grasp`). Rest height, height and
+    footprint follow from the box. Whether the prior works is for the paired validation to say; grasp
+    adaptation can then move its height.
 
     ``support``: the type is wanted as something to place other objects on (a refused *target*): it
     is stackable, carries at its top within half its narrower side, and when it is wider than the
@@ -247,6 +281,9 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
         grasp, what = None, "a support only (wider than the hand)"
     elif is_round(box):
         grasp, what = _rim_grasp(lo, hi, ext), "round and wider than the hand: held by its rim"
+    elif _appendage(lo, hi, ext)[2] >= APPENDAGE_MIN:
+        grasp = _appendage_grasp(lo, hi, ext)
+        what = "wider than the hand, one end reaching past its body: held by that appendage"
     else:
         grasp = _wall_grasp(lo, hi, ext)
         what = "wider than the hand and longer one way: held by the wall at an end of its narrower side"
