@@ -64,6 +64,9 @@ class ScriptedAgent:
         self.suite: str = ""
         self.fills: Counter[str] = Counter()  # objects the plan puts on / in each target
         self.damaged: dict[str, str] = {}  # subtask predicates a later run undid -> by what
+        # the policy whose successful run last moved the robot (None after a failed run): when the same
+        # policy takes the next subtask there is no handoff to bridge, it goes on from its own end state
+        self.succeeded_last: str | None = None
         self.scene_objects: list[str] = []  # perceived names from the planning scene description
         self.names: list[str] = []  # start_session's object names: all a blind agent knows of the scene
         self.seed = 0
@@ -109,6 +112,7 @@ class ScriptedAgent:
             # how many objects the plan puts on / in each target (a pan filled with two needs a packer)
             self.fills = Counter(t for skill, _, t, _ in plan if t and skill in ("pick_place_on", "pick_place_in"))
             self.damaged = {}
+            self.succeeded_last = None
             self.log(f"plan: {len(plan)} subtasks")
             previous: str | None = None
             for k, (skill, obj, target, text) in enumerate(plan):
@@ -210,12 +214,18 @@ class ScriptedAgent:
             while attempt < attempts:
                 attempt += 1
                 if self.cfg.use_bridge and previous is not None:
-                    # The robot is where the last mover left it — another policy, another subtask, or this
-                    # policy's own failed try: the compatibility check decides whether to bridge first.
-                    out.bridge = await self._handoff(sid, choice.policy, skill, obj, target, text)
+                    # The robot is where the last mover left it — another policy, or this policy's own failed
+                    # try: the compatibility check decides whether to bridge first. After this policy's own
+                    # success there is no handoff (paper §3.2: bridges join consecutive policies); its end
+                    # state is where its next subtask starts in whole-task demonstrations.
+                    out.bridge = ({"built": False, "reason": "no handoff: the policy goes on from its own "
+                                                              "successful run's end state"}
+                                  if self.succeeded_last == choice.policy == previous
+                                  else await self._handoff(sid, choice.policy, skill, obj, target, text))
                 result = await self._run(sid, choice.policy, skill, obj, target, text)
                 if result.get("steps"):
                     previous = choice.policy
+                    self.succeeded_last = choice.policy if result.get("success") else None
                 out.attempts.append({"policy": choice.policy, **{k: result.get(k) for k in
                                      ("success", "steps", "failure_reason", "clipped_actions", "predicate")},
                                      **({"error": _error_text(result["error"])} if "error" in result else {})})

@@ -342,3 +342,46 @@ def test_the_agent_keys_card_rows_by_the_cards_own_kind_rule():
     assert [row_kind(n) for n in names] == [kind_of(n) for n in names]
     assert kind_of("wooden_cabinet_1_top_region") == "wooden_cabinet_top_region"
     assert kind_of("chefmate_8_frypan_1") == "chefmate_8_frypan"
+
+
+def test_a_policy_going_on_from_its_own_success_is_not_bridged_but_a_handoff_or_a_retry_is():
+    """KITCHEN_SCENE4 of libero_10: bc_libero put the bowl in the drawer, then was bridged away from its own end
+    state (scored out of its support) and timed out closing the drawer; run on from there, it closes it."""
+    import anyio
+
+    from agent.client import Trace
+    from agent.scripted import AgentConfig, ScriptedAgent
+
+    class Client:
+        def __init__(self, outcomes: list[bool]):
+            self.outcomes, self.asked, self.trace = list(outcomes), [], Trace(seed=0)
+
+        async def call(self, tool: str, args: dict, note: str = "") -> dict:
+            self.asked.append((tool, args.get("policy")))
+            if tool == "score_state":
+                return {"compatible": True}
+            ok = self.outcomes.pop(0)
+            return {"success": ok, "steps": 150, "failure_reason": None if ok else "timeout", "clipped_actions": 0}
+
+    def agent_for(outcomes: list[bool]) -> tuple[ScriptedAgent, Client]:
+        client = Client(outcomes)
+        agent = ScriptedAgent(client=client, config=AgentConfig(retries_per_policy=1, use_evolution=False,
+                                                                use_understanding=False))  # type: ignore[arg-type]
+        agent.tools = {"run_policy", "score_state"}
+        agent.policies = [PolicyInfo("bc_libero", "learned", ("pick_place_in", "close"))]
+        return agent, client
+
+    agent, client = agent_for([True, True])
+    first = anyio.run(agent._do_subtask, "s1", "pick_place_in", "akita_black_bowl_1", "white_cabinet_1_bottom_region",
+                      "put the bowl in the drawer", None)
+    second = anyio.run(agent._do_subtask, "s1", "close", "white_cabinet_1_bottom_region", None, "close the drawer",
+                       "bc_libero")
+    assert first.success and second.success and ("score_state", "bc_libero") not in client.asked
+    assert "no handoff" in second.bridge["reason"]
+    # from another policy's end state, or after its own failed try, the compatibility check decides
+    agent, client = agent_for([True])
+    anyio.run(agent._do_subtask, "s1", "close", "white_cabinet_1_bottom_region", None, "close the drawer", "tamp")
+    assert client.asked == [("score_state", "bc_libero"), ("run_policy", "bc_libero")]
+    agent, client = agent_for([False, True])
+    anyio.run(agent._do_subtask, "s1", "close", "white_cabinet_1_bottom_region", None, "close the drawer", None)
+    assert client.asked == [("run_policy", "bc_libero"), ("score_state", "bc_libero"), ("run_policy", "bc_libero")]
