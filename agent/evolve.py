@@ -17,7 +17,8 @@ tool reports. The mechanisms, in the order the evidence selects them:
   (a ramekin to stack a bowl on) extends it the same way with the target as a support
   (``role=support``: from its perceived shape, never picked up when wider than the hand); a refused
   region of a container object (a tray's contain_region) as a receptacle (``role=receptacle``),
-  validated with an object the planner already knows when the subtask's own is outside it too. A
+  validated with an object the planner already knows when the subtask's own is outside it too; a refused
+  region *on* an object (a white cabinet's top_side) as a support there (``role=support`` with the region). A
   refusal to carry a type the domain holds only as a support (no grasp) extends it as an object: the
   server keeps it a support and adds a grasp (a round one is held by its rim).
 - TAMP acted and the grasp closed on nothing, persistently → SIMPACT-like grasp adaptation: one grid
@@ -125,6 +126,9 @@ class Evolver:
                 role, instance, category = "receptacle", m["instance"], category_of(m["instance"])
                 if stand_in is not None:  # validated on what the planner can already carry into it
                     subtask = {**subtask, "obj": stand_in, "instruction": f"put the {stand_in} in the {category}"}
+            elif (UNKNOWN_TARGET_MARK in message and skill == "pick_place_on" and session_id is not None
+                  and (m := _REGION_OF.match(target))):
+                role, instance, category = "support", m["instance"], category_of(m["instance"])
             else:
                 return False  # a refusal for another reason (articulated skill, a region it does not model, …)
             if ("domain", policy, category) in self.exhausted:

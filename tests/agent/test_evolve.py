@@ -63,7 +63,7 @@ def run(client: ScriptedTools, result: dict[str, Any], failures: int, subtask: d
 
     async def main() -> bool:
         return await ev.on_failure(suite="roboharness_lh", task="lh07_stove_bowl_wine", perturbation=None,
-                                   policy=policy, skill="pick_place_on", obj_category=subtask["obj"][:-2],
+                                   policy=policy, skill=subtask["skill"], obj_category=subtask["obj"][:-2],
                                    subtask=subtask, result=result, failures=failures, policy_type=policy_type,
                                    session_id=session_id)
 
@@ -121,13 +121,22 @@ def test_a_support_it_is_asked_to_carry_is_extended_as_an_object():
     assert args["object_type"] == "glazed_rim_porcelain_ramekin"
 
 
-def test_a_region_target_or_no_session_proposes_no_support_type():
-    into_tray = {"skill": "pick_place_in", "obj": "cookies_1", "target": "wooden_tray_1_contain_region",
-                 "instruction": "cookies in the tray"}
-    refused = {**TARGET_REFUSED, "message": "target 'wooden_tray_1_contain_region' is not a known receptacle "
-                                            "of the TAMP object set"}
+def test_a_refused_region_on_a_fixture_is_proposed_as_a_support_there_and_nothing_without_a_session():
+    """libero_90's white cabinet: TAMP models the wooden cabinet's top, not this one's. A place-on target that
+    is a region of an object (its top_side) extends the domain with that object as a fixture with a surface
+    at the region, validated on the subtask itself; without a session there is no shape to read."""
+    on_top = {"skill": "pick_place_on", "obj": "akita_black_bowl_1", "target": "white_cabinet_1_top_side",
+              "instruction": "put the bowl on top of the cabinet"}
+    refused = {**TARGET_REFUSED, "message": "target 'white_cabinet_1_top_side' is not a known surface of the TAMP "
+                                            "object set (known here: akita_black_bowl_1, main_table_table)"}
+    client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
+    assert run(client, refused, failures=1, subtask=on_top, session_id="s1")[0]
+    (_, args), = client.calls
+    assert args["role"] == "support" and args["region"] == "top_side"
+    assert args["object_type"] == "white_cabinet" and args["instance"] == "white_cabinet_1"
+    assert args["validation"]["subtask"] == on_top
     client = ScriptedTools({})
-    assert not run(client, refused, failures=1, subtask=into_tray, session_id="s1")[0]
+    assert not run(client, refused, failures=1, subtask=on_top)[0]
     stack = {**SUBTASK, "target": "glazed_rim_porcelain_ramekin_1"}
     assert not run(client, TARGET_REFUSED, failures=1, subtask=stack)[0]  # no session: no shape to read
     assert client.calls == []

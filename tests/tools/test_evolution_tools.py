@@ -118,6 +118,9 @@ def test_a_type_with_no_rollouts_to_learn_from_asks_for_an_instance_and_checks_i
     with pytest.raises(InvalidInput, match="region") as exc:  # a receptacle needs the region's name
         _call(reg, ctx, "adapt_policy", **args, role="receptacle", session_id="s-1", instance="wooden_tray_1")
     assert exc.value.field == "region"
+    with pytest.raises(InvalidInput, match="region") as exc:  # a region is a place on a support, not an object's
+        _call(reg, ctx, "adapt_policy", **args, region="top_side", session_id="s-1", instance="ketchup_1")
+    assert exc.value.field == "region"
     assert len(_call(reg, ctx, "list_evolution_changes").changes) == n_before
 
 

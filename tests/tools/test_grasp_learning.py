@@ -296,3 +296,22 @@ def test_a_grasp_for_a_type_known_as_a_support_keeps_it_a_support():
     assert carried["stackable"] and carried["support_height"] == support["support_height"]
     fresh = type_from_shape(name, box, inst)
     assert _keeping_support({"objects": {}}, name, fresh) == fresh  # nothing known: the spec as derived
+
+
+def test_a_region_on_a_fixture_becomes_a_surface_where_the_map_puts_it_over_the_perceived_box():
+    from policies.tamp.knowledge import FixtureType
+    from tools.evolution.trigger import surface_from_shape
+
+    # libero_90's white cabinet, turned half round, its top_side 1 cm behind its centre and at its top
+    box = [[-0.12, -0.11, 0.0], [0.13, 0.11, 0.224]]
+    origin, quat = np.array([0.0, -0.25, 0.905]), np.array(_quat_yaw(np.pi))
+    spec = surface_from_shape("white_cabinet", box, origin, quat, "white_cabinet_1", "top_side",
+                              origin + [0.0, 0.01, 0.223])
+    fixture = FixtureType.model_validate({k: v for k, v in spec.items() if k != "learned_from"})
+    top = fixture.regions["top_side"]
+    assert top.kind == "surface" and top.offset == pytest.approx((0.0, -0.01, 0.223), abs=1e-4)
+    # as wide as the box allows around it (the nearer edge, less 2 cm), and the box is the body to clear
+    assert top.half_size == pytest.approx((0.10, 0.08), abs=1e-4)
+    assert fixture.body is not None and fixture.body.top == pytest.approx(0.224)
+    with pytest.raises(InvalidState, match="not on the perceived box"):  # a region off the box is no top of it
+        surface_from_shape("white_cabinet", box, origin, quat, "white_cabinet_1", "top_side", origin + [0.3, 0, 0.2])

@@ -22,6 +22,7 @@ from tools.evolution.trigger import (
     is_round,
     learn_grasp_from_memory,
     receptacle_from_shape,
+    surface_from_shape,
     type_from_shape,
 )
 from tools.policy_tools import DEFAULT_MAX_STEPS, MAX_STEPS_BOUND
@@ -218,25 +219,32 @@ class AdaptInput(BaseModel):
         "object",
         description="add_object_type: 'object' (something to pick up), 'support' (a refused place "
         "target: something to put things on; from its perceived shape, no grasp if wider than the "
-        "hand) or 'receptacle' (a container object whose region was refused, e.g. a tray)",
+        "hand; with `region`, a fixture whose region on it was refused, e.g. a cabinet's top_side) or "
+        "'receptacle' (a container object whose region was refused, e.g. a tray)",
     )
     region: str | None = Field(None, max_length=64, pattern=r"^[a-z][a-z0-9_]*$",
-                               description="role receptacle: the region's name after the instance, e.g. contain_region")
+                               description="role receptacle or support: the region's name after the instance, "
+                                           "e.g. contain_region, top_side")
 
 
-def _perceived(inp: AdaptInput, ctx: Any) -> Any:
-    """The perceived pose (with its box) of ``inp.instance`` in session ``inp.session_id``."""
+def _perceived(inp: AdaptInput, ctx: Any) -> tuple[Any, Any]:
+    """The perceived pose (with its box) of ``inp.instance`` in session ``inp.session_id``, and for a
+    support region on it (``role`` support with ``region``) where the scene's map puts that region."""
 
     assert inp.instance is not None and inp.session_id is not None
     if category_of(inp.instance) != inp.object_type:
         raise InvalidInput(f"instance {inp.instance!r} is not a {inp.object_type}", field="instance")
     with ctx.service("sessions").use(inp.session_id, "perceived shape") as live:
         pose = live.sim.observe().perception.get(inp.instance)
+        places = live.sim.region_positions() if inp.role == "support" and inp.region is not None else {}
+    if inp.role == "support" and inp.region is not None and f"{inp.instance}_{inp.region}" not in places:
+        raise InvalidInput(f"{inp.instance}_{inp.region} is not a region of the scene's map in session "
+                           f"{inp.session_id}", field="region")
     if pose is None:
         raise InvalidInput(f"{inp.instance!r} is not perceived in session {inp.session_id}", field="instance")
     if pose.box is None:
         raise InvalidState(f"perception in session {inp.session_id} reports no shape for {inp.instance}")
-    return pose
+    return pose, places.get(f"{inp.instance}_{inp.region}")
 
 
 def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -249,7 +257,11 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
                            field="instance")
     if inp.role == "receptacle" and inp.region is None:
         raise InvalidInput("a receptacle needs the name of its region (e.g. contain_region)", field="region")
-    pose = _perceived(inp, ctx) if inp.session_id is not None and inp.instance is not None else None
+    if inp.role == "object" and inp.region is not None:
+        raise InvalidInput("region names a place on a support or in a receptacle, not on an object to pick up",
+                           field="region")
+    pose, pose_region = _perceived(inp, ctx) if inp.session_id is not None and inp.instance is not None \
+        else (None, None)
     if not shape_only:
         try:
             # a round instance (its perceived box) is held on whatever side the hand came from: world frame
@@ -264,6 +276,9 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
     if inp.role == "receptacle":
         assert inp.region is not None
         spec = receptacle_from_shape(inp.object_type, pose.box, inp.instance, inp.region)
+    elif inp.region is not None:  # a support region on a fixture (its top_side): where the map puts it
+        spec = surface_from_shape(inp.object_type, pose.box, pose.position, pose.quaternion, inp.instance,
+                                  inp.region, pose_region)
     else:
         spec = type_from_shape(inp.object_type, pose.box, inp.instance, support=shape_only)
     return spec, {"learned_from": 0, "role": inp.role,
@@ -298,7 +313,8 @@ def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
     if inp.role == "object":
         spec = _keeping_support(m.s.overlay.state, inp.object_type, spec)
     return _result(m.extend_domain(inp.object_type, spec, inp.reason, vs, evidence, ctx.report_progress,
-                                   ctx.cancelled, section="fixtures" if inp.role == "receptacle" else "objects"))
+                                   ctx.cancelled, section="fixtures" if inp.role == "receptacle"
+                                   or inp.region is not None else "objects"))
 
 
 # ---- harness refinement -------------------------------------------------------------------------

@@ -297,6 +297,37 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
             "learned_from": 0}
 
 
+SURFACE_EDGE = 0.02  # m kept clear of a perceived top's edges: an origin set there keeps the object on it
+
+
+def surface_from_shape(obj_type: str, box: Any, origin: Any, quat: Any, instance: str, region: str,
+                       at: Any) -> dict[str, Any]:
+    """A fixture type whose refused place target is a region *on* it (a cabinet's ``top_side``, a shelf's
+    top), from its perceived box and that region's perceived place (the scene's map): a surface there, at
+    the region's height, as wide as the box allows around it less :data:`SURFACE_EDGE`; the box is the
+    fixture's body, an obstacle the arm carries over. Never picked up. The validation says whether it holds."""
+
+    lo, hi, ext = _box(box, instance)
+    d = np.asarray(at, float) - np.asarray(origin, float)
+    yaw = yaw_of(np.asarray(quat, float))
+    c, s_ = np.cos(-yaw), np.sin(-yaw)
+    off = np.array([c * d[0] - s_ * d[1], s_ * d[0] + c * d[1], d[2]])  # the region in the fixture's frame
+    half = np.minimum(hi[:2] - off[:2], off[:2] - lo[:2]) - SURFACE_EDGE
+    if np.any(half <= 0.0) or not lo[2] < off[2] <= hi[2] + SURFACE_EDGE:
+        raise InvalidState(f"{instance}_{region} at {np.round(off, 3).tolist()} in its frame is not on the "
+                           f"perceived box of {instance} ({_size(ext)}): no surface follows from its shape")
+    centre = 0.5 * (lo + hi)
+    return {"description": f"{obj_type}: a fixture with a surface at its {region}, from the perceived shape of "
+                           f"{instance} ({_size(ext)}) and that region's place",
+            "body": {"offset": [round(float(centre[0]), 4), round(float(centre[1]), 4)],
+                     "half_size": [round(float(0.5 * ext[0]), 4), round(float(0.5 * ext[1]), 4)],
+                     "top": round(float(hi[2]), 4)},
+            "regions": {region: {"kind": "surface",
+                                 "offset": [round(float(v), 4) for v in off],
+                                 "half_size": [round(float(h), 4) for h in half]}},
+            "learned_from": 0}
+
+
 RIM_WALL = 0.015  # taken off each side of a container's perceived box: its walls
 RELEASE_ABOVE_RIM = 0.01  # the carried object's origin is set this far above the rim, then released
 
