@@ -53,6 +53,7 @@ ELBOW_UNFOLD = (0.10, 0.0, 0.03)  # m: away from the base (and a little up), whi
 _PICKS = ("pick", "pick-from", "pick-laden", "unload-0", "unload-1", "unload-2")
 _PLACES = ("place-on", "place-on-roomy", "place-in", "stack", "lay-on", "load")
 FINGERTIP_CLEAR = 0.004  # loading beside another content: the fingertips pass this far above its top
+GRASP_REACHED = 0.02  # m: a grasp descent that ended higher than this above its target did not reach the object
 
 
 @dataclass
@@ -177,14 +178,19 @@ class PlanGrounder:
         if not held:
             self.log.reason = f"grasp of {obj} closed on nothing (perceived at {np.round(pose.position, 3).tolist()})"
             return False
+        # a descent that ended well above the grasp came down on something else (an open drawer over the object):
+        # whatever the lift shows next, that is the reason
+        above = float(ctx.eef.pos[2]) - float(grasp.pos[2])
+        stopped = (f"the hand stopped {above:.3f} m above the grasp of {obj} (nearest at the grasp: {nearest}): "
+                   "it came down on something else") if above > GRASP_REACHED else None
         yield from P.lift_to(ctx, grasp.pos[2] + clearance.lift, speed=0.7)
         if ctx.opening < 0.002:
-            self.log.reason = f"{obj} slipped out of the hand while lifting"
+            self.log.reason = stopped or f"{obj} slipped out of the hand while lifting"
             return False
         now = ctx.obs.perception.get(obj)
         if now is not None and float(now.position[2]) - float(pose.position[2]) < RISE_FRACTION * clearance.lift:
             # the fingers stopped on something, but not on it (a drawer's front, a neighbour's rim)
-            self.log.reason = (
+            self.log.reason = stopped or (
                 f"{obj} did not rise with the hand (up {float(now.position[2] - pose.position[2]):.3f} m "
                 f"of {clearance.lift:.2f}): the grasp closed on something else"
             )

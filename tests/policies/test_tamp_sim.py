@@ -58,8 +58,8 @@ def test_tamp_refuses_outside_its_competence_before_acting(fresh: SimSession, su
 
 def test_a_grasp_blocked_by_an_open_drawer_is_a_failure_with_its_reason(fresh: SimSession) -> None:
     """libero_goal with the middle drawer open: the fingers come down on the drawer beside the bowl
-    and close there. TAMP must not go on to 'place' an empty hand: it stops and says why (the
-    capability matrix's TAMP-after-bc_articulated cell)."""
+    and close there, 7 cm above the rim. TAMP must not go on to 'place' an empty hand: it stops and says
+    why (the capability matrix's TAMP-after-bc_articulated cell)."""
     from lab.expert.expert import PrivilegedExpert
 
     opened = run_policy(fresh, PrivilegedExpert(fresh), Subtask("open", "wooden_cabinet_1_middle_region"), 300,
@@ -68,7 +68,9 @@ def test_a_grasp_blocked_by_an_open_drawer_is_a_failure_with_its_reason(fresh: S
     policy = TampPolicy()
     rollout = run_policy(fresh, policy, Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), 400, record=False)
     assert not rollout.success and rollout.steps > 0
-    assert "did not rise with the hand" in rollout.message, (rollout.message, policy.report())
+    # the hand stops on the drawer, well above the rim: the reason says so, and what it came down on
+    assert "above the grasp of akita_black_bowl_1" in rollout.message and "wooden_cabinet_1" in rollout.message, (
+        rollout.message, policy.report())
     assert not any(e.startswith("place ") for e in policy.report()["events"])  # no place of an empty hand
 
 
