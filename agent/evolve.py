@@ -121,14 +121,13 @@ class Evolver:
                 role, instance, category = "object", subtask["obj"], obj_category
             elif UNKNOWN_TARGET_MARK in message and _INSTANCE.match(target) and session_id is not None:
                 role, instance, category = "support", target, category_of(target)
-            elif (UNKNOWN_TARGET_MARK in message and skill == "pick_place_in" and session_id is not None
-                  and (m := _REGION_OF.match(target))):
-                role, instance, category = "receptacle", m["instance"], category_of(m["instance"])
-                if stand_in is not None:  # validated on what the planner can already carry into it
+            elif (UNKNOWN_TARGET_MARK in message and skill in ("pick_place_in", "pick_place_on")
+                  and session_id is not None and (m := _REGION_OF.match(target))):
+                # a region in a container (a tray's contain_region) or on a fixture (a cabinet's top_side)
+                role = "receptacle" if skill == "pick_place_in" else "support"
+                instance, category = m["instance"], category_of(m["instance"])
+                if role == "receptacle" and stand_in is not None:  # validated on what the planner can carry in
                     subtask = {**subtask, "obj": stand_in, "instruction": f"put the {stand_in} in the {category}"}
-            elif (UNKNOWN_TARGET_MARK in message and skill == "pick_place_on" and session_id is not None
-                  and (m := _REGION_OF.match(target))):
-                role, instance, category = "support", m["instance"], category_of(m["instance"])
             else:
                 return False  # a refusal for another reason (articulated skill, a region it does not model, …)
             if ("domain", policy, category) in self.exhausted:

@@ -234,10 +234,11 @@ def _perceived(inp: AdaptInput, ctx: Any) -> tuple[Any, Any]:
     assert inp.instance is not None and inp.session_id is not None
     if category_of(inp.instance) != inp.object_type:
         raise InvalidInput(f"instance {inp.instance!r} is not a {inp.object_type}", field="instance")
+    on_region = inp.role == "support" and inp.region is not None
     with ctx.service("sessions").use(inp.session_id, "perceived shape") as live:
         pose = live.sim.observe().perception.get(inp.instance)
-        places = live.sim.region_positions() if inp.role == "support" and inp.region is not None else {}
-    if inp.role == "support" and inp.region is not None and f"{inp.instance}_{inp.region}" not in places:
+        places = live.sim.region_positions() if on_region else {}
+    if on_region and f"{inp.instance}_{inp.region}" not in places:
         raise InvalidInput(f"{inp.instance}_{inp.region} is not a region of the scene's map in session "
                            f"{inp.session_id}", field="region")
     if pose is None:
@@ -313,8 +314,7 @@ def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
     if inp.role == "object":
         spec = _keeping_support(m.s.overlay.state, inp.object_type, spec)
     return _result(m.extend_domain(inp.object_type, spec, inp.reason, vs, evidence, ctx.report_progress,
-                                   ctx.cancelled, section="fixtures" if inp.role == "receptacle"
-                                   or inp.region is not None else "objects"))
+                                   ctx.cancelled, section="fixtures" if inp.region is not None else "objects"))
 
 
 # ---- harness refinement -------------------------------------------------------------------------

@@ -106,6 +106,12 @@ def is_round(box: Any) -> bool:
     return bool(min(ext[0], ext[1]) > HAND_SPAN and abs(float(ext[0] - ext[1])) < ROUND)
 
 
+def _in_frame(d: NDArray[np.float64], yaw: float) -> NDArray[np.float64]:
+    """A world offset ``d`` (x, y, z) in the frame of an object turned by ``yaw`` about the vertical."""
+    c, s = np.cos(-yaw), np.sin(-yaw)
+    return np.array([c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]])
+
+
 def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "tamp",
                             round_object: bool = False) -> dict[str, Any]:
     """A grasp model for an object type from other policies' successful rollouts (PDDLLM-like
@@ -141,8 +147,7 @@ def learn_grasp_from_memory(memory: Any, obj_type: str, exclude_policy: str = "t
                 world.append((d, yaw))
                 if first.get("obj_quat"):
                     psi = yaw_of(first["obj_quat"])
-                    c, s = np.cos(-psi), np.sin(-psi)
-                    framed.append((np.array([c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]]), yaw - psi))
+                    framed.append((_in_frame(d, psi), yaw - psi))
                 break
     if not world:
         raise InvalidState(f"no successful rollout of another policy on {obj_type} with recorded object "
@@ -227,12 +232,13 @@ def _appendage(lo: NDArray[np.float64], hi: NDArray[np.float64], ext: NDArray[np
     return long, far, abs(far) - 0.5 * float(ext[n])
 
 
-def _appendage_grasp(lo: NDArray[np.float64], hi: NDArray[np.float64], ext: NDArray[np.float64]) -> dict[str, Any]:
+def _appendage_grasp(lo: NDArray[np.float64], hi: NDArray[np.float64], ext: NDArray[np.float64],
+                     appendage: tuple[int, float, float]) -> dict[str, Any]:
     """Where an object wider than the hand both ways is held when one end of its long side reaches past a
     round body (:func:`_appendage`): across the appendage at its middle, fingers separating across the long
     axis, at the grasp depth of its height below the top (a pot's handle stays below its lid's knob). In the
     object's frame; one end only, unless the other reaches as far past the body too."""
-    long, far, reach = _appendage(lo, hi, ext)
+    long, far, reach = appendage
     n = 1 - long
     half_body = 0.5 * float(ext[n])
     off = 0.5 * (lo + hi)
@@ -281,8 +287,8 @@ def type_from_shape(obj_type: str, box: Any, instance: str, support: bool = Fals
         grasp, what = None, "a support only (wider than the hand)"
     elif is_round(box):
         grasp, what = _rim_grasp(lo, hi, ext), "round and wider than the hand: held by its rim"
-    elif _appendage(lo, hi, ext)[2] >= APPENDAGE_MIN:
-        grasp = _appendage_grasp(lo, hi, ext)
+    elif (appendage := _appendage(lo, hi, ext))[2] >= APPENDAGE_MIN:
+        grasp = _appendage_grasp(lo, hi, ext, appendage)
         what = "wider than the hand, one end reaching past its body: held by that appendage"
     else:
         grasp = _wall_grasp(lo, hi, ext)
@@ -308,10 +314,7 @@ def surface_from_shape(obj_type: str, box: Any, origin: Any, quat: Any, instance
     fixture's body, an obstacle the arm carries over. Never picked up. The validation says whether it holds."""
 
     lo, hi, ext = _box(box, instance)
-    d = np.asarray(at, float) - np.asarray(origin, float)
-    yaw = yaw_of(np.asarray(quat, float))
-    c, s_ = np.cos(-yaw), np.sin(-yaw)
-    off = np.array([c * d[0] - s_ * d[1], s_ * d[0] + c * d[1], d[2]])  # the region in the fixture's frame
+    off = _in_frame(np.asarray(at, float) - np.asarray(origin, float), yaw_of(np.asarray(quat, float)))
     half = np.minimum(hi[:2] - off[:2], off[:2] - lo[:2]) - SURFACE_EDGE
     if np.any(half <= 0.0) or not lo[2] < off[2] <= hi[2] + SURFACE_EDGE:
         raise InvalidState(f"{instance}_{region} at {np.round(off, 3).tolist()} in its frame is not on the "
