@@ -54,6 +54,14 @@ _PICKS = ("pick", "pick-from", "pick-laden", "unload-0", "unload-1", "unload-2")
 _PLACES = ("place-on", "place-on-roomy", "place-in", "stack", "lay-on", "load")
 FINGERTIP_CLEAR = 0.004  # loading beside another content: the fingertips pass this far above its top
 GRASP_REACHED = 0.02  # m: a grasp descent that ended higher than this above its target did not reach the object
+# A wide object held by its edge (a plate by its rim) swings about the fingers to hang from them when
+# lifted: two pads give no grip against that turn. Set down hanging, it lands on edge and falls anywhere.
+# So it is set down the way it swung up, reversed: its lowest edge onto the surface, then the hand
+# swings over that edge until the object lies flat again where it is to go.
+SWING_ARM = 0.04  # m: a grasp this far (horizontally) from the object's origin can swing it
+SWUNG_TILT = np.radians(45.0)  # the lifted object tilted more than this: it hangs
+FLAT_ASPECT = 0.5  # flat: its height at most this share of its footprint's radius (a plate: 0.23)
+SWING_STEPS = 8  # waypoints of the hand's arc over the edge
 
 
 @dataclass
@@ -63,6 +71,12 @@ class GroundingLog:
     events: list[str] = field(default_factory=list)
     failed_step: str | None = None
     reason: str | None = None
+
+
+def _tilt(quat_xyzw: Sequence[float] | np.ndarray) -> float:
+    """The angle between an object's up axis and the world's (rad)."""
+    x, y, _, _ = (float(v) for v in quat_xyzw)
+    return float(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
 
 
 class PlanGrounder:
@@ -78,6 +92,9 @@ class PlanGrounder:
         self._held: str | None = None
         self._in_hand: np.ndarray | None = None  # object origin minus grip site, while held
         self._grasp_quat: np.ndarray | None = None
+        # held swung to hang: the horizontal direction from its origin to the grip before it swung, and
+        # the grip's height above its origin then (SWING_ARM)
+        self._swung: tuple[np.ndarray, float] | None = None
         self._cursor = 0  # index of the plan step being executed
 
     def _scene(self, ctx: P.MotionContext) -> SceneModel:
@@ -183,6 +200,7 @@ class PlanGrounder:
         above = float(ctx.eef.pos[2]) - float(grasp.pos[2])
         stopped = (f"the hand stopped {above:.3f} m above the grasp of {obj} (nearest at the grasp: {nearest}): "
                    "it came down on something else") if above > GRASP_REACHED else None
+        level = ctx.eef.pos - np.asarray(pose.position, float)  # the grip from the object's origin, before lifting
         yield from P.lift_to(ctx, grasp.pos[2] + clearance.lift, speed=0.7)
         if ctx.opening < 0.002:
             self.log.reason = stopped or f"{obj} slipped out of the hand while lifting"
@@ -199,6 +217,13 @@ class PlanGrounder:
         self._grasp_quat = grasp.quat
         lifted = np.asarray(now.position if now is not None else pose.position, float)
         self._in_hand = lifted - ctx.eef.pos
+        self._swung = None
+        arm = float(np.linalg.norm(level[:2]))
+        flat = spec.height <= FLAT_ASPECT * spec.footprint_radius
+        if now is not None and flat and arm >= SWING_ARM and _tilt(now.quaternion) > SWUNG_TILT:
+            self._swung = (level[:2] / arm, float(level[2]))
+            self.log.events.append(f"{obj} swung to hang from the fingers (tilted "
+                                   f"{np.degrees(_tilt(now.quaternion)):.0f} deg): it is set down edge first")
         return True
 
     def _next_place(self, ctx: P.MotionContext, obj: str) -> PlaceQuery | None:
@@ -254,6 +279,8 @@ class PlanGrounder:
         if query is None:
             self.log.reason = f"target {target} is no longer perceived"
             return False
+        if self._swung is not None and step.action in ("place-on", "place-on-roomy"):
+            return (yield from self._set_down_swung(ctx, obj, query))
         if step.action == "load":
             query = self._over_neighbours(query)
         hand_now = P.Pose(ctx.eef.pos, self._grasp_quat)
@@ -273,6 +300,47 @@ class PlanGrounder:
         yield from P.lift_to(ctx, max(ctx.eef.pos[2], self.clearance.safe_z - 0.05))
         self._held = None
         self._in_hand = None
+        return True
+
+    def _set_down_swung(self, ctx: P.MotionContext, obj: str, query: PlaceQuery) -> P.Motion:
+        """Set down a held object that hangs from the fingers (SWING_ARM) so that it lies flat with its origin
+        at the place's first candidate: its far edge comes down onto the surface first, where the object's
+        origin lies that edge's distance short of the place, away from the grip; then the hand swings on
+        an arc about that edge, the object turning in the fingers as it swung, until it lies level."""
+        assert self._swung is not None and self._grasp_quat is not None
+        u, grip_up = self._swung
+        spec = self.table.objects[self.table.object_type(obj) or ""]
+        seen = ctx.obs.perception.get(obj)
+        if seen is None:
+            self.log.reason = f"{obj} is no longer perceived in the hand"
+            return False
+        centre = np.asarray(seen.position, float)
+        down = centre - ctx.eef.pos
+        edge = centre + spec.footprint_radius * down / max(float(np.linalg.norm(down)), 1e-9)  # its lowest point
+        reach = float(np.linalg.norm(ctx.eef.pos - edge))  # grip to edge, the arc's radius
+        goal = np.asarray(query.candidates[0], float)[:2]
+        surface = query.z - PLACE_MARGIN - spec.place.rest_height
+        pivot = np.array([*(goal - spec.footprint_radius * u), surface + 0.005])
+        start = pivot + (ctx.eef.pos - edge)
+        self.log.events.append(
+            f"set down {obj} edge first at {np.round(pivot, 3).tolist()} (hanging {np.round(down, 3).tolist()} below "
+            f"the grip), then over the edge toward {np.round(u, 2).tolist()} to lie at {np.round(goal, 3).tolist()}")
+        carry = self._carry_clearance(obj, centre, np.array([*goal, query.z]), query.obstacles)
+        yield from P.transport(ctx, P.Pose(start, self._grasp_quat), replace(carry, approach=0.05))
+        yield from P.move_to(ctx, P.Pose(start, self._grasp_quat), pos_tol=0.008, rot_tol=0.1, max_steps=100,
+                             speed=0.5)
+        # the arc from where the grip is over the edge to where it is when the object lies level
+        lean = start - pivot
+        first = float(np.arctan2(float(np.dot(lean[:2], u)), float(lean[2])))
+        last = float(np.arccos(np.clip((grip_up + spec.place.rest_height + 0.005) / reach, -1.0, 1.0)))
+        for th in np.linspace(first, last, SWING_STEPS)[1:]:
+            at = pivot + reach * np.array([np.sin(th) * u[0], np.sin(th) * u[1], np.cos(th)])
+            yield from P.move_to(ctx, P.Pose(at, self._grasp_quat), pos_tol=0.01, rot_tol=0.15, max_steps=40, speed=0.4)
+        yield from P.set_gripper(ctx, close=False, steps=10)
+        yield from P.lift_to(ctx, max(ctx.eef.pos[2] + 0.10, self.clearance.safe_z - 0.05))
+        self._held = None
+        self._in_hand = None
+        self._swung = None
         return True
 
     def _lay(self, ctx: P.MotionContext, obj: str, target: str) -> P.Motion:

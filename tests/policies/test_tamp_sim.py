@@ -74,6 +74,34 @@ def test_a_grasp_blocked_by_an_open_drawer_is_a_failure_with_its_reason(fresh: S
     assert not any(e.startswith("place ") for e in policy.report()["events"])  # no place of an empty hand
 
 
+def test_a_plate_held_by_its_rim_swings_to_hang_and_is_set_down_edge_first_to_lie_flat() -> None:
+    """libero_goal's plate to the front of the stove: lifted by its rim, the plate swings to hang from the
+    fingers. Set down hanging, it lands on edge and falls out of the zone; set down edge first and swung
+    over that edge, it lies flat in the zone, and the goal still holds once the hand has let go."""
+    from scipy.spatial.transform import Rotation
+
+    from sim.session import create_session
+    from sim.suites import get_task
+
+    session = create_session(get_task("libero_goal", "push_the_plate_to_the_front_of_the_stove"), seed=0,
+                             init_state=0)
+    try:
+        session.reset(seed=0, init_state=0)
+        policy = TampPolicy()
+        rollout = run_policy(NoGroundTruth(session), policy, Subtask("pick_place_on", "plate_1", "main_table_zone_7"),
+                             400, record=False, finish_steps=200)  # type: ignore[arg-type]
+        events = policy.report()["events"]
+        assert any("swung to hang" in e for e in events) and any(e.startswith("set down plate_1 edge first")
+                                                                  for e in events), events
+        assert rollout.success, (rollout.message, events)
+        plate = session.observe().perception["plate_1"]
+        up = Rotation.from_quat(plate.quaternion).apply([0.0, 0.0, 1.0])
+        assert up[2] > np.cos(np.radians(15.0)), up  # lying flat, not on edge
+        assert session.evaluate(["(On plate_1 main_table_zone_7)"])[0].satisfied
+    finally:
+        session.close()
+
+
 @pytest.mark.slow
 def test_tamp_known_object_pick_place_rate_over_ten_initial_states(goal_session: SimSession) -> None:
     cases = tuple(c for c in TAMP_CASES if c.name == "bowl_on_plate" and c.perturbation is None)
