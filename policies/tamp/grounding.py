@@ -36,6 +36,8 @@ from policies.tamp.knowledge import ObjectTable
 from policies.tamp.lay import lay_motion
 from policies.tamp.planner import PlanStep
 from policies.tamp.problem import TABLE_REGION, SceneModel, build_scene, yaw_of
+from policies.tamp.sharing import Footprint, side_by_side
+from sim.types import ObjectPose
 
 PLACE_MARGIN = 0.01  # release the object this much above where it would rest
 CARRY_MARGIN = 0.03  # a carried object passes this far above (and beside) what it must clear
@@ -96,6 +98,7 @@ class PlanGrounder:
         # the grip's height above its origin then (SWING_ARM)
         self._swung: tuple[np.ndarray, float] | None = None
         self._cursor = 0  # index of the plan step being executed
+        self._set_at: dict[str, np.ndarray] = {}  # where an object goes on a shared surface (sharing.py)
 
     def _scene(self, ctx: P.MotionContext) -> SceneModel:
         obs = ctx.obs
@@ -106,7 +109,7 @@ class PlanGrounder:
         for i, step in enumerate(self.plan):
             self._cursor = i
             if step.action in _PICKS:
-                ok = yield from self._pick(ctx, step)
+                ok = (yield from self._make_room(ctx, step.args[0])) and (yield from self._pick(ctx, step))
             elif step.action in _PLACES:
                 ok = yield from self._place(ctx, step)
             else:  # the domain and this table must agree; a new action needs a grounding here
@@ -148,7 +151,8 @@ class PlanGrounder:
                 break
         return True
 
-    def _pick(self, ctx: P.MotionContext, step: PlanStep) -> P.Motion:
+    def _pick(self, ctx: P.MotionContext, step: PlanStep, room_for: str | None = None) -> P.Motion:
+        """``room_for``: picked to be moved within that region (making room), not for a step of the plan."""
         obj = step.args[0]
         pose = ctx.obs.perception.get(obj)
         otype = self.table.object_type(obj)
@@ -156,7 +160,8 @@ class PlanGrounder:
             self.log.reason = f"{obj} is no longer perceived"
             return False
         spec = self.table.objects[otype]
-        place = self._next_place(ctx, obj)
+        place = self._next_place(ctx, obj) if room_for is None else \
+            self._place_query(self._scene(ctx), ctx, obj, room_for, "place-on")
         obstacles = self._obstacles(ctx, obj)
         grasp, gap = choose_grasp(spec, pose.position, pose.quaternion, obstacles, self.table.hand, place)
         _, nearest = clearance_report(grasp, obstacles, self.table.hand)
@@ -225,6 +230,43 @@ class PlanGrounder:
             self.log.events.append(f"{obj} swung to hang from the fingers (tilted "
                                    f"{np.degrees(_tilt(now.quaternion)):.0f} deg): it is set down edge first")
         return True
+
+    def _make_room(self, ctx: P.MotionContext, obj: str) -> P.Motion:
+        """Before picking ``obj`` for a shared surface where one thing already stands (policies/tamp/sharing.py):
+        decide where each goes, and move the one standing there to its end first if it must."""
+        nxt = next((st for st in self.plan[self._cursor + 1:] if st.action in _PLACES and st.args[0] == obj), None)
+        if nxt is None or nxt.action != "place-on":
+            return True
+        target = nxt.args[1]
+        scene = self._scene(ctx)
+        ref = scene.regions.get(target)
+        there = [n for n in scene.standing.get(target, []) if n != obj]
+        if ref is None or ref.spec.place_half_size is None or len(there) != 1 or there[0] not in scene.movables:
+            return True
+        other = there[0]
+        held, standing = ctx.obs.perception.get(obj), ctx.obs.perception.get(other)
+        if held is None or standing is None:
+            return True
+
+        def footprint(n: str, pose: ObjectPose) -> Footprint:
+            return (yaw_of(np.asarray(pose.quaternion, float)), pose.box,
+                    self.table.objects[scene.movables[n]].footprint_radius)
+
+        places = side_by_side(ref.centre, ref.yaw, ref.spec.place_half_size, np.asarray(standing.position),
+                              footprint(other, standing), footprint(obj, held))
+        if places is None:
+            return True  # no room beside it: the place as planned, and the simulator's goal check, decide
+        self._set_at[obj] = places.held
+        if not places.moves:
+            self.log.events.append(f"{obj} goes beside {other} on {target} at {np.round(places.held, 3).tolist()}")
+            return True
+        self.log.events.append(f"making room on {target}: {other} to {np.round(places.standing, 3).tolist()}, "
+                               f"then {obj} beside it at {np.round(places.held, 3).tolist()}")
+        self._set_at[other] = places.standing
+        moved = (yield from self._pick(ctx, PlanStep("pick", (other, target)), room_for=target)) and \
+            (yield from self._place(ctx, PlanStep("place-on", (other, target))))
+        self.log.events.append(f"(make room: {other} on {target}) -> {'ok' if moved else 'failed'}")
+        return moved
 
     def _next_place(self, ctx: P.MotionContext, obj: str) -> PlaceQuery | None:
         """Where the plan will put ``obj`` next, so the grasp can be chosen to fit there too."""
@@ -464,6 +506,8 @@ class PlanGrounder:
             return None
         if target == TABLE_REGION or ref.spec.roomy:
             return self._free_spot(scene, obj), float(ref.centre[2])
+        if obj in self._set_at:
+            return self._set_at[obj].copy(), float(ref.centre[2])
         return ref.centre[:2].copy(), float(ref.centre[2])
 
     def _free_spot(self, scene: SceneModel, obj: str) -> np.ndarray:

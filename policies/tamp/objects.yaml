@@ -141,8 +141,11 @@ fixtures:
     regions:
       table: {kind: surface, roomy: true, offset: [0.0, 0.0, 0.0], half_size: [0.5, 0.6]}
   flat_stove:
+    # LIBERO's On for the cook region holds while the origin is within 5 cm of its centre either way
+    # (measured: a moka pot set over a 1 cm grid there); the goal box keeps 5 mm inside that
     regions:
-      cook_region: {kind: surface, offset: [0.150, 0.0, 0.020], half_size: [0.075, 0.075]}
+      cook_region: {kind: surface, offset: [0.150, 0.0, 0.020], half_size: [0.075, 0.075],
+                    place_half_size: [0.045, 0.045]}
   wooden_cabinet:
     # the carcass (drawers closed inside it, handles 2.5 cm proud of its front) up to its top plate
     body: {offset: [0.004, 0.004], half_size: [0.127, 0.108], top: 0.224}

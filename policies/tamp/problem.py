@@ -18,6 +18,7 @@ import numpy as np
 
 from core.errors import OutOfCompetence
 from policies.tamp.knowledge import ObjectTable, Region
+from policies.tamp.sharing import side_by_side
 from sim.subtasks import Subtask
 from sim.types import ROBOT_STATE_LAYOUT, ObjectPose
 
@@ -64,6 +65,8 @@ class SceneModel:
     facts: list[tuple[str, ...]] = field(default_factory=list)
     spots: dict[str, tuple[str, np.ndarray]] = field(default_factory=dict)  # carrier spot -> (carrier, world xy)
     yaws: dict[str, float] = field(default_factory=dict)  # perceived yaw of each carrier with spots
+    # a surface region with a goal box and what stands on it (policies/tamp/sharing.py)
+    standing: dict[str, list[str]] = field(default_factory=dict)
 
 
 def yaw_of(quat_xyzw: np.ndarray) -> float:
@@ -148,6 +151,8 @@ def build_scene(perception: Mapping[str, ObjectPose], articulation: dict[str, fl
             continue
         kind, target = support
         covered.add(target)
+        if kind == "on" and target in scene.regions:
+            scene.standing.setdefault(target, []).append(name)
         if target in scene.movables and table.objects[scene.movables[target]].load_spots:
             contents.setdefault(target, []).append(name)
             kind = "in-carrier"
@@ -172,7 +177,8 @@ def build_scene(perception: Mapping[str, ObjectPose], articulation: dict[str, fl
         spec = ref.spec
         if spec.kind in ("surface", "cradle"):
             facts.append((spec.kind, rname))
-            facts.append(("roomy", rname) if spec.roomy else ("clear", rname) if rname not in covered else ())
+            free = rname not in covered or _room_beside(ref, scene, perception, table)
+            facts.append(("roomy", rname) if spec.roomy else ("clear", rname) if free else ())
         else:
             facts.append(("receptacle", rname))
             if spec.joint is None:
@@ -184,6 +190,18 @@ def build_scene(perception: Mapping[str, ObjectPose], articulation: dict[str, fl
                     facts.append(("is-open", rname))
     scene.facts = [f for f in facts if f]
     return scene
+
+
+def _room_beside(ref: RegionRef, scene: SceneModel, perception: Mapping[str, ObjectPose], table: ObjectTable) -> bool:
+    """A surface with a goal box where one thing the planner can move stands: room for one more like it
+    beside it (each at one end of the box if need be, policies/tamp/sharing.py)."""
+    there = scene.standing.get(ref.name, [])
+    if ref.spec.place_half_size is None or len(there) != 1 or there[0] not in scene.movables:
+        return False
+    pose = perception[there[0]]
+    radius = table.objects[scene.movables[there[0]]].footprint_radius
+    own = (yaw_of(np.asarray(pose.quaternion, float)), pose.box, radius)
+    return side_by_side(ref.centre, ref.yaw, ref.spec.place_half_size, pose.position, own, own) is not None
 
 
 def _spot_facts(scene: SceneModel, carrier: str, pose: ObjectPose, spots: tuple[tuple[float, float], ...],
@@ -272,7 +290,11 @@ def goal_for(subtask: Subtask, scene: SceneModel) -> list[tuple[str, ...]]:
                                                         if f[0] == "in-carrier" and f[2] == target and f[1] != obj]
             if target in scene.movables or (target in scene.regions
                                             and scene.regions[target].spec.kind in ("surface", "cradle")):
-                return [("on", obj, target)]
+                # what stands on a shared surface stays on it (it may be moved to one end to make room)
+                shared = target in scene.regions and scene.regions[target].spec.place_half_size is not None
+                stays: list[tuple[str, ...]] = [("on", n, target) for n in scene.standing.get(target, [])
+                                                if shared and n != obj and n in scene.movables]
+                return [("on", obj, target), *stays]
         elif target in scene.regions and scene.regions[target].spec.kind == "receptacle":
             return [("in", obj, target)]
         raise _unknown_target(subtask, scene)

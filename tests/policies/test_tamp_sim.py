@@ -74,6 +74,22 @@ def test_a_grasp_blocked_by_an_open_drawer_is_a_failure_with_its_reason(fresh: S
     assert not any(e.startswith("place ") for e in policy.report()["events"])  # no place of an empty hand
 
 
+def test_a_second_thing_for_the_stove_goes_beside_the_first_which_is_moved_to_one_end(fresh: SimSession) -> None:
+    """The stove's burner area counts an origin within 5 cm of its centre: the cream cheese set at the centre
+    leaves the bowl no room. TAMP moves the cheese to one end of that box, sets the bowl at the other, and
+    both are on the stove (without this it moved the cheese off the stove to make room)."""
+    on = ["(On cream_cheese_1 flat_stove_1_cook_region)", "(On akita_black_bowl_1 flat_stove_1_cook_region)"]
+    first = run_policy(NoGroundTruth(fresh), TampPolicy(), Subtask("pick_place_on", "cream_cheese_1",  # type: ignore[arg-type]
+                       "flat_stove_1_cook_region"), 400, record=False, finish_steps=150)
+    assert first.success, first.message
+    policy = TampPolicy()
+    second = run_policy(NoGroundTruth(fresh), policy, Subtask("pick_place_on", "akita_black_bowl_1",  # type: ignore[arg-type]
+                        "flat_stove_1_cook_region"), 400, record=False, finish_steps=150)
+    events = policy.report()["events"]
+    assert second.success and any(e.startswith("making room on flat_stove_1_cook_region") for e in events), events
+    assert all(p.satisfied for p in fresh.evaluate(on)), (fresh.evaluate(on), events)
+
+
 def test_a_plate_held_by_its_rim_swings_to_hang_and_is_set_down_edge_first_to_lie_flat() -> None:
     """libero_goal's plate to the front of the stove: lifted by its rim, the plate swings to hang from the
     fingers. Set down hanging, it lands on edge and falls out of the zone; set down edge first and swung
