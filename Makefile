@@ -30,6 +30,8 @@ check: setup
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/lint-imports --no-cache
 	$(VENV)/bin/mypy server bridge tools agent core sim memory_store policies lab cli
+	# a tool's schema changed without its snapshot (tests/tools/snapshots) fails here, not only in CI
+	$(PY) -m pytest -q -p no:cacheprovider tests/tools/test_registry.py -k snapshot
 
 lint: check
 
