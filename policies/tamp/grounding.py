@@ -98,7 +98,7 @@ class PlanGrounder:
         # the grip's height above its origin then (SWING_ARM)
         self._swung: tuple[np.ndarray, float] | None = None
         self._cursor = 0  # index of the plan step being executed
-        self._set_at: dict[str, np.ndarray] = {}  # where an object goes on a shared surface (sharing.py)
+        self._set_at: dict[tuple[str, str], np.ndarray] = {}  # (object, region): its place there (sharing.py)
 
     def _scene(self, ctx: P.MotionContext) -> SceneModel:
         obs = ctx.obs
@@ -256,13 +256,13 @@ class PlanGrounder:
                               footprint(other, standing), footprint(obj, held))
         if places is None:
             return True  # no room beside it: the place as planned, and the simulator's goal check, decide
-        self._set_at[obj] = places.held
+        self._set_at[(obj, target)] = places.held
         if not places.moves:
             self.log.events.append(f"{obj} goes beside {other} on {target} at {np.round(places.held, 3).tolist()}")
             return True
         self.log.events.append(f"making room on {target}: {other} to {np.round(places.standing, 3).tolist()}, "
                                f"then {obj} beside it at {np.round(places.held, 3).tolist()}")
-        self._set_at[other] = places.standing
+        self._set_at[(other, target)] = places.standing
         moved = (yield from self._pick(ctx, PlanStep("pick", (other, target)), room_for=target)) and \
             (yield from self._place(ctx, PlanStep("place-on", (other, target))))
         self.log.events.append(f"(make room: {other} on {target}) -> {'ok' if moved else 'failed'}")
@@ -506,8 +506,8 @@ class PlanGrounder:
             return None
         if target == TABLE_REGION or ref.spec.roomy:
             return self._free_spot(scene, obj), float(ref.centre[2])
-        if obj in self._set_at:
-            return self._set_at[obj].copy(), float(ref.centre[2])
+        if (obj, target) in self._set_at:
+            return self._set_at[(obj, target)].copy(), float(ref.centre[2])
         return ref.centre[:2].copy(), float(ref.centre[2])
 
     def _free_spot(self, scene: SceneModel, obj: str) -> np.ndarray:
