@@ -254,8 +254,10 @@ class PlanGrounder:
 
         places = side_by_side(ref.centre, ref.yaw, ref.spec.place_half_size, np.asarray(standing.position),
                               footprint(other, standing), footprint(obj, held))
-        if places is None:
-            return True  # no room beside it: the place as planned, and the simulator's goal check, decide
+        if places is None:  # the planner took the region for free by a footprint like the standing one's
+            self.log.reason = (f"no room for {obj} beside {other} on {target}: the two fit side by side along "
+                               "neither axis of its goal box")
+            return False
         self._set_at[(obj, target)] = places.held
         if not places.moves:
             self.log.events.append(f"{obj} goes beside {other} on {target} at {np.round(places.held, 3).tolist()}")

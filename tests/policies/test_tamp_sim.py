@@ -90,6 +90,22 @@ def test_a_second_thing_for_the_stove_goes_beside_the_first_which_is_moved_to_on
     assert all(p.satisfied for p in fresh.evaluate(on)), (fresh.evaluate(on), events)
 
 
+def test_a_second_thing_with_no_room_beside_the_first_is_a_failure_that_leaves_the_first_there(fresh: SimSession) -> None:
+    """The plate (13.7 cm across) fits beside the cream cheese along neither axis of the stove's goal box:
+    TAMP says so before picking it up, and the cheese stays on the stove (it is neither stacked on nor
+    taken off)."""
+    cheese = "(On cream_cheese_1 flat_stove_1_cook_region)"
+    first = run_policy(fresh, TampPolicy(), Subtask("pick_place_on", "cream_cheese_1", "flat_stove_1_cook_region"),
+                       400, record=False, finish_steps=150)
+    assert first.success, first.message
+    policy = TampPolicy()
+    second = run_policy(fresh, policy, Subtask("pick_place_on", "plate_1", "flat_stove_1_cook_region"), 400,
+                        record=False)
+    assert not second.success and "no room for plate_1 beside cream_cheese_1" in second.message, second.message
+    assert not any(e.startswith("grasp plate_1") for e in policy.report()["events"])
+    assert fresh.evaluate([cheese])[0].satisfied
+
+
 def test_a_plate_held_by_its_rim_swings_to_hang_and_is_set_down_edge_first_to_lie_flat() -> None:
     """libero_goal's plate to the front of the stove: lifted by its rim, the plate swings to hang from the
     fingers. Set down hanging, it lands on edge and falls out of the zone; set down edge first and swung
