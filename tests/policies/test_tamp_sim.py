@@ -90,7 +90,7 @@ def test_a_second_thing_for_the_stove_goes_beside_the_first_which_is_moved_to_on
     assert all(p.satisfied for p in fresh.evaluate(on)), (fresh.evaluate(on), events)
 
 
-def test_a_second_thing_with_no_room_beside_the_first_is_a_failure_that_leaves_the_first_there(fresh: SimSession) -> None:
+def test_no_room_beside_the_first_is_a_failure_that_leaves_the_first_there(fresh: SimSession) -> None:
     """The plate (13.7 cm across) fits beside the cream cheese along neither axis of the stove's goal box:
     TAMP says so before picking it up, and the cheese stays on the stove (it is neither stacked on nor
     taken off)."""
