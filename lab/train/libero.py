@@ -1,8 +1,8 @@
 """`roboharness train bc_libero`: demonstrations, training set, training, weight file — each resumable.
 
     recipe      every task of LIBERO's four standard suites, one episode per training state (dev initial
-                states 0-14), the start variants in turn over the states (lab/train/libero_demos.py);
-                tiny: one short task, one state
+                states 0-14), and every task of libero_90 at dev states 0-4; the start variants in turn
+                over the states (lab/train/libero_demos.py); tiny: one short task, one state
     demos       generated where missing (a stopped run resumes at the next missing episode)
     data        the training set built from the episode files, cached under a digest of them
     training    checkpointed (lab/train/libero_train.py); a stopped run resumes at its last checkpoint
@@ -35,44 +35,64 @@ NAME = "bc_libero"
 
 
 @dataclass(frozen=True)
-class LiberoRecipe:
+class RecipePart:
+    """Tasks recorded at the same dev initial states."""
+
     tasks: tuple[tuple[str, int], ...]
     states: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class LiberoRecipe:
+    parts: tuple[RecipePart, ...]
     train: LiberoTrainConfig
 
+    @property
+    def tasks(self) -> tuple[tuple[str, int], ...]:
+        return tuple(t for p in self.parts for t in p.tasks)
 
-# The recipe is sized so that recording and training fit one sitting on 2 CPU cores: 600 episodes
-# (about 70 min on two processes) and 15,000 steps on two threads. libero_90's 90 tasks would add
-# 1,350 episodes at the same 15 states, several hours more: they are not in it, and the card names the
-# suites it was trained on.
+    @property
+    def states(self) -> tuple[int, ...]:
+        """Every dev state some part trains on."""
+        return tuple(sorted({s for p in self.parts for s in p.states}))
+
+
+# Sized so that recording and training fit one sitting on 2 CPU cores: the four standard suites at 15
+# states (600 episodes) and libero_90 at 5 (450: its 90 tasks share 21 scenes, so fewer states per
+# task still show each scene many times), about 80 min of recording on two processes.
 TRAIN_STATES = 15
+LIBERO_90_STATES = 5
 # the dev states the recipe does not train on: the card is measured there, never on what was trained
 HELD_OUT_STATES: tuple[int, ...] = tuple(libero_states("dev", start=TRAIN_STATES))
 
 
 def full_recipe() -> LiberoRecipe:
-    tasks = tuple((s, t.index) for s in STANDARD_SUITES for t in list_tasks(s))
-    return LiberoRecipe(tasks, tuple(libero_states("dev", TRAIN_STATES)), LiberoTrainConfig())
+    standard = tuple((s, t.index) for s in STANDARD_SUITES for t in list_tasks(s))
+    ninety = tuple(("libero_90", t.index) for t in list_tasks("libero_90"))
+    return LiberoRecipe((RecipePart(standard, tuple(libero_states("dev", TRAIN_STATES))),
+                         RecipePart(ninety, tuple(libero_states("dev", LIBERO_90_STATES)))),
+                        LiberoTrainConfig())
 
 
 def tiny_recipe() -> LiberoRecipe:
     # libero_goal's bowl onto the stove: its shortest demonstration (about 125 steps)
-    return LiberoRecipe((("libero_goal", 1),), (0,), LiberoTrainConfig(
+    return LiberoRecipe((RecipePart((("libero_goal", 1),), (0,)),), LiberoTrainConfig(
         steps=40, batch=32, d=32, heads=2, ff=64, self_layers=1, read_layers=1, warmup=5, ckpt_every=10,
         threads=1))
 
 
-def recipe_tasks(recipe: LiberoRecipe) -> list[TaskSpec]:
-    return [get_task(s, i) for s, i in recipe.tasks]
+def part_tasks(part: RecipePart) -> list[TaskSpec]:
+    return [get_task(s, i) for s, i in part.tasks]
 
 
 def episode_files(recipe: LiberoRecipe, root: Path | None = None) -> list[Path]:
     """The recipe's recorded episodes that exist, in recipe order."""
     out = []
-    for task in recipe_tasks(recipe):
-        for k in libero_demos.task_keys(task, recipe.states):
-            if libero_demos.is_current(k.path(root)):
-                out.append(k.path(root))
+    for part in recipe.parts:
+        for task in part_tasks(part):
+            for k in libero_demos.task_keys(task, part.states):
+                if libero_demos.is_current(k.path(root)):
+                    out.append(k.path(root))
     return out
 
 
@@ -87,6 +107,8 @@ def _weights_meta(recipe: LiberoRecipe, data: libero_data.LiberoData, state: Any
         "policy": NAME, "seed": seed, "tiny": tiny, "train_config": asdict(recipe.train),
         "tasks": sorted({f"{m['suite']}/{m['task_index']}" for m in metas}),
         "states": list(recipe.states), "episodes": len(files),
+        "parts": [{"suites": sorted({s for s, _ in p.tasks}), "tasks": len(p.tasks), "states": list(p.states)}
+                  for p in recipe.parts],
         "episodes_succeeded": sum(m["success"] for m in metas),
         # the expert's motion revision of each skill the demonstrations used (lab/expert/expert.py)
         "motion": dict(sorted({k: v for m in metas for k, v in m.get("motion", {}).items()}.items())),
@@ -111,9 +133,10 @@ def run(tiny: bool = False, seed: int = 0, out: str | None = None, *, budget_min
     recipe = tiny_recipe() if tiny else full_recipe()
     budget = float("inf") if budget_min is None else budget_min * 60
     t0 = time.monotonic()
-    tasks = recipe_tasks(recipe)
-    libero_demos.generate(tasks, recipe.states, budget_s=budget, executor=executor, log=log)
-    left = libero_demos.missing(tasks, recipe.states)
+    for part in recipe.parts:
+        libero_demos.generate(part_tasks(part), part.states, budget_s=budget - (time.monotonic() - t0),
+                              executor=executor, log=log)
+    left = sum(libero_demos.missing(part_tasks(p), p.states) for p in recipe.parts)
     if left and not partial:
         log(f"[{NAME}] {left} demonstration episodes still to record; rerun to resume")
         return INCOMPLETE

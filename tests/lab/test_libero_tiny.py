@@ -13,12 +13,14 @@ from lab.train.libero_demos import DemoKey, load_meta
 from sim.subtasks import Subtask
 
 
-def test_the_full_recipe_trains_on_dev_states_and_holds_some_out_for_the_card():
+def test_the_full_recipe_trains_on_dev_states_of_all_five_suites_and_holds_some_out_for_the_card():
     recipe = libero.full_recipe()
     assert set(recipe.states) < set(LIBERO_DEV_STATES)
     assert set(libero.HELD_OUT_STATES) == set(LIBERO_DEV_STATES) - set(recipe.states)
-    assert {s for s, _ in recipe.tasks} == {"libero_goal", "libero_10", "libero_spatial", "libero_object"}
-    assert len(recipe.tasks) == 40
+    assert {s for s, _ in recipe.tasks} == {"libero_goal", "libero_10", "libero_spatial", "libero_object",
+                                           "libero_90"}
+    assert len(recipe.tasks) == len(set(recipe.tasks)) == 130
+    assert all(set(p.states) <= set(recipe.states) for p in recipe.parts)
 
 
 @pytest.mark.sim
