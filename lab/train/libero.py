@@ -59,7 +59,8 @@ class LiberoRecipe:
 
 # Sized so that recording and training fit one sitting on 2 CPU cores: the four standard suites at 15
 # states (600 episodes) and libero_90 at 5 (450: its 90 tasks share 21 scenes, so fewer states per
-# task still show each scene many times), about 80 min of recording on two processes.
+# task still show each scene many times), about 50 min of recording on two processes, then 25,000
+# steps of training (about as many passes over the larger set as 15,000 made over the four suites').
 TRAIN_STATES = 15
 LIBERO_90_STATES = 5
 # the dev states the recipe does not train on: the card is measured there, never on what was trained

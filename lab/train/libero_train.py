@@ -27,7 +27,7 @@ from lab.train.libero_data import LiberoData, batch, embeddings
 
 @dataclass(frozen=True)
 class LiberoTrainConfig:
-    steps: int = 15000
+    steps: int = 25000
     batch: int = 128
     lr: float = 5e-4
     weight_decay: float = 1e-4
