@@ -138,7 +138,8 @@ def build_card(
         "assumptions": ["Scenes and objects of the LIBERO suites it was trained on "
                         f"({', '.join(sorted(meta['tasks_per_suite']))}), near LIBERO's initial states and the "
                         "robot's default start or a hand moved up to about 20 cm from it (its demos' starts)."],
-        "training_tasks": [f"{s}: {n} tasks x dev initial states {meta['states_trained']}"
+        "training_tasks": [f"{s}: {n} tasks x dev initial states "
+                           f"{meta.get('states_per_suite', {}).get(s, meta['states_trained'])}"
                            for s, n in sorted(meta["tasks_per_suite"].items())],
         "historical_statistics": {
             "status": "measured", "per_skill": per_skill,
@@ -172,6 +173,9 @@ def card_inputs(
                      "chunk": weights_meta["train_config"]["chunk"], "train_steps": weights_meta["train_steps"],
                      "train_seconds": weights_meta["train_seconds"], "loss_last": weights_meta["loss_last"],
                      "tasks_per_suite": per_suite, "states_trained": _span(weights_meta["states"]),
+                     # a recipe in parts trains its suites at states of their own (lab/train/libero.py)
+                     "states_per_suite": {suite: _span(part["states"]) for part in weights_meta.get("parts", [])
+                                          for suite in part["suites"]},
                      "states_measured": _span(states)},
             "subtask_rows": sub_rows, "task_rows": task_rows}
 
