@@ -98,7 +98,8 @@ class PlanGrounder:
         # the grip's height above its origin then (SWING_ARM)
         self._swung: tuple[np.ndarray, float] | None = None
         self._cursor = 0  # index of the plan step being executed
-        self._set_at: dict[tuple[str, str], np.ndarray] = {}  # (object, region): its place there (sharing.py)
+        # (object, region): its place there and its turn as it is set down, square to the region (sharing.py)
+        self._set_at: dict[tuple[str, str], tuple[np.ndarray, float]] = {}
 
     def _scene(self, ctx: P.MotionContext) -> SceneModel:
         obs = ctx.obs
@@ -258,13 +259,13 @@ class PlanGrounder:
             self.log.reason = (f"no room for {obj} beside {other} on {target}: the two fit side by side along "
                                "neither axis of its goal box")
             return False
-        self._set_at[(obj, target)] = places.held
+        self._set_at[(obj, target)] = (places.held, places.turn_held)
         if not places.moves:
             self.log.events.append(f"{obj} goes beside {other} on {target} at {np.round(places.held, 3).tolist()}")
             return True
         self.log.events.append(f"making room on {target}: {other} to {np.round(places.standing, 3).tolist()}, "
                                f"then {obj} beside it at {np.round(places.held, 3).tolist()}")
-        self._set_at[(other, target)] = places.standing
+        self._set_at[(other, target)] = (places.standing, places.turn_standing)
         moved = (yield from self._pick(ctx, PlanStep("pick", (other, target)), room_for=target)) and \
             (yield from self._place(ctx, PlanStep("place-on", (other, target))))
         self.log.events.append(f"(make room: {other} on {target}) -> {'ok' if moved else 'failed'}")
@@ -444,7 +445,12 @@ class PlanGrounder:
         obstacles = tuple(self._obstacles(ctx, obj, exclude))
         contents = tuple(ob for ob in obstacles if ob.half_size is None and ref.contains_xy(ob.centre)  # type: ignore[union-attr]
                          and surface_z - 0.15 < float(ob.centre[2]) < surface_z + 0.03) if len(candidates) > 1 else ()
-        return PlaceQuery(tuple(candidates), float(z), obstacles, contents=contents, held_radius=otype.footprint_radius)
+        spins = None
+        if (obj, target) in self._set_at:  # square to the region first, as the room beside was measured
+            turn = self._set_at[(obj, target)][1]
+            spins = (turn, *(t for t in otype.place.spins if t != turn))
+        return PlaceQuery(tuple(candidates), float(z), obstacles, spins=spins, contents=contents,
+                          held_radius=otype.footprint_radius)
 
     def _load_query(self, scene: SceneModel, ctx: P.MotionContext, obj: str, carrier: str,
                     spot: str) -> PlaceQuery | None:
@@ -509,7 +515,7 @@ class PlanGrounder:
         if target == TABLE_REGION or ref.spec.roomy:
             return self._free_spot(scene, obj), float(ref.centre[2])
         if (obj, target) in self._set_at:
-            return self._set_at[(obj, target)].copy(), float(ref.centre[2])
+            return self._set_at[(obj, target)][0].copy(), float(ref.centre[2])
         return ref.centre[:2].copy(), float(ref.centre[2])
 
     def _free_spot(self, scene: SceneModel, obj: str) -> np.ndarray:

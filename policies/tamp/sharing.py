@@ -8,6 +8,10 @@ first (the end it need move the least toward) and the second set at the other. F
 perceived boxes turned by their yaws, so an asymmetric object (a pot's handle) is measured on the side
 that faces the other. Of the box's two axes and the two sides, the arrangement that moves the standing
 one least (not at all when the second fits beside it as it stands).
+
+Whatever is set down there is first turned square to the box (the least turn, under 45 degrees): a pot left
+a few degrees askew by another policy reaches further along the box's axes than it need, and two 8.2 cm pots
+fit in a 9 cm box only square to it. The one standing keeps its yaw only where it is not moved.
 """
 
 from __future__ import annotations
@@ -27,6 +31,13 @@ class SidePlaces:
     standing: np.ndarray
     held: np.ndarray
     moves: bool  # the one standing there must be moved to its place first
+    turn_standing: float = 0.0  # its turn about the vertical as it is set there (rad; 0 when it stays)
+    turn_held: float = 0.0
+
+
+def squaring_turn(yaw: float, region_yaw: float) -> float:
+    """The least turn (|turn| <= pi/4) that sets a box at ``yaw`` square to a region at ``region_yaw``."""
+    return float((region_yaw - yaw + np.pi / 4) % (np.pi / 2) - np.pi / 4)
 
 
 def extent(box: Sequence[Sequence[float]] | np.ndarray | None, yaw: float, axis: np.ndarray,
@@ -55,23 +66,28 @@ def side_by_side(centre: np.ndarray, region_yaw: float, goal_half: Sequence[floa
     pos = np.asarray(standing_xy, float)[:2]
     yaw_s, box_s, rad_s = standing
     yaw_h, box_h, rad_h = held
+    turn_s, turn_h = squaring_turn(yaw_s, region_yaw), squaring_turn(yaw_h, region_yaw)
     c, s = np.cos(region_yaw), np.sin(region_yaw)
     options = []
     for k, half in enumerate(goal_half):
         axis = np.array([c, s]) if k == 0 else np.array([-s, c])
-        lo_s, hi_s = extent(box_s, yaw_s, axis, rad_s)
-        lo_h, hi_h = extent(box_h, yaw_h, axis, rad_h)
+        as_is = extent(box_s, yaw_s, axis, rad_s)
+        square = extent(box_s, yaw_s + turn_s, axis, rad_s)
+        lo_h, hi_h = extent(box_h, yaw_h + turn_h, axis, rad_h)
         now = float((pos - centre) @ axis)
         for sign in (1.0, -1.0):  # sign: the held one goes on this side of the standing one
-            apart = (hi_s - lo_h if sign > 0 else hi_h - lo_s) + GAP  # origin to origin, facing sides GAP apart
-            if apart > 2.0 * half:
-                continue
-            if abs(now + sign * apart) <= half and abs(now) <= half:  # fits beside it as it stands
-                options.append((0.0, k, centre + (pos - centre) @ axis * axis, centre + (now + sign * apart) * axis))
-            else:
-                at = -sign * half  # the standing one at the far end from the held one's side
-                options.append((abs(at - now), k, centre + at * axis, centre + (at + sign * apart) * axis))
+            for (lo_s, hi_s), stays in ((as_is, True), (square, False)):
+                apart = (hi_s - lo_h if sign > 0 else hi_h - lo_s) + GAP  # origin to origin, facing sides GAP apart
+                if apart > 2.0 * half:
+                    continue
+                beside = centre + (now + sign * apart) * axis
+                if stays and abs(now + sign * apart) <= half and abs(now) <= half:  # fits beside it as it stands
+                    options.append((0.0, k, centre + (pos - centre) @ axis * axis, beside))
+                elif not stays:
+                    at = -sign * half  # the standing one at the far end from the held one's side
+                    options.append((abs(at - now) + 1e-9, k, centre + at * axis, centre + (at + sign * apart) * axis))
     if not options:
         return None
     move, _, at_s, at_h = min(options, key=lambda o: (o[0], o[1]))  # the least move, then the box's x first
-    return SidePlaces(pos.copy() if move == 0.0 else at_s, at_h, move > 0.0)
+    moves = move > 0.0
+    return SidePlaces(at_s if moves else pos.copy(), at_h, moves, turn_s if moves else 0.0, turn_h)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from policies.tamp.sharing import extent, side_by_side
+from policies.tamp.sharing import extent, side_by_side, squaring_turn
 
 MOKA = [[-0.041, -0.056, -0.066], [0.041, 0.091, 0.086]]  # a moka pot's perceived box: its handle toward +y
 CHEESE = [[-0.041, -0.021, 0.0], [0.041, 0.021, 0.018]]
@@ -29,6 +29,27 @@ def test_a_second_pot_fits_only_with_the_first_moved_to_one_end_of_the_goal_box(
     assert places.standing == pytest.approx(centre + [-0.045, 0.0])
     assert places.held == pytest.approx(centre + [-0.045 + 0.087, 0.0])  # facing sides 5 mm apart
     assert abs(places.held[0] - centre[0]) <= GOAL[0]
+
+
+def test_pots_left_askew_are_turned_square_to_the_box_where_only_square_they_fit():
+    """Two 8.2 cm pots fit a 9 cm box side by side only square to it: 3 degrees askew, the first reaches
+    9.0 cm along the box's x, and the pair would not fit. Both are turned square as they are set down."""
+    centre = np.zeros(2)
+    askew = np.radians(177.0)
+    assert extent(MOKA, askew, np.array([1.0, 0.0]), 0.084)[1] - extent(MOKA, askew, np.array([1.0, 0.0]), 0.084)[0] \
+        > 0.09 - 0.005
+    places = side_by_side(centre, 0.0, GOAL, np.array([-0.018, -0.01]), (askew, MOKA, 0.084),
+                          (np.radians(-176.0), MOKA, 0.084))
+    assert places is not None and places.moves
+    assert places.turn_standing == pytest.approx(np.radians(3.0))
+    assert places.turn_held == pytest.approx(np.radians(-4.0))
+    assert places.standing == pytest.approx([-0.045, 0.0]) and places.held == pytest.approx([-0.045 + 0.087, 0.0])
+
+
+def test_the_squaring_turn_is_the_least_one_to_either_axis():
+    assert squaring_turn(np.radians(30.0), 0.0) == pytest.approx(np.radians(-30.0))
+    assert squaring_turn(np.radians(60.0), 0.0) == pytest.approx(np.radians(30.0))
+    assert squaring_turn(np.radians(100.0), np.radians(10.0)) == pytest.approx(0.0, abs=1e-12)
 
 
 def test_the_region_turns_the_axes_and_the_standing_one_moves_toward_its_nearer_end():
