@@ -35,9 +35,8 @@ from policies.tamp.grasping import (
 from policies.tamp.knowledge import ObjectTable
 from policies.tamp.lay import lay_motion
 from policies.tamp.planner import PlanStep
-from policies.tamp.problem import TABLE_REGION, SceneModel, build_scene, yaw_of
-from policies.tamp.sharing import Footprint, side_by_side
-from sim.types import ObjectPose
+from policies.tamp.problem import TABLE_REGION, SceneModel, build_scene, footprint_of, sharer, yaw_of
+from policies.tamp.sharing import side_by_side
 
 PLACE_MARGIN = 0.01  # release the object this much above where it would rest
 CARRY_MARGIN = 0.03  # a carried object passes this far above (and beside) what it must clear
@@ -240,21 +239,16 @@ class PlanGrounder:
             return True
         target = nxt.args[1]
         scene = self._scene(ctx)
-        ref = scene.regions.get(target)
-        there = [n for n in scene.standing.get(target, []) if n != obj]
-        if ref is None or ref.spec.place_half_size is None or len(there) != 1 or there[0] not in scene.movables:
+        other = sharer(scene, target, obj)
+        if other is None:
             return True
-        other = there[0]
+        ref = scene.regions[target]
         held, standing = ctx.obs.perception.get(obj), ctx.obs.perception.get(other)
-        if held is None or standing is None:
+        if held is None or standing is None or ref.spec.place_half_size is None:
             return True
-
-        def footprint(n: str, pose: ObjectPose) -> Footprint:
-            return (yaw_of(np.asarray(pose.quaternion, float)), pose.box,
-                    self.table.objects[scene.movables[n]].footprint_radius)
-
+        radius = {n: self.table.objects[scene.movables[n]].footprint_radius for n in (obj, other)}
         places = side_by_side(ref.centre, ref.yaw, ref.spec.place_half_size, np.asarray(standing.position),
-                              footprint(other, standing), footprint(obj, held))
+                              footprint_of(standing, radius[other]), footprint_of(held, radius[obj]))
         if places is None:  # the planner took the region for free by a footprint like the standing one's
             self.log.reason = (f"no room for {obj} beside {other} on {target}: the two fit side by side along "
                                "neither axis of its goal box")

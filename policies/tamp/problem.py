@@ -18,7 +18,7 @@ import numpy as np
 
 from core.errors import OutOfCompetence
 from policies.tamp.knowledge import ObjectTable, Region
-from policies.tamp.sharing import side_by_side
+from policies.tamp.sharing import Footprint, side_by_side
 from sim.subtasks import Subtask
 from sim.types import ROBOT_STATE_LAYOUT, ObjectPose
 
@@ -192,15 +192,29 @@ def build_scene(perception: Mapping[str, ObjectPose], articulation: dict[str, fl
     return scene
 
 
+def footprint_of(pose: ObjectPose, radius: float) -> Footprint:
+    """An object's footprint for sharing a surface: its perceived yaw and box, or a disc of ``radius``."""
+    return (yaw_of(np.asarray(pose.quaternion, float)), pose.box, radius)
+
+
+def sharer(scene: SceneModel, region: str, obj: str | None = None) -> str | None:
+    """The one thing the planner can move that stands on a surface region with a goal box (other than
+    ``obj``): what a second thing set there must share the box with (policies/tamp/sharing.py)."""
+    ref = scene.regions.get(region)
+    there = [n for n in scene.standing.get(region, []) if n != obj]
+    if ref is None or ref.spec.place_half_size is None or len(there) != 1 or there[0] not in scene.movables:
+        return None
+    return there[0]
+
+
 def _room_beside(ref: RegionRef, scene: SceneModel, perception: Mapping[str, ObjectPose], table: ObjectTable) -> bool:
     """A surface with a goal box where one thing the planner can move stands: room for one more like it
     beside it (each at one end of the box if need be, policies/tamp/sharing.py)."""
-    there = scene.standing.get(ref.name, [])
-    if ref.spec.place_half_size is None or len(there) != 1 or there[0] not in scene.movables:
+    other = sharer(scene, ref.name)
+    if other is None or ref.spec.place_half_size is None:
         return False
-    pose = perception[there[0]]
-    radius = table.objects[scene.movables[there[0]]].footprint_radius
-    own = (yaw_of(np.asarray(pose.quaternion, float)), pose.box, radius)
+    pose = perception[other]
+    own = footprint_of(pose, table.objects[scene.movables[other]].footprint_radius)
     return side_by_side(ref.centre, ref.yaw, ref.spec.place_half_size, pose.position, own, own) is not None
 
 
