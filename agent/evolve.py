@@ -103,12 +103,14 @@ class Evolver:
     async def on_failure(self, *, suite: str, task: str, perturbation: str | None, policy: str, skill: str,
                          obj_category: str, subtask: dict[str, Any], result: dict[str, Any],
                          failures: int, policy_type: str = PLANNER, session_id: str | None = None,
-                         stand_in: str | None = None) -> bool:
+                         stand_in: str | None = None, carried: str | None = None) -> bool:
         """Called after a failed run. Returns True when a behavioural update is now in force (kept after
         validation), i.e. another attempt is worth making. Grasp adaptation and domain extension act on a
         planner's model (the card's ``type: tamp``); a learned policy's persistent failure revises its card.
         ``stand_in``: an object the planner already knows, perceived in the scene, to validate a new
-        container with when the subtask's own object is outside the domain as well."""
+        container with when the subtask's own object is outside the domain as well. ``carried``: the subtask's
+        own object when the planner's card does not list its type either; with no stand-in, a new place target
+        is proposed together with it (one change, validated on the subtask itself)."""
         planner = policy_type == PLANNER
         refused = result.get("failure_reason") == REFUSED and not result.get("steps")
         if refused:
@@ -132,9 +134,10 @@ class Evolver:
                 return False  # a refusal for another reason (articulated skill, a region it does not model, …)
             if ("domain", policy, category) in self.exhausted:
                 return False  # declined or rejected once in this episode: the same evidence gives the same answer
+            joint = carried if role != "object" and carried is not None and subtask["obj"] == carried else None
             changed = await self._extend_domain(suite, task, perturbation, policy, category, subtask, failures,
                                                 session_id, role=role, instance=instance,
-                                                region=m["region"] if m else None)
+                                                region=m["region"] if m else None, carried=joint)
             if not changed:
                 self.exhausted.add(("domain", policy, category))
             return changed
@@ -161,7 +164,8 @@ class Evolver:
     async def _extend_domain(self, suite: str, task: str, perturbation: str | None, policy: str,
                              obj_category: str, subtask: dict[str, Any], failures: int,
                              session_id: str | None = None, *, role: str = "object",
-                             instance: str | None = None, region: str | None = None) -> bool:
+                             instance: str | None = None, region: str | None = None,
+                             carried: str | None = None) -> bool:
         what = {"support": "place target", "receptacle": "container"}.get(role, "object")
         args: dict[str, Any] = {
             "policy": policy, "kind": "add_object_type", "object_type": obj_category,
@@ -171,6 +175,9 @@ class Evolver:
             args["role"] = role
         if region is not None:
             args["region"] = region
+        if carried is not None and session_id is not None:  # the planner knows neither: both in one change
+            args["carried"] = {"object_type": category_of(carried), "instance": carried}
+            args["reason"] += f", nor is {category_of(carried)}'s, which it carries there"
         if session_id is not None:  # the server falls back to the instance's perceived shape without rollouts
             args.update(session_id=session_id, instance=instance or subtask["obj"])
         change = await self._call("adapt_policy", args, f"extend {policy}'s domain with {obj_category}")

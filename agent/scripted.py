@@ -296,7 +296,9 @@ class ScriptedAgent:
                                                 policy=policy, skill=skill, obj_category=category_of(obj),
                                                 subtask=subtask, result=result, failures=failures,
                                                 policy_type=info.type if info else "", session_id=sid,
-                                                stand_in=self._stand_in(info, obj, target))
+                                                stand_in=self._stand_in(info, obj, target),
+                                                carried=obj if info is not None and info.objects
+                                                and category_of(obj) not in info.objects else None)
         if len(self.evolver.changes) > n_before:
             card = await self.c.call("get_policy_card", {"name": policy}, note="re-read the revised card")
             self.policies = [policy_info_from_card(card) if p.name == policy else p for p in self.policies]

@@ -70,6 +70,12 @@ class PlaceQuery:
     # were all released at its centre, each on the one before, the last resting above the tray)
     contents: tuple[Obstacle, ...] = ()
     held_radius: float = 0.0
+    # where the origin goes for a given spin, instead of ``candidates`` (an object turned to fit a narrow
+    # region is centred there by its box, which lies on one side of its origin or the other as it turns)
+    at_spin: tuple[tuple[float, np.ndarray], ...] = ()
+
+    def candidates_for(self, spin: float) -> tuple[np.ndarray, ...]:
+        return next(((xy,) for t, xy in self.at_spin if t == spin), self.candidates)
 
     def room(self, xy: np.ndarray) -> float:
         """How far the held object at ``xy`` stays from the nearest content (capped at 0: free)."""
@@ -106,7 +112,7 @@ def place_hand_gap(grasp: P.Pose, position: np.ndarray, query: PlaceQuery, hand:
     grip_minus_obj = np.asarray(grasp.pos, float) - np.asarray(position, float)
     best: tuple[tuple[bool, float, float], PlaceChoice] | None = None
     for spin in spins:
-        for xy in query.candidates:
+        for xy in query.candidates_for(spin):
             obj = np.array([xy[0], xy[1], query.z])
             pose = spun(P.Pose(obj + grip_minus_obj, grasp.quat), obj, spin)
             score = (reachable(pose.pos, hand, far), query.room(xy), hand_clearance(pose, query.obstacles, hand))

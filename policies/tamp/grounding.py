@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from policies import primitives as P
+from policies.tamp.fitting import centred, fitting_turns, inside
 from policies.tamp.geometry import (
     Obstacle,
     box_obstacle,
@@ -439,12 +440,25 @@ class PlanGrounder:
         obstacles = tuple(self._obstacles(ctx, obj, exclude))
         contents = tuple(ob for ob in obstacles if ob.half_size is None and ref.contains_xy(ob.centre)  # type: ignore[union-attr]
                          and surface_z - 0.15 < float(ob.centre[2]) < surface_z + 0.03) if len(candidates) > 1 else ()
-        spins = None
+        spins: tuple[float, ...] | None = None
+        at_spin: tuple[tuple[float, np.ndarray], ...] = ()
         if (obj, target) in self._set_at:  # square to the region first, as the room beside was measured
             turn = self._set_at[(obj, target)][1]
             spins = (turn, *(t for t in otype.place.spins if t != turn))
+        elif ref is not None and not ref.spec.roomy and (seen := ctx.obs.perception.get(obj)) is not None \
+                and seen.box is not None:
+            yaw = yaw_of(np.asarray(seen.quaternion, float))
+            fit = fitting_turns(seen.box, yaw, ref.yaw, ref.spec.half_size)
+            if fit:  # narrower than it is as it stands: turned to fit, its box centred where the region is
+                at_spin = tuple((t, centred(xy, seen.box, yaw + t, ref.yaw)) for t in fit)
+                spins = (*fit, *(t for t in otype.place.spins if t not in fit))
+            elif action == "place-in" and ref.spec.joint is None:
+                # dropped into a container (a drawer's hand-clearance grid aside): over its interior only
+                turned, half = yaw + otype.place.spins[0], ref.spec.half_size
+                candidates = [centred(xy, seen.box, turned, ref.yaw)] + [
+                    c for c in candidates[1:] if inside(c, seen.box, turned, ref.centre, ref.yaw, half)]
         return PlaceQuery(tuple(candidates), float(z), obstacles, spins=spins, contents=contents,
-                          held_radius=otype.footprint_radius)
+                          held_radius=otype.footprint_radius, at_spin=at_spin)
 
     def _load_query(self, scene: SceneModel, ctx: P.MotionContext, obj: str, carrier: str,
                     spot: str) -> PlaceQuery | None:

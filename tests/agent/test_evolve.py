@@ -264,6 +264,37 @@ def test_a_refused_container_is_added_as_a_receptacle_validated_with_a_known_obj
     assert args["validation"]["subtask"]["target"] == soup["target"]
 
 
+def test_a_container_is_proposed_with_the_object_it_carries_when_the_planner_knows_neither_and_no_stand_in():
+    """A book into a caddy's compartment: no object in the scene that the planner knows fits to validate
+    the caddy with, and the book is outside its domain too — both go in one change, validated on the
+    subtask itself."""
+    book = {"skill": "pick_place_in", "obj": "black_book_1", "target": "desk_caddy_1_back_contain_region",
+            "instruction": "put the book in the back compartment of the caddy"}
+    refused = {**TARGET_REFUSED, "message": "target 'desk_caddy_1_back_contain_region' is not a known receptacle "
+                                            "of the TAMP object set (known here: main_table_table)"}
+    client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
+    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(900, 901),
+                 grasp_steps=3, max_steps=300)
+    changed = anyio.run(lambda: ev.on_failure(
+        suite="libero_10", task="STUDY_SCENE1", perturbation=None, policy="tamp", skill="pick_place_in",
+        obj_category="black_book", subtask=book, result=refused, failures=1, session_id="s1",
+        carried="black_book_1"))
+    assert changed
+    (_, args), = client.calls
+    assert args["role"] == "receptacle" and args["region"] == "back_contain_region"
+    assert args["carried"] == {"object_type": "black_book", "instance": "black_book_1"}
+    assert args["validation"]["subtask"]["obj"] == "black_book_1"
+    client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
+    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(900, 901),
+                 grasp_steps=3, max_steps=300)
+    anyio.run(lambda: ev.on_failure(
+        suite="libero_10", task="STUDY_SCENE1", perturbation=None, policy="tamp", skill="pick_place_in",
+        obj_category="black_book", subtask=book, result=refused, failures=1, session_id="s1",
+        stand_in="cream_cheese_1", carried="black_book_1"))
+    (_, args), = client.calls  # a stand-in it knows goes first: the container alone, validated with it
+    assert "carried" not in args and args["validation"]["subtask"]["obj"] == "cream_cheese_1"
+
+
 def test_a_rejected_extension_the_planner_already_passes_without_is_a_reason_to_try_again():
     """Two eval workers share one store: the other kept the type after this one's refusal, so the paired
     'before' runs already succeed and the tie is rejected; the refusal is stale, not a boundary."""

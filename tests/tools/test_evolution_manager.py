@@ -102,6 +102,29 @@ def test_domain_extension_adds_a_type_to_the_effective_table_and_rolls_back(stor
     assert "ketchup" not in apply_overlay({"objects": {}}, stores.overlay.state)["objects"]
 
 
+def test_a_container_and_the_object_carried_into_it_are_added_in_one_change(stores, tmp_path):
+    """Neither is in the domain: validated one at a time, each would still be refused for the other."""
+
+    def both_needed(vs, apply, revert, progress=None, cancelled=None):
+        state = lambda: apply_overlay({"objects": {}}, stores.overlay.state)  # noqa: E731
+        known = lambda: "ketchup" in state()["objects"] and "basket" in state().get("fixtures", {})  # noqa: E731
+        before = tuple(known() for _ in vs.seeds)
+        apply()
+        return PairedResult(vs.seeds, before, tuple(known() for _ in vs.seeds)), []
+
+    basket = {"regions": {"contain_region": {"kind": "receptacle", "offset": [0.0, 0.0, 0.15],
+                                             "half_size": [0.07, 0.06]}}}
+    m = EvolutionManager(stores, tmp_path / "log.json", validate=both_needed)
+    entry = m.extend_domain("basket", basket, "unknown to TAMP", VS, section="fixtures",
+                            also=(("ketchup", KETCHUP, "objects"),))
+    assert entry["status"] == "kept" and entry["change"]["also"][0]["object_type"] == "ketchup"
+    state = apply_overlay({"objects": {}}, stores.overlay.state)
+    assert "ketchup" in state["objects"] and "basket" in state["fixtures"]
+    m.rollback(entry["id"], "undo")
+    state = apply_overlay({"objects": {}}, stores.overlay.state)
+    assert "ketchup" not in state["objects"] and "basket" not in state.get("fixtures", {})
+
+
 def test_a_domain_extension_that_never_succeeds_is_rejected_not_kept_as_a_tie(stores, tmp_path):
     """Refusing costs nothing; acting and failing disturbs the scene: a 0 -> 0 tie is not "not worse"."""
     m = EvolutionManager(stores, tmp_path / "log.json", validate=overlay_evaluator(stores, succeeds_with_type=False))

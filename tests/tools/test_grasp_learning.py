@@ -315,3 +315,30 @@ def test_a_region_on_a_fixture_becomes_a_surface_where_the_map_puts_it_over_the_
     assert fixture.body is not None and fixture.body.top == pytest.approx(0.224)
     with pytest.raises(InvalidState, match="not on the perceived box"):  # a region off the box is no top of it
         surface_from_shape("white_cabinet", box, origin, quat, "white_cabinet_1", "top_side", origin + [0.3, 0, 0.2])
+
+
+def test_a_container_the_map_shows_compartments_of_gets_one_region_each_bounded_by_its_neighbours():
+    """A desk caddy (STUDY scenes): the scene's map places four regions of it; each becomes a compartment
+    centred there, reaching to the box's walls or halfway to the next one. A book 2.9 cm thick fits the
+    narrow back one only lengthwise (policies/tamp/fitting.py)."""
+    from policies.tamp.knowledge import FixtureType
+    from tools.evolution.trigger import receptacle_from_shape
+
+    box = [[-0.0755, -0.2169, 0.0014], [0.0755, 0.2169, 0.1683]]
+    origin, turned = [-0.301, -0.142, 0.887], [0.0, 0.0, 1.0, 0.0]  # turned half round about the vertical
+    compartments = {"back_contain_region": [-0.334, -0.142, 0.973], "front_contain_region": [-0.27, -0.142, 0.928],
+                    "left_contain_region": [-0.307, -0.288, 0.953], "right_contain_region": [-0.307, 0.001, 0.953]}
+    spec = receptacle_from_shape("desk_caddy", box, "desk_caddy_1", "back_contain_region", compartments, origin, turned)
+    regions = FixtureType.model_validate({k: v for k, v in spec.items() if k != "learned_from"}).regions
+    assert sorted(regions) == sorted(compartments)
+    back, left = regions["back_contain_region"], regions["left_contain_region"]
+    assert back.offset[:2] == pytest.approx((0.033, 0.0), abs=1e-3)  # 3.3 cm behind the middle, in its frame
+    assert back.half_size == pytest.approx((0.0245, 0.064), abs=1e-3)  # halfway to the front one, less a wall
+    assert left.offset[:2] == pytest.approx((0.006, 0.146), abs=1e-3)
+    assert left.half_size[1] < 0.06  # the box's end wall bounds it there
+    assert back.offset[2] == pytest.approx(0.1783, abs=1e-3)  # released above the rim, like any container
+    one = receptacle_from_shape("desk_caddy", box, "desk_caddy_1", "back_contain_region",
+                                {"back_contain_region": compartments["back_contain_region"]}, origin, turned)
+    assert one["regions"]["back_contain_region"]["half_size"] == pytest.approx([0.0605, 0.2019], abs=1e-3)
+    with pytest.raises(InvalidState, match="not among the regions"):
+        receptacle_from_shape("desk_caddy", box, "desk_caddy_1", "top_region", compartments, origin, turned)

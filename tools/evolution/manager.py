@@ -152,20 +152,31 @@ class EvolutionManager:
 
     def extend_domain(self, obj_type: str, spec: dict[str, Any], reason: str, validation: ValidationSet | None,
                       evidence: dict[str, Any] | None = None, progress: Progress | None = None,
-                      cancelled: Callable[[], bool] | None = None, section: str = "objects") -> dict[str, Any]:
+                      cancelled: Callable[[], bool] | None = None, section: str = "objects",
+                      also: tuple[tuple[str, dict[str, Any], str], ...] = ()) -> dict[str, Any]:
         """PDDLLM-like: add an object type to TAMP's domain. Kept only if validation is strictly better: before
         the update TAMP refuses the type without moving (harmless); after it, TAMP acts — and a type that never
-        succeeds on the paired seeds would only make it act, fail and disturb the scene, so a tie is a reject."""
+        succeeds on the paired seeds would only make it act, fail and disturb the scene, so a tie is a reject.
+
+        ``also``: further types (name, spec, section) added in the same change and validated with it — a
+        container and the object carried into it, when the planner knows neither: validated one at a time,
+        each would still be refused for the other."""
 
         ov = self.s.overlay
 
         def added(state: dict[str, Any]) -> dict[str, Any]:
-            return with_object_type(state, obj_type, spec, section)
+            for name, model, part in ((obj_type, spec, section), *also):
+                state = with_object_type(state, name, model, part)
+            return state
+
+        def describe() -> dict[str, Any]:
+            return {"object_type": obj_type, "spec": spec,
+                    **({"also": [{"object_type": n, "spec": m, "section": p} for n, m, p in also]} if also else {})}
 
         return self._validated(
             "policy_adaptation.domain", obj_type, reason, evidence or {}, "tamp_overlay",
             lambda: ov.stage(added), ov.unstage, lambda: ov.update(added, reason, evidence) - 1,
-            validation, progress, cancelled, lambda: {"object_type": obj_type, "spec": spec}, allow_ties=False)
+            validation, progress, cancelled, describe, allow_ties=False)
 
     def add_rule(self, rule: Any, reason: str, validation: ValidationSet | None,
                  progress: Progress | None = None, cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:

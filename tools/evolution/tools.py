@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from core.errors import InvalidInput, InvalidState, RoboHarnessError
 from core.split import sampled_seeds
 from policies.registry import list_policies
+from policies.tamp.knowledge import evolved_object_table
 from sim.subtasks import Subtask
 from sim.types import PERTURBATION_CATEGORIES, Perturbation
 from tools.evolution.manager import ChangeStatus, EvolutionManager, Mechanism, StoreName, Stores
@@ -199,6 +200,15 @@ def list_parameters(inp: ParamsInput, ctx: Any) -> ParamsResult:
 
 
 # ---- policy adaptation --------------------------------------------------------------------------
+class CarriedType(BaseModel):
+    """The object a new place target is validated with, when its type is outside the domain too."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    object_type: str = Field(min_length=1, max_length=64, description="its category, e.g. ketchup")
+    instance: str = Field(min_length=1, max_length=128, description="its instance in the session, e.g. ketchup_1")
+
+
 class AdaptInput(BaseModel):
     policy: str = Field(min_length=1, max_length=128,
                         description="the policy to adapt (TAMP supports grasp and add_object_type)")
@@ -225,27 +235,34 @@ class AdaptInput(BaseModel):
     region: str | None = Field(None, max_length=64, pattern=r"^[a-z][a-z0-9_]*$",
                                description="role receptacle or support: the region's name after the instance, "
                                            "e.g. contain_region, top_side")
+    carried: CarriedType | None = Field(
+        None, description="role receptacle or support: the object the validation subtask carries there, when the "
+                          "planner refuses its type too; that type is added in the same change (from other "
+                          "policies' rollouts, else its perceived shape in `session_id`) and the two are "
+                          "validated together")
 
 
-def _perceived(inp: AdaptInput, ctx: Any) -> tuple[Any, Any]:
-    """The perceived pose (with its box) of ``inp.instance`` in session ``inp.session_id``, and for a
-    support region on it (``role`` support with ``region``) where the scene's map puts that region."""
+
+def _perceived(inp: AdaptInput, ctx: Any) -> tuple[Any, dict[str, Any]]:
+    """The perceived pose (with its box) of ``inp.instance`` in session ``inp.session_id``, and where the
+    scene's map puts each region of that instance (by region name; a support region on it must be there)."""
 
     assert inp.instance is not None and inp.session_id is not None
     if category_of(inp.instance) != inp.object_type:
         raise InvalidInput(f"instance {inp.instance!r} is not a {inp.object_type}", field="instance")
-    on_region = inp.role == "support" and inp.region is not None
     with ctx.service("sessions").use(inp.session_id, "perceived shape") as live:
         pose = live.sim.observe().perception.get(inp.instance)
-        places = live.sim.region_positions() if on_region else {}
-    if on_region and f"{inp.instance}_{inp.region}" not in places:
+        places = live.sim.region_positions() if inp.region is not None else {}
+    prefix = f"{inp.instance}_"
+    regions = {name[len(prefix):]: p for name, p in places.items() if name.startswith(prefix)}
+    if inp.role == "support" and inp.region is not None and inp.region not in regions:
         raise InvalidInput(f"{inp.instance}_{inp.region} is not a region of the scene's map in session "
                            f"{inp.session_id}", field="region")
     if pose is None:
         raise InvalidInput(f"{inp.instance!r} is not perceived in session {inp.session_id}", field="instance")
     if pose.box is None:
         raise InvalidState(f"perception in session {inp.session_id} reports no shape for {inp.instance}")
-    return pose, places.get(f"{inp.instance}_{inp.region}")
+    return pose, regions
 
 
 def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -261,8 +278,8 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
     if inp.role == "object" and inp.region is not None:
         raise InvalidInput("region names a place on a support or in a receptacle, not on an object to pick up",
                            field="region")
-    pose, pose_region = _perceived(inp, ctx) if inp.session_id is not None and inp.instance is not None \
-        else (None, None)
+    pose, regions = _perceived(inp, ctx) if inp.session_id is not None and inp.instance is not None \
+        else (None, {})
     if not shape_only:
         try:
             # a round instance (its perceived box) is held on whatever side the hand came from: world frame
@@ -276,10 +293,11 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
     assert pose is not None and pose.box is not None and inp.instance is not None
     if inp.role == "receptacle":
         assert inp.region is not None
-        spec = receptacle_from_shape(inp.object_type, pose.box, inp.instance, inp.region)
+        spec = receptacle_from_shape(inp.object_type, pose.box, inp.instance, inp.region, regions,
+                                     pose.position, pose.quaternion)
     elif inp.region is not None:  # a support region on a fixture (its top_side): where the map puts it
         spec = surface_from_shape(inp.object_type, pose.box, pose.position, pose.quaternion, inp.instance,
-                                  inp.region, pose_region)
+                                  inp.region, regions[inp.region])
     else:
         spec = type_from_shape(inp.object_type, pose.box, inp.instance, support=shape_only)
     return spec, {"learned_from": 0, "role": inp.role,
@@ -313,8 +331,28 @@ def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
     spec, evidence = _spec_for_type(inp, ctx)
     if inp.role == "object":
         spec = _keeping_support(m.s.overlay.state, inp.object_type, spec)
+    also: tuple[tuple[str, dict[str, Any], str], ...] = ()
+    if inp.carried is not None:
+        carried = _carried(inp, inp.carried, ctx)
+        also = ((inp.carried.object_type, _keeping_support(m.s.overlay.state, inp.carried.object_type, carried[0]),
+                 "objects"),)
+        evidence = {**evidence, "carried": {"object_type": inp.carried.object_type, **carried[1]}}
     return _result(m.extend_domain(inp.object_type, spec, inp.reason, vs, evidence, ctx.report_progress,
-                                   ctx.cancelled, section="fixtures" if inp.region is not None else "objects"))
+                                   ctx.cancelled, section="fixtures" if inp.region is not None else "objects",
+                                   also=also))
+
+
+def _carried(inp: AdaptInput, carried: CarriedType, ctx: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The carried object's type and its provenance, for a joint proposal with a place target."""
+    if inp.role == "object":
+        raise InvalidInput("carried goes with a place target (role receptacle or support)", field="carried")
+    if carried.object_type == inp.object_type:
+        raise InvalidInput("carried names the object taken there, not the target itself", field="carried.object_type")
+    if carried.object_type in evolved_object_table().objects:
+        raise InvalidInput(f"{carried.object_type} is in the planner's domain already: validate the target with it "
+                           "and leave carried out", field="carried.object_type")
+    return _spec_for_type(inp.model_copy(update={"object_type": carried.object_type, "instance": carried.instance,
+                                                 "role": "object", "region": None, "carried": None}), ctx)
 
 
 # ---- harness refinement -------------------------------------------------------------------------

@@ -8,6 +8,7 @@ the agent is those trajectories from memory, newest first, with their failure ev
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -335,12 +336,20 @@ RIM_WALL = 0.015  # taken off each side of a container's perceived box: its wall
 RELEASE_ABOVE_RIM = 0.01  # the carried object's origin is set this far above the rim, then released
 
 
-def receptacle_from_shape(obj_type: str, box: Any, instance: str, region: str) -> dict[str, Any]:
+def receptacle_from_shape(obj_type: str, box: Any, instance: str, region: str,
+                          compartments: Mapping[str, Any] | None = None, origin: Any = None,
+                          quat: Any = None) -> dict[str, Any]:
     """A receptacle type for a container object (a tray, a basket) from one perceived instance's box:
     a region named ``region`` (LIBERO's ``contain_region``) over the box's interior, less its walls.
     The planner releases what it carries just above the rim (it has no model of the walls to descend
     between) and lets it drop in; any origin within the interior less a 4 cm object radius will do.
     The container itself is never picked up. Whether this works is for the paired validation to say.
+
+    ``compartments``: where the scene's map puts each of the instance's regions (world positions, by
+    region name, ``region`` among them), for a container the map shows more than one region of (a caddy's
+    back, front, left and right compartments). Each region is then a compartment centred where the map
+    puts it, reaching to the box's walls or halfway to the nearest compartment on each axis, less half a
+    wall; all of them are in the type, so the next compartment asked for is known too.
     """
 
     lo, hi, ext = _box(box, instance)
@@ -348,12 +357,43 @@ def receptacle_from_shape(obj_type: str, box: Any, instance: str, region: str) -
     if np.any(half <= 0.02):
         raise InvalidState(f"{instance} is {ext[0]:.3f} x {ext[1]:.3f} m across: too small to put things in")
     centre = 0.5 * (lo + hi)
+    release = round(float(hi[2]) + RELEASE_ABOVE_RIM, 4)
+    size = _size(ext)
+    if compartments and len(compartments) > 1:
+        if region not in compartments:
+            raise InvalidState(f"{instance}_{region} is not among the regions the scene's map shows of {instance}")
+        yaw = yaw_of(np.asarray(quat, float))
+        at = {name: _in_frame(np.asarray(p, float) - np.asarray(origin, float), yaw)[:2]
+              for name, p in compartments.items()}
+        regions = {name: _compartment(at, name, lo, hi, instance, release) for name in sorted(at)}
+        return {"description": f"{obj_type}: a container of {len(regions)} compartments, from the perceived shape "
+                               f"of {instance} ({size}) and where the scene's map puts its regions; things are "
+                               "released above its rim",
+                "regions": regions, "learned_from": 0}
     inner = np.maximum(half - 0.04, 0.0)
     return {"description": f"{obj_type}: a container, from the perceived shape of {instance} "
-                           f"({_size(ext)}); things are released above its rim",
+                           f"({size}); things are released above its rim",
             "regions": {region: {"kind": "receptacle",
-                                 "offset": [round(float(centre[0]), 4), round(float(centre[1]), 4),
-                                            round(float(hi[2]) + RELEASE_ABOVE_RIM, 4)],
+                                 "offset": [round(float(centre[0]), 4), round(float(centre[1]), 4), release],
                                  "half_size": [round(float(half[0]), 4), round(float(half[1]), 4)],
                                  "place_half_size": [round(float(inner[0]), 4), round(float(inner[1]), 4)]}},
             "learned_from": 0}
+
+
+def _compartment(at: Mapping[str, NDArray[np.float64]], name: str, lo: NDArray[np.float64],
+                 hi: NDArray[np.float64], instance: str, release: float) -> dict[str, Any]:
+    """One compartment of :func:`receptacle_from_shape`: its centre (the container's frame) and its half
+    extents, bounded by the box's walls and by the dividers halfway to its neighbours."""
+    me = at[name]
+    half = np.minimum(me - (lo[:2] + RIM_WALL), (hi[:2] - RIM_WALL) - me)
+    for other, there in at.items():
+        if other != name:
+            d = np.abs(there - me)
+            k = int(np.argmax(d))  # the neighbour lies that way: the divider between them is across that axis
+            half[k] = min(half[k], 0.5 * (d[k] - RIM_WALL))
+    if np.any(half <= 0.01):
+        raise InvalidState(f"{instance}_{name} at {np.round(me, 3).tolist()} in its frame leaves no room inside "
+                           f"the perceived box of {instance}")
+    return {"kind": "receptacle", "offset": [round(float(me[0]), 4), round(float(me[1]), 4), release],
+            "half_size": [round(float(half[0]), 4), round(float(half[1]), 4)],
+            "place_half_size": [round(float(v), 4) for v in np.maximum(half - 0.04, 0.0)]}
