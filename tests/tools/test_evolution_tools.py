@@ -121,6 +121,18 @@ def test_a_type_with_no_rollouts_to_learn_from_asks_for_an_instance_and_checks_i
     with pytest.raises(InvalidInput, match="region") as exc:  # a region is a place on a support, not an object's
         _call(reg, ctx, "adapt_policy", **args, region="top_side", session_id="s-1", instance="ketchup_1")
     assert exc.value.field == "region"
+    tray = {**args, "object_type": "wooden_tray", "role": "receptacle", "region": "contain_region",
+            "session_id": "s-1", "instance": "wooden_tray_1"}
+    for extra, field in (({"role": "object", "object_type": "ketchup", "instance": "ketchup_1",
+                           "region": None}, "carried"),  # carried goes with a place target
+                         ({"carried": {"object_type": "wooden_tray", "instance": "wooden_tray_1"}},
+                          "carried.object_type"),  # not the target itself
+                         ({"carried": {"object_type": "akita_black_bowl", "instance": "akita_black_bowl_1"}},
+                          "carried.object_type")):  # a type the planner knows needs no joint proposal
+        with pytest.raises(InvalidInput) as exc:
+            _call(reg, ctx, "adapt_policy", **{"carried": {"object_type": "ketchup", "instance": "ketchup_1"},
+                                               **tray, **extra})
+        assert exc.value.field == field
     assert len(_call(reg, ctx, "list_evolution_changes").changes) == n_before
 
 

@@ -328,12 +328,16 @@ def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
     if inp.kind == "grasp":
         return _result(m.adapt_grasp(inp.object_type, inp.axis, inp.direction, inp.reason, vs,
                                      ctx.report_progress, ctx.cancelled))
+    if inp.carried is not None:
+        _check_carried(inp, inp.carried)
     spec, evidence = _spec_for_type(inp, ctx)
     if inp.role == "object":
         spec = _keeping_support(m.s.overlay.state, inp.object_type, spec)
     also: tuple[tuple[str, dict[str, Any], str], ...] = ()
     if inp.carried is not None:
-        carried = _carried(inp, inp.carried, ctx)
+        carried = _spec_for_type(inp.model_copy(update={
+            "object_type": inp.carried.object_type, "instance": inp.carried.instance, "role": "object",
+            "region": None, "carried": None}), ctx)
         also = ((inp.carried.object_type, _keeping_support(m.s.overlay.state, inp.carried.object_type, carried[0]),
                  "objects"),)
         evidence = {**evidence, "carried": {"object_type": inp.carried.object_type, **carried[1]}}
@@ -342,8 +346,8 @@ def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
                                    also=also))
 
 
-def _carried(inp: AdaptInput, carried: CarriedType, ctx: Any) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The carried object's type and its provenance, for a joint proposal with a place target."""
+def _check_carried(inp: AdaptInput, carried: CarriedType) -> None:
+    """A joint proposal names a place target and, as ``carried``, an object outside the domain too."""
     if inp.role == "object":
         raise InvalidInput("carried goes with a place target (role receptacle or support)", field="carried")
     if carried.object_type == inp.object_type:
@@ -351,8 +355,8 @@ def _carried(inp: AdaptInput, carried: CarriedType, ctx: Any) -> tuple[dict[str,
     if carried.object_type in evolved_object_table().objects:
         raise InvalidInput(f"{carried.object_type} is in the planner's domain already: validate the target with it "
                            "and leave carried out", field="carried.object_type")
-    return _spec_for_type(inp.model_copy(update={"object_type": carried.object_type, "instance": carried.instance,
-                                                 "role": "object", "region": None, "carried": None}), ctx)
+    if inp.session_id is None:
+        raise InvalidInput("a joint proposal derives both types in a session: pass session_id", field="session_id")
 
 
 # ---- harness refinement -------------------------------------------------------------------------
