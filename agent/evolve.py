@@ -17,8 +17,11 @@ tool reports. The mechanisms, in the order the evidence selects them:
   (a ramekin to stack a bowl on) extends it the same way with the target as a support
   (``role=support``: from its perceived shape, never picked up when wider than the hand); a refused
   region of a container object (a tray's contain_region) as a receptacle (``role=receptacle``),
-  validated with an object the planner already knows when the subtask's own is outside it too; a refused
-  region *on* an object (a white cabinet's top_side) as a support there (``role=support`` with the region). A
+  validated with an object the planner already knows when the subtask's own is outside it too, or, when
+  the scene holds no such object, proposed together with the subtask's own (``carried``: one change, both
+  types, validated on the subtask itself — one at a time, each would be refused for the other; a support
+  likewise); a refused region *on* an object (a white cabinet's top_side) as a support there
+  (``role=support`` with the region). A
   refusal to carry a type the domain holds only as a support (no grasp) extends it as an object: the
   server keeps it a support and adds a grasp (a round one is held by its rim).
 - TAMP acted and the grasp closed on nothing, persistently → SIMPACT-like grasp adaptation: one grid
