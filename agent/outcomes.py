@@ -73,6 +73,9 @@ class EpisodeReport:
     # the in-process server after the agent is done: which one broke is what a failure analysis needs.
     # No tool reveals them, so the agent never sees them.
     final_predicates: list[dict[str, Any]] = field(default_factory=list)
+    # LIBERO's own criterion, read the same way: the first step after which the whole goal held, whatever
+    # the agent did after (LIBERO's protocol ends the episode there); ``success`` asks it to hold at the end.
+    goal_first_held_at: int | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -80,7 +83,7 @@ class EpisodeReport:
             "success": self.success, "progress": self.progress, "error": self.error,
             "session_id": self.session_id, "artifacts": self.artifacts,
             "subtasks": [s.__dict__ for s in self.subtasks], "repairs": [s.__dict__ for s in self.repairs],
-            "final_predicates": self.final_predicates,
+            "final_predicates": self.final_predicates, "goal_first_held_at": self.goal_first_held_at,
         }
 
 

@@ -87,6 +87,7 @@ class FakeSession:
             self.seed = seed
         rng = np.random.default_rng([self.seed, init_state or 0])
         self._step = 0
+        self._held_at: int | None = None
         self._eef = np.array([-0.1, 0.0, 1.10])
         self._grip = -1.0  # -1 open, +1 closed
         self._cube = np.array([rng.uniform(-0.05, 0.05), rng.uniform(-0.15, -0.05), _TABLE_Z + 0.02])
@@ -164,9 +165,15 @@ class FakeSession:
         if self._held:
             self._cube = self._eef.copy()
         self._step += 1
+        if self._held_at is None and self.goal_status().success:
+            self._held_at = self._step
         if self.step_cost_s > 0:
             time.sleep(self.step_cost_s)
         return self.observe()
+
+    @property
+    def goal_first_held_at(self) -> int | None:
+        return self._held_at
 
     def _truth(self, predicate: str) -> bool:
         m = re.fullmatch(r"\(\s*(\w+)\s+([\w.]+)(?:\s+([\w.]+))?\s*\)", predicate.strip())

@@ -41,6 +41,12 @@ class SimSession(Protocol):
 
     def goal_status(self) -> GoalStatus: ...
 
+    @property
+    def goal_first_held_at(self) -> int | None:
+        """The first step after which the task's whole goal held, whatever came after (LIBERO's protocol
+        ends an episode there, its ``done``); None while it never has. For the evaluator only: no tool
+        shows it."""
+
     def evaluate(self, predicates: list[str]) -> list[PredicateStatus]:
         """Truth of arbitrary BDDL-style predicates, e.g. '(Open wooden_cabinet_1_top_region)'."""
 

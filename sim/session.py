@@ -97,6 +97,7 @@ class LiberoSession:
         self._offset = np.zeros(3)  # world -> the reported frame (sim/frame.py); set by every reset
         self._step = 0
         self._latched = 0
+        self._held_at: int | None = None
         self._closed = False
         self._init_state: int | None = None
         self._rng_perception = np.random.default_rng([seed, _SALT_PERCEPTION])
@@ -158,6 +159,7 @@ class LiberoSession:
                 self._env.step(_SETTLE_ACTION)
         self._step = 0
         self._latched = 0
+        self._held_at = None
         self._rng_perception = np.random.default_rng([seed, _SALT_PERCEPTION])
         self._rng_shape = np.random.default_rng([seed, _SALT_SHAPE])
         self._rng_image = np.random.default_rng([seed, _SALT_IMAGE])
@@ -179,7 +181,17 @@ class LiberoSession:
         if self._stages:
             with phases.timed("goal_check"):
                 self._latched = goals.advance_latch(self._env, self._stages, self._latched)
+        elif self._held_at is None:
+            with phases.timed("goal_check"):
+                if self._env._check_success():  # LIBERO's done: the BDDL goal holds now
+                    self._held_at = self._step
         return self.observe()
+
+    @property
+    def goal_first_held_at(self) -> int | None:
+        """The first step after which the task's whole goal held (LIBERO's ``done``; a staged task's
+        stages are latched instead, and this stays None)."""
+        return self._held_at
 
     def observe(self, cameras: tuple[str, ...] = (), size: int = 128) -> Observation:
         """Robot state, perception and articulation estimates; images only for the cameras asked."""

@@ -63,6 +63,7 @@ def score(report: EpisodeReport, server: Any) -> EpisodeReport:
     tool: the goal is hidden from the agent): success, progress and each goal predicate's truth."""
     with server.context.service("sessions").use(report.session_id, "evaluation") as live:
         status = live.sim.goal_status()
+        report.goal_first_held_at = live.sim.goal_first_held_at
     report.success, report.progress = bool(status.success), float(status.progress)
     report.final_predicates = [{"predicate": p.predicate, "satisfied": bool(p.satisfied)} for p in status.predicates]
     return report

@@ -45,6 +45,18 @@ def split_of(r: dict[str, Any]) -> str:
     return start_split(seed, seed if r.get("suite") in LIBERO_SUITES else None)
 
 
+def held_some_step(r: dict[str, Any]) -> bool:
+    """LIBERO's own criterion: the whole goal held after some step (its protocol ends the episode there).
+    ``success`` is stricter: it asks the goal to hold at the end, after the agent has let go."""
+    return bool(r.get("success")) or r.get("goal_first_held_at") is not None
+
+
+def _recorded_held(rs: list[dict[str, Any]]) -> bool:
+    """Whether these episodes are LIBERO's and record its criterion (runs before it was recorded do not;
+    a staged task latches its stages instead)."""
+    return bool(rs) and all("goal_first_held_at" in r and r.get("suite") in LIBERO_SUITES for r in rs)
+
+
 def _percent(s: int, n: int) -> str:
     lo, hi = wilson(s, n)
     return f"{100 * s / n:.1f} [{100 * lo:.1f}, {100 * hi:.1f}]" if n else "-"
@@ -64,6 +76,9 @@ def benchmark_table(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
         for a in ablations:
             ra = [r for r in rs if r["ablation"] == a]
             row[f"{a}: success % [95% CI]"] = _percent(sum(1 for r in ra if r.get("success")), len(ra))
+            if _recorded_held(ra):
+                row[f"{a}: goal held at some step (LIBERO's criterion) %"] = _percent(
+                    sum(1 for r in ra if held_some_step(r)), len(ra))
         for pub in PUBLISHED:
             row[pub.column()] = pub.per_suite.get(suite, "-")
         rows.append(row)
@@ -73,6 +88,9 @@ def benchmark_table(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
         for a in ablations:
             ra = [r for r in results if r["ablation"] == a]
             avg[f"{a}: success % [95% CI]"] = _percent(sum(1 for r in ra if r.get("success")), len(ra))
+            if _recorded_held(ra):
+                avg[f"{a}: goal held at some step (LIBERO's criterion) %"] = _percent(
+                    sum(1 for r in ra if held_some_step(r)), len(ra))
         standard = set(suites) == set(STANDARD_SUITES)
         for pub in PUBLISHED:  # a published average is over the four standard suites only
             avg[pub.column()] = pub.average if standard and pub.average is not None else "-"
@@ -89,8 +107,9 @@ def _rate_row(rs: list[dict[str, Any]]) -> dict[str, Any]:
     lo, hi = wilson(s, len(rs))
     pm, plo, phi = mean_ci([float(r.get("progress") or 0.0) for r in rs])
     walls = sorted(float(r["wall_s"]) for r in rs if r.get("wall_s") is not None)
+    held = {"held_some_step": round(sum(1 for r in rs if held_some_step(r)) / len(rs), 3)} if _recorded_held(rs) else {}
     return {"n": len(rs), "success": round(s / len(rs), 3), "success_ci95": f"[{lo:.2f}, {hi:.2f}]",
-            "progress": round(pm, 3), "progress_ci95": f"[{plo:.2f}, {phi:.2f}]",
+            "progress": round(pm, 3), "progress_ci95": f"[{plo:.2f}, {phi:.2f}]", **held,
             "median_s_per_episode": walls[len(walls) // 2] if walls else "-"}
 
 

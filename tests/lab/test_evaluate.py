@@ -200,6 +200,26 @@ def test_the_first_table_has_the_published_libero_shape():
     assert rows[1]["OpenVLA-OFT (published)"] == "-" and rows[-1]["OpenVLA-OFT (published)"] == 97.1
 
 
+def test_libero_s_own_criterion_stands_beside_success_where_episodes_record_it():
+    """LIBERO's protocol counts an episode whose goal held after some step (it ends there); success asks the
+    goal to hold at the end. A book that passes through its compartment's box on the way down and comes to
+    rest below it is one, not the other. Runs from before the criterion was recorded get no column."""
+    from lab.eval.report import benchmark_table, summarize
+
+    def ep(seed, success, held):
+        return {"ablation": "full", "suite": "libero_10", "task": "t", "seed": seed, "success": success,
+                "progress": float(success), "subtasks": [], "goal_first_held_at": held}
+
+    results = [ep(25, True, 140), ep(26, False, 212), ep(27, False, None), ep(28, True, 90)]
+    row = benchmark_table(results)[0]
+    assert row["full: success % [95% CI]"].startswith("50.0 [")
+    assert row["full: goal held at some step (LIBERO's criterion) %"].startswith("75.0 [")
+    assert summarize(results)["overall"][0]["held_some_step"] == 0.75
+    old = [{k: v for k, v in r.items() if k != "goal_first_held_at"} for r in results]
+    assert not any("LIBERO's criterion" in k for k in benchmark_table(old)[0])
+    assert "held_some_step" not in summarize(old)["overall"][0]
+
+
 def test_a_published_average_stands_only_beside_all_four_suites_and_each_row_names_its_split():
     from lab.eval.report import benchmark_table
 

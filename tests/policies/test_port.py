@@ -223,3 +223,31 @@ def test_the_registry_refuses_a_factory_that_builds_no_policy() -> None:
         assert err.value.field == "policy"
     finally:
         registry.unregister("not_a_policy")
+
+
+
+def test_the_first_step_the_goal_held_stays_recorded_after_it_no_longer_does() -> None:
+    """LIBERO's criterion (sim/port.py ``goal_first_held_at``): set on the plate, then carried off again."""
+    s = scene()
+
+    def go(goal: np.ndarray, grip: float) -> None:
+        for _ in range(200):
+            err = goal - s.observe().robot_state[7:10]
+            if np.linalg.norm(err) <= 0.004:
+                break
+            s.step(np.concatenate([np.clip(err * 40.0, -1, 1), [0, 0, 0, grip]]))
+        s.step(np.array([0, 0, 0, 0, 0, 0, grip], float))
+
+    obs = s.observe()
+    cube, plate = obs.perception["cube_1"].position, obs.perception["plate_1"].position
+    assert s.goal_first_held_at is None
+    for goal, grip in ((cube, -1.0), (cube, 1.0), (cube + [0, 0, 0.1], 1.0), (plate + [0, 0, 0.1], 1.0),
+                       (plate + [0, 0, 0.02], 1.0), (plate + [0, 0, 0.02], -1.0)):
+        go(goal, grip)
+    held = s.goal_first_held_at
+    assert held is not None and s.goal_status().success
+    for goal, grip in ((plate + [0, 0, 0.02], 1.0), (plate + [0, 0, 0.15], 1.0)):  # picked up again
+        go(goal, grip)
+    assert not s.goal_status().success and s.goal_first_held_at == held
+    s.reset(seed=0)
+    assert s.goal_first_held_at is None

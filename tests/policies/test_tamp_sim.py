@@ -36,6 +36,11 @@ def test_tamp_puts_the_bowl_on_the_plate(fresh: SimSession) -> None:
     rollout = run_policy(NoGroundTruth(fresh), policy, subtask, max_steps=400, record=False)  # type: ignore[arg-type]
     assert rollout.success, (rollout.failure_reason, rollout.message, policy.report())
     assert fresh.evaluate(["(On akita_black_bowl_1 plate_1)"])[0].satisfied
+    # the task's whole goal (this one predicate) held from some step of the rollout on: LIBERO's done
+    held = fresh.goal_first_held_at
+    assert held is not None and 0 < held <= rollout.steps
+    fresh.reset(seed=0, init_state=0)
+    assert fresh.goal_first_held_at is None
     # picked from the table zone the scene's map puts it in (a neutral name), then stacked on the plate
     assert [str(s) for s in policy.planned.plan] == ["(pick akita_black_bowl_1 main_table_zone_5)",
                                                      "(stack akita_black_bowl_1 plate_1)"]
