@@ -54,7 +54,8 @@ def held_some_step(r: dict[str, Any]) -> bool:
 def _recorded_held(rs: list[dict[str, Any]]) -> bool:
     """Whether these episodes are LIBERO's and record its criterion (runs before it was recorded do not;
     a staged task latches its stages instead)."""
-    return bool(rs) and all("goal_first_held_at" in r and r.get("suite") in LIBERO_SUITES for r in rs)
+    scored = [r for r in rs if not r.get("error")]  # an episode that ended in an error scores neither way
+    return bool(scored) and all("goal_first_held_at" in r and r.get("suite") in LIBERO_SUITES for r in scored)
 
 
 def _percent(s: int, n: int) -> str:

@@ -127,12 +127,19 @@ def test_a_type_with_no_rollouts_to_learn_from_asks_for_an_instance_and_checks_i
                            "region": None}, "carried"),  # carried goes with a place target
                          ({"carried": {"object_type": "wooden_tray", "instance": "wooden_tray_1"}},
                           "carried.object_type"),  # not the target itself
-                         ({"carried": {"object_type": "akita_black_bowl", "instance": "akita_black_bowl_1"}},
-                          "carried.object_type")):  # a type the planner knows needs no joint proposal
+                         ({"carried": {"object_type": "ketchup", "instance": "ketchup_1"}, "session_id": None},
+                          "session_id")):  # both types are derived in a session
         with pytest.raises(InvalidInput) as exc:
             _call(reg, ctx, "adapt_policy", **{"carried": {"object_type": "ketchup", "instance": "ketchup_1"},
                                                **tray, **extra})
         assert exc.value.field == field
+    from tools.evolution.tools import AdaptInput, _check_carried
+
+    # a carried type the domain has gained since the caller read the card is no error: the target goes alone
+    known = AdaptInput.model_validate({**tray, "carried": {"object_type": "akita_black_bowl",
+                                                           "instance": "akita_black_bowl_1"}})
+    assert known.carried is not None
+    _check_carried(known, known.carried)
     assert len(_call(reg, ctx, "list_evolution_changes").changes) == n_before
 
 

@@ -239,7 +239,7 @@ class AdaptInput(BaseModel):
         None, description="role receptacle or support: the object the validation subtask carries there, when the "
                           "planner refuses its type too; that type is added in the same change (from other "
                           "policies' rollouts, else its perceived shape in `session_id`) and the two are "
-                          "validated together")
+                          "validated together; a type the domain has gained since is not added again")
 
 
 
@@ -334,7 +334,10 @@ def adapt_policy(inp: AdaptInput, ctx: Any) -> ChangeResult:
     if inp.role == "object":
         spec = _keeping_support(m.s.overlay.state, inp.object_type, spec)
     also: tuple[tuple[str, dict[str, Any], str], ...] = ()
-    if inp.carried is not None:
+    if inp.carried is not None and inp.carried.object_type in evolved_object_table().objects:
+        # learned since the caller last read the card (another worker sharing the store): the target alone
+        evidence = {**evidence, "carried": {"object_type": inp.carried.object_type, "already_in_domain": True}}
+    elif inp.carried is not None:
         carried = _spec_for_type(inp.model_copy(update={
             "object_type": inp.carried.object_type, "instance": inp.carried.instance, "role": "object",
             "region": None, "carried": None}), ctx)
@@ -352,9 +355,6 @@ def _check_carried(inp: AdaptInput, carried: CarriedType) -> None:
         raise InvalidInput("carried goes with a place target (role receptacle or support)", field="carried")
     if carried.object_type == inp.object_type:
         raise InvalidInput("carried names the object taken there, not the target itself", field="carried.object_type")
-    if carried.object_type in evolved_object_table().objects:
-        raise InvalidInput(f"{carried.object_type} is in the planner's domain already: validate the target with it "
-                           "and leave carried out", field="carried.object_type")
     if inp.session_id is None:
         raise InvalidInput("a joint proposal derives both types in a session: pass session_id", field="session_id")
 
