@@ -242,22 +242,27 @@ def test_a_declined_extension_is_not_proposed_again_in_the_same_episode():
     assert client.names() == ["adapt_policy"]
 
 
+def refused_container(subtask: dict[str, Any], category: str, **kw: Any) -> tuple[bool, dict[str, Any]]:
+    """TAMP refused ``subtask``'s container (unknown receptacle); the agent's one adapt_policy call."""
+    refused = {**TARGET_REFUSED, "message": f"target '{subtask['target']}' is not a known receptacle of the TAMP "
+                                            "object set (known here: main_table_table)"}
+    client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
+    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(900, 901),
+                 grasp_steps=3, max_steps=300)
+    changed = anyio.run(lambda: ev.on_failure(
+        suite="libero_10", task="t", perturbation=None, policy="tamp", skill=subtask["skill"],
+        obj_category=category, subtask=subtask, result=refused, failures=1, session_id="s1", **kw))
+    (_, args), = client.calls
+    return changed, args
+
+
 def test_a_refused_container_is_added_as_a_receptacle_validated_with_a_known_object():
     """lh08: TAMP knows neither the tray nor the alphabet soup. It names the container first; the agent
     proposes the tray as a receptacle, validated by carrying the cream cheese (which it knows) into it."""
     soup = {"skill": "pick_place_in", "obj": "alphabet_soup_1", "target": "wooden_tray_1_contain_region",
             "instruction": "put the alphabet soup in the tray"}
-    refused = {**TARGET_REFUSED, "message": "target 'wooden_tray_1_contain_region' is not a known receptacle of "
-                                            "the TAMP object set (known here: cream_cheese_1, main_table_table)"}
-    client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
-    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(900, 901),
-                 grasp_steps=3, max_steps=300)
-    changed = anyio.run(lambda: ev.on_failure(
-        suite="roboharness_lh", task="lh08_tray_collect", perturbation=None, policy="tamp", skill="pick_place_in",
-        obj_category="alphabet_soup", subtask=soup, result=refused, failures=1, session_id="s1",
-        stand_in="cream_cheese_1"))
+    changed, args = refused_container(soup, "alphabet_soup", stand_in="cream_cheese_1")
     assert changed
-    (tool, args), = client.calls
     assert args["role"] == "receptacle" and args["region"] == "contain_region"
     assert args["object_type"] == "wooden_tray" and args["instance"] == "wooden_tray_1"
     assert args["validation"]["subtask"]["obj"] == "cream_cheese_1"
@@ -270,28 +275,13 @@ def test_a_container_is_proposed_with_the_object_it_carries_when_the_planner_kno
     subtask itself."""
     book = {"skill": "pick_place_in", "obj": "black_book_1", "target": "desk_caddy_1_back_contain_region",
             "instruction": "put the book in the back compartment of the caddy"}
-    refused = {**TARGET_REFUSED, "message": "target 'desk_caddy_1_back_contain_region' is not a known receptacle "
-                                            "of the TAMP object set (known here: main_table_table)"}
-    client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
-    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(900, 901),
-                 grasp_steps=3, max_steps=300)
-    changed = anyio.run(lambda: ev.on_failure(
-        suite="libero_10", task="STUDY_SCENE1", perturbation=None, policy="tamp", skill="pick_place_in",
-        obj_category="black_book", subtask=book, result=refused, failures=1, session_id="s1",
-        carried="black_book_1"))
+    changed, args = refused_container(book, "black_book", carried="black_book_1")
     assert changed
-    (_, args), = client.calls
     assert args["role"] == "receptacle" and args["region"] == "back_contain_region"
     assert args["carried"] == {"object_type": "black_book", "instance": "black_book_1"}
     assert args["validation"]["subtask"]["obj"] == "black_book_1"
-    client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
-    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(900, 901),
-                 grasp_steps=3, max_steps=300)
-    anyio.run(lambda: ev.on_failure(
-        suite="libero_10", task="STUDY_SCENE1", perturbation=None, policy="tamp", skill="pick_place_in",
-        obj_category="black_book", subtask=book, result=refused, failures=1, session_id="s1",
-        stand_in="cream_cheese_1", carried="black_book_1"))
-    (_, args), = client.calls  # a stand-in it knows goes first: the container alone, validated with it
+    _, args = refused_container(book, "black_book", stand_in="cream_cheese_1", carried="black_book_1")
+    # a stand-in it knows goes first: the container alone, validated with it
     assert "carried" not in args and args["validation"]["subtask"]["obj"] == "cream_cheese_1"
 
 
