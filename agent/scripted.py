@@ -297,8 +297,7 @@ class ScriptedAgent:
                                                 subtask=subtask, result=result, failures=failures,
                                                 policy_type=info.type if info else "", session_id=sid,
                                                 stand_in=self._stand_in(info, obj, target),
-                                                carried=obj if info is not None and info.objects
-                                                and category_of(obj) not in info.objects else None)
+                                                carried=obj if _unlisted(info, obj) else None)
         if len(self.evolver.changes) > n_before:
             card = await self.c.call("get_policy_card", {"name": policy}, note="re-read the revised card")
             self.policies = [policy_info_from_card(card) if p.name == policy else p for p in self.policies]
@@ -307,7 +306,7 @@ class ScriptedAgent:
     def _stand_in(self, info: PolicyInfo | None, obj: str, target: str | None) -> str | None:
         """A perceived object whose category the policy's card lists, to validate a new container with when
         the subtask's own object is not one (None when it is, or when there is none)."""
-        if info is None or not info.objects or category_of(obj) in info.objects:
+        if info is None or not _unlisted(info, obj):
             return None
         return next((o for o in sorted(self.scene_objects) if category_of(o) in info.objects
                      and o != obj and not (target or "").startswith(f"{o}_")), None)
@@ -435,3 +434,8 @@ class ScriptedAgent:
 
 def _error_text(envelope: dict[str, Any]) -> str:
     return f"{envelope.get('code')}: {envelope.get('message')}"
+
+
+def _unlisted(info: PolicyInfo | None, obj: str) -> bool:
+    """Whether the policy's card lists objects and ``obj``'s category is not among them."""
+    return info is not None and bool(info.objects) and category_of(obj) not in info.objects
