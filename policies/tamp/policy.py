@@ -22,7 +22,7 @@ from policies.port import Policy
 from policies.tamp.grounding import PlanGrounder
 from policies.tamp.knowledge import ObjectTable, evolved_object_table, load_object_table
 from policies.tamp.planner import PlanStep, plan
-from policies.tamp.problem import build_scene, goal_for, problem_pddl, table_zones
+from policies.tamp.problem import build_scene, goal_for, lifted, problem_pddl, table_zones
 from sim.subtasks import Subtask
 from sim.types import Observation
 
@@ -32,6 +32,8 @@ class PlannedSubtask:
     subtask: Subtask
     problem: str
     plan: tuple[PlanStep, ...]
+    # the goal held in the model but not in the simulator: the plan sets the object down again
+    again: bool = False
 
 
 class TampPolicy(Policy):
@@ -71,14 +73,20 @@ class TampPolicy(Policy):
         goal = goal_for(subtask, scene)
         problem = problem_pddl(scene, goal)
         steps = tuple(plan(problem))
+        again = False
+        if not steps and (off := lifted(scene, goal)) is not None:
+            # The runner asks a policy only while the simulator's predicate does not hold: a goal that holds
+            # in the model holds there too coarsely (a bowl on the plate, 4 cm off its centre, which LIBERO's
+            # On does not count). Pick it from where it is and set it down again as a placement would.
+            problem = problem_pddl(off, goal)
+            steps = tuple(plan(problem))
+            again = bool(steps)
         if not steps:
-            # the runner asks a policy only while the simulator's predicate does not hold: the planner's
-            # geometry cannot see what is missing, and a second try would plan nothing again
             raise OutOfCompetence(
                 f"nothing to plan: in the TAMP model of the perceived scene {subtask.predicate} already holds "
-                "(what the simulator's check still misses is finer than its geometry: an object resting on "
-                "another inside the target, or on its rim)", details={"reason": "goal_holds_in_model"})
-        return PlannedSubtask(subtask, problem, steps)
+                "and the object cannot be picked to be set down again (what the simulator's check still misses "
+                "is finer than its geometry)", details={"reason": "goal_holds_in_model"})
+        return PlannedSubtask(subtask, problem, steps, again)
 
     def _check_workspace(self, obs: Observation) -> None:
         if not obs.perception:
@@ -113,6 +121,7 @@ class TampPolicy(Policy):
         """The plan and what happened to each step, for the run's record."""
         return {
             "plan": [str(s) for s in self.planned.plan] if self.planned else [],
+            "sets_down_again": bool(self.planned and self.planned.again),
             "events": list(self._grounder.log.events) if self._grounder else [],
             "failure_reason": self.failure_reason,
             "motion_log": list(self.log),

@@ -9,6 +9,7 @@ perceived positions with the per-type radii of the table, so pose noise reaches 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -190,6 +191,27 @@ def build_scene(perception: Mapping[str, ObjectPose], articulation: dict[str, fl
                     facts.append(("is-open", rname))
     scene.facts = [f for f in facts if f]
     return scene
+
+
+def lifted(scene: SceneModel, goal: list[tuple[str, ...]]) -> SceneModel | None:
+    """The scene as if the goal's object, which the model says already rests on / in the goal's target,
+    were still on the table: what to plan from when the simulator says the goal does not hold though the
+    model says it does (a bowl on the plate but off its centre, which LIBERO's On does not count). The
+    plan then picks it from where it is and sets it down again, centred. None when the model has nothing
+    to lift: the goal is not a single placement that holds, or the hand is not empty."""
+    first = goal[0] if goal else ()
+    if len(first) != 3 or first[0] not in ("on", "in") or first not in scene.facts \
+            or ("handempty",) not in scene.facts or TABLE_REGION not in scene.regions:
+        return None
+    _, obj, target = first
+    covered = any(f[0] in ("on", "in") and f[2] == target and f[1] != obj for f in scene.facts)
+    ref = scene.regions.get(target)
+    frees = not covered and (target in scene.movables or (ref is not None and ref.spec.kind != "receptacle"
+                                                          and not ref.spec.roomy))
+    facts = [f for f in scene.facts if f != first] + [("on", obj, TABLE_REGION)]
+    if frees and ("clear", target) not in facts:
+        facts.append(("clear", target))
+    return dataclasses.replace(scene, facts=facts)
 
 
 def footprint_of(pose: ObjectPose, radius: float) -> Footprint:

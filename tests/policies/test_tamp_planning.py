@@ -261,11 +261,24 @@ def test_what_lies_on_a_content_rests_on_it_not_on_the_carrier() -> None:
     assert any(g.startswith("(load butter_1") for g in got)
 
 
-def test_a_goal_that_holds_in_the_planners_model_is_refused_before_acting() -> None:
-    """The runner asks a policy only while the simulator's predicate does not hold; when the perceived
-    scene already satisfies the goal in TAMP's model, it says so instead of planning nothing (and a retry
-    would plan nothing again)."""
-    scene = kitchen(akita_black_bowl_1=(0.063, -0.008, 0.925))  # perceived resting on the plate
+def test_a_goal_that_holds_in_the_planners_model_is_planned_again_from_where_the_object_is() -> None:
+    """The runner asks a policy only while the simulator's predicate does not hold: a bowl the perceived
+    scene puts on the plate (TAMP's plate reaches 6 cm from its centre, LIBERO's On 3 cm) is picked and set
+    down again, not refused as done."""
+    scene = kitchen(akita_black_bowl_1=(0.103, -0.008, 0.925))  # resting on the plate, 4 cm off its centre
+    planned = TampPolicy().plan_for(Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), observe(scene))
+    assert [str(s) for s in planned.plan] == ["(pick akita_black_bowl_1 main_table_table)",
+                                              "(stack akita_black_bowl_1 plate_1)"]
+    assert planned.again
+
+
+def test_a_goal_that_holds_in_the_model_with_something_else_in_hand_is_refused_before_acting() -> None:
+    """With another object in the hand there is nothing to lift first: the refusal says the goal already
+    holds in the model (a retry would plan nothing again)."""
+    scene = kitchen(akita_black_bowl_1=(0.063, -0.008, 0.925))
+    obs = observe(scene)
+    obs.robot_state[7:10] = scene["cream_cheese_1"].position + np.array([0.0, 0.0, 0.01])
+    obs.robot_state[14:16] = [0.02, -0.02]  # closed on the cheese
     with pytest.raises(OutOfCompetence, match="already holds") as err:
-        TampPolicy().check(Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), observe(scene))
+        TampPolicy().check(Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"), obs)
     assert err.value.details["reason"] == "goal_holds_in_model"

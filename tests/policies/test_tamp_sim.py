@@ -46,6 +46,25 @@ def test_tamp_puts_the_bowl_on_the_plate(fresh: SimSession) -> None:
                                                      "(stack akita_black_bowl_1 plate_1)"]
 
 
+def test_a_bowl_left_off_the_plates_centre_is_set_down_again_onto_it(fresh: SimSession) -> None:
+    """A bowl dropped on the plate 4.5 cm from its centre: TAMP's model has it on the plate, LIBERO's On (3 cm)
+    does not. Asked for the goal, TAMP picks it from there and sets it down centred."""
+    sim = fresh.ground_truth()["sim"]
+    plate = fresh.ground_truth()["object_poses"]["plate_1"].position
+    qpos = sim.data.get_joint_qpos("akita_black_bowl_1_joint0").copy()
+    qpos[:3] = [plate[0] + 0.045, plate[1], plate[2] + 0.05]
+    sim.data.set_joint_qpos("akita_black_bowl_1_joint0", qpos)
+    for _ in range(20):  # let it drop onto the plate
+        fresh.step(np.array([0, 0, 0, 0, 0, 0, -1.0]))
+    on = "(On akita_black_bowl_1 plate_1)"
+    assert not fresh.evaluate([on])[0].satisfied
+    policy = TampPolicy()
+    rollout = run_policy(NoGroundTruth(fresh), policy, Subtask("pick_place_on", "akita_black_bowl_1", "plate_1"),  # type: ignore[arg-type]
+                         max_steps=400, record=False)
+    assert policy.report()["sets_down_again"]
+    assert rollout.success and fresh.evaluate([on])[0].satisfied, (rollout.message, policy.report())
+
+
 @pytest.mark.parametrize("subtask,reason", [
     (Subtask("open", "wooden_cabinet_1_middle_region"), "no action of the domain achieves"),
     (Subtask("turn_on", "flat_stove_1"), "no actions for articulated objects"),
