@@ -102,6 +102,23 @@ def test_domain_extension_adds_a_type_to_the_effective_table_and_rolls_back(stor
     assert "ketchup" not in apply_overlay({"objects": {}}, stores.overlay.state)["objects"]
 
 
+def test_tamps_card_lists_a_type_while_its_domain_has_it(stores, tmp_path):
+    """Routing reads the card: a kept extension puts the type among its objects (a new card version, with
+    the reason), a rollback takes it out; a rejected one leaves the card as it was."""
+    shipped = list(stores.cards.get("tamp").capabilities.objects)
+    m = EvolutionManager(stores, tmp_path / "log.json", validate=overlay_evaluator(stores, succeeds_with_type=False))
+    m.extend_domain("ketchup", KETCHUP, "unknown to TAMP", VS)
+    assert stores.cards.get("tamp").capabilities.objects == shipped
+    m = EvolutionManager(stores, tmp_path / "log.json", validate=overlay_evaluator(stores, succeeds_with_type=True))
+    entry = m.extend_domain("ketchup", KETCHUP, "unknown to TAMP", VS)
+    card = stores.cards.get("tamp")
+    assert card.capabilities.objects == [*shipped, "ketchup"]
+    assert "gained ketchup" in stores.cards.history("tamp")[-1]["reason"]
+    m.rollback(entry["id"], "undo")
+    assert stores.cards.get("tamp").capabilities.objects == shipped
+    assert stores.cards.get("tamp").version == card.version + 1
+
+
 def test_a_container_and_the_object_carried_into_it_are_added_in_one_change(stores, tmp_path):
     """Neither is in the domain: validated one at a time, each would still be refused for the other."""
 

@@ -18,6 +18,8 @@ from core.errors import InvalidInput, InvalidState, NotFound
 from core.paths import data_home
 from core.versioned import VersionedDoc
 from policies.cards import HistoricalStatistics, SkillStatistics
+from policies.tamp.knowledge import default_object_table
+from policies.tamp.policy import TampPolicy
 from tools.evolution.paired import ValidationSet, paired_validation
 from tools.evolution.rules import with_rule
 from tools.evolution.tamp_overlay import with_object_type
@@ -173,10 +175,31 @@ class EvolutionManager:
             return {"object_type": obj_type, "spec": spec,
                     **({"also": [{"object_type": n, "spec": m, "section": p} for n, m, p in also]} if also else {})}
 
+        def keep() -> int:
+            before = ov.update(added, reason, evidence) - 1
+            self._card_follows_domain(f"TAMP's domain gained {', '.join([obj_type, *(n for n, _, _ in also)])}")
+            return before
+
         return self._validated(
             "policy_adaptation.domain", obj_type, reason, evidence or {}, "tamp_overlay",
-            lambda: ov.stage(added), ov.unstage, lambda: ov.update(added, reason, evidence) - 1,
-            validation, progress, cancelled, describe, allow_ties=False)
+            lambda: ov.stage(added), ov.unstage, keep, validation, progress, cancelled, describe, allow_ties=False)
+
+    def _card_follows_domain(self, reason: str) -> None:
+        """TAMP's card lists the object types it has a grasp model for: the shipped set and those the overlay
+        adds now. A kept domain extension adds its type there and a rollback takes it out again, so routing
+        reads what the planner does now rather than what it did when the card was written (a type it learned
+        would otherwise count as outside its card, against a learned policy whose card lists it)."""
+        if self.s.cards is None:
+            return
+        card = self.s.cards.get(TampPolicy.name)
+        shipped = set(default_object_table().objects)
+        learned = [n for n, m in (self.s.overlay.committed_state.get("objects") or {}).items()
+                   if isinstance(m, dict) and m.get("grasp") is not None]
+        now = [o for o in card.capabilities.objects if o in shipped or o in learned]
+        now += [n for n in learned if n not in now]
+        if now != list(card.capabilities.objects):
+            caps = card.capabilities.model_copy(update={"objects": now})
+            self.s.cards.save(card.model_copy(update={"capabilities": caps}), reason)
 
     def add_rule(self, rule: Any, reason: str, validation: ValidationSet | None,
                  progress: Progress | None = None, cancelled: Callable[[], bool] | None = None) -> dict[str, Any]:
@@ -228,6 +251,7 @@ class EvolutionManager:
             self.s.params.rollback(version, reason)
         elif store == "tamp_overlay":
             self.s.overlay.rollback(version, reason)
+            self._card_follows_domain(f"rollback of change {change_id}: {reason}")
         elif store == "routing_rules":
             self.s.rules.doc.rollback(version, reason)
         elif store == "cards":
