@@ -51,7 +51,7 @@ class Evidence:
     pose_uncertainty_ok: bool = True
     excluded: dict[str, str] = field(default_factory=dict)  # policy -> why (failed, out of competence)
     rules: list[dict[str, Any]] = field(default_factory=list)  # harness routing rules (evolution)
-    target_category: str = ""
+    target_category: str = ""  # the target's kind as cards name it (row_kind: flat_stove_cook_region)
     shared_target: int = 1  # how many of the plan's subtasks put an object on / in this subtask's target
 
 

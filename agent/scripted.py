@@ -343,7 +343,7 @@ class ScriptedAgent:
         ev = Evidence(skill=skill, obj_category=category_of(obj), obj=obj, rules=self.rules,
                       excluded=dict(self.unavailable),
                       objects=",".join(sorted(x for x in (obj, target) if x)),
-                      target_category=category_of(target) if target else "",
+                      target_category=row_kind(target) if target else "",
                       shared_target=self.fills.get(target, 1) if target else 1)
         # a card's benchmark rows name a skill on object kinds in a scene (the suite), never a task or instance
         key = (self.suite, skill, row_kind(obj), row_kind(target) if target else None)

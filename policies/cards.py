@@ -49,8 +49,10 @@ class Capabilities(_Strict):
     objects: list[str] = Field(default_factory=list, description="object types it is known to handle")
     scenes: list[str] = Field(default_factory=list, description="scenes / suites it was built or trained for")
     packs: list[str] = Field(default_factory=list, description=(
-        "target types it sets several objects in side by side (a pan's spots), making room where one lies in "
-        "the middle; a policy without it sets each object where its data or model put it, whatever is there"))
+        "target kinds it sets several objects in side by side (a pan's spots, a stove's burner area: an object "
+        "type, or a fixture's region as benchmark rows name it, flat_stove_cook_region), making room where one "
+        "lies in the middle; a policy without it sets each object where its data or model put it, whatever is "
+        "there"))
 
 
 class ActionChunking(_Strict):

@@ -2,7 +2,7 @@
 
 import pytest
 
-from agent.routing import Evidence, PolicyInfo, policy_info_from_card, route
+from agent.routing import Evidence, PolicyInfo, policy_info_from_card, route, row_kind
 
 TAMP = PolicyInfo("tamp", "tamp", ("pick_place_on", "pick_place_in"), ("akita_black_bowl", "plate"), False, True)
 BC = PolicyInfo("bc_pickplace", "learned", ("pick_place_on",), (), True, False)
@@ -385,3 +385,14 @@ def test_a_policy_going_on_from_its_own_success_is_not_bridged_but_a_handoff_or_
     agent, client = agent_for([False, True])
     anyio.run(agent._do_subtask, "s1", "close", "white_cabinet_1_bottom_region", None, "close the drawer", None)
     assert client.asked == [("run_policy", "bc_libero"), ("score_state", "bc_libero"), ("run_policy", "bc_libero")]
+
+
+def test_tamps_card_packs_the_stoves_burner_area_by_the_kind_a_subtask_names_it():
+    """The scripted agent names a target by its kind (row_kind); the shipped TAMP card's packs use the same
+    names, so two pots for one stove's burner area go to the planner that sets them side by side."""
+    from policies.cards import CardRepository
+
+    card = CardRepository().get("tamp")
+    info = policy_info_from_card({"front_matter": card.front_matter(), "type": card.type})
+    assert row_kind("flat_stove_1_cook_region") in info.packs
+    assert row_kind("chefmate_8_frypan_1") in info.packs
