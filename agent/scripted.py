@@ -9,6 +9,7 @@ its in-process server, or once after the episode from a server started for evalu
 
 from __future__ import annotations
 
+import copy
 import random
 from collections import Counter
 from collections.abc import Callable
@@ -257,6 +258,14 @@ class ScriptedAgent:
                     self.log(f"    attempt {attempt} failed with most actions clipped by the safety filter: no retry")
                     break
                 self.log(f"    attempt {attempt} failed ({reason or 'goal not reached'})")
+                if attempt < attempts and (rival := _overtaken(self.policies, ev, choice.policy,
+                                                                self.cfg.use_understanding)) is not None:
+                    # the failure is evidence too: counted, another policy ranks first, and it goes next rather
+                    # than a second try from the scene this one's failed try left
+                    self.log(f"    its failure counted, {rival} now ranks first: no second try of {choice.policy}")
+                    self.c.trace.decisions.append({"kind": "reroute", "subtask": text, "after": choice.policy,
+                                                   "next": rival})
+                    break
             last = out.attempts[-1]
             ev.excluded[choice.policy] = last.get("failure_reason") or last.get("error") or "failed"
             if reason == UNREACHABLE or error == POLICY_DOWN:
@@ -439,3 +448,17 @@ def _error_text(envelope: dict[str, Any]) -> str:
 def _unlisted(info: PolicyInfo | None, obj: str) -> bool:
     """Whether the policy's card lists objects and ``obj``'s category is not among them."""
     return info is not None and bool(info.objects) and category_of(obj) not in info.objects
+
+
+def _overtaken(policies: list[PolicyInfo], ev: Evidence, policy: str, use_understanding: bool) -> str | None:
+    """The policy that ranks first once ``policy``'s failed try is counted (one more failure in the history,
+    this scene and this very subtask), when that is another one; None when ``policy`` still leads."""
+    counted = copy.copy(ev)
+    for table in ("stats", "scene_stats", "subtask_stats"):
+        s, f = getattr(ev, table).get(policy, (0, 0))
+        setattr(counted, table, {**getattr(ev, table), policy: (s, f + 1)})
+    try:
+        top = route(policies, counted, use_understanding=use_understanding).policy
+    except LookupError:
+        return None
+    return top if top != policy else None

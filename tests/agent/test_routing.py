@@ -396,3 +396,39 @@ def test_tamps_card_packs_the_stoves_burner_area_by_the_kind_a_subtask_names_it(
     info = policy_info_from_card({"front_matter": card.front_matter(), "type": card.type})
     assert row_kind("flat_stove_1_cook_region") in info.packs
     assert row_kind("chefmate_8_frypan_1") in info.packs
+
+
+def test_a_failed_try_is_counted_and_a_policy_it_lets_rank_first_goes_before_a_second_try():
+    """bc leads TAMP narrowly on the record: its timed-out try, counted, puts TAMP first, which goes next
+    (a second try would start from the scene the first one disturbed). Far ahead, bc keeps its retry."""
+    import anyio
+
+    from agent.client import Trace
+    from agent.scripted import AgentConfig, ScriptedAgent
+
+    class Client:
+        def __init__(self):
+            self.runs, self.trace = [], Trace(seed=0)
+
+        async def call(self, tool: str, args: dict, note: str = "") -> dict:
+            assert tool == "run_policy"
+            self.runs.append(args["policy"])
+            ok = args["policy"] == "tamp"
+            return {"success": ok, "steps": 400, "failure_reason": None if ok else "timeout"}
+
+    bc = PolicyInfo("bc_libero", "learned", ("pick_place_on",), ("moka_pot",))
+    tamp = PolicyInfo("tamp", "tamp", ("pick_place_on",), ("moka_pot",), refuses_first=True)
+    for scene_record, runs in (((1, 0), ["bc_libero", "tamp"]), ((9, 0), ["bc_libero", "bc_libero", "tamp"])):
+        client = Client()
+        agent = ScriptedAgent(client=client, config=AgentConfig(use_evolution=False, use_understanding=False))  # type: ignore[arg-type]
+        agent.tools, agent.policies = {"run_policy"}, [bc, tamp]
+
+        async def evidence(*_: object, record: tuple[int, int] = scene_record) -> Evidence:
+            return Evidence("pick_place_on", "moka_pot", obj="moka_pot_2", stats={"bc_libero": (6, 4), "tamp": (9, 1)},
+                            scene_stats={"bc_libero": record}, subtask_stats={"bc_libero": record})
+
+        agent._evidence = evidence  # type: ignore[method-assign]
+        out = anyio.run(agent._do_subtask, "s1", "pick_place_on", "moka_pot_2", "flat_stove_1_cook_region",
+                        "moka pot on the stove", None)
+        assert out.success and client.runs == runs, client.runs
+        assert any(d["kind"] == "reroute" for d in client.trace.decisions) is (len(runs) == 2)

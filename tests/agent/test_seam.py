@@ -158,9 +158,10 @@ def test_a_run_policy_error_is_kept_apart_from_failure_reasons_and_an_unreachabl
                       PolicyInfo("bc_articulated", "learned", ("open",))]
     drawer = "wooden_cabinet_1_top_region"
     out = anyio.run(agent._do_subtask, "s1", "open", drawer, None, "open the drawer", None)
-    assert client.runs == ["bc_articulated", "bc_articulated", "pi05_libero"]  # timeouts retried, errors not
+    # neither has a record: the timeout, counted, puts the other first (no second try); the error is not retried
+    assert client.runs == ["bc_articulated", "pi05_libero"]
     # recorded as an error, not as a failure reason no tool returns
     down = "policy_unavailable: server down"
     assert out.attempts[-1]["failure_reason"] is None and out.attempts[-1]["error"] == down
-    assert [a["failure_reason"] for a in out.attempts[:2]] == ["timeout", "timeout"] and not out.success
+    assert [a["failure_reason"] for a in out.attempts[:1]] == ["timeout"] and not out.success
     assert agent.unavailable == {"pi05_libero": down}  # not offered again this episode
