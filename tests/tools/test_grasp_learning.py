@@ -342,3 +342,30 @@ def test_a_container_the_map_shows_compartments_of_gets_one_region_each_bounded_
     assert one["regions"]["back_contain_region"]["half_size"] == pytest.approx([0.0605, 0.2019], abs=1e-3)
     with pytest.raises(InvalidState, match="not among the regions"):
         receptacle_from_shape("desk_caddy", box, "desk_caddy_1", "top_region", compartments, origin, turned)
+
+
+CABINET_REGIONS = ("top_side", "top_region", "middle_region", "bottom_region")
+CABINET_JOINTS = ("top_level", "middle_level", "bottom_level")
+
+
+def test_a_fixture_shaped_like_a_known_one_gets_its_model_drawers_and_all():
+    """LIBERO's white cabinet (libero_10's scene 4, its bottom drawer open: the box reaches 15 cm further
+    out that way) has the wooden cabinet's carcass, regions and joints: TAMP types it as one."""
+    from policies.tamp.knowledge import default_object_table
+    from tools.evolution.trigger import fixture_like
+
+    fixtures = default_object_table().fixtures
+    white = [[-0.123, -0.255, 0.005], [0.131, 0.112, 0.223]]  # perceived there, origin-relative
+    like = fixture_like(fixtures, white, "white_cabinet_1", CABINET_REGIONS, CABINET_JOINTS)
+    assert like is not None and like[0] == "wooden_cabinet"
+    table = ObjectTable.model_validate(apply_overlay(yaml.safe_load(OBJECTS_FILE.read_text()),
+                                                     {"objects": {}, "fixtures": {"white_cabinet": like[1]}}))
+    drawer = table.fixtures["white_cabinet"].regions["bottom_region"]
+    assert drawer.joint == "bottom_level" and drawer.slide == (0.0, 1.0, 0.0)
+    # a box that reaches out on a side no drawer opens toward, another height, other joints: not that cabinet
+    assert fixture_like(fixtures, [[-0.123, -0.109, 0.005], [0.131, 0.26, 0.223]], "c_1", CABINET_REGIONS,
+                        CABINET_JOINTS) is None
+    assert fixture_like(fixtures, [[-0.123, -0.109, 0.005], [0.131, 0.112, 0.30]], "c_1", CABINET_REGIONS,
+                        CABINET_JOINTS) is None
+    assert fixture_like(fixtures, white, "c_1", CABINET_REGIONS, ("top_level", "bottom_level")) is None
+    assert fixture_like(fixtures, white, "c_1", ("top_region",), CABINET_JOINTS) is None

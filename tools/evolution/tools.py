@@ -20,6 +20,7 @@ from tools.evolution.tamp_overlay import open_overlay
 from tools.evolution.trigger import (
     category_of,
     failure_report,
+    fixture_like,
     is_round,
     learn_grasp_from_memory,
     receptacle_from_shape,
@@ -243,18 +244,21 @@ class AdaptInput(BaseModel):
 
 
 
-def _perceived(inp: AdaptInput, ctx: Any) -> tuple[Any, dict[str, Any]]:
-    """The perceived pose (with its box) of ``inp.instance`` in session ``inp.session_id``, and where the
-    scene's map puts each region of that instance (by region name; a support region on it must be there)."""
+def _perceived(inp: AdaptInput, ctx: Any) -> tuple[Any, dict[str, Any], set[str]]:
+    """The perceived pose (with its box) of ``inp.instance`` in session ``inp.session_id``, where the
+    scene's map puts each region of that instance (by region name; a support region on it must be there),
+    and the names of its perceived joints (after the instance's name)."""
 
     assert inp.instance is not None and inp.session_id is not None
     if category_of(inp.instance) != inp.object_type:
         raise InvalidInput(f"instance {inp.instance!r} is not a {inp.object_type}", field="instance")
     with ctx.service("sessions").use(inp.session_id, "perceived shape") as live:
-        pose = live.sim.observe().perception.get(inp.instance)
+        seen = live.sim.observe()
+        pose = seen.perception.get(inp.instance)
         places = live.sim.region_positions() if inp.region is not None else {}
     prefix = f"{inp.instance}_"
     regions = {name[len(prefix):]: p for name, p in places.items() if name.startswith(prefix)}
+    joints = {name[len(prefix):] for name in seen.articulation if name.startswith(prefix)}
     if inp.role == "support" and inp.region is not None and inp.region not in regions:
         raise InvalidInput(f"{inp.instance}_{inp.region} is not a region of the scene's map in session "
                            f"{inp.session_id}", field="region")
@@ -262,7 +266,7 @@ def _perceived(inp: AdaptInput, ctx: Any) -> tuple[Any, dict[str, Any]]:
         raise InvalidInput(f"{inp.instance!r} is not perceived in session {inp.session_id}", field="instance")
     if pose.box is None:
         raise InvalidState(f"perception in session {inp.session_id} reports no shape for {inp.instance}")
-    return pose, regions
+    return pose, regions, joints
 
 
 def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -278,8 +282,8 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
     if inp.role == "object" and inp.region is not None:
         raise InvalidInput("region names a place on a support or in a receptacle, not on an object to pick up",
                            field="region")
-    pose, regions = _perceived(inp, ctx) if inp.session_id is not None and inp.instance is not None \
-        else (None, {})
+    pose, regions, joints = _perceived(inp, ctx) if inp.session_id is not None and inp.instance is not None \
+        else (None, {}, set())
     if not shape_only:
         try:
             # a round instance (its perceived box) is held on whatever side the hand came from: world frame
@@ -291,6 +295,12 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
                 raise InvalidState(f"{exc.message}; pass session_id and instance to derive the type from an "
                                    "instance's perceived shape instead") from None
     assert pose is not None and pose.box is not None and inp.instance is not None
+    like = fixture_like(evolved_object_table().fixtures, pose.box, inp.instance, regions, joints) \
+        if inp.role != "object" else None
+    if like is not None:  # a fixture TAMP knows under another name: its model, drawers and all
+        return like[1], {"learned_from": 0, "role": inp.role, "like": like[0],
+                         "from_shape": {"instance": inp.instance, "session_id": inp.session_id,
+                                        "box": pose.to_dict()["box"]}}
     if inp.role == "receptacle":
         assert inp.region is not None
         spec = receptacle_from_shape(inp.object_type, pose.box, inp.instance, inp.region, regions,

@@ -8,7 +8,7 @@ the agent is those trajectories from memory, newest first, with their failure ev
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from core.errors import InvalidState
+from policies.tamp.knowledge import FixtureType
 from policies.tamp.problem import yaw_of
 from policies.top_grasp import HAND_SPAN, top_grasp_depth
 from tools.evolution.manager import Mechanism
@@ -334,6 +335,44 @@ def surface_from_shape(obj_type: str, box: Any, origin: Any, quat: Any, instance
 
 RIM_WALL = 0.015  # taken off each side of a container's perceived box: its walls
 RELEASE_ABOVE_RIM = 0.01  # the carried object's origin is set this far above the rim, then released
+
+
+# A perceived box agrees with a known fixture's body when each side is within this (a cabinet's handles stand
+# 5 mm proud of its carcass); on the side its drawers open toward, an open drawer may carry it further out.
+BODY_MATCH = 0.012  # m
+DRAWER_REACH = 0.25  # m: a drawer's travel (LIBERO's cabinets: 0.16) and its front, with room to spare
+
+
+def fixture_like(fixtures: Mapping[str, FixtureType], box: Any, instance: str, regions: Iterable[str],
+                 joints: Iterable[str]) -> tuple[str, dict[str, Any]] | None:
+    """The known fixture type an unknown fixture is a copy of, by what perception and the scene's map show:
+    the same named regions (all of the known type's among the instance's), exactly the same joints, and a
+    perceived box that is the known type's body on every side (LIBERO's white cabinet is its wooden one in
+    another colour) but the one its open drawers stick out of. The known type's model then serves the new
+    one, every region, drawer slide and body included. None when no known type matches."""
+    lo, hi, _ = _box(box, instance)
+    have, moving = set(regions), set(joints)
+    for name, known in sorted(fixtures.items()):
+        body = known.body
+        drawers = [r for r in known.regions.values() if r.joint is not None]
+        if body is None or not set(known.regions) <= have or {r.joint for r in drawers} != moving:
+            continue
+        b_lo = np.asarray(body.offset, float) - np.asarray(body.half_size, float)
+        b_hi = np.asarray(body.offset, float) + np.asarray(body.half_size, float)
+        fits = abs(float(hi[2]) - body.top) <= BODY_MATCH
+        for k in (0, 1):
+            # opening lowers the joint (open_below), so the interior moves against its slide vector
+            out_lo = any(r.slide is not None and r.slide[k] > 0 for r in drawers)
+            out_hi = any(r.slide is not None and r.slide[k] < 0 for r in drawers)
+            d_lo, d_hi = float(b_lo[k] - lo[k]), float(hi[k] - b_hi[k])  # how far the box reaches past the body
+            fits = fits and (abs(d_lo) <= BODY_MATCH or (out_lo and 0 < d_lo <= DRAWER_REACH)) \
+                and (abs(d_hi) <= BODY_MATCH or (out_hi and 0 < d_hi <= DRAWER_REACH))
+        if fits:
+            spec = known.model_dump(mode="json", exclude_defaults=True)
+            spec["description"] = (f"like {name}: {instance}'s perceived box, its regions in the scene's map and "
+                                   f"its joints are those of a {name}")
+            return name, spec
+    return None
 
 
 def receptacle_from_shape(obj_type: str, box: Any, instance: str, region: str,
