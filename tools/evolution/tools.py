@@ -231,7 +231,9 @@ class AdaptInput(BaseModel):
         description="add_object_type: 'object' (something to pick up), 'support' (a refused place "
         "target: something to put things on; from its perceived shape, no grasp if wider than the "
         "hand; with `region`, a fixture whose region on it was refused, e.g. a cabinet's top_side) or "
-        "'receptacle' (a container object whose region was refused, e.g. a tray)",
+        "'receptacle' (a container object whose region was refused, e.g. a tray); a support or receptacle "
+        "whose perceived box, regions and joints are those of a fixture the planner knows gets that fixture's "
+        "model (its drawers and their joints included)",
     )
     region: str | None = Field(None, max_length=64, pattern=r"^[a-z][a-z0-9_]*$",
                                description="role receptacle or support: the region's name after the instance, "
