@@ -33,11 +33,12 @@ from policies.tamp.grasping import (
     place_hand_gap,
     wrap_half_pi,
 )
-from policies.tamp.knowledge import ObjectTable
+from policies.tamp.knowledge import HandModel, ObjectTable
 from policies.tamp.lay import lay_motion
 from policies.tamp.planner import PlanStep
 from policies.tamp.problem import TABLE_REGION, SceneModel, build_scene, footprint_of, sharer, yaw_of
 from policies.tamp.sharing import side_by_side
+from sim.types import ObjectPose
 
 PLACE_MARGIN = 0.01  # release the object this much above where it would rest
 CARRY_MARGIN = 0.03  # a carried object passes this far above (and beside) what it must clear
@@ -73,6 +74,19 @@ class GroundingLog:
     events: list[str] = field(default_factory=list)
     failed_step: str | None = None
     reason: str | None = None
+
+
+def unknown_obstacle(name: str, pose: ObjectPose, hand: HandModel) -> Obstacle:
+    """An object outside the set, as an obstacle: its perceived box (measured as it lies now, world z up, turned
+    by its heading: a yawed box up to the box's top), else, where perception gives no box, the hand model's
+    conservative column (0.3 m tall). A 14.5 cm ketchup bottle taken for 30 cm made the wrist over it "collide"
+    in every grasp of the bowl beside it."""
+    p = np.asarray(pose.position, float)
+    if pose.box is None:
+        return Obstacle(p, hand.unknown_radius, float(p[2]) + hand.unknown_height, label=name)
+    lo, hi = (np.asarray(b, float) for b in pose.box)
+    return box_obstacle(p, yaw_of(np.asarray(pose.quaternion, float)), 0.5 * (lo + hi)[:2], 0.5 * (hi - lo)[:2],
+                        float(p[2] + hi[2]), name)
 
 
 def _tilt(quat_xyzw: Sequence[float] | np.ndarray) -> float:
@@ -298,7 +312,7 @@ class PlanGrounder:
                 spec = self.table.objects[otype]
                 out.append(Obstacle(p, spec.footprint_radius, float(p[2]) + spec.height, label=name))
             else:
-                out.append(Obstacle(p, hand.unknown_radius, float(p[2]) + hand.unknown_height, label=name))
+                out.append(unknown_obstacle(name, pose, hand))
         # An open drawer sticks out of its cabinet into the workspace: its walls are obstacles, and
         # between them is where a hand reaching into it must fit.
         scene = self._scene(ctx)

@@ -5,6 +5,7 @@ where in a drawer a bowl is set. Poses are as perceived in roboharness_lh scenes
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from policies import primitives as P
 from policies.tamp.geometry import drawer_walls, hand_clearance, wrist_turn
@@ -163,3 +164,22 @@ def test_a_place_in_comes_down_beside_what_is_already_inside_not_onto_it() -> No
     assert np.allclose(place_hand_gap(grasp, held, unseen, table.hand).xy, tray)  # before: onto the cookies
     chosen = place_hand_gap(grasp, held, seen, table.hand).xy
     assert seen.room(chosen) == 0.0 and np.linalg.norm(chosen - cookies.centre[:2]) >= 0.08
+
+
+def test_an_object_outside_the_set_is_the_obstacle_its_perceived_box_is():
+    """The box (measured as the object lies, turned by its heading) says how tall and long it is; with no
+    box, the hand model's conservative column stands for it."""
+    from scipy.spatial.transform import Rotation
+
+    from policies.tamp.grounding import unknown_obstacle
+    from policies.tamp.knowledge import HandModel
+    from sim.types import ObjectPose
+
+    hand = HandModel.model_validate({})
+    box = np.array([[-0.07, -0.02, 0.0], [0.07, 0.02, 0.06]])
+    turned = Rotation.from_euler("z", np.pi / 2).as_quat()
+    ob = unknown_obstacle("ketchup_1", ObjectPose("ketchup_1", np.array([0.1, 0.2, 0.9]), turned, box=box), hand)
+    assert ob.top == pytest.approx(0.96) and ob.half_size == pytest.approx((0.07, 0.02))
+    assert ob.distance(np.array([0.1, 0.2 + 0.06])) < 0 < ob.distance(np.array([0.1 + 0.06, 0.2]))  # long along y
+    ob = unknown_obstacle("k_1", ObjectPose("k_1", np.array([0.1, 0.2, 0.9]), turned), hand)
+    assert ob.top == pytest.approx(0.9 + hand.unknown_height) and ob.radius == hand.unknown_radius
