@@ -40,6 +40,7 @@ from agent.vocabulary import (
     POSES_STABLE,
     RETRYABLE,
     TERMS,
+    TIMED_OUT,
     UNREACHABLE,
 )
 
@@ -258,10 +259,12 @@ class ScriptedAgent:
                     self.log(f"    attempt {attempt} failed with most actions clipped by the safety filter: no retry")
                     break
                 self.log(f"    attempt {attempt} failed ({reason or 'goal not reached'})")
-                if attempt < attempts and (rival := _overtaken(self.policies, ev, choice.policy,
-                                                                self.cfg.use_understanding)) is not None:
-                    # the failure is evidence too: counted, another policy ranks first, and it goes next rather
-                    # than a second try from the scene this one's failed try left
+                if attempt < attempts and reason == TIMED_OUT and (rival := _overtaken(
+                        self.policies, ev, choice.policy, self.cfg.use_understanding)) is not None:
+                    # a whole step budget spent without reaching the goal is evidence too: counted, another policy
+                    # ranks first, and it goes next rather than a second try from the scene this one left (a
+                    # learned policy's retry after a timeout succeeded in 0 of 15 dev-split subtasks); a policy
+                    # that stopped short of the goal, believing it done, keeps its retry
                     self.log(f"    its failure counted, {rival} now ranks first: no second try of {choice.policy}")
                     self.c.trace.decisions.append({"kind": "reroute", "subtask": text, "after": choice.policy,
                                                    "next": rival})

@@ -23,8 +23,10 @@ POSES_STABLE = _term("check_pose_uncertainty", "verdict", "stable")
 # run_policy's outcome: a refusal and an unreachable policy are answers, the retryable ones are luck
 REFUSED = _term("run_policy", "failure_reason", "out_of_competence")
 UNREACHABLE = _term("run_policy", "failure_reason", "unavailable")
-RETRYABLE = frozenset({_term("run_policy", "failure_reason", "timeout"),
-                       _term("run_policy", "failure_reason", "policy_done_without_success")})
+# a policy that ran its whole step budget without reaching the goal, as against one that stopped believing it
+# had (a near miss: a retry from a bridged start is what the retry is for)
+TIMED_OUT = _term("run_policy", "failure_reason", "timeout")
+RETRYABLE = frozenset({TIMED_OUT, _term("run_policy", "failure_reason", "policy_done_without_success")})
 
 # error codes of a failed call
 BAD_CALL = _term(ANY_TOOL, "error.code", "invalid_input")  # the agent built a bad call: a bug to see

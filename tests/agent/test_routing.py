@@ -400,26 +400,30 @@ def test_tamps_card_packs_the_stoves_burner_area_by_the_kind_a_subtask_names_it(
 
 def test_a_failed_try_is_counted_and_a_policy_it_lets_rank_first_goes_before_a_second_try():
     """bc leads TAMP narrowly on the record: its timed-out try, counted, puts TAMP first, which goes next
-    (a second try would start from the scene the first one disturbed). Far ahead, bc keeps its retry."""
+    (a second try would start from the scene the first one disturbed). Far ahead, or after a near miss,
+    bc keeps its retry."""
     import anyio
 
     from agent.client import Trace
     from agent.scripted import AgentConfig, ScriptedAgent
 
     class Client:
-        def __init__(self):
-            self.runs, self.trace = [], Trace(seed=0)
+        def __init__(self, failure: str):
+            self.runs, self.trace, self.failure = [], Trace(seed=0), failure
 
         async def call(self, tool: str, args: dict, note: str = "") -> dict:
             assert tool == "run_policy"
             self.runs.append(args["policy"])
             ok = args["policy"] == "tamp"
-            return {"success": ok, "steps": 400, "failure_reason": None if ok else "timeout"}
+            return {"success": ok, "steps": 400, "failure_reason": None if ok else self.failure}
 
     bc = PolicyInfo("bc_libero", "learned", ("pick_place_on",), ("moka_pot",))
     tamp = PolicyInfo("tamp", "tamp", ("pick_place_on",), ("moka_pot",), refuses_first=True)
-    for scene_record, runs in (((1, 0), ["bc_libero", "tamp"]), ((9, 0), ["bc_libero", "bc_libero", "tamp"])):
-        client = Client()
+    for failure, scene_record, runs in (("timeout", (1, 0), ["bc_libero", "tamp"]),
+                                        ("timeout", (9, 0), ["bc_libero", "bc_libero", "tamp"]),
+                                        # stopped short, believing it done: a near miss keeps its retry
+                                        ("policy_done_without_success", (1, 0), ["bc_libero", "bc_libero", "tamp"])):
+        client = Client(failure)
         agent = ScriptedAgent(client=client, config=AgentConfig(use_evolution=False, use_understanding=False))  # type: ignore[arg-type]
         agent.tools, agent.policies = {"run_policy"}, [bc, tamp]
 
