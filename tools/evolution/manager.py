@@ -191,7 +191,10 @@ class EvolutionManager:
         would otherwise count as outside its card, against a learned policy whose card lists it)."""
         if self.s.cards is None:
             return
-        card = self.s.cards.get(TampPolicy.name)
+        try:
+            card = self.s.cards.get(TampPolicy.name)
+        except NotFound:  # a policy library without the planner's card: nothing to keep in step
+            return
         shipped = set(default_object_table().objects)
         learned = [n for n, m in (self.s.overlay.committed_state.get("objects") or {}).items()
                    if isinstance(m, dict) and m.get("grasp") is not None]
