@@ -177,6 +177,9 @@ class SerialExecutor(Executor):
             yield Outcome(i, item, value, run_s=run_s, wall_s=time.perf_counter() - t0)
 
 
+POOL_RESTARTS = 3  # fresh pools tried in a row when none can start a worker
+
+
 class PoolExecutor(Executor):
     """Spawned worker processes (a fresh interpreter each: no state forked from the driver).
 
@@ -202,6 +205,7 @@ class PoolExecutor(Executor):
         queue = list(range(len(items)))[::-1]
         retry: list[int] = []
         running: dict[Future[Any], tuple[int, float]] = {}
+        refused = 0  # pools in a row that could not take an item: a machine that cannot start workers at all
         while queue or retry or running:
             source = retry if retry else queue
             if retry:  # a retried item runs alone: wait for the others to finish first
@@ -213,11 +217,19 @@ class PoolExecutor(Executor):
                 try:
                     running[pool.submit(timed_call, fn, items[i])] = (i, time.perf_counter())
                     ledger.start(i)
-                except BrokenProcessPool:  # it broke after the last results came: this item never ran
+                except (BrokenProcessPool, OSError, RuntimeError):
+                    # it broke after the last results came, or cannot start a worker (a spawn that found the
+                    # pool's queue handles closed: "handle is closed", seen under load): this item never ran,
+                    # and the pool is replaced below
                     unsent.append(i)
             source.extend(unsent)
+            refused = refused + 1 if unsent and not running else 0
+            if refused > POOL_RESTARTS:
+                raise RuntimeError(f"{refused} fresh worker pools in a row could not start a worker process")
             done, _ = wait(running, return_when=FIRST_COMPLETED) if running else (set(), set())
-            broken = bool(unsent) or any(isinstance(fut.exception(), BrokenProcessPool) for fut in done)
+            # a pool that took nothing is replaced once what runs in it is back (a broken one fails that too)
+            broken = (bool(unsent) and not running) or any(isinstance(fut.exception(), BrokenProcessPool)
+                                                           for fut in done)
             for fut in done:
                 i, t0 = running.pop(fut)
                 out = ledger.collect(i, t0, fut.result, (BrokenProcessPool,), "worker process died")

@@ -131,3 +131,30 @@ def test_ctrl_c_in_the_driver_cancels_the_pools_running_work(tmp_path):
         time.sleep(0.05)
     assert pids and all(_gone(p) for p in pids), "a worker still runs after Ctrl-C"
     (tmp_path / "release").write_text("")
+
+
+def test_a_pool_that_cannot_start_a_worker_is_replaced_and_the_item_sent_again(monkeypatch):
+    """A spawn can find the pool's queue handles closed ("handle is closed", seen under load): the item never
+    ran, so it is sent to a fresh pool, uncharged; a machine where no pool can start a worker is an error."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    real = ProcessPoolExecutor.submit
+    calls = {"n": 0}
+
+    def flaky(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            raise OSError("handle is closed")
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(ProcessPoolExecutor, "submit", flaky)
+    with PoolExecutor(2) as ex:
+        outs = sorted(ex.map(tasks.square, range(3)), key=lambda o: o.index)
+    assert [o.value for o in outs] == [0, 1, 4] and all(o.attempts == 1 and o.error is None for o in outs)
+
+    def never(self, *args, **kwargs):
+        raise OSError("handle is closed")
+
+    monkeypatch.setattr(ProcessPoolExecutor, "submit", never)
+    with PoolExecutor(2) as ex, pytest.raises(RuntimeError, match="could not start a worker"):
+        list(ex.map(tasks.square, range(2)))
