@@ -121,7 +121,7 @@ class Evolver:
                 return False
             message = str(result.get("message", ""))
             target = str(subtask.get("target") or "")
-            m = None
+            m, own = None, subtask
             if UNKNOWN_TYPE_MARK in message or (SUPPORT_ONLY_MARK in message and session_id is not None):
                 role, instance, category = "object", subtask["obj"], obj_category
             elif UNKNOWN_TARGET_MARK in message and _INSTANCE.match(target) and session_id is not None:
@@ -141,6 +141,12 @@ class Evolver:
             changed = await self._extend_domain(suite, task, perturbation, policy, category, subtask, failures,
                                                 session_id, role=role, instance=instance,
                                                 region=m["region"] if m else None, carried=joint)
+            if not changed and subtask is not own and carried is not None and own["obj"] == carried:
+                # the stand-in may not suit the container (a mug for a book's compartment): validated with the
+                # subtask's own object instead, the two types in one change
+                changed = await self._extend_domain(suite, task, perturbation, policy, category, own, failures,
+                                                    session_id, role=role, instance=instance,
+                                                    region=m["region"] if m else None, carried=carried)
             if not changed:
                 self.exhausted.add(("domain", policy, category))
             return changed

@@ -285,6 +285,27 @@ def test_a_container_is_proposed_with_the_object_it_carries_when_the_planner_kno
     assert "carried" not in args and args["validation"]["subtask"]["obj"] == "cream_cheese_1"
 
 
+def test_a_container_rejected_with_a_stand_in_is_proposed_again_with_the_object_it_carries():
+    """A mug the planner learned is a stand-in that may not fit a book's compartment: validated with it the
+    caddy is rejected, so the caddy and the book are proposed in one change, validated on the subtask itself."""
+    book = {"skill": "pick_place_in", "obj": "black_book_1", "target": "desk_caddy_1_front_contain_region",
+            "instruction": "put the book in the front compartment of the caddy"}
+    refused = {**TARGET_REFUSED, "message": f"target '{book['target']}' is not a known receptacle of the TAMP "
+                                            "object set (known here: main_table_table)"}
+    client = ScriptedTools({"adapt_policy": [change(1, "rejected", 0.0, 0.0, "policy_adaptation.domain"),
+                                             change(2, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
+    ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(900, 901),
+                 grasp_steps=3, max_steps=300)
+    changed = anyio.run(lambda: ev.on_failure(
+        suite="libero_90", task="t", perturbation=None, policy="tamp", skill="pick_place_in",
+        obj_category="black_book", subtask=book, result=refused, failures=1, session_id="s1",
+        stand_in="white_yellow_mug_1", carried="black_book_1"))
+    (_, first), (_, second) = client.calls
+    assert changed and first["validation"]["subtask"]["obj"] == "white_yellow_mug_1" and "carried" not in first
+    assert second["validation"]["subtask"]["obj"] == "black_book_1"
+    assert second["carried"] == {"object_type": "black_book", "instance": "black_book_1"}
+
+
 def test_a_rejected_extension_the_planner_already_passes_without_is_a_reason_to_try_again():
     """Two eval workers share one store: the other kept the type after this one's refusal, so the paired
     'before' runs already succeed and the tie is rejected; the refusal is stale, not a boundary."""
