@@ -297,12 +297,12 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
                 raise InvalidState(f"{exc.message}; pass session_id and instance to derive the type from an "
                                    "instance's perceived shape instead") from None
     assert pose is not None and pose.box is not None and inp.instance is not None
+    provenance = {"learned_from": 0, "role": inp.role,
+                  "from_shape": {"instance": inp.instance, "session_id": inp.session_id, "box": pose.to_dict()["box"]}}
     like = fixture_like(evolved_object_table().fixtures, pose.box, inp.instance, regions, joints) \
         if inp.role != "object" else None
     if like is not None:  # a fixture TAMP knows under another name: its model, drawers and all
-        return like[1], {"learned_from": 0, "role": inp.role, "like": like[0],
-                         "from_shape": {"instance": inp.instance, "session_id": inp.session_id,
-                                        "box": pose.to_dict()["box"]}}
+        return like[1], {**provenance, "like": like[0]}
     if inp.role == "receptacle":
         assert inp.region is not None
         spec = receptacle_from_shape(inp.object_type, pose.box, inp.instance, inp.region, regions,
@@ -312,8 +312,7 @@ def _spec_for_type(inp: AdaptInput, ctx: Any) -> tuple[dict[str, Any], dict[str,
                                   inp.region, regions[inp.region])
     else:
         spec = type_from_shape(inp.object_type, pose.box, inp.instance, support=shape_only)
-    return spec, {"learned_from": 0, "role": inp.role,
-                  "from_shape": {"instance": inp.instance, "session_id": inp.session_id, "box": pose.to_dict()["box"]}}
+    return spec, provenance
 
 
 def _keeping_support(overlay: dict[str, Any], obj_type: str, spec: dict[str, Any]) -> dict[str, Any]:
