@@ -66,6 +66,7 @@ class Region:
     position: NDArray[np.float64] | None = None
     leaning: str | None = None  # open / partly_open / closed, coarse: what "the open drawer" means
     part: Part | None = None  # what the owner's lexicon entry says this region is
+    sweep: NDArray[np.float64] | None = None  # (4, 2): a drawer's table-plane rectangle when fully open
 
 
 def _at(region: Region) -> NDArray[np.float64]:
@@ -659,7 +660,8 @@ def scene_from_description(desc: dict[str, Any]) -> Scene:
         kind, level = region_kind(r["name"], owner)
         regions[r["name"]] = Region(r["name"], owner, r.get("kind") or kind, r.get("level") or level,
                                     r.get("state"), np.asarray(r["position"]) if r.get("position") else None,
-                                    leaning=r.get("leaning"), part=region_part(r["name"], owner))
+                                    leaning=r.get("leaning"), part=region_part(r["name"], owner),
+                                    sweep=np.asarray(r["sweep"], float) if r.get("sweep") else None)
     table = desc.get("table")
     return Scene(objects, regions, {k: v for k, v in desc.get("articulated", {}).items()},
                  table=np.asarray(table["position"], float) if table and table.get("position") else None)

@@ -29,7 +29,7 @@ from agent.grounding import (
 )
 from agent.outcomes import AgentConfig, EpisodeReport, SubtaskOutcome, last_mover
 from agent.parsing import ParseError, parse
-from agent.planning import expand_swaps
+from agent.planning import clear_sweeps, expand_swaps
 from agent.routing import Evidence, PolicyInfo, lists_object, policy_info_from_card, route, row_kind
 from agent.verify import undone
 from agent.vocabulary import (
@@ -192,7 +192,10 @@ class ScriptedAgent:
         scene = await self._scene(sid)
         self.scene_objects = list(scene.objects)
         steps = expand_swaps(steps, scene)
-        grounded = ground(steps, scene, random.Random(f"guess:{self.seed}"))
+        grounded, aside = clear_sweeps(ground(steps, scene, random.Random(f"guess:{self.seed}")), scene)
+        for a in aside:
+            self.c.trace.decisions.append({"kind": "set_aside", **a})
+            self.log(f"    {a['object']} stands where {a['drawer']} comes out: set aside on {a['spot']} first")
         self.c.trace.decisions.append({"kind": "plan", "instruction": instruction,
                                        "subtasks": [g.__dict__ for g in grounded]})
         return [(g.skill, g.obj, g.target, g.instruction) for g in grounded]

@@ -219,6 +219,9 @@ class FakeSession:
     def articulation_model(self) -> dict[str, dict[str, list[float]]]:
         return {}  # nothing on the kinematic table is articulated
 
+    def articulation_geometry(self) -> dict[str, dict[str, Any]]:
+        return {}
+
     def table(self) -> ObjectPose | None:
         return None  # a plane with no body of its own
 

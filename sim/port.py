@@ -66,6 +66,10 @@ class SimSession(Protocol):
     def articulation_model(self) -> dict[str, dict[str, list[float]]]:
         """Each articulated joint's state ranges ("open", "closed", "on", ...) from its fixture's model."""
 
+    def articulation_geometry(self) -> dict[str, dict[str, Any]]:
+        """Each articulated joint's kinematics from its fixture's model: kind (slide / hinge), world axis,
+        limits."""
+
     def table(self) -> ObjectPose | None:
         """The table the scene is set on, as perception sees it (origin and box), or None without one."""
 

@@ -281,6 +281,19 @@ class LiberoSession:
         what "open" or "on" means for that drawer, door or knob — the same for every task, not a goal."""
         return state_ranges({**self._env.objects_dict, **self._env.fixtures_dict}.values(), self._articulated)
 
+    def articulation_geometry(self) -> dict[str, dict[str, Any]]:
+        """Each articulated joint's kinematics from its fixture's own model, as a kinematic model (URDF)
+        states it: ``kind`` (slide or hinge), ``axis`` (world unit vector, at the current pose) and
+        ``limits`` (the joint's range). With the state ranges this says where a drawer goes when opened."""
+        self._check_open()
+        out: dict[str, dict[str, Any]] = {}
+        for j in self._articulated:
+            jid = self._model.joint(j).id
+            out[j] = {"kind": "slide" if self._model.jnt_type[jid] == 2 else "hinge",
+                      "axis": [float(v) for v in self._data.xaxis[jid]],
+                      "limits": [float(v) for v in self._model.jnt_range[jid]]}
+        return out
+
     def table(self) -> ObjectPose | None:
         """The table the scene is set on (LIBERO's workspace), as perception sees it: its origin and box,
         with the session's pose noise. What "the centre of the table" is measured from."""

@@ -71,6 +71,46 @@ def test_each_part_has_its_fixtures_own_state_ranges(fresh: LiberoSession):
     assert set(model) <= set(fresh.observe().articulation)
 
 
+def test_a_drawers_sweep_from_its_fixtures_model_covers_where_the_drawer_is_when_pulled_out(fresh: LiberoSession):
+    """The slide's world axis and range (articulation_geometry) with the cabinet's perceived box give the
+    rectangle describe_scene calls the drawer's sweep; pulled all the way out, the drawer's own geoms lie
+    in it (within 1 cm), and the bowl LIBERO sets in front of this cabinet stands in it."""
+    from tools.understanding.scene import describe_scene
+
+    geometry = fresh.articulation_geometry()
+    assert geometry[DRAWER_JOINT]["kind"] == "slide" and geometry["flat_stove_1_button"]["kind"] == "hinge"
+    assert np.linalg.norm(geometry[DRAWER_JOINT]["axis"]) == pytest.approx(1.0)
+    assert geometry[DRAWER_JOINT]["limits"] == pytest.approx([-0.16, 0.01])
+    obs = fresh.observe()
+    desc = describe_scene(obs.perception, obs.articulation, articulation_model=fresh.articulation_model(),
+                          articulation_geometry=geometry)
+    part = next(a for a in desc.articulated if a.joint == DRAWER_JOINT)
+    sweep = np.asarray(part.sweep)
+    lo, hi = sweep.min(axis=0), sweep.max(axis=0)
+    bowl = obs.perception["akita_black_bowl_1"].position
+    assert np.all(lo <= bowl[:2]) and np.all(bowl[:2] <= hi)
+
+    gt = fresh.ground_truth()
+    model, data = gt["model"], gt["data"]
+    jid = model.joint(DRAWER_JOINT).id
+    drawer, offset = model.jnt_bodyid[jid], gt["frame_offset"][:2]
+
+    def geoms() -> np.ndarray:
+        return np.array([data.geom_xpos[g][:2] + offset for g in range(model.ngeom) if model.geom_bodyid[g] == drawer])
+
+    shut = geoms()
+    data.qpos[model.jnt_qposadr[jid]] = -0.16
+    gt["sim"].forward()
+    out = geoms()
+    assert np.linalg.norm(out.mean(axis=0) - shut.mean(axis=0)) == pytest.approx(0.16, abs=0.005)  # it came out
+    # what comes out past the closed front (sweep corner 0 -> 1 runs along the opening) lies in the sweep,
+    # and its front panel reaches the sweep's far edge
+    along = (sweep[1] - sweep[0]) / np.linalg.norm(sweep[1] - sweep[0])
+    past = out[(out - sweep[0]) @ along > 0]
+    assert len(past) and np.all(past.min(axis=0) >= lo - 0.01) and np.all(past.max(axis=0) <= hi + 0.01)
+    assert float(((out - sweep[0]) @ along).max()) == pytest.approx(np.linalg.norm(sweep[1] - sweep[0]), abs=0.015)
+
+
 def test_the_table_is_perceived_with_its_box_and_the_objects_stand_on_it(fresh: LiberoSession):
     table = fresh.table()
     assert table is not None and table.box is not None

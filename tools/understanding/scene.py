@@ -90,11 +90,15 @@ class Articulated:
     # within 1 cm): "the open drawer" is the one pulled out, even where perception noise or a push
     # leaves it short of what its model calls open
     leaning: Leaning | None = None
+    # a drawer's sweep: the table-plane rectangle (4 xy corners) its box covers when pulled all the way
+    # out, from the fixture's perceived box and the slide's axis and range; what stands there is in its way
+    sweep: list[list[float]] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {"joint": self.joint, "owner": self.owner, "kind": self.kind, "level": self.level,
                 "value": round(self.value, 4), "state": self.state, "region": self.region,
-                **({"leaning": self.leaning} if self.leaning else {})}
+                **({"leaning": self.leaning} if self.leaning else {}),
+                **({"sweep": self.sweep} if self.sweep else {})}
 
 
 @dataclass
@@ -154,6 +158,45 @@ def _articulated(joint: str, value: float, open_threshold: float,
     return Articulated(joint, joint.rsplit("_", 1)[0], "joint", None, value, known or "unknown")
 
 
+def _yaw(quat_xyzw: NDArray[np.float64]) -> float:
+    x, y, z, w = (float(v) for v in quat_xyzw)
+    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+
+def drawer_sweep(part: Articulated, owner: SceneObject, geometry: Mapping[str, Any],
+                 model: Mapping[str, Sequence[float]]) -> list[list[float]] | None:
+    """Where a drawer is when fully open: the rectangle from its fixture's front (the side it opens
+    toward, less what it is open now) out by its whole travel, as wide as the fixture.
+
+    The slide's world axis and range (``geometry``) and its closed range (``model``) give the direction
+    and the travel; the fixture's perceived box (its upright frame, turned by its heading) the front and
+    the width. None without a slide, a box or a closed range, or for a slide that barely moves in the
+    table plane."""
+    if geometry.get("kind") != "slide" or owner.box is None or "close" not in model:
+        return None
+    axis = np.asarray(geometry["axis"], float)
+    lo, hi = (float(v) for v in geometry["limits"])
+    closed = [float(v) for v in model["close"]]
+    far = lo if abs(lo - np.mean(closed)) > abs(hi - np.mean(closed)) else hi  # the end of the range away from closed
+    shut = min(closed, key=lambda v: abs(v - far))  # the closed range's edge toward open: out 0 m there
+    out = axis[:2] * (far - shut)
+    travel = float(np.linalg.norm(out))
+    if travel < 0.01:
+        return None
+    d = out / travel
+    side = np.array([-d[1], d[0]])
+    c, s_ = np.cos(_yaw(owner.quaternion)), np.sin(_yaw(owner.quaternion))
+    rot = np.array([[c, -s_], [s_, c]])
+    corners = np.array([owner.position[:2] + rot @ np.array([x, y])
+                        for x in (owner.box[0][0], owner.box[1][0]) for y in (owner.box[0][1], owner.box[1][1])])
+    now = max(0.0, float(np.dot(axis[:2] * (part.value - shut), d)))  # how far it is out already
+    front = float((corners @ d).max()) - now
+    across = corners @ side
+    return [[round(float(v), 4) for v in a * d + b * side]
+            for a, b in ((front, across.min()), (front + travel, across.min()),
+                         (front + travel, across.max()), (front, across.max()))]
+
+
 def _label(values: NDArray[np.float64], tol: float, names: tuple[_Label, _Label, _Label]) -> list[_Label | None]:
     """Ordinal labels along one axis: low / middle / high, or None where the spread is within tol."""
     n = len(values)
@@ -203,8 +246,10 @@ def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[s
                    region_names: Iterable[str] = (), *, middle_tolerance: float = 0.03,
                    open_threshold: float = 0.1,
                    region_positions: Mapping[str, Any] | None = None,
-                   articulation_model: Mapping[str, Mapping[str, Sequence[float]]] | None = None) -> SceneDescription:
-    """Objects with poses, per-category ordinal labels, on/in support relations, articulated parts."""
+                   articulation_model: Mapping[str, Mapping[str, Sequence[float]]] | None = None,
+                   articulation_geometry: Mapping[str, Mapping[str, Any]] | None = None) -> SceneDescription:
+    """Objects with poses, per-category ordinal labels, on/in support relations, articulated parts (a
+    drawer with its sweep where its fixture's model and box give one)."""
     if not perception:
         raise InvalidInput("perception reported no objects: nothing to describe", field="session_id")
     model = articulation_model or {}
@@ -214,6 +259,10 @@ def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[s
                               np.asarray(p.quaternion, float),
                               box=None if p.box is None else np.asarray(p.box, float))
                for n, p in sorted(perception.items())}
+    for part in arts:
+        geo = (articulation_geometry or {}).get(part.joint)
+        if part.kind == "drawer" and geo and part.owner in objects and part.joint in model:
+            part.sweep = drawer_sweep(part, objects[part.owner], geo, model[part.joint])
     # Ordinal labels within each category (fixtures such as cabinets and stoves are skipped).
     groups: dict[str, list[SceneObject]] = {}
     for o in objects.values():
@@ -266,7 +315,8 @@ def describe_scene(perception: Mapping[str, ObjectPose], articulation: Mapping[s
             where = [round(float(v), 4) for v in objects[owner].position] if owner in objects else None
         regions.append({"name": r, "owner": owner, "kind": art.kind if art else None,
                         "level": art.level if art else None, "state": art.state if art else None,
-                        **({"leaning": art.leaning} if art and art.leaning else {}), "position": where})
+                        **({"leaning": art.leaning} if art and art.leaning else {}),
+                        **({"sweep": art.sweep} if art and art.sweep else {}), "position": where})
     return SceneDescription(objects, arts, regions, relations)
 
 

@@ -375,6 +375,7 @@ class RegionOut(BaseModel):
     leaning: sc.Leaning | None = Field(None, description="a drawer's coarse state by travel (open past the "
                                                          "open threshold, closed within 1 cm)")
     position: list[float] | None = Field(description="where it is, metres (null if unknown)")
+    sweep: list[list[float]] | None = Field(None, description="a drawer region's sweep, as its part's (see parts)")
 
 
 class PartOut(BaseModel):
@@ -386,6 +387,10 @@ class PartOut(BaseModel):
     state: sc.PartState = Field(description="open/closed/on/off by the fixture's own model, partly_* between")
     region: str | None = Field(description="the region it opens or closes (drawers)")
     leaning: sc.Leaning | None = Field(None, description="a drawer's coarse state by travel")
+    sweep: list[list[float]] | None = Field(
+        None, description="a drawer's sweep: 4 table-plane corners [x, y] of where it is when pulled all the way "
+                          "out (from its fixture's box and its slide's axis and range); what stands there, below "
+                          "the drawer, is in its way once it opens")
 
 
 class DescribeSceneResult(BaseModel):
@@ -415,6 +420,7 @@ def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResul
         regions = live.sim.region_names()
         places = live.sim.region_positions()
         model = live.sim.articulation_model()
+        geometry = live.sim.articulation_geometry()
         table = live.sim.table()
     desc = sc.describe_scene(
         obs.perception,
@@ -422,6 +428,7 @@ def describe_scene_tool(inp: DescribeSceneInput, ctx: Any) -> DescribeSceneResul
         regions,
         region_positions=places,
         articulation_model=model,
+        articulation_geometry=geometry,
         middle_tolerance=float(params.get("understanding.scene.middle_tolerance")),
         open_threshold=float(params.get("understanding.scene.open_threshold")),
     )

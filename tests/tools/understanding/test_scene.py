@@ -123,3 +123,43 @@ def test_each_object_carries_its_perceived_box_where_perception_gives_one() -> N
     scene = describe_scene(dict([("white_bowl_1", bowl), _p("plate_1", 0.2, 0.0)]))
     assert scene.objects["white_bowl_1"].to_dict()["box"] == box.tolist()
     assert "box" not in scene.objects["plate_1"].to_dict()  # no shape perceived: no box claimed
+
+
+_SLIDE = {"kind": "slide", "axis": [0.0, -1.0, 0.0], "limits": [-0.16, 0.01]}  # LIBERO's cabinet: opens to -0.16
+
+
+def _cabinet(yaw: float = 0.0, front: float = 0.1) -> ObjectPose:
+    quat = np.array([0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)])
+    return ObjectPose("wooden_cabinet_1", np.array([0.0, 0.0, 0.9]), quat,
+                      box=np.array([[-0.1, -0.1, 0.0], [0.1, front, 0.22]]))
+
+
+def _sweep(cabinet: ObjectPose, value: float = 0.0, geometry=_SLIDE) -> np.ndarray | None:
+    joint = "wooden_cabinet_1_top_level"
+    scene = describe_scene({"wooden_cabinet_1": cabinet}, {joint: value}, articulation_model={joint: _DRAWER},
+                           articulation_geometry={joint: geometry})
+    (part,) = scene.articulated
+    region = next(r for r in scene.regions if r["name"] == "wooden_cabinet_1_top_region")
+    assert region.get("sweep") == part.sweep
+    return None if part.sweep is None else np.asarray(part.sweep)
+
+
+def test_a_drawers_sweep_runs_from_its_fixtures_front_out_by_its_travel_as_wide_as_the_fixture() -> None:
+    sweep = _sweep(_cabinet())
+    np.testing.assert_allclose(sweep, [[0.1, 0.1], [0.1, 0.26], [-0.1, 0.26], [-0.1, 0.1]], atol=1e-4)
+    # turned a quarter (its front now faces -x, its slide with it): the same rectangle, turned
+    turned = _sweep(_cabinet(np.pi / 2), geometry={**_SLIDE, "axis": [1.0, 0.0, 0.0]})
+    np.testing.assert_allclose(np.sort(turned, axis=0), np.sort([[-0.1, -0.1], [-0.26, -0.1], [-0.26, 0.1],
+                                                                 [-0.1, 0.1]], axis=0), atol=1e-4)
+
+
+def test_an_open_drawers_sweep_is_where_it_is_now_not_that_far_again() -> None:
+    """Perception's box of a cabinet with its drawer out includes the drawer: the front is found by taking
+    off what the drawer is out now."""
+    np.testing.assert_allclose(_sweep(_cabinet(front=0.26), value=-0.16), _sweep(_cabinet()), atol=1e-4)
+
+
+def test_no_sweep_without_a_slide_or_a_box() -> None:
+    assert _sweep(_cabinet(), geometry={**_SLIDE, "kind": "hinge"}) is None
+    assert _sweep(ObjectPose("wooden_cabinet_1", np.array([0.0, 0.0, 0.9]), np.array([0.0, 0.0, 0.0, 1.0]))) is None
+    assert _sweep(_cabinet(), geometry={**_SLIDE, "axis": [0.0, 0.0, 1.0]}) is None  # it moves up: no footprint
