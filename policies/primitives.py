@@ -84,6 +84,37 @@ def horizontal_quat(approach_yaw: float = -np.pi / 2, *, fingers_level: bool = F
     return (Rotation.from_euler("z", approach_yaw + np.pi / 2) * base).as_quat()
 
 
+def handle_quat(heading: float) -> np.ndarray:
+    """The hand for a drawer's handle bar, pointing along ``heading``: of the two frames a half turn
+    apart about the pointing axis (the gripper is symmetric under it), the one nearer LIBERO's
+    default hand, so the wrist's last joint stays inside its range. Reaching into a cabinet that opens
+    toward -y, the other one ran that joint onto its limit 6 cm short of the handle (the white
+    cabinet's top drawer in LIBERO-90 KITCHEN_SCENE4: 0 of 3 dev episodes opened, 2 of 3 with this);
+    a cabinet that opens toward +y (libero_goal's) keeps the frame it always had."""
+    frame = Rotation.from_quat(horizontal_quat(heading))
+    turned = frame * Rotation.from_euler("z", np.pi)
+    home = Rotation.from_quat(top_down_quat(0.0)).inv()
+    near = (home * turned).magnitude() < (home * frame).magnitude() - 1e-6
+    return (turned if near else frame).as_quat()
+
+
+LOW_PUSH_PITCH = np.pi / 4  # rad below level: a push near the table (low_push_quat)
+
+
+def low_push_quat(d: Sequence[float] | np.ndarray) -> np.ndarray:
+    """The hand for pushing a front near the table along ``d``: fingers level, pitched 45 degrees down.
+
+    Level fingers make the hand its thickness tall instead of its width (the lower half of an upright
+    hand stands on the table above a handle 4.6 cm over it: the white cabinet's bottom drawer). The
+    pitch lifts the wrist and forearm, which behind a level hand run at the table's height through
+    whatever stands in front of the cabinet (a wine rack, in that scene: 0 of 25 closed level, pitched
+    the dev episodes tried closed)."""
+    d = np.asarray(d, float)
+    level = Rotation.from_quat(horizontal_quat(float(np.arctan2(d[1], d[0])), fingers_level=True))
+    down = np.cross(d, [0.0, 0.0, -1.0])
+    return (Rotation.from_rotvec(down / np.linalg.norm(down) * LOW_PUSH_PITCH) * level).as_quat()
+
+
 def top_down_pose(pos: Sequence[float] | np.ndarray, yaw: float = 0.0) -> Pose:
     return Pose(np.asarray(pos, float).copy(), top_down_quat(yaw))
 

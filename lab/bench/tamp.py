@@ -4,8 +4,8 @@
     run(quick=False)                  -> a BenchReport of the TAMP rows alone
     python -m lab.bench.tamp [--quick]
 
-Inside its competence (known objects, pick-and-place) a row counts goal-predicate successes over
-LIBERO initial states; outside it (articulated skills, an unknown object, a closed drawer) a row
+Inside its competence (known objects, pick-and-place; pushing a drawer shut) a row counts goal-predicate successes over
+LIBERO initial states; outside it (opening, knobs, an unknown object, a closed drawer) a row
 counts how often the policy refused *before acting* (out_of_competence, zero steps) and quotes its
 reason. Some cases need a prepared scene (an open drawer): the privileged expert prepares it, as a
 test fixture would; only the TAMP subtask counts. Conditions add the session's perturbations (pose
@@ -34,6 +34,7 @@ from sim.types import Perturbation
 SCENE_TASK = ("libero_goal", "put_the_bowl_on_the_plate")  # every libero_goal task shares this scene
 BOWL = "akita_black_bowl_1"
 TOP = "wooden_cabinet_1_top_region"
+MIDDLE = "wooden_cabinet_1_middle_region"
 
 
 @dataclass(frozen=True)
@@ -65,11 +66,12 @@ TAMP_CASES: tuple[TampCase, ...] = (
              True, prepare=(Subtask("open", TOP),)),
     TampCase("bowl_on_plate", PLATE, True, perturbation=Perturbation("sensor_noise", 0.5)),
     TampCase("bowl_on_plate", PLATE, True, perturbation=Perturbation("robot_init", 0.5)),
-    # Outside its competence: it must refuse before acting.
-    TampCase("open_middle_drawer", Subtask("open", "wooden_cabinet_1_middle_region", None, "open the middle drawer"),
-             False),
-    TampCase("close_top_drawer", Subtask("close", TOP, None, "close the top drawer"), False,
+    TampCase("close_top_drawer", Subtask("close", TOP, None, "close the top drawer"), True,
              prepare=(Subtask("open", TOP),)),
+    TampCase("close_middle_drawer", Subtask("close", MIDDLE, None, "close the middle drawer"), True,
+             prepare=(Subtask("open", MIDDLE),)),
+    # Outside its competence: it must refuse before acting.
+    TampCase("open_middle_drawer", Subtask("open", MIDDLE, None, "open the middle drawer"), False),
     TampCase("turn_on_stove", Subtask("turn_on", "flat_stove_1", None, "turn on the stove"), False),
     TampCase("wine_bottle_on_cabinet", _on("wine_bottle_1", "wooden_cabinet_1_top_side",
                                            "put the wine bottle on top of the cabinet"), False),

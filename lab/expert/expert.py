@@ -38,15 +38,14 @@ EXPERT_NAME = "privileged_expert"
 CLOSED_MARGIN = 0.001  # m past the closed end; LIBERO's Close is joint > 0.0
 SIDEWAYS = 0.1  # m: about half the cabinet drawer's front (22 cm wide)
 # m: a drawer front whose push start is lower than this over the surface below is pushed by a low hand
-# (_low_push_quat). An upright hand closes fronts 9.9 cm over the table (libero_goal's middle drawer),
+# (P.low_push_quat). An upright hand closes fronts 9.9 cm over the table (libero_goal's middle drawer),
 # not 4.6 cm (the white cabinet's bottom drawer, 0 of 25 dev episodes).
 LOW_FRONT = 0.07
-LOW_PUSH_PITCH = np.pi / 4  # rad below level: a push near the table (_low_push_quat)
 # Bumped when a skill's scripted motion changes, so that demos cached from the old motion are not
 # reused (lab.train.trainers.demo_cache_path, lab.train.libero_demos.is_current). close 2: a drawer
 # close comes out along the opening before crossing to the front, and ends once the drawer is closed.
 # close 3: a front near the table is pushed by a low hand (LOW_FRONT); open 2 (and close 3): a handle
-# is taken with the half-turn of the hand nearer the default one (_handle_quat).
+# is taken with the half-turn of the hand nearer the default one (P.handle_quat).
 # Every skill 2 more (stall end): a servo ends once the hand has stopped (STALL_WINDOW).
 MOTION_REVISIONS: dict[str, int] = {"close": 5, "open": 4, "pick_place_on": 3, "pick_place_in": 3,
                                     "turn_on": 3, "turn_off": 3}
@@ -172,7 +171,7 @@ class PrivilegedExpert(Policy):
         art = truth.articulation_for(st.obj)
         assert art is not None
         if art.kind == "drawer":
-            handle = P.Pose(art.handle_pos, _handle_quat(float(np.arctan2(-art.open_dir[1], -art.open_dir[0]))))
+            handle = P.Pose(art.handle_pos, P.handle_quat(float(np.arctan2(-art.open_dir[1], -art.open_dir[0]))))
             if opening:
                 travel = max(0.0, art.open_travel - 0.0)
                 ok = yield from P.pull_handle(ctx, handle, art.open_dir, travel)
@@ -203,7 +202,7 @@ class PrivilegedExpert(Policy):
         contact = handle.at(art.handle_pos - art.open_dir * 0.005)
         start = contact.at(contact.pos - d * standoff)
         if start.pos[2] - self._truth().ray_down(start.pos) < LOW_FRONT:
-            low = _low_push_quat(d)
+            low = P.low_push_quat(d)
             contact, start = P.Pose(contact.pos, low), P.Pose(start.pos, low)
         hand = ctx.eef.pos
         out = float(np.dot(start.pos - hand, -d))  # how far the start lies out along the opening
@@ -263,33 +262,6 @@ class PrivilegedExpert(Policy):
         grasp = P.top_down_pose(knob.grasp_pos, yaw=knob.yaw)
         ok = yield from P.turn_knob(ctx, grasp, angle)
         return ok
-
-
-def _handle_quat(heading: float) -> np.ndarray:
-    """The hand for a drawer's handle bar, pointing along ``heading``: of the two frames a half turn
-    apart about the pointing axis (the gripper is symmetric under it), the one nearer LIBERO's
-    default hand, so the wrist's last joint stays inside its range. Reaching into a cabinet that opens
-    toward -y, the other one ran that joint onto its limit 6 cm short of the handle (the white
-    cabinet's top drawer in LIBERO-90 KITCHEN_SCENE4: 0 of 3 dev episodes opened, 2 of 3 with this);
-    a cabinet that opens toward +y (libero_goal's) keeps the frame it always had."""
-    frame = Rotation.from_quat(P.horizontal_quat(heading))
-    turned = frame * Rotation.from_euler("z", np.pi)
-    home = Rotation.from_quat(P.top_down_quat(0.0)).inv()
-    near = (home * turned).magnitude() < (home * frame).magnitude() - 1e-6
-    return (turned if near else frame).as_quat()
-
-
-def _low_push_quat(d: np.ndarray) -> np.ndarray:
-    """The hand for pushing a front near the table along ``d``: fingers level, pitched 45 degrees down.
-
-    Level fingers make the hand its thickness tall instead of its width (the lower half of an upright
-    hand stands on the table above a handle 4.6 cm over it: the white cabinet's bottom drawer). The
-    pitch lifts the wrist and forearm, which behind a level hand run at the table's height through
-    whatever stands in front of the cabinet (a wine rack, in that scene: 0 of 25 closed level, pitched
-    the dev episodes tried closed)."""
-    level = Rotation.from_quat(P.horizontal_quat(float(np.arctan2(d[1], d[0])), fingers_level=True))
-    down = np.cross(d, [0.0, 0.0, -1.0])
-    return (Rotation.from_rotvec(down / np.linalg.norm(down) * LOW_PUSH_PITCH) * level).as_quat()
 
 
 def _door_plate(truth: SceneTruth, art: Articulation) -> tuple[np.ndarray, float]:

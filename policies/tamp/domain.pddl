@@ -1,9 +1,10 @@
 ; RoboHarness TAMP domain: geometric pick-and-place over a known object set.
 ;
-; What it can express is what the TAMP policy can do. It has no action that changes an articulated
-; object (drawer, microwave door, stove knob): `is-open` is a perceived, static fact that place-in
-; and pick-from need but no action achieves, so a goal needing an open container that is closed,
-; or any articulated goal, has no plan.
+; What it can express is what the TAMP policy can do. The one articulated change it has is pushing a
+; drawer it models shut (push-shut: its front's place comes from the fixture's perceived pose and
+; the drawer's slide). Nothing opens: `is-open` is a perceived fact that place-in and pick-from need
+; and no action achieves, so a goal needing an open container that is closed, or opening anything,
+; turning a knob or closing a door, has no plan.
 (define (domain roboharness-tabletop)
   (:requirements :strips :typing)
   (:types
@@ -33,6 +34,8 @@
     (spotless ?a - movable)             ; a lies in a carrier at no spot (it blocks none)
     (single ?a - movable)               ; a takes up one spot
     (double ?a - movable)               ; a takes up two (set at the centre, between them)
+    (pushable ?r - location)            ; r is a drawer whose front TAMP can find and push along its slide
+    (shut ?r - location)                ; r's drawer is closed (perceived within a few mm of its closed end)
   )
 
   (:action pick
@@ -49,6 +52,11 @@
     :parameters (?a - movable ?r - location)
     :precondition (and (graspable ?a) (clear ?a) (handempty) (in ?a ?r) (is-open ?r))
     :effect (and (holding ?a) (not (in ?a ?r)) (not (handempty))))
+
+  (:action push-shut
+    :parameters (?r - location)
+    :precondition (and (handempty) (pushable ?r))
+    :effect (and (shut ?r) (not (is-open ?r))))
 
   (:action place-on
     :parameters (?a - movable ?l - location)

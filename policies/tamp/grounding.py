@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from policies import primitives as P
+from policies.tamp.drawers import push_shut
 from policies.tamp.fitting import centred, fitting_turns, inside
 from policies.tamp.geometry import (
     Obstacle,
@@ -127,6 +128,8 @@ class PlanGrounder:
                 ok = (yield from self._make_room(ctx, step.args[0])) and (yield from self._pick(ctx, step))
             elif step.action in _PLACES:
                 ok = yield from self._place(ctx, step)
+            elif step.action == "push-shut":
+                ok = yield from self._push_shut(ctx, step)
             else:  # the domain and this table must agree; a new action needs a grounding here
                 ok = False
                 self.log.reason = f"no grounding for action {step.action!r}"
@@ -136,6 +139,16 @@ class PlanGrounder:
                 self.log.reason = self.log.reason or f"{step} failed: {'; '.join(ctx.log[-2:]) or 'unknown'}"
                 return False
         return True
+
+    def _push_shut(self, ctx: P.MotionContext, step: PlanStep) -> P.Motion:
+        name = step.args[0]
+        ref = self._scene(ctx).regions.get(name)
+        ftype = self.table.fixture_type(ref.fixture) if ref is not None else None
+        body = self.table.fixtures[ftype].body if ftype is not None else None
+        if ref is None or body is None or ref.spec.joint is None:
+            self.log.reason = f"{name} is no longer perceived as a drawer of a known fixture with a body"
+            return False
+        return (yield from push_shut(ctx, ref, body, f"{ref.fixture}_{ref.spec.joint}"))
 
     def _unfold(self, ctx: P.MotionContext) -> P.Motion:
         """Start from a neutral pose when another policy left the arm in an awkward one: the hand

@@ -94,6 +94,10 @@ class Region(BaseModel):
         default=None, description="the region is open when the joint value is below this")
     slide: tuple[float, float, float] | None = Field(
         default=None, description="interior displacement per unit of joint value, fixture frame (drawers)")
+    front_height: float | None = Field(
+        default=None, description="drawers: how high over the interior's floor the front's handle is (m), where a "
+                                  "push meets it; with the slide and the fixture's body (its front face) it places "
+                                  "the handle, and a drawer with it can be pushed shut")
     offset: tuple[float, float, float] = Field(description="region centre in the fixture frame; z = surface, m")
     half_size: tuple[float, float] = Field(description="region xy half extents, m")
     place_half_size: tuple[float, float] | None = Field(

@@ -3,7 +3,7 @@
 # grasp parameters per type without touching code. Lengths in metres, angles in radians.
 # Measured on LIBERO's meshes (libero_goal scene, collision-geom boxes and downward rays).
 # Bump `version` on every change (the card's historical statistics refer to it).
-version: 4
+version: 5
 
 # The arm as obstacle footprints when choosing among grasp candidates (policies/tamp/geometry.py):
 # fingers, palm and wrist, each with its bottom height relative to the grip site; measured on the
@@ -147,13 +147,15 @@ fixtures:
       cook_region: {kind: surface, offset: [0.150, 0.0, 0.020], half_size: [0.075, 0.075],
                     place_half_size: [0.045, 0.045]}
   wooden_cabinet:
-    # the carcass (drawers closed inside it, handles 2.5 cm proud of its front) up to its top plate
+    # the carcass (drawers closed inside it, handles 2.5 cm proud of its front) up to its top plate.
+    # front_height: each handle bar's centre over its drawer's floor (LIBERO's handle geoms: 1.9, 1.5 and
+    # 1.6 cm for top, middle and bottom); a closed handle stands at the body's front face (within 2 mm)
     body: {offset: [0.004, 0.004], half_size: [0.127, 0.108], top: 0.224}
     regions:
       top_side: {kind: surface, offset: [0.0035, 0.0157, 0.223], half_size: [0.12, 0.09]}
-      top_region: {kind: receptacle, place_half_size: [0.02, 0.015], joint: top_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.165], half_size: [0.10, 0.075]}
-      middle_region: {kind: receptacle, place_half_size: [0.02, 0.015], joint: middle_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.095], half_size: [0.10, 0.075]}
-      bottom_region: {kind: receptacle, place_half_size: [0.02, 0.015], joint: bottom_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], offset: [0.0033, 0.0113, 0.025], half_size: [0.10, 0.075]}
+      top_region: {kind: receptacle, place_half_size: [0.02, 0.015], joint: top_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], front_height: 0.017, offset: [0.0033, 0.0113, 0.165], half_size: [0.10, 0.075]}
+      middle_region: {kind: receptacle, place_half_size: [0.02, 0.015], joint: middle_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], front_height: 0.017, offset: [0.0033, 0.0113, 0.095], half_size: [0.10, 0.075]}
+      bottom_region: {kind: receptacle, place_half_size: [0.02, 0.015], joint: bottom_level, open_below: -0.14, slide: [0.0, 1.0, 0.0], front_height: 0.017, offset: [0.0033, 0.0113, 0.025], half_size: [0.10, 0.075]}
   wine_rack:
     # Two shelves tilted ~33 deg, rising away from their front lip, on a centre post (the fixture's
     # frame: shelves rise toward +y). A bottle stood on a shelf topples off; laid along the slope with

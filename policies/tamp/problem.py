@@ -36,6 +36,9 @@ SPOT_TAKEN = 0.035
 # started in): a small surface. 6 x 6 cm is the size LIBERO's init regions have; the map gives only
 # the centre, so the zone is taken no larger than that.
 TABLE_ZONE = Region(kind="surface", offset=(0.0, 0.0, 0.0), half_size=(0.03, 0.03))
+# A drawer is shut at its closed end: joint value 0 in the fixture's model (where its region's offset is
+# measured), the value LIBERO's Close starts from; a joint read below it is a drawer still out.
+SHUT_AT = 0.0
 
 
 @dataclass(frozen=True)
@@ -68,6 +71,13 @@ class SceneModel:
     yaws: dict[str, float] = field(default_factory=dict)  # perceived yaw of each carrier with spots
     # a surface region with a goal box and what stands on it (policies/tamp/sharing.py)
     standing: dict[str, list[str]] = field(default_factory=dict)
+
+
+def pushable(ref: RegionRef) -> bool:
+    """A drawer whose front can be found from the fixture's model: a slide on a joint and a handle height."""
+    spec = ref.spec
+    return spec.slide is not None and spec.joint is not None and spec.front_height is not None \
+        and spec.open_below is not None
 
 
 def yaw_of(quat_xyzw: np.ndarray) -> float:
@@ -189,6 +199,10 @@ def build_scene(perception: Mapping[str, ObjectPose], articulation: dict[str, fl
                 # Unknown articulation state counts as closed: the planner must not assume access.
                 if value is not None and spec.open_below is not None and value < spec.open_below:
                     facts.append(("is-open", rname))
+                if pushable(ref):
+                    facts.append(("pushable", rname))
+                    if value is not None and value >= SHUT_AT:
+                        facts.append(("shut", rname))
     scene.facts = [f for f in facts if f]
     return scene
 
@@ -336,9 +350,11 @@ def goal_for(subtask: Subtask, scene: SceneModel) -> list[tuple[str, ...]]:
         raise _unknown_target(subtask, scene)
     if subtask.skill == "open" and obj in scene.regions and scene.regions[obj].spec.kind == "receptacle":
         return [("is-open", obj)]  # expressible, but no action achieves it: the planner will say so
+    if subtask.skill == "close" and obj in scene.regions and pushable(scene.regions[obj]):
+        return [("shut", obj)]
     raise OutOfCompetence(
-        f"the TAMP domain cannot express {subtask.skill!r} on {obj!r}: it models pick-and-place only, "
-        "with no actions for articulated objects (drawers, doors, knobs)",
+        f"the TAMP domain cannot express {subtask.skill!r} on {obj!r}: besides pick-and-place it only pushes "
+        "shut a drawer it models; it has no action that opens anything, turns a knob or closes a door",
         details={"reason": "inexpressible_goal", "skill": subtask.skill})
 
 

@@ -85,16 +85,15 @@ def test_a_handle_is_taken_with_the_half_turn_of_the_hand_nearer_the_default_one
     # The gripper is the same under a half turn about its pointing axis; the wrist's last joint is not.
     from scipy.spatial.transform import Rotation
 
-    from lab.expert.expert import _handle_quat
     from policies import primitives as P
 
     home = Rotation.from_quat(P.top_down_quat(0.0)).inv()
     for heading in np.linspace(-np.pi, np.pi, 13):
-        got = Rotation.from_quat(_handle_quat(float(heading)))
+        got = Rotation.from_quat(P.handle_quat(float(heading)))
         assert np.allclose(got.apply([0, 0, 1]), [np.cos(heading), np.sin(heading), 0], atol=1e-9)
         other = got * Rotation.from_euler("z", np.pi)
         assert (home * got).magnitude() <= (home * other).magnitude() + 1e-6
-    assert np.allclose(_handle_quat(-np.pi / 2), P.horizontal_quat(-np.pi / 2))  # libero_goal's cabinet
+    assert np.allclose(P.handle_quat(-np.pi / 2), P.horizontal_quat(-np.pi / 2))  # libero_goal's cabinet
 
 
 @pytest.mark.sim

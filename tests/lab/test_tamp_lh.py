@@ -13,9 +13,15 @@ from sim.subtasks import Subtask
 
 
 def test_every_lh_case_moves_only_objects_of_the_tamp_set() -> None:
+    """Or closes a drawer of a fixture it models, whose front it can find (push-shut)."""
     table = default_object_table()
     for case in LH_CASES:
         for st in case.subtasks:  # or one the case adds from its perceived shape (domain extension)
+            if st.skill == "close":
+                owner = st.obj.rsplit("_", 2)[0]
+                spec = table.fixtures[table.fixture_type(owner) or ""].regions[st.obj[len(owner) + 1:]]
+                assert spec.front_height is not None and spec.slide is not None, (case.name, st.obj)
+                continue
             assert table.object_type(st.obj) is not None or st.obj in case.shape_types, (case.name, st.obj)
 
 

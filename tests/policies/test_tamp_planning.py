@@ -116,11 +116,44 @@ def test_opening_a_drawer_has_no_plan_the_domain_has_no_such_action() -> None:
 
 
 @pytest.mark.parametrize("skill,obj", [("turn_on", "flat_stove_1"), ("turn_off", "flat_stove_1"),
-                                       ("close", "wooden_cabinet_1_top_region")])
-def test_articulated_skills_are_refused_before_acting(skill: str, obj: str) -> None:
+                                       ("close", "microwave_1")])
+def test_articulated_skills_other_than_pushing_a_drawer_shut_are_refused_before_acting(skill: str, obj: str) -> None:
     with pytest.raises(OutOfCompetence) as err:
         TampPolicy().check(Subtask(skill, obj), observe(kitchen()))
-    assert "no actions for articulated objects" in err.value.message
+    assert "no action that opens anything, turns a knob or closes a door" in err.value.message
+    assert err.value.details["reason"] == "inexpressible_goal"
+
+
+def test_an_open_drawer_of_a_modelled_cabinet_is_pushed_shut() -> None:
+    out = dict(CLOSED) | {"wooden_cabinet_1_top_level": -0.15}
+    assert steps(Subtask("close", "wooden_cabinet_1_top_region"), observe(kitchen(), out)) == [
+        "(push-shut wooden_cabinet_1_top_region)"]
+    # half out: not open by the model (open past 14 cm), still not shut: pushed all the same
+    half = dict(CLOSED) | {"wooden_cabinet_1_middle_level": -0.07}
+    assert steps(Subtask("close", "wooden_cabinet_1_middle_region"), observe(kitchen(), half)) == [
+        "(push-shut wooden_cabinet_1_middle_region)"]
+
+
+def test_a_shut_drawer_has_nothing_to_push() -> None:
+    with pytest.raises(OutOfCompetence) as err:
+        TampPolicy().check(Subtask("close", "wooden_cabinet_1_top_region"), observe(kitchen()))
+    assert err.value.details["reason"] == "goal_holds_in_model"
+
+
+def test_the_handle_is_placed_by_the_fixtures_pose_the_slide_and_the_model() -> None:
+    """libero_goal's cabinet (turned a half, opening toward +y): LIBERO's top handle bar is at
+    (0.042, -0.132, 1.089) closed and 16 cm further +y pulled out (measured from its geoms)."""
+    from policies.tamp.drawers import handle_point
+    from policies.tamp.knowledge import default_object_table
+    from policies.tamp.problem import build_scene
+
+    table = default_object_table()
+    for value, y in ((0.0, -0.132), (-0.16, 0.028)):
+        scene = build_scene(kitchen(), dict(CLOSED) | {"wooden_cabinet_1_top_level": value}, None, table)
+        handle, along = handle_point(scene.regions["wooden_cabinet_1_top_region"],
+                                     table.fixtures["wooden_cabinet"].body)
+        assert np.allclose(handle, [0.042, y, 1.089], atol=0.01), handle
+        assert np.allclose(along, [0.0, -1.0, 0.0], atol=1e-6)  # it closes toward the cabinet
 
 
 def test_an_object_outside_the_known_set_is_refused() -> None:

@@ -67,7 +67,7 @@ def test_a_bowl_left_off_the_plates_centre_is_set_down_again_onto_it(fresh: SimS
 
 @pytest.mark.parametrize("subtask,reason", [
     (Subtask("open", "wooden_cabinet_1_middle_region"), "no action of the domain achieves"),
-    (Subtask("turn_on", "flat_stove_1"), "no actions for articulated objects"),
+    (Subtask("turn_on", "flat_stove_1"), "no action that opens anything, turns a knob"),
     (Subtask("pick_place_on", "wine_bottle_1", "wooden_cabinet_1_top_side"), "no grasp model"),
     (Subtask("pick_place_in", "akita_black_bowl_1", "wooden_cabinet_1_top_region"), "is-open"),
 ])
@@ -78,6 +78,22 @@ def test_tamp_refuses_outside_its_competence_before_acting(fresh: SimSession, su
     assert reason in rollout.message
     # not a step taken; the goal check's forward pass refreshes derived quantities (~5e-6)
     assert fresh.observe().step == step and np.allclose(fresh.observe().robot_state, start, atol=1e-5)
+
+
+@pytest.mark.parametrize("level", ["top", "middle"])
+def test_tamp_pushes_a_drawer_pulled_all_the_way_out_shut(fresh: SimSession, level: str) -> None:
+    """From LIBERO's start, with a drawer of the cabinet out 16 cm: the handle's place from the fixture's
+    perceived pose and its model, the push from perception alone, and LIBERO's Close holds."""
+    truth = fresh.ground_truth()
+    model, data = truth["model"], truth["data"]
+    data.qpos[model.jnt_qposadr[model.joint(f"wooden_cabinet_1_{level}_level").id]] = -0.16
+    truth["sim"].forward()
+    region = f"wooden_cabinet_1_{level}_region"
+    assert not fresh.evaluate([f"(Close {region})"])[0].satisfied
+    policy = TampPolicy()
+    rollout = run_policy(NoGroundTruth(fresh), policy, Subtask("close", region), 300, record=False)  # type: ignore[arg-type]
+    assert [str(s) for s in policy.planned.plan] == [f"(push-shut {region})"]
+    assert rollout.success and fresh.evaluate([f"(Close {region})"])[0].satisfied, (rollout.message, policy.log)
 
 
 def test_a_grasp_blocked_by_an_open_drawer_is_a_failure_with_its_reason(fresh: SimSession) -> None:

@@ -119,6 +119,28 @@ def test_tamps_card_lists_a_type_while_its_domain_has_it(stores, tmp_path):
     assert stores.cards.get("tamp").version == card.version + 1
 
 
+def test_a_fixture_typed_like_one_with_drawers_tamp_pushes_shut_enters_its_card_for_closing(stores, tmp_path):
+    """The white cabinet given the wooden one's model (drawers with a slide and a handle height): TAMP can push
+    its drawers shut, so its card lists them for closing; the shipped fixtures' entries stay."""
+    from policies.tamp.knowledge import default_object_table
+
+    cabinet = default_object_table().fixtures["wooden_cabinet"].model_dump()
+    card = stores.cards.get("tamp")
+    stores.cards.save(card.model_copy(update={"capabilities": card.capabilities.model_copy(update={
+        "objects": [*card.capabilities.objects, "wooden_cabinet top drawer (closing only)"]})}), "test set-up")
+    before = list(stores.cards.get("tamp").capabilities.objects)
+
+    def kept(vs, apply, revert, progress=None, cancelled=None):
+        apply()
+        return PairedResult(vs.seeds, (False,) * len(vs.seeds), (True,) * len(vs.seeds)), []
+
+    m = EvolutionManager(stores, tmp_path / "log.json", validate=kept)
+    assert m.extend_domain("white_cabinet", cabinet, "typed like the wooden cabinet", VS,
+                           section="fixtures")["status"] == "kept"
+    assert stores.cards.get("tamp").capabilities.objects == [
+        *before, "white_cabinet top, middle and bottom drawers (closing only)"]
+
+
 def test_a_container_and_the_object_carried_into_it_are_added_in_one_change(stores, tmp_path):
     """Neither is in the domain: validated one at a time, each would still be refused for the other."""
 

@@ -195,10 +195,14 @@ class EvolutionManager:
             card = self.s.cards.get(TampPolicy.name)
         except NotFound:  # a policy library without the planner's card: nothing to keep in step
             return
-        shipped = set(default_object_table().objects)
-        learned = [n for n, m in (self.s.overlay.committed_state.get("objects") or {}).items()
+        table = default_object_table()
+        shipped = set(table.objects) | set(table.fixtures)
+        state = self.s.overlay.committed_state
+        learned = [n for n, m in (state.get("objects") or {}).items()
                    if isinstance(m, dict) and m.get("grasp") is not None]
-        now = [o for o in card.capabilities.objects if o in shipped or o in learned]
+        learned += [e for n, m in (state.get("fixtures") or {}).items() if (e := _closing_entry(n, m))]
+        # an entry names its type first (a fixture's entry then the parts it covers)
+        now = [o for o in card.capabilities.objects if o.split(" ")[0] in shipped or o in learned]
         now += [n for n in learned if n not in now]
         if now != list(card.capabilities.objects):
             caps = card.capabilities.model_copy(update={"objects": now})
@@ -262,3 +266,15 @@ class EvolutionManager:
         for cid in later:
             self._set_status(cid, "rolled_back", {"rolled_back_because": f"change {change_id} was rolled back"})
         return self._set_status(change_id, "rolled_back", {"rollback_reason": reason, "also_undone": later})
+
+
+def _closing_entry(name: str, model: Any) -> str:
+    """A learned fixture's card entry for the drawers TAMP can push shut ("white_cabinet top, middle and bottom
+    drawers (closing only)"); "" when it has none."""
+    regions = (model.get("regions") or {}) if isinstance(model, dict) else {}
+    levels = [str(r["joint"]).removesuffix("_level") for r in regions.values()
+              if isinstance(r, dict) and r.get("front_height") is not None and r.get("joint") and r.get("slide")]
+    if not levels:
+        return ""
+    parts = levels[0] if len(levels) == 1 else f"{', '.join(levels[:-1])} and {levels[-1]}"
+    return f"{name} {parts} drawers (closing only)"
