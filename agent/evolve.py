@@ -21,7 +21,8 @@ tool reports. The mechanisms, in the order the evidence selects them:
   the scene holds no such object, proposed together with the subtask's own (``carried``: one change, both
   types, validated on the subtask itself — one at a time, each would be refused for the other; a support
   likewise); a refused region *on* an object (a white cabinet's top_side) as a support there
-  (``role=support`` with the region). A
+  (``role=support`` with the region), and a drawer to close of a fixture outside the domain as a
+  receptacle of it (the server gives a fixture shaped like a known one that one's model). A
   refusal to carry a type the domain holds only as a support (no grasp) extends it as an object: the
   server keeps it a support and adds a grasp (a round one is held by its rim).
 - TAMP acted and the grasp closed on nothing, persistently → SIMPACT-like grasp adaptation: one grid
@@ -122,14 +123,18 @@ class Evolver:
             message = str(result.get("message", ""))
             target = str(subtask.get("target") or "")
             m, own = None, subtask
+            if skill == "close":  # nothing is carried into a drawer being closed: validated on the close itself
+                stand_in = carried = None
             if UNKNOWN_TYPE_MARK in message or (SUPPORT_ONLY_MARK in message and session_id is not None):
                 role, instance, category = "object", subtask["obj"], obj_category
             elif UNKNOWN_TARGET_MARK in message and _INSTANCE.match(target) and session_id is not None:
                 role, instance, category = "support", target, category_of(target)
-            elif (UNKNOWN_TARGET_MARK in message and skill in ("pick_place_in", "pick_place_on")
-                  and session_id is not None and (m := _REGION_OF.match(target))):
-                # a region in a container (a tray's contain_region) or on a fixture (a cabinet's top_side)
-                role = "receptacle" if skill == "pick_place_in" else "support"
+            elif (UNKNOWN_TARGET_MARK in message and skill in ("pick_place_in", "pick_place_on", "close")
+                  and session_id is not None
+                  and (m := _REGION_OF.match(subtask["obj"] if skill == "close" else target))):
+                # a region in a container (a tray's contain_region) or on a fixture (a cabinet's top_side), or
+                # the drawer to close of a fixture outside the domain: its model first
+                role = "support" if skill == "pick_place_on" else "receptacle"
                 instance, category = m["instance"], category_of(m["instance"])
                 if role == "receptacle" and stand_in is not None:  # validated on what the planner can carry in
                     subtask = {**subtask, "obj": stand_in, "instruction": f"put the {stand_in} in the {category}"}

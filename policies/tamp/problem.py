@@ -352,6 +352,12 @@ def goal_for(subtask: Subtask, scene: SceneModel) -> list[tuple[str, ...]]:
         return [("is-open", obj)]  # expressible, but no action achieves it: the planner will say so
     if subtask.skill == "close" and obj in scene.regions and pushable(scene.regions[obj]):
         return [("shut", obj)]
+    if subtask.skill == "close" and obj not in scene.regions and any(obj.startswith(f"{u}_") for u in scene.unknown):
+        # a drawer of a perceived fixture outside the set: what it is (and whether its front can be pushed)
+        # depends on the fixture's model first
+        raise OutOfCompetence(
+            f"drawer {obj!r} is not a known receptacle of the TAMP object set: its fixture is outside the set",
+            details={"reason": "unknown_target", "target": obj})
     raise OutOfCompetence(
         f"the TAMP domain cannot express {subtask.skill!r} on {obj!r}: besides pick-and-place it only pushes "
         "shut a drawer it models; it has no action that opens anything, turns a knob or closes a door",

@@ -57,7 +57,8 @@ def persistent(yes: bool = True, missed: bool = True) -> dict[str, Any]:
 
 
 def run(client: ScriptedTools, result: dict[str, Any], failures: int, subtask: dict[str, Any] = SUBTASK,
-        policy: str = "tamp", policy_type: str = "tamp", session_id: str | None = None) -> tuple[bool, Evolver]:
+        policy: str = "tamp", policy_type: str = "tamp", session_id: str | None = None,
+        stand_in: str | None = None, carried: str | None = None) -> tuple[bool, Evolver]:
     ev = Evolver(client, lambda: TOOLS, lambda m: None, threshold=2, validation_seeds=(900, 901),
                  grasp_steps=3, max_steps=300)
 
@@ -65,7 +66,7 @@ def run(client: ScriptedTools, result: dict[str, Any], failures: int, subtask: d
         return await ev.on_failure(suite="roboharness_lh", task="lh07_stove_bowl_wine", perturbation=None,
                                    policy=policy, skill=subtask["skill"], obj_category=subtask["obj"][:-2],
                                    subtask=subtask, result=result, failures=failures, policy_type=policy_type,
-                                   session_id=session_id)
+                                   session_id=session_id, stand_in=stand_in, carried=carried)
 
     return anyio.run(main), ev
 
@@ -140,6 +141,24 @@ def test_a_refused_region_on_a_fixture_is_proposed_as_a_support_there_and_nothin
     stack = {**SUBTASK, "target": "glazed_rim_porcelain_ramekin_1"}
     assert not run(client, TARGET_REFUSED, failures=1, subtask=stack)[0]  # no session: no shape to read
     assert client.calls == []
+
+
+def test_a_drawer_to_close_of_a_fixture_outside_the_domain_proposes_the_fixture_as_a_receptacle():
+    """libero_10's white cabinet, its bottom drawer to close after a learned policy put the bowl in: TAMP
+    refuses the fixture it does not know; the proposal names the fixture and the drawer, validated on the
+    close itself (the server gives a fixture shaped like a known one that one's model)."""
+    close = {"skill": "close", "obj": "white_cabinet_1_bottom_region", "target": None,
+             "instruction": "close the bottom drawer of the cabinet"}
+    refused = {**TARGET_REFUSED, "message": "drawer 'white_cabinet_1_bottom_region' is not a known receptacle of "
+                                            "the TAMP object set: its fixture is outside the set"}
+    client = ScriptedTools({"adapt_policy": [change(1, "kept", 0.0, 1.0, "policy_adaptation.domain")]})
+    # the agent offers a stand-in and the subtask's "object" (the drawer) as carried, as for a put-in: not used
+    assert run(client, refused, failures=1, subtask=close, session_id="s1", stand_in="akita_black_bowl_1",
+               carried="white_cabinet_1_bottom_region")[0]
+    (_, args), = client.calls
+    assert (args["role"], args["region"], args["object_type"], args["instance"]) == (
+        "receptacle", "bottom_region", "white_cabinet", "white_cabinet_1")
+    assert args["validation"]["subtask"] == close and "carried" not in args
 
 
 def test_a_declined_extension_is_recorded_and_changes_nothing():

@@ -134,6 +134,16 @@ def test_an_open_drawer_of_a_modelled_cabinet_is_pushed_shut() -> None:
         "(push-shut wooden_cabinet_1_middle_region)"]
 
 
+def test_a_drawer_of_a_fixture_outside_the_set_is_an_unknown_target() -> None:
+    """Whether its front can be pushed depends on the fixture's model: the refusal says the fixture is outside
+    the set (the agent's domain extension then proposes it), not that closing is inexpressible."""
+    scene = kitchen() | {"white_cabinet_1": pose("white_cabinet_1", 0.0, 0.3, 0.905)}
+    with pytest.raises(OutOfCompetence) as err:
+        TampPolicy().check(Subtask("close", "white_cabinet_1_bottom_region"), observe(scene))
+    assert err.value.details["reason"] == "unknown_target"
+    assert "of the TAMP object set" in err.value.message
+
+
 def test_a_shut_drawer_has_nothing_to_push() -> None:
     with pytest.raises(OutOfCompetence) as err:
         TampPolicy().check(Subtask("close", "wooden_cabinet_1_top_region"), observe(kitchen()))
