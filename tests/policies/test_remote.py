@@ -371,7 +371,7 @@ def test_served_tamp_drives_a_libero_session_through_the_runner(fresh) -> None: 
         assert rollout.success, (rollout.failure_reason, rollout.message)
         refusal = run_policy(fresh, client, Subtask("turn_on", "flat_stove_1"), max_steps=10, record=False)
         assert refusal.failure_reason == "out_of_competence" and refusal.steps == 0
-        assert "articulated" in refusal.message
+        assert "cannot express 'turn_on'" in refusal.message
     finally:
         client.close()
         server.shutdown()
