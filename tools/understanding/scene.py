@@ -21,8 +21,10 @@ from typing import Any, Literal, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
 
 from core.errors import InvalidInput
+from sim.perception import heading
 from sim.types import ObjectPose
 
 Lateral = Literal["left", "middle", "right"]
@@ -158,11 +160,6 @@ def _articulated(joint: str, value: float, open_threshold: float,
     return Articulated(joint, joint.rsplit("_", 1)[0], "joint", None, value, known or "unknown")
 
 
-def _yaw(quat_xyzw: NDArray[np.float64]) -> float:
-    x, y, z, w = (float(v) for v in quat_xyzw)
-    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
-
-
 def drawer_sweep(part: Articulated, owner: SceneObject, geometry: Mapping[str, Any],
                  model: Mapping[str, Sequence[float]]) -> list[list[float]] | None:
     """Where a drawer is when fully open: the rectangle from its fixture's front (the side it opens
@@ -185,8 +182,8 @@ def drawer_sweep(part: Articulated, owner: SceneObject, geometry: Mapping[str, A
         return None
     d = out / travel
     side = np.array([-d[1], d[0]])
-    c, s_ = np.cos(_yaw(owner.quaternion)), np.sin(_yaw(owner.quaternion))
-    rot = np.array([[c, -s_], [s_, c]])
+    yaw = heading(Rotation.from_quat(owner.quaternion).as_matrix())
+    rot = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
     corners = np.array([owner.position[:2] + rot @ np.array([x, y])
                         for x in (owner.box[0][0], owner.box[1][0]) for y in (owner.box[0][1], owner.box[1][1])])
     now = max(0.0, float(np.dot(axis[:2] * (part.value - shut), d)))  # how far it is out already
